@@ -1,0 +1,28 @@
+//! The `actor` command line: one sub-module per sub-command.
+
+use clap::{Parser, Subcommand};
+
+mod status;
+
+/// Command line of the `actor` binary.
+#[derive(Debug, Parser)]
+#[command(name = "actor", version, about = "Wind-farm simulation actor for the RL learner")]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The sub-commands of `actor`.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Ask a learner for its status.
+    Status(status::StatusArgs),
+}
+
+/// Runs the parsed command line; the error is printed as one line by `main`.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Status(args) => status::run(args),
+    }
+}

@@ -1,0 +1,6 @@
+//! The actor side of the system: wind-farm physics and the worker that feeds the learner.
+//!
+//! Modules are named after the concepts of `physics.md`. The crate never links libtorch; policy
+//! inference uses the plain-Rust MLP of `common`.
+
+pub mod cli;

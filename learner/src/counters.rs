@@ -1,0 +1,76 @@
+//! Progress counters of a run, shared between the service and the orchestrator.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use common::proto::{Phase, StatusReply};
+
+/// Lock-free counters that every part of the learner updates and `Status` reads.
+#[derive(Debug)]
+pub struct RunCounters {
+    started: Instant,
+    phase: AtomicU64,
+    /// Actors currently registered.
+    pub actors_registered: AtomicU64,
+    /// Transitions accepted into the replay buffer.
+    pub transitions_received: AtomicU64,
+    /// Gradient updates performed.
+    pub updates_done: AtomicU64,
+    /// Newest policy version broadcast.
+    pub policy_version: AtomicU64,
+    /// Episodes reported by actors.
+    pub episodes_completed: AtomicU64,
+}
+
+impl RunCounters {
+    /// Fresh counters, all zero, in the idle phase; uptime counts from now.
+    pub fn new() -> Arc<Self> {
+        Arc::new(Self {
+            started: Instant::now(),
+            phase: AtomicU64::new(Phase::Idle as u64),
+            actors_registered: AtomicU64::new(0),
+            transitions_received: AtomicU64::new(0),
+            updates_done: AtomicU64::new(0),
+            policy_version: AtomicU64::new(0),
+            episodes_completed: AtomicU64::new(0),
+        })
+    }
+
+    /// Moves the run to another phase.
+    pub fn set_phase(&self, phase: Phase) {
+        self.phase.store(phase as u64, Ordering::Relaxed);
+    }
+
+    /// A consistent-enough snapshot for the `Status` RPC.
+    pub fn status(&self) -> StatusReply {
+        let read = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        StatusReply {
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            uptime_s: self.started.elapsed().as_secs_f64(),
+            phase: read(&self.phase) as i32,
+            actors_registered: read(&self.actors_registered),
+            transitions_received: read(&self.transitions_received),
+            updates_done: read(&self.updates_done),
+            policy_version: read(&self.policy_version),
+            episodes_completed: read(&self.episodes_completed),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn status_reflects_counters_and_phase() {
+        let counters = RunCounters::new();
+        counters.transitions_received.fetch_add(7, Ordering::Relaxed);
+        counters.set_phase(Phase::Training);
+        let status = counters.status();
+        assert_eq!(status.transitions_received, 7);
+        assert_eq!(status.phase, Phase::Training as i32);
+        assert_eq!(status.version, env!("CARGO_PKG_VERSION"));
+        assert!(status.uptime_s >= 0.0);
+    }
+}

@@ -1,0 +1,63 @@
+//! The `learner` binary: parses the command line and hands off to the library.
+
+use std::net::SocketAddr;
+
+use clap::{Parser, Subcommand};
+use learner::counters::RunCounters;
+use learner::server::{self, LearnerService};
+
+/// Command line of the `learner` binary.
+#[derive(Debug, Parser)]
+#[command(name = "learner", version, about = "RL learner for wind-farm yaw control")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Serve the gRPC API until SIGTERM or Ctrl-C.
+    Serve {
+        /// Address to listen on; port 0 picks a free port (the bound address is printed).
+        #[arg(long, default_value = "127.0.0.1:50051")]
+        listen: SocketAddr,
+    },
+}
+
+#[tokio::main]
+async fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info".into()),
+        )
+        .init();
+    match Cli::parse().command {
+        Command::Serve { listen } => {
+            let (listener, bound) = server::bind(listen).await?;
+            // The exact line tests and scripts parse to find the port.
+            println!("listening on {bound}");
+            tracing::info!(%bound, "learner serving");
+            let service = LearnerService::new(RunCounters::new());
+            server::serve(listener, service, shutdown_signal()).await?;
+            tracing::info!("learner stopped cleanly");
+        }
+    }
+    Ok(())
+}
+
+/// Resolves on SIGTERM or Ctrl-C.
+async fn shutdown_signal() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+            .expect("install SIGTERM handler");
+        tokio::select! {
+            _ = ctrl_c => {},
+            _ = term.recv() => {},
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = ctrl_c.await;
+}
