@@ -8,7 +8,11 @@ use learner::server::{self, LearnerService};
 
 /// Command line of the `learner` binary.
 #[derive(Debug, Parser)]
-#[command(name = "learner", version, about = "RL learner for wind-farm yaw control")]
+#[command(
+    name = "learner",
+    version,
+    about = "RL learner for wind-farm yaw control"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -28,8 +32,7 @@ enum Command {
 async fn main() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info".into()),
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .init();
     match Cli::parse().command {

@@ -23,11 +23,21 @@ fn cargo_tree_of_actor_and_common_has_no_tch() {
             .current_dir(root)
             .output()
             .expect("run cargo tree");
-        assert!(output.status.success(), "cargo tree failed: {}", String::from_utf8_lossy(&output.stderr));
+        assert!(
+            output.status.success(),
+            "cargo tree failed: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
         let tree = String::from_utf8_lossy(&output.stdout);
-        assert!(tree.contains(package), "unexpected cargo tree output: {tree}");
+        assert!(
+            tree.contains(package),
+            "unexpected cargo tree output: {tree}"
+        );
         for forbidden in ["tch v", "torch-sys v"] {
-            assert!(!tree.contains(forbidden), "{package} depends on {forbidden}:\n{tree}");
+            assert!(
+                !tree.contains(forbidden),
+                "{package} depends on {forbidden}:\n{tree}"
+            );
         }
     }
 }
