@@ -55,6 +55,8 @@ impl LearnerProcess {
                 break addr.trim().parse().expect("bound address");
             }
         };
+        // Keep draining stdout so that the learner never writes into a closed pipe.
+        std::thread::spawn(move || lines.for_each(drop));
         Self { child, addr }
     }
 
