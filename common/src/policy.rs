@@ -1,0 +1,450 @@
+//! The SAC actor's forward pass in plain Rust (nalgebra), and the weight file it is loaded from.
+//!
+//! # Network
+//! The learner's actor (`learner::sac::networks`) and this module share one layout: hidden layers
+//! `h_{k+1} = relu(W_k h_k + b_k)` starting from the observation `h_0 = s`, then two heads on the last
+//! hidden vector `h`:
+//!
+//! * mean `μ = W_μ h + b_μ`,
+//! * log standard deviation `log σ = clamp(W_σ h + b_σ, log_std_min, log_std_max)`.
+//!
+//! The action is tanh-squashed into `[-1, 1]`: deterministically `a = tanh(μ)`, stochastically
+//! `a = tanh(μ + σ ε)` with `ε ~ N(0, I)` drawn from a caller-given RNG.
+//!
+//! # Weight file, format version 1 (all integers and floats little-endian)
+//! ```text
+//! magic           8 bytes   "WFPOLICY"
+//! format_version  u32       1
+//! tensor_count    u32
+//! tensor_count times:
+//!   name_len      u32       then name_len bytes of UTF-8 name
+//!   ndim          u32       then ndim × u64 dimensions
+//!   data          f32       product(dimensions) values, row-major
+//! ```
+//! Tensors: `hidden.{k}.weight` `[out, in]` and `hidden.{k}.bias` `[out]` for k = 0, 1, …;
+//! `mean.weight` `[act, h]`, `mean.bias` `[act]`, `log_std.weight` `[act, h]`, `log_std.bias` `[act]`,
+//! and `log_std_bounds` `[2]` = (min, max). A missing tensor, a wrong shape or a truncated file is an
+//! error that names the file and the tensor.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use nalgebra::{DMatrix, DVector};
+use rand::Rng;
+use rand_distr::StandardNormal;
+
+/// First bytes of every policy weight file.
+pub const POLICY_MAGIC: &[u8; 8] = b"WFPOLICY";
+/// The weight-file format version this crate writes and reads.
+pub const POLICY_FORMAT_VERSION: u32 = 1;
+
+/// Why a weight file or tensor set could not become a policy.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    /// The file could not be opened, read or written.
+    #[error("policy file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The content is not a valid weight file or not a valid policy.
+    #[error("policy file {path}: {reason}")]
+    Format {
+        /// The file (or `<memory>`).
+        path: String,
+        /// What is wrong, naming the tensor where one is at fault.
+        reason: String,
+    },
+}
+
+/// One named row-major f32 tensor of a weight file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedTensor {
+    /// The tensor's name, e.g. `hidden.0.weight`.
+    pub name: String,
+    /// Its dimensions, outermost first.
+    pub shape: Vec<usize>,
+    /// Its values, row-major; `data.len()` is the product of `shape`.
+    pub data: Vec<f32>,
+}
+
+/// Writes `tensors` as a version-1 weight file.
+pub fn write_weights(path: &Path, tensors: &[NamedTensor]) -> Result<(), PolicyError> {
+    let io = |source| PolicyError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let mut out = Vec::new();
+    out.extend_from_slice(POLICY_MAGIC);
+    out.extend_from_slice(&POLICY_FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(tensors.len() as u32).to_le_bytes());
+    for t in tensors {
+        assert_eq!(
+            t.data.len(),
+            t.shape.iter().product::<usize>(),
+            "tensor {}",
+            t.name
+        );
+        out.extend_from_slice(&(t.name.len() as u32).to_le_bytes());
+        out.extend_from_slice(t.name.as_bytes());
+        out.extend_from_slice(&(t.shape.len() as u32).to_le_bytes());
+        for &d in &t.shape {
+            out.extend_from_slice(&(d as u64).to_le_bytes());
+        }
+        for v in &t.data {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    std::fs::File::create(path)
+        .and_then(|mut f| f.write_all(&out))
+        .map_err(io)
+}
+
+/// Reads a weight file written by [`write_weights`].
+pub fn read_weights(path: &Path) -> Result<Vec<NamedTensor>, PolicyError> {
+    let name = path.display().to_string();
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_to_end(&mut bytes))
+        .map_err(|source| PolicyError::Io {
+            path: name.clone(),
+            source,
+        })?;
+    let fail = |reason: String| PolicyError::Format {
+        path: name.clone(),
+        reason,
+    };
+    let mut rd = ByteReader {
+        bytes: &bytes,
+        pos: 0,
+    };
+    if rd.take(8, "magic").ok() != Some(POLICY_MAGIC.as_slice()) {
+        return Err(fail(
+            "not a policy weight file (magic \"WFPOLICY\" missing)".into(),
+        ));
+    }
+    let version = rd.u32("format version").map_err(&fail)?;
+    if version != POLICY_FORMAT_VERSION {
+        return Err(fail(format!(
+            "format version {version}, this build reads {POLICY_FORMAT_VERSION}"
+        )));
+    }
+    let count = rd.u32("tensor count").map_err(&fail)?;
+    let mut tensors = Vec::with_capacity(count as usize);
+    for index in 0..count {
+        let what = format!("tensor #{index}");
+        let len = rd.u32(&what).map_err(&fail)? as usize;
+        let raw = rd.take(len, &what).map_err(&fail)?;
+        let tname = String::from_utf8(raw.to_vec())
+            .map_err(|_| fail(format!("{what}: name is not UTF-8")))?;
+        let ndim = rd.u32(&tname).map_err(&fail)?;
+        let mut shape = Vec::with_capacity(ndim as usize);
+        for _ in 0..ndim {
+            let raw = rd.take(8, &tname).map_err(&fail)?;
+            shape.push(u64::from_le_bytes(raw.try_into().expect("8 bytes")) as usize);
+        }
+        let numel: usize = shape.iter().product();
+        let raw = rd.take(numel * 4, &tname).map_err(&fail)?;
+        let data = raw
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+            .collect();
+        tensors.push(NamedTensor {
+            name: tname,
+            shape,
+            data,
+        });
+    }
+    if rd.pos != bytes.len() {
+        return Err(fail(format!(
+            "{} trailing bytes after the last tensor",
+            bytes.len() - rd.pos
+        )));
+    }
+    Ok(tensors)
+}
+
+/// A little-endian cursor whose errors say which item ran past the end.
+struct ByteReader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> ByteReader<'a> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.bytes.len());
+        let end = end.ok_or_else(|| format!("{what}: file ends early (truncated)"))?;
+        let slice = &self.bytes[self.pos..end];
+        self.pos = end;
+        Ok(slice)
+    }
+
+    fn u32(&mut self, what: &str) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(
+            self.take(4, what)?.try_into().expect("4 bytes"),
+        ))
+    }
+}
+
+/// One affine layer `y = W x + b` with `W` of shape `[out, in]`.
+#[derive(Debug, Clone)]
+struct Affine {
+    weight: DMatrix<f32>,
+    bias: DVector<f32>,
+}
+
+impl Affine {
+    /// `out = W x + b`, without allocating.
+    fn apply(&self, x: &DVector<f32>, out: &mut DVector<f32>) {
+        out.copy_from(&self.bias);
+        out.gemv(1.0, &self.weight, x, 1.0);
+    }
+}
+
+/// The squashed-Gaussian MLP policy, with preallocated buffers for allocation-free inference.
+#[derive(Debug, Clone)]
+pub struct MlpPolicy {
+    hidden: Vec<Affine>,
+    mean: Affine,
+    log_std: Affine,
+    log_std_min: f32,
+    log_std_max: f32,
+    /// Activations: `buffers[0]` is the observation, then one per hidden layer.
+    buffers: Vec<DVector<f32>>,
+    mean_buf: DVector<f32>,
+    log_std_buf: DVector<f32>,
+    action: Vec<f32>,
+}
+
+impl MlpPolicy {
+    /// Loads a policy from a weight file.
+    pub fn load(path: &Path) -> Result<Self, PolicyError> {
+        let tensors = read_weights(path)?;
+        Self::from_tensors(&tensors).map_err(|reason| PolicyError::Format {
+            path: path.display().to_string(),
+            reason,
+        })
+    }
+
+    /// Builds the policy from named tensors; the error names the missing or misshapen tensor.
+    pub fn from_tensors(tensors: &[NamedTensor]) -> Result<Self, String> {
+        let find = |name: &str| tensors.iter().find(|t| t.name == name);
+        let mut hidden = Vec::new();
+        let mut width = None;
+        while find(&format!("hidden.{}.weight", hidden.len())).is_some() {
+            let layer = affine(tensors, &format!("hidden.{}", hidden.len()), width)?;
+            width = Some(layer.weight.nrows());
+            hidden.push(layer);
+        }
+        let Some(h) = width else {
+            return Err("tensor hidden.0.weight is missing".into());
+        };
+        let mean = affine(tensors, "mean", Some(h))?;
+        let log_std = affine(tensors, "log_std", Some(h))?;
+        if log_std.weight.nrows() != mean.weight.nrows() {
+            return Err(format!(
+                "tensor log_std.weight has {} rows, mean.weight has {}",
+                log_std.weight.nrows(),
+                mean.weight.nrows()
+            ));
+        }
+        let bounds = tensor(tensors, "log_std_bounds", &[Some(2)])?;
+        let (obs_dim, act_dim) = (hidden[0].weight.ncols(), mean.weight.nrows());
+        let mut buffers = vec![DVector::zeros(obs_dim)];
+        buffers.extend(hidden.iter().map(|l| DVector::zeros(l.weight.nrows())));
+        Ok(Self {
+            hidden,
+            mean,
+            log_std,
+            log_std_min: bounds.data[0],
+            log_std_max: bounds.data[1],
+            buffers,
+            mean_buf: DVector::zeros(act_dim),
+            log_std_buf: DVector::zeros(act_dim),
+            action: vec![0.0; act_dim],
+        })
+    }
+
+    /// Observation dimension.
+    pub fn obs_dim(&self) -> usize {
+        self.buffers[0].len()
+    }
+
+    /// Action dimension.
+    pub fn act_dim(&self) -> usize {
+        self.action.len()
+    }
+
+    /// The deterministic action `tanh(μ(s))`.
+    ///
+    /// # Panics
+    /// If `obs.len()` differs from [`Self::obs_dim`].
+    pub fn act_deterministic(&mut self, obs: &[f32]) -> &[f32] {
+        self.forward(obs);
+        for (a, m) in self.action.iter_mut().zip(self.mean_buf.iter()) {
+            *a = m.tanh();
+        }
+        &self.action
+    }
+
+    /// A sampled action `tanh(μ(s) + σ(s) ε)`, `ε ~ N(0, I)` drawn from `rng`.
+    ///
+    /// # Panics
+    /// If `obs.len()` differs from [`Self::obs_dim`].
+    pub fn act_stochastic(&mut self, obs: &[f32], rng: &mut impl Rng) -> &[f32] {
+        self.forward(obs);
+        for ((a, m), ls) in self
+            .action
+            .iter_mut()
+            .zip(self.mean_buf.iter())
+            .zip(self.log_std_buf.iter())
+        {
+            let eps: f32 = rng.sample(StandardNormal);
+            *a = (m + ls.exp() * eps).tanh();
+        }
+        &self.action
+    }
+
+    /// The Gaussian's mean `μ(s)` and clamped `log σ(s)` before squashing.
+    pub fn distribution(&mut self, obs: &[f32]) -> (&[f32], &[f32]) {
+        self.forward(obs);
+        (self.mean_buf.as_slice(), self.log_std_buf.as_slice())
+    }
+
+    fn forward(&mut self, obs: &[f32]) {
+        assert_eq!(obs.len(), self.obs_dim(), "observation length");
+        self.buffers[0].copy_from_slice(obs);
+        for (k, layer) in self.hidden.iter().enumerate() {
+            let (inputs, outputs) = self.buffers.split_at_mut(k + 1);
+            layer.apply(&inputs[k], &mut outputs[0]);
+            outputs[0].apply(|v| *v = v.max(0.0));
+        }
+        let last = self.buffers.last().expect("at least the observation");
+        self.mean.apply(last, &mut self.mean_buf);
+        self.log_std.apply(last, &mut self.log_std_buf);
+        let (lo, hi) = (self.log_std_min, self.log_std_max);
+        self.log_std_buf.apply(|v| *v = v.clamp(lo, hi));
+    }
+}
+
+/// Finds `name` and checks its shape against `expected` (`None` = any size).
+fn tensor<'a>(
+    tensors: &'a [NamedTensor],
+    name: &str,
+    expected: &[Option<usize>],
+) -> Result<&'a NamedTensor, String> {
+    let t = tensors
+        .iter()
+        .find(|t| t.name == name)
+        .ok_or_else(|| format!("tensor {name} is missing"))?;
+    let fits = t.shape.len() == expected.len()
+        && t.shape
+            .iter()
+            .zip(expected)
+            .all(|(d, e)| e.is_none_or(|e| e == *d));
+    if !fits {
+        let want: Vec<String> = expected
+            .iter()
+            .map(|e| e.map_or("_".into(), |d| d.to_string()))
+            .collect();
+        return Err(format!(
+            "tensor {name} has shape {:?}, expected [{}]",
+            t.shape,
+            want.join(", ")
+        ));
+    }
+    Ok(t)
+}
+
+/// Reads `{prefix}.weight` `[out, in]` and `{prefix}.bias` `[out]`; `inputs` fixes `in` when known.
+fn affine(tensors: &[NamedTensor], prefix: &str, inputs: Option<usize>) -> Result<Affine, String> {
+    let w = tensor(tensors, &format!("{prefix}.weight"), &[None, inputs])?;
+    let b = tensor(tensors, &format!("{prefix}.bias"), &[Some(w.shape[0])])?;
+    Ok(Affine {
+        weight: DMatrix::from_row_slice(w.shape[0], w.shape[1], &w.data),
+        bias: DVector::from_column_slice(&b.data),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// A tiny 2 → 3 → 1 policy with hand-picked weights.
+    fn tiny() -> Vec<NamedTensor> {
+        let t = |name: &str, shape: Vec<usize>, data: Vec<f32>| NamedTensor {
+            name: name.into(),
+            shape,
+            data,
+        };
+        vec![
+            t(
+                "hidden.0.weight",
+                vec![3, 2],
+                vec![1.0, 0.0, 0.0, 1.0, -1.0, -1.0],
+            ),
+            t("hidden.0.bias", vec![3], vec![0.0, 0.0, 0.5]),
+            t("mean.weight", vec![1, 3], vec![0.5, -0.25, 1.0]),
+            t("mean.bias", vec![1], vec![0.1]),
+            t("log_std.weight", vec![1, 3], vec![0.0, 0.0, 0.0]),
+            t("log_std.bias", vec![1], vec![5.0]),
+            t("log_std_bounds", vec![2], vec![-20.0, 2.0]),
+        ]
+    }
+
+    #[test]
+    fn forward_pass_matches_hand_computation() {
+        let mut p = MlpPolicy::from_tensors(&tiny()).unwrap();
+        // h = relu([0.4, -0.2, 0.5 - 0.2]) = [0.4, 0, 0.3]; μ = 0.2 + 0.3 + 0.1 = 0.6.
+        let a = p.act_deterministic(&[0.4, -0.2])[0];
+        assert!((a - 0.6f32.tanh()).abs() < 1e-7, "{a}");
+        let (_, log_std) = p.distribution(&[0.4, -0.2]);
+        assert_eq!(log_std, &[2.0], "log σ is clamped to the upper bound");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let s = p.act_stochastic(&[0.4, -0.2], &mut rng)[0];
+        assert!(s.abs() <= 1.0 && s != a);
+    }
+
+    #[test]
+    fn weight_file_round_trips_and_bad_files_name_the_fault() {
+        let dir = std::env::temp_dir().join(format!("policy-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.bin");
+        write_weights(&path, &tiny()).unwrap();
+        assert_eq!(read_weights(&path).unwrap(), tiny());
+        MlpPolicy::load(&path).unwrap();
+
+        let mut missing = tiny();
+        missing.retain(|t| t.name != "mean.bias");
+        let err = MlpPolicy::from_tensors(&missing).unwrap_err();
+        assert!(
+            err.contains("mean.bias") && err.contains("missing"),
+            "{err}"
+        );
+
+        let mut wrong = tiny();
+        wrong[2].shape = vec![3, 1];
+        let err = MlpPolicy::from_tensors(&wrong).unwrap_err();
+        assert!(
+            err.contains("mean.weight") && err.contains("shape"),
+            "{err}"
+        );
+
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() - 3]).unwrap();
+        let err = read_weights(&path).unwrap_err().to_string();
+        assert!(
+            err.contains("log_std_bounds") && err.contains("truncated"),
+            "{err}"
+        );
+        std::fs::write(&path, b"NOTAPOLICY").unwrap();
+        assert!(read_weights(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("magic"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
