@@ -4,3 +4,6 @@
 //! inference uses the plain-Rust MLP of `common`.
 
 pub mod cli;
+pub mod layout;
+pub mod numeric_csv;
+pub mod turbine;
