@@ -3,12 +3,16 @@
 //! * [`proto`]: the generated gRPC code of the `windfarm.v1` contract (`proto/windfarm/v1/`).
 //! * [`conventions`]: the angle and unit conventions every crate uses.
 //! * [`policy`]: the SAC actor's forward pass (nalgebra) and its weight file format.
+//! * [`env_config`]: the environment configuration (TOML, defaults = the paper).
+//! * [`observation`]: the observation layout, names and `[-1, 1]` scaling.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
 
 pub mod conventions;
 pub mod demos;
+pub mod env_config;
+pub mod observation;
 pub mod policy;
 
 /// Generated messages and service stubs of the `windfarm.v1` package.

@@ -1,0 +1,548 @@
+//! The environment configuration (physics.md §6): one serde struct tree whose defaults reproduce the
+//! paper, read from and written to TOML.
+//!
+//! Every table rejects unknown keys, and [`EnvConfig::validate`] checks the values, so a bad file fails
+//! with one line that names the file, the field and the reason. The learner sends this config to its
+//! actors, so both sides simulate the same environment.
+//!
+//! ```
+//! use common::env_config::EnvConfig;
+//! let config = EnvConfig::from_toml_str("[yaw]\nmax_step_deg = 4.0\n", "inline").unwrap();
+//! assert_eq!(config.yaw.max_step_deg, 4.0);
+//! assert_eq!(config.observation_dim(), 24);
+//! assert_eq!(config.action_dim(), 4);
+//! ```
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::observation::{Feature, ObservationLayout};
+
+/// Why a configuration could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("config {source_name}: {error}")]
+    Io {
+        /// The file.
+        source_name: String,
+        /// The underlying error.
+        error: std::io::Error,
+    },
+    /// The text is not valid TOML for this schema (the message names the key and line).
+    #[error("config {source_name}: {message}")]
+    Parse {
+        /// The file or `inline`.
+        source_name: String,
+        /// The parser's one-line explanation.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("config {source_name}: field `{field}`: {reason}")]
+    Invalid {
+        /// The file or `inline`.
+        source_name: String,
+        /// Dotted path of the field, e.g. `yaw.max_step_deg`.
+        field: String,
+        /// Why the value is refused.
+        reason: String,
+    },
+}
+
+/// The whole environment configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// Farm layout and turbine type.
+    pub farm: FarmConfig,
+    /// Simulation and agent time steps, episode lengths.
+    pub timing: TimingConfig,
+    /// Yaw bounds and rates.
+    pub yaw: YawConfig,
+    /// Which controller steers the baseline farm (default `local`).
+    pub baseline: BaselineController,
+    /// Observation features, windows and scaling ranges.
+    pub observation: ObservationConfig,
+    /// Reward definition.
+    pub reward: RewardConfig,
+    /// Training condition sampling.
+    pub sampling: SamplingConfig,
+    /// Sizes of the turbulence box libraries.
+    pub boxes: BoxLibraryConfig,
+    /// The evaluation grid.
+    pub evaluation: EvaluationConfig,
+}
+
+/// Farm layout: a regular grid of one turbine type (physics.md §6 "Layout").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FarmConfig {
+    /// Turbine type; only `"dtu10mw"` is built in. Default `"dtu10mw"`.
+    pub turbine: String,
+    /// Turbines along east. Default 2.
+    pub nx: usize,
+    /// Turbines along north. Default 2.
+    pub ny: usize,
+    /// East spacing in rotor diameters. Default 5.
+    pub spacing_east_d: f64,
+    /// North spacing in rotor diameters. Default 5.
+    pub spacing_north_d: f64,
+}
+
+/// Time steps and episode lengths (physics.md §6 "Timing", "Reset", "Episode length").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimingConfig {
+    /// DWM simulation step, s. Default 5.
+    pub dt_sim_s: f64,
+    /// Agent (environment) step, s; a whole multiple of `dt_sim_s`. Default 10.
+    pub dt_env_s: f64,
+    /// Spin-up before the warm-up, in flow passes: `int(spinup_flow_passes · t_in)` s. Default 2.
+    pub spinup_flow_passes: f64,
+    /// Environment steps with frozen yaws after the spin-up, filling the histories. Default 25.
+    pub warmup_steps: usize,
+    /// Training episode length in flow passes, `T_ep = passes · X_farm / U`. Default 20.
+    pub episode_flow_passes: f64,
+    /// Evaluation episode duration, s. Default 3600.
+    pub evaluation_duration_s: f64,
+}
+
+/// Yaw limits (physics.md §1 "Yaw actuator", §6 "Step").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct YawConfig {
+    /// Lowest yaw, degrees. Default −45.
+    pub min_deg: f64,
+    /// Highest yaw, degrees. Default 45.
+    pub max_deg: f64,
+    /// Largest agent yaw change per environment step (action ±1), degrees. Default 5.
+    pub max_step_deg: f64,
+    /// Yaw rate limit of the baseline controller, degrees per second (2.5° per 5 s sub-step). Default 0.5.
+    pub baseline_rate_deg_per_s: f64,
+}
+
+/// The controller of the baseline farm (physics.md §6 "Step" 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum BaselineController {
+    /// Track the local rotor flow angle `atan(v/u)` (the reference "Local" controller). Default.
+    #[default]
+    Local,
+    /// Track zero yaw (also accepted as `"global"`).
+    #[serde(alias = "global")]
+    Zero,
+}
+
+/// What the agent observes (physics.md §6 "Observation").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObservationConfig {
+    /// Per-turbine features, in order. Default `["ws", "wd", "yaw"]`; `"ti"` and `"power"` are optional.
+    pub features: Vec<Feature>,
+    /// Include the latest env-step value of each feature. Default true.
+    pub include_now: bool,
+    /// Include the mean over the last `history_window` env-step values. Default true.
+    pub include_average: bool,
+    /// Length of the averaging window, env steps. Default 25.
+    pub history_window: usize,
+    /// Append farm-level means of every feature after the per-turbine values. Default false.
+    pub farm_means: bool,
+    /// Wind speed scaling range, m/s. Default [2, 25].
+    pub ws_range_ms: [f64; 2],
+    /// Wind direction scaling range, degrees. Default [250, 290] (sampling range ± 5°).
+    pub wd_range_deg: [f64; 2],
+    /// Turbulence intensity scaling range. Default [0, 0.5].
+    pub ti_range: [f64; 2],
+    /// Power scaling range, W. Default [0, 10 042 680] (P_max of the DTU 10 MW table, physics.md §1).
+    pub power_range_w: [f64; 2],
+    /// Standard deviation of Gaussian noise added to measured wind direction, degrees. Default 0
+    /// (off); the reference option is 2.
+    pub wd_noise_std_deg: f64,
+}
+
+/// Reward `r = mean_K P_agent / mean_K P_base − 1` (physics.md §6 "Step" 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// Number `K` of latest env-step farm powers averaged in the ratio. Default 1.
+    pub window: usize,
+}
+
+/// Training condition sampling (physics.md §6 "Episode sampling").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SamplingConfig {
+    /// Uniform range of the free-stream wind speed, m/s. Default [8, 15].
+    pub ws_range_ms: [f64; 2],
+    /// Uniform range of the mean wind direction, degrees. Default [255, 285].
+    pub wd_range_deg: [f64; 2],
+    /// Ambient turbulence intensity. Default 0.05.
+    pub ti: f64,
+    /// Uniform range of each initial yaw, degrees. Default [−15, 15].
+    pub initial_yaw_range_deg: [f64; 2],
+}
+
+/// Sizes of the turbulence box libraries drawn from the run seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoxLibraryConfig {
+    /// Boxes available to training episodes. Default 10.
+    pub training: usize,
+    /// Unseen boxes of the evaluation grid. Default 6.
+    pub evaluation: usize,
+}
+
+/// The paper's evaluation grid (physics.md §6 "Evaluation grid").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvaluationConfig {
+    /// Mean wind directions, degrees. Default 255, 260, …, 285.
+    pub wd_deg: Vec<f64>,
+    /// Free-stream wind speeds, m/s. Default 8, 10, 12, 13.
+    pub ws_ms: Vec<f64>,
+    /// Ambient turbulence intensity. Default 0.05.
+    pub ti: f64,
+}
+
+impl Default for FarmConfig {
+    fn default() -> Self {
+        Self {
+            turbine: "dtu10mw".into(),
+            nx: 2,
+            ny: 2,
+            spacing_east_d: 5.0,
+            spacing_north_d: 5.0,
+        }
+    }
+}
+
+impl Default for TimingConfig {
+    fn default() -> Self {
+        Self {
+            dt_sim_s: 5.0,
+            dt_env_s: 10.0,
+            spinup_flow_passes: 2.0,
+            warmup_steps: 25,
+            episode_flow_passes: 20.0,
+            evaluation_duration_s: 3600.0,
+        }
+    }
+}
+
+impl Default for YawConfig {
+    fn default() -> Self {
+        Self {
+            min_deg: -45.0,
+            max_deg: 45.0,
+            max_step_deg: 5.0,
+            baseline_rate_deg_per_s: 0.5,
+        }
+    }
+}
+
+impl Default for ObservationConfig {
+    fn default() -> Self {
+        Self {
+            features: vec![Feature::Ws, Feature::Wd, Feature::Yaw],
+            include_now: true,
+            include_average: true,
+            history_window: 25,
+            farm_means: false,
+            ws_range_ms: [2.0, 25.0],
+            wd_range_deg: [250.0, 290.0],
+            ti_range: [0.0, 0.5],
+            power_range_w: [0.0, 10_042_680.0],
+            wd_noise_std_deg: 0.0,
+        }
+    }
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self { window: 1 }
+    }
+}
+
+impl Default for SamplingConfig {
+    fn default() -> Self {
+        Self {
+            ws_range_ms: [8.0, 15.0],
+            wd_range_deg: [255.0, 285.0],
+            ti: 0.05,
+            initial_yaw_range_deg: [-15.0, 15.0],
+        }
+    }
+}
+
+impl Default for BoxLibraryConfig {
+    fn default() -> Self {
+        Self {
+            training: 10,
+            evaluation: 6,
+        }
+    }
+}
+
+impl Default for EvaluationConfig {
+    fn default() -> Self {
+        Self {
+            wd_deg: (0..7).map(|k| 255.0 + 5.0 * k as f64).collect(),
+            ws_ms: vec![8.0, 10.0, 12.0, 13.0],
+            ti: 0.05,
+        }
+    }
+}
+
+impl EnvConfig {
+    /// Parses and validates TOML text; `source_name` (a path or `inline`) prefixes every error.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ConfigError> {
+        let config: Self = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            source_name: source_name.into(),
+            message: one_line(&e.to_string()),
+        })?;
+        config
+            .validate()
+            .map_err(|(field, reason)| ConfigError::Invalid {
+                source_name: source_name.into(),
+                field,
+                reason,
+            })?;
+        Ok(config)
+    }
+
+    /// Reads, parses and validates a TOML file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Io {
+            source_name: name.clone(),
+            error,
+        })?;
+        Self::from_toml_str(&text, &name)
+    }
+
+    /// The config as TOML text; [`Self::from_toml_str`] reads it back to an equal value.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("the config tree always serialises")
+    }
+
+    /// Checks every value; the error is `(dotted field, reason)`.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let fail = |field: &str, reason: &str| Err((field.to_string(), reason.to_string()));
+        let (f, t, y, o) = (&self.farm, &self.timing, &self.yaw, &self.observation);
+        if f.turbine != "dtu10mw" {
+            return fail("farm.turbine", "only \"dtu10mw\" is built in");
+        }
+        if f.nx == 0 || f.ny == 0 {
+            return fail(
+                "farm.nx",
+                "the grid needs at least one turbine in each direction",
+            );
+        }
+        if !(positive(f.spacing_east_d) && positive(f.spacing_north_d)) {
+            return fail("farm.spacing_east_d", "spacings must be positive");
+        }
+        if !positive(t.dt_sim_s) {
+            return fail("timing.dt_sim_s", "must be positive");
+        }
+        let ratio = t.dt_env_s / t.dt_sim_s;
+        if ratio.is_nan() || ratio < 0.5 || (ratio - ratio.round()).abs() > 1e-9 {
+            return fail("timing.dt_env_s", "must be a whole multiple of dt_sim_s");
+        }
+        if !non_negative(t.spinup_flow_passes) {
+            return fail("timing.spinup_flow_passes", "must be non-negative");
+        }
+        if !positive(t.episode_flow_passes) {
+            return fail("timing.episode_flow_passes", "must be positive");
+        }
+        if !non_negative(t.evaluation_duration_s - t.dt_env_s) {
+            return fail(
+                "timing.evaluation_duration_s",
+                "must be at least one dt_env_s",
+            );
+        }
+        if !(positive(y.max_deg - y.min_deg) && non_negative(-y.min_deg) && non_negative(y.max_deg))
+        {
+            return fail(
+                "yaw.min_deg",
+                "needs min_deg ≤ 0 ≤ max_deg and min_deg < max_deg",
+            );
+        }
+        if !positive(y.max_step_deg) {
+            return fail("yaw.max_step_deg", "must be positive");
+        }
+        if !positive(y.baseline_rate_deg_per_s) {
+            return fail("yaw.baseline_rate_deg_per_s", "must be positive");
+        }
+        if o.features.is_empty() || !(o.include_now || o.include_average) {
+            return fail("observation.features", "the observation would be empty");
+        }
+        if o.history_window == 0 {
+            return fail("observation.history_window", "must be at least 1");
+        }
+        let ranges = [
+            ("observation.ws_range_ms", o.ws_range_ms),
+            ("observation.wd_range_deg", o.wd_range_deg),
+            ("observation.ti_range", o.ti_range),
+            ("observation.power_range_w", o.power_range_w),
+            ("sampling.ws_range_ms", self.sampling.ws_range_ms),
+            ("sampling.wd_range_deg", self.sampling.wd_range_deg),
+            (
+                "sampling.initial_yaw_range_deg",
+                self.sampling.initial_yaw_range_deg,
+            ),
+        ];
+        for (field, [lo, hi]) in ranges {
+            if !(lo.is_finite() && hi.is_finite() && non_negative(hi - lo)) {
+                return fail(field, "needs finite [lo, hi] with lo ≤ hi");
+            }
+        }
+        for (field, [lo, hi]) in &ranges[..4] {
+            if lo >= hi {
+                return fail(field, "a scaling range needs lo < hi");
+            }
+        }
+        if !non_negative(o.wd_noise_std_deg) {
+            return fail("observation.wd_noise_std_deg", "must be non-negative");
+        }
+        if self.reward.window == 0 {
+            return fail("reward.window", "must be at least 1");
+        }
+        if !positive(self.sampling.ws_range_ms[0]) {
+            return fail("sampling.ws_range_ms", "wind speeds must be positive");
+        }
+        if !positive(self.sampling.ti) {
+            return fail("sampling.ti", "must be positive");
+        }
+        if self.boxes.training == 0 || self.boxes.evaluation == 0 {
+            return fail("boxes.training", "each library needs at least one box");
+        }
+        let e = &self.evaluation;
+        if e.wd_deg.is_empty() || e.ws_ms.is_empty() || e.ws_ms.iter().any(|&u| !positive(u)) {
+            return fail(
+                "evaluation.ws_ms",
+                "the grid needs directions and positive speeds",
+            );
+        }
+        if !positive(e.ti) {
+            return fail("evaluation.ti", "must be positive");
+        }
+        Ok(())
+    }
+
+    /// Number of turbines, `nx · ny`.
+    pub fn n_turbines(&self) -> usize {
+        self.farm.nx * self.farm.ny
+    }
+
+    /// Simulation sub-steps per environment step, `dt_env / dt_sim`.
+    pub fn substeps(&self) -> usize {
+        (self.timing.dt_env_s / self.timing.dt_sim_s).round() as usize
+    }
+
+    /// The observation layout (names, dimension, scaling) this config defines.
+    pub fn observation_layout(&self) -> ObservationLayout {
+        ObservationLayout::new(
+            &self.observation,
+            [self.yaw.min_deg, self.yaw.max_deg],
+            self.n_turbines(),
+        )
+    }
+
+    /// Length of the observation vector (24 for the paper's farm).
+    pub fn observation_dim(&self) -> usize {
+        self.observation_layout().dim()
+    }
+
+    /// Length of the action vector: one yaw command per turbine.
+    pub fn action_dim(&self) -> usize {
+        self.n_turbines()
+    }
+
+    /// The observation entries' names in order, e.g. `t0.ws_now`, `t0.ws_avg25`, …
+    pub fn observation_names(&self) -> Vec<String> {
+        self.observation_layout().names().to_vec()
+    }
+}
+
+/// `v > 0`, false for NaN.
+fn positive(v: f64) -> bool {
+    v > 0.0
+}
+
+/// `v ≥ 0`, false for NaN.
+fn non_negative(v: f64) -> bool {
+    v >= 0.0
+}
+
+/// Joins a multi-line parser message into one line.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && *l != "|")
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_paper() {
+        let c = EnvConfig::default();
+        assert_eq!(c.validate(), Ok(()));
+        assert_eq!((c.n_turbines(), c.substeps()), (4, 2));
+        assert_eq!((c.observation_dim(), c.action_dim()), (24, 4));
+        assert_eq!(
+            c.evaluation.wd_deg,
+            vec![255.0, 260.0, 265.0, 270.0, 275.0, 280.0, 285.0]
+        );
+        assert_eq!(c.baseline, BaselineController::Local);
+    }
+
+    #[test]
+    fn toml_round_trip_is_exact() {
+        let mut c = EnvConfig {
+            baseline: BaselineController::Zero,
+            ..EnvConfig::default()
+        };
+        c.observation.features.push(Feature::Power);
+        c.observation.wd_noise_std_deg = 2.0;
+        let back = EnvConfig::from_toml_str(&c.to_toml_string(), "inline").unwrap();
+        assert_eq!(back, c);
+        assert_eq!(
+            EnvConfig::from_toml_str("", "inline").unwrap(),
+            EnvConfig::default()
+        );
+    }
+
+    #[test]
+    fn global_is_an_alias_of_zero() {
+        let c = EnvConfig::from_toml_str("baseline = \"global\"\n", "inline").unwrap();
+        assert_eq!(c.baseline, BaselineController::Zero);
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = EnvConfig::from_toml_str("[yaw]\nmax_stp_deg = 3\n", "a.toml").unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("a.toml") && msg.contains("max_stp_deg"),
+            "{msg}"
+        );
+        assert!(!msg.contains('\n'), "{msg}");
+    }
+
+    #[test]
+    fn bad_value_is_named_with_reason() {
+        let e = EnvConfig::from_toml_str("[timing]\ndt_env_s = 7.0\n", "b.toml").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "config b.toml: field `timing.dt_env_s`: must be a whole multiple of dt_sim_s"
+        );
+        let e = EnvConfig::from_toml_str("[reward]\nwindow = 0\n", "b.toml").unwrap_err();
+        assert!(e.to_string().contains("reward.window"));
+    }
+}
