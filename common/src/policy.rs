@@ -72,10 +72,17 @@ pub struct NamedTensor {
 
 /// Writes `tensors` as a version-1 weight file.
 pub fn write_weights(path: &Path, tensors: &[NamedTensor]) -> Result<(), PolicyError> {
-    let io = |source| PolicyError::Io {
-        path: path.display().to_string(),
-        source,
-    };
+    std::fs::File::create(path)
+        .and_then(|mut f| f.write_all(&encode_weights(tensors)))
+        .map_err(|source| PolicyError::Io {
+            path: path.display().to_string(),
+            source,
+        })
+}
+
+/// Encodes `tensors` in the version-1 weight format (the bytes of a weight file, also sent as
+/// `PolicyWeights.weights` on the wire).
+pub fn encode_weights(tensors: &[NamedTensor]) -> Vec<u8> {
     let mut out = Vec::new();
     out.extend_from_slice(POLICY_MAGIC);
     out.extend_from_slice(&POLICY_FORMAT_VERSION.to_le_bytes());
@@ -97,9 +104,7 @@ pub fn write_weights(path: &Path, tensors: &[NamedTensor]) -> Result<(), PolicyE
             out.extend_from_slice(&v.to_le_bytes());
         }
     }
-    std::fs::File::create(path)
-        .and_then(|mut f| f.write_all(&out))
-        .map_err(io)
+    out
 }
 
 /// Reads a weight file written by [`write_weights`].
@@ -112,14 +117,17 @@ pub fn read_weights(path: &Path) -> Result<Vec<NamedTensor>, PolicyError> {
             path: name.clone(),
             source,
         })?;
+    decode_weights(&bytes, &name)
+}
+
+/// Decodes the bytes of a version-1 weight file; `origin` names them in errors (a path, or e.g.
+/// "broadcast weights").
+pub fn decode_weights(bytes: &[u8], origin: &str) -> Result<Vec<NamedTensor>, PolicyError> {
     let fail = |reason: String| PolicyError::Format {
-        path: name.clone(),
+        path: origin.to_string(),
         reason,
     };
-    let mut rd = ByteReader {
-        bytes: &bytes,
-        pos: 0,
-    };
+    let mut rd = ByteReader { bytes, pos: 0 };
     if rd.take(8, "magic").ok() != Some(POLICY_MAGIC.as_slice()) {
         return Err(fail(
             "not a policy weight file (magic \"WFPOLICY\" missing)".into(),

@@ -21,6 +21,14 @@ pub struct RunCounters {
     pub policy_version: AtomicU64,
     /// Episodes reported by actors.
     pub episodes_completed: AtomicU64,
+    /// Tasks re-issued after their lease expired.
+    pub tasks_reissued: AtomicU64,
+    /// Batches refused as malformed or out of place.
+    pub batches_rejected: AtomicU64,
+    /// Sum of policy staleness over committed training transitions.
+    staleness_sum: AtomicU64,
+    /// Committed training transitions with a recorded staleness.
+    staleness_count: AtomicU64,
 }
 
 impl RunCounters {
@@ -34,12 +42,35 @@ impl RunCounters {
             updates_done: AtomicU64::new(0),
             policy_version: AtomicU64::new(0),
             episodes_completed: AtomicU64::new(0),
+            tasks_reissued: AtomicU64::new(0),
+            batches_rejected: AtomicU64::new(0),
+            staleness_sum: AtomicU64::new(0),
+            staleness_count: AtomicU64::new(0),
         })
     }
 
     /// Moves the run to another phase.
     pub fn set_phase(&self, phase: Phase) {
         self.phase.store(phase as u64, Ordering::Relaxed);
+    }
+
+    /// Records that `transitions` training transitions were chosen by a policy `staleness`
+    /// versions older than the learner's at commit time.
+    pub fn record_staleness(&self, staleness: u64, transitions: u64) {
+        self.staleness_sum
+            .fetch_add(staleness * transitions, Ordering::Relaxed);
+        self.staleness_count
+            .fetch_add(transitions, Ordering::Relaxed);
+    }
+
+    /// Mean staleness over committed training transitions (0 when none).
+    pub fn mean_staleness(&self) -> f64 {
+        let count = self.staleness_count.load(Ordering::Relaxed);
+        if count == 0 {
+            0.0
+        } else {
+            self.staleness_sum.load(Ordering::Relaxed) as f64 / count as f64
+        }
     }
 
     /// A consistent-enough snapshot for the `Status` RPC.
@@ -54,6 +85,9 @@ impl RunCounters {
             updates_done: read(&self.updates_done),
             policy_version: read(&self.policy_version),
             episodes_completed: read(&self.episodes_completed),
+            tasks_reissued: read(&self.tasks_reissued),
+            batches_rejected: read(&self.batches_rejected),
+            mean_staleness: self.mean_staleness(),
         }
     }
 }
@@ -65,7 +99,9 @@ mod tests {
     #[test]
     fn status_reflects_counters_and_phase() {
         let counters = RunCounters::new();
-        counters.transitions_received.fetch_add(7, Ordering::Relaxed);
+        counters
+            .transitions_received
+            .fetch_add(7, Ordering::Relaxed);
         counters.set_phase(Phase::Training);
         let status = counters.status();
         assert_eq!(status.transitions_received, 7);

@@ -1,10 +1,16 @@
 //! The `learner` binary: parses the command line and hands off to the library.
 
 use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+use common::env_config::EnvConfig;
 use learner::counters::RunCounters;
-use learner::server::{self, LearnerService};
+use learner::rate_limiter::RateLimiter;
+use learner::server;
+use learner::service::state::{RunDescription, SharedState};
+use learner::service::LearnerService;
 
 /// Command line of the `learner` binary.
 #[derive(Debug, Parser)]
@@ -20,7 +26,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Serve the gRPC API until SIGTERM or Ctrl-C.
+    /// Serve the gRPC API with no training run (phase idle) until SIGTERM or Ctrl-C: actors can
+    /// register and query status; there is no work to hand out.
     Serve {
         /// Address to listen on; port 0 picks a free port (the bound address is printed).
         #[arg(long, default_value = "127.0.0.1:50051")]
@@ -42,8 +49,15 @@ async fn main() -> anyhow::Result<()> {
             // The exact line tests and scripts parse to find the port.
             println!("listening on {bound}");
             tracing::info!(%bound, "learner serving");
-            let service = LearnerService::new(RunCounters::new());
-            server::serve(listener, service, shutdown_signal()).await?;
+            let run = RunDescription::new(
+                &EnvConfig::default(),
+                "idle".into(),
+                0,
+                Duration::from_secs(30),
+            );
+            let limiter = Arc::new(RateLimiter::new(Default::default()));
+            let (state, _inbox) = SharedState::new(run, RunCounters::new(), limiter);
+            server::serve(listener, LearnerService::new(state), shutdown_signal()).await?;
             tracing::info!("learner stopped cleanly");
         }
     }

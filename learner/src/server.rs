@@ -1,4 +1,4 @@
-//! The `windfarm.v1.Learner` gRPC service and how it is served.
+//! How the `windfarm.v1.Learner` service is served: binding, serving, graceful shutdown.
 //!
 //! [`serve`] serves on a bound TCP listener until `shutdown` resolves, then lets in-flight calls
 //! finish (tonic's graceful shutdown) for at most [`SHUTDOWN_GRACE`]: a client that never closes its
@@ -6,39 +6,13 @@
 
 use std::future::Future;
 use std::net::SocketAddr;
-use std::sync::Arc;
 use std::time::Duration;
 
-use common::proto::learner_server::{Learner, LearnerServer};
-use common::proto::{StatusReply, StatusRequest};
+use common::proto::learner_server::LearnerServer;
 use tokio::net::TcpListener;
 use tokio_stream::wrappers::TcpListenerStream;
-use tonic::{Request, Response};
 
-use crate::counters::RunCounters;
-
-/// The service implementation: answers RPCs from the shared run state.
-#[derive(Debug, Clone)]
-pub struct LearnerService {
-    counters: Arc<RunCounters>,
-}
-
-impl LearnerService {
-    /// A service reporting the given counters.
-    pub fn new(counters: Arc<RunCounters>) -> Self {
-        Self { counters }
-    }
-}
-
-#[tonic::async_trait]
-impl Learner for LearnerService {
-    async fn status(
-        &self,
-        _request: Request<StatusRequest>,
-    ) -> Result<Response<StatusReply>, tonic::Status> {
-        Ok(Response::new(self.counters.status()))
-    }
-}
+use crate::service::LearnerService;
 
 /// How long in-flight calls may run on after the shutdown signal.
 pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(2);

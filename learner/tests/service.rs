@@ -1,0 +1,338 @@
+//! The gRPC service over a real loopback socket: registration, leases, validation with the right
+//! status codes, exactly-once commits, weight broadcast and remote inference.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use common::env_config::EnvConfig;
+use common::policy::{encode_weights, NamedTensor};
+use common::proto::learner_client::LearnerClient;
+use common::proto::{
+    next_task_reply, task, ActRequest, Capabilities, EpisodeReport, NextTaskRequest,
+    RegisterRequest, StatusRequest, TransitionBatch, WatchWeightsRequest,
+};
+use learner::counters::RunCounters;
+use learner::rate_limiter::RateLimiter;
+use learner::server;
+use learner::service::state::{CompletedEpisode, RunDescription, SharedState};
+use learner::service::{LearnerService, PROTOCOL_VERSION};
+use learner::tasks::{WorkItem, WorkKind};
+use tokio::sync::mpsc::UnboundedReceiver;
+use tokio_stream::StreamExt;
+use tonic::transport::Channel;
+
+struct Harness {
+    state: Arc<SharedState>,
+    inbox: UnboundedReceiver<CompletedEpisode>,
+    client: LearnerClient<Channel>,
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+}
+
+async fn start(lease: Duration) -> Harness {
+    let env = EnvConfig::default();
+    let run = RunDescription::new(&env, "test".into(), 7, lease);
+    let limiter = Arc::new(RateLimiter::new(Default::default()));
+    let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+    let (listener, addr) = server::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let service = LearnerService::new(state.clone());
+    tokio::spawn(server::serve(listener, service, async {
+        let _ = stopped.await;
+    }));
+    let client = LearnerClient::connect(format!("http://{addr}"))
+        .await
+        .unwrap();
+    Harness {
+        state,
+        inbox,
+        client,
+        stop: Some(stop),
+    }
+}
+
+impl Drop for Harness {
+    fn drop(&mut self) {
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+    }
+}
+
+async fn register(client: &mut LearnerClient<Channel>) -> (u64, usize, usize) {
+    let reply = client
+        .register(RegisterRequest {
+            actor_name: "test-actor".into(),
+            protocol_version: PROTOCOL_VERSION,
+            capabilities: Some(Capabilities {
+                environments: 1,
+                runs_policy: true,
+                controllers: vec!["greedy".into()],
+                external_simulator: false,
+                can_collect_expert: true,
+            }),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    (
+        reply.actor_id,
+        reply.observation_dim as usize,
+        reply.action_dim as usize,
+    )
+}
+
+fn batch(
+    actor_id: u64,
+    task_id: u64,
+    sequence: u32,
+    count: usize,
+    obs: usize,
+    act: usize,
+) -> TransitionBatch {
+    TransitionBatch {
+        actor_id,
+        task_id,
+        policy_version: 0,
+        sequence,
+        observation_dim: obs as u32,
+        action_dim: act as u32,
+        count: count as u32,
+        observations: vec![0.25; count * obs],
+        actions: vec![-0.5; count * act],
+        rewards: vec![0.01; count],
+        next_observations: vec![0.5; count * obs],
+        truncated: (0..count).map(|i| i + 1 == count).collect(),
+        terminal: vec![false; count],
+    }
+}
+
+async fn lease_task(client: &mut LearnerClient<Channel>, actor_id: u64) -> u64 {
+    let reply = client
+        .next_task(NextTaskRequest {
+            actor_id,
+            policy_version: 0,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    match reply.reply {
+        Some(next_task_reply::Reply::Task(t)) => {
+            assert!(matches!(t.work, Some(task::Work::CollectExpert(_))));
+            t.task_id
+        }
+        other => panic!("expected a task, got {other:?}"),
+    }
+}
+
+#[tokio::test]
+async fn malformed_batches_are_refused_and_good_ones_commit_exactly_once() {
+    let mut h = start(Duration::from_secs(30)).await;
+    let (actor, obs, act) = register(&mut h.client).await;
+    assert_eq!((obs, act), (24, 4));
+    h.state.enqueue(WorkItem {
+        kind: WorkKind::Expert,
+        episode_seed: 99,
+    });
+    let task_id = lease_task(&mut h.client, actor).await;
+
+    // Good batches 0 and 1, with 1 sent twice (a retried stream).
+    let good = vec![
+        batch(actor, task_id, 0, 5, obs, act),
+        batch(actor, task_id, 1, 3, obs, act),
+        batch(actor, task_id, 1, 3, obs, act),
+    ];
+    let summary = h
+        .client
+        .push_transitions(tokio_stream::iter(good))
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(
+        (
+            summary.batches_accepted,
+            summary.transitions_accepted,
+            summary.batches_duplicate
+        ),
+        (2, 8, 1)
+    );
+
+    // NaN, wrong dimension, unknown task, unknown actor: each refused with its own status.
+    let mut nan = batch(actor, task_id, 2, 1, obs, act);
+    nan.rewards[0] = f32::NAN;
+    let mut wrong_dim = batch(actor, task_id, 2, 1, obs, act);
+    wrong_dim.observation_dim = 23;
+    let unknown_task = batch(actor, 12345, 0, 1, obs, act);
+    let unknown_actor = batch(777, task_id, 2, 1, obs, act);
+    let cases = [
+        (nan, tonic::Code::InvalidArgument, "rewards[0] is NaN"),
+        (
+            wrong_dim,
+            tonic::Code::InvalidArgument,
+            "observation_dim is 23",
+        ),
+        (
+            unknown_task,
+            tonic::Code::FailedPrecondition,
+            "task 12345 is not leased",
+        ),
+        (
+            unknown_actor,
+            tonic::Code::FailedPrecondition,
+            "actor 777 is not registered",
+        ),
+    ];
+    for (bad, code, text) in cases {
+        let status = h
+            .client
+            .push_transitions(tokio_stream::iter(vec![bad]))
+            .await
+            .expect_err("bad batch must be refused");
+        assert_eq!(status.code(), code, "{}", status.message());
+        assert!(status.message().contains(text), "{}", status.message());
+    }
+
+    // A report claiming 3 batches is refused (only 2 arrived); the truthful one commits 8.
+    let mut report = EpisodeReport {
+        actor_id: actor,
+        task_id,
+        steps: 8,
+        batches_sent: 3,
+        ..Default::default()
+    };
+    let status = h.client.report_episode(report.clone()).await.unwrap_err();
+    assert_eq!(status.code(), tonic::Code::FailedPrecondition);
+    report.batches_sent = 2;
+    let ack = h
+        .client
+        .report_episode(report.clone())
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(ack.transitions_committed, 8);
+    // Retrying the report commits nothing more.
+    let again = h.client.report_episode(report).await.unwrap().into_inner();
+    assert_eq!(again.transitions_committed, 0);
+
+    let episode = h.inbox.recv().await.unwrap();
+    assert_eq!(episode.task.transitions.len(), 8);
+    assert_eq!(episode.task.item.episode_seed, 99);
+    assert!(h.inbox.try_recv().is_err(), "exactly one episode delivered");
+    let status = h
+        .client
+        .status(StatusRequest {})
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(status.transitions_received, 8);
+    assert_eq!(status.episodes_completed, 1);
+    assert_eq!(status.batches_rejected, 4);
+}
+
+#[tokio::test]
+async fn an_abandoned_task_is_reissued_and_its_transitions_never_commit() {
+    let mut h = start(Duration::from_millis(300)).await;
+    let (dead, obs, act) = register(&mut h.client).await;
+    h.state.enqueue(WorkItem {
+        kind: WorkKind::Expert,
+        episode_seed: 5,
+    });
+    let abandoned = lease_task(&mut h.client, dead).await;
+    h.client
+        .push_transitions(tokio_stream::iter(vec![batch(
+            dead, abandoned, 0, 4, obs, act,
+        )]))
+        .await
+        .unwrap();
+    // The actor dies; after its lease another actor gets the same work under a new id.
+    tokio::time::sleep(Duration::from_millis(400)).await;
+    let (alive, _, _) = register(&mut h.client).await;
+    let reissued = lease_task(&mut h.client, alive).await;
+    assert_ne!(reissued, abandoned);
+    assert_eq!(h.state.counters.status().tasks_reissued, 1);
+    h.client
+        .push_transitions(tokio_stream::iter(vec![batch(
+            alive, reissued, 0, 6, obs, act,
+        )]))
+        .await
+        .unwrap();
+    let report = EpisodeReport {
+        actor_id: alive,
+        task_id: reissued,
+        steps: 6,
+        batches_sent: 1,
+        ..Default::default()
+    };
+    h.client.report_episode(report).await.unwrap();
+    let episode = h.inbox.recv().await.unwrap();
+    assert_eq!(episode.task.transitions.len(), 6);
+    assert_eq!(episode.task.item.episode_seed, 5);
+    assert_eq!(h.state.counters.status().transitions_received, 6);
+}
+
+fn tiny_policy_weights(obs: usize, act: usize) -> Vec<u8> {
+    let hidden = 8;
+    let tensor = |name: &str, shape: Vec<usize>, value: f32| NamedTensor {
+        name: name.into(),
+        data: vec![value; shape.iter().product()],
+        shape,
+    };
+    encode_weights(&[
+        tensor("hidden.0.weight", vec![hidden, obs], 0.01),
+        tensor("hidden.0.bias", vec![hidden], 0.1),
+        tensor("hidden.1.weight", vec![hidden, hidden], 0.02),
+        tensor("hidden.1.bias", vec![hidden], 0.0),
+        tensor("mean.weight", vec![act, hidden], 0.3),
+        tensor("mean.bias", vec![act], 0.0),
+        tensor("log_std.weight", vec![act, hidden], 0.0),
+        tensor("log_std.bias", vec![act], -1.0),
+        NamedTensor {
+            name: "log_std_bounds".into(),
+            shape: vec![2],
+            data: vec![-20.0, 2.0],
+        },
+    ])
+}
+
+#[tokio::test]
+async fn watchers_get_the_newest_weights_first_and_act_uses_them() {
+    let mut h = start(Duration::from_secs(30)).await;
+    let (actor, obs, act) = register(&mut h.client).await;
+    let request = ActRequest {
+        actor_id: actor,
+        observation_dim: obs as u32,
+        count: 2,
+        observations: vec![0.5; 2 * obs],
+        deterministic: true,
+    };
+    let status = h.client.act(request.clone()).await.unwrap_err();
+    assert_eq!(status.code(), tonic::Code::FailedPrecondition);
+
+    h.state
+        .weights
+        .publish(1, 10, tiny_policy_weights(obs, act));
+    h.state
+        .weights
+        .publish(2, 20, tiny_policy_weights(obs, act));
+    let mut stream = h
+        .client
+        .watch_weights(WatchWeightsRequest { actor_id: actor })
+        .await
+        .unwrap()
+        .into_inner();
+    let first = stream.next().await.unwrap().unwrap();
+    assert_eq!(first.version, 2, "newest version first");
+    h.state
+        .weights
+        .publish(3, 30, tiny_policy_weights(obs, act));
+    let next = stream.next().await.unwrap().unwrap();
+    assert_eq!((next.version, next.learner_step), (3, 30));
+
+    let reply = h.client.act(request).await.unwrap().into_inner();
+    assert_eq!(reply.policy_version, 3);
+    assert_eq!(reply.actions.len(), 2 * act);
+    // hidden = relu(0.01·24·0.5 + 0.1) = 0.22 each; relu(0.02·8·0.22) = 0.0352; mean = 0.3·8·0.0352.
+    let expected = (0.3f32 * 8.0 * 0.0352).tanh();
+    for a in &reply.actions {
+        assert!((a - expected).abs() < 1e-5, "{a} vs {expected}");
+    }
+}
