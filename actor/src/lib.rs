@@ -6,4 +6,5 @@
 pub mod cli;
 pub mod layout;
 pub mod numeric_csv;
+pub mod steady;
 pub mod turbine;
