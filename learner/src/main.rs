@@ -26,6 +26,11 @@ enum Command {
         #[arg(long, default_value = "127.0.0.1:50051")]
         listen: SocketAddr,
     },
+    /// Measure throughput (e.g. `learner bench sac --batch 256 --threads 1 --json`).
+    Bench {
+        #[command(subcommand)]
+        target: learner::bench::BenchTarget,
+    },
 }
 
 #[tokio::main]
@@ -46,6 +51,7 @@ async fn main() -> anyhow::Result<()> {
             server::serve(listener, service, shutdown_signal()).await?;
             tracing::info!("learner stopped cleanly");
         }
+        Command::Bench { target } => learner::bench::run(&target)?,
     }
     Ok(())
 }

@@ -1,0 +1,43 @@
+//! Criterion benchmarks of the learner core (issue 4): SAC updates at batch 256 with obs 24 and
+//! action 4, on 1 thread and on all threads (and CUDA when available), and actor behaviour-cloning
+//! epochs on 50 synthetic demonstration episodes of 178 steps. Each group's throughput prints as
+//! elements (updates, epochs) per second.
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use learner::bc::{pretrain_actor, ActorBcConfig};
+use learner::bench::{synthetic_demos, synthetic_replay};
+use learner::sac::{Sac, SacConfig};
+use learner::torch_setup;
+use tch::Device;
+
+fn sac_updates(c: &mut Criterion) {
+    let all = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut settings = vec![("cpu/1-thread", 1, Device::Cpu), (if all > 1 { "cpu/all-threads" } else { "cpu/all-threads(=1)" }, all, Device::Cpu)];
+    if tch::Cuda::is_available() {
+        settings.push(("cuda", 1, Device::Cuda(0)));
+    }
+    let mut group = c.benchmark_group("sac_update_batch256_obs24_act4");
+    group.throughput(Throughput::Elements(1));
+    for (label, threads, device) in settings {
+        torch_setup::set_threads(threads);
+        let mut replay = synthetic_replay(24, 4, 10_000, 1);
+        let mut sac = Sac::new(SacConfig::default(), 24, 4, device);
+        group.bench_function(label, |b| b.iter(|| sac.update(&replay.sample(256).expect("full buffer"))));
+    }
+    group.finish();
+}
+
+fn bc_epochs(c: &mut Criterion) {
+    torch_setup::set_threads(1);
+    let demos = synthetic_demos(50, 178, 24, 4, 2);
+    let config = ActorBcConfig { max_epochs: 1, patience: usize::MAX, ..ActorBcConfig::default() };
+    let mut sac = Sac::new(SacConfig::default(), 24, 4, Device::Cpu);
+    let mut group = c.benchmark_group("bc_actor_epoch_50x178");
+    group.throughput(Throughput::Elements(1));
+    group.sample_size(10);
+    group.bench_function("cpu/1-thread", |b| b.iter(|| pretrain_actor(&mut sac.actor, &demos, &config, Device::Cpu).expect("bc epoch")));
+    group.finish();
+}
+
+criterion_group!(benches, sac_updates, bc_epochs);
+criterion_main!(benches);
