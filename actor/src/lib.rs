@@ -8,3 +8,4 @@ pub mod layout;
 pub mod numeric_csv;
 pub mod steady;
 pub mod turbine;
+pub mod turbulence;

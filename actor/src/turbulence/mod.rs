@@ -1,0 +1,33 @@
+//! Mann (1994) turbulence boxes: generation, TI scaling, sampling, caching and file exchange
+//! (physics.md §2).
+//!
+//! A box is a frozen, periodic field of velocity fluctuations `u', v', w'` on an `N1 × N2 × N3`
+//! grid with spacing `Δ`. The generator draws seeded complex noise, colours it with the amplitude
+//! matrix of the sheared Mann tensor (§2.1, [`spectrum`]), corrects the lowest wavenumbers
+//! (§2.3 step 3, [`low_wavenumber`]) and applies an inverse real 3-D FFT ([`fft3`]). The result is
+//! scaled to a target turbulence intensity (§2.4, [`scaling`]) and swept through the farm with
+//! Taylor's frozen-turbulence hypothesis (§2.5, [`TurbulenceBox::swept_velocity_at`]).
+//!
+//! ```no_run
+//! use actor::turbulence::{BoxSpec, TurbulenceBox};
+//! let spec = BoxSpec { seed: 1, ..BoxSpec::default() };
+//! let tbox = TurbulenceBox::generate(&spec).unwrap();
+//! let [u, v, w] = tbox.velocity_at(120.0, 40.0, 119.0);
+//! # let _ = (u, v, w);
+//! ```
+
+pub mod checksum;
+pub mod expectation;
+pub mod fft3;
+pub mod field;
+pub mod generator;
+pub mod hawc2;
+pub mod low_wavenumber;
+pub mod params;
+pub mod samples;
+pub mod scaling;
+pub mod spectrum;
+pub mod stats;
+
+pub use field::{BoxMeta, TurbulenceBox};
+pub use params::{BoxSpec, MannParams, ScalingMethod};

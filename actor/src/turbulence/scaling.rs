@@ -1,0 +1,132 @@
+//! Scaling a box to the target turbulence intensity (physics.md §2.4).
+//!
+//! Spectral method (default): the one-point spectrum `F11(k1) = ∬ Φ11(k1, k2, k3) dk2 dk3` is
+//! integrated by the trapezoidal rule on the symmetric log grid `±10^{−6…2}` rad/m with
+//! [`POINTS_PER_SIDE`] points per side (Φ11 is even in k2, so only k2 > 0 is evaluated, with
+//! doubled weights). The resolvable variance is `σ_u² = Σ_{k1 = 2π/Lx…π/Δx} 2 F11(k1) Δk1`,
+//! `Δk1 = 2π/Lx`. For long boxes F11 is evaluated at [`NODES_PER_DECADE`] log-spaced k1 and
+//! interpolated linearly in `(ln k1, ln F11)` (relative error below 1e-4, see the tests). With
+//! `ae = 1` this gives `ae_new = (TI·U)² / σ_u²(ae = 1)` and the box is generated at `ae_new`;
+//! the recorded scale is `s = √(ae_new / ae_initial)`.
+//!
+//! Sample-std method (option): `s = TI·U / std(u')`, applied to all three components, and
+//! `ae_new = ae_initial · s²`.
+
+use rayon::prelude::*;
+use std::f64::consts::PI;
+
+use super::params::BoxSpec;
+use super::spectrum::MannTensor;
+
+/// Grid points per side of the log grid of the F11 integral.
+pub const POINTS_PER_SIDE: usize = 400;
+/// k1 nodes per decade where F11 is evaluated for long boxes.
+pub const NODES_PER_DECADE: f64 = 48.0;
+
+/// Trapezoidal nodes and weights of the symmetric log grid `±10^{−6…2}`, positive side only;
+/// the weights are those of the full symmetric grid.
+fn log_grid() -> Vec<(f64, f64)> {
+    let k: Vec<f64> = (0..POINTS_PER_SIDE)
+        .map(|i| 10f64.powf(-6.0 + 8.0 * i as f64 / (POINTS_PER_SIDE - 1) as f64))
+        .collect();
+    (0..k.len())
+        .map(|i| {
+            let left = if i == 0 { -k[0] } else { k[i - 1] };
+            let right = if i + 1 == k.len() { k[i] } else { k[i + 1] };
+            (k[i], (right - left) / 2.0)
+        })
+        .collect()
+}
+
+/// One-point u spectrum `F11(k1)` at `ae = 1`, in m³/s² per rad/m (two-sided in k1).
+pub fn f11(tensor: &MannTensor, k1: f64) -> f64 {
+    let grid = log_grid();
+    let mut total = 0.0;
+    for &(k2, w2) in &grid {
+        let mut row = 0.0;
+        for &(k3, w3) in &grid {
+            row += w3 * (tensor.phi11([k1, k2, k3]) + tensor.phi11([k1, k2, -k3]));
+        }
+        total += 2.0 * w2 * row;
+    }
+    total
+}
+
+/// `F11` at every k1 of the box's half axis `m1 = 1…N1/2` (`ae = 1`), evaluated exactly for short
+/// boxes and by log-log interpolation between log-spaced nodes for long ones.
+pub fn f11_on_axis(tensor: &MannTensor, n1: usize, dx_m: f64) -> Vec<f64> {
+    let dk1 = 2.0 * PI / (n1 as f64 * dx_m);
+    let k1: Vec<f64> = (1..=n1 / 2).map(|m| m as f64 * dk1).collect();
+    let (lo, hi) = (k1[0].ln(), k1[k1.len() - 1].ln());
+    let nodes = (((hi - lo) / 10f64.ln() * NODES_PER_DECADE).ceil() as usize + 1).max(2);
+    if nodes >= k1.len() {
+        return k1.par_iter().map(|&k| f11(tensor, k)).collect();
+    }
+    let ln_k: Vec<f64> = (0..nodes)
+        .map(|i| lo + (hi - lo) * i as f64 / (nodes - 1) as f64)
+        .collect();
+    let ln_f: Vec<f64> = ln_k
+        .par_iter()
+        .map(|&l| f11(tensor, l.exp()).ln())
+        .collect();
+    let step = (hi - lo) / (nodes - 1) as f64;
+    k1.iter()
+        .map(|k| {
+            let t = (k.ln() - lo) / step;
+            let i = (t.floor() as usize).min(nodes - 2);
+            let f = t - i as f64;
+            (ln_f[i] * (1.0 - f) + ln_f[i + 1] * f).exp()
+        })
+        .collect()
+}
+
+/// Theoretical `σ_u²` of the box's resolvable k1 band at `ae = 1`.
+pub fn spectral_variance_unit_ae(spec: &BoxSpec) -> f64 {
+    let tensor = MannTensor::new(spec.mann.l_m, spec.mann.gamma);
+    let dk1 = 2.0 * PI / (spec.n[0] as f64 * spec.dx_m[0]);
+    f11_on_axis(&tensor, spec.n[0], spec.dx_m[0])
+        .iter()
+        .map(|f| 2.0 * f * dk1)
+        .sum()
+}
+
+/// `ae_new` of the spectral method: the `ae` at which the resolvable σ_u equals `TI·U`.
+pub fn spectral_ae(spec: &BoxSpec) -> f64 {
+    spec.target_sigma_ms().powi(2) / spectral_variance_unit_ae(spec)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolated_f11_matches_direct_evaluation() {
+        let t = MannTensor::new(33.6, 3.9);
+        let (n1, dx) = (4096, 8.915);
+        let on_axis = f11_on_axis(&t, n1, dx);
+        let dk1 = 2.0 * PI / (n1 as f64 * dx);
+        for m in [3usize, 57, 400, 1333] {
+            let direct = f11(&t, m as f64 * dk1);
+            let rel = (on_axis[m - 1] / direct - 1.0).abs();
+            assert!(rel < 1e-4, "m1 = {m}: relative error {rel}");
+        }
+    }
+
+    #[test]
+    fn f11_has_the_inertial_range_slope() {
+        // d ln F11 / d ln k1 → −5/3 above k1 ≈ 1/L (§8.6).
+        let t = MannTensor::new(33.6, 3.9);
+        let l = 33.6;
+        for (a, b) in [
+            (5.0 / l, 10.0 / l),
+            (10.0 / l, 30.0 / l),
+            (30.0 / l, 100.0 / l),
+        ] {
+            let slope = (f11(&t, b) / f11(&t, a)).ln() / (b / a).ln();
+            assert!(
+                (slope + 5.0 / 3.0).abs() < 0.05,
+                "slope {slope} on [{a}, {b}]"
+            );
+        }
+    }
+}
