@@ -7,12 +7,22 @@
 //!   [`inference`]: remote `Act`.
 //! * [`counters`]: the run's progress counters reported by `Status`; [`seeds`]: stable seeds.
 //! * [`torch_setup`]: libtorch threading and device selection.
+//! * [`sac`]: Soft Actor-Critic (networks, config, update).
+//! * [`replay`]: the replay buffer.
+//! * [`bc`]: behaviour-cloning pretraining of the actor and the critics.
+//! * [`checkpoint`]: saving and resuming the learner bit-identically.
+//! * [`bench`]: throughput measurements behind `learner bench`.
 
+pub mod bc;
+pub mod bench;
+pub mod checkpoint;
 pub mod counters;
 pub mod inference;
 pub mod rate_limiter;
 pub mod registry;
 pub mod seeds;
+pub mod replay;
+pub mod sac;
 pub mod server;
 pub mod service;
 pub mod tasks;
