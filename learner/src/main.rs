@@ -60,7 +60,7 @@ async fn main() -> anyhow::Result<()> {
                 0,
                 Duration::from_secs(30),
             );
-            let limiter = Arc::new(RateLimiter::new(Default::default()));
+            let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
             let (state, _inbox) = SharedState::new(run, RunCounters::new(), limiter);
             server::serve(listener, LearnerService::new(state), shutdown_signal()).await?;
             tracing::info!("learner stopped cleanly");

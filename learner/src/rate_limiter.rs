@@ -5,26 +5,26 @@
 //! faster or slower than the learner can update; the limiter makes the learner's schedule a function of
 //! the insert count alone:
 //!
-//! * updates allowed so far: `U*(n) = ⌊ratio · (n − min_size_to_sample)⌋` for `n ≥ min_size_to_sample`;
+//! * updates allowed so far: `U*(n)`, SAC's own schedule ([`SacConfig::updates_due`]: about
+//!   `ratio · (n − learning_starts)`, with `ratio = gradient_steps_per_insert`);
 //! * the learner runs an update only while `updates < U*(n)`;
 //! * actors get new collection work only while the learner is at most `tolerance_updates` behind
 //!   (`U*(n) − updates ≤ tolerance`); otherwise they are told to wait.
 //!
 //! With `ratio = 1` and one actor this is the single-process schedule: after `n` inserts the learner
-//! has done exactly `n − min_size_to_sample` updates once it has caught up.
+//! has done exactly `U*(n)` updates once it has caught up, as SAC stepping its own environment would.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::{Deserialize, Serialize};
 
-/// The limiter's settings (`[rate_limiter]` in the run config).
+use crate::sac::SacConfig;
+
+/// The limiter's own setting (`[rate_limiter]` in the run config); the ratio and the minimum size
+/// to sample are SAC's `gradient_steps_per_insert` and `learning_starts`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RateLimiterConfig {
-    /// Gradient updates per inserted transition. Default 1.0 (single-process SAC).
-    pub updates_per_insert: f64,
-    /// Transitions stored before the first update (SAC's `learning_starts`). Default 100.
-    pub min_size_to_sample: u64,
     /// How many updates the learner may lag behind before actors are held back. Default 2000
     /// (about ten training episodes of the paper's farm).
     pub tolerance_updates: u64,
@@ -33,31 +33,36 @@ pub struct RateLimiterConfig {
 impl Default for RateLimiterConfig {
     fn default() -> Self {
         Self {
-            updates_per_insert: 1.0,
-            min_size_to_sample: 100,
             tolerance_updates: 2000,
         }
     }
 }
 
 /// Insert and update counters with the limiter's rule; shared between the service and the trainer.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct RateLimiter {
-    config: RateLimiterConfig,
+    schedule: SacConfig,
+    tolerance_updates: u64,
     inserted: AtomicU64,
     updates: AtomicU64,
 }
 
 impl RateLimiter {
-    /// A limiter with no inserts and no updates yet.
-    pub fn new(config: RateLimiterConfig) -> Self {
-        Self::resumed(config, 0, 0)
+    /// A limiter with no inserts and no updates yet, following `sac`'s update schedule.
+    pub fn new(sac: &SacConfig, config: &RateLimiterConfig) -> Self {
+        Self::resumed(sac, config, 0, 0)
     }
 
     /// A limiter continuing from saved counters.
-    pub fn resumed(config: RateLimiterConfig, inserted: u64, updates: u64) -> Self {
+    pub fn resumed(
+        sac: &SacConfig,
+        config: &RateLimiterConfig,
+        inserted: u64,
+        updates: u64,
+    ) -> Self {
         Self {
-            config,
+            schedule: sac.clone(),
+            tolerance_updates: config.tolerance_updates,
             inserted: AtomicU64::new(inserted),
             updates: AtomicU64::new(updates),
         }
@@ -85,12 +90,7 @@ impl RateLimiter {
 
     /// `U*(n)`: updates the schedule allows after the inserts so far.
     pub fn target_updates(&self) -> u64 {
-        let inserted = self.inserted();
-        if inserted < self.config.min_size_to_sample {
-            return 0;
-        }
-        ((inserted - self.config.min_size_to_sample) as f64 * self.config.updates_per_insert)
-            .floor() as u64
+        self.schedule.updates_due(self.inserted())
     }
 
     /// Updates the learner may run now to catch up with the schedule.
@@ -100,7 +100,7 @@ impl RateLimiter {
 
     /// Whether actors may collect more transitions (the learner is not too far behind).
     pub fn may_collect(&self) -> bool {
-        self.updates_due() <= self.config.tolerance_updates
+        self.updates_due() <= self.tolerance_updates
     }
 }
 
@@ -108,51 +108,48 @@ impl RateLimiter {
 mod tests {
     use super::*;
 
+    fn limiter(learning_starts: u64, ratio: f64, tolerance_updates: u64) -> RateLimiter {
+        let sac = SacConfig {
+            learning_starts,
+            gradient_steps_per_insert: ratio,
+            ..SacConfig::default()
+        };
+        RateLimiter::new(&sac, &RateLimiterConfig { tolerance_updates })
+    }
+
     #[test]
     fn ratio_one_reproduces_the_single_process_schedule() {
-        let limiter = RateLimiter::new(RateLimiterConfig {
-            updates_per_insert: 1.0,
-            min_size_to_sample: 100,
-            tolerance_updates: 10,
-        });
-        // One transition at a time, updating whenever allowed: exactly SB3's train_freq = 1.
-        let mut updates_after_step = Vec::new();
-        for _ in 0..150 {
+        let limiter = limiter(100, 1.0, 10);
+        let sac = SacConfig::default();
+        // One transition at a time, updating whenever allowed: SAC stepping its own environment.
+        for step in 1..=150u64 {
             limiter.record_inserts(1);
             while limiter.updates_due() > 0 {
                 limiter.record_update();
             }
-            updates_after_step.push(limiter.updates());
+            assert_eq!(limiter.updates(), sac.updates_due(step));
         }
-        assert_eq!(updates_after_step[98], 0);
-        assert_eq!(updates_after_step[99], 0);
-        assert_eq!(updates_after_step[100], 1);
-        assert_eq!(updates_after_step[149], 50);
+        assert!(limiter.updates() > 0);
     }
 
     #[test]
     fn batched_inserts_give_the_same_count_as_single_ones() {
-        let config = RateLimiterConfig {
-            updates_per_insert: 0.5,
-            min_size_to_sample: 10,
-            tolerance_updates: 1000,
-        };
-        let limiter = RateLimiter::new(config);
-        limiter.record_inserts(178);
-        assert_eq!(limiter.target_updates(), 84);
+        let batched = limiter(10, 0.5, 1000);
+        batched.record_inserts(178);
+        let single = limiter(10, 0.5, 1000);
+        (0..178).for_each(|_| single.record_inserts(1));
+        assert_eq!(batched.target_updates(), single.target_updates());
+        assert!(batched.target_updates() > 80);
     }
 
     #[test]
     fn actors_are_held_back_when_the_learner_lags() {
-        let limiter = RateLimiter::new(RateLimiterConfig {
-            updates_per_insert: 1.0,
-            min_size_to_sample: 0,
-            tolerance_updates: 5,
-        });
-        limiter.record_inserts(5);
+        let limiter = limiter(0, 1.0, 5);
+        limiter.record_inserts(4);
         assert!(limiter.may_collect());
-        limiter.record_inserts(1);
+        limiter.record_inserts(2);
         assert!(!limiter.may_collect());
+        limiter.record_update();
         limiter.record_update();
         assert!(limiter.may_collect());
     }

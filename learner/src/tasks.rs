@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use common::proto::TransitionBatch;
 
-use crate::transitions::TransitionColumns;
+use crate::replay::Transitions;
 
 /// What an episode is for.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,7 +69,7 @@ pub struct CompletedTask {
     /// The work it did.
     pub item: WorkItem,
     /// All its transitions, in order.
-    pub transitions: TransitionColumns,
+    pub transitions: Transitions,
     /// Policy version quoted by each batch, with the batch's transition count.
     pub batch_versions: Vec<(u64, u32)>,
 }
@@ -270,8 +270,6 @@ impl TaskBoard {
         actor_id: u64,
         task_id: u64,
         batches_sent: u32,
-        observation_dim: usize,
-        action_dim: usize,
     ) -> Result<CompletedTask, TaskError> {
         let lease = self
             .leases
@@ -288,7 +286,7 @@ impl TaskBoard {
         }
         let mut lease = self.leases.remove(&task_id).expect("lease checked above");
         self.completed.insert(task_id);
-        let mut transitions = TransitionColumns::new(observation_dim, action_dim);
+        let mut transitions = Transitions::default();
         let mut batch_versions = Vec::with_capacity(batches_sent as usize);
         for sequence in 0..batches_sent {
             let batch = lease
@@ -296,7 +294,7 @@ impl TaskBoard {
                 .remove(&sequence)
                 .expect("sequence checked above");
             batch_versions.push((batch.policy_version, batch.count));
-            transitions.append_batch(&batch);
+            append_batch(&mut transitions, &batch);
         }
         Ok(CompletedTask {
             task_id,
@@ -306,6 +304,17 @@ impl TaskBoard {
             batch_versions,
         })
     }
+}
+
+/// Appends a validated wire batch to transition columns.
+fn append_batch(columns: &mut Transitions, batch: &TransitionBatch) {
+    let flag = |b: &bool| if *b { 1.0 } else { 0.0 };
+    columns.obs.extend_from_slice(&batch.observations);
+    columns.actions.extend_from_slice(&batch.actions);
+    columns.rewards.extend_from_slice(&batch.rewards);
+    columns.next_obs.extend_from_slice(&batch.next_observations);
+    columns.terminal.extend(batch.terminal.iter().map(flag));
+    columns.truncated.extend(batch.truncated.iter().map(flag));
 }
 
 #[cfg(test)]
@@ -350,15 +359,15 @@ mod tests {
                 .stage(batch(5, task.task_id, sequence, 3), now)
                 .unwrap();
         }
-        let done = board.complete(5, task.task_id, 2, 2, 1).unwrap();
+        let done = board.complete(5, task.task_id, 2).unwrap();
         assert_eq!(done.transitions.len(), 6);
-        assert_eq!(done.transitions.observations[..2], [0.0, 0.0]);
-        assert_eq!(done.transitions.observations[6..8], [1.0, 1.0]);
+        assert_eq!(done.transitions.obs[..2], [0.0, 0.0]);
+        assert_eq!(done.transitions.obs[6..8], [1.0, 1.0]);
         assert_eq!(done.batch_versions, vec![(3, 3), (3, 3)]);
         // A late duplicate after completion is ignored, and the task cannot complete twice.
         let late = board.stage(batch(5, task.task_id, 0, 3), now).unwrap();
         assert_eq!(late, StageOutcome::Duplicate);
-        assert!(board.complete(5, task.task_id, 2, 2, 1).is_err());
+        assert!(board.complete(5, task.task_id, 2).is_err());
         assert!(board.is_completed(task.task_id));
     }
 
@@ -398,7 +407,7 @@ mod tests {
         let refused = board.stage(batch(1, first.task_id, 1, 4), t0 + lease);
         assert!(matches!(refused, Err(TaskError::NotLeased { .. })));
         assert!(matches!(
-            board.complete(2, again.task_id, 1, 2, 1),
+            board.complete(2, again.task_id, 1),
             Err(TaskError::MissingBatches { received: 0, .. })
         ));
     }

@@ -31,7 +31,7 @@ struct Harness {
 async fn start(lease: Duration) -> Harness {
     let env = EnvConfig::default();
     let run = RunDescription::new(&env, "test".into(), 7, lease);
-    let limiter = Arc::new(RateLimiter::new(Default::default()));
+    let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
     let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
     let (listener, addr) = server::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();

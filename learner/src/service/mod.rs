@@ -236,14 +236,10 @@ impl Learner for LearnerService {
                 transitions_committed: 0,
             }));
         }
-        let dims = self.state.run.dims;
-        let completed = self.state.board().complete(
-            report.actor_id,
-            report.task_id,
-            report.batches_sent,
-            dims.observation_dim,
-            dims.action_dim,
-        );
+        let completed =
+            self.state
+                .board()
+                .complete(report.actor_id, report.task_id, report.batches_sent);
         let completed = completed.map_err(task_error)?;
         let committed = completed.transitions.len() as u64;
         let collects = matches!(
