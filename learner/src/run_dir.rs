@@ -1,0 +1,163 @@
+//! The run folder `runs/<name>/` and the artefacts in it:
+//!
+//! | file | what |
+//! |---|---|
+//! | `config.toml` | the run config as used (resume reads it back) |
+//! | `demos/demos.bin` | the expert demonstrations (`common::demos` format) |
+//! | `pretrain_actor.csv`, `pretrain_critic.csv` | BC loss curves: epoch, train, validation |
+//! | `metrics.csv` | online training: updates, env steps, losses, α, staleness, rates |
+//! | `eval.csv` | one row per evaluation episode: snapshot, controller, case, gain % |
+//! | `learning_curve.svg` | mean evaluation gain per snapshot, with the reference controllers |
+//! | `checkpoints/step_<N>/` | learner checkpoint + `run_state.toml`; `checkpoints/latest` names the newest |
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+/// Paths of one run's artefacts.
+#[derive(Debug, Clone)]
+pub struct RunDir {
+    root: PathBuf,
+}
+
+impl RunDir {
+    /// The folder `root`, created with its sub-folders if absent.
+    pub fn create(root: &Path) -> anyhow::Result<Self> {
+        for sub in ["", "demos", "checkpoints"] {
+            let dir = root.join(sub);
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create run folder {}", dir.display()))?;
+        }
+        Ok(Self { root: root.into() })
+    }
+
+    /// An existing run folder (for `--resume`).
+    pub fn open(root: &Path) -> anyhow::Result<Self> {
+        anyhow::ensure!(
+            root.join("config.toml").is_file(),
+            "{} is not a run folder (no config.toml)",
+            root.display()
+        );
+        Self::create(root)
+    }
+
+    /// The folder itself.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// `config.toml`.
+    pub fn config(&self) -> PathBuf {
+        self.root.join("config.toml")
+    }
+
+    /// `demos/demos.bin`.
+    pub fn demos(&self) -> PathBuf {
+        self.root.join("demos").join("demos.bin")
+    }
+
+    /// A CSV artefact, e.g. `metrics.csv`.
+    pub fn csv(&self, name: &str) -> PathBuf {
+        self.root.join(name)
+    }
+
+    /// `learning_curve.svg`.
+    pub fn learning_curve(&self) -> PathBuf {
+        self.root.join("learning_curve.svg")
+    }
+
+    /// The checkpoint folder of step `env_steps`.
+    pub fn checkpoint(&self, env_steps: u64) -> PathBuf {
+        self.root
+            .join("checkpoints")
+            .join(format!("step_{env_steps}"))
+    }
+
+    /// Records `dir` as the newest checkpoint (written after the checkpoint is complete, so a
+    /// crash mid-save leaves the previous one in force).
+    pub fn mark_latest(&self, dir: &Path) -> anyhow::Result<()> {
+        let name = dir.file_name().context("checkpoint folder name")?;
+        let marker = self.root.join("checkpoints").join("latest");
+        let tmp = marker.with_extension("tmp");
+        std::fs::write(&tmp, name.to_string_lossy().as_bytes())?;
+        std::fs::rename(&tmp, &marker)?;
+        Ok(())
+    }
+
+    /// The newest complete checkpoint, if any.
+    pub fn latest_checkpoint(&self) -> anyhow::Result<Option<PathBuf>> {
+        let marker = self.root.join("checkpoints").join("latest");
+        match std::fs::read_to_string(&marker) {
+            Ok(name) => Ok(Some(self.root.join("checkpoints").join(name.trim()))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(e).with_context(|| format!("reading {}", marker.display())),
+        }
+    }
+}
+
+/// An append-only CSV file; the header is written when the file is new.
+#[derive(Debug)]
+pub struct CsvLog {
+    out: BufWriter<File>,
+    columns: usize,
+}
+
+impl CsvLog {
+    /// Opens `path` for appending (a resumed run continues its files).
+    pub fn append(path: &Path, header: &[&str]) -> anyhow::Result<Self> {
+        let exists = path.is_file() && std::fs::metadata(path)?.len() > 0;
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        let mut out = BufWriter::new(file);
+        if !exists {
+            writeln!(out, "{}", header.join(","))?;
+        }
+        Ok(Self {
+            out,
+            columns: header.len(),
+        })
+    }
+
+    /// Writes one row (already formatted fields) and flushes it.
+    pub fn row(&mut self, fields: &[String]) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            fields.len() == self.columns,
+            "CSV row has {} fields, header {}",
+            fields.len(),
+            self.columns
+        );
+        writeln!(self.out, "{}", fields.join(","))?;
+        self.out.flush()?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latest_checkpoint_follows_the_marker() {
+        let root = std::env::temp_dir().join(format!("run-dir-test-{}", std::process::id()));
+        let run = RunDir::create(&root).unwrap();
+        assert!(run.latest_checkpoint().unwrap().is_none());
+        let dir = run.checkpoint(500);
+        std::fs::create_dir_all(&dir).unwrap();
+        run.mark_latest(&dir).unwrap();
+        assert_eq!(run.latest_checkpoint().unwrap(), Some(dir));
+        let mut log = CsvLog::append(&run.csv("m.csv"), &["a", "b"]).unwrap();
+        log.row(&["1".into(), "2".into()]).unwrap();
+        drop(log);
+        let mut again = CsvLog::append(&run.csv("m.csv"), &["a", "b"]).unwrap();
+        again.row(&["3".into(), "4".into()]).unwrap();
+        assert!(again.row(&["5".into()]).is_err());
+        let text = std::fs::read_to_string(run.csv("m.csv")).unwrap();
+        assert_eq!(text, "a,b\n1,2\n3,4\n");
+        std::fs::remove_dir_all(root).unwrap();
+    }
+}
