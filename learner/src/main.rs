@@ -33,6 +33,8 @@ enum Command {
         #[arg(long, default_value = "127.0.0.1:50051")]
         listen: SocketAddr,
     },
+    /// Run a training run: demonstrations, pretraining, online SAC, snapshots and evaluation.
+    Train(learner::train::TrainArgs),
     /// Measure throughput (e.g. `learner bench sac --batch 256 --threads 1 --json`).
     Bench {
         #[command(subcommand)]
@@ -49,6 +51,7 @@ async fn main() -> anyhow::Result<()> {
         )
         .init();
     match Cli::parse().command {
+        Command::Train(args) => learner::train::train(args, shutdown_signal()).await?,
         Command::Serve { listen } => {
             let (listener, bound) = server::bind(listen).await?;
             // The exact line tests and scripts parse to find the port.
