@@ -6,6 +6,7 @@
 pub mod cli;
 pub mod layout;
 pub mod numeric_csv;
+pub mod optimize;
 pub mod steady;
 pub mod turbine;
 pub mod turbulence;

@@ -1,0 +1,53 @@
+//! Yaw optimisation on the steady-state model (physics.md §5) and the expert built on it.
+//!
+//! * [`serial_refine`]: the project's Serial-Refine (§5.1), the default;
+//! * [`floris`]: the FLORIS `YawOptimizationSR` variant (§5.2), as an option;
+//! * [`expert`]: optimal yaws for a known inflow, with the exact-alignment tie-break, and the
+//!   resulting gain over zero yaw.
+
+pub mod expert;
+pub mod floris;
+pub mod serial_refine;
+
+pub use expert::{optimal_yaws_deg, Expert, ExpertSolution};
+pub use floris::FlorisSerialRefine;
+pub use serial_refine::SerialRefine;
+
+/// The choice of yaw optimiser.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Optimizer {
+    /// Serial-Refine of §5.1.
+    SerialRefine(SerialRefine),
+    /// FLORIS Serial-Refine of §5.2.
+    Floris(FlorisSerialRefine),
+}
+
+impl Default for Optimizer {
+    fn default() -> Self {
+        Self::SerialRefine(SerialRefine::default())
+    }
+}
+
+impl Optimizer {
+    /// Optimises the yaws (degrees) of the turbines visited in `order` (upstream first).
+    pub fn optimise(&self, order: &[usize], farm_power_w: impl FnMut(&[f64]) -> f64) -> Vec<f64> {
+        match self {
+            Self::SerialRefine(sr) => sr.optimise(order, farm_power_w),
+            Self::Floris(floris) => floris.optimise(order, farm_power_w),
+        }
+    }
+}
+
+impl std::str::FromStr for Optimizer {
+    type Err = String;
+    /// `serial-refine` or `floris`, each with its default settings.
+    fn from_str(name: &str) -> Result<Self, String> {
+        match name {
+            "serial-refine" => Ok(Self::default()),
+            "floris" => Ok(Self::Floris(FlorisSerialRefine::default())),
+            other => Err(format!(
+                "unknown optimiser `{other}` (serial-refine, floris)"
+            )),
+        }
+    }
+}
