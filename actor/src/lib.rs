@@ -5,6 +5,7 @@
 
 pub mod cli;
 pub mod layout;
+pub mod lut;
 pub mod numeric_csv;
 pub mod optimize;
 pub mod steady;

@@ -48,7 +48,7 @@ impl FlorisSerialRefine {
                 }
             }
         }
-        if !(self.lower_deg < self.upper_deg) {
+        if self.lower_deg.is_nan() || self.upper_deg.is_nan() || self.lower_deg >= self.upper_deg {
             return Err(format!(
                 "bounds [{}, {}] are not ordered",
                 self.lower_deg, self.upper_deg
