@@ -4,6 +4,7 @@
 //! inference uses the plain-Rust MLP of `common`.
 
 pub mod cli;
+pub mod dwm;
 pub mod layout;
 pub mod lut;
 pub mod numeric_csv;

@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+mod simulate;
 mod status;
 
 /// Command line of the `actor` binary.
@@ -18,11 +19,14 @@ pub struct Cli {
 pub enum Command {
     /// Ask a learner for its status.
     Status(status::StatusArgs),
+    /// Run the DWM farm at fixed yaw angles and report mean powers.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Runs the parsed command line; the error is printed as one line by `main`.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Status(args) => status::run(args),
+        Command::Simulate(args) => simulate::run(args),
     }
 }

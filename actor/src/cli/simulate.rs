@@ -1,0 +1,194 @@
+//! `actor simulate`: runs the DWM farm at fixed yaw angles and reports mean powers and rotor winds.
+//!
+//! The farm spins up at zero yaw for `--spin-up` seconds (not averaged), then the actuators move
+//! to the `--yaw` targets at the yaw rate while the averages over `--duration` seconds are taken.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{ensure, Context};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::dwm::setup::{build_inflow, InflowKind};
+use crate::dwm::{DwmConfig, DwmFarm};
+use crate::layout::Layout;
+use crate::turbine::Turbine;
+
+/// The farm settings shared by `actor simulate` and `actor flow`.
+#[derive(Debug, clap::Args)]
+pub struct FarmArgs {
+    /// Mean wind speed, m/s.
+    #[arg(long, default_value_t = 10.0)]
+    pub ws: f64,
+    /// Mean wind direction (meteorological), degrees.
+    #[arg(long, default_value_t = 270.0)]
+    pub wd: f64,
+    /// Ambient turbulence intensity (box target and eddy viscosity).
+    #[arg(long, default_value_t = 0.05)]
+    pub ti: f64,
+    /// Seed of the turbulence box (or of the white noise).
+    #[arg(long, default_value_t = 1)]
+    pub box_seed: u64,
+    /// Box grid points `N1,N2,N3` (default 4096,128,32).
+    #[arg(long, value_delimiter = ',', num_args = 3)]
+    pub box_n: Option<Vec<usize>>,
+    /// Ambient inflow source.
+    #[arg(long, value_enum, default_value_t = InflowKind::Box)]
+    pub inflow: InflowKind,
+    /// Time step, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub dt: f64,
+    /// Switch off the wake-added turbulence.
+    #[arg(long)]
+    pub no_added_turbulence: bool,
+    /// Layout CSV with columns `east_m,north_m` (default: the paper's 2 × 2 farm at 5D).
+    #[arg(long)]
+    pub layout: Option<PathBuf>,
+    /// Yaw targets in degrees, one per turbine, comma separated (default all 0).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub yaw: Option<Vec<f64>>,
+}
+
+impl FarmArgs {
+    /// Builds the farm (DTU 10 MW turbines) and returns it with the validated yaw targets.
+    pub fn build(&self) -> anyhow::Result<(DwmFarm, Vec<f64>)> {
+        let turbine = Turbine::dtu10mw();
+        let layout = match &self.layout {
+            Some(path) => Layout::from_csv_file(path)?,
+            None => Layout::paper_2x2(turbine.diameter_m),
+        };
+        let n = layout.len();
+        let yaw = self.yaw.clone().unwrap_or_else(|| vec![0.0; n]);
+        ensure!(
+            yaw.len() == n,
+            "--yaw: {} angles given for {n} turbines",
+            yaw.len()
+        );
+        let box_n = self.box_n.as_ref().map(|n| [n[0], n[1], n[2]]);
+        let inflow = build_inflow(self.inflow, self.ws, self.ti, self.box_seed, box_n)
+            .context("building the inflow")?;
+        let config = DwmConfig {
+            dt_s: self.dt,
+            added_turbulence: !self.no_added_turbulence,
+            ..DwmConfig::default()
+        };
+        let farm = DwmFarm::new(&layout, turbine, self.wd, self.ws, self.ti, inflow, config)?;
+        Ok((farm, yaw))
+    }
+}
+
+/// Arguments of `actor simulate`.
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// Farm, inflow and yaw settings.
+    #[command(flatten)]
+    pub farm: FarmArgs,
+    /// Averaging duration after the spin-up, s.
+    #[arg(long, default_value_t = 3600.0)]
+    pub duration: f64,
+    /// Spin-up at zero yaw before the yaw targets are set, s.
+    #[arg(long, default_value_t = 600.0)]
+    pub spin_up: f64,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the time series (t, farm power, per-turbine power, rotor u, yaw) to this CSV file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs the simulation and prints the summary.
+pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
+    ensure!(
+        args.duration > 0.0 && args.spin_up >= 0.0,
+        "--duration must be positive and --spin-up non-negative"
+    );
+    let (mut farm, yaw) = args.farm.build()?;
+    let n = farm.len();
+    let dt = args.farm.dt;
+
+    let spin_steps = (args.spin_up / dt).round() as usize;
+    let steps = (args.duration / dt).ceil() as usize;
+    let bar = ProgressBar::new((spin_steps + steps) as u64);
+    bar.set_style(ProgressStyle::with_template(
+        "{msg} {bar:40} {pos}/{len} steps ({eta})",
+    )?);
+    bar.set_message("simulating");
+    for _ in 0..spin_steps {
+        farm.step();
+        bar.inc(1);
+    }
+    for (i, &y) in yaw.iter().enumerate() {
+        farm.set_yaw_target_deg(i, y);
+    }
+    let mut csv = match &args.out {
+        Some(path) => {
+            let mut file = std::io::BufWriter::new(
+                std::fs::File::create(path)
+                    .with_context(|| format!("cannot create {}", path.display()))?,
+            );
+            let mut header = String::from("t_s,farm_power_w");
+            for i in 0..n {
+                header += &format!(",power_{i}_w,rotor_u_{i}_ms,yaw_{i}_deg");
+            }
+            writeln!(file, "{header}")?;
+            Some(file)
+        }
+        None => None,
+    };
+    let (mut power_sum, mut ws_sum) = (vec![0.0; n], vec![0.0; n]);
+    for _ in 0..steps {
+        farm.step();
+        bar.inc(1);
+        for i in 0..n {
+            power_sum[i] += farm.power_w(i);
+            ws_sum[i] += farm.rotor_wind_ms(i)[0];
+        }
+        if let Some(file) = &mut csv {
+            write!(file, "{},{:.1}", farm.time_s(), farm.farm_power_w())?;
+            for i in 0..n {
+                write!(
+                    file,
+                    ",{:.1},{:.4},{:.3}",
+                    farm.power_w(i),
+                    farm.rotor_wind_ms(i)[0],
+                    farm.yaw_deg(i)
+                )?;
+            }
+            writeln!(file)?;
+        }
+    }
+    bar.finish_and_clear();
+    if let Some(mut file) = csv {
+        file.flush()?;
+    }
+    let mean_power: Vec<f64> = power_sum.iter().map(|p| p / steps as f64).collect();
+    let mean_ws: Vec<f64> = ws_sum.iter().map(|u| u / steps as f64).collect();
+    let farm_mean = mean_power.iter().sum::<f64>();
+    if args.json {
+        let turbines: Vec<_> = (0..n)
+            .map(|i| serde_json::json!({"mean_power_w": mean_power[i], "mean_rotor_ws_ms": mean_ws[i], "yaw_deg": yaw[i]}))
+            .collect();
+        let summary = serde_json::json!({
+            "ws_ms": args.farm.ws, "wd_deg": args.farm.wd, "ti": args.farm.ti, "inflow": args.farm.inflow,
+            "box_seed": args.farm.box_seed, "duration_s": steps as f64 * dt, "spin_up_s": spin_steps as f64 * dt,
+            "mean_farm_power_w": farm_mean, "turbines": turbines,
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "mean farm power {:.1} kW over {:.0} s",
+            farm_mean / 1e3,
+            steps as f64 * dt
+        );
+        for i in 0..n {
+            println!(
+                "turbine {i}: yaw {:6.2}°  power {:9.1} kW  rotor u {:6.3} m/s",
+                yaw[i],
+                mean_power[i] / 1e3,
+                mean_ws[i]
+            );
+        }
+    }
+    Ok(())
+}

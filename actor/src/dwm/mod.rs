@@ -1,0 +1,22 @@
+//! Dynamic wake meandering farm simulation (physics.md §3), after the DYNAMIKS particle solver.
+//!
+//! [`farm::DwmFarm`] steps a farm of particle wakes ([`particles`]) that meander with the filtered
+//! ambient flow and drift under their own deficit ([`meandering`]), carry Ainslie deficit profiles
+//! marched lazily to their travel distance ([`ainslie`]), and superpose linearly at any point
+//! ([`wake_field`], [`added_turbulence`]); rotors sense CGI-7 averages ([`sensors`]). Inflow comes
+//! from any [`inflow::Inflow`].
+
+pub mod added_turbulence;
+pub mod ainslie;
+pub mod config;
+pub mod farm;
+pub mod inflow;
+pub mod meandering;
+pub mod particles;
+pub mod sensors;
+pub mod setup;
+pub mod wake_field;
+
+pub use config::DwmConfig;
+pub use farm::DwmFarm;
+pub use inflow::{Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
