@@ -4,7 +4,9 @@
 //! inference uses the plain-Rust MLP of `common`.
 
 pub mod cli;
+pub mod controllers;
 pub mod dwm;
+pub mod env;
 pub mod layout;
 pub mod lut;
 pub mod numeric_csv;

@@ -1,0 +1,65 @@
+//! The simplest controllers: hold the yaws (greedy) or track a constant yaw vector.
+
+use anyhow::ensure;
+
+use super::{track_yaws, Controller, EpisodeStart};
+use crate::env::Measurements;
+
+/// Action 0 on every turbine: the yaws stay where they are.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Greedy;
+
+impl Controller for Greedy {
+    fn name(&self) -> &str {
+        "greedy"
+    }
+
+    fn begin_episode(&mut self, _start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+        Ok(())
+    }
+
+    fn act(&mut self, _m: &Measurements<'_>, action: &mut [f32]) {
+        action.fill(0.0);
+    }
+}
+
+/// Tracks a fixed yaw vector with the expert mapping.
+#[derive(Debug, Clone)]
+pub struct ConstantYaw {
+    target_deg: Vec<f64>,
+    max_step_deg: f64,
+}
+
+impl ConstantYaw {
+    /// Tracks `target_deg`, one yaw per turbine (a single value applies to every turbine).
+    pub fn new(target_deg: Vec<f64>) -> Self {
+        Self {
+            target_deg,
+            max_step_deg: 1.0,
+        }
+    }
+}
+
+impl Controller for ConstantYaw {
+    fn name(&self) -> &str {
+        "constant"
+    }
+
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+        let n = start.layout.len();
+        if self.target_deg.len() == 1 {
+            self.target_deg = vec![self.target_deg[0]; n];
+        }
+        ensure!(
+            self.target_deg.len() == n,
+            "constant yaw: {} yaws for {n} turbines",
+            self.target_deg.len()
+        );
+        self.max_step_deg = start.config.yaw.max_step_deg;
+        Ok(())
+    }
+
+    fn act(&mut self, m: &Measurements<'_>, action: &mut [f32]) {
+        track_yaws(&self.target_deg, m.yaw_deg, self.max_step_deg, action);
+    }
+}

@@ -1,0 +1,32 @@
+//! The WindGym-equivalent RL environment (physics.md §6, invariants §8.8).
+//!
+//! * [`environment`]: [`WindFarmEnv`] with `reset(seed, conditions)` and `step(action)`: an agent
+//!   farm and a baseline farm driven by one inflow instance, reward `P_agent/P_base − 1`.
+//! * [`conditions`]: training condition sampling and the evaluation grid with stable case ids.
+//! * [`history`]: sub-step averaging and the measurement histories behind observation and reward.
+//! * [`inflow`]: where an episode's ambient wind comes from.
+//! * [`runner`]: one episode with a controller, its time series and its summary.
+//!
+//! ```no_run
+//! use std::sync::Arc;
+//! use actor::env::{conditions, UniformSource, WindFarmEnv};
+//! use actor::dwm::DwmConfig;
+//! use common::env_config::EnvConfig;
+//! let config = EnvConfig::default();
+//! let mut env = WindFarmEnv::new(config.clone(), DwmConfig::default(), Arc::new(UniformSource)).unwrap();
+//! let mut case = conditions::sample_training(&config, 1, 0);
+//! case.box_ref = conditions::BoxRef::Uniform;
+//! let _obs = env.reset(0, &case).unwrap();
+//! let step = env.step(&[0.0; 4]).unwrap();
+//! println!("reward {}", step.reward);
+//! ```
+
+pub mod conditions;
+pub mod environment;
+pub mod history;
+pub mod inflow;
+pub mod runner;
+
+pub use conditions::{BoxRef, Conditions, EpisodeLength, EvalCase};
+pub use environment::{Measurements, StepInfo, StepResult, WindFarmEnv};
+pub use inflow::{EpisodeInflow, InflowSource, UniformSource, WhiteNoiseSource};

@@ -1,0 +1,91 @@
+//! One episode with a controller: reset, then act and step until truncation.
+//!
+//! The summary's gain is the paper's metric for one case: the mean over the episode's steps of the
+//! % farm power gain `100 (P_agent/P_base − 1)` versus the baseline farm (physics.md §6 "Evaluation
+//! grid"), from the env-step farm powers; steps where the baseline produces nothing are skipped.
+
+use serde::Serialize;
+
+use super::conditions::Conditions;
+use super::environment::{StepResult, WindFarmEnv};
+use crate::controllers::{Controller, EpisodeStart};
+
+/// One environment transition as the loop sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct Transition<'a> {
+    /// The observation the action was chosen from.
+    pub obs: &'a [f32],
+    /// The action as the controller produced it (the environment clips it).
+    pub action: &'a [f32],
+    /// What the step returned (next observation, reward, truncation, info).
+    pub step: &'a StepResult,
+}
+
+/// Totals of one episode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EpisodeSummary {
+    /// Agent steps taken.
+    pub steps: usize,
+    /// Mean % farm power gain versus the baseline farm.
+    pub gain_pct: f64,
+    /// Mean agent farm power, W.
+    pub mean_agent_power_w: f64,
+    /// Mean baseline farm power, W.
+    pub mean_baseline_power_w: f64,
+    /// Mean reward.
+    pub mean_reward: f64,
+}
+
+/// Runs one episode of `controller` under `conditions` (`seed` drives the measurement noise and the
+/// controller's randomness), calling `on_step` after every step.
+pub fn run_episode(
+    env: &mut WindFarmEnv,
+    controller: &mut dyn Controller,
+    seed: u64,
+    conditions: &Conditions,
+    mut on_step: impl FnMut(&Transition<'_>),
+) -> anyhow::Result<EpisodeSummary> {
+    let mut obs = env.reset(seed, conditions)?;
+    controller.begin_episode(&EpisodeStart {
+        config: env.config(),
+        layout: env.layout(),
+        conditions,
+        seed,
+    })?;
+    let mut action = vec![0.0f32; env.layout().len()];
+    let (mut steps, mut gain_steps) = (0usize, 0usize);
+    let (mut gain, mut agent_w, mut base_w, mut reward) = (0.0, 0.0, 0.0, 0.0);
+    loop {
+        controller.act(&env.measurements(), &mut action);
+        let step = env.step(&action)?;
+        on_step(&Transition {
+            obs: &obs,
+            action: &action,
+            step: &step,
+        });
+        steps += 1;
+        let (pa, pb) = (
+            step.info.agent_farm_power_w,
+            step.info.baseline_farm_power_w,
+        );
+        if pb > 0.0 {
+            gain += 100.0 * (pa / pb - 1.0);
+            gain_steps += 1;
+        }
+        agent_w += pa;
+        base_w += pb;
+        reward += step.reward;
+        if step.truncated {
+            break;
+        }
+        obs = step.obs;
+    }
+    let n = steps as f64;
+    Ok(EpisodeSummary {
+        steps,
+        gain_pct: gain / gain_steps.max(1) as f64,
+        mean_agent_power_w: agent_w / n,
+        mean_baseline_power_w: base_w / n,
+        mean_reward: reward / n,
+    })
+}
