@@ -2,8 +2,10 @@
 
 use clap::{Parser, Subcommand};
 
+mod lut;
 mod simulate;
 mod status;
+mod steady;
 
 /// Command line of the `actor` binary.
 #[derive(Debug, Parser)]
@@ -21,6 +23,10 @@ pub enum Command {
     Status(status::StatusArgs),
     /// Run the DWM farm at fixed yaw angles and report mean powers.
     Simulate(simulate::SimulateArgs),
+    /// Steady-state farm model: farm power at given yaws, optimal yaws.
+    Steady(steady::SteadyArgs),
+    /// Yaw look-up table: build it, query it.
+    Lut(lut::LutArgs),
 }
 
 /// Runs the parsed command line; the error is printed as one line by `main`.
@@ -28,5 +34,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Status(args) => status::run(args),
         Command::Simulate(args) => simulate::run(args),
+        Command::Steady(args) => steady::run(args),
+        Command::Lut(args) => lut::run(args),
     }
 }
