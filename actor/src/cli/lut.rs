@@ -94,10 +94,10 @@ pub struct QueryArgs {
     #[arg(long)]
     pub lut: PathBuf,
     /// Wind speed, m/s (within the table's range).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub ws: f64,
     /// Wind direction, degrees (0–360).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub wd: f64,
     /// Print JSON (key yaw_deg).
     #[arg(long)]

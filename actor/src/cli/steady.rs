@@ -82,13 +82,13 @@ impl FarmArgs {
 #[derive(Debug, clap::Args)]
 pub struct InflowArgs {
     /// Free-stream wind speed, m/s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub ws: f64,
     /// Wind direction (meteorological, degrees, 0–360).
-    #[arg(long, default_value_t = 270.0)]
+    #[arg(long, default_value_t = 270.0, allow_negative_numbers = true)]
     pub wd: f64,
     /// Ambient turbulence intensity.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
     pub ti: f64,
 }
 

@@ -1,0 +1,153 @@
+//! The `actor steady` and `actor lut` command lines, run as the real binary.
+
+use std::process::{Command, Output};
+
+fn actor(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_actor"))
+        .args(args)
+        .output()
+        .expect("the actor binary runs")
+}
+
+fn json(output: &Output) -> serde_json::Value {
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("JSON on stdout")
+}
+
+/// Asserts exit code 2 and a single `error: ...` line naming `needle`.
+fn assert_usage_error(args: &[&str], needle: &str) {
+    let output = actor(args);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "{args:?}: {stderr}");
+    assert!(
+        lines[0].starts_with("error: ") && lines[0].contains(needle),
+        "{args:?}: {stderr}"
+    );
+}
+
+#[test]
+fn optimize_reports_the_paper_farm_optimum() {
+    let value = json(&actor(&[
+        "steady", "optimize", "--ws", "10", "--wd", "270", "--ti", "0.05", "--json",
+    ]));
+    let yaw: Vec<f64> = serde_json::from_value(value["yaw_deg"].clone()).unwrap();
+    assert_eq!(yaw.len(), 4);
+    assert!(
+        (yaw[0] - 20.45).abs() < 0.1 && yaw[1].abs() < 0.1,
+        "{yaw:?}"
+    );
+    let gain = value["gain_pct"].as_f64().unwrap();
+    assert!((gain - 4.85).abs() < 0.01, "{gain}");
+    let (farm, greedy) = (
+        value["farm_power_w"].as_f64().unwrap(),
+        value["greedy_farm_power_w"].as_f64().unwrap(),
+    );
+    assert!((100.0 * (farm / greedy - 1.0) - gain).abs() < 1e-9);
+}
+
+#[test]
+fn power_reports_each_turbine_and_the_farm() {
+    let value = json(&actor(&["steady", "power", "--yaw", "20,0,20,0", "--json"]));
+    let turbines = value["turbines"].as_array().unwrap();
+    assert_eq!(turbines.len(), 4);
+    let sum: f64 = turbines
+        .iter()
+        .map(|t| t["power_w"].as_f64().unwrap())
+        .sum();
+    assert!((value["farm_power_w"].as_f64().unwrap() - sum).abs() < 1e-6);
+    // Two rows of the §8.2 pair: 7700.1 kW each.
+    assert!(
+        (sum / 2.0 - 7_700_100.0).abs() / 7_700_100.0 < 1e-3,
+        "{sum}"
+    );
+    let text = actor(&["steady", "power", "--yaw", "-20,0,-20,0"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("farm power"));
+}
+
+#[test]
+fn bad_input_is_a_one_line_error_with_exit_code_2() {
+    assert_usage_error(
+        &["steady", "power", "--yaw", "20,0"],
+        "2 values but the farm has 4 turbines",
+    );
+    assert_usage_error(&["steady", "power", "--ws", "NaN"], "--ws");
+    assert_usage_error(&["steady", "optimize", "--ws", "-3"], "--ws");
+    assert_usage_error(&["steady", "optimize", "--wd", "361"], "--wd");
+    assert_usage_error(&["steady", "power", "--yaw", "0,0,0,nan"], "--yaw");
+    assert_usage_error(
+        &[
+            "steady",
+            "power",
+            "--layout-file",
+            "/nonexistent/layout.csv",
+        ],
+        "layout.csv",
+    );
+}
+
+#[test]
+fn lut_build_then_query() {
+    let dir = std::env::temp_dir().join(format!("steady-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("lut.csv");
+    let path_str = path.to_str().unwrap();
+    let built = actor(&[
+        "lut",
+        "build",
+        "--out",
+        path_str,
+        "--ws-min",
+        "9",
+        "--ws-max",
+        "11",
+        "--wd-step",
+        "10",
+    ]);
+    assert!(
+        built.status.success(),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+    let at_grid = json(&actor(&[
+        "lut", "query", "--lut", path_str, "--ws", "10", "--wd", "270", "--json",
+    ]));
+    let optimum = json(&actor(&["steady", "optimize", "--json"]));
+    assert_eq!(at_grid["yaw_deg"], optimum["yaw_deg"]);
+    let across = json(&actor(&[
+        "lut", "query", "--lut", path_str, "--ws", "10", "--wd", "0", "--json",
+    ]));
+    let full_circle = json(&actor(&[
+        "lut", "query", "--lut", path_str, "--ws", "10", "--wd", "360", "--json",
+    ]));
+    assert_eq!(across, full_circle);
+    assert_usage_error(
+        &[
+            "lut", "query", "--lut", path_str, "--ws", "12", "--wd", "270",
+        ],
+        "outside the table",
+    );
+
+    let text = std::fs::read_to_string(&path).unwrap();
+    let corrupt = text.replacen("\n10,270,", "\n10,271,", 1);
+    let corrupt_path = dir.join("corrupt.csv");
+    std::fs::write(&corrupt_path, corrupt).unwrap();
+    assert_usage_error(
+        &[
+            "lut",
+            "query",
+            "--lut",
+            corrupt_path.to_str().unwrap(),
+            "--ws",
+            "10",
+            "--wd",
+            "270",
+        ],
+        "field `wd_deg`",
+    );
+}
