@@ -22,6 +22,7 @@ pub mod fft3;
 pub mod field;
 pub mod generator;
 pub mod hawc2;
+pub mod library;
 pub mod low_wavenumber;
 pub mod params;
 pub mod samples;
@@ -30,4 +31,5 @@ pub mod spectrum;
 pub mod stats;
 
 pub use field::{BoxMeta, TurbulenceBox};
+pub use library::{BoxLibrary, MismatchPolicy, Role};
 pub use params::{BoxSpec, MannParams, ScalingMethod};

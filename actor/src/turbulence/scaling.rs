@@ -13,7 +13,9 @@
 //! `ae_new = ae_initial · s²`.
 
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::sync::{Mutex, OnceLock};
 
 use super::params::BoxSpec;
 use super::spectrum::MannTensor;
@@ -80,8 +82,29 @@ pub fn f11_on_axis(tensor: &MannTensor, n1: usize, dx_m: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Theoretical `σ_u²` of the box's resolvable k1 band at `ae = 1`.
+/// Theoretical `σ_u²` of the box's resolvable k1 band at `ae = 1`. It depends only on
+/// `(L, Γ, N1, Δx)`; results are remembered for the process, so a library of boxes with equal
+/// parameters integrates F11 once.
 pub fn spectral_variance_unit_ae(spec: &BoxSpec) -> f64 {
+    static MEMO: OnceLock<Mutex<HashMap<[u64; 4], f64>>> = OnceLock::new();
+    let key = [
+        spec.mann.l_m.to_bits(),
+        spec.mann.gamma.to_bits(),
+        spec.n[0] as u64,
+        spec.dx_m[0].to_bits(),
+    ];
+    let memo = MEMO.get_or_init(Default::default);
+    if let Some(&v) = memo.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        return v;
+    }
+    let v = integrate_band(spec);
+    memo.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(key, v);
+    v
+}
+
+fn integrate_band(spec: &BoxSpec) -> f64 {
     let tensor = MannTensor::new(spec.mann.l_m, spec.mann.gamma);
     let dk1 = 2.0 * PI / (spec.n[0] as f64 * spec.dx_m[0]);
     f11_on_axis(&tensor, spec.n[0], spec.dx_m[0])

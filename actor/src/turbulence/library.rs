@@ -1,0 +1,201 @@
+//! The box library: 10 training and 6 evaluation boxes per run, generated once, cached on disk
+//! in the HAWC2 layout of [`super::hawc2`] and memory-mapped (physics.md §2.2; architecture:
+//! "every random stream is seeded from the run seed and a stable id").
+//!
+//! Box `i` of a role gets the seed `splitmix64(run_seed ⊕ tag(role) ⊕ i)`, so training and
+//! evaluation seeds never coincide and a box can be regenerated anywhere from its id. The cache
+//! entry of a spec is the directory `mann-<seed>-<params>` (hex; `params` hashes the JSON of the
+//! rest of the spec). A hit is used only if its `box.json` records the same spec and every
+//! component matches its recorded checksum; otherwise the entry is regenerated or reported,
+//! as the [`MismatchPolicy`] says — never used silently. New entries are written to a temporary
+//! directory and renamed into place, so a crash or a concurrent writer leaves no half box.
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use super::field::TurbulenceBox;
+use super::params::BoxSpec;
+use super::{generator, hawc2};
+
+/// Number of training boxes (sampled uniformly per episode).
+pub const TRAINING_BOXES: usize = 10;
+/// Number of evaluation boxes.
+pub const EVALUATION_BOXES: usize = 6;
+
+/// What a library box is used for; part of its seed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Sampled by training episodes.
+    Training,
+    /// Reserved for evaluation episodes.
+    Evaluation,
+}
+
+/// What to do when a cache entry exists but does not verify.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MismatchPolicy {
+    /// Log a warning, delete the entry and generate the box again.
+    #[default]
+    Regenerate,
+    /// Fail with an error naming the entry and the reason.
+    Error,
+}
+
+fn splitmix64(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
+}
+
+/// Seed of box `index` of `role` in the run seeded by `run_seed`.
+pub fn box_seed(run_seed: u64, role: Role, index: usize) -> u64 {
+    let tag: u64 = match role {
+        Role::Training => 0x7452_4149_4e00_0000,
+        Role::Evaluation => 0x4556_414c_0000_0000,
+    };
+    splitmix64(splitmix64(run_seed) ^ tag ^ index as u64)
+}
+
+/// Cache directory name of the box of `spec`: `mann-<seed>-<hash of the other parameters>`.
+pub fn box_id(spec: &BoxSpec) -> String {
+    let params = serde_json::to_string(&BoxSpec { seed: 0, ..*spec }).expect("spec serialises");
+    let hash = params.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01B3)
+    });
+    format!("mann-{:016x}-{hash:016x}", spec.seed)
+}
+
+/// The box of `spec` from the cache under `cache_dir`, generated and stored first if absent (or
+/// if the entry does not verify and `policy` is [`MismatchPolicy::Regenerate`]). The returned
+/// box is memory-mapped from the cache. `bar` shows the generation.
+pub fn load_or_generate(
+    cache_dir: &Path,
+    spec: &BoxSpec,
+    policy: MismatchPolicy,
+    bar: &ProgressBar,
+) -> anyhow::Result<TurbulenceBox> {
+    let dir = cache_dir.join(box_id(spec));
+    if dir.exists() {
+        match verified(&dir, spec) {
+            Ok(b) => return Ok(b),
+            Err(e) if policy == MismatchPolicy::Error => {
+                anyhow::bail!(
+                    "cache entry {} does not verify: {e:#} (delete it to regenerate)",
+                    dir.display()
+                )
+            }
+            Err(e) => {
+                tracing::warn!(entry = %dir.display(), reason = %format!("{e:#}"), "regenerating turbulence box");
+                std::fs::remove_dir_all(&dir)
+                    .with_context(|| format!("{}: cannot remove", dir.display()))?;
+            }
+        }
+    }
+    let tbox = generator::generate(spec, bar)?;
+    let tmp = cache_dir.join(format!(".{}.tmp-{}", box_id(spec), std::process::id()));
+    hawc2::write(&tbox, &tmp)?;
+    drop(tbox);
+    if let Err(e) = std::fs::rename(&tmp, &dir) {
+        // Another process may have stored the same box meanwhile; use theirs if it verifies.
+        std::fs::remove_dir_all(&tmp).ok();
+        if !dir.exists() {
+            return Err(e)
+                .with_context(|| format!("{}: cannot move the new box into place", dir.display()));
+        }
+    }
+    verified(&dir, spec)
+}
+
+/// Opens a cache entry, requiring the recorded spec to equal `spec` and the checksums to match.
+fn verified(dir: &Path, spec: &BoxSpec) -> anyhow::Result<TurbulenceBox> {
+    let meta = hawc2::read_meta(dir)?;
+    anyhow::ensure!(
+        meta.spec.as_ref() == Some(spec),
+        "recorded parameters {:?} differ from {spec:?}",
+        meta.spec
+    );
+    hawc2::read(dir, true)
+}
+
+/// The training and evaluation boxes of one run, shared (`Arc`) by the farms that sweep them.
+#[derive(Debug)]
+pub struct BoxLibrary {
+    training: Vec<Arc<TurbulenceBox>>,
+    evaluation: Vec<Arc<TurbulenceBox>>,
+    cache_dir: PathBuf,
+}
+
+impl BoxLibrary {
+    /// Loads (generating where needed) the [`TRAINING_BOXES`] + [`EVALUATION_BOXES`] boxes of the
+    /// run `run_seed`, each with the parameters of `template` and its own seed, with a progress
+    /// bar on stderr.
+    pub fn open(
+        cache_dir: &Path,
+        run_seed: u64,
+        template: &BoxSpec,
+        policy: MismatchPolicy,
+    ) -> anyhow::Result<Self> {
+        Self::open_sized(
+            cache_dir,
+            run_seed,
+            template,
+            policy,
+            [TRAINING_BOXES, EVALUATION_BOXES],
+        )
+    }
+
+    /// As [`Self::open`] with `counts = [training, evaluation]` boxes (smaller libraries for tests).
+    pub fn open_sized(
+        cache_dir: &Path,
+        run_seed: u64,
+        template: &BoxSpec,
+        policy: MismatchPolicy,
+        counts: [usize; 2],
+    ) -> anyhow::Result<Self> {
+        template.validate()?;
+        std::fs::create_dir_all(cache_dir)
+            .with_context(|| format!("{}: cannot create cache", cache_dir.display()))?;
+        let bar = ProgressBar::new(0).with_style(
+            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        let total = counts[0] + counts[1];
+        let mut boxes = Vec::with_capacity(total);
+        for (role, count) in [(Role::Training, counts[0]), (Role::Evaluation, counts[1])] {
+            for i in 0..count {
+                bar.set_prefix(format!("turbulence box {}/{total}", boxes.len() + 1));
+                let spec = BoxSpec {
+                    seed: box_seed(run_seed, role, i),
+                    ..*template
+                };
+                boxes.push(Arc::new(load_or_generate(cache_dir, &spec, policy, &bar)?));
+            }
+        }
+        bar.finish_and_clear();
+        let evaluation = boxes.split_off(counts[0]);
+        Ok(Self {
+            training: boxes,
+            evaluation,
+            cache_dir: cache_dir.to_path_buf(),
+        })
+    }
+
+    /// The training boxes.
+    pub fn training(&self) -> &[Arc<TurbulenceBox>] {
+        &self.training
+    }
+
+    /// The evaluation boxes.
+    pub fn evaluation(&self) -> &[Arc<TurbulenceBox>] {
+        &self.evaluation
+    }
+
+    /// The cache directory the boxes are mapped from.
+    pub fn cache_dir(&self) -> &Path {
+        &self.cache_dir
+    }
+}
