@@ -9,7 +9,11 @@ mod steady;
 
 /// Command line of the `actor` binary.
 #[derive(Debug, Parser)]
-#[command(name = "actor", version, about = "Wind-farm simulation actor for the RL learner")]
+#[command(
+    name = "actor",
+    version,
+    about = "Wind-farm simulation actor for the RL learner"
+)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
