@@ -2,6 +2,8 @@
 
 use clap::{Parser, Subcommand};
 
+mod demos;
+mod episode;
 mod lut;
 mod simulate;
 mod status;
@@ -31,6 +33,10 @@ pub enum Command {
     Steady(steady::SteadyArgs),
     /// Yaw look-up table: build it, query it.
     Lut(lut::LutArgs),
+    /// Run one environment episode with a controller; report the gain versus the baseline farm.
+    Episode(episode::EpisodeArgs),
+    /// Write expert demonstrations on sampled training conditions.
+    Demos(demos::DemosArgs),
 }
 
 /// Runs the parsed command line; the error is printed as one line by `main`.
@@ -40,5 +46,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(args) => simulate::run(args),
         Command::Steady(args) => steady::run(args),
         Command::Lut(args) => lut::run(args),
+        Command::Episode(args) => episode::run(args),
+        Command::Demos(args) => demos::run(args),
     }
 }

@@ -8,6 +8,28 @@ use anyhow::{ensure, Context};
 
 use super::{track_yaws, Controller, EpisodeStart, YawSetpoints};
 use crate::env::Measurements;
+use crate::layout::Layout;
+use crate::optimize;
+use crate::turbine::Turbine;
+
+/// Serial-Refine (§5.1) on the steady-state model (§4) for one farm: the expert's optimiser.
+#[derive(Debug, Clone)]
+pub struct SerialRefineSetpoints {
+    /// Steady-state model and optimiser settings.
+    pub expert: optimize::Expert,
+    /// The farm.
+    pub layout: Layout,
+    /// Its turbine.
+    pub turbine: Turbine,
+}
+
+impl YawSetpoints for SerialRefineSetpoints {
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> anyhow::Result<Vec<f64>> {
+        Ok(self
+            .expert
+            .optimal_yaws_deg(&self.layout, &self.turbine, ws_ms, wd_deg, ti))
+    }
+}
 
 /// The demonstrator: optimal yaws for the true inflow.
 #[derive(Clone)]

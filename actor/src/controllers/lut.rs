@@ -11,6 +11,7 @@ use std::sync::Arc;
 use super::{track_yaws, Controller, EpisodeStart, YawSetpoints};
 use crate::env::Measurements;
 use crate::layout::Layout;
+use crate::lut::YawLut;
 
 /// The reference Polyak coefficient ρ.
 pub const DEFAULT_RHO: f64 = 0.05;
@@ -61,6 +62,13 @@ impl LutController {
     /// The latest looked-up yaws, degrees.
     pub fn target_deg(&self) -> &[f64] {
         &self.target_deg
+    }
+}
+
+impl YawSetpoints for YawLut {
+    /// Bilinear lookup; the table's own TI applies, `ti` is ignored.
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, _ti: f64) -> anyhow::Result<Vec<f64>> {
+        Ok(self.yaw_deg(ws_ms, wd_deg))
     }
 }
 

@@ -21,7 +21,7 @@ use common::env_config::EnvConfig;
 use crate::env::{Conditions, Measurements};
 use crate::layout::Layout;
 
-pub use expert::Expert;
+pub use expert::{Expert, SerialRefineSetpoints};
 pub use fixed::{ConstantYaw, Greedy};
 pub use lut::LutController;
 pub use policy::PolicyController;

@@ -25,8 +25,9 @@ pub mod conditions;
 pub mod environment;
 pub mod history;
 pub mod inflow;
+pub mod plot;
 pub mod runner;
 
 pub use conditions::{BoxRef, Conditions, EpisodeLength, EvalCase};
 pub use environment::{Measurements, StepInfo, StepResult, WindFarmEnv};
-pub use inflow::{EpisodeInflow, InflowSource, UniformSource, WhiteNoiseSource};
+pub use inflow::{EpisodeInflow, InflowSource, MannSource, UniformSource, WhiteNoiseSource};

@@ -1,0 +1,106 @@
+//! `actor demos`: expert demonstrations on sampled training conditions, for behaviour cloning.
+//!
+//! Episode `k` draws its conditions from the run seed and `k` (physics.md §6 "Episode sampling"),
+//! the expert (Serial-Refine on the true inflow, once per episode) steers the agent farm, and every
+//! step `(s, a, r, s', truncated)` is appended to `OUT/demos.bin` in the [`common::demos`] format.
+//! `OUT/env.toml` records the environment config the observations belong to, and
+//! `OUT/episodes.csv` the conditions and the gain of every episode.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use common::demos::{DemoWriter, Episode};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::episode::EnvArgs;
+use crate::controllers::{Expert, SerialRefineSetpoints};
+use crate::env::conditions::{episode_seed, sample_training};
+use crate::env::runner::run_episode;
+use crate::optimize;
+
+/// Arguments of `actor demos`.
+#[derive(Debug, clap::Args)]
+pub struct DemosArgs {
+    /// Number of episodes.
+    #[arg(long, default_value_t = 10)]
+    pub episodes: u64,
+    /// Id of the first episode (ids continue from it; the run seed and the id fix the conditions).
+    #[arg(long, default_value_t = 0)]
+    pub first_episode: u64,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Environment settings.
+    #[command(flatten)]
+    pub env: EnvArgs,
+}
+
+/// Runs `actor demos`.
+pub fn run(args: DemosArgs) -> anyhow::Result<()> {
+    let config = args.env.config()?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::write(args.out.join("env.toml"), config.to_toml_string())
+        .with_context(|| format!("writing {}", args.out.join("env.toml").display()))?;
+    let mut env = args.env.build(config.clone())?;
+    let mut expert = Expert::new(Arc::new(SerialRefineSetpoints {
+        expert: optimize::Expert::default(),
+        layout: env.layout().clone(),
+        turbine: env.turbine().clone(),
+    }));
+    let ids: Vec<u64> = (args.first_episode..args.first_episode + args.episodes).collect();
+    let cases: Vec<_> = ids
+        .iter()
+        .map(|&id| sample_training(&config, args.env.seed, id))
+        .collect();
+    let total: usize = cases.iter().map(|c| env.episode_steps(c)).sum();
+    let path = args.out.join("demos.bin");
+    let mut writer = DemoWriter::create(&path, config.observation_dim(), config.action_dim())?;
+    let bar = ProgressBar::new(total as u64).with_style(
+        ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} steps, {per_sec}, {elapsed} (eta {eta})",
+        )
+        .expect("valid template"),
+    );
+    let mut table = String::from("episode,ws_ms,wd_deg,box,steps,gain_pct\n");
+    for (k, (id, conditions)) in ids.iter().zip(&cases).enumerate() {
+        bar.set_message(format!("episode {}/{}", k + 1, ids.len()));
+        let mut episode = Episode::default();
+        let seed = episode_seed(args.env.seed, *id);
+        let summary = run_episode(&mut env, &mut expert, seed, conditions, |t| {
+            let step = t.step;
+            let action: Vec<f32> = t.action.iter().map(|a| a.clamp(-1.0, 1.0)).collect();
+            episode.push(
+                t.obs,
+                &action,
+                step.reward as f32,
+                &step.obs,
+                step.truncated,
+            );
+            bar.inc(1);
+        })
+        .with_context(|| format!("episode {id}"))?;
+        writer.append(&episode)?;
+        writeln!(
+            table,
+            "{id},{},{},{},{},{}",
+            conditions.ws_ms,
+            conditions.wd_deg,
+            conditions.box_ref,
+            summary.steps,
+            summary.gain_pct
+        )?;
+    }
+    writer.finish()?;
+    bar.finish_and_clear();
+    std::fs::write(args.out.join("episodes.csv"), &table)
+        .with_context(|| format!("writing {}", args.out.join("episodes.csv").display()))?;
+    println!(
+        "wrote {} episodes, {total} steps to {}",
+        ids.len(),
+        path.display()
+    );
+    Ok(())
+}

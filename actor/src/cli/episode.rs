@@ -1,0 +1,347 @@
+//! `actor episode`: runs one episode with a chosen controller and reports the mean % farm power gain
+//! versus the baseline farm (physics.md §6), optionally with the time series (CSV) and the paper's
+//! single-case figure (PNG).
+//!
+//! ```text
+//! actor episode --controller lut --ws 12 --wd 275 --box eval:0 --duration 3600 --baseline zero \
+//!     --json --out run.csv --plot run.png
+//! ```
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::{bail, Context};
+use common::env_config::{BaselineController, EnvConfig};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+use crate::controllers::{
+    ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+};
+use crate::dwm::DwmConfig;
+use crate::env::plot::{plot_episode, EpisodeSeries};
+use crate::env::runner::run_episode;
+use crate::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
+use crate::lut::{Axis, LutGrid, YawLut};
+use crate::optimize;
+
+/// Environment settings shared by `actor episode` and `actor demos`.
+#[derive(Debug, clap::Args)]
+pub struct EnvArgs {
+    /// Environment config (TOML); defaults reproduce the paper.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Baseline farm controller, overriding the config: local, zero (alias global).
+    #[arg(long, value_parser = parse_baseline)]
+    pub baseline: Option<BaselineController>,
+    /// Run seed: derives the turbulence boxes of both libraries (and the training draws).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Mann box grid points `N1,N2,N3`.
+    #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [4096, 128, 32])]
+    pub box_n: Vec<usize>,
+    /// Switch off the wake-added turbulence of the DWM solver.
+    #[arg(long)]
+    pub no_added_turbulence: bool,
+}
+
+fn parse_baseline(text: &str) -> Result<BaselineController, String> {
+    match text {
+        "local" => Ok(BaselineController::Local),
+        "zero" | "global" => Ok(BaselineController::Zero),
+        _ => Err(format!("`{text}`: expected local, zero or global")),
+    }
+}
+
+impl EnvArgs {
+    /// The config after the command-line overrides.
+    pub fn config(&self) -> anyhow::Result<EnvConfig> {
+        let mut config = match &self.config {
+            Some(path) => EnvConfig::from_file(path)?,
+            None => EnvConfig::default(),
+        };
+        if let Some(baseline) = self.baseline {
+            config.baseline = baseline;
+        }
+        Ok(config)
+    }
+
+    /// The environment on Mann boxes of this run's libraries.
+    pub fn build(&self, config: EnvConfig) -> anyhow::Result<WindFarmEnv> {
+        let dwm = DwmConfig {
+            added_turbulence: !self.no_added_turbulence,
+            ..DwmConfig::default()
+        };
+        let n = [self.box_n[0], self.box_n[1], self.box_n[2]];
+        WindFarmEnv::new(config, dwm, Arc::new(MannSource::new(self.seed, n)))
+    }
+}
+
+/// The controllers `actor episode` can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerKind {
+    /// Hold the yaws (action 0).
+    Greedy,
+    /// Look-up table with a Polyak-averaged inflow estimate.
+    Lut,
+    /// Serial-Refine yaws for the true inflow.
+    Expert,
+    /// A policy weight file.
+    Policy,
+    /// Fixed yaw targets (`--yaw`).
+    Constant,
+}
+
+/// Arguments of `actor episode`.
+#[derive(Debug, clap::Args)]
+pub struct EpisodeArgs {
+    /// Controller of the agent farm.
+    #[arg(long, value_enum, default_value_t = ControllerKind::Greedy)]
+    pub controller: ControllerKind,
+    /// Free-stream wind speed, m/s.
+    #[arg(long, default_value_t = 10.0)]
+    pub ws: f64,
+    /// Mean wind direction, degrees.
+    #[arg(long, default_value_t = 270.0)]
+    pub wd: f64,
+    /// Ambient turbulence intensity.
+    #[arg(long, default_value_t = 0.05)]
+    pub ti: f64,
+    /// Turbulence box: uniform, train:I or eval:I.
+    #[arg(long = "box", default_value = "eval:0")]
+    pub box_ref: BoxRef,
+    /// Episode duration, s (default: the config's evaluation duration, 3600 s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Initial yaws of both farms, one per turbine or one for all, degrees.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        default_value = "0"
+    )]
+    pub initial_yaw: Vec<f64>,
+    /// Yaw targets of the constant controller, degrees.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub yaw: Option<Vec<f64>>,
+    /// Look-up table CSV for the lut controller (default: built around the case, takes seconds).
+    #[arg(long)]
+    pub lut: Option<PathBuf>,
+    /// Policy weight file for the policy controller.
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
+    /// Sample policy actions instead of taking the deterministic tanh(mean).
+    #[arg(long)]
+    pub stochastic: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the time series as CSV here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Draw the single-case figure (PNG) here.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Environment settings.
+    #[command(flatten)]
+    pub env: EnvArgs,
+}
+
+/// The JSON summary.
+#[derive(Debug, Serialize)]
+struct Report {
+    controller: String,
+    ws_ms: f64,
+    wd_deg: f64,
+    ti: f64,
+    #[serde(rename = "box")]
+    box_ref: String,
+    baseline: BaselineController,
+    duration_s: f64,
+    steps: usize,
+    gain_pct: f64,
+    mean_agent_power_w: f64,
+    mean_baseline_power_w: f64,
+    mean_reward: f64,
+}
+
+/// A look-up table around `(ws, wd)`: speeds ±3 m/s, directions ±15°, 1 m/s and 1° steps.
+fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
+    let ws_start = (ws_ms.floor() - 3.0).max(4.0);
+    let grid = LutGrid {
+        ws_ms: Axis {
+            start: ws_start,
+            step: 1.0,
+            count: ((ws_ms.ceil() + 3.0).min(25.0) - ws_start) as usize + 1,
+        },
+        wd_deg: Axis {
+            start: wd_deg.floor() - 15.0,
+            step: 1.0,
+            count: 31,
+        },
+        ti: 0.05,
+    };
+    let expert = optimize::Expert::default();
+    YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
+}
+
+/// The controller `args` asks for.
+fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box<dyn Controller>> {
+    Ok(match args.controller {
+        ControllerKind::Greedy => Box::new(Greedy),
+        ControllerKind::Constant => {
+            let yaw = args
+                .yaw
+                .clone()
+                .context("--controller constant needs --yaw")?;
+            Box::new(ConstantYaw::new(yaw))
+        }
+        ControllerKind::Expert => Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
+            expert: optimize::Expert::default(),
+            layout: env.layout().clone(),
+            turbine: env.turbine().clone(),
+        }))),
+        ControllerKind::Lut => {
+            let table = match &args.lut {
+                Some(path) => {
+                    let table = YawLut::read_csv(path)?;
+                    table
+                        .check_layout(env.layout())
+                        .with_context(|| format!("lut {}", path.display()))?;
+                    table
+                }
+                None => local_lut(env, args.ws, args.wd),
+            };
+            let ti = table.grid.ti;
+            Box::new(LutController::new(
+                Arc::new(table),
+                crate::controllers::lut::DEFAULT_RHO,
+                ti,
+            ))
+        }
+        ControllerKind::Policy => {
+            let path = args
+                .policy
+                .as_ref()
+                .context("--controller policy needs --policy FILE")?;
+            Box::new(PolicyController::load(path, args.stochastic, env.config())?)
+        }
+    })
+}
+
+/// Runs `actor episode`.
+pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
+    let config = args.env.config()?;
+    let n = config.n_turbines();
+    let initial_yaw_deg = match args.initial_yaw.len() {
+        1 => vec![args.initial_yaw[0]; n],
+        k if k == n => args.initial_yaw.clone(),
+        k => bail!("--initial-yaw: {k} values for {n} turbines"),
+    };
+    let duration_s = args.duration.unwrap_or(config.timing.evaluation_duration_s);
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        bail!("--duration must be positive, got {duration_s}");
+    }
+    let conditions = Conditions {
+        ws_ms: args.ws,
+        wd_deg: args.wd,
+        ti: args.ti,
+        box_ref: args.box_ref,
+        initial_yaw_deg,
+        length: EpisodeLength::Seconds(duration_s),
+    };
+    let mut env = args.env.build(config)?;
+    let mut controller = build_controller(&args, &env)?;
+    let steps = env.episode_steps(&conditions);
+    let bar = ProgressBar::new(steps as u64).with_style(
+        ProgressStyle::with_template("episode [{bar:40}] {pos}/{len} steps, {per_sec}, eta {eta}")
+            .expect("valid template"),
+    );
+    let mut csv =
+        String::from("step,time_s,reward,gain_pct,agent_farm_power_w,baseline_farm_power_w");
+    for kind in ["yaw_t{}_deg", "baseline_yaw_t{}_deg", "power_t{}_w"] {
+        (0..n).for_each(|i| csv.push_str(&format!(",{}", kind.replace("{}", &i.to_string()))));
+    }
+    csv.push('\n');
+    let mut series = EpisodeSeries {
+        yaw_deg: vec![Vec::new(); n],
+        ..EpisodeSeries::default()
+    };
+    let mut k = 0;
+    let (mut start_s, env_dt_s) = (None, env.config().timing.dt_env_s);
+    let summary = run_episode(
+        &mut env,
+        controller.as_mut(),
+        args.env.seed,
+        &conditions,
+        |t| {
+            let info = &t.step.info;
+            let gain = 100.0 * (info.agent_farm_power_w / info.baseline_farm_power_w - 1.0);
+            csv.push_str(&format!(
+                "{k},{},{},{gain},{},{}",
+                info.time_s, t.step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
+            ));
+            for v in info
+                .yaw_deg
+                .iter()
+                .chain(&info.baseline_yaw_deg)
+                .chain(&info.power_w)
+            {
+                csv.push_str(&format!(",{v}"));
+            }
+            csv.push('\n');
+            let start_s = *start_s.get_or_insert(info.time_s - env_dt_s);
+            series.time_s.push(info.time_s - start_s);
+            series.gain_pct.push(gain);
+            for (s, y) in series.yaw_deg.iter_mut().zip(&info.yaw_deg) {
+                s.push(*y);
+            }
+            k += 1;
+            bar.inc(1);
+        },
+    )?;
+    bar.finish_and_clear();
+    if let Some(path) = &args.out {
+        std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
+    }
+    let report = Report {
+        controller: controller.name().to_string(),
+        ws_ms: args.ws,
+        wd_deg: args.wd,
+        ti: args.ti,
+        box_ref: args.box_ref.to_string(),
+        baseline: env.config().baseline,
+        duration_s,
+        steps: summary.steps,
+        gain_pct: summary.gain_pct,
+        mean_agent_power_w: summary.mean_agent_power_w,
+        mean_baseline_power_w: summary.mean_baseline_power_w,
+        mean_reward: summary.mean_reward,
+    };
+    if let Some(path) = &args.plot {
+        let title = format!(
+            "{} vs {:?} baseline: U = {} m/s, wd = {}°, box {} — mean gain {:.2} %",
+            report.controller, report.baseline, args.ws, args.wd, report.box_ref, report.gain_pct
+        );
+        plot_episode(path, &title, &series)?;
+    }
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string(&report)?)?;
+    } else {
+        writeln!(
+            out,
+            "{} on U = {} m/s, wd = {}°, box {}: {} steps, gain {:+.3} % (agent {:.1} kW, baseline {:.1} kW)",
+            report.controller,
+            args.ws,
+            args.wd,
+            report.box_ref,
+            report.steps,
+            report.gain_pct,
+            report.mean_agent_power_w / 1e3,
+            report.mean_baseline_power_w / 1e3
+        )?;
+    }
+    Ok(())
+}
