@@ -4,8 +4,13 @@
 //! inference uses the plain-Rust MLP of `common`.
 
 pub mod cli;
+pub mod controllers;
+pub mod dwm;
+pub mod env;
 pub mod layout;
+pub mod lut;
 pub mod numeric_csv;
+pub mod optimize;
 pub mod steady;
 pub mod turbine;
 pub mod turbulence;

@@ -2,11 +2,20 @@
 
 use clap::{Parser, Subcommand};
 
+mod demos;
+mod episode;
+mod lut;
+mod simulate;
 mod status;
+mod steady;
 
 /// Command line of the `actor` binary.
 #[derive(Debug, Parser)]
-#[command(name = "actor", version, about = "Wind-farm simulation actor for the RL learner")]
+#[command(
+    name = "actor",
+    version,
+    about = "Wind-farm simulation actor for the RL learner"
+)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
@@ -18,11 +27,26 @@ pub struct Cli {
 pub enum Command {
     /// Ask a learner for its status.
     Status(status::StatusArgs),
+    /// Run the DWM farm at fixed yaw angles and report mean powers.
+    Simulate(simulate::SimulateArgs),
+    /// Steady-state farm model: farm power at given yaws, optimal yaws.
+    Steady(steady::SteadyArgs),
+    /// Yaw look-up table: build it, query it.
+    Lut(lut::LutArgs),
+    /// Run one environment episode with a controller; report the gain versus the baseline farm.
+    Episode(episode::EpisodeArgs),
+    /// Write expert demonstrations on sampled training conditions.
+    Demos(demos::DemosArgs),
 }
 
 /// Runs the parsed command line; the error is printed as one line by `main`.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Status(args) => status::run(args),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Steady(args) => steady::run(args),
+        Command::Lut(args) => lut::run(args),
+        Command::Episode(args) => episode::run(args),
+        Command::Demos(args) => demos::run(args),
     }
 }
