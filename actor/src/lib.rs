@@ -14,3 +14,4 @@ pub mod optimize;
 pub mod steady;
 pub mod turbine;
 pub mod turbulence;
+pub mod worker;

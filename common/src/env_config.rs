@@ -191,6 +191,9 @@ pub struct BoxLibraryConfig {
     pub training: usize,
     /// Unseen boxes of the evaluation grid. Default 6.
     pub evaluation: usize,
+    /// Grid points `(N1, N2, N3)` of every box, at the spacing `(D/20, D/10, D/10)` (physics.md
+    /// §2.2). Default `[4096, 128, 32]`, the recommended size for the 2×2 farm.
+    pub grid_points: [usize; 3],
 }
 
 /// The paper's evaluation grid (physics.md §6 "Evaluation grid").
@@ -280,6 +283,7 @@ impl Default for BoxLibraryConfig {
         Self {
             training: 10,
             evaluation: 6,
+            grid_points: [4096, 128, 32],
         }
     }
 }
@@ -416,6 +420,12 @@ impl EnvConfig {
         }
         if self.boxes.training == 0 || self.boxes.evaluation == 0 {
             return fail("boxes.training", "each library needs at least one box");
+        }
+        if self.boxes.grid_points.iter().any(|&n| n < 4 || n % 2 != 0) {
+            return fail(
+                "boxes.grid_points",
+                "every axis needs an even number of points, at least 4",
+            );
         }
         let e = &self.evaluation;
         if e.wd_deg.is_empty() || e.ws_ms.is_empty() || e.ws_ms.iter().any(|&u| !positive(u)) {

@@ -37,6 +37,8 @@ pub enum Command {
     Episode(episode::EpisodeArgs),
     /// Write expert demonstrations on sampled training conditions.
     Demos(demos::DemosArgs),
+    /// Work for a learner: pull tasks, run episodes, stream transitions.
+    Work(crate::worker::WorkerArgs),
 }
 
 /// Runs the parsed command line; the error is printed as one line by `main`.
@@ -48,5 +50,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Lut(args) => lut::run(args),
         Command::Episode(args) => episode::run(args),
         Command::Demos(args) => demos::run(args),
+        Command::Work(args) => crate::worker::run(args),
     }
 }

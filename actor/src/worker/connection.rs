@@ -1,0 +1,184 @@
+//! The actor's link to the learner: registration with exponential backoff, and the weights
+//! follower that keeps the newest broadcast policy at hand.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, RwLock};
+use std::time::Duration;
+
+use common::env_config::EnvConfig;
+use common::policy::{decode_weights, MlpPolicy};
+use common::proto::learner_client::LearnerClient;
+use common::proto::{Capabilities, RegisterRequest, WatchWeightsRequest};
+use tokio_stream::StreamExt;
+use tonic::transport::Channel;
+
+/// The learner's protocol version this actor speaks.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// First and largest pause between reconnection attempts.
+const BACKOFF_START: Duration = Duration::from_millis(100);
+const BACKOFF_MAX: Duration = Duration::from_secs(5);
+
+/// Exponential backoff: 0.1 s, 0.2 s, 0.4 s, … up to 5 s.
+#[derive(Debug)]
+pub struct Backoff {
+    next: Duration,
+}
+
+impl Default for Backoff {
+    fn default() -> Self {
+        Self {
+            next: BACKOFF_START,
+        }
+    }
+}
+
+impl Backoff {
+    /// The pause before the next attempt; doubles each call up to the maximum.
+    pub fn next_delay(&mut self) -> Duration {
+        let delay = self.next;
+        self.next = (self.next * 2).min(BACKOFF_MAX);
+        delay
+    }
+}
+
+/// What registration gave this actor.
+#[derive(Debug, Clone)]
+pub struct Session {
+    /// gRPC client (cheap to clone: one HTTP/2 connection).
+    pub client: LearnerClient<Channel>,
+    /// Id assigned by the learner.
+    pub actor_id: u64,
+    /// The run's environment.
+    pub env_config: EnvConfig,
+    /// The run seed.
+    pub run_seed: u64,
+}
+
+/// Connects and registers, retrying with exponential backoff while the learner is unreachable.
+/// Returns `None` if `stop` is raised first.
+pub async fn register(
+    endpoint: &str,
+    name: &str,
+    capabilities: &Capabilities,
+    stop: &AtomicBool,
+) -> anyhow::Result<Option<Session>> {
+    let mut backoff = Backoff::default();
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+        match try_register(endpoint, name, capabilities).await {
+            Ok(session) => return Ok(Some(session)),
+            Err(RegisterError::Refused(status)) => {
+                anyhow::bail!("the learner refused registration: {}", status.message())
+            }
+            Err(RegisterError::Unreachable(reason)) => {
+                let delay = backoff.next_delay();
+                tracing::warn!(endpoint, %reason, retry_in_s = delay.as_secs_f64(), "learner unreachable");
+                tokio::time::sleep(delay).await;
+            }
+        }
+    }
+}
+
+enum RegisterError {
+    Unreachable(String),
+    Refused(tonic::Status),
+}
+
+async fn try_register(
+    endpoint: &str,
+    name: &str,
+    capabilities: &Capabilities,
+) -> Result<Session, RegisterError> {
+    let mut client = LearnerClient::connect(endpoint.to_string())
+        .await
+        .map_err(|e| RegisterError::Unreachable(e.to_string()))?;
+    let reply = client
+        .register(RegisterRequest {
+            actor_name: name.to_string(),
+            protocol_version: PROTOCOL_VERSION,
+            capabilities: Some(capabilities.clone()),
+        })
+        .await
+        .map_err(|status| match status.code() {
+            tonic::Code::Unavailable | tonic::Code::Unknown => {
+                RegisterError::Unreachable(status.message().to_string())
+            }
+            _ => RegisterError::Refused(status),
+        })?
+        .into_inner();
+    let env_config =
+        EnvConfig::from_toml_str(&reply.env_config_toml, "the learner's env config")
+            .map_err(|e| RegisterError::Refused(tonic::Status::invalid_argument(e.to_string())))?;
+    if env_config.observation_dim() != reply.observation_dim as usize
+        || env_config.action_dim() != reply.action_dim as usize
+    {
+        return Err(RegisterError::Refused(tonic::Status::failed_precondition(
+            format!(
+                "the learner announces dims {}/{} but its env config gives {}/{}",
+                reply.observation_dim,
+                reply.action_dim,
+                env_config.observation_dim(),
+                env_config.action_dim()
+            ),
+        )));
+    }
+    tracing::info!(actor_id = reply.actor_id, run = %reply.run_name, "registered");
+    Ok(Session {
+        client,
+        actor_id: reply.actor_id,
+        env_config,
+        run_seed: reply.run_seed,
+    })
+}
+
+/// The newest policy the actor holds: version and network.
+pub type SharedPolicy = Arc<RwLock<Option<(u64, MlpPolicy)>>>;
+
+/// Follows `WatchWeights` until `stop` is raised, re-subscribing with backoff when the stream breaks.
+pub async fn follow_weights(session: Session, policy: SharedPolicy, stop: Arc<AtomicBool>) {
+    let mut backoff = Backoff::default();
+    while !stop.load(Ordering::Relaxed) {
+        let mut client = session.client.clone();
+        let request = WatchWeightsRequest {
+            actor_id: session.actor_id,
+        };
+        match client.watch_weights(request).await {
+            Ok(stream) => {
+                backoff = Backoff::default();
+                let mut stream = stream.into_inner();
+                while let Some(message) = stream.next().await {
+                    let Ok(weights) = message else { break };
+                    match decode_weights(&weights.weights, "broadcast weights")
+                        .map_err(|e| e.to_string())
+                        .and_then(|t| MlpPolicy::from_tensors(&t))
+                    {
+                        Ok(network) => {
+                            *policy.write().unwrap_or_else(|e| e.into_inner()) =
+                                Some((weights.version, network));
+                        }
+                        Err(reason) => {
+                            tracing::error!(version = weights.version, %reason, "bad weights")
+                        }
+                    }
+                }
+            }
+            Err(status) => tracing::warn!(message = status.message(), "WatchWeights failed"),
+        }
+        tokio::time::sleep(backoff.next_delay()).await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backoff_doubles_up_to_its_cap() {
+        let mut backoff = Backoff::default();
+        let delays: Vec<u128> = (0..8).map(|_| backoff.next_delay().as_millis()).collect();
+        assert_eq!(delays, vec![100, 200, 400, 800, 1600, 3200, 5000, 5000]);
+    }
+}

@@ -1,0 +1,211 @@
+//! The actor worker (`actor work`): registers with the learner, follows its weight broadcast, and
+//! runs `--envs K` environments, each in its own thread, pulling leased tasks until the learner says
+//! the run is over.
+//!
+//! * Unreachable learner: reconnect with exponential backoff (0.1 s doubling to 5 s), then register
+//!   again under a new id; the tasks of the old id are re-issued by the learner when their leases
+//!   expire.
+//! * SIGTERM / Ctrl-C: every environment stops after its current step loop and the process exits 0;
+//!   an unfinished task is simply not reported (the learner re-issues it).
+//! * Every environment of one actor shares the process's Mann boxes and LUT.
+
+pub mod connection;
+pub mod task_runner;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock, RwLock};
+use std::time::Duration;
+
+use common::proto::{next_task_reply, Capabilities, NextTaskRequest};
+
+use crate::dwm::DwmConfig;
+use crate::env::{MannSource, WindFarmEnv};
+use connection::{Backoff, SharedPolicy};
+use task_runner::{TaskContext, TaskOutcome};
+
+/// Arguments of `actor work`.
+#[derive(Debug, clap::Args)]
+pub struct WorkerArgs {
+    /// The learner's gRPC endpoint.
+    #[arg(long, default_value = "http://127.0.0.1:50051")]
+    pub learner: String,
+    /// Environments stepped in parallel by this process (one thread each).
+    #[arg(long, default_value_t = 1)]
+    pub envs: usize,
+    /// Name in the learner's logs (default: host name and process id).
+    #[arg(long)]
+    pub name: Option<String>,
+}
+
+/// How one environment loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LoopEnd {
+    /// The learner said the run is over.
+    Finished,
+    /// A stop was requested (signal).
+    Stopped,
+    /// The learner became unreachable or forgot this actor: register again.
+    Reconnect,
+}
+
+/// Runs the worker until the run finishes or a signal arrives.
+pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.envs >= 1, "--envs must be at least 1");
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()?;
+    let stop = Arc::new(AtomicBool::new(false));
+    runtime.spawn(raise_on_signal(stop.clone()));
+    let name = args
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("{}/pid-{}", hostname(), std::process::id()));
+    let capabilities = Capabilities {
+        environments: args.envs as u32,
+        runs_policy: true,
+        controllers: ["greedy", "lut", "expert", "policy"]
+            .map(String::from)
+            .to_vec(),
+        external_simulator: false,
+        can_collect_expert: true,
+    };
+    let lut = OnceLock::new();
+    let mut backoff = Backoff::default();
+    loop {
+        let Some(session) = runtime.block_on(connection::register(
+            &args.learner,
+            &name,
+            &capabilities,
+            &stop,
+        ))?
+        else {
+            return Ok(());
+        };
+        let policy: SharedPolicy = Arc::new(RwLock::new(None));
+        let session_stop = Arc::new(AtomicBool::new(false));
+        let follower = runtime.spawn(connection::follow_weights(
+            session.clone(),
+            policy.clone(),
+            session_stop.clone(),
+        ));
+        let source = Arc::new(MannSource::new(
+            session.run_seed,
+            session.env_config.boxes.grid_points,
+        ));
+        let ends: Vec<anyhow::Result<LoopEnd>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..args.envs)
+                .map(|_| {
+                    let ctx = TaskContext {
+                        session: &session,
+                        policy: &policy,
+                        lut: &lut,
+                        stop: &stop,
+                        runtime: runtime.handle(),
+                    };
+                    let source = source.clone();
+                    scope.spawn(move || {
+                        let env = WindFarmEnv::new(
+                            ctx.session.env_config.clone(),
+                            DwmConfig::default(),
+                            source,
+                        )?;
+                        environment_loop(&ctx, env)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| Err(anyhow::anyhow!("environment thread panicked")))
+                })
+                .collect()
+        });
+        session_stop.store(true, Ordering::Relaxed);
+        follower.abort();
+        let mut reconnect = false;
+        for end in ends {
+            match end? {
+                LoopEnd::Finished | LoopEnd::Stopped => {}
+                LoopEnd::Reconnect => reconnect = true,
+            }
+        }
+        if !reconnect || stop.load(Ordering::Relaxed) {
+            tracing::info!("worker stopped");
+            return Ok(());
+        }
+        std::thread::sleep(backoff.next_delay());
+    }
+}
+
+/// Pulls and runs tasks in one environment until the run ends, a stop, or a lost connection.
+fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Result<LoopEnd> {
+    loop {
+        if ctx.stop.load(Ordering::Relaxed) {
+            return Ok(LoopEnd::Stopped);
+        }
+        let held = ctx
+            .policy
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .as_ref()
+            .map_or(0, |(v, _)| *v);
+        let mut client = ctx.session.client.clone();
+        let request = NextTaskRequest {
+            actor_id: ctx.session.actor_id,
+            policy_version: held,
+        };
+        let reply = match ctx.runtime.block_on(client.next_task(request)) {
+            Ok(reply) => reply.into_inner(),
+            Err(status) => {
+                tracing::warn!(code = ?status.code(), message = status.message(), "NextTask failed; reconnecting");
+                return Ok(LoopEnd::Reconnect);
+            }
+        };
+        match reply.reply {
+            Some(next_task_reply::Reply::Task(task)) => {
+                if task_runner::run_task(ctx, &mut env, &task)? == TaskOutcome::Abandoned
+                    && ctx.stop.load(Ordering::Relaxed)
+                {
+                    return Ok(LoopEnd::Stopped);
+                }
+            }
+            Some(next_task_reply::Reply::Wait(wait)) => {
+                std::thread::sleep(Duration::from_secs_f64(wait.retry_after_s.clamp(0.01, 5.0)));
+            }
+            Some(next_task_reply::Reply::Shutdown(shutdown)) => {
+                tracing::info!(reason = %shutdown.reason, "learner says shut down");
+                return Ok(LoopEnd::Finished);
+            }
+            None => anyhow::bail!("NextTask reply without content"),
+        }
+    }
+}
+
+/// Raises `stop` on SIGTERM or Ctrl-C.
+async fn raise_on_signal(stop: Arc<AtomicBool>) {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        let Ok(mut term) =
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        else {
+            return;
+        };
+        tokio::select! {
+            _ = ctrl_c => {},
+            _ = term.recv() => {},
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = ctrl_c.await;
+    tracing::info!("stop requested; finishing the current step loop");
+    stop.store(true, Ordering::Relaxed);
+}
+
+fn hostname() -> String {
+    std::fs::read_to_string("/etc/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_else(|_| "host".into())
+}

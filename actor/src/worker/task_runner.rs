@@ -1,0 +1,327 @@
+//! Runs one leased task: picks the controller and the conditions, steps the environment, streams
+//! the transitions in batches over one `PushTransitions` stream, and reports the episode.
+//!
+//! | task | conditions | controller | transitions sent |
+//! |---|---|---|---|
+//! | collect expert | training draw of the episode seed | Serial-Refine expert | yes |
+//! | collect training | training draw of the episode seed | policy, stochastic | yes |
+//! | evaluate C on case k | case k of the evaluation grid | C (greedy, lut, expert, policy) | no |
+//!
+//! Evaluation episodes send no transitions (they are not training data); their report carries the
+//! per-step farm power of the agent and the baseline farm.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::time::Duration;
+
+use anyhow::{bail, Context};
+use common::proto::{task, EpisodeReport, Task, TransitionBatch};
+use tokio::runtime::Handle;
+use tokio_stream::wrappers::ReceiverStream;
+
+use super::connection::{Session, SharedPolicy};
+use crate::controllers::{
+    Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+};
+use crate::env::conditions::{evaluation_grid, sample_training};
+use crate::env::runner::run_episode;
+use crate::env::{Conditions, WindFarmEnv};
+use crate::lut::{Axis, LutGrid, YawLut};
+use crate::optimize;
+
+/// Transitions per `TransitionBatch`.
+pub const BATCH_STEPS: usize = 64;
+
+/// What the runner needs besides the task: the session, the newest policy, the shared LUT.
+pub struct TaskContext<'a> {
+    /// Learner session.
+    pub session: &'a Session,
+    /// Newest broadcast policy.
+    pub policy: &'a SharedPolicy,
+    /// Built on the first LUT evaluation, then shared by the actor's environments.
+    pub lut: &'a OnceLock<Arc<YawLut>>,
+    /// Raised on SIGTERM: stop waiting.
+    pub stop: &'a AtomicBool,
+    /// The tokio runtime for the RPCs.
+    pub runtime: &'a Handle,
+}
+
+/// Outcome of a task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TaskOutcome {
+    /// Reported to the learner.
+    Reported,
+    /// Abandoned (stop requested, or the stream was refused); the lease will expire.
+    Abandoned,
+}
+
+/// Builds an accumulating batch of transitions for one task.
+struct BatchBuilder {
+    batch: TransitionBatch,
+}
+
+impl BatchBuilder {
+    fn new(
+        actor_id: u64,
+        task_id: u64,
+        policy_version: u64,
+        obs_dim: usize,
+        act_dim: usize,
+    ) -> Self {
+        Self {
+            batch: TransitionBatch {
+                actor_id,
+                task_id,
+                policy_version,
+                observation_dim: obs_dim as u32,
+                action_dim: act_dim as u32,
+                ..Default::default()
+            },
+        }
+    }
+
+    fn push(
+        &mut self,
+        obs: &[f32],
+        action: &[f32],
+        reward: f32,
+        next_obs: &[f32],
+        truncated: bool,
+    ) {
+        let b = &mut self.batch;
+        b.observations.extend_from_slice(obs);
+        b.actions.extend(action.iter().map(|a| a.clamp(-1.0, 1.0)));
+        b.rewards.push(reward);
+        b.next_observations.extend_from_slice(next_obs);
+        b.truncated.push(truncated);
+        b.terminal.push(false);
+        b.count += 1;
+    }
+
+    /// Takes the batch so far (with its sequence number) and starts the next one.
+    fn take(&mut self) -> TransitionBatch {
+        let next = TransitionBatch {
+            sequence: self.batch.sequence + 1,
+            observations: Vec::new(),
+            actions: Vec::new(),
+            rewards: Vec::new(),
+            next_observations: Vec::new(),
+            truncated: Vec::new(),
+            terminal: Vec::new(),
+            count: 0,
+            ..self.batch.clone()
+        };
+        std::mem::replace(&mut self.batch, next)
+    }
+}
+
+/// The Serial-Refine look-up table of the paper's LUT controller, over every speed from 4 to 25 m/s
+/// and the evaluation directions ±20° (clamped beyond): inside that range it equals the full
+/// 0–359° table, at a fraction of the build time.
+fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
+    let wd = &env.config().evaluation.wd_deg;
+    let lo = wd.iter().copied().fold(f64::INFINITY, f64::min).floor() - 20.0;
+    let hi = wd.iter().copied().fold(f64::NEG_INFINITY, f64::max).ceil() + 20.0;
+    let grid = LutGrid {
+        wd_deg: Axis {
+            start: lo,
+            step: 1.0,
+            count: (hi - lo) as usize + 1,
+        },
+        ti: env.config().evaluation.ti,
+        ..LutGrid::default()
+    };
+    YawLut::build(
+        grid,
+        env.layout(),
+        env.turbine(),
+        &optimize::Expert::default(),
+        false,
+    )
+}
+
+fn expert_controller(env: &WindFarmEnv) -> Box<dyn Controller> {
+    Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
+        expert: optimize::Expert::default(),
+        layout: env.layout().clone(),
+        turbine: env.turbine().clone(),
+    })))
+}
+
+/// Waits until the actor holds a policy of at least `min_version`; returns it.
+fn policy_at_least(
+    ctx: &TaskContext<'_>,
+    min_version: u64,
+) -> Option<(u64, common::policy::MlpPolicy)> {
+    loop {
+        if let Some((version, network)) = ctx
+            .policy
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .as_ref()
+        {
+            if *version >= min_version {
+                return Some((*version, network.clone()));
+            }
+        }
+        if ctx.stop.load(Ordering::Relaxed) {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Runs `task` in `env` to its report.
+pub fn run_task(
+    ctx: &TaskContext<'_>,
+    env: &mut WindFarmEnv,
+    task: &Task,
+) -> anyhow::Result<TaskOutcome> {
+    let work = task.work.as_ref().context("task without work")?;
+    let config = env.config().clone();
+    let (mut controller, conditions, policy_version, sends_transitions): (
+        Box<dyn Controller>,
+        Conditions,
+        u64,
+        bool,
+    ) = match work {
+        task::Work::CollectExpert(_) => (
+            expert_controller(env),
+            sample_training(&config, ctx.session.run_seed, task.episode_seed),
+            0,
+            true,
+        ),
+        task::Work::CollectTraining(training) => {
+            let Some((version, network)) = policy_at_least(ctx, training.min_policy_version) else {
+                return Ok(TaskOutcome::Abandoned);
+            };
+            (
+                Box::new(PolicyController::new(network, true, &config)?),
+                sample_training(&config, ctx.session.run_seed, task.episode_seed),
+                version,
+                true,
+            )
+        }
+        task::Work::Evaluate(evaluate) => {
+            let grid = evaluation_grid(&config);
+            let case = grid.get(evaluate.case_index as usize).with_context(|| {
+                format!("evaluation case {} of {}", evaluate.case_index, grid.len())
+            })?;
+            let (controller, version): (Box<dyn Controller>, u64) =
+                match evaluate.controller.as_str() {
+                    "greedy" => (Box::new(Greedy), 0),
+                    "expert" => (expert_controller(env), 0),
+                    "lut" => {
+                        let table = ctx
+                            .lut
+                            .get_or_init(|| Arc::new(evaluation_lut(env)))
+                            .clone();
+                        let ti = table.grid.ti;
+                        (
+                            Box::new(LutController::new(
+                                table,
+                                crate::controllers::lut::DEFAULT_RHO,
+                                ti,
+                            )),
+                            0,
+                        )
+                    }
+                    "policy" => {
+                        let Some((version, network)) =
+                            policy_at_least(ctx, evaluate.policy_version)
+                        else {
+                            return Ok(TaskOutcome::Abandoned);
+                        };
+                        (
+                            Box::new(PolicyController::new(
+                                network,
+                                evaluate.stochastic,
+                                &config,
+                            )?),
+                            version,
+                        )
+                    }
+                    other => bail!("unknown controller `{other}`"),
+                };
+            (controller, case.conditions(&config), version, false)
+        }
+    };
+
+    let session = ctx.session;
+    let (obs_dim, act_dim) = (config.observation_dim(), config.action_dim());
+    let (sender, receiver) = tokio::sync::mpsc::channel::<TransitionBatch>(8);
+    let mut client = session.client.clone();
+    let push = ctx
+        .runtime
+        .spawn(async move { client.push_transitions(ReceiverStream::new(receiver)).await });
+    let mut builder = BatchBuilder::new(
+        session.actor_id,
+        task.task_id,
+        policy_version,
+        obs_dim,
+        act_dim,
+    );
+    let (mut batches_sent, mut episode_return) = (0u32, 0.0f64);
+    let (mut farm_power_w, mut baseline_power_w) = (Vec::new(), Vec::new());
+    let mut stream_open = true;
+    let summary = run_episode(
+        env,
+        controller.as_mut(),
+        task.episode_seed,
+        &conditions,
+        |t| {
+            episode_return += t.step.reward;
+            farm_power_w.push(t.step.info.agent_farm_power_w);
+            baseline_power_w.push(t.step.info.baseline_farm_power_w);
+            if !sends_transitions || !stream_open {
+                return;
+            }
+            builder.push(
+                t.obs,
+                t.action,
+                t.step.reward as f32,
+                &t.step.obs,
+                t.step.truncated,
+            );
+            if builder.batch.count as usize == BATCH_STEPS || t.step.truncated {
+                stream_open = sender.blocking_send(builder.take()).is_ok();
+                batches_sent += 1;
+            }
+        },
+    )?;
+    drop(sender);
+    let pushed = ctx.runtime.block_on(push).context("push task")?;
+    if let Err(status) = pushed {
+        tracing::warn!(task_id = task.task_id, code = ?status.code(), message = status.message(), "transitions refused; task abandoned");
+        return Ok(TaskOutcome::Abandoned);
+    }
+    let report = EpisodeReport {
+        actor_id: session.actor_id,
+        task_id: task.task_id,
+        policy_version,
+        steps: summary.steps as u32,
+        batches_sent,
+        episode_return,
+        mean_farm_power_w: summary.mean_agent_power_w,
+        mean_baseline_power_w: summary.mean_baseline_power_w,
+        ws_ms: conditions.ws_ms,
+        wd_deg: conditions.wd_deg,
+        ti: conditions.ti,
+        box_id: conditions.box_ref.to_string(),
+        farm_power_w: if sends_transitions {
+            Vec::new()
+        } else {
+            farm_power_w
+        },
+        baseline_power_w: if sends_transitions {
+            Vec::new()
+        } else {
+            baseline_power_w
+        },
+    };
+    let mut client = session.client.clone();
+    ctx.runtime
+        .block_on(client.report_episode(report))
+        .map_err(|status| anyhow::anyhow!("ReportEpisode refused: {}", status.message()))?;
+    Ok(TaskOutcome::Reported)
+}
