@@ -78,16 +78,25 @@ impl SerialRefine {
     }
 }
 
+/// Clippings so far in this process; only the first is a warning, so that a LUT build over
+/// thousands of cases does not flood the log (the rest are logged at debug level).
+static CLIPPINGS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
 /// Clips every yaw into `[lower_deg, upper_deg]`, warning when one was outside.
 pub fn clip_with_warning(yaw_deg: &mut [f64], lower_deg: f64, upper_deg: f64) {
     for (turbine, yaw) in yaw_deg.iter_mut().enumerate() {
         let clipped = yaw.clamp(lower_deg, upper_deg);
         if clipped != *yaw {
-            tracing::warn!(
-                turbine,
-                yaw_deg = *yaw,
-                "optimal yaw outside [{lower_deg}°, {upper_deg}°], clipped to {clipped}°"
-            );
+            let seen = CLIPPINGS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if seen == 0 {
+                tracing::warn!(
+                    turbine,
+                    yaw_deg = *yaw,
+                    "optimal yaw outside [{lower_deg}°, {upper_deg}°], clipped to {clipped}° (later clippings are logged at debug level)"
+                );
+            } else {
+                tracing::debug!(turbine, yaw_deg = *yaw, "optimal yaw clipped to {clipped}°");
+            }
             *yaw = clipped;
         }
     }
