@@ -8,6 +8,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let proto_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../proto");
     let learner_proto = proto_dir.join("windfarm/v1/learner.proto");
     println!("cargo:rerun-if-changed={}", proto_dir.display());
+    println!("cargo:rerun-if-changed={}", learner_proto.display());
     tonic_prost_build::configure().compile_protos(&[learner_proto], &[proto_dir])?;
     Ok(())
 }

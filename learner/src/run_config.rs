@@ -83,8 +83,8 @@ pub struct ScheduleConfig {
     /// Reference controllers evaluated once on the same grid (the paper's PyWake LUT). Default
     /// `["lut"]`.
     pub reference_controllers: Vec<String>,
-    /// Only the first `n` cases of the evaluation grid (for quick runs); `None` = all 168. Default
-    /// `None`.
+    /// Only the first `n` cases of the evaluation grid (for quick runs); `None` = all 168; `0` = no
+    /// evaluation rounds at all (e.g. a run fed only by external simulators). Default `None`.
     pub evaluation_cases: Option<usize>,
     /// Sample the policy's actions during evaluation (the paper's choice) instead of the mean.
     /// Default true.

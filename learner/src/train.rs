@@ -163,12 +163,11 @@ pub async fn train(
     };
     match outcome {
         Some(result) => {
-            let progress = result?;
+            result?;
             // Actors learn of the end at their next NextTask; give them a moment to leave.
             if let Some(actors) = actors.as_mut() {
                 actors.wait(Duration::from_secs(10));
             }
-            println!("run finished: {} env steps", progress.env_steps);
         }
         None => {
             tracing::info!("stopping on signal; resume from the newest checkpoint with --resume")

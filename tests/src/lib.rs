@@ -6,9 +6,11 @@
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
-use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::time::Duration;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{self, Receiver};
+use std::time::{Duration, Instant};
 
 /// Path of a workspace binary built with the same profile as the running test.
 pub fn workspace_binary(name: &str) -> PathBuf {
@@ -27,37 +29,73 @@ pub fn workspace_binary(name: &str) -> PathBuf {
     path
 }
 
-/// A learner child process serving on a free loopback port; killed when dropped.
+/// The test run config `tests/configs/<name>.toml`.
+pub fn test_config(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("configs")
+        .join(format!("{name}.toml"))
+}
+
+/// A fresh scratch folder for one test.
+pub fn scratch_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("windfarm-{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch folder");
+    dir
+}
+
+/// A learner child process (in its own process group, with any actors it spawns) on a free
+/// loopback port; the whole group is killed when dropped.
 pub struct LearnerProcess {
     child: Child,
     /// The address it listens on.
     pub addr: SocketAddr,
+    lines: Receiver<String>,
 }
 
 impl LearnerProcess {
-    /// Starts `learner serve` on 127.0.0.1 port 0 and waits for its "listening on" line.
+    /// Starts `learner serve` on 127.0.0.1 port 0.
     pub fn start() -> Self {
-        let mut child = Command::new(workspace_binary("learner"))
-            .args(["serve", "--listen", "127.0.0.1:0"])
+        Self::start_with(&["serve", "--listen", "127.0.0.1:0"], None)
+    }
+
+    /// Starts the learner with `args` (which must make it listen on loopback port 0) in `cwd`,
+    /// and waits for its "listening on" line.
+    pub fn start_with(args: &[&str], cwd: Option<&Path>) -> Self {
+        let mut command = Command::new(workspace_binary("learner"));
+        command
+            .args(args)
             .env_remove("LD_LIBRARY_PATH")
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
-            .spawn()
-            .expect("spawn learner");
+            .process_group(0);
+        if let Some(dir) = cwd {
+            command.current_dir(dir);
+        }
+        let mut child = command.spawn().expect("spawn learner");
         let stdout = child.stdout.take().expect("learner stdout");
-        let mut lines = BufReader::new(stdout).lines();
-        let addr = loop {
-            let line = lines
-                .next()
-                .expect("learner exited before listening")
-                .expect("read learner stdout");
-            if let Some(addr) = line.strip_prefix("listening on ") {
-                break addr.trim().parse().expect("bound address");
-            }
-        };
+        let (sender, lines) = mpsc::channel();
         // Keep draining stdout so that the learner never writes into a closed pipe.
-        std::thread::spawn(move || lines.for_each(drop));
-        Self { child, addr }
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if sender.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        let mut learner = Self {
+            child,
+            addr: "127.0.0.1:0".parse().expect("placeholder"),
+            lines,
+        };
+        let line = learner
+            .wait_for_line("listening on ", Duration::from_secs(60))
+            .expect("learner did not start listening");
+        learner.addr = line["listening on ".len()..]
+            .trim()
+            .parse()
+            .expect("bound address");
+        learner
     }
 
     /// The endpoint URL for a tonic client.
@@ -65,27 +103,108 @@ impl LearnerProcess {
         format!("http://{}", self.addr)
     }
 
-    /// Sends SIGTERM and waits up to `limit` for the process to exit; returns its exit status.
-    pub fn terminate(mut self, limit: Duration) -> Option<std::process::ExitStatus> {
-        let pid = self.child.id().to_string();
-        Command::new("kill")
-            .args(["-TERM", &pid])
-            .status()
-            .expect("send SIGTERM");
-        let deadline = std::time::Instant::now() + limit;
-        while std::time::Instant::now() < deadline {
-            if let Some(status) = self.child.try_wait().expect("wait for learner") {
-                return Some(status);
+    /// The first stdout line starting with `prefix`, waiting at most `limit`.
+    pub fn wait_for_line(&mut self, prefix: &str, limit: Duration) -> Option<String> {
+        let deadline = Instant::now() + limit;
+        loop {
+            let left = deadline.checked_duration_since(Instant::now())?;
+            match self.lines.recv_timeout(left) {
+                Ok(line) if line.starts_with(prefix) => return Some(line),
+                Ok(_) => {}
+                Err(_) => return None,
             }
-            std::thread::sleep(Duration::from_millis(20));
         }
-        None
+    }
+
+    /// Waits up to `limit` for the process to exit by itself.
+    pub fn wait_exit(&mut self, limit: Duration) -> Option<ExitStatus> {
+        wait_child(&mut self.child, limit)
+    }
+
+    /// Sends SIGTERM and waits up to `limit` for the process to exit; returns its exit status.
+    pub fn terminate(mut self, limit: Duration) -> Option<ExitStatus> {
+        signal(self.child.id(), "-TERM");
+        wait_child(&mut self.child, limit)
+    }
+
+    /// Kills the learner and everything in its process group (SIGKILL), at once.
+    pub fn kill_group(&mut self) {
+        signal_group(self.child.id(), "-KILL");
+        let _ = self.child.wait();
     }
 }
 
 impl Drop for LearnerProcess {
     fn drop(&mut self) {
+        signal_group(self.child.id(), "-KILL");
+        let _ = self.child.wait();
+    }
+}
+
+/// An `actor work` child process; killed when dropped.
+pub struct ActorProcess {
+    child: Child,
+}
+
+impl ActorProcess {
+    /// Starts `actor work` against `endpoint`.
+    pub fn start(endpoint: &str, name: &str) -> Self {
+        let child = Command::new(workspace_binary("actor"))
+            .args(["work", "--learner", endpoint, "--name", name])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawn actor");
+        Self { child }
+    }
+
+    /// Kills it at once (SIGKILL), as a crash would.
+    pub fn kill(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+
+    /// Waits up to `limit` for it to exit by itself.
+    pub fn wait_exit(&mut self, limit: Duration) -> Option<ExitStatus> {
+        wait_child(&mut self.child, limit)
+    }
+}
+
+impl Drop for ActorProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn wait_child(child: &mut Child, limit: Duration) -> Option<ExitStatus> {
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if let Some(status) = child.try_wait().expect("wait for child") {
+            return Some(status);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
+}
+
+fn signal(pid: u32, sig: &str) {
+    let _ = Command::new("kill").args([sig, &pid.to_string()]).status();
+}
+
+fn signal_group(pid: u32, sig: &str) {
+    let _ = Command::new("kill")
+        .args([sig, "--", &format!("-{pid}")])
+        .stderr(Stdio::null())
+        .status();
+}
+
+/// The `key=value` fields of a "run finished:" line.
+pub fn finished_fields(line: &str) -> std::collections::HashMap<String, u64> {
+    line.trim_start_matches("run finished:")
+        .split_whitespace()
+        .filter_map(|kv| kv.split_once('='))
+        .filter_map(|(k, v)| Some((k.to_string(), v.parse().ok()?)))
+        .collect()
 }

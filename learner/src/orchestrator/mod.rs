@@ -124,6 +124,17 @@ impl Orchestrator {
         self.state.finish();
         training::plot_learning_curve(&self.run)?;
         tracing::info!(run = %self.run.root().display(), env_steps = self.progress.env_steps, "run finished");
+        let status = self.state.counters.status();
+        // One parseable line for scripts and tests.
+        println!(
+            "run finished: env_steps={} updates={} episodes={} transitions={} tasks_reissued={} batches_rejected={}",
+            self.progress.env_steps,
+            self.sac.updates_done,
+            status.episodes_completed,
+            status.transitions_received,
+            status.tasks_reissued,
+            status.batches_rejected
+        );
         Ok(self.progress)
     }
 
@@ -244,6 +255,10 @@ impl Orchestrator {
             * self.config.env.evaluation.ws_ms.len()
             * self.config.env.boxes.evaluation;
         let cases = schedule.evaluation_cases.map_or(grid, |n| n.min(grid)) as u32;
+        if cases == 0 {
+            self.progress.evaluated_snapshot = Some(self.progress.env_steps);
+            return Ok(());
+        }
         let mut controllers = vec![("policy".to_string(), self.progress.policy_version)];
         if !self.progress.references_evaluated {
             controllers.extend(

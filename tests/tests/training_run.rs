@@ -1,0 +1,269 @@
+//! Whole training runs with real processes on loopback: the learner, `actor work` processes, a
+//! killed actor, a rogue client with malformed batches, and a killed-and-resumed learner.
+
+use std::path::Path;
+use std::time::Duration;
+
+use common::demos::DemoSet;
+use common::proto::learner_client::LearnerClient;
+use common::proto::{Capabilities, RegisterRequest, TransitionBatch};
+use integration_tests::{finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess};
+
+const RUN_LIMIT: Duration = Duration::from_secs(240);
+
+fn read_csv(path: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect()
+}
+
+fn rogue_batch(actor_id: u64, task_id: u64, obs: u32) -> TransitionBatch {
+    TransitionBatch {
+        actor_id,
+        task_id,
+        policy_version: 1,
+        sequence: 0,
+        observation_dim: obs,
+        action_dim: 4,
+        count: 1,
+        observations: vec![0.0; obs as usize],
+        actions: vec![0.0; 4],
+        rewards: vec![0.0],
+        next_observations: vec![0.0; obs as usize],
+        truncated: vec![true],
+        terminal: vec![false],
+    }
+}
+
+/// A client that registers and pushes three malformed batches; returns the status codes.
+async fn rogue_pushes(endpoint: String) -> Vec<tonic::Code> {
+    let mut client = LearnerClient::connect(endpoint)
+        .await
+        .expect("rogue connects");
+    let reply = client
+        .register(RegisterRequest {
+            actor_name: "rogue".into(),
+            protocol_version: 1,
+            capabilities: Some(Capabilities {
+                environments: 1,
+                ..Default::default()
+            }),
+        })
+        .await
+        .expect("rogue registers")
+        .into_inner();
+    let id = reply.actor_id;
+    let mut nan = rogue_batch(id, 1, 24);
+    nan.rewards[0] = f32::NAN;
+    let mut codes = Vec::new();
+    for batch in [rogue_batch(id, 1, 23), nan, rogue_batch(id, 999_999, 24)] {
+        let status = client
+            .push_transitions(tokio_stream::iter(vec![batch]))
+            .await
+            .expect_err("malformed batch must be refused");
+        codes.push(status.code());
+    }
+    codes
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client() {
+    let dir = scratch_dir("pipeline");
+    let config = test_config("tiny");
+    let config = config.to_str().unwrap();
+    let mut learner = LearnerProcess::start_with(
+        &["train", "--config", config, "--listen", "127.0.0.1:0"],
+        Some(&dir),
+    );
+    let endpoint = learner.endpoint();
+    let mut actors: Vec<ActorProcess> = (0..3)
+        .map(|i| ActorProcess::start(&endpoint, &format!("test-actor-{i}")))
+        .collect();
+    // Let every actor take a demonstration episode, then crash one of them mid-episode.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    actors[1].kill();
+    let codes = rogue_pushes(endpoint).await;
+    assert_eq!(
+        codes,
+        vec![
+            tonic::Code::InvalidArgument,
+            tonic::Code::InvalidArgument,
+            tonic::Code::FailedPrecondition
+        ]
+    );
+
+    let line = tokio::task::spawn_blocking(move || {
+        let line = learner.wait_for_line("run finished:", RUN_LIMIT);
+        (line, learner)
+    })
+    .await
+    .unwrap();
+    let (line, mut learner) = line;
+    let fields = finished_fields(&line.expect("the run did not finish"));
+    assert!(fields["env_steps"] >= 150, "{fields:?}");
+    assert_eq!(fields["batches_rejected"], 3, "{fields:?}");
+    assert!(
+        fields["tasks_reissued"] >= 1,
+        "the killed actor's task was not re-issued: {fields:?}"
+    );
+
+    let run = dir.join("runs").join("tiny");
+    let demos = DemoSet::read(&run.join("demos").join("demos.bin")).expect("demonstrations");
+    assert_eq!(
+        demos.episodes.len(),
+        3,
+        "exactly the configured demonstrations"
+    );
+    // Nothing lost or counted twice: committed transitions are the demonstrations plus the
+    // online steps, exactly.
+    assert_eq!(
+        fields["transitions"],
+        demos.steps() as u64 + fields["env_steps"]
+    );
+
+    for artefact in [
+        "config.toml",
+        "pretrain_actor.csv",
+        "pretrain_critic.csv",
+        "learning_curve.svg",
+    ] {
+        assert!(run.join(artefact).is_file(), "missing {artefact}");
+    }
+    assert!(read_csv(&run.join("metrics.csv")).len() >= 2);
+    let eval = read_csv(&run.join("eval.csv"));
+    let initial: Vec<_> = eval.iter().filter(|r| r[0] == "0").collect();
+    assert_eq!(
+        initial.len(),
+        2,
+        "initial round: the policy and the greedy reference"
+    );
+    let mut snapshots: Vec<u64> = eval
+        .iter()
+        .filter(|r| r[0] != "0")
+        .map(|r| {
+            assert_eq!(r[1], "policy");
+            r[0].parse().unwrap()
+        })
+        .collect();
+    let rows = snapshots.len();
+    snapshots.dedup();
+    assert_eq!(
+        rows,
+        snapshots.len(),
+        "one evaluation row per snapshot and case"
+    );
+    assert_eq!(*snapshots.last().unwrap(), fields["env_steps"]);
+    let checkpoints = std::fs::read_dir(run.join("checkpoints"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().is_dir())
+        .count();
+    assert_eq!(checkpoints, snapshots.len(), "a checkpoint per snapshot");
+
+    assert!(learner
+        .wait_exit(Duration::from_secs(30))
+        .expect("learner exits")
+        .success());
+    for (i, actor) in actors.iter_mut().enumerate().filter(|(i, _)| *i != 1) {
+        let status = actor
+            .wait_exit(Duration::from_secs(15))
+            .unwrap_or_else(|| panic!("actor {i} did not leave after the run"));
+        assert!(status.success(), "actor {i}: {status}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
+    let latest = std::fs::read_to_string(run.join("checkpoints").join("latest")).ok()?;
+    let dir = run.join("checkpoints").join(latest.trim());
+    let state: toml::Value = std::fs::read_to_string(dir.join("run_state.toml"))
+        .ok()?
+        .parse()
+        .ok()?;
+    let manifest: toml::Value = std::fs::read_to_string(dir.join("manifest.toml"))
+        .ok()?
+        .parse()
+        .ok()?;
+    Some((
+        state["env_steps"].as_integer()? as u64,
+        manifest["updates_done"].as_integer()? as u64,
+    ))
+}
+
+#[test]
+fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
+    let dir = scratch_dir("resume");
+    let config = test_config("tiny");
+    let mut first = LearnerProcess::start_with(
+        &[
+            "train",
+            "--config",
+            config.to_str().unwrap(),
+            "--listen",
+            "127.0.0.1:0",
+            "--local-actors",
+            "1",
+        ],
+        Some(&dir),
+    );
+    let run = dir.join("runs").join("tiny");
+    let deadline = std::time::Instant::now() + RUN_LIMIT;
+    let (steps_at_kill, updates_at_kill) = loop {
+        if let Some(state) = checkpoint_state(&run) {
+            break state;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    first.kill_group();
+    let demos_written = std::fs::metadata(run.join("demos").join("demos.bin"))
+        .unwrap()
+        .modified()
+        .unwrap();
+
+    let resume_dir = run.to_str().unwrap().to_string();
+    let mut resumed = LearnerProcess::start_with(
+        &[
+            "train",
+            "--resume",
+            &resume_dir,
+            "--listen",
+            "127.0.0.1:0",
+            "--local-actors",
+            "1",
+        ],
+        Some(&dir),
+    );
+    let line = resumed
+        .wait_for_line("run finished:", RUN_LIMIT)
+        .expect("the resumed run did not finish");
+    let fields = finished_fields(&line);
+    assert!(fields["env_steps"] >= 150, "{fields:?}");
+    assert!(
+        fields["env_steps"] > steps_at_kill,
+        "the step count continued from {steps_at_kill}"
+    );
+    assert!(
+        fields["updates"] > updates_at_kill,
+        "updates continued from {updates_at_kill}: {fields:?}"
+    );
+    // The resumed run collected only online steps: no demonstrations again.
+    assert_eq!(fields["transitions"], fields["env_steps"] - steps_at_kill);
+    let demos_now = std::fs::metadata(run.join("demos").join("demos.bin"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    assert_eq!(
+        demos_written, demos_now,
+        "demonstrations are not collected again"
+    );
+    assert!(resumed
+        .wait_exit(Duration::from_secs(30))
+        .expect("learner exits")
+        .success());
+    std::fs::remove_dir_all(dir).unwrap();
+}
