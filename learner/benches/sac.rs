@@ -12,7 +12,18 @@ use tch::Device;
 
 fn sac_updates(c: &mut Criterion) {
     let all = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut settings = vec![("cpu/1-thread", 1, Device::Cpu), (if all > 1 { "cpu/all-threads" } else { "cpu/all-threads(=1)" }, all, Device::Cpu)];
+    let mut settings = vec![
+        ("cpu/1-thread", 1, Device::Cpu),
+        (
+            if all > 1 {
+                "cpu/all-threads"
+            } else {
+                "cpu/all-threads(=1)"
+            },
+            all,
+            Device::Cpu,
+        ),
+    ];
     if tch::Cuda::is_available() {
         settings.push(("cuda", 1, Device::Cuda(0)));
     }
@@ -22,7 +33,9 @@ fn sac_updates(c: &mut Criterion) {
         torch_setup::set_threads(threads);
         let mut replay = synthetic_replay(24, 4, 10_000, 1);
         let mut sac = Sac::new(SacConfig::default(), 24, 4, device);
-        group.bench_function(label, |b| b.iter(|| sac.update(&replay.sample(256).expect("full buffer"))));
+        group.bench_function(label, |b| {
+            b.iter(|| sac.update(&replay.sample(256).expect("full buffer")))
+        });
     }
     group.finish();
 }
@@ -30,12 +43,18 @@ fn sac_updates(c: &mut Criterion) {
 fn bc_epochs(c: &mut Criterion) {
     torch_setup::set_threads(1);
     let demos = synthetic_demos(50, 178, 24, 4, 2);
-    let config = ActorBcConfig { max_epochs: 1, patience: usize::MAX, ..ActorBcConfig::default() };
+    let config = ActorBcConfig {
+        max_epochs: 1,
+        patience: usize::MAX,
+        ..ActorBcConfig::default()
+    };
     let mut sac = Sac::new(SacConfig::default(), 24, 4, Device::Cpu);
     let mut group = c.benchmark_group("bc_actor_epoch_50x178");
     group.throughput(Throughput::Elements(1));
     group.sample_size(10);
-    group.bench_function("cpu/1-thread", |b| b.iter(|| pretrain_actor(&mut sac.actor, &demos, &config, Device::Cpu).expect("bc epoch")));
+    group.bench_function("cpu/1-thread", |b| {
+        b.iter(|| pretrain_actor(&mut sac.actor, &demos, &config, Device::Cpu).expect("bc epoch"))
+    });
     group.finish();
 }
 

@@ -78,22 +78,35 @@ pub fn run(target: &BenchTarget) -> Result<()> {
     match target {
         BenchTarget::Sac(args) => {
             let rate = sac_updates_per_s(args);
-            let device = if args.cuda && tch::Cuda::is_available() { "cuda" } else { "cpu" };
+            let device = if args.cuda && tch::Cuda::is_available() {
+                "cuda"
+            } else {
+                "cpu"
+            };
             let json = serde_json::json!({"bench": "sac", "batch": args.batch, "threads": args.threads,
                 "obs_dim": args.obs_dim, "act_dim": args.act_dim, "device": device, "updates_per_s": rate});
             if args.json {
                 println!("{json}");
             } else {
-                println!("SAC: {rate:.1} updates/s (batch {}, {} thread(s), {device})", args.batch, args.threads);
+                println!(
+                    "SAC: {rate:.1} updates/s (batch {}, {} thread(s), {device})",
+                    args.batch, args.threads
+                );
             }
         }
         BenchTarget::Bc(args) => {
             let rate = bc_epochs_per_s(args)?;
             let steps = args.episodes * args.steps;
             if args.json {
-                println!("{}", serde_json::json!({"bench": "bc", "episodes": args.episodes, "steps": steps, "threads": args.threads, "epochs_per_s": rate}));
+                println!(
+                    "{}",
+                    serde_json::json!({"bench": "bc", "episodes": args.episodes, "steps": steps, "threads": args.threads, "epochs_per_s": rate})
+                );
             } else {
-                println!("BC actor: {rate:.2} epochs/s ({steps} steps, {} thread(s))", args.threads);
+                println!(
+                    "BC actor: {rate:.2} epochs/s ({steps} steps, {} thread(s))",
+                    args.threads
+                );
             }
         }
     }
@@ -105,7 +118,10 @@ pub fn sac_updates_per_s(args: &SacBench) -> f64 {
     torch_setup::set_threads(args.threads);
     let device = torch_setup::device(args.cuda);
     let mut replay = synthetic_replay(args.obs_dim, args.act_dim, 10_000, 1);
-    let config = SacConfig { batch_size: args.batch, ..SacConfig::default() };
+    let config = SacConfig {
+        batch_size: args.batch,
+        ..SacConfig::default()
+    };
     let mut sac = Sac::new(config, args.obs_dim, args.act_dim, device);
     for _ in 0..10 {
         sac.update(&replay.sample(args.batch).expect("buffer is full"));
@@ -125,7 +141,11 @@ pub fn bc_epochs_per_s(args: &BcBench) -> Result<f64> {
     torch_setup::set_threads(args.threads);
     let demos = synthetic_demos(args.episodes, args.steps, 24, 4, 2);
     let mut sac = Sac::new(SacConfig::default(), 24, 4, tch::Device::Cpu);
-    let config = ActorBcConfig { max_epochs: args.epochs, patience: usize::MAX, ..ActorBcConfig::default() };
+    let config = ActorBcConfig {
+        max_epochs: args.epochs,
+        patience: usize::MAX,
+        ..ActorBcConfig::default()
+    };
     let start = Instant::now();
     let report = pretrain_actor(&mut sac.actor, &demos, &config, tch::Device::Cpu)?;
     Ok(report.curve.train.len() as f64 / start.elapsed().as_secs_f64())
@@ -143,22 +163,44 @@ pub fn synthetic_replay(obs_dim: usize, act_dim: usize, rows: usize, seed: u64) 
         terminal: vec![0.0; rows],
         truncated: vec![0.0; rows],
     };
-    let mut replay = ReplayBuffer::new(ReplayConfig { capacity: rows, ..ReplayConfig::default() }, obs_dim, act_dim);
+    let mut replay = ReplayBuffer::new(
+        ReplayConfig {
+            capacity: rows,
+            ..ReplayConfig::default()
+        },
+        obs_dim,
+        act_dim,
+    );
     replay.insert(&batch).expect("well-formed synthetic batch");
     replay
 }
 
 /// Demonstrations of a fixed linear-tanh expert `a = tanh(K s)` on random observations, truncated
 /// after `steps`; the reward is `−|a|²`.
-pub fn synthetic_demos(episodes: usize, steps: usize, obs_dim: usize, act_dim: usize, seed: u64) -> DemoSet {
+pub fn synthetic_demos(
+    episodes: usize,
+    steps: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    seed: u64,
+) -> DemoSet {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let gain: Vec<f32> = (0..obs_dim * act_dim).map(|_| rng.gen_range(-0.5..0.5)).collect();
-    let mut set = DemoSet { obs_dim, act_dim, episodes: Vec::with_capacity(episodes) };
+    let gain: Vec<f32> = (0..obs_dim * act_dim)
+        .map(|_| rng.gen_range(-0.5..0.5))
+        .collect();
+    let mut set = DemoSet {
+        obs_dim,
+        act_dim,
+        episodes: Vec::with_capacity(episodes),
+    };
     for _ in 0..episodes {
         let mut episode = Episode::default();
         let mut s: Vec<f32> = (0..obs_dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
         for t in 0..steps {
-            let a: Vec<f32> = gain.chunks(obs_dim).map(|row| row.iter().zip(&s).map(|(k, x)| k * x).sum::<f32>().tanh()).collect();
+            let a: Vec<f32> = gain
+                .chunks(obs_dim)
+                .map(|row| row.iter().zip(&s).map(|(k, x)| k * x).sum::<f32>().tanh())
+                .collect();
             let next: Vec<f32> = (0..obs_dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
             let reward = -a.iter().map(|v| v * v).sum::<f32>();
             episode.push(&s, &a, reward, &next, t + 1 == steps);

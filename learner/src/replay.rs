@@ -27,7 +27,11 @@ pub struct ReplayConfig {
 
 impl Default for ReplayConfig {
     fn default() -> Self {
-        Self { capacity: 1_000_000, preload_demos: false, seed: 0 }
+        Self {
+            capacity: 1_000_000,
+            preload_demos: false,
+            seed: 0,
+        }
     }
 }
 
@@ -61,15 +65,36 @@ impl Transitions {
 
     /// The columns in a fixed order with their widths, for generic copying.
     fn columns(&self) -> [&Vec<f32>; 6] {
-        [&self.obs, &self.actions, &self.rewards, &self.next_obs, &self.terminal, &self.truncated]
+        [
+            &self.obs,
+            &self.actions,
+            &self.rewards,
+            &self.next_obs,
+            &self.terminal,
+            &self.truncated,
+        ]
     }
 
     fn columns_mut(&mut self) -> [&mut Vec<f32>; 6] {
-        [&mut self.obs, &mut self.actions, &mut self.rewards, &mut self.next_obs, &mut self.terminal, &mut self.truncated]
+        [
+            &mut self.obs,
+            &mut self.actions,
+            &mut self.rewards,
+            &mut self.next_obs,
+            &mut self.terminal,
+            &mut self.truncated,
+        ]
     }
 }
 
-const COLUMN_NAMES: [&str; 6] = ["obs", "actions", "rewards", "next_obs", "terminal", "truncated"];
+const COLUMN_NAMES: [&str; 6] = [
+    "obs",
+    "actions",
+    "rewards",
+    "next_obs",
+    "terminal",
+    "truncated",
+];
 
 /// The ring buffer.
 #[derive(Debug)]
@@ -93,7 +118,15 @@ impl ReplayBuffer {
             *col = vec![0.0; config.capacity * w];
         }
         let rng = ChaCha8Rng::seed_from_u64(config.seed);
-        Self { config, widths, data, len: 0, head: 0, inserted: 0, rng }
+        Self {
+            config,
+            widths,
+            data,
+            len: 0,
+            head: 0,
+            inserted: 0,
+            rng,
+        }
     }
 
     /// Transitions currently stored.
@@ -138,15 +171,28 @@ impl ReplayBuffer {
         let n = batch.len();
         for ((col, name), w) in batch.columns().iter().zip(COLUMN_NAMES).zip(self.widths) {
             if col.len() != n * w {
-                return Err(format!("transition batch: {name} has {} values, expected {} for {n} rows", col.len(), n * w));
+                return Err(format!(
+                    "transition batch: {name} has {} values, expected {} for {n} rows",
+                    col.len(),
+                    n * w
+                ));
             }
             if let Some(i) = col.iter().position(|v| !v.is_finite()) {
-                return Err(format!("transition batch: {name} row {} is not finite", i / w));
+                return Err(format!(
+                    "transition batch: {name} row {} is not finite",
+                    i / w
+                ));
             }
         }
         for row in 0..n {
             let dst = self.head;
-            for ((store, src), w) in self.data.columns_mut().into_iter().zip(batch.columns()).zip(self.widths) {
+            for ((store, src), w) in self
+                .data
+                .columns_mut()
+                .into_iter()
+                .zip(batch.columns())
+                .zip(self.widths)
+            {
                 store[dst * w..(dst + 1) * w].copy_from_slice(&src[row * w..(row + 1) * w]);
             }
             self.head = (self.head + 1) % self.config.capacity;
@@ -161,7 +207,11 @@ impl ReplayBuffer {
     pub fn preload(&mut self, demos: &DemoSet) -> Result<(), String> {
         for episode in &demos.episodes {
             let n = episode.len();
-            let truncated: Vec<f32> = episode.truncated.iter().map(|&t| f32::from(u8::from(t))).collect();
+            let truncated: Vec<f32> = episode
+                .truncated
+                .iter()
+                .map(|&t| f32::from(u8::from(t)))
+                .collect();
             let mut terminal = vec![0.0; n];
             terminal[n - 1] = 1.0 - truncated[n - 1];
             self.insert(&Transitions {
@@ -187,7 +237,12 @@ impl ReplayBuffer {
         }
         for _ in 0..batch_size {
             let i = self.rng.gen_range(0..self.len);
-            for ((dst, src), w) in out.columns_mut().into_iter().zip(self.data.columns()).zip(self.widths) {
+            for ((dst, src), w) in out
+                .columns_mut()
+                .into_iter()
+                .zip(self.data.columns())
+                .zip(self.widths)
+            {
                 dst.extend_from_slice(&src[i * w..(i + 1) * w]);
             }
         }
@@ -205,16 +260,36 @@ impl ReplayBuffer {
     }
 
     /// Rebuilds a buffer from checkpointed storage and cursor.
-    pub fn restore(config: ReplayConfig, obs_dim: usize, act_dim: usize, data: Transitions, cursor: (usize, usize, u64, ChaCha8Rng)) -> Result<Self, String> {
-        let mut buffer = Self::new(ReplayConfig { capacity: 0, ..config.clone() }, obs_dim, act_dim);
+    pub fn restore(
+        config: ReplayConfig,
+        obs_dim: usize,
+        act_dim: usize,
+        data: Transitions,
+        cursor: (usize, usize, u64, ChaCha8Rng),
+    ) -> Result<Self, String> {
+        let mut buffer = Self::new(
+            ReplayConfig {
+                capacity: 0,
+                ..config.clone()
+            },
+            obs_dim,
+            act_dim,
+        );
         for ((col, name), w) in data.columns().iter().zip(COLUMN_NAMES).zip(buffer.widths) {
             if col.len() != config.capacity * w {
-                return Err(format!("replay column {name} has {} values, expected {}", col.len(), config.capacity * w));
+                return Err(format!(
+                    "replay column {name} has {} values, expected {}",
+                    col.len(),
+                    config.capacity * w
+                ));
             }
         }
         let (len, head, inserted, rng) = cursor;
         if len > config.capacity || head >= config.capacity.max(1) {
-            return Err(format!("replay cursor len {len} / head {head} outside capacity {}", config.capacity));
+            return Err(format!(
+                "replay cursor len {len} / head {head} outside capacity {}",
+                config.capacity
+            ));
         }
         buffer.config = config;
         buffer.data = data;

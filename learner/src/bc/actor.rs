@@ -40,7 +40,15 @@ pub struct ActorBcConfig {
 
 impl Default for ActorBcConfig {
     fn default() -> Self {
-        Self { learning_rate: 3e-5, batch_size: 64, max_epochs: 200, patience: 5, validation_fraction: 0.2, action_clip_eps: 1e-6, seed: 0 }
+        Self {
+            learning_rate: 3e-5,
+            batch_size: 64,
+            max_epochs: 200,
+            patience: 5,
+            validation_fraction: 0.2,
+            action_clip_eps: 1e-6,
+            seed: 0,
+        }
     }
 }
 
@@ -55,25 +63,36 @@ pub struct ActorBcReport {
 }
 
 /// Trains `actor` to imitate the demonstrations; the best epoch's parameters are left in `actor`.
-pub fn pretrain_actor(actor: &mut Actor, demos: &DemoSet, config: &ActorBcConfig, device: Device) -> Result<ActorBcReport> {
+pub fn pretrain_actor(
+    actor: &mut Actor,
+    demos: &DemoSet,
+    config: &ActorBcConfig,
+    device: Device,
+) -> Result<ActorBcReport> {
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
     let expert = stack(demos, |e| &e.actions, demos.act_dim, device);
     let clipped = expert.clamp(-1.0 + config.action_clip_eps, 1.0 - config.action_clip_eps);
     let pre_squash = clipped.atanh();
-    let log_det = (-clipped.square() + 1.0).log().sum_dim_intlist(-1, false, None);
+    let log_det = (-clipped.square() + 1.0)
+        .log()
+        .sum_dim_intlist(-1, false, None);
     let mut split = Split::new(demos.steps(), config.validation_fraction, &mut rng)?;
     let val = Tensor::from_slice(&split.validation).to_device(device);
     let nll = |actor: &Actor, rows: &Tensor| {
         let (mean, log_std) = actor.forward(&obs.index_select(0, rows));
         let z = (pre_squash.index_select(0, rows) - mean) / log_std.exp();
-        let gaussian = (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(-1, false, None);
+        let gaussian = (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln())
+            .sum_dim_intlist(-1, false, None);
         -(gaussian - log_det.index_select(0, rows)).mean(Kind::Float)
     };
 
     let mut adam = Adam::new(&actor.params.flat, config.learning_rate, (0.9, 0.999), 1e-8);
     let handle = actor.params.flat.shallow_clone();
-    let schedule = Schedule { max_epochs: config.max_epochs, patience: config.patience };
+    let schedule = Schedule {
+        max_epochs: config.max_epochs,
+        patience: config.patience,
+    };
     let actor_cell = std::cell::RefCell::new(actor);
     let curve = fit(
         handle,
@@ -95,7 +114,13 @@ pub fn pretrain_actor(actor: &mut Actor, demos: &DemoSet, config: &ActorBcConfig
     let actor = actor_cell.into_inner();
     let validation_action_error = tch::no_grad(|| {
         let (mean, _) = actor.forward(&obs.index_select(0, &val));
-        (mean.tanh() - expert.index_select(0, &val)).abs().mean(Kind::Float).double_value(&[])
+        (mean.tanh() - expert.index_select(0, &val))
+            .abs()
+            .mean(Kind::Float)
+            .double_value(&[])
     });
-    Ok(ActorBcReport { curve, validation_action_error })
+    Ok(ActorBcReport {
+        curve,
+        validation_action_error,
+    })
 }

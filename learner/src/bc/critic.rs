@@ -46,7 +46,15 @@ pub struct CriticBcConfig {
 
 impl Default for CriticBcConfig {
     fn default() -> Self {
-        Self { lambda: 0.99, learning_rate: 1e-3, batch_size: 64, max_epochs: 200, patience: 5, validation_fraction: 0.2, seed: 0 }
+        Self {
+            lambda: 0.99,
+            learning_rate: 1e-3,
+            batch_size: 64,
+            max_epochs: 200,
+            patience: 5,
+            validation_fraction: 0.2,
+            seed: 0,
+        }
     }
 }
 
@@ -68,10 +76,15 @@ pub fn discounted_returns(demos: &DemoSet, lambda: f64) -> Vec<f32> {
     let mut out = Vec::with_capacity(demos.steps());
     for episode in &demos.episodes {
         let mut g = 0.0f64;
-        let mut returns: Vec<f32> = episode.rewards.iter().rev().map(|&r| {
-            g = r as f64 + lambda * g;
-            g as f32
-        }).collect();
+        let mut returns: Vec<f32> = episode
+            .rewards
+            .iter()
+            .rev()
+            .map(|&r| {
+                g = r as f64 + lambda * g;
+                g as f32
+            })
+            .collect();
         returns.reverse();
         out.extend(returns);
     }
@@ -80,7 +93,13 @@ pub fn discounted_returns(demos: &DemoSet, lambda: f64) -> Vec<f32> {
 
 /// Fits both critics to the expert returns, folds the normalisation into them and copies them into
 /// `target`.
-pub fn pretrain_critics(critic: &mut TwinCritic, target: &mut TwinCritic, demos: &DemoSet, config: &CriticBcConfig, device: Device) -> Result<CriticBcReport> {
+pub fn pretrain_critics(
+    critic: &mut TwinCritic,
+    target: &mut TwinCritic,
+    demos: &DemoSet,
+    config: &CriticBcConfig,
+    device: Device,
+) -> Result<CriticBcReport> {
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
     let actions = stack(demos, |e| &e.actions, demos.act_dim, device);
@@ -88,7 +107,9 @@ pub fn pretrain_critics(critic: &mut TwinCritic, target: &mut TwinCritic, demos:
     let mut split = Split::new(demos.steps(), config.validation_fraction, &mut rng)?;
     let val = Tensor::from_slice(&split.validation).to_device(device);
 
-    let train_returns = returns.index_select(0, &Tensor::from_slice(&split.train).to_device(device)).to_kind(Kind::Double);
+    let train_returns = returns
+        .index_select(0, &Tensor::from_slice(&split.train).to_device(device))
+        .to_kind(Kind::Double);
     let return_mean = train_returns.mean(Kind::Double).double_value(&[]);
     let std = train_returns.std(false).double_value(&[]);
     ensure!(std.is_finite(), "expert returns are not finite");
@@ -97,12 +118,23 @@ pub fn pretrain_critics(critic: &mut TwinCritic, target: &mut TwinCritic, demos:
     let normalised = (&returns - return_mean) / return_std;
     let mse = |critic: &TwinCritic, rows: &Tensor| {
         let q = critic.forward(&obs.index_select(0, rows), &actions.index_select(0, rows));
-        (q - normalised.index_select(0, rows).unsqueeze(0)).square().mean_dim(1, false, None).sum(Kind::Float)
+        (q - normalised.index_select(0, rows).unsqueeze(0))
+            .square()
+            .mean_dim(1, false, None)
+            .sum(Kind::Float)
     };
 
-    let mut adam = Adam::new(&critic.params.flat, config.learning_rate, (0.9, 0.999), 1e-8);
+    let mut adam = Adam::new(
+        &critic.params.flat,
+        config.learning_rate,
+        (0.9, 0.999),
+        1e-8,
+    );
     let handle = critic.params.flat.shallow_clone();
-    let schedule = Schedule { max_epochs: config.max_epochs, patience: config.patience };
+    let schedule = Schedule {
+        max_epochs: config.max_epochs,
+        patience: config.patience,
+    };
     let critic_cell = std::cell::RefCell::new(critic);
     let curve = fit(
         handle,
@@ -126,11 +158,20 @@ pub fn pretrain_critics(critic: &mut TwinCritic, target: &mut TwinCritic, demos:
     target.params.copy_from(&critic.params.flat);
 
     let validation_r2 = tch::no_grad(|| {
-        let q = critic.forward(&obs.index_select(0, &val), &actions.index_select(0, &val)).to_kind(Kind::Double);
+        let q = critic
+            .forward(&obs.index_select(0, &val), &actions.index_select(0, &val))
+            .to_kind(Kind::Double);
         let g = returns.index_select(0, &val).to_kind(Kind::Double);
         let ss_tot = (&g - g.mean(Kind::Double)).square().sum(Kind::Double);
-        let ss_res = (q - g.unsqueeze(0)).square().sum_dim_intlist(1, false, Kind::Double);
+        let ss_res = (q - g.unsqueeze(0))
+            .square()
+            .sum_dim_intlist(1, false, Kind::Double);
         (-(ss_res / ss_tot) + 1.0).min().double_value(&[])
     });
-    Ok(CriticBcReport { curve, return_mean, return_std, validation_r2 })
+    Ok(CriticBcReport {
+        curve,
+        return_mean,
+        return_std,
+        validation_r2,
+    })
 }

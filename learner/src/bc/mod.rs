@@ -54,7 +54,13 @@ pub fn pretrain(sac: &mut Sac, demos: &DemoSet, config: &PretrainConfig) -> Resu
         sac.act_dim
     );
     let actor = pretrain_actor(&mut sac.actor, demos, &config.actor, sac.device)?;
-    let critic = pretrain_critics(&mut sac.critic, &mut sac.critic_target, demos, &config.critic, sac.device)?;
+    let critic = pretrain_critics(
+        &mut sac.critic,
+        &mut sac.critic_target,
+        demos,
+        &config.critic,
+        sac.device,
+    )?;
     Ok(PretrainReport { actor, critic })
 }
 
@@ -93,25 +99,50 @@ pub(crate) struct Split {
 impl Split {
     /// Shuffles `0..n` and keeps `validation_fraction` of it (at least one row) for validation.
     pub fn new(n: usize, validation_fraction: f64, rng: &mut ChaCha8Rng) -> Result<Self> {
-        ensure!(n >= 2, "pretraining needs at least 2 demonstration steps, got {n}");
+        ensure!(
+            n >= 2,
+            "pretraining needs at least 2 demonstration steps, got {n}"
+        );
         let mut rows: Vec<i64> = (0..n as i64).collect();
         rows.shuffle(rng);
         let n_val = ((n as f64 * validation_fraction).round() as usize).clamp(1, n - 1);
         let train = rows.split_off(n_val);
-        Ok(Self { train, validation: rows })
+        Ok(Self {
+            train,
+            validation: rows,
+        })
     }
 
     /// Mini-batches of training rows for one epoch, freshly shuffled.
-    pub fn minibatches(&mut self, batch_size: usize, rng: &mut ChaCha8Rng, device: Device) -> Vec<Tensor> {
+    pub fn minibatches(
+        &mut self,
+        batch_size: usize,
+        rng: &mut ChaCha8Rng,
+        device: Device,
+    ) -> Vec<Tensor> {
         self.train.shuffle(rng);
-        self.train.chunks(batch_size.max(1)).map(|c| Tensor::from_slice(c).to_device(device)).collect()
+        self.train
+            .chunks(batch_size.max(1))
+            .map(|c| Tensor::from_slice(c).to_device(device))
+            .collect()
     }
 }
 
 /// Stacks a column of every episode into one `[steps, width]` tensor.
-pub(crate) fn stack(demos: &DemoSet, column: impl Fn(&common::demos::Episode) -> &[f32], width: usize, device: Device) -> Tensor {
-    let values: Vec<f32> = demos.episodes.iter().flat_map(|e| column(e).iter().copied()).collect();
-    Tensor::from_slice(&values).view([-1, width as i64]).to_device(device)
+pub(crate) fn stack(
+    demos: &DemoSet,
+    column: impl Fn(&common::demos::Episode) -> &[f32],
+    width: usize,
+    device: Device,
+) -> Tensor {
+    let values: Vec<f32> = demos
+        .episodes
+        .iter()
+        .flat_map(|e| column(e).iter().copied())
+        .collect();
+    Tensor::from_slice(&values)
+        .view([-1, width as i64])
+        .to_device(device)
 }
 
 /// A seeded RNG for a phase.
@@ -121,7 +152,13 @@ pub(crate) fn phase_rng(seed: u64) -> ChaCha8Rng {
 
 /// Algorithm 1's loop: train epochs until the validation loss stops improving, then restore the best
 /// parameters into `params` (a handle sharing storage with the network's flat parameters).
-pub(crate) fn fit(mut params: Tensor, schedule: Schedule, phase: &str, mut train_epoch: impl FnMut() -> f64, mut validate: impl FnMut() -> f64) -> LossCurve {
+pub(crate) fn fit(
+    mut params: Tensor,
+    schedule: Schedule,
+    phase: &str,
+    mut train_epoch: impl FnMut() -> f64,
+    mut validate: impl FnMut() -> f64,
+) -> LossCurve {
     let mut curve = LossCurve::default();
     let mut best = (f64::INFINITY, params.detach().copy());
     let mut patience_used = 0;
@@ -141,7 +178,12 @@ pub(crate) fn fit(mut params: Tensor, schedule: Schedule, phase: &str, mut train
             tracing::info!(phase, epoch, train, validation, "pretraining");
         }
         if patience_used >= schedule.patience {
-            tracing::info!(phase, epoch, best_epoch = curve.best_epoch, "early stopping");
+            tracing::info!(
+                phase,
+                epoch,
+                best_epoch = curve.best_epoch,
+                "early stopping"
+            );
             break;
         }
     }

@@ -27,7 +27,15 @@ impl Adam {
     /// Zero state for parameters shaped like `params`.
     pub fn new(params: &Tensor, lr: f64, betas: (f64, f64), eps: f64) -> Self {
         let zeros = || params.detach().zeros_like();
-        Self { lr, beta1: betas.0, beta2: betas.1, eps, m: zeros(), v: zeros(), steps: 0 }
+        Self {
+            lr,
+            beta1: betas.0,
+            beta2: betas.1,
+            eps,
+            m: zeros(),
+            v: zeros(),
+            steps: 0,
+        }
     }
 
     /// One step on `params` with gradient `grad`, outside autograd.

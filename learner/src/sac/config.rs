@@ -75,7 +75,8 @@ impl SacConfig {
         if inserted < self.learning_starts {
             return 0;
         }
-        ((inserted - self.learning_starts + 1) as f64 * self.gradient_steps_per_insert).floor() as u64
+        ((inserted - self.learning_starts + 1) as f64 * self.gradient_steps_per_insert).floor()
+            as u64
     }
 }
 
@@ -90,13 +91,19 @@ mod tests {
         assert_eq!(c.hidden_sizes, [256, 256]);
         assert_eq!((c.tau, c.learning_rate, c.batch_size), (0.005, 3e-4, 256));
         assert_eq!(c.target_entropy_for(4), -4.0);
-        let err = toml::from_str::<SacConfig>("gama = 0.98").unwrap_err().to_string();
+        let err = toml::from_str::<SacConfig>("gama = 0.98")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("unknown field `gama`"), "{err}");
     }
 
     #[test]
     fn updates_follow_the_insert_ratio_after_learning_starts() {
-        let c = SacConfig { learning_starts: 10, gradient_steps_per_insert: 0.5, ..Default::default() };
+        let c = SacConfig {
+            learning_starts: 10,
+            gradient_steps_per_insert: 0.5,
+            ..Default::default()
+        };
         assert_eq!(c.updates_due(9), 0);
         assert_eq!(c.updates_due(10), 0);
         assert_eq!(c.updates_due(11), 1);

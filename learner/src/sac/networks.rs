@@ -38,24 +38,38 @@ impl FlatParams {
             layout.push((name, shape, values.len() as i64));
             values.extend((0..numel).map(|_| rng.gen_range(-bound..bound) as f32));
         }
-        let flat = Tensor::from_slice(&values).to_device(device).set_requires_grad(true);
+        let flat = Tensor::from_slice(&values)
+            .to_device(device)
+            .set_requires_grad(true);
         Self { flat, layout }
     }
 
     /// The tensor called `name`, as a view of the flat parameters.
     pub fn get(&self, name: &str) -> Tensor {
-        let (_, shape, offset) = self.layout.iter().find(|(n, _, _)| n == name).unwrap_or_else(|| panic!("no parameter {name}"));
-        self.flat.narrow(0, *offset, shape.iter().product()).view(shape.as_slice())
+        let (_, shape, offset) = self
+            .layout
+            .iter()
+            .find(|(n, _, _)| n == name)
+            .unwrap_or_else(|| panic!("no parameter {name}"));
+        self.flat
+            .narrow(0, *offset, shape.iter().product())
+            .view(shape.as_slice())
     }
 
     /// All tensors with their names, as views (for checkpoints and export).
     pub fn named(&self) -> Vec<(String, Tensor)> {
-        self.layout.iter().map(|(name, _, _)| (name.clone(), self.get(name))).collect()
+        self.layout
+            .iter()
+            .map(|(name, _, _)| (name.clone(), self.get(name)))
+            .collect()
     }
 
     /// A parameter-free deep copy (for target networks and best-epoch snapshots).
     pub fn detached_copy(&self) -> Self {
-        Self { flat: self.flat.detach().copy(), layout: self.layout.clone() }
+        Self {
+            flat: self.flat.detach().copy(),
+            layout: self.layout.clone(),
+        }
     }
 
     /// Overwrites the values in place with those of `src` (same layout), outside autograd.
@@ -85,7 +99,14 @@ pub struct ActionSample {
 
 impl Actor {
     /// A freshly initialised actor for `obs_dim → hidden… → act_dim`.
-    pub fn new(obs_dim: usize, act_dim: usize, hidden: &[usize], log_std: (f64, f64), rng: &mut ChaCha8Rng, device: Device) -> Self {
+    pub fn new(
+        obs_dim: usize,
+        act_dim: usize,
+        hidden: &[usize],
+        log_std: (f64, f64),
+        rng: &mut ChaCha8Rng,
+        device: Device,
+    ) -> Self {
         let mut shapes = Vec::new();
         let mut fan_in = obs_dim;
         for (k, &width) in hidden.iter().enumerate() {
@@ -95,13 +116,20 @@ impl Actor {
         shapes.extend(linear_shapes("mean", fan_in, act_dim));
         shapes.extend(linear_shapes("log_std", fan_in, act_dim));
         let params = FlatParams::init(shapes, rng, device);
-        Self { params, layers: hidden.len(), log_std_min: log_std.0, log_std_max: log_std.1 }
+        Self {
+            params,
+            layers: hidden.len(),
+            log_std_min: log_std.0,
+            log_std_max: log_std.1,
+        }
     }
 
     /// `(μ(s), log σ(s))`, each `[B, act_dim]`.
     pub fn forward(&self, obs: &Tensor) -> (Tensor, Tensor) {
         let affine = |x: &Tensor, name: &str| {
-            self.params.get(&format!("{name}.bias")).addmm(x, &self.params.get(&format!("{name}.weight")).tr())
+            self.params
+                .get(&format!("{name}.bias"))
+                .addmm(x, &self.params.get(&format!("{name}.weight")).tr())
         };
         let mut h = obs.shallow_clone();
         for k in 0..self.layers {
@@ -115,16 +143,29 @@ impl Actor {
     pub fn sample(&self, obs: &Tensor, noise: &Tensor) -> ActionSample {
         let (mean, log_std) = self.forward(obs);
         let u = &mean + log_std.exp() * noise;
-        let gaussian = (noise.square() * -0.5 - &log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(-1, false, None);
+        let gaussian = (noise.square() * -0.5 - &log_std - 0.5 * (2.0 * std::f64::consts::PI).ln())
+            .sum_dim_intlist(-1, false, None);
         let log_prob = gaussian - log_one_minus_tanh_sq(&u).sum_dim_intlist(-1, false, None);
-        ActionSample { action: u.tanh(), log_prob }
+        ActionSample {
+            action: u.tanh(),
+            log_prob,
+        }
     }
 
     /// The actor in `common`'s policy weight format (what actors load for inference).
     pub fn export(&self) -> Vec<NamedTensor> {
-        let mut out: Vec<NamedTensor> = self.params.named().iter().map(|(name, t)| to_named(name, t)).collect();
+        let mut out: Vec<NamedTensor> = self
+            .params
+            .named()
+            .iter()
+            .map(|(name, t)| to_named(name, t))
+            .collect();
         let bounds = vec![self.log_std_min as f32, self.log_std_max as f32];
-        out.push(NamedTensor { name: "log_std_bounds".into(), shape: vec![2], data: bounds });
+        out.push(NamedTensor {
+            name: "log_std_bounds".into(),
+            shape: vec![2],
+            data: bounds,
+        });
         out
     }
 }
@@ -145,21 +186,37 @@ pub struct TwinCritic {
 
 impl TwinCritic {
     /// Freshly initialised twin critics on `[s, a]` of width `obs_dim + act_dim`.
-    pub fn new(obs_dim: usize, act_dim: usize, hidden: &[usize], rng: &mut ChaCha8Rng, device: Device) -> Self {
+    pub fn new(
+        obs_dim: usize,
+        act_dim: usize,
+        hidden: &[usize],
+        rng: &mut ChaCha8Rng,
+        device: Device,
+    ) -> Self {
         let mut shapes = Vec::new();
         let mut fan_in = obs_dim + act_dim;
         for (k, &width) in hidden.iter().chain(std::iter::once(&1)).enumerate() {
             let bound = 1.0 / (fan_in as f64).sqrt();
-            shapes.push((format!("layer.{k}.weight"), vec![2, fan_in as i64, width as i64], bound));
+            shapes.push((
+                format!("layer.{k}.weight"),
+                vec![2, fan_in as i64, width as i64],
+                bound,
+            ));
             shapes.push((format!("layer.{k}.bias"), vec![2, 1, width as i64], bound));
             fan_in = width;
         }
-        Self { params: FlatParams::init(shapes, rng, device), layers: hidden.len() + 1 }
+        Self {
+            params: FlatParams::init(shapes, rng, device),
+            layers: hidden.len() + 1,
+        }
     }
 
     /// A copy with the same values, for the target critics.
     pub fn target_copy(&self) -> Self {
-        Self { params: self.params.detached_copy(), layers: self.layers }
+        Self {
+            params: self.params.detached_copy(),
+            layers: self.layers,
+        }
     }
 
     /// `Q_k(s, a)` for k = 1, 2, shape `[2, B]`.
@@ -168,7 +225,10 @@ impl TwinCritic {
         let batch = x.size()[0];
         let mut h = x.unsqueeze(0).expand([2, batch, x.size()[1]], false);
         for k in 0..self.layers {
-            let (w, b) = (self.params.get(&format!("layer.{k}.weight")), self.params.get(&format!("layer.{k}.bias")));
+            let (w, b) = (
+                self.params.get(&format!("layer.{k}.weight")),
+                self.params.get(&format!("layer.{k}.bias")),
+            );
             h = b.baddbmm(&h, &w, 1.0, 1.0);
             if k + 1 < self.layers {
                 h = h.relu();
@@ -192,17 +252,29 @@ impl TwinCritic {
 fn linear_shapes(name: &str, fan_in: usize, fan_out: usize) -> [(String, Vec<i64>, f64); 2] {
     let bound = 1.0 / (fan_in as f64).sqrt();
     [
-        (format!("{name}.weight"), vec![fan_out as i64, fan_in as i64], bound),
+        (
+            format!("{name}.weight"),
+            vec![fan_out as i64, fan_in as i64],
+            bound,
+        ),
         (format!("{name}.bias"), vec![fan_out as i64], bound),
     ]
 }
 
 /// Copies a tensor to the CPU as a [`NamedTensor`].
 pub fn to_named(name: &str, t: &Tensor) -> NamedTensor {
-    let t = t.detach().to_device(Device::Cpu).to_kind(Kind::Float).contiguous();
+    let t = t
+        .detach()
+        .to_device(Device::Cpu)
+        .to_kind(Kind::Float)
+        .contiguous();
     let shape = t.size().iter().map(|&d| d as usize).collect();
     let data = Vec::<f32>::try_from(&t.view([-1])).expect("a float tensor converts to Vec<f32>");
-    NamedTensor { name: name.to_string(), shape, data }
+    NamedTensor {
+        name: name.to_string(),
+        shape,
+        data,
+    }
 }
 
 #[cfg(test)]
@@ -219,7 +291,9 @@ mod tests {
         let s = actor.sample(&obs, &noise);
         let (mean, log_std) = actor.forward(&obs);
         let u = &mean + log_std.exp() * &noise;
-        let naive = (-((&u - &mean) / log_std.exp()).square() * 0.5 - &log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()
+        let naive = (-((&u - &mean) / log_std.exp()).square() * 0.5
+            - &log_std
+            - 0.5 * (2.0 * std::f64::consts::PI).ln()
             - (-u.tanh().square() + 1.0 + 1e-12).log())
         .sum_dim_intlist(-1, false, None);
         assert!(s.log_prob.allclose(&naive, 1e-4, 1e-4, false));

@@ -72,13 +72,47 @@ impl Sac {
     pub fn new(config: SacConfig, obs_dim: usize, act_dim: usize, device: Device) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let log_std = (config.log_std_min, config.log_std_max);
-        let actor = Actor::new(obs_dim, act_dim, &config.hidden_sizes, log_std, &mut rng, device);
+        let actor = Actor::new(
+            obs_dim,
+            act_dim,
+            &config.hidden_sizes,
+            log_std,
+            &mut rng,
+            device,
+        );
         let critic = TwinCritic::new(obs_dim, act_dim, &config.hidden_sizes, &mut rng, device);
         let critic_target = critic.target_copy();
-        let log_alpha = Tensor::from_slice(&[config.initial_alpha.ln() as f32]).to_device(device).set_requires_grad(true);
-        let adam = |p: &Tensor| Adam::new(p, config.learning_rate, (config.adam_beta1, config.adam_beta2), config.adam_eps);
-        let (actor_opt, critic_opt, alpha_opt) = (adam(&actor.params.flat), adam(&critic.params.flat), adam(&log_alpha));
-        Self { config, obs_dim, act_dim, actor, critic, critic_target, log_alpha, actor_opt, critic_opt, alpha_opt, updates_done: 0, rng, device }
+        let log_alpha = Tensor::from_slice(&[config.initial_alpha.ln() as f32])
+            .to_device(device)
+            .set_requires_grad(true);
+        let adam = |p: &Tensor| {
+            Adam::new(
+                p,
+                config.learning_rate,
+                (config.adam_beta1, config.adam_beta2),
+                config.adam_eps,
+            )
+        };
+        let (actor_opt, critic_opt, alpha_opt) = (
+            adam(&actor.params.flat),
+            adam(&critic.params.flat),
+            adam(&log_alpha),
+        );
+        Self {
+            config,
+            obs_dim,
+            act_dim,
+            actor,
+            critic,
+            critic_target,
+            log_alpha,
+            actor_opt,
+            critic_opt,
+            alpha_opt,
+            updates_done: 0,
+            rng,
+            device,
+        }
     }
 
     /// The current entropy coefficient α.
@@ -89,9 +123,19 @@ impl Sac {
     /// One gradient update on a batch sampled from the replay buffer.
     pub fn update(&mut self, batch: &Transitions) -> UpdateMetrics {
         let b = batch.len() as i64;
-        let column = |v: &[f32], width: usize| Tensor::from_slice(v).view([b, width as i64]).to_device(self.device);
-        let (obs, actions) = (column(&batch.obs, self.obs_dim), column(&batch.actions, self.act_dim));
-        let (rewards, next_obs) = (column(&batch.rewards, 1).view([b]), column(&batch.next_obs, self.obs_dim));
+        let column = |v: &[f32], width: usize| {
+            Tensor::from_slice(v)
+                .view([b, width as i64])
+                .to_device(self.device)
+        };
+        let (obs, actions) = (
+            column(&batch.obs, self.obs_dim),
+            column(&batch.actions, self.act_dim),
+        );
+        let (rewards, next_obs) = (
+            column(&batch.rewards, 1).view([b]),
+            column(&batch.next_obs, self.obs_dim),
+        );
         let not_terminal = -column(&batch.terminal, 1).view([b]) + 1.0;
         let noise_now = self.noise(b);
         let noise_next = self.noise(b);
@@ -101,29 +145,45 @@ impl Sac {
 
         // 2. Entropy coefficient α, tuned towards the target entropy H̄.
         let target_entropy = self.config.target_entropy_for(self.act_dim);
-        let alpha_loss = -(&self.log_alpha * (pi.log_prob.detach() + target_entropy)).mean(Kind::Float);
+        let alpha_loss =
+            -(&self.log_alpha * (pi.log_prob.detach() + target_entropy)).mean(Kind::Float);
         let alpha = self.log_alpha.detach().exp();
         self.alpha_opt.minimise(&alpha_loss, &mut self.log_alpha);
 
         // 3. Critics against the clipped double-Q soft target.
         let target = tch::no_grad(|| {
             let next = self.actor.sample(&next_obs, &noise_next);
-            let q_next = self.critic_target.forward(&next_obs, &next.action).amin(0, false) - &alpha * next.log_prob;
+            let q_next = self
+                .critic_target
+                .forward(&next_obs, &next.action)
+                .amin(0, false)
+                - &alpha * next.log_prob;
             rewards + not_terminal * q_next * self.config.gamma
         });
         let q = self.critic.forward(&obs, &actions);
-        let critic_loss = (&q - target.unsqueeze(0)).square().mean_dim(1, false, None).sum(Kind::Float) * 0.5;
-        self.critic_opt.minimise(&critic_loss, &mut self.critic.params.flat);
+        let critic_loss = (&q - target.unsqueeze(0))
+            .square()
+            .mean_dim(1, false, None)
+            .sum(Kind::Float)
+            * 0.5;
+        self.critic_opt
+            .minimise(&critic_loss, &mut self.critic.params.flat);
 
         // 4. Actor: maximise the soft value of its own actions under the updated critics.
         let q_pi = self.critic.forward(&obs, &pi.action).amin(0, false);
         let actor_loss = (&alpha * &pi.log_prob - q_pi).mean(Kind::Float);
-        self.actor_opt.minimise(&actor_loss, &mut self.actor.params.flat);
+        self.actor_opt
+            .minimise(&actor_loss, &mut self.actor.params.flat);
 
         // 5. Polyak averaging of the target critics.
         self.updates_done += 1;
         if self.updates_done % self.config.target_update_interval == 0 {
-            let _ = tch::no_grad(|| self.critic_target.params.flat.lerp_(&self.critic.params.flat, self.config.tau));
+            let _ = tch::no_grad(|| {
+                self.critic_target
+                    .params
+                    .flat
+                    .lerp_(&self.critic.params.flat, self.config.tau)
+            });
         }
         UpdateMetrics {
             critic_loss: critic_loss.double_value(&[]),
@@ -136,14 +196,20 @@ impl Sac {
 
     /// Standard-normal noise `[b, act_dim]` from the agent's stream.
     fn noise(&mut self, b: i64) -> Tensor {
-        let values: Vec<f32> = (0..b as usize * self.act_dim).map(|_| StandardNormal.sample(&mut self.rng)).collect();
-        Tensor::from_slice(&values).view([b, self.act_dim as i64]).to_device(self.device)
+        let values: Vec<f32> = (0..b as usize * self.act_dim)
+            .map(|_| StandardNormal.sample(&mut self.rng))
+            .collect();
+        Tensor::from_slice(&values)
+            .view([b, self.act_dim as i64])
+            .to_device(self.device)
     }
 
     /// Actions for a batch of observations: `tanh(μ)` when `deterministic`, else sampled.
     pub fn act(&mut self, obs: &[f32], deterministic: bool) -> Vec<f32> {
         let b = (obs.len() / self.obs_dim) as i64;
-        let obs = Tensor::from_slice(obs).view([b, self.obs_dim as i64]).to_device(self.device);
+        let obs = Tensor::from_slice(obs)
+            .view([b, self.obs_dim as i64])
+            .to_device(self.device);
         let action = if deterministic {
             tch::no_grad(|| self.actor.forward(&obs).0.tanh())
         } else {

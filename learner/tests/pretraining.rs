@@ -1,0 +1,201 @@
+//! Behaviour cloning learns: the actor imitates a known deterministic expert, the critics fit
+//! returns, and the pretrained agent reads its demonstrations from the `common::demos` file format.
+
+use common::demos::{DemoSet, Episode};
+use learner::bc::{self, discounted_returns, PretrainConfig};
+use learner::bench::synthetic_demos;
+use learner::sac::{Sac, SacConfig};
+use rand::{Rng, SeedableRng};
+use tch::{Device, Tensor};
+
+/// Episodes whose reward is a per-episode level `c` (plus a small action term), so that the return
+/// `G_t = c (1 − λ^{T−t}) / (1 − λ)` is a smooth function of the observation `[c, (T − t)/T, noise]`.
+fn level_episodes(episodes: usize, steps: usize, seed: u64) -> DemoSet {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut set = DemoSet {
+        obs_dim: 3,
+        act_dim: 1,
+        episodes: Vec::new(),
+    };
+    for _ in 0..episodes {
+        let c: f32 = rng.gen_range(-1.0..1.0);
+        let mut episode = Episode::default();
+        let obs_at = |t: usize, rng: &mut rand_chacha::ChaCha8Rng| {
+            [
+                c,
+                (steps - t) as f32 / steps as f32,
+                rng.gen_range(-1.0..1.0),
+            ]
+        };
+        let mut s = obs_at(0, &mut rng);
+        for t in 0..steps {
+            let a = (0.8 * c).tanh();
+            let next = obs_at(t + 1, &mut rng);
+            episode.push(&s, &[a], c + 0.1 * a, &next, t + 1 == steps);
+            s = next;
+        }
+        set.episodes.push(episode);
+    }
+    set
+}
+
+#[test]
+fn returns_are_discounted_backwards_within_each_episode() {
+    let mut a = Episode::default();
+    for r in [1.0, 2.0, 4.0] {
+        a.push(&[0.0], &[0.0], r, &[0.0], false);
+    }
+    let mut b = Episode::default();
+    b.push(&[0.0], &[0.0], 5.0, &[0.0], true);
+    let set = DemoSet {
+        obs_dim: 1,
+        act_dim: 1,
+        episodes: vec![a, b],
+    };
+    let g = discounted_returns(&set, 0.5);
+    assert_eq!(g, [1.0 + 0.5 * 2.0 + 0.25 * 4.0, 2.0 + 0.5 * 4.0, 4.0, 5.0]);
+}
+
+#[test]
+fn actor_cloning_recovers_a_deterministic_expert() {
+    learner::torch_setup::set_threads(1);
+    // The file the environment will write, read back as behaviour cloning reads it.
+    let path = std::env::temp_dir().join(format!("bc-demos-{}.bin", std::process::id()));
+    synthetic_demos(20, 100, 8, 2, 4).write(&path).unwrap();
+    let demos = DemoSet::read(&path).unwrap();
+    std::fs::remove_file(&path).unwrap();
+
+    let mut sac = Sac::new(
+        SacConfig {
+            seed: 1,
+            ..SacConfig::default()
+        },
+        8,
+        2,
+        Device::Cpu,
+    );
+    let config = PretrainConfig::default();
+    let report = bc::pretrain_actor(&mut sac.actor, &demos, &config.actor, Device::Cpu).unwrap();
+    let curve = &report.curve;
+    println!(
+        "actor BC: {} epochs, best {} (val NLL {:.3} from {:.3}), action error {:.4}",
+        curve.validation.len(),
+        curve.best_epoch,
+        curve.best_validation(),
+        curve.validation[0],
+        report.validation_action_error
+    );
+    assert!(
+        report.validation_action_error < 0.05,
+        "mean action error {}",
+        report.validation_action_error
+    );
+    // A likelihood well above that of a unit-width Gaussian (NLL ≈ 2.8 for 2 dims) at the right mean.
+    assert!(
+        curve.best_validation() < -2.0,
+        "validation NLL {}",
+        curve.best_validation()
+    );
+    assert!(curve.best_validation() < curve.validation[0] - 3.0);
+    assert_eq!(curve.train.len(), curve.validation.len());
+    // Early stopping: either the epoch budget ran out, or exactly `patience` epochs followed the best.
+    let epochs = curve.validation.len();
+    assert!(
+        epochs == config.actor.max_epochs || epochs == curve.best_epoch + config.actor.patience,
+        "{epochs} epochs, best {}",
+        curve.best_epoch
+    );
+    assert_eq!(
+        curve.best_validation(),
+        curve
+            .validation
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    );
+}
+
+#[test]
+fn critic_pretraining_fits_held_out_returns_in_return_units() {
+    learner::torch_setup::set_threads(1);
+    let demos = level_episodes(30, 100, 2);
+    let mut sac = Sac::new(
+        SacConfig {
+            hidden_sizes: vec![64, 64],
+            seed: 2,
+            ..SacConfig::default()
+        },
+        3,
+        1,
+        Device::Cpu,
+    );
+    let config = PretrainConfig::default();
+    let report = bc::pretrain_critics(
+        &mut sac.critic,
+        &mut sac.critic_target,
+        &demos,
+        &config.critic,
+        Device::Cpu,
+    )
+    .unwrap();
+    println!(
+        "critic BC: {} epochs, best {}, returns {:.2} ± {:.2}, held-out R² {:.4}",
+        report.curve.validation.len(),
+        report.curve.best_epoch,
+        report.return_mean,
+        report.return_std,
+        report.validation_r2
+    );
+    assert!(report.validation_r2 > 0.9, "R² {}", report.validation_r2);
+    assert!(
+        report.return_std > 5.0,
+        "returns should span tens of units, not be normalised"
+    );
+
+    // In return units: a step with c = 0.5 and 50 steps left has G = (0.5 + 0.1 tanh 0.4)(1 − 0.99⁵⁰)/0.01.
+    let c = 0.5f32;
+    let a = (0.8 * c).tanh();
+    let g = (c + 0.1 * a) as f64 * (1.0 - 0.99f64.powi(50)) / 0.01;
+    let q = tch::no_grad(|| {
+        sac.critic.forward(
+            &Tensor::from_slice(&[c, 0.5, 0.0]).view([1, 3]),
+            &Tensor::from_slice(&[a]).view([1, 1]),
+        )
+    });
+    for k in 0..2 {
+        let qk = q.double_value(&[k, 0]);
+        assert!(
+            (qk - g).abs() < 0.1 * g.abs() + 1.0,
+            "critic {k}: Q = {qk}, G = {g}"
+        );
+    }
+    // The target critics start equal to the pretrained critics.
+    assert!(sac
+        .critic_target
+        .params
+        .flat
+        .equal(&sac.critic.params.flat.detach()));
+}
+
+#[test]
+fn pretraining_rejects_demonstrations_of_other_dimensions() {
+    let mut sac = Sac::new(
+        SacConfig {
+            hidden_sizes: vec![8],
+            ..SacConfig::default()
+        },
+        4,
+        2,
+        Device::Cpu,
+    );
+    let err = bc::pretrain(
+        &mut sac,
+        &synthetic_demos(2, 5, 3, 2, 0),
+        &PretrainConfig::default(),
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("obs/act dims 3/2, the agent 4/2"),
+        "{err}"
+    );
+}
