@@ -13,6 +13,13 @@
 //! Everything that depends only on the layout and the wind direction (order, pair distances,
 //! deficit distance terms, deflection integration rules) is computed once in [`SteadyFarm::new`];
 //! an evaluation then allocates nothing.
+//!
+//! **Resuming.** A turbine's state depends only on the yaws of the turbines before it in the order.
+//! The farm keeps a checkpoint of the superposition sums taken, during an earlier evaluation, just
+//! before the first turbine whose yaw differed from the evaluation before that; an evaluation whose
+//! yaws agree with the checkpoint's up to that position resumes there. Serial-Refine changes one
+//! turbine at a time, upstream first, so most evaluations skip the upstream part of the farm. The
+//! results are bit-identical to a full evaluation: the same operations run in the same order.
 
 use super::deficit::Deficit;
 use super::deflection::{DeflectionPath, JimenezDeflection};
@@ -70,6 +77,18 @@ pub struct SteadyFarm<D: Deficit> {
     deficit_ms: Vec<f64>,
     added_ti: Vec<f64>,
     states: Vec<TurbineState>,
+    checkpoint: Checkpoint,
+}
+
+/// The superposition sums before the source at order position `position`, and the yaws (by order
+/// position) of the evaluation that took them. The states of the turbines before `position` are
+/// those of that evaluation.
+#[derive(Debug, Clone)]
+struct Checkpoint {
+    position: usize,
+    yaw_deg: Vec<f64>,
+    deficit_ms: Vec<f64>,
+    added_ti: Vec<f64>,
 }
 
 impl<D: Deficit> SteadyFarm<D> {
@@ -111,6 +130,12 @@ impl<D: Deficit> SteadyFarm<D> {
             deficit_ms: vec![0.0; n],
             added_ti: vec![0.0; n],
             states: vec![TurbineState::default(); n],
+            checkpoint: Checkpoint {
+                position: 0,
+                yaw_deg: vec![f64::NAN; n],
+                deficit_ms: vec![0.0; n],
+                added_ti: vec![0.0; n],
+            },
         }
     }
 
@@ -138,13 +163,36 @@ impl<D: Deficit> SteadyFarm<D> {
     /// every turbine's state. Panics if the number of yaws is not the number of turbines.
     pub fn evaluate(&mut self, yaw_deg: &[f64]) -> &[TurbineState] {
         assert_eq!(yaw_deg.len(), self.len(), "one yaw per turbine");
-        self.deficit_ms.fill(0.0);
-        self.added_ti.fill(0.0);
+        let n = self.len();
+        let changed = (0..n)
+            .find(|&k| yaw_deg[self.order[k]] != self.checkpoint.yaw_deg[k])
+            .unwrap_or(n);
+        let first = if self.checkpoint.position <= changed {
+            self.checkpoint.position
+        } else {
+            0
+        };
+        if first == 0 {
+            self.deficit_ms.fill(0.0);
+            self.added_ti.fill(0.0);
+        } else {
+            self.deficit_ms.copy_from_slice(&self.checkpoint.deficit_ms);
+            self.added_ti.copy_from_slice(&self.checkpoint.added_ti);
+        }
         let (ws_ms, ti) = (self.inflow.ws_ms, self.inflow.ti);
         let rotor_m = self.turbine.radius_m();
         let diameter_m = self.turbine.diameter_m;
-        let mut start = 0;
-        for (&source, &end) in self.order.iter().zip(&self.pair_end) {
+        for position in first..n {
+            if position == changed {
+                self.save_checkpoint(position, yaw_deg);
+            }
+            let source = self.order[position];
+            let start = if position == 0 {
+                0
+            } else {
+                self.pair_end[position - 1]
+            };
+            let end = self.pair_end[position];
             let source_ws_ms = ws_ms - self.deficit_ms[source];
             let added = self.added_ti[source];
             let source_ti = (ti * ti + added * added).sqrt();
@@ -174,13 +222,61 @@ impl<D: Deficit> SteadyFarm<D> {
                 let slot = &mut self.added_ti[pair.destination];
                 *slot = slot.max(ti_add);
             }
-            start = end;
         }
         &self.states
+    }
+
+    fn save_checkpoint(&mut self, position: usize, yaw_deg: &[f64]) {
+        let checkpoint = &mut self.checkpoint;
+        checkpoint.position = position;
+        for (slot, &turbine) in checkpoint.yaw_deg.iter_mut().zip(&self.order) {
+            *slot = yaw_deg[turbine];
+        }
+        checkpoint.deficit_ms.copy_from_slice(&self.deficit_ms);
+        checkpoint.added_ti.copy_from_slice(&self.added_ti);
     }
 
     /// Farm power (W) at yaw misalignments `yaw_deg`: the sum of [`SteadyFarm::evaluate`]'s powers.
     pub fn farm_power_w(&mut self, yaw_deg: &[f64]) -> f64 {
         self.evaluate(yaw_deg).iter().map(|s| s.power_w).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::steady::BlondelCathelain2020;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn resumed_evaluations_equal_full_ones_bit_for_bit() {
+        let turbine = Turbine::dtu10mw();
+        let layout = Layout::grid(3, 3, 5.0, 4.0, turbine.diameter_m).unwrap();
+        let inflow = Inflow {
+            ws_ms: 9.0,
+            wd_deg: 263.0,
+            ti: 0.06,
+        };
+        let model = BlondelCathelain2020::default();
+        let mut farm = SteadyFarm::new(&turbine, &layout, model, inflow);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut yaw_deg = vec![0.0; layout.len()];
+        for _ in 0..300 {
+            // Mostly one-turbine moves (as in Serial-Refine), sometimes several at once.
+            for _ in 0..rng.gen_range(1..=2) {
+                let turbine_index = rng.gen_range(0..yaw_deg.len());
+                yaw_deg[turbine_index] = rng.gen_range(-30.0..30.0);
+            }
+            let resumed = farm.evaluate(&yaw_deg).to_vec();
+            let fresh = SteadyFarm::new(&turbine, &layout, model, inflow)
+                .evaluate(&yaw_deg)
+                .to_vec();
+            assert_eq!(resumed, fresh);
+            assert_eq!(
+                farm.evaluate(&yaw_deg),
+                &fresh[..],
+                "repeating the same yaws"
+            );
+        }
     }
 }
