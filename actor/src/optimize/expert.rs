@@ -147,7 +147,7 @@ mod tests {
     fn paper_farm_gives_the_same_rows_and_gain() {
         let turbine = Turbine::dtu10mw();
         let layout = Layout::paper_2x2(turbine.diameter_m);
-        for (ws_ms, wd_deg, yaw, gain) in [CASES[0], CASES[4], CASES[5]] {
+        for (ws_ms, wd_deg, yaw, gain) in CASES {
             let inflow = Inflow {
                 ws_ms,
                 wd_deg,
