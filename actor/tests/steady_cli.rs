@@ -151,3 +151,43 @@ fn lut_build_then_query() {
         "field `wd_deg`",
     );
 }
+
+#[test]
+fn turbine_and_layout_files() {
+    let dir = std::env::temp_dir().join(format!("steady-cli-files-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec_table = concat!(env!("CARGO_MANIFEST_DIR"), "/data/dtu10mw.csv");
+    std::fs::copy(spec_table, dir.join("table.csv")).unwrap();
+    let description =
+        "name = \"copy\"\ndiameter_m = 178.3\nhub_height_m = 119.0\ntable = \"table.csv\"\n";
+    std::fs::write(dir.join("turbine.toml"), description).unwrap();
+    std::fs::write(dir.join("layout.csv"), "east_m,north_m\n0,0\n891.5,0\n").unwrap();
+    let (turbine, layout) = (dir.join("turbine.toml"), dir.join("layout.csv"));
+    let value = json(&actor(&[
+        "steady",
+        "optimize",
+        "--turbine-file",
+        turbine.to_str().unwrap(),
+        "--layout-file",
+        layout.to_str().unwrap(),
+        "--json",
+    ]));
+    let yaw: Vec<f64> = serde_json::from_value(value["yaw_deg"].clone()).unwrap();
+    assert_eq!(yaw.len(), 2);
+    assert!((yaw[0] - 20.45).abs() < 0.1, "{yaw:?}");
+
+    std::fs::write(
+        dir.join("table.csv"),
+        "ws_ms,power_kW,ct\n4,100,0.8\n5,x,0.8\n",
+    )
+    .unwrap();
+    assert_usage_error(
+        &[
+            "steady",
+            "power",
+            "--turbine-file",
+            turbine.to_str().unwrap(),
+        ],
+        "line 3, field `power_kW`",
+    );
+}
