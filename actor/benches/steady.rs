@@ -1,7 +1,8 @@
 //! Speed of the steady-state model, the expert and the look-up table.
 //!
-//! * `farm_power/NxN`: one full farm-power evaluation (elements/s = evaluations per second; the
-//!   yaws repeat, so nothing is resumed from the farm's checkpoint but the first position);
+//! * `farm_power/NxN`: one farm-power evaluation (elements/s = evaluations per second). The yaws
+//!   never change, so the farm's checkpoint stays at the first turbine and every call evaluates
+//!   the whole farm;
 //! * `optimize/NxN`: one Serial-Refine optimisation (8 passes × 9 points) including the farm set-up;
 //! * `lut_build/default`: the whole default look-up table (4–25 m/s × 360°) for the paper's farm on
 //!   all cores.
