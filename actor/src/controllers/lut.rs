@@ -131,6 +131,63 @@ impl Controller for LutController {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::{BoxRef, Conditions, EpisodeLength};
+    use common::env_config::EnvConfig;
+
+    /// Yaws `[ws, wd − 270, 0, 0]`: the lookup shows which estimate was used.
+    struct Echo;
+
+    impl YawSetpoints for Echo {
+        fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, _ti: f64) -> anyhow::Result<Vec<f64>> {
+            Ok(vec![ws_ms, wd_deg - 270.0, 0.0, 0.0])
+        }
+    }
+
+    #[test]
+    fn polyak_estimate_starts_at_the_first_measurement_of_the_upstream_turbine() {
+        let (config, layout) = (EnvConfig::default(), Layout::paper_2x2(178.3));
+        let conditions = Conditions {
+            ws_ms: 10.0,
+            wd_deg: 276.0,
+            ti: 0.05,
+            box_ref: BoxRef::Uniform,
+            initial_yaw_deg: vec![0.0; 4],
+            length: EpisodeLength::Seconds(60.0),
+        };
+        let mut lut = LutController::new(Arc::new(Echo), DEFAULT_RHO, 0.05);
+        let start = EpisodeStart {
+            config: &config,
+            layout: &layout,
+            conditions: &conditions,
+            seed: 0,
+        };
+        lut.begin_episode(&start).unwrap();
+        let mut action = [0.0f32; 4];
+        let yaw = [0.0; 4];
+        // Turbine 2 (north-west) is upstream at 276°; the others carry decoys.
+        let m = |ws: [f64; 4], wd: [f64; 4]| (ws, wd);
+        let (ws, wd) = m([1.0, 2.0, 9.0, 4.0], [276.0, 276.0, 276.0, 276.0]);
+        fn measure<'a>(yaw: &'a [f64], ws: &'a [f64], wd: &'a [f64]) -> Measurements<'a> {
+            Measurements {
+                obs: &[],
+                yaw_deg: yaw,
+                ws_ms: ws,
+                wd_deg: wd,
+            }
+        }
+        lut.act(&measure(&yaw, &ws, &wd), &mut action);
+        assert_eq!(lut.estimate(), Some((9.0, 276.0)));
+        assert_eq!(lut.target_deg(), [9.0, 6.0, 0.0, 0.0]);
+        assert_eq!(action, [1.0, 1.0, 0.0, 0.0]);
+        let (ws, wd) = m([1.0, 2.0, 11.0, 4.0], [270.0, 270.0, 280.0, 270.0]);
+        for k in 1..=30 {
+            lut.act(&measure(&yaw, &ws, &wd), &mut action);
+            let (ws_hat, wd_hat) = lut.estimate().unwrap();
+            let decay = (1.0 - DEFAULT_RHO).powi(k);
+            assert!((ws_hat - (11.0 - 2.0 * decay)).abs() < 1e-9);
+            assert!((wd_hat - (280.0 - 4.0 * decay)).abs() < 1e-9);
+        }
+    }
 
     #[test]
     fn upstream_choice_follows_direction_and_breaks_ties_low() {

@@ -1,0 +1,183 @@
+//! Controllers in the environment loop: the expert mapping, the LUT controller under steady inflow,
+//! and policy files (right and wrong dimensions).
+
+use std::sync::Arc;
+
+use actor::controllers::{Controller, Expert, LutController, PolicyController, YawSetpoints};
+use actor::dwm::DwmConfig;
+use actor::env::runner::run_episode;
+use actor::env::{BoxRef, Conditions, EpisodeLength, UniformSource, WindFarmEnv};
+use actor::lut::{Axis, LutGrid, YawLut};
+use actor::optimize;
+use common::env_config::EnvConfig;
+use common::policy::{write_weights, NamedTensor};
+
+fn uniform_env() -> WindFarmEnv {
+    let dwm = DwmConfig {
+        added_turbulence: false,
+        ..DwmConfig::default()
+    };
+    WindFarmEnv::new(EnvConfig::default(), dwm, Arc::new(UniformSource)).unwrap()
+}
+
+fn steady(ws_ms: f64, wd_deg: f64, yaw: [f64; 4], passes: f64) -> Conditions {
+    Conditions {
+        ws_ms,
+        wd_deg,
+        ti: 0.05,
+        box_ref: BoxRef::Uniform,
+        initial_yaw_deg: yaw.to_vec(),
+        length: EpisodeLength::FlowPasses(passes),
+    }
+}
+
+/// Fixed set-points, recording the inflow they were asked for.
+struct Fixed(Vec<f64>, std::sync::Mutex<Vec<(f64, f64, f64)>>);
+
+impl YawSetpoints for Fixed {
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> anyhow::Result<Vec<f64>> {
+        self.1.lock().unwrap().push((ws_ms, wd_deg, ti));
+        Ok(self.0.clone())
+    }
+}
+
+#[test]
+fn expert_maps_the_yaw_error_to_clipped_actions_and_reaches_its_targets() {
+    let mut env = uniform_env();
+    let targets = vec![12.0, -7.0, 0.0, 3.3];
+    let setpoints = Arc::new(Fixed(targets.clone(), Default::default()));
+    let mut expert = Expert::new(setpoints.clone());
+    let cond = steady(11.0, 268.0, [0.0, 0.0, 10.0, 2.3], 2.0);
+    let mut actions = Vec::new();
+    let mut last_yaw = Vec::new();
+    run_episode(&mut env, &mut expert, 0, &cond, |t| {
+        actions.push(t.action.to_vec());
+        last_yaw = t.step.info.yaw_deg.clone();
+    })
+    .unwrap();
+    // The true inflow, asked for once per episode.
+    assert_eq!(*setpoints.1.lock().unwrap(), vec![(11.0, 268.0, 0.05)]);
+    let expected: [[f32; 4]; 3] = [
+        [1.0, -1.0, -1.0, 0.2],
+        [1.0, -0.4, -1.0, 0.0],
+        [0.4, 0.0, 0.0, 0.0],
+    ];
+    for (got, want) in actions.iter().zip(expected) {
+        let close = got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-6);
+        assert!(close, "actions {got:?}, expected {want:?}");
+    }
+    assert!(actions[3..].iter().flatten().all(|a| a.abs() < 1e-6));
+    for (y, t) in last_yaw.iter().zip(&targets) {
+        assert!((y - t).abs() < 1e-9, "{last_yaw:?}");
+    }
+}
+
+#[test]
+fn lut_controller_converges_to_the_lut_yaws_under_steady_inflow() {
+    let mut env = uniform_env();
+    let grid = LutGrid {
+        ws_ms: Axis {
+            start: 9.0,
+            step: 1.0,
+            count: 3,
+        },
+        wd_deg: Axis {
+            start: 268.0,
+            step: 2.0,
+            count: 5,
+        },
+        ti: 0.05,
+    };
+    let table = YawLut::build(
+        grid,
+        env.layout(),
+        env.turbine(),
+        &optimize::Expert::default(),
+        false,
+    );
+    let expected = table.yaw_deg(10.4, 273.0);
+    assert!(
+        expected[0].abs() > 5.0,
+        "a case with wake steering: {expected:?}"
+    );
+    let mut lut = LutController::new(Arc::new(table), 0.05, 0.05);
+    let cond = steady(10.4, 273.0, [-4.0, 6.0, 0.0, 0.0], 3.0);
+    let mut yaw = Vec::new();
+    run_episode(&mut env, &mut lut, 0, &cond, |t| {
+        yaw = t.step.info.yaw_deg.clone();
+    })
+    .unwrap();
+    let (ws_hat, wd_hat) = lut.estimate().unwrap();
+    assert!((ws_hat - 10.4).abs() < 1e-6 && (wd_hat - 273.0).abs() < 1e-6);
+    for (y, e) in yaw.iter().zip(&expected) {
+        assert!((y - e).abs() < 1e-6, "yaws {yaw:?}, table {expected:?}");
+    }
+}
+
+fn tensor(name: &str, shape: &[usize], fill: f32) -> NamedTensor {
+    NamedTensor {
+        name: name.into(),
+        shape: shape.to_vec(),
+        data: (0..shape.iter().product::<usize>())
+            .map(|k| fill * ((k % 7) as f32 - 3.0))
+            .collect(),
+    }
+}
+
+fn policy_file(dir: &std::path::Path, obs: usize, act: usize) -> std::path::PathBuf {
+    let h = 16;
+    let path = dir.join(format!("policy_{obs}_{act}.bin"));
+    let tensors = [
+        tensor("hidden.0.weight", &[h, obs], 0.05),
+        tensor("hidden.0.bias", &[h], 0.01),
+        tensor("hidden.1.weight", &[h, h], 0.05),
+        tensor("hidden.1.bias", &[h], 0.01),
+        tensor("mean.weight", &[act, h], 0.2),
+        tensor("mean.bias", &[act], 0.1),
+        tensor("log_std.weight", &[act, h], 0.01),
+        tensor("log_std.bias", &[act], -0.5),
+        NamedTensor {
+            name: "log_std_bounds".into(),
+            shape: vec![2],
+            data: vec![-5.0, 2.0],
+        },
+    ];
+    write_weights(&path, &tensors).unwrap();
+    path
+}
+
+#[test]
+fn a_policy_file_with_wrong_dimensions_is_refused() {
+    let dir = std::env::temp_dir().join(format!("env_policy_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = EnvConfig::default();
+    for (obs, act) in [(20, 4), (24, 3)] {
+        let path = policy_file(&dir, obs, act);
+        let err = PolicyController::load(&path, false, &config)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(&path.display().to_string()), "{err}");
+        assert!(
+            err.contains(&format!("observation dim {obs} and action dim {act}")),
+            "{err}"
+        );
+        assert!(err.contains("needs 24 and 4"), "{err}");
+    }
+    // The right dimensions drive an episode, deterministically or not.
+    let path = policy_file(&dir, 24, 4);
+    let mut env = uniform_env();
+    let cond = steady(9.0, 280.0, [0.0; 4], 1.0);
+    for stochastic in [false, true] {
+        let mut policy = PolicyController::load(&path, stochastic, &config).unwrap();
+        let run = |policy: &mut dyn Controller, env: &mut WindFarmEnv| {
+            let mut actions = Vec::new();
+            run_episode(env, policy, 5, &cond, |t| actions.push(t.action.to_vec())).unwrap();
+            actions
+        };
+        let (a, b) = (run(&mut policy, &mut env), run(&mut policy, &mut env));
+        assert_eq!(a, b, "same seed, same actions");
+        assert!(a.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
+        assert!(a.iter().flatten().any(|v| v.abs() > 1e-3));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
