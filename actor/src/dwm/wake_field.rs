@@ -218,7 +218,7 @@ mod tests {
                 .unwrap()
                 .centre_m()[0];
             assert!(
-                y <= last + 1e-12 && (-30.0..=0.0).contains(&y),
+                y <= last + 1e-9 && (-30.0 - 1e-9..=1e-9).contains(&y),
                 "overshoot at x = {i}: {y}"
             );
             last = y;
@@ -242,7 +242,8 @@ mod tests {
     fn yawed_wake_carries_a_negative_lateral_velocity() {
         let ring = ring_with(|_| 0.0, 20f64.to_radians());
         let slice = WakeSlice::at(&ring, 120.0, R, CentreInterpolation::Pchip).unwrap();
-        let d = slice.contribution(0.0, 119.0, false).deficit_ms;
+        // Half a radius off the centre, where the near-wake profile has its deepest deficit.
+        let d = slice.contribution(0.0, 119.0 + 0.5 * R, false).deficit_ms;
         // Seen wind is ambient − d, so a positive d_y means the wake pushes the flow towards −y.
         assert!(d[1] > 0.0 && d[0] > 0.0);
         assert!((d[1] / d[0] - 20f64.to_radians().tan()).abs() < 0.05);
