@@ -12,11 +12,11 @@
 //!   trapezoid, `a` interpolated from the grid), `f_w = 1 − 0.45 a_ave²`,
 //!   `r*_{j+1} = √((1−a_j)/(1−2a_j)(r_{j+1}² − r_j²) + r*_j²)` scaled by `f_w`, `U(r*_j) = 1 − 2a_j`
 //!   interpolated back onto the grid, `V = 0`.
-//! * **Eddy viscosity** `ν = F1 k1 TI + F2 k2 W (1 − min U)`, `k1 = 0.07`, `k2 = 0.008`, W the
-//!   95 %-deficit half-width.
-//! * **Marching**: implicit steps of `h` (last one shortened) of
-//!   `U ∂U/∂x + V ∂U/∂r = (1/r) ∂/∂r(ν r ∂U/∂r)`, a tridiagonal system solved by the Thomas
-//!   algorithm; `V` from continuity by the trapezoid rule.
+//! * **Downstream evolution** by implicit marching of the thin-shear-layer equation
+//!   `U ∂U/∂x + V ∂U/∂r = (1/r) ∂/∂r(ν r ∂U/∂r)` with the Madsen eddy viscosity: see
+//!   [`super::marching`].
+
+use super::marching::MarchLanes;
 
 /// Number of radial grid nodes.
 pub const N_R: usize = 51;
@@ -30,8 +30,6 @@ const TIP_SPEED_RATIO: f64 = 7.0;
 const ROOT_A: f64 = 1.256;
 const ROOT_DELTA: f64 = 0.1;
 const INDUCTION_CLIP: f64 = 0.47;
-const K1: f64 = 0.07;
-const K2: f64 = 0.008;
 /// Points of the fine trapezoid for the normalising integral of the induction shape.
 const SHAPE_INTEGRAL_POINTS: usize = 20_001;
 /// Points of the trapezoid for the rotor-averaged induction of the expanded-wake condition.
@@ -204,108 +202,20 @@ impl Ainslie {
         profile
     }
 
-    /// Eddy viscosity `ν` (in R·u_s) at travel distance `x_r` for the profile `u` (§3.4 c).
-    pub fn eddy_viscosity(&self, x_r: f64, u: &[f64; N_R]) -> f64 {
-        let f1 = if x_r < 4.0 { x_r / 4.0 } else { 1.0 };
-        let f2 = if x_r < 4.0 {
-            0.0625
-        } else if x_r < 12.0 {
-            0.025 * x_r - 0.0375
-        } else if x_r < 20.0 {
-            0.00105 * (x_r - 12.0).powi(3) + 0.025 * x_r - 0.0375
-        } else {
-            1.0
-        };
-        let min_u = u.iter().copied().fold(f64::INFINITY, f64::min);
-        f1 * K1 * self.ti + f2 * K2 * wake_half_width(u) * (1.0 - min_u)
+    /// The marching step, in R.
+    pub fn step_r(&self) -> f64 {
+        self.step_r
     }
 
     /// Marches `profile` from its current travel distance to `target_r` (in R) in steps of the
-    /// model's step, the last one shortened to land on the target (§3.4 d). No-op if not ahead.
+    /// model's step, the last one shortened to land on the target (§3.4 d, [`super::marching`]).
+    /// No-op if the profile is already there.
     pub fn march_to(&self, profile: &mut Profile, target_r: f64) {
-        const LANDED_R: f64 = 1e-9;
-        while target_r - profile.s_r > LANDED_R {
-            let h = self.step_r.min(target_r - profile.s_r);
-            let x_new = profile.s_r + h;
-            let nu = self.eddy_viscosity(x_new, &profile.u);
-            implicit_step(profile, h, nu);
-            profile.s_r = x_new;
-        }
+        let mut lane = MarchLanes::<1>::default();
+        lane.push(profile, target_r);
+        lane.march(self);
+        lane.store(0, profile);
     }
-}
-
-/// The wake half-width W (in R): the largest annulus mid-radius whose cumulative deficit is still
-/// below 95 % of the total; 0 without deficit.
-fn wake_half_width(u: &[f64; N_R]) -> f64 {
-    let annulus = |j: usize| {
-        let (r0, r1) = (node_r(j), node_r(j + 1));
-        (1.0 - u[j + 1]) * (r1 * r1 - r0 * r0)
-    };
-    let total: f64 = (0..N_R - 1).map(annulus).sum();
-    if total <= 0.0 {
-        return 0.0;
-    }
-    let mut cumulative = 0.0;
-    let mut width = 0.0;
-    for j in 0..N_R - 1 {
-        cumulative += annulus(j);
-        if cumulative / total < 0.95 {
-            width = 0.5 * (node_r(j) + node_r(j + 1));
-        }
-    }
-    width
-}
-
-/// One implicit step of length `h` with viscosity `nu`: `U, V` old values, then `U′`, `V′`.
-fn implicit_step(profile: &mut Profile, h: f64, nu: f64) {
-    let n = N_R - 1; // unknowns j = 0..n-1; U′_n = U_n
-    let diff = nu / (DR * DR);
-    let mut c_prime = [0.0; N_R];
-    let mut d_prime = [0.0; N_R];
-    let u = &profile.u;
-    let v = &profile.v;
-
-    // Centre row: b0 U′0 + c0 U′1 = d0.
-    let b0 = u[0] / h + 2.0 * diff;
-    c_prime[0] = -2.0 * diff / b0;
-    d_prime[0] = u[0] * u[0] / h / b0;
-    for j in 1..n {
-        let r = node_r(j);
-        let conv = v[j] / (2.0 * DR);
-        let curv = nu / (2.0 * r * DR);
-        let lower = -conv + curv - diff;
-        let upper = conv - curv - diff;
-        let diag = u[j] / h + 2.0 * diff;
-        let mut rhs = u[j] * u[j] / h;
-        let c = if j == n - 1 {
-            rhs -= upper * u[n];
-            0.0
-        } else {
-            upper
-        };
-        let inv = 1.0 / (diag - lower * c_prime[j - 1]);
-        c_prime[j] = c * inv;
-        d_prime[j] = (rhs - lower * d_prime[j - 1]) * inv;
-    }
-    let mut u_new = [0.0; N_R];
-    u_new[n] = u[n];
-    u_new[n - 1] = d_prime[n - 1];
-    for j in (0..n - 1).rev() {
-        u_new[j] = d_prime[j] - c_prime[j] * u_new[j + 1];
-    }
-
-    // Continuity: V′_j = −(Δr/(2 r_j)) Σ_{m=1..j} (r_m G_m + r_{m−1} G_{m−1}), G = (U′ − U)/h.
-    let mut v_new = [0.0; N_R];
-    let mut sum = 0.0;
-    let mut prev = 0.0; // r_0 G_0 = 0
-    for j in 1..N_R {
-        let rg = node_r(j) * (u_new[j] - u[j]) / h;
-        sum += rg + prev;
-        prev = rg;
-        v_new[j] = -DR / (2.0 * node_r(j)) * sum;
-    }
-    profile.u = u_new;
-    profile.v = v_new;
 }
 
 #[cfg(test)]

@@ -21,6 +21,7 @@ use super::added_turbulence::AddedTurbulence;
 use super::ainslie::Ainslie;
 use super::config::DwmConfig;
 use super::inflow::Inflow;
+use super::marching::MarchLanes;
 use super::meandering::{self, MIN_TRANSPORT_MS};
 use super::particles::{particle_count, Particle, ParticleRing, SPACING_D};
 use super::sensors::{rotor_average, rotor_nodes_m, RotorReading};
@@ -28,6 +29,9 @@ use super::setup::default_added_turbulence;
 use super::wake_field::WakeSlice;
 use crate::layout::Layout;
 use crate::turbine::{induction, Turbine};
+
+/// Number of profiles marched side by side (see [`MarchLanes`]).
+pub const MARCH_LANES: usize = 8;
 
 /// A farm of identical turbines simulated with particle-based dynamic wake meandering.
 #[derive(Debug, Clone)]
@@ -201,7 +205,6 @@ impl DwmFarm {
     }
 
     fn move_particles(&mut self, dt: f64) {
-        let radius_m = self.turbine.radius_m();
         let transport_ms = self.ws_ms.max(MIN_TRANSPORT_MS);
         for ring in &mut self.rings {
             for p in ring.emitted_mut() {
@@ -213,11 +216,36 @@ impl DwmFarm {
                 p.pos_m[0] += (transport_ms + du) * dt;
                 p.pos_m[1] += (p.vel_ms[1] + dv) * dt;
                 p.pos_m[2] += p.vel_ms[2] * dt;
-                let travel_r = p.travel_r(radius_m);
-                self.ainslie.march_to(&mut p.profile, travel_r);
             }
-            ring.rebuild_chain();
         }
+        self.march_profiles();
+        self.rings.iter_mut().for_each(ParticleRing::rebuild_chain);
+    }
+
+    /// Marches every emitted particle's profile to its new travel distance, [`MARCH_LANES`]
+    /// profiles at a time.
+    fn march_profiles(&mut self) {
+        let radius_m = self.turbine.radius_m();
+        let mut lanes = MarchLanes::<MARCH_LANES>::default();
+        let mut owners = [(0, 0); MARCH_LANES];
+        for r in 0..self.rings.len() {
+            for slot in self.rings[r].emitted_slots() {
+                let p = self.rings[r].particle_mut(slot);
+                owners[lanes.push(&p.profile, p.travel_r(radius_m))] = (r, slot);
+                if lanes.is_full() {
+                    self.flush_lanes(&mut lanes, &owners);
+                }
+            }
+        }
+        self.flush_lanes(&mut lanes, &owners);
+    }
+
+    fn flush_lanes(&mut self, lanes: &mut MarchLanes<MARCH_LANES>, owners: &[(usize, usize)]) {
+        lanes.march(&self.ainslie);
+        for (l, &(r, slot)) in owners.iter().enumerate().take(lanes.len()) {
+            lanes.store(l, &mut self.rings[r].particle_mut(slot).profile);
+        }
+        lanes.clear();
     }
 
     /// Re-senses every rotor: CGI-7 average of the wind at its nodes, its own wake excluded.
@@ -348,6 +376,11 @@ impl DwmFarm {
     /// The turbine model.
     pub fn turbine(&self) -> &Turbine {
         &self.turbine
+    }
+
+    /// The mean wind speed, m/s.
+    pub fn ws_ms(&self) -> f64 {
+        self.ws_ms
     }
 
     /// The mean wind direction, degrees.

@@ -137,6 +137,17 @@ impl ParticleRing {
             .map(|(_, p)| p)
     }
 
+    /// Ring slots of the active emitted particles, newest first (not borrowing the ring).
+    pub fn emitted_slots(&self) -> impl Iterator<Item = usize> {
+        let (boundary, n) = (self.boundary, self.particles.len());
+        (1..self.active).map(move |k| (boundary + n - k) % n)
+    }
+
+    /// The particle in ring slot `slot`.
+    pub fn particle_mut(&mut self, slot: usize) -> &mut Particle {
+        &mut self.particles[slot]
+    }
+
     /// Rebuilds the sensing chain: active particles from the boundary on whose x strictly increases.
     pub fn rebuild_chain(&mut self) {
         self.chain.clear();
