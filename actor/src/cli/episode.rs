@@ -39,7 +39,7 @@ pub struct EnvArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Mann box grid points `N1,N2,N3`.
-    #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [4096, 128, 32])]
+    #[arg(long, value_delimiter = ',', default_values_t = [4096, 128, 32])]
     pub box_n: Vec<usize>,
     /// Switch off the wake-added turbulence of the DWM solver.
     #[arg(long)]
@@ -73,7 +73,12 @@ impl EnvArgs {
             added_turbulence: !self.no_added_turbulence,
             ..DwmConfig::default()
         };
-        let n = [self.box_n[0], self.box_n[1], self.box_n[2]];
+        let n: [usize; 3] = self.box_n.as_slice().try_into().map_err(|_| {
+            anyhow::anyhow!(
+                "--box-n: expected N1,N2,N3, got {} values",
+                self.box_n.len()
+            )
+        })?;
         WindFarmEnv::new(config, dwm, Arc::new(MannSource::new(self.seed, n)))
     }
 }
