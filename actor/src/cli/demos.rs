@@ -4,7 +4,8 @@
 //! the expert (Serial-Refine on the true inflow, once per episode) steers the agent farm, and every
 //! step `(s, a, r, s', truncated)` is appended to `OUT/demos.bin` in the [`common::demos`] format.
 //! `OUT/env.toml` records the environment config the observations belong to, and
-//! `OUT/episodes.csv` the conditions and the gain of every episode.
+//! `OUT/episodes.csv` the conditions and the gain of every episode. A progress bar shows episodes and
+//! steps per second on a terminal; otherwise one line per finished episode goes to stderr.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -83,6 +84,19 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
         })
         .with_context(|| format!("episode {id}"))?;
         writer.append(&episode)?;
+        if bar.is_hidden() {
+            eprintln!(
+                "episode {}/{}: U {:.2} m/s, wd {:.1}°, box {}, {} steps, gain {:+.2} %, {:.0} steps/s",
+                k + 1,
+                ids.len(),
+                conditions.ws_ms,
+                conditions.wd_deg,
+                conditions.box_ref,
+                summary.steps,
+                summary.gain_pct,
+                bar.position() as f64 / bar.elapsed().as_secs_f64()
+            );
+        }
         writeln!(
             table,
             "{id},{},{},{},{},{}",
