@@ -77,8 +77,9 @@ fn u_spectrum_along_x_follows_the_expected_box_spectrum() {
     let dk1 = amps.dk()[0];
     for (lo, hi) in [(0.01, 0.03), (0.03, 0.1), (0.1, 0.3)] {
         let (mut sample, mut expected, mut var) = (0.0, 0.0, 0.0);
-        for m1 in ((lo / dk1).ceil() as usize)..((hi / dk1).floor() as usize) {
-            sample += power[m1] / norm;
+        let band = ((lo / dk1).ceil() as usize)..((hi / dk1).floor() as usize);
+        for (m1, p1) in power.iter().enumerate().take(band.end).skip(band.start) {
+            sample += p1 / norm;
             for m2 in 0..n2 {
                 for m3 in 0..n3 {
                     let p: f64 = amps.at(m1, m2, m3)[0].iter().map(|x| x * x).sum();

@@ -41,6 +41,7 @@ fn spectral_scaling_gives_the_reference_ae() {
 /// (4096, 128, 32) box the seed-free sum is checked against the reference seed mean
 /// (0.479, 0.318, 0.212).
 #[test]
+#[allow(clippy::approx_constant)] // 0.318 is the §8.6 figure, not 1/π
 fn seed_free_sigma_matches_the_reference_with_and_without_correction() {
     let narrow = spec([1024, 64, 32]);
     assert!(

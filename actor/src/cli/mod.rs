@@ -8,6 +8,7 @@ mod lut;
 mod simulate;
 mod status;
 mod steady;
+mod turbulence_box;
 
 /// Command line of the `actor` binary.
 #[derive(Debug, Parser)]
@@ -37,6 +38,9 @@ pub enum Command {
     Episode(episode::EpisodeArgs),
     /// Write expert demonstrations on sampled training conditions.
     Demos(demos::DemosArgs),
+    /// Mann turbulence boxes: generate one, print its statistics.
+    #[command(name = "box")]
+    TurbulenceBox(turbulence_box::BoxArgs),
 }
 
 /// Runs the parsed command line; the error is printed as one line by `main`.
@@ -48,5 +52,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Lut(args) => lut::run(args),
         Command::Episode(args) => episode::run(args),
         Command::Demos(args) => demos::run(args),
+        Command::TurbulenceBox(args) => turbulence_box::run(args),
     }
 }

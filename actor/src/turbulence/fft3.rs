@@ -30,7 +30,7 @@ pub fn inverse_real_3d(mut spec: Vec<Complex<f32>>, n: [usize; 3]) -> Vec<f32> {
     let [n1, n2, n3] = n;
     let (m, p) = (n1 / 2, n2 * n3);
     assert!(
-        n1 % 2 == 0 && spec.len() == (m + 1) * p,
+        n1.is_multiple_of(2) && spec.len() == (m + 1) * p,
         "half spectrum of {} values does not fit n = {n:?}",
         spec.len()
     );

@@ -110,7 +110,7 @@ impl BoxSpec {
             self.n
         );
         anyhow::ensure!(
-            self.n[0] % 2 == 0,
+            self.n[0].is_multiple_of(2),
             "box spec: n[0] must be even (real FFT along x), got {}",
             self.n[0]
         );

@@ -21,7 +21,7 @@ impl Samples {
             "memory-mapping little-endian f32 needs a little-endian host"
         );
         anyhow::ensure!(
-            map.len() % 4 == 0,
+            map.len().is_multiple_of(4),
             "mapped length {} is not a multiple of 4 bytes",
             map.len()
         );

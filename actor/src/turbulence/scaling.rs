@@ -4,8 +4,9 @@
 //! integrated by the trapezoidal rule on the symmetric log grid `±10^{−6…2}` rad/m with
 //! [`POINTS_PER_SIDE`] points per side (Φ11 is even in k2, so only k2 > 0 is evaluated, with
 //! doubled weights). The resolvable variance is `σ_u² = Σ_{k1 = 2π/Lx…π/Δx} 2 F11(k1) Δk1`,
-//! `Δk1 = 2π/Lx`. For long boxes F11 is evaluated at [`NODES_PER_DECADE`] log-spaced k1 and
-//! interpolated linearly in `(ln k1, ln F11)` (relative error below 1e-4, see the tests). With
+//! `Δk1 = 2π/Lx`. For long boxes F11 is evaluated directly at the [`EXACT_LOWEST`] lowest k1,
+//! and above them at [`NODES_PER_DECADE`] log-spaced k1 with a Catmull-Rom cubic in
+//! `(ln k1, ln F11)` between them (relative error below 1e-5, see the tests). With
 //! `ae = 1` this gives `ae_new = (TI·U)² / σ_u²(ae = 1)` and the box is generated at `ae_new`;
 //! the recorded scale is `s = √(ae_new / ae_initial)`.
 //!
@@ -23,7 +24,9 @@ use super::spectrum::MannTensor;
 /// Grid points per side of the log grid of the F11 integral.
 pub const POINTS_PER_SIDE: usize = 400;
 /// k1 nodes per decade where F11 is evaluated for long boxes.
-pub const NODES_PER_DECADE: f64 = 48.0;
+pub const NODES_PER_DECADE: f64 = 16.0;
+/// The lowest k1 of the axis, which carry most of the variance, are always evaluated directly.
+pub const EXACT_LOWEST: usize = 16;
 
 /// Trapezoidal nodes and weights of the symmetric log grid `±10^{−6…2}`, positive side only;
 /// the weights are those of the full symmetric grid.
@@ -59,9 +62,10 @@ pub fn f11(tensor: &MannTensor, k1: f64) -> f64 {
 pub fn f11_on_axis(tensor: &MannTensor, n1: usize, dx_m: f64) -> Vec<f64> {
     let dk1 = 2.0 * PI / (n1 as f64 * dx_m);
     let k1: Vec<f64> = (1..=n1 / 2).map(|m| m as f64 * dk1).collect();
-    let (lo, hi) = (k1[0].ln(), k1[k1.len() - 1].ln());
-    let nodes = (((hi - lo) / 10f64.ln() * NODES_PER_DECADE).ceil() as usize + 1).max(2);
-    if nodes >= k1.len() {
+    let exact = EXACT_LOWEST.min(k1.len());
+    let (lo, hi) = (k1[exact.min(k1.len() - 1)].ln(), k1[k1.len() - 1].ln());
+    let nodes = (((hi - lo) / 10f64.ln() * NODES_PER_DECADE).ceil() as usize + 1).max(3);
+    if exact + nodes >= k1.len() {
         return k1.par_iter().map(|&k| f11(tensor, k)).collect();
     }
     let ln_k: Vec<f64> = (0..nodes)
@@ -72,14 +76,30 @@ pub fn f11_on_axis(tensor: &MannTensor, n1: usize, dx_m: f64) -> Vec<f64> {
         .map(|&l| f11(tensor, l.exp()).ln())
         .collect();
     let step = (hi - lo) / (nodes - 1) as f64;
-    k1.iter()
-        .map(|k| {
-            let t = (k.ln() - lo) / step;
-            let i = (t.floor() as usize).min(nodes - 2);
-            let f = t - i as f64;
-            (ln_f[i] * (1.0 - f) + ln_f[i + 1] * f).exp()
-        })
-        .collect()
+    // Catmull-Rom cubic through the nodes; ghost nodes beyond the ends continue the parabola
+    // through the last three nodes.
+    let node = |i: isize| -> f64 {
+        let l = nodes - 1;
+        match i {
+            i if i < 0 => 3.0 * ln_f[0] - 3.0 * ln_f[1] + ln_f[2],
+            i if i as usize > l => 3.0 * ln_f[l] - 3.0 * ln_f[l - 1] + ln_f[l - 2],
+            i => ln_f[i as usize],
+        }
+    };
+    let mut out: Vec<f64> = k1[..exact].par_iter().map(|&k| f11(tensor, k)).collect();
+    out.extend(k1[exact..].iter().map(|k| {
+        let t = ((k.ln() - lo) / step).max(0.0);
+        let i = (t.floor() as usize).min(nodes - 2) as isize;
+        let f = t - i as f64;
+        let (p0, p1, p2, p3) = (node(i - 1), node(i), node(i + 1), node(i + 2));
+        let cubic = p1
+            + 0.5
+                * f
+                * (p2 - p0
+                    + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + f * (3.0 * (p1 - p2) + p3 - p0)));
+        cubic.exp()
+    }));
+    out
 }
 
 /// Theoretical `σ_u²` of the box's resolvable k1 band at `ae = 1`. It depends only on
@@ -128,10 +148,10 @@ mod tests {
         let (n1, dx) = (4096, 8.915);
         let on_axis = f11_on_axis(&t, n1, dx);
         let dk1 = 2.0 * PI / (n1 as f64 * dx);
-        for m in [3usize, 57, 400, 1333] {
+        for m in [2usize, 5, 17, 19, 57, 400, 1333, 2047] {
             let direct = f11(&t, m as f64 * dk1);
             let rel = (on_axis[m - 1] / direct - 1.0).abs();
-            assert!(rel < 1e-4, "m1 = {m}: relative error {rel}");
+            assert!(rel < 1e-5, "m1 = {m}: relative error {rel}");
         }
     }
 
