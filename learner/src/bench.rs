@@ -84,13 +84,14 @@ pub fn run(target: &BenchTarget) -> Result<()> {
                 "cpu"
             };
             let json = serde_json::json!({"bench": "sac", "batch": args.batch, "threads": args.threads,
-                "obs_dim": args.obs_dim, "act_dim": args.act_dim, "device": device, "updates_per_s": rate});
+                "obs_dim": args.obs_dim, "act_dim": args.act_dim, "device": device, "updates_per_s": rate.updates_per_s,
+                "updates_per_cpu_s": rate.updates_per_cpu_s});
             if args.json {
                 println!("{json}");
             } else {
                 println!(
-                    "SAC: {rate:.1} updates/s (batch {}, {} thread(s), {device})",
-                    args.batch, args.threads
+                    "SAC: {:.1} updates/s, {:.1} per CPU-second (batch {}, {} thread(s), {device})",
+                    rate.updates_per_s, rate.updates_per_cpu_s, args.batch, args.threads
                 );
             }
         }
@@ -114,7 +115,7 @@ pub fn run(target: &BenchTarget) -> Result<()> {
 }
 
 /// Measures SAC updates per second on a buffer of random transitions.
-pub fn sac_updates_per_s(args: &SacBench) -> f64 {
+pub fn sac_updates_per_s(args: &SacBench) -> SacRate {
     torch_setup::set_threads(args.threads);
     let device = torch_setup::device(args.cuda);
     let mut replay = synthetic_replay(args.obs_dim, args.act_dim, 10_000, 1);
@@ -127,13 +128,38 @@ pub fn sac_updates_per_s(args: &SacBench) -> f64 {
         sac.update(&replay.sample(args.batch).expect("buffer is full"));
     }
     let budget = Duration::from_secs_f64(args.seconds);
-    let start = Instant::now();
+    let (start, cpu_start) = (Instant::now(), process_cpu_s());
     let mut updates = 0u64;
     while start.elapsed() < budget {
         sac.update(&replay.sample(args.batch).expect("buffer is full"));
         updates += 1;
     }
-    updates as f64 / start.elapsed().as_secs_f64()
+    SacRate {
+        updates_per_s: updates as f64 / start.elapsed().as_secs_f64(),
+        updates_per_cpu_s: updates as f64 / (process_cpu_s() - cpu_start),
+    }
+}
+
+/// SAC throughput per wall-clock second and per CPU-second of the process (all threads).
+#[derive(Debug, Clone, Copy)]
+pub struct SacRate {
+    /// Updates per wall-clock second.
+    pub updates_per_s: f64,
+    /// Updates per second of CPU time used by the process: the figure that does not depend on how
+    /// busy the machine is (with one thread), and the one the SB3 reference was measured in.
+    pub updates_per_cpu_s: f64,
+}
+
+/// User plus system CPU time of this process so far, in seconds.
+fn process_cpu_s() -> f64 {
+    // SAFETY: getrusage only writes into the zero-initialised struct we pass.
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut usage);
+        usage
+    };
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    seconds(usage.ru_utime) + seconds(usage.ru_stime)
 }
 
 /// Measures actor behaviour-cloning epochs per second (paper settings, early stopping disabled).

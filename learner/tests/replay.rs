@@ -14,7 +14,7 @@ fn numbered(first: usize, n: usize) -> Transitions {
         terminal: vec![0.0; n],
         truncated: ids
             .iter()
-            .map(|i| f32::from(*i as usize % 3 == 0))
+            .map(|i| f32::from((*i as usize).is_multiple_of(3)))
             .collect(),
     }
 }
@@ -62,7 +62,10 @@ fn ring_wraps_and_keeps_the_newest_rows_consistently() {
         assert_eq!(batch.obs[2 * row..2 * row + 2], [id, -id]);
         assert_eq!(batch.next_obs[2 * row], id + 0.5);
         assert_eq!(batch.rewards[row], id * 10.0);
-        assert_eq!(batch.truncated[row], f32::from(id as usize % 3 == 0));
+        assert_eq!(
+            batch.truncated[row],
+            f32::from((id as usize).is_multiple_of(3))
+        );
     }
     // Ids 0 and 1 were overwritten; 2..=6 remain and all get sampled.
     assert_eq!(seen.into_iter().collect::<Vec<_>>(), [2, 3, 4, 5, 6]);

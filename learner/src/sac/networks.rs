@@ -56,6 +56,23 @@ impl FlatParams {
             .view(shape.as_slice())
     }
 
+    /// All tensors in layout order, as views from a single split: its backward writes each slice's
+    /// gradient into one flat gradient, where one `narrow` per tensor would sum full-size zero-padded
+    /// gradients (measured ~15 % of a critic backward pass).
+    pub fn views(&self) -> Vec<Tensor> {
+        let sizes: Vec<i64> = self
+            .layout
+            .iter()
+            .map(|(_, shape, _)| shape.iter().product())
+            .collect();
+        let parts = self.flat.split_with_sizes(sizes.as_slice(), 0);
+        parts
+            .iter()
+            .zip(&self.layout)
+            .map(|(part, (_, shape, _))| part.view(shape.as_slice()))
+            .collect()
+    }
+
     /// All tensors with their names, as views (for checkpoints and export).
     pub fn named(&self) -> Vec<(String, Tensor)> {
         self.layout
@@ -126,17 +143,15 @@ impl Actor {
 
     /// `(μ(s), log σ(s))`, each `[B, act_dim]`.
     pub fn forward(&self, obs: &Tensor) -> (Tensor, Tensor) {
-        let affine = |x: &Tensor, name: &str| {
-            self.params
-                .get(&format!("{name}.bias"))
-                .addmm(x, &self.params.get(&format!("{name}.weight")).tr())
-        };
+        // Layout order: hidden.{k}.weight/bias for each k, then mean, then log_std.
+        let p = self.params.views();
+        let affine = |x: &Tensor, layer: usize| p[2 * layer + 1].addmm(x, &p[2 * layer].tr());
         let mut h = obs.shallow_clone();
         for k in 0..self.layers {
-            h = affine(&h, &format!("hidden.{k}")).relu();
+            h = affine(&h, k).relu();
         }
-        let log_std = affine(&h, "log_std").clamp(self.log_std_min, self.log_std_max);
-        (affine(&h, "mean"), log_std)
+        let log_std = affine(&h, self.layers + 1).clamp(self.log_std_min, self.log_std_max);
+        (affine(&h, self.layers), log_std)
     }
 
     /// Reparameterised sample `a = tanh(μ + σ ε)` with the given standard-normal noise `ε`.
@@ -224,12 +239,9 @@ impl TwinCritic {
         let x = Tensor::cat(&[obs, action], 1);
         let batch = x.size()[0];
         let mut h = x.unsqueeze(0).expand([2, batch, x.size()[1]], false);
+        let p = self.params.views();
         for k in 0..self.layers {
-            let (w, b) = (
-                self.params.get(&format!("layer.{k}.weight")),
-                self.params.get(&format!("layer.{k}.bias")),
-            );
-            h = b.baddbmm(&h, &w, 1.0, 1.0);
+            h = p[2 * k + 1].baddbmm(&h, &p[2 * k], 1.0, 1.0);
             if k + 1 < self.layers {
                 h = h.relu();
             }

@@ -177,7 +177,10 @@ impl Sac {
 
         // 5. Polyak averaging of the target critics.
         self.updates_done += 1;
-        if self.updates_done % self.config.target_update_interval == 0 {
+        if self
+            .updates_done
+            .is_multiple_of(self.config.target_update_interval)
+        {
             let _ = tch::no_grad(|| {
                 self.critic_target
                     .params
