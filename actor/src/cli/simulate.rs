@@ -30,7 +30,7 @@ pub struct FarmArgs {
     #[arg(long, default_value_t = 1)]
     pub box_seed: u64,
     /// Box grid points `N1,N2,N3` (default 4096,128,32).
-    #[arg(long, value_delimiter = ',', num_args = 3)]
+    #[arg(long, value_delimiter = ',')]
     pub box_n: Option<Vec<usize>>,
     /// Ambient inflow source.
     #[arg(long, value_enum, default_value_t = InflowKind::Box)]
@@ -64,7 +64,14 @@ impl FarmArgs {
             "--yaw: {} angles given for {n} turbines",
             yaw.len()
         );
-        let box_n = self.box_n.as_ref().map(|n| [n[0], n[1], n[2]]);
+        let box_n = match self.box_n.as_deref() {
+            None => None,
+            Some(&[n1, n2, n3]) => Some([n1, n2, n3]),
+            Some(other) => anyhow::bail!(
+                "--box-n: expected 3 grid sizes N1,N2,N3, got {}",
+                other.len()
+            ),
+        };
         let inflow = build_inflow(self.inflow, self.ws, self.ti, self.box_seed, box_n)
             .context("building the inflow")?;
         let config = DwmConfig {

@@ -31,7 +31,7 @@ use crate::layout::Layout;
 use crate::turbine::{induction, Turbine};
 
 /// Number of profiles marched side by side (see [`MarchLanes`]).
-pub const MARCH_LANES: usize = 8;
+pub const MARCH_LANES: usize = 16;
 
 /// A farm of identical turbines simulated with particle-based dynamic wake meandering.
 #[derive(Debug, Clone)]

@@ -111,7 +111,27 @@ impl<const L: usize> MarchLanes<L> {
 
     /// Marches every loaded profile to its target in steps of `model`'s step, the last one of each
     /// shortened to land on its target. Profiles already at or past their target stay unchanged.
+    ///
+    /// On x86-64 CPUs with AVX2 the same code runs compiled for AVX2 (wider vectors; no fused
+    /// multiply-add, so the results are bit-identical to the portable build).
     pub fn march(&mut self, model: &Ainslie) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, as checked just above.
+            unsafe { self.march_avx2(model) };
+            return;
+        }
+        self.march_portable(model);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn march_avx2(&mut self, model: &Ainslie) {
+        self.march_portable(model);
+    }
+
+    #[inline(always)]
+    fn march_portable(&mut self, model: &Ainslie) {
         let step_r = model.step_r();
         loop {
             let mut active = [false; L];
@@ -141,6 +161,7 @@ impl<const L: usize> MarchLanes<L> {
     }
 
     /// `ν` per lane at travel distances `x_r` for the current profiles.
+    #[inline(always)]
     fn eddy_viscosity(&self, ti: f64, x_r: &[f64; L]) -> [f64; L] {
         let u = &self.u;
         let mut min_u = [f64::INFINITY; L];
@@ -176,6 +197,7 @@ impl<const L: usize> MarchLanes<L> {
     }
 
     /// One implicit step of lengths `h` with viscosities `nu`, applied to the `active` lanes.
+    #[inline(always)]
     fn implicit_step(&mut self, h: &[f64; L], nu: &[f64; L], active: &[bool; L]) {
         let n = N_R - 1; // unknowns j = 0..n-1; U′_n = U_n
         let (u, v) = (&self.u, &self.v);
@@ -189,26 +211,31 @@ impl<const L: usize> MarchLanes<L> {
             d_prime[0][l] = u[0][l] * u[0][l] * inv_h[l] * inv;
         }
         let half_inv_dr = 0.5 / DR;
-        for j in 1..n {
+        // Row j's sub-diagonal, diagonal, super-diagonal and right-hand side for lane l.
+        let row = |j: usize, l: usize, curvature: f64| {
+            let conv = v[j][l] * half_inv_dr;
+            let curv = nu[l] * curvature;
+            let lower = -conv + curv - diff[l];
+            let upper = conv - curv - diff[l];
+            let diag = u[j][l] * inv_h[l] + 2.0 * diff[l];
+            (lower, diag, upper, u[j][l] * u[j][l] * inv_h[l])
+        };
+        for j in 1..n - 1 {
             let curvature = 1.0 / (2.0 * node_r(j) * DR);
-            let last = j == n - 1;
             for l in 0..L {
-                let conv = v[j][l] * half_inv_dr;
-                let curv = nu[l] * curvature;
-                let lower = -conv + curv - diff[l];
-                let upper = conv - curv - diff[l];
-                let diag = u[j][l] * inv_h[l] + 2.0 * diff[l];
-                let mut rhs = u[j][l] * u[j][l] * inv_h[l];
-                let c = if last {
-                    rhs -= upper * u[n][l];
-                    0.0
-                } else {
-                    upper
-                };
+                let (lower, diag, upper, rhs) = row(j, l, curvature);
                 let inv = 1.0 / (diag - lower * c_prime[j - 1][l]);
-                c_prime[j][l] = c * inv;
+                c_prime[j][l] = upper * inv;
                 d_prime[j][l] = (rhs - lower * d_prime[j - 1][l]) * inv;
             }
+        }
+        // The last unknown row carries the known edge value U′_n = U_n to the right-hand side.
+        let j = n - 1;
+        let curvature = 1.0 / (2.0 * node_r(j) * DR);
+        for l in 0..L {
+            let (lower, diag, upper, rhs) = row(j, l, curvature);
+            let inv = 1.0 / (diag - lower * c_prime[j - 1][l]);
+            d_prime[j][l] = (rhs - upper * u[n][l] - lower * d_prime[j - 1][l]) * inv;
         }
         let mut u_new = [[0.0; L]; N_R];
         u_new[n] = u[n];
