@@ -31,7 +31,7 @@ use rand_chacha::ChaCha8Rng;
 const GAIN_CASES: [(f64, f64); 4] = [(8.0, 270.0), (10.0, 275.0), (12.0, 265.0), (13.0, 280.0)];
 
 fn mann_env() -> WindFarmEnv {
-    let source = Arc::new(MannSource::new(1, [4096, 128, 32]));
+    let source = Arc::new(MannSource::new(1, [4096, 128, 32], None));
     WindFarmEnv::new(EnvConfig::default(), DwmConfig::default(), source).expect("paper env")
 }
 

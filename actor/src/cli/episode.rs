@@ -41,6 +41,9 @@ pub struct EnvArgs {
     /// Mann box grid points `N1,N2,N3`.
     #[arg(long, value_delimiter = ',', default_values_t = [4096, 128, 32])]
     pub box_n: Vec<usize>,
+    /// Folder caching the generated Mann boxes (memory-mapped; shared with the box library).
+    #[arg(long)]
+    pub box_cache: Option<PathBuf>,
     /// Switch off the wake-added turbulence of the DWM solver.
     #[arg(long)]
     pub no_added_turbulence: bool,
@@ -79,7 +82,11 @@ impl EnvArgs {
                 self.box_n.len()
             )
         })?;
-        WindFarmEnv::new(config, dwm, Arc::new(MannSource::new(self.seed, n)))
+        WindFarmEnv::new(
+            config,
+            dwm,
+            Arc::new(MannSource::new(self.seed, n, self.box_cache.clone())),
+        )
     }
 }
 

@@ -4,20 +4,22 @@
 //! [`Inflow`] instance; the environment hands the same `Arc` to the agent and the baseline farm, so
 //! both see bit-identical ambient wind.
 //!
-//! [`MannSource`] generates the Mann boxes of the training and evaluation libraries from the run
-//! seed (box `i` of each library has its own derived seed) at the reference `U = 10 m/s`, `TI = 0.05`
-//! and rescales their fluctuations by `TI·U / (TI_box·U_box)` for each episode (§2.4).
+//! [`MannSource`] (lazily, one box at a time) and [`LibrarySource`] (an opened [`BoxLibrary`]) give
+//! the Mann boxes of the run's training and evaluation libraries, generated at the spec's reference
+//! `U = 10 m/s`, `TI = 0.05`; each episode rescales the fluctuations by `TI·U / (TI_box·U_box)` (§2.4).
 
 use std::fmt::Debug;
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use anyhow::bail;
+use anyhow::{bail, Context};
+use indicatif::ProgressBar;
 
-use super::conditions::{episode_seed, BoxRef, Conditions};
+use super::conditions::{BoxRef, Conditions};
 use crate::dwm::inflow::FluctuationField;
-use crate::dwm::setup::box_spec;
 use crate::dwm::{Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
-use crate::turbulence::TurbulenceBox;
+use crate::turbulence::library::{self, BoxLibrary, MismatchPolicy, Role};
+use crate::turbulence::{BoxSpec, TurbulenceBox};
 
 /// The ambient wind of one episode.
 #[derive(Debug, Clone)]
@@ -81,56 +83,80 @@ impl InflowSource for WhiteNoiseSource {
     }
 }
 
-/// Reference speed and TI at which library boxes are generated, before per-episode rescaling.
-const REFERENCE_WS_MS: f64 = 10.0;
-const REFERENCE_TI: f64 = 0.05;
-
-/// Mann boxes of the run's training and evaluation libraries, generated on first use. The most
-/// recently used box stays in memory (a full-size box holds 200 MB).
+/// Mann boxes of the run's training and evaluation libraries, generated on first use with the
+/// library's seeds ([`library::box_seed`]) and the default spec of §2.2 on `n` grid points, so box
+/// `eval:i` here is box `i` of the run's [`BoxLibrary`]. With a cache folder the boxes are stored
+/// there and memory-mapped (shared with the library's cache); without one only the most recently
+/// used box stays in memory (a full-size box holds 200 MB).
 #[derive(Debug)]
 pub struct MannSource {
     run_seed: u64,
     n: [usize; 3],
-    cache: Mutex<Option<(BoxRef, Arc<TurbulenceBox>)>>,
+    cache_dir: Option<PathBuf>,
+    recent: Mutex<Option<(BoxRef, Arc<TurbulenceBox>)>>,
 }
 
 impl MannSource {
-    /// Libraries of the run seeded `run_seed`, boxes of `n` grid points (§2.2 spacing).
-    pub fn new(run_seed: u64, n: [usize; 3]) -> Self {
+    /// Boxes of the run seeded `run_seed` with `n` grid points, cached under `cache_dir` if given.
+    pub fn new(run_seed: u64, n: [usize; 3], cache_dir: Option<PathBuf>) -> Self {
         Self {
             run_seed,
             n,
-            cache: Mutex::new(None),
+            cache_dir,
+            recent: Mutex::new(None),
         }
     }
 
-    /// The generator seed of library box `box_ref` in the run seeded `run_seed`.
-    pub fn box_seed(run_seed: u64, box_ref: BoxRef) -> u64 {
-        let stream = match box_ref {
-            BoxRef::Uniform => 0,
-            BoxRef::Training(i) => 1 << 32 | i as u64,
-            BoxRef::Evaluation(i) => 2 << 32 | i as u64,
-        };
-        episode_seed(run_seed, stream)
-    }
-
-    /// The box of `box_ref` at the reference speed and TI.
+    /// The box of `box_ref` (at the spec's reference speed and TI).
     pub fn reference_box(&self, box_ref: BoxRef) -> anyhow::Result<Arc<TurbulenceBox>> {
-        let mut cache = self.cache.lock().expect("box cache lock");
-        if let Some((cached, tbox)) = cache.as_ref() {
+        let (role, index) = match box_ref {
+            BoxRef::Uniform => bail!("the uniform inflow has no box"),
+            BoxRef::Training(i) => (Role::Training, i),
+            BoxRef::Evaluation(i) => (Role::Evaluation, i),
+        };
+        let mut recent = self.recent.lock().expect("box cache lock");
+        if let Some((cached, tbox)) = recent.as_ref() {
             if *cached == box_ref {
                 return Ok(tbox.clone());
             }
         }
-        let seed = Self::box_seed(self.run_seed, box_ref);
-        let spec = box_spec(seed, REFERENCE_WS_MS, REFERENCE_TI, Some(self.n));
-        tracing::info!(
-            "generating Mann box {box_ref} (seed {seed}, {:?} points)",
-            self.n
-        );
-        let tbox = Arc::new(TurbulenceBox::generate(&spec)?);
-        *cache = Some((box_ref, tbox.clone()));
+        let spec = BoxSpec {
+            seed: library::box_seed(self.run_seed, role, index),
+            n: self.n,
+            ..BoxSpec::default()
+        };
+        let tbox = Arc::new(match &self.cache_dir {
+            Some(dir) => {
+                let bar = ProgressBar::new(0).with_message(format!("box {box_ref}"));
+                library::load_or_generate(dir, &spec, MismatchPolicy::Regenerate, &bar)?
+            }
+            None => TurbulenceBox::generate(&spec)?,
+        });
+        *recent = Some((box_ref, tbox.clone()));
         Ok(tbox)
+    }
+}
+
+/// The boxes of an opened [`BoxLibrary`] (the actors' source: every box loaded once, mapped).
+#[derive(Debug, Clone)]
+pub struct LibrarySource {
+    /// The run's library.
+    pub library: Arc<BoxLibrary>,
+}
+
+impl LibrarySource {
+    fn reference_box(&self, box_ref: BoxRef) -> anyhow::Result<Arc<TurbulenceBox>> {
+        let (boxes, index, name) = match box_ref {
+            BoxRef::Uniform => bail!("the uniform inflow has no box"),
+            BoxRef::Training(i) => (self.library.training(), i, "training"),
+            BoxRef::Evaluation(i) => (self.library.evaluation(), i, "evaluation"),
+        };
+        boxes.get(index).cloned().with_context(|| {
+            format!(
+                "box {box_ref}: the {name} library has {} boxes",
+                boxes.len()
+            )
+        })
     }
 }
 
@@ -147,16 +173,96 @@ impl FluctuationField for ScaledField {
     }
 }
 
+/// The inflow of `c` over `tbox` rescaled to the episode's `TI · U` (§2.4).
+fn swept_box(c: &Conditions, tbox: Arc<TurbulenceBox>) -> anyhow::Result<EpisodeInflow> {
+    let factor = tbox.amplitude_factor(c.ws_ms, c.ti)?;
+    let field = Arc::new(ScaledField { tbox, factor });
+    Ok(EpisodeInflow {
+        inflow: Arc::new(SweptInflow::new(c.ws_ms, field)),
+    })
+}
+
 impl InflowSource for MannSource {
     fn episode_inflow(&self, c: &Conditions) -> anyhow::Result<EpisodeInflow> {
         if c.box_ref == BoxRef::Uniform {
             return UniformSource.episode_inflow(c);
         }
-        let tbox = self.reference_box(c.box_ref)?;
-        let factor = c.ti * c.ws_ms / (REFERENCE_TI * REFERENCE_WS_MS);
-        let field = Arc::new(ScaledField { tbox, factor });
-        Ok(EpisodeInflow {
-            inflow: Arc::new(SweptInflow::new(c.ws_ms, field)),
-        })
+        swept_box(c, self.reference_box(c.box_ref)?)
+    }
+}
+
+impl InflowSource for LibrarySource {
+    fn episode_inflow(&self, c: &Conditions) -> anyhow::Result<EpisodeInflow> {
+        if c.box_ref == BoxRef::Uniform {
+            return UniformSource.episode_inflow(c);
+        }
+        swept_box(c, self.reference_box(c.box_ref)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::EpisodeLength;
+
+    fn conditions(box_ref: BoxRef, ws_ms: f64, ti: f64) -> Conditions {
+        Conditions {
+            ws_ms,
+            wd_deg: 270.0,
+            ti,
+            box_ref,
+            initial_yaw_deg: vec![0.0; 4],
+            length: EpisodeLength::Seconds(60.0),
+        }
+    }
+
+    #[test]
+    fn lazy_boxes_are_the_library_boxes_rescaled_per_episode() {
+        let dir = std::env::temp_dir().join(format!("env_inflow_{}", std::process::id()));
+        let n = [64, 16, 8];
+        let template = BoxSpec {
+            n,
+            ..BoxSpec::default()
+        };
+        let library = BoxLibrary::open_sized(&dir, 9, &template, MismatchPolicy::Error, [2, 1])
+            .expect("small library");
+        let lazy = MannSource::new(9, n, None);
+        let mapped = LibrarySource {
+            library: Arc::new(library),
+        };
+        let p = [30.0, 400.0, 119.0];
+        for box_ref in [BoxRef::Training(1), BoxRef::Evaluation(0)] {
+            let a = lazy
+                .episode_inflow(&conditions(box_ref, 12.0, 0.1))
+                .unwrap();
+            let b = mapped
+                .episode_inflow(&conditions(box_ref, 12.0, 0.1))
+                .unwrap();
+            let c = lazy
+                .episode_inflow(&conditions(box_ref, 10.0, 0.05))
+                .unwrap();
+            let (wa, wb, wc) = (
+                a.inflow.wind_ms(p, 0.0),
+                b.inflow.wind_ms(p, 0.0),
+                c.inflow.wind_ms(p, 0.0),
+            );
+            assert_eq!(wa, wb);
+            // 12 m/s at TI 0.1 has 2.4 times the fluctuation of the reference 10 m/s at 0.05.
+            for k in 0..3 {
+                let (fa, fc) = (wa[k] - [12.0, 0.0, 0.0][k], wc[k] - [10.0, 0.0, 0.0][k]);
+                assert!(
+                    (fa - 2.4 * fc).abs() < 1e-9 * fc.abs().max(1.0),
+                    "{fa} vs {fc}"
+                );
+            }
+        }
+        let err = mapped
+            .episode_inflow(&conditions(BoxRef::Evaluation(3), 10.0, 0.05))
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("evaluation library has 1 boxes"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

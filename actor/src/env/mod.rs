@@ -30,4 +30,6 @@ pub mod runner;
 
 pub use conditions::{BoxRef, Conditions, EpisodeLength, EvalCase};
 pub use environment::{Measurements, StepInfo, StepResult, WindFarmEnv};
-pub use inflow::{EpisodeInflow, InflowSource, MannSource, UniformSource, WhiteNoiseSource};
+pub use inflow::{
+    EpisodeInflow, InflowSource, LibrarySource, MannSource, UniformSource, WhiteNoiseSource,
+};
