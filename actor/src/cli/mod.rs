@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod demos;
 mod episode;
+mod flow;
 mod lut;
 mod simulate;
 mod status;
@@ -30,6 +31,8 @@ pub enum Command {
     Status(status::StatusArgs),
     /// Run the DWM farm at fixed yaw angles and report mean powers.
     Simulate(simulate::SimulateArgs),
+    /// Draw a hub-height flow-field snapshot of the DWM farm to PNG.
+    Flow(flow::FlowArgs),
     /// Steady-state farm model: farm power at given yaws, optimal yaws.
     Steady(steady::SteadyArgs),
     /// Yaw look-up table: build it, query it.
@@ -48,6 +51,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Status(args) => status::run(args),
         Command::Simulate(args) => simulate::run(args),
+        Command::Flow(args) => flow::run(args),
         Command::Steady(args) => steady::run(args),
         Command::Lut(args) => lut::run(args),
         Command::Episode(args) => episode::run(args),
