@@ -4,10 +4,12 @@ use clap::{Parser, Subcommand};
 
 mod demos;
 mod episode;
+mod flow;
 mod lut;
 mod simulate;
 mod status;
 mod steady;
+mod turbulence_box;
 
 /// Command line of the `actor` binary.
 #[derive(Debug, Parser)]
@@ -29,6 +31,8 @@ pub enum Command {
     Status(status::StatusArgs),
     /// Run the DWM farm at fixed yaw angles and report mean powers.
     Simulate(simulate::SimulateArgs),
+    /// Draw a hub-height flow-field snapshot of the DWM farm to PNG.
+    Flow(flow::FlowArgs),
     /// Steady-state farm model: farm power at given yaws, optimal yaws.
     Steady(steady::SteadyArgs),
     /// Yaw look-up table: build it, query it.
@@ -39,6 +43,9 @@ pub enum Command {
     Demos(demos::DemosArgs),
     /// Work for a learner: pull tasks, run episodes, stream transitions.
     Work(crate::worker::WorkerArgs),
+    /// Mann turbulence boxes: generate one, print its statistics.
+    #[command(name = "box")]
+    TurbulenceBox(turbulence_box::BoxArgs),
 }
 
 /// Runs the parsed command line; the error is printed as one line by `main`.
@@ -46,10 +53,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Status(args) => status::run(args),
         Command::Simulate(args) => simulate::run(args),
+        Command::Flow(args) => flow::run(args),
         Command::Steady(args) => steady::run(args),
         Command::Lut(args) => lut::run(args),
         Command::Episode(args) => episode::run(args),
         Command::Demos(args) => demos::run(args),
         Command::Work(args) => crate::worker::run(args),
+        Command::TurbulenceBox(args) => turbulence_box::run(args),
     }
 }
