@@ -3,7 +3,7 @@
 //! `learner` binary. The children are stopped (SIGTERM, then killed) when this handle is dropped.
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -27,8 +27,14 @@ pub fn actor_binary() -> anyhow::Result<PathBuf> {
 }
 
 impl LocalActors {
-    /// Starts `count` actors, each stepping `envs` environments, connected to `learner`.
-    pub fn spawn(count: usize, envs: usize, learner: SocketAddr) -> anyhow::Result<Self> {
+    /// Starts `count` actors, each stepping `envs` environments, connected to `learner`, sharing
+    /// the turbulence-box cache `box_cache`.
+    pub fn spawn(
+        count: usize,
+        envs: usize,
+        learner: SocketAddr,
+        box_cache: &Path,
+    ) -> anyhow::Result<Self> {
         let binary = actor_binary()?;
         let mut children = Vec::with_capacity(count);
         for index in 0..count {
@@ -40,6 +46,8 @@ impl LocalActors {
                     "--name",
                     &format!("local-{index}"),
                 ])
+                .arg("--box-cache")
+                .arg(box_cache)
                 .stdin(Stdio::null())
                 .spawn()
                 .with_context(|| format!("starting {}", binary.display()))?;

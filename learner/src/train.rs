@@ -151,7 +151,14 @@ pub async fn train(
         },
     ));
     let mut actors = if args.local_actors > 0 {
-        Some(LocalActors::spawn(args.local_actors, args.envs, bound)?)
+        // Boxes depend on the run seed and grid only, so runs in one folder share them.
+        let box_cache = run.root().parent().unwrap_or(run.root()).join("box-cache");
+        Some(LocalActors::spawn(
+            args.local_actors,
+            args.envs,
+            bound,
+            &box_cache,
+        )?)
     } else {
         None
     };

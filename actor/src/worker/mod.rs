@@ -12,6 +12,7 @@
 pub mod connection;
 pub mod task_runner;
 
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock, RwLock};
 use std::time::Duration;
@@ -35,6 +36,20 @@ pub struct WorkerArgs {
     /// Name in the learner's logs (default: host name and process id).
     #[arg(long)]
     pub name: Option<String>,
+    /// Folder where turbulence boxes are generated once and memory-mapped afterwards (shared by
+    /// every actor on the machine). Default: `$WINDFARM_BOX_CACHE`, else
+    /// `$HOME/.cache/windfarm-rl/boxes`.
+    #[arg(long)]
+    pub box_cache: Option<PathBuf>,
+}
+
+/// The box cache folder: the flag, `$WINDFARM_BOX_CACHE`, or `$HOME/.cache/windfarm-rl/boxes`.
+fn box_cache_dir(flag: Option<PathBuf>) -> Option<PathBuf> {
+    flag.or_else(|| std::env::var_os("WINDFARM_BOX_CACHE").map(PathBuf::from))
+        .or_else(|| {
+            std::env::var_os("HOME")
+                .map(|home| PathBuf::from(home).join(".cache/windfarm-rl/boxes"))
+        })
 }
 
 /// How one environment loop ended.
@@ -71,6 +86,7 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
         can_collect_expert: true,
     };
     let lut = OnceLock::new();
+    let box_cache = box_cache_dir(args.box_cache.clone());
     let mut backoff = Backoff::default();
     loop {
         let Some(session) = runtime.block_on(connection::register(
@@ -92,6 +108,7 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
         let source = Arc::new(MannSource::new(
             session.run_seed,
             session.env_config.boxes.grid_points,
+            box_cache.clone(),
         ));
         let ends: Vec<anyhow::Result<LoopEnd>> = std::thread::scope(|scope| {
             let handles: Vec<_> = (0..args.envs)
