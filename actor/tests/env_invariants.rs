@@ -240,3 +240,28 @@ fn same_seed_gives_an_identical_episode() {
     assert_eq!(a, b);
     assert_ne!(a, c, "the noise seed matters");
 }
+
+#[test]
+fn wind_direction_noise_has_the_configured_spread() {
+    let mut config = EnvConfig::default();
+    config.observation.wd_noise_std_deg = 2.0;
+    let mut e = env(config, Arc::new(UniformSource));
+    let cond = conditions(10.0, 270.0, BoxRef::Uniform, [0.0; 4], 20.0);
+    e.reset(9, &cond).unwrap();
+    let mut errors = Vec::new();
+    loop {
+        let step = e.step(&[0.0; 4]).unwrap();
+        // The front row sees the undisturbed 270°: what remains is the measurement noise.
+        errors.extend([0, 2].map(|i| e.measurements().wd_deg[i] - 270.0));
+        if step.truncated {
+            break;
+        }
+    }
+    let n = errors.len() as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let std = (errors.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+    assert!(
+        mean.abs() < 0.3 && (std - 2.0).abs() < 0.25,
+        "mean {mean}, std {std}"
+    );
+}

@@ -8,8 +8,8 @@
 //! applied at once. For each of the `dt_env/dt_sim` sub-steps: the agent farm steps; the baseline
 //! controller moves each yaw towards its target by at most `Δγ_sub = rate · dt_sim` (target
 //! `atan(v_i/u_i)` of the baseline rotor wind for `local`, 0 for `zero`); the baseline farm steps; the
-//! agent's measured ws, wd (plus optional N(0, σ) noise), yaw, TI and power and both farm powers are
-//! recorded. The sub-step means form one history record. Reward `r = mean_K P_agent / mean_K P_base − 1`.
+//! agent's measured ws, wd, yaw, TI and power and both farm powers are recorded. The sub-step means
+//! form one history record; optional N(0, σ) measurement noise is then added to its wd. Reward `r = mean_K P_agent / mean_K P_base − 1`.
 //! The episode is truncated after `ceil(T/dt_env)` steps (`T = passes · X_farm/U` or a fixed
 //! duration) and never terminates.
 
@@ -306,12 +306,11 @@ impl WindFarmEnv {
                 }
             }
             e.baseline.step();
-            let (agent, noise, ti) = (&e.agent, &mut e.noise, e.conditions.ti);
+            let (agent, ti) = (&e.agent, e.conditions.ti);
             let rows = (0..n).map(|i| {
                 let mut row = [0.0; Feature::COUNT];
                 row[Feature::Ws.index()] = agent.measured_ws_ms(i);
-                row[Feature::Wd.index()] =
-                    agent.measured_wd_deg(i) + noise.as_mut().map_or(0.0, |(rng, d)| d.sample(rng));
+                row[Feature::Wd.index()] = agent.measured_wd_deg(i);
                 row[Feature::Yaw.index()] = agent.yaw_deg(i);
                 row[Feature::Ti.index()] = ti;
                 row[Feature::Power.index()] = agent.power_w(i);
@@ -321,6 +320,11 @@ impl WindFarmEnv {
                 .add(rows, e.agent.farm_power_w(), e.baseline.farm_power_w());
         }
         let farm_powers = e.averager.take(&mut e.rows);
+        if let Some((rng, normal)) = e.noise.as_mut() {
+            for row in &mut e.rows {
+                row[Feature::Wd.index()] += normal.sample(rng);
+            }
+        }
         e.history.push(&e.rows, farm_powers);
         e.history.average_into(&mut e.avg_rows);
         self.obs_layout
