@@ -65,7 +65,9 @@ mod tests {
     #[test]
     fn status_reflects_counters_and_phase() {
         let counters = RunCounters::new();
-        counters.transitions_received.fetch_add(7, Ordering::Relaxed);
+        counters
+            .transitions_received
+            .fetch_add(7, Ordering::Relaxed);
         counters.set_phase(Phase::Training);
         let status = counters.status();
         assert_eq!(status.transitions_received, 7);

@@ -166,9 +166,12 @@ impl TurbulenceBox {
 /// the fractional distance from the first.
 #[inline]
 fn wrap(g: f64, n: usize) -> ([usize; 2], f32) {
-    let w = g.rem_euclid(n as f64);
+    let nf = n as f64;
+    // `g − ⌊g/n⌋ n` is much cheaper than `rem_euclid` (a libm fmod); round-off may leave it at
+    // `n` or a hair below 0, which the clamps absorb.
+    let w = (g - (g / nf).floor() * nf).max(0.0);
     let i0 = (w as usize).min(n - 1);
-    let t = (w - i0 as f64) as f32;
+    let t = ((w - i0 as f64) as f32).min(1.0);
     let i1 = if i0 + 1 == n { 0 } else { i0 + 1 };
     ([i0, i1], t)
 }

@@ -11,7 +11,7 @@
 //! mass cut off outside one cell on either side. `Φ̄` already carries the volume `Δk1 Δk2 Δk3`, so
 //! the square root replaces `A · √(Δk1 Δk2 Δk3)`. The local grid has `N2 × N3` points as in the
 //! reference, capped at [`MAX_LOCAL_POINTS`] per axis (the integrand vanishes smoothly at the
-//! edges; a finer grid changes the result by less than 1e-4, see the tests).
+//! edges; halving the capped grid changes the result by less than 1e-3, see the tests).
 
 use nalgebra::{Matrix3, SymmetricEigen};
 use rayon::prelude::*;
@@ -22,7 +22,7 @@ use super::spectrum::{signed_index, MannTensor, Mat3};
 /// Ratio restoring the sinc² mass outside `±π` in two dimensions.
 const SINC_MASS_FACTOR: f64 = 1.22686;
 /// Most points per axis of the local integration grid.
-pub const MAX_LOCAL_POINTS: usize = 128;
+pub const MAX_LOCAL_POINTS: usize = 64;
 /// Fewest points per axis of the local integration grid (for very narrow boxes).
 const MIN_LOCAL_POINTS: usize = 16;
 
@@ -175,12 +175,12 @@ mod tests {
     fn capped_local_grid_is_converged() {
         // Reference box (4096, 512, 64): halving the capped local grid changes the corrected
         // amplitude by less than 1e-3, so the trapezoidal error (∝ spacing²) of the capped grid,
-        // and its distance to the uncapped 512 × 64 grid, is far smaller still.
+        // and its distance to the uncapped 512 × 64 grid, is about a quarter of that or less.
         let t = MannTensor::new(33.6, 3.9);
         let lengths = [4096.0 * 8.915, 512.0 * 17.83, 64.0 * 17.83];
         let k = [2.0 * PI / lengths[0] * 3.0, 2.0 * PI / lengths[1], 0.0];
         let capped = corrected_amplitude(&t, k, lengths, [512, 64]);
-        let half = corrected_amplitude(&t, k, lengths, [64, 32]);
+        let half = corrected_amplitude(&t, k, lengths, [32, 32]);
         let norm: f64 = capped.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
         let diff: f64 = capped
             .iter()

@@ -59,7 +59,7 @@ impl MannTensor {
     pub fn eddy_lifetime(s: f64) -> f64 {
         let s = s.max(0.005);
         let s2 = s * s;
-        (1.0 + s2).powf(1.0 / 6.0) / s * (1.2050983 - 0.0407977 * s + 1.1050803 * s2)
+        (1.0 + s2).sqrt().cbrt() / s * (1.2050983 - 0.0407977 * s + 1.1050803 * s2)
             / (1.0 - 0.0410389 * s + 1.1050902 * s2)
     }
 
@@ -82,7 +82,11 @@ impl MannTensor {
             let r = k2 / k1;
             (c1 - r * c2, r * c1 + c2)
         };
-        let e = self.e_const * (1.0 + k0_sq * self.l_m * self.l_m).powf(-17.0 / 12.0);
+        // x^{−17/12} = 1 / (x · (x^{1/12})⁵), with x^{1/12} = ∛√√x (cheaper than powf).
+        let x = 1.0 + k0_sq * self.l_m * self.l_m;
+        let t = x.sqrt().sqrt().cbrt();
+        let t2 = t * t;
+        let e = self.e_const / (x * t2 * t2 * t);
         Some(Sheared {
             k1,
             k2,
