@@ -1,9 +1,10 @@
 //! Criterion benchmarks of the learner core (issue 4): SAC updates at batch 256 with obs 24 and
 //! action 4, on 1 thread and on all threads (and CUDA when available), and actor behaviour-cloning
-//! epochs on 50 synthetic demonstration episodes of 178 steps. Each group's throughput prints as
-//! elements (updates, epochs) per second.
+//! epochs on 50 synthetic demonstration episodes of 178 steps, and batch-1 inference of the exported
+//! policy in `common`. Each group's throughput prints as elements (updates, epochs, actions) per second.
 
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use common::policy::MlpPolicy;
+use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use learner::bc::{pretrain_actor, ActorBcConfig};
 use learner::bench::{synthetic_demos, synthetic_replay};
 use learner::sac::{Sac, SacConfig};
@@ -29,6 +30,8 @@ fn sac_updates(c: &mut Criterion) {
     }
     let mut group = c.benchmark_group("sac_update_batch256_obs24_act4");
     group.throughput(Throughput::Elements(1));
+    // On a busy machine the multi-threaded case can take ~100 ms per update (OpenMP oversubscription).
+    group.sample_size(20);
     for (label, threads, device) in settings {
         torch_setup::set_threads(threads);
         let mut replay = synthetic_replay(24, 4, 10_000, 1);
@@ -58,5 +61,18 @@ fn bc_epochs(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, sac_updates, bc_epochs);
+/// Batch-1 inference of the exported actor with `common`'s nalgebra forward pass (what actors run).
+fn policy_inference(c: &mut Criterion) {
+    let sac = Sac::new(SacConfig::default(), 24, 4, Device::Cpu);
+    let mut policy = MlpPolicy::from_tensors(&sac.actor.export()).expect("exported actor loads");
+    let obs: Vec<f32> = (0..24).map(|i| (i as f32 / 12.0) - 1.0).collect();
+    let mut group = c.benchmark_group("policy_inference_nalgebra_24_256_256_4");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("deterministic", |b| {
+        b.iter(|| policy.act_deterministic(black_box(&obs))[0])
+    });
+    group.finish();
+}
+
+criterion_group!(benches, sac_updates, bc_epochs, policy_inference);
 criterion_main!(benches);
