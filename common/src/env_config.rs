@@ -303,7 +303,7 @@ impl EnvConfig {
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ConfigError> {
         let config: Self = toml::from_str(text).map_err(|e| ConfigError::Parse {
             source_name: source_name.into(),
-            message: one_line(&e.to_string()),
+            message: parse_message(text, &e),
         })?;
         config
             .validate()
@@ -485,14 +485,18 @@ fn non_negative(v: f64) -> bool {
     v >= 0.0
 }
 
-/// Joins a multi-line parser message into one line.
-fn one_line(message: &str) -> String {
-    message
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && *l != "|")
-        .collect::<Vec<_>>()
-        .join(" ")
+/// The parser's message with its position: `line L, column C: message`.
+fn parse_message(text: &str, error: &toml::de::Error) -> String {
+    let message = error.message().trim();
+    match error.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("line {line}, column {column}: {message}")
+        }
+        None => message.to_string(),
+    }
 }
 
 #[cfg(test)]
@@ -537,12 +541,15 @@ mod tests {
     #[test]
     fn unknown_key_is_named() {
         let e = EnvConfig::from_toml_str("[yaw]\nmax_stp_deg = 3\n", "a.toml").unwrap_err();
-        let msg = e.to_string();
-        assert!(
-            msg.contains("a.toml") && msg.contains("max_stp_deg"),
-            "{msg}"
+        assert_eq!(
+            e.to_string(),
+            "config a.toml: line 2, column 1: unknown field `max_stp_deg`, expected one of \
+             `min_deg`, `max_deg`, `max_step_deg`, `baseline_rate_deg_per_s`"
         );
-        assert!(!msg.contains('\n'), "{msg}");
+        let e = EnvConfig::from_toml_str("baseline = \"greedy\"\n", "a.toml").unwrap_err();
+        assert!(e
+            .to_string()
+            .starts_with("config a.toml: line 1, column 12: unknown variant `greedy`"));
     }
 
     #[test]
