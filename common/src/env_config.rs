@@ -100,7 +100,8 @@ pub struct TimingConfig {
     pub dt_env_s: f64,
     /// Spin-up before the warm-up, in flow passes: `int(spinup_flow_passes · t_in)` s. Default 2.
     pub spinup_flow_passes: f64,
-    /// Environment steps with frozen yaws after the spin-up, filling the histories. Default 25.
+    /// Environment steps with frozen yaws after the spin-up, filling the histories (at least one is
+    /// run). Default 25.
     pub warmup_steps: usize,
     /// Training episode length in flow passes, `T_ep = passes · X_farm / U`. Default 20.
     pub episode_flow_passes: f64,
@@ -150,7 +151,8 @@ pub struct ObservationConfig {
     pub farm_means: bool,
     /// Wind speed scaling range, m/s. Default [2, 25].
     pub ws_range_ms: [f64; 2],
-    /// Wind direction scaling range, degrees. Default [250, 290] (sampling range ± 5°).
+    /// Wind direction scaling range, degrees. Default [250, 290]: the sampling range ± 5° (keep the
+    /// two in step when changing either).
     pub wd_range_deg: [f64; 2],
     /// Turbulence intensity scaling range. Default [0, 0.5].
     pub ti_range: [f64; 2],
