@@ -2,8 +2,10 @@
 //!
 //! Task: position `p` and goal `g` uniform in `[-1, 1]²`, observation `[p, g]`, action `a ∈ [-1, 1]²`
 //! moves `p ← p + 0.1 a`; reward `−|p − g|`; episodes end by time limit (truncation, bootstrapped)
-//! after 40 steps. A random policy ends about 1 away from the goal; the stated budget is 4,000
-//! environment steps with one update each (learning starts at 500), which took ~10 s here.
+//! after 40 steps. A random policy ends about 1 away from the goal. Budget: 4,000 environment steps,
+//! one update per step once learning starts at 500 (3,501 updates of batch 128 on 64–64 networks),
+//! within 60 s; it took 5.6–6.5 s on one thread of a busy 2-core machine and reached a mean final
+//! distance of 0.04–0.05 for seeds 3, 7 and 21.
 
 use std::time::Instant;
 
@@ -133,4 +135,5 @@ fn sac_learns_to_reach_a_random_goal() {
         "mean final distance {after} after {} updates",
         sac.updates_done
     );
+    assert!(seconds < 60.0, "took {seconds:.1} s");
 }
