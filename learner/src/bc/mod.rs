@@ -76,9 +76,13 @@ pub struct LossCurve {
 }
 
 impl LossCurve {
-    /// The restored epoch's validation loss.
+    /// The restored epoch's validation loss (infinite when no epoch ran or none was finite).
     pub fn best_validation(&self) -> f64 {
-        self.validation[self.best_epoch - 1]
+        let best = self
+            .best_epoch
+            .checked_sub(1)
+            .and_then(|i| self.validation.get(i));
+        best.copied().unwrap_or(f64::INFINITY)
     }
 }
 
