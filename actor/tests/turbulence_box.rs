@@ -2,8 +2,8 @@
 //! averaged over seeds, the u spectrum along x, exact std scaling, bit-identical regeneration
 //! whatever the thread count, and periodic trilinear sampling.
 
+use actor::turbulence::amplitudes::BoxAmplitudes;
 use actor::turbulence::expectation::expected_std;
-use actor::turbulence::generator::BoxAmplitudes;
 use actor::turbulence::scaling::spectral_ae;
 use actor::turbulence::stats::mean_std;
 use actor::turbulence::{BoxSpec, ScalingMethod, TurbulenceBox};

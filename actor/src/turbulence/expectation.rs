@@ -9,7 +9,7 @@
 
 use rayon::prelude::*;
 
-use super::generator::BoxAmplitudes;
+use super::amplitudes::BoxAmplitudes;
 use super::params::BoxSpec;
 
 /// Expected variance of u', v', w' (m²/s²) of boxes of `spec` generated at `ae`.
@@ -20,6 +20,8 @@ pub fn expected_variance(spec: &BoxSpec, ae: f64) -> [f64; 3] {
         .into_par_iter()
         .map(|m1| {
             let edge = m1 == 0 || m1 == n1 / 2;
+            let mut slab = Vec::new();
+            amps.slab(m1, &mut slab);
             let mut sum = [0.0; 3];
             for m2 in 0..n2 {
                 for m3 in 0..n3 {
@@ -34,8 +36,7 @@ pub fn expected_variance(spec: &BoxSpec, ae: f64) -> [f64; 3] {
                         }
                     };
                     if weight > 0.0 {
-                        let a = amps.at(m1, m2, m3);
-                        for (s, row) in sum.iter_mut().zip(&a) {
+                        for (s, row) in sum.iter_mut().zip(&slab[m2 * n3 + m3]) {
                             *s += weight * row.iter().map(|x| x * x).sum::<f64>();
                         }
                     }
@@ -57,11 +58,14 @@ pub fn expected_std(spec: &BoxSpec, ae: f64) -> [f64; 3] {
 /// The box's expected u spectrum `S_u(k1)` at half-axis index `m1` (`0 < m1 < N1/2`), at `ae`,
 /// in m³/s² per rad/m, comparable with `F11(k1)`.
 pub fn expected_u_spectrum(amps: &BoxAmplitudes, n: [usize; 3], m1: usize) -> f64 {
-    let mut sum = 0.0;
-    for m2 in 0..n[1] {
-        for m3 in 0..n[2] {
-            sum += amps.at(m1, m2, m3)[0].iter().map(|x| x * x).sum::<f64>();
-        }
-    }
-    sum / amps.dk()[0]
+    debug_assert!(
+        m1 > 0 && m1 < n[0] / 2,
+        "m1 = {m1} is not an interior half-axis index"
+    );
+    let mut slab = Vec::new();
+    amps.slab(m1, &mut slab);
+    slab.iter()
+        .map(|a| a[0].iter().map(|x| x * x).sum::<f64>())
+        .sum::<f64>()
+        / amps.dk()[0]
 }

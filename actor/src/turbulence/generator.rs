@@ -1,8 +1,8 @@
 //! The Mann box generator (physics.md §2.3, scaled as §2.4).
 //!
 //! 1. Wavenumbers `k1 = 2π m1/L1` (`m1 = 0…N1/2`), `k2 = 2π m2/L2`, `k3 = 2π m3/L3` in FFT order.
-//! 2. Amplitudes `A(k) √(8π³/(L1 L2 L3)) √ae` ([`super::spectrum`]), replaced near the origin by
-//!    the corrected ones of [`super::low_wavenumber`] when the correction is on.
+//! 2. Amplitudes `A(k) √(8π³/(L1 L2 L3)) √ae` ([`super::amplitudes`]), replaced near the origin
+//!    by the corrected ones of [`super::low_wavenumber`] when the correction is on.
 //! 3. Noise `n_j = a + ib`, `a, b ~ N(0, 1)`, from ChaCha8 seeded with the box seed, one stream
 //!    per `m1` slab, drawn in `(m2, m3)` order: the box does not depend on the thread count.
 //!    `C_i = (1/√2) Σ_j A_ij n_j`.
@@ -18,16 +18,15 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use rustfft::num_complex::Complex;
-use std::f64::consts::{FRAC_1_SQRT_2, PI};
+use std::f64::consts::FRAC_1_SQRT_2;
 
+use super::amplitudes::BoxAmplitudes;
 use super::checksum::checksum_hex;
 use super::fft3::inverse_real_3d;
 use super::field::{BoxMeta, TurbulenceBox};
-use super::low_wavenumber::CorrectionTable;
 use super::params::{BoxSpec, ScalingMethod};
 use super::samples::Samples;
 use super::scaling::spectral_ae;
-use super::spectrum::{signed_index, MannTensor, Mat3};
 use super::stats::mean_std;
 
 /// Generates the box of `spec`, reporting progress on `bar` (one tick per `m1` slab and per FFT).
@@ -52,7 +51,8 @@ pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceB
         .zip(sv.par_chunks_mut(p))
         .zip(sw.par_chunks_mut(p))
         .enumerate()
-        .for_each(|(m1, ((cu, cv), cw))| {
+        .for_each_init(Vec::new, |a_slab, (m1, ((cu, cv), cw))| {
+            amps.slab(m1, a_slab);
             let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
             rng.set_stream(m1 as u64);
             for m2 in 0..n2 {
@@ -63,9 +63,9 @@ pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceB
                         let im: f64 = StandardNormal.sample(&mut rng);
                         *z = Complex::new(re, im);
                     }
-                    let a = amps.at(m1, m2, m3);
                     let i = m2 * n3 + m3;
-                    for (c, row) in [&mut *cu, &mut *cv, &mut *cw].into_iter().zip(&a) {
+                    let a = &a_slab[i];
+                    for (c, row) in [&mut *cu, &mut *cv, &mut *cw].into_iter().zip(a) {
                         let s = (noise[0] * row[0] + noise[1] * row[1] + noise[2] * row[2])
                             * FRAC_1_SQRT_2;
                         c[i] = Complex::new(s.re as f32, s.im as f32);
@@ -117,66 +117,6 @@ pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceB
     };
     bar.set_message(format!("seed {}: done", spec.seed));
     TurbulenceBox::from_parts(meta, fields.map(Samples::Owned))
-}
-
-/// The amplitudes `A(k) √(8π³/(L1 L2 L3)) √ae` of every mode of a box, with the low-wavenumber
-/// correction where the spec enables it (the generator's step 2, shared with
-/// [`super::expectation`]).
-pub struct BoxAmplitudes {
-    tensor: MannTensor,
-    table: CorrectionTable,
-    n: [usize; 3],
-    dk: [f64; 3],
-    sqrt_ae: f64,
-    amp_factor: f64,
-}
-
-impl BoxAmplitudes {
-    /// Amplitudes of the box of `spec` at `ae` (computes the correction table, in parallel).
-    pub fn new(spec: &BoxSpec, ae: f64) -> Self {
-        let tensor = MannTensor::new(spec.mann.l_m, spec.mann.gamma);
-        let lengths = spec.lengths_m();
-        let table = if spec.low_wavenumber_correction {
-            CorrectionTable::new(&tensor, spec.n, lengths)
-        } else {
-            CorrectionTable::default()
-        };
-        let sqrt_ae = ae.sqrt();
-        let amp_factor =
-            (8.0 * PI.powi(3) / (lengths[0] * lengths[1] * lengths[2])).sqrt() * sqrt_ae;
-        Self {
-            tensor,
-            table,
-            n: spec.n,
-            dk: lengths.map(|l| 2.0 * PI / l),
-            sqrt_ae,
-            amp_factor,
-        }
-    }
-
-    /// The amplitude matrix at grid index `(m1, m2, m3)` (`m1` on the half axis, others in FFT
-    /// order).
-    #[inline]
-    pub fn at(&self, m1: usize, m2: usize, m3: usize) -> Mat3 {
-        match self.table.get(m1, m2, m3) {
-            Some(corrected) => corrected.map(|row| row.map(|x| x * self.sqrt_ae)),
-            None => {
-                let k = [
-                    m1 as f64 * self.dk[0],
-                    signed_index(m2, self.n[1]) as f64 * self.dk[1],
-                    signed_index(m3, self.n[2]) as f64 * self.dk[2],
-                ];
-                self.tensor
-                    .amplitude(k)
-                    .map(|row| row.map(|x| x * self.amp_factor))
-            }
-        }
-    }
-
-    /// Wavenumber spacing `2π/Li` in rad/m.
-    pub fn dk(&self) -> [f64; 3] {
-        self.dk
-    }
 }
 
 /// Makes one `(m2, m3)` plane Hermitian: the partner `(−m2, −m3)` of each point gets its

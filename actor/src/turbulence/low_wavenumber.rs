@@ -144,6 +144,15 @@ impl CorrectionTable {
             .map(|e| &e.2)
     }
 
+    /// The corrected `(m2, m3, A)` entries of slab `m1`.
+    pub fn entries(&self, m1: usize) -> impl Iterator<Item = (usize, usize, &Mat3)> {
+        self.by_m1
+            .get(m1)
+            .into_iter()
+            .flatten()
+            .map(|e| (e.0, e.1, &e.2))
+    }
+
     /// Number of corrected modes.
     pub fn len(&self) -> usize {
         self.by_m1.iter().map(Vec::len).sum()

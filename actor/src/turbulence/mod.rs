@@ -16,6 +16,7 @@
 //! # let _ = (u, v, w);
 //! ```
 
+pub mod amplitudes;
 pub mod checksum;
 pub mod expectation;
 pub mod fft3;
