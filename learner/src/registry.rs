@@ -53,6 +53,11 @@ impl Registry {
         self.actors.get(&actor_id)
     }
 
+    /// Forgets an actor.
+    pub fn remove(&mut self, actor_id: u64) {
+        self.actors.remove(&actor_id);
+    }
+
     /// Forgets actors silent for longer than `timeout`; returns their ids.
     pub fn drop_silent(&mut self, now: Instant, timeout: Duration) -> Vec<u64> {
         let silent: Vec<u64> = self

@@ -171,7 +171,7 @@ pub async fn train(
     match outcome {
         Some(result) => {
             result?;
-            // Actors learn of the end at their next NextTask; give them a moment to leave.
+            drain_actors(&state).await;
             if let Some(actors) = actors.as_mut() {
                 actors.wait(Duration::from_secs(10));
             }
@@ -184,6 +184,23 @@ pub async fn train(
     let _ = stop_server.send(());
     server.await.context("server task")??;
     Ok(())
+}
+
+/// After the run, keeps serving until every actor has been told to shut down (they learn it at
+/// their next `NextTask`) or has gone silent, for at most two lease lengths.
+async fn drain_actors(state: &SharedState) {
+    let deadline = tokio::time::Instant::now() + 2 * state.run.lease;
+    while tokio::time::Instant::now() < deadline {
+        state.expire(std::time::Instant::now());
+        if state.registry().is_empty() {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    tracing::warn!(
+        actors = state.registry().len(),
+        "actors still registered after the run; stopping anyway"
+    );
 }
 
 fn num_threads() -> usize {

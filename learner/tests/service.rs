@@ -219,7 +219,7 @@ async fn malformed_batches_are_refused_and_good_ones_commit_exactly_once() {
     assert!(h.inbox.try_recv().is_err(), "exactly one episode delivered");
     let status = h
         .client
-        .status(StatusRequest {})
+        .status(StatusRequest::default())
         .await
         .unwrap()
         .into_inner();

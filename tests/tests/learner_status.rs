@@ -13,7 +13,7 @@ async fn learner_answers_status_and_exits_cleanly_on_sigterm() {
         .await
         .expect("connect to learner");
     let status = client
-        .status(StatusRequest {})
+        .status(StatusRequest::default())
         .await
         .expect("Status RPC")
         .into_inner();

@@ -6,7 +6,9 @@ use std::time::Duration;
 
 use common::demos::DemoSet;
 use common::proto::learner_client::LearnerClient;
-use common::proto::{Capabilities, RegisterRequest, TransitionBatch};
+use common::proto::{
+    next_task_reply, Capabilities, NextTaskRequest, RegisterRequest, TransitionBatch,
+};
 use integration_tests::{finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess};
 
 const RUN_LIMIT: Duration = Duration::from_secs(240);
@@ -35,6 +37,48 @@ fn rogue_batch(actor_id: u64, task_id: u64, obs: u32) -> TransitionBatch {
         truncated: vec![true],
         terminal: vec![false],
     }
+}
+
+/// A client that takes a demonstration task, sends half an episode and vanishes, as an actor that
+/// crashes mid-episode; returns the abandoned task's id.
+async fn vanish_mid_episode(endpoint: String) -> u64 {
+    let mut client = LearnerClient::connect(endpoint).await.expect("connects");
+    let reply = client
+        .register(RegisterRequest {
+            actor_name: "doomed".into(),
+            protocol_version: 1,
+            capabilities: Some(Capabilities {
+                environments: 1,
+                can_collect_expert: true,
+                ..Default::default()
+            }),
+        })
+        .await
+        .expect("registers")
+        .into_inner();
+    let task_id = loop {
+        let next = client
+            .next_task(NextTaskRequest {
+                actor_id: reply.actor_id,
+                policy_version: 0,
+            })
+            .await
+            .expect("NextTask")
+            .into_inner();
+        if let Some(next_task_reply::Reply::Task(task)) = next.reply {
+            break task.task_id;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    let mut half = rogue_batch(reply.actor_id, task_id, 24);
+    half.truncated[0] = false;
+    let summary = client
+        .push_transitions(tokio_stream::iter(vec![half]))
+        .await
+        .expect("the first half is accepted")
+        .into_inner();
+    assert_eq!(summary.transitions_accepted, 1);
+    task_id
 }
 
 /// A client that registers and pushes three malformed batches; returns the status codes.
@@ -78,11 +122,13 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         Some(&dir),
     );
     let endpoint = learner.endpoint();
+    // First an actor that dies mid-episode: its task must be re-issued, its transitions dropped.
+    vanish_mid_episode(endpoint.clone()).await;
     let mut actors: Vec<ActorProcess> = (0..3)
         .map(|i| ActorProcess::start(&endpoint, &format!("test-actor-{i}")))
         .collect();
-    // Let every actor take a demonstration episode, then crash one of them mid-episode.
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    // Crash one of the real actors too, wherever it is.
+    tokio::time::sleep(Duration::from_millis(300)).await;
     actors[1].kill();
     let codes = rogue_pushes(endpoint).await;
     assert_eq!(
@@ -194,7 +240,14 @@ fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
 #[test]
 fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
     let dir = scratch_dir("resume");
-    let config = test_config("tiny");
+    // The tiny run, ten times longer, so that the learner can be killed between snapshots.
+    let tiny = std::fs::read_to_string(test_config("tiny")).unwrap();
+    let config = dir.join("resume.toml");
+    std::fs::write(
+        &config,
+        tiny.replace("total_env_steps = 150", "total_env_steps = 1500"),
+    )
+    .unwrap();
     let mut first = LearnerProcess::start_with(
         &[
             "train",
@@ -242,7 +295,7 @@ fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
         .wait_for_line("run finished:", RUN_LIMIT)
         .expect("the resumed run did not finish");
     let fields = finished_fields(&line);
-    assert!(fields["env_steps"] >= 150, "{fields:?}");
+    assert!(fields["env_steps"] >= 1500, "{fields:?}");
     assert!(
         fields["env_steps"] > steps_at_kill,
         "the step count continued from {steps_at_kill}"

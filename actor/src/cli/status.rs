@@ -23,7 +23,7 @@ pub fn run(args: StatusArgs) -> anyhow::Result<()> {
         let mut client = LearnerClient::connect(args.learner.clone())
             .await
             .with_context(|| format!("cannot reach the learner at {}", args.learner))?;
-        anyhow::Ok(client.status(StatusRequest {}).await?.into_inner())
+        anyhow::Ok(client.status(StatusRequest::default()).await?.into_inner())
     })?;
     let phase = Phase::try_from(reply.phase)
         .map(|p| p.as_str_name())

@@ -8,7 +8,7 @@ use std::time::Duration;
 use common::env_config::EnvConfig;
 use common::policy::{decode_weights, MlpPolicy};
 use common::proto::learner_client::LearnerClient;
-use common::proto::{Capabilities, RegisterRequest, WatchWeightsRequest};
+use common::proto::{Capabilities, RegisterRequest, StatusRequest, WatchWeightsRequest};
 use tokio_stream::StreamExt;
 use tonic::transport::Channel;
 
@@ -53,6 +53,8 @@ pub struct Session {
     pub env_config: EnvConfig,
     /// The run seed.
     pub run_seed: u64,
+    /// How long the learner keeps a task leased without a sign of life.
+    pub lease: Duration,
 }
 
 /// Connects and registers, retrying with exponential backoff while the learner is unreachable.
@@ -131,7 +133,23 @@ async fn try_register(
         actor_id: reply.actor_id,
         env_config,
         run_seed: reply.run_seed,
+        lease: Duration::from_secs_f64(reply.lease_duration_s.max(0.1)),
     })
+}
+
+/// Sends a heartbeat (`Status` with the actor id) every `period` until `stop` is raised, so that the
+/// learner keeps this actor's leases alive while an episode runs.
+pub async fn heartbeat(session: Session, period: Duration, stop: Arc<AtomicBool>) {
+    let mut client = session.client.clone();
+    while !stop.load(Ordering::Relaxed) {
+        tokio::time::sleep(period).await;
+        let request = StatusRequest {
+            actor_id: session.actor_id,
+        };
+        if let Err(status) = client.status(request).await {
+            tracing::debug!(message = status.message(), "heartbeat failed");
+        }
+    }
 }
 
 /// The newest policy the actor holds: version and network.

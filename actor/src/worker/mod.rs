@@ -105,6 +105,11 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
             policy.clone(),
             session_stop.clone(),
         ));
+        let beat = runtime.spawn(connection::heartbeat(
+            session.clone(),
+            session.lease / 3,
+            session_stop.clone(),
+        ));
         let source = Arc::new(MannSource::new(
             session.run_seed,
             session.env_config.boxes.grid_points,
@@ -141,6 +146,7 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
         });
         session_stop.store(true, Ordering::Relaxed);
         follower.abort();
+        beat.abort();
         let mut reconnect = false;
         for end in ends {
             match end? {

@@ -108,9 +108,9 @@ impl Orchestrator {
             self.pretrain(&demos)?;
             self.progress.pretrained = true;
         }
-        if self.progress.policy_version == 0 {
-            self.publish_policy()?;
-        }
+        // Version 1 after pretraining; on resume, the restored policy under the next version
+        // (the new process has broadcast nothing yet).
+        self.publish_policy()?;
         if self.progress.evaluated_snapshot.is_none()
             && self.config.schedule.evaluate_initial_policy
         {
@@ -330,9 +330,7 @@ impl Orchestrator {
             tracing::error!(%error, "replay insert failed; episode dropped");
             return;
         }
-        let n = transitions.len() as u64;
-        self.progress.env_steps += n;
-        self.state.limiter.record_inserts(n);
+        self.progress.env_steps += transitions.len() as u64;
         if self.recent_rewards.len() == RECENT_EPISODES {
             self.recent_rewards.pop_front();
         }

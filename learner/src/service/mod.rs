@@ -153,6 +153,7 @@ impl Learner for LearnerService {
         self.known_actor(request.actor_id)?;
         let reply = |r| Ok(Response::new(NextTaskReply { reply: Some(r) }));
         if self.state.is_finished() {
+            self.state.deregister(request.actor_id);
             return reply(next_task_reply::Reply::Shutdown(Shutdown {
                 reason: "run finished".into(),
             }));
@@ -178,7 +179,7 @@ impl Learner for LearnerService {
         let mut board = self.state.board();
         let mut leased = board.lease_next(request.actor_id, now, accepts);
         if leased.is_none() {
-            if let Some(item) = self.state.generate_training_work() {
+            if let Some(item) = self.state.generate_training_work(accepts) {
                 board.push(item);
                 leased = board.lease_next(request.actor_id, now, accepts);
             }
@@ -260,6 +261,9 @@ impl Learner for LearnerService {
             .transitions_received
             .fetch_add(committed, Ordering::Relaxed);
         if matches!(completed.item.kind, WorkKind::Training { .. }) {
+            // Counted here, at commit, not when the orchestrator gets to it: the rate limiter and
+            // the step budget must see every committed step at once, or fast actors overshoot.
+            self.state.limiter.record_inserts(committed);
             let learner_version = self.state.weights.version();
             for (version, count) in &completed.batch_versions {
                 counters
@@ -305,8 +309,13 @@ impl Learner for LearnerService {
 
     async fn status(
         &self,
-        _request: Request<StatusRequest>,
+        request: Request<StatusRequest>,
     ) -> Result<Response<StatusReply>, Status> {
+        let actor_id = request.into_inner().actor_id;
+        if actor_id != 0 {
+            // A heartbeat: keeps the actor's leases alive during long episodes.
+            self.known_actor(actor_id)?;
+        }
         let mut reply = self.state.counters.status();
         reply.policy_version = self.state.weights.version();
         Ok(Response::new(reply))

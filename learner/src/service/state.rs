@@ -152,6 +152,15 @@ impl SharedState {
         self.finished.store(true, Ordering::Release);
     }
 
+    /// Forgets an actor that was told to shut down.
+    pub fn deregister(&self, actor_id: u64) {
+        let mut registry = self.registry();
+        registry.remove(actor_id);
+        self.counters
+            .actors_registered
+            .store(registry.len() as u64, Ordering::Relaxed);
+    }
+
     /// Whether the run is over.
     pub fn is_finished(&self) -> bool {
         self.finished.load(Ordering::Acquire)
@@ -167,8 +176,13 @@ impl SharedState {
     pub fn expire(&self, now: Instant) -> usize {
         let silent = self.registry().drop_silent(now, self.run.lease);
         let mut board = self.board();
-        let mut reissued = board.expire(now).len();
+        let expired = board.expire(now);
+        if !expired.is_empty() {
+            tracing::warn!(tasks = ?expired, "leases expired; the work is re-issued");
+        }
+        let mut reissued = expired.len();
         for actor in silent {
+            tracing::warn!(actor, "actor silent past its lease; forgotten");
             reissued += board.release_actor(actor);
         }
         self.counters
@@ -180,9 +194,11 @@ impl SharedState {
         reissued
     }
 
-    /// A new training work item if the gate is open, the budget not spent and the learner not too
-    /// far behind; `None` otherwise.
-    pub fn generate_training_work(&self) -> Option<WorkItem> {
+    /// A new training work item for an actor that `accepts` it, if the gate is open, the budget
+    /// not spent and the learner not too far behind; `None` otherwise. Nothing is generated for an
+    /// actor that could not take it (e.g. one still waiting for its first weights), so no work piles
+    /// up in the queue behind the gate.
+    pub fn generate_training_work(&self, accepts: impl Fn(&WorkItem) -> bool) -> Option<WorkItem> {
         let gate = &self.training;
         if !gate.open.load(Ordering::Acquire) || !self.limiter.may_collect() {
             return None;
@@ -191,12 +207,17 @@ impl SharedState {
         if self.limiter.inserted() >= budget {
             return None;
         }
-        let episode = gate.next_episode.fetch_add(1, Ordering::Relaxed);
-        Some(WorkItem {
+        let mut item = WorkItem {
             kind: WorkKind::Training {
                 min_policy_version: gate.min_policy_version.load(Ordering::Relaxed),
             },
-            episode_seed: crate::seeds::training_episode_seed(self.run.run_seed, episode),
-        })
+            episode_seed: 0,
+        };
+        if !accepts(&item) {
+            return None;
+        }
+        let episode = gate.next_episode.fetch_add(1, Ordering::Relaxed);
+        item.episode_seed = crate::seeds::training_episode_seed(self.run.run_seed, episode);
+        Some(item)
     }
 }
