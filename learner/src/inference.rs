@@ -22,7 +22,7 @@ impl Default for RemotePolicy {
     fn default() -> Self {
         Self {
             cached: Mutex::new(None),
-            rng: Mutex::new(ChaCha8Rng::seed_from_u64(0x4143_54)),
+            rng: Mutex::new(ChaCha8Rng::seed_from_u64(0x0041_4354)),
         }
     }
 }

@@ -123,10 +123,10 @@ impl Orchestrator {
                 .counters
                 .updates_done
                 .store(updates, Ordering::Relaxed);
-            if updates % self.config.schedule.broadcast_interval_updates == 0 {
+            if updates.is_multiple_of(self.config.schedule.broadcast_interval_updates) {
                 self.publish_policy()?;
             }
-            if updates % self.config.schedule.metrics_interval_updates == 0 {
+            if updates.is_multiple_of(self.config.schedule.metrics_interval_updates) {
                 self.metrics_row(&metrics, rates)?;
             }
         }
