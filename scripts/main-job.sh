@@ -1,18 +1,15 @@
 #!/usr/bin/env bash
-# The main job on the embedded default configuration.
-# Today the training pipeline is not written yet: this starts the learner service on loopback,
-# queries its status from the actor binary, and stops it.
+# The main job on the embedded default configuration (learner/../configs/quick.toml): one learner
+# and two local actor processes on loopback run the whole pipeline -- expert demonstrations, BC of
+# actor and critic, online SAC, snapshots with evaluation against the LUT controller -- into
+# runs/quick/. A few minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/bootstrap.sh
 cargo build --release --bins
-echo "main job: the training pipeline is not built yet; showing the learner service and its status."
-log=$(mktemp)
-target/release/learner serve --listen 127.0.0.1:0 >"$log" &
-learner_pid=$!
-trap 'kill $learner_pid 2>/dev/null || true; rm -f "$log"' EXIT
-for _ in $(seq 100); do grep -q "listening on" "$log" && break; sleep 0.1; done
-addr=$(sed -n 's/^listening on //p' "$log")
-target/release/actor status --learner "http://$addr"
-kill -TERM $learner_pid
-wait $learner_pid
+if [ -d runs/quick ]; then
+  echo "main job: replacing the previous runs/quick/"
+  rm -rf runs/quick
+fi
+target/release/learner train --local-actors 2 --listen 127.0.0.1:0
+echo "main job: artefacts in runs/quick/ (config.toml, demos/, pretrain_*.csv, metrics.csv, eval.csv, learning_curve.svg, checkpoints/)"

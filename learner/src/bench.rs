@@ -25,6 +25,10 @@ pub enum BenchTarget {
     Sac(SacBench),
     /// Actor behaviour-cloning epochs per second.
     Bc(BcBench),
+    /// Transitions per second ingested over loopback gRPC.
+    Ingest(crate::bench_runtime::IngestBench),
+    /// Weight broadcast latency to many subscribers.
+    Fanout(crate::bench_runtime::FanoutBench),
 }
 
 /// Options of `learner bench sac`.
@@ -74,7 +78,7 @@ pub struct BcBench {
 }
 
 /// Runs a `learner bench` sub-command and prints its figure.
-pub fn run(target: &BenchTarget) -> Result<()> {
+pub async fn run(target: &BenchTarget) -> Result<()> {
     match target {
         BenchTarget::Sac(args) => {
             let rate = sac_updates_per_s(args);
@@ -110,6 +114,8 @@ pub fn run(target: &BenchTarget) -> Result<()> {
                 );
             }
         }
+        BenchTarget::Ingest(args) => crate::bench_runtime::run_ingest(args).await?,
+        BenchTarget::Fanout(args) => crate::bench_runtime::run_fanout(args).await?,
     }
     Ok(())
 }

@@ -15,6 +15,7 @@
 
 pub mod bc;
 pub mod bench;
+pub mod bench_runtime;
 pub mod checkpoint;
 pub mod counters;
 pub mod inference;

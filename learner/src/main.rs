@@ -68,7 +68,7 @@ async fn main() -> anyhow::Result<()> {
             server::serve(listener, LearnerService::new(state), shutdown_signal()).await?;
             tracing::info!("learner stopped cleanly");
         }
-        Command::Bench { target } => learner::bench::run(&target)?,
+        Command::Bench { target } => learner::bench::run(&target).await?,
     }
     Ok(())
 }

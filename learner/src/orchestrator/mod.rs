@@ -116,7 +116,15 @@ impl Orchestrator {
         {
             self.evaluation_round()?;
         }
+        let online = (
+            Instant::now(),
+            self.progress.env_steps,
+            self.sac.updates_done,
+        );
         self.train_online()?;
+        let online_s = online.0.elapsed().as_secs_f64().max(1e-9);
+        let env_steps_per_s = (self.progress.env_steps - online.1) as f64 / online_s;
+        let updates_per_s = (self.sac.updates_done - online.2) as f64 / online_s;
         if self.progress.evaluated_snapshot != Some(self.progress.env_steps) {
             self.snapshot()?;
         }
@@ -127,7 +135,8 @@ impl Orchestrator {
         let status = self.state.counters.status();
         // One parseable line for scripts and tests.
         println!(
-            "run finished: env_steps={} updates={} episodes={} transitions={} tasks_reissued={} batches_rejected={}",
+            "run finished: env_steps={} updates={} episodes={} transitions={} tasks_reissued={} batches_rejected={} \
+             online_env_steps_per_s={env_steps_per_s:.1} online_updates_per_s={updates_per_s:.1}",
             self.progress.env_steps,
             self.sac.updates_done,
             status.episodes_completed,
