@@ -182,12 +182,6 @@ impl RunConfig {
                 "must be at least 1",
             ));
         }
-        if s.evaluation_cases == Some(0) {
-            return Err(field(
-                "schedule.evaluation_cases",
-                "must be at least 1 (or absent for all)",
-            ));
-        }
         if let Some(bad) = s
             .reference_controllers
             .iter()

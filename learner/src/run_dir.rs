@@ -115,7 +115,9 @@ impl CsvLog {
             .with_context(|| format!("cannot open {}", path.display()))?;
         let mut out = BufWriter::new(file);
         if !exists {
+            // Flushed at once: a run without rows (no evaluation rounds) still has its header.
             writeln!(out, "{}", header.join(","))?;
+            out.flush()?;
         }
         Ok(Self {
             out,
