@@ -128,7 +128,8 @@ class ToyFarm:
         """Applies one yaw step per turbine (action in [-1, 1]); returns (reward, truncated)."""
         for i, a in enumerate(action):
             a = clip(a)
-            self.yaw_deg[i] = clip(self.yaw_deg[i] + MAX_YAW_STEP_DEG * a, -MAX_YAW_DEG, MAX_YAW_DEG)
+            yaw_deg = self.yaw_deg[i] + MAX_YAW_STEP_DEG * a
+            self.yaw_deg[i] = clip(yaw_deg, -MAX_YAW_DEG, MAX_YAW_DEG)
             self.last_action[i] = a
         self.wd_offset_deg = clip(self.wd_offset_deg + self.rng.gauss(0.0, 0.5), -20.0, 20.0)
         self.ws_ms = clip(self.ws_ms + self.rng.gauss(0.0, 0.05), 5.0, 12.0)
