@@ -115,7 +115,10 @@ fn demos_are_written_in_the_common_format_with_episode_boundaries() {
     let set = DemoSet::read(&dir.join("demos.bin")).unwrap();
     assert_eq!((set.obs_dim, set.act_dim, set.episodes.len()), (24, 4, 2));
     let config = EnvConfig::from_file(&dir.join("env.toml")).unwrap();
-    assert_eq!(config, EnvConfig::default());
+    // The recorded config carries the command-line box size, everything else is the default.
+    let mut expected = EnvConfig::default();
+    expected.boxes.grid_points = [256, 32, 16];
+    assert_eq!(config, expected);
     for e in &set.episodes {
         let n = e.len();
         assert!(n > 100, "{n} steps");

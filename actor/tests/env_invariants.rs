@@ -265,3 +265,49 @@ fn wind_direction_noise_has_the_configured_spread() {
         "mean {mean}, std {std}"
     );
 }
+
+#[test]
+fn baseline_controllers_move_at_most_half_a_degree_per_second() {
+    let zero = EnvConfig {
+        baseline: BaselineController::Zero,
+        ..EnvConfig::default()
+    };
+    let cond = conditions(
+        10.0,
+        270.0,
+        BoxRef::Training(2),
+        [12.0, -8.0, 3.0, 0.0],
+        2.0,
+    );
+    let steps = collect(&mut env(zero, noise()), &mut Greedy, 0, &cond);
+    let close = |got: &[f64], want: [f64; 4]| {
+        let ok = got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-9);
+        assert!(ok, "{got:?} vs {want:?}");
+    };
+    close(&steps[0].info.baseline_yaw_deg, [7.0, -3.0, 0.0, 0.0]);
+    close(&steps[1].info.baseline_yaw_deg, [2.0, 0.0, 0.0, 0.0]);
+    close(&steps[2].info.baseline_yaw_deg, [0.0; 4]);
+    // The agent (greedy) keeps its yaws meanwhile.
+    close(&steps[2].info.yaw_deg, [12.0, -8.0, 3.0, 0.0]);
+
+    let steps = collect(
+        &mut env(EnvConfig::default(), noise()),
+        &mut Greedy,
+        0,
+        &cond,
+    );
+    let mut previous = cond.initial_yaw_deg.clone();
+    for s in &steps {
+        for (now, before) in s.info.baseline_yaw_deg.iter().zip(&previous) {
+            assert!((now - before).abs() <= 5.0 + 1e-9);
+        }
+        previous.clone_from(&s.info.baseline_yaw_deg);
+    }
+    // The local controller tracks the rotor flow angle, a few degrees around zero here.
+    let last = &steps.last().unwrap().info.baseline_yaw_deg;
+    assert!(last.iter().all(|y| y.abs() < 6.0), "{last:?}");
+    assert!(
+        last.iter().any(|y| y.abs() > 1e-3),
+        "tracks the flow, not zero: {last:?}"
+    );
+}

@@ -38,9 +38,9 @@ pub struct EnvArgs {
     /// Run seed: derives the turbulence boxes of both libraries (and the training draws).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Mann box grid points `N1,N2,N3`.
-    #[arg(long, value_delimiter = ',', default_values_t = [4096, 128, 32])]
-    pub box_n: Vec<usize>,
+    /// Mann box grid points `N1,N2,N3`, overriding the config's `boxes.grid_points`.
+    #[arg(long, value_delimiter = ',')]
+    pub box_n: Option<Vec<usize>>,
     /// Folder caching the generated Mann boxes (memory-mapped; shared with the box library).
     #[arg(long)]
     pub box_cache: Option<PathBuf>,
@@ -67,6 +67,14 @@ impl EnvArgs {
         if let Some(baseline) = self.baseline {
             config.baseline = baseline;
         }
+        if let Some(n) = &self.box_n {
+            config.boxes.grid_points = n.as_slice().try_into().map_err(|_| {
+                anyhow::anyhow!("--box-n: expected N1,N2,N3, got {} values", n.len())
+            })?;
+            config
+                .validate()
+                .map_err(|(field, reason)| anyhow::anyhow!("--box-n: `{field}`: {reason}"))?;
+        }
         Ok(config)
     }
 
@@ -76,17 +84,8 @@ impl EnvArgs {
             added_turbulence: !self.no_added_turbulence,
             ..DwmConfig::default()
         };
-        let n: [usize; 3] = self.box_n.as_slice().try_into().map_err(|_| {
-            anyhow::anyhow!(
-                "--box-n: expected N1,N2,N3, got {} values",
-                self.box_n.len()
-            )
-        })?;
-        WindFarmEnv::new(
-            config,
-            dwm,
-            Arc::new(MannSource::new(self.seed, n, self.box_cache.clone())),
-        )
+        let source = MannSource::new(self.seed, config.boxes.grid_points, self.box_cache.clone());
+        WindFarmEnv::new(config, dwm, Arc::new(source))
     }
 }
 
