@@ -75,6 +75,7 @@ def load_stubs(proto_root):
 
 
 def clip(x, lo=-1.0, hi=1.0):
+    """x limited to [lo, hi]."""
     return max(lo, min(hi, x))
 
 
@@ -104,12 +105,15 @@ class ToyFarm:
         return powers
 
     def farm_power_w(self):
+        """Power of the yawed farm (W)."""
         return sum(self._turbine_powers_w(self.yaw_deg))
 
     def baseline_power_w(self):
+        """Power of the same farm with every turbine facing the wind (W)."""
         return sum(self._turbine_powers_w([0.0] * self.turbines))
 
     def observation(self):
+        """Per turbine: yaw, wind direction, wind speed, power, last action, episode progress."""
         powers = self._turbine_powers_w(self.yaw_deg)
         progress = 2.0 * self.step_index / EPISODE_STEPS - 1.0
         obs = []
@@ -165,13 +169,14 @@ class Client:
             f"(observation {self.obs_dim}, action {self.action_dim})")
 
     def next_task(self):
-        # Act uses the learner's newest policy, so the version this client "holds" is the
-        # learner's current one (Status with our id is also a heartbeat).
+        """Asks for work, claiming the learner's current policy version (Act always uses it)."""
+        # Status with our id is also a heartbeat that keeps our leases alive.
         version = self.stub.Status(self.pb2.StatusRequest(actor_id=self.actor_id)).policy_version
         return self.stub.NextTask(
             self.pb2.NextTaskRequest(actor_id=self.actor_id, policy_version=version))
 
     def act(self, obs):
+        """A sampled action for one observation from the learner's policy; (action, version)."""
         reply = self.stub.Act(self.pb2.ActRequest(
             actor_id=self.actor_id,
             observation_dim=self.obs_dim,
@@ -262,10 +267,12 @@ def fail(message):
 
 
 def log(message):
+    """A progress line on stderr."""
     print(f"windfarm_client: {message}", file=sys.stderr, flush=True)
 
 
 def serve(client, max_episodes, send_malformed):
+    """Runs tasks until Shutdown or max_episodes episodes."""
     episodes = 0
     while max_episodes is None or episodes < max_episodes:
         reply = client.next_task()
@@ -290,6 +297,7 @@ def serve(client, max_episodes, send_malformed):
 
 
 def main():
+    """Parses the command line, connects and serves."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--learner", required=True, metavar="HOST:PORT",
                         help="address of the learner's gRPC service")
