@@ -159,6 +159,11 @@ impl ActorProcess {
         Self { child }
     }
 
+    /// Asks it to stop (SIGTERM).
+    pub fn terminate(&mut self) {
+        signal(self.child.id(), "-TERM");
+    }
+
     /// Kills it at once (SIGKILL), as a crash would.
     pub fn kill(&mut self) {
         let _ = self.child.kill();
