@@ -14,6 +14,7 @@ pub mod demos;
 pub mod env_config;
 pub mod observation;
 pub mod policy;
+pub mod seeds;
 
 /// Generated messages and service stubs of the `windfarm.v1` package.
 pub mod proto {

@@ -1,20 +1,15 @@
 //! Stable seeds: every random stream of a run derives from the run seed and a stable id, so a run
 //! is reproducible and any episode can be re-simulated from its id alone.
 
+use common::seeds::mix64;
+
 /// Stream tags keep the seeds of different kinds of episodes apart.
 const EXPERT_STREAM: u64 = 0x45_58_50_45_52_54; // "EXPERT"
 const TRAINING_STREAM: u64 = 0x54_52_41_49_4e; // "TRAIN"
 const EVALUATION_STREAM: u64 = 0x45_56_41_4c; // "EVAL"
 
-/// SplitMix64 finaliser: a bijective mix with good avalanche.
-fn mix(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 fn derive(run_seed: u64, stream: u64, index: u64) -> u64 {
-    mix(mix(run_seed ^ mix(stream)).wrapping_add(index))
+    mix64(mix64(run_seed ^ mix64(stream)).wrapping_add(index))
 }
 
 /// Seed of the `index`-th demonstration episode.

@@ -9,6 +9,7 @@
 //! function of position and time, so one instance behind an `Arc` drives any number of farms (the
 //! agent and baseline farms of an environment) with bit-identical inflow.
 
+use common::seeds::splitmix64;
 use std::fmt::Debug;
 use std::sync::Arc;
 
@@ -86,14 +87,6 @@ pub struct WhiteNoiseField {
     pub cell_m: [f64; 3],
 }
 
-/// SplitMix64 finaliser: a well-mixed 64-bit hash of `x`.
-fn mix64(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
-}
-
 /// A uniform number in (0, 1] from a hash.
 fn unit_open(h: u64) -> f64 {
     ((h >> 11) as f64 + 1.0) / (1u64 << 53) as f64
@@ -101,13 +94,16 @@ fn unit_open(h: u64) -> f64 {
 
 impl FluctuationField for WhiteNoiseField {
     fn fluctuation_ms(&self, box_m: [f64; 3]) -> [f64; 3] {
-        let mut key = mix64(self.seed);
+        let mut key = splitmix64(self.seed);
         for (c, cell) in box_m.iter().zip(self.cell_m) {
-            key = mix64(key ^ ((c / cell).floor() as i64 as u64));
+            key = splitmix64(key ^ ((c / cell).floor() as i64 as u64));
         }
         // Box–Muller: two pairs of uniforms give (at least) three normals.
         let normals = |stream: u64| {
-            let (h1, h2) = (mix64(key ^ stream), mix64(key ^ stream.rotate_left(17)));
+            let (h1, h2) = (
+                splitmix64(key ^ stream),
+                splitmix64(key ^ stream.rotate_left(17)),
+            );
             let radius = (-2.0 * unit_open(h1).ln()).sqrt();
             let angle = 2.0 * std::f64::consts::PI * unit_open(h2);
             (radius * angle.cos(), radius * angle.sin())

@@ -82,10 +82,7 @@ pub struct Conditions {
 /// A 64-bit mix of the run seed and an episode id (SplitMix64 finaliser), used to seed per-episode
 /// generators so that episodes are independent and reproducible.
 pub fn episode_seed(run_seed: u64, episode_id: u64) -> u64 {
-    let mut x = run_seed ^ episode_id.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
+    common::seeds::mix64(run_seed ^ episode_id.wrapping_mul(common::seeds::GOLDEN_GAMMA))
 }
 
 /// Draws the conditions of training episode `episode_id` of the run seeded `run_seed`.

@@ -11,6 +11,7 @@
 //! directory and renamed into place, so a crash or a concurrent writer leaves no half box.
 
 use anyhow::Context;
+use common::seeds::splitmix64;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -41,13 +42,6 @@ pub enum MismatchPolicy {
     Regenerate,
     /// Fail with an error naming the entry and the reason.
     Error,
-}
-
-fn splitmix64(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
 }
 
 /// Seed of box `index` of `role` in the run seeded by `run_seed`.
