@@ -9,6 +9,7 @@
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
 
+pub mod auth;
 pub mod conventions;
 pub mod demos;
 pub mod env_config;

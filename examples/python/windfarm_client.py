@@ -26,6 +26,7 @@ import argparse
 import atexit
 import importlib
 import math
+import os
 import random
 import shutil
 import sys
@@ -296,6 +297,28 @@ def serve(client, max_episodes, send_malformed):
     log(f"stopping after {episodes} episodes (--max-episodes)")
 
 
+def with_bearer_token(channel, token):
+    """The channel, sending `authorization: Bearer <token>` on every call when a token is set
+    (the learner requires it when it runs with WINDFARM_TOKEN)."""
+    import grpc
+
+    if not token:
+        return channel
+
+    class BearerToken(grpc.UnaryUnaryClientInterceptor, grpc.StreamUnaryClientInterceptor):
+        def _with_token(self, details):
+            metadata = list(details.metadata or []) + [("authorization", f"Bearer {token}")]
+            return details._replace(metadata=metadata)
+
+        def intercept_unary_unary(self, continuation, details, request):
+            return continuation(self._with_token(details), request)
+
+        def intercept_stream_unary(self, continuation, details, request_iterator):
+            return continuation(self._with_token(details), request_iterator)
+
+    return grpc.intercept_channel(channel, BearerToken())
+
+
 def main():
     """Parses the command line, connects and serves."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -315,7 +338,8 @@ def main():
     import grpc
 
     pb2, pb2_grpc = load_stubs(args.proto_dir)
-    with grpc.insecure_channel(args.learner) as channel:
+    with grpc.insecure_channel(args.learner) as plain:
+        channel = with_bearer_token(plain, os.environ.get("WINDFARM_TOKEN", ""))
         try:
             grpc.channel_ready_future(channel).result(timeout=30)
         except grpc.FutureTimeoutError:

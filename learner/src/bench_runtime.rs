@@ -71,6 +71,7 @@ async fn start_server() -> anyhow::Result<(Arc<SharedState>, String)> {
     tokio::spawn(crate::server::serve(
         listener,
         LearnerService::new(state.clone()),
+        Default::default(),
         std::future::pending(),
     ));
     // The orchestrator's side of the inbox: take the committed episodes away.

@@ -65,7 +65,14 @@ async fn main() -> anyhow::Result<()> {
             );
             let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
             let (state, _inbox) = SharedState::new(run, RunCounters::new(), limiter);
-            server::serve(listener, LearnerService::new(state), shutdown_signal()).await?;
+            let auth = common::auth::RequireToken::from_env().map_err(anyhow::Error::msg)?;
+            server::serve(
+                listener,
+                LearnerService::new(state),
+                auth,
+                shutdown_signal(),
+            )
+            .await?;
             tracing::info!("learner stopped cleanly");
         }
         Command::Bench { target } => learner::bench::run(&target).await?,

@@ -8,6 +8,7 @@ use std::future::Future;
 use std::net::SocketAddr;
 use std::time::Duration;
 
+use common::auth::RequireToken;
 use common::proto::learner_server::LearnerServer;
 use tokio::net::TcpListener;
 use tokio_stream::wrappers::TcpListenerStream;
@@ -21,11 +22,12 @@ pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(2);
 pub async fn serve(
     listener: TcpListener,
     service: LearnerService,
+    auth: RequireToken,
     shutdown: impl Future<Output = ()> + Send,
 ) -> Result<(), tonic::transport::Error> {
     let (signalled_tx, signalled_rx) = tokio::sync::oneshot::channel::<()>();
     let server = tonic::transport::Server::builder()
-        .add_service(LearnerServer::new(service))
+        .add_service(LearnerServer::with_interceptor(service, auth))
         .serve_with_incoming_shutdown(TcpListenerStream::new(listener), async move {
             shutdown.await;
             let _ = signalled_tx.send(());

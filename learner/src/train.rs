@@ -7,6 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
+use common::auth::RequireToken;
 
 use crate::counters::RunCounters;
 use crate::local_actors::LocalActors;
@@ -139,13 +140,15 @@ pub async fn train(
             )
         })?,
     };
+    let auth = RequireToken::from_env().map_err(anyhow::Error::msg)?;
     let (listener, bound) = crate::server::bind(listen).await?;
     println!("listening on {bound}");
-    tracing::info!(%bound, run = %run.root().display(), "learner serving");
+    tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), "learner serving");
     let (stop_server, server_stopped) = tokio::sync::oneshot::channel::<()>();
     let server = tokio::spawn(crate::server::serve(
         listener,
         LearnerService::new(state.clone()),
+        auth,
         async {
             let _ = server_stopped.await;
         },

@@ -36,9 +36,14 @@ async fn start(lease: Duration) -> Harness {
     let (listener, addr) = server::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let service = LearnerService::new(state.clone());
-    tokio::spawn(server::serve(listener, service, async {
-        let _ = stopped.await;
-    }));
+    tokio::spawn(server::serve(
+        listener,
+        service,
+        Default::default(),
+        async {
+            let _ = stopped.await;
+        },
+    ));
     let client = LearnerClient::connect(format!("http://{addr}"))
         .await
         .unwrap();

@@ -62,9 +62,15 @@ impl LearnerProcess {
     /// Starts the learner with `args` (which must make it listen on loopback port 0) in `cwd`,
     /// and waits for its "listening on" line.
     pub fn start_with(args: &[&str], cwd: Option<&Path>) -> Self {
+        Self::start_with_env(args, cwd, &[])
+    }
+
+    /// Like [`LearnerProcess::start_with`], with extra environment variables.
+    pub fn start_with_env(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
         let mut command = Command::new(workspace_binary("learner"));
         command
             .args(args)
+            .envs(envs.iter().copied())
             .env_remove("LD_LIBRARY_PATH")
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -149,8 +155,14 @@ pub struct ActorProcess {
 impl ActorProcess {
     /// Starts `actor work` against `endpoint`.
     pub fn start(endpoint: &str, name: &str) -> Self {
+        Self::start_with_env(endpoint, name, &[])
+    }
+
+    /// Like [`ActorProcess::start`], with extra environment variables.
+    pub fn start_with_env(endpoint: &str, name: &str, envs: &[(&str, &str)]) -> Self {
         let child = Command::new(workspace_binary("actor"))
             .args(["work", "--learner", endpoint, "--name", name])
+            .envs(envs.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())

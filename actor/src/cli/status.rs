@@ -1,7 +1,7 @@
 //! `actor status`: queries a learner's `Status` RPC and prints it.
 
 use anyhow::Context;
-use common::proto::{learner_client::LearnerClient, Phase, StatusRequest};
+use common::proto::{Phase, StatusRequest};
 
 /// Arguments of `actor status`.
 #[derive(Debug, clap::Args)]
@@ -20,7 +20,7 @@ pub fn run(args: StatusArgs) -> anyhow::Result<()> {
         .enable_all()
         .build()?;
     let reply = runtime.block_on(async {
-        let mut client = LearnerClient::connect(args.learner.clone())
+        let mut client = crate::worker::connection::connect(&args.learner)
             .await
             .with_context(|| format!("cannot reach the learner at {}", args.learner))?;
         anyhow::Ok(client.status(StatusRequest::default()).await?.into_inner())

@@ -5,12 +5,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, RwLock};
 use std::time::Duration;
 
+use common::auth::BearerToken;
 use common::env_config::EnvConfig;
 use common::policy::{decode_weights, MlpPolicy};
 use common::proto::learner_client::LearnerClient;
 use common::proto::{Capabilities, RegisterRequest, StatusRequest, WatchWeightsRequest};
 use tokio_stream::StreamExt;
-use tonic::transport::Channel;
+use tonic::codegen::InterceptedService;
+use tonic::transport::{Channel, Endpoint};
 
 /// The learner's protocol version this actor speaks.
 pub const PROTOCOL_VERSION: u32 = 1;
@@ -45,8 +47,8 @@ impl Backoff {
 /// What registration gave this actor.
 #[derive(Debug, Clone)]
 pub struct Session {
-    /// gRPC client (cheap to clone: one HTTP/2 connection).
-    pub client: LearnerClient<Channel>,
+    /// gRPC client (cheap to clone: one HTTP/2 connection), sending the bearer token if any.
+    pub client: Client,
     /// Id assigned by the learner.
     pub actor_id: u64,
     /// The run's environment.
@@ -55,6 +57,39 @@ pub struct Session {
     pub run_seed: u64,
     /// How long the learner keeps a task leased without a sign of life.
     pub lease: Duration,
+}
+
+/// A learner client that adds the `WINDFARM_TOKEN` bearer token to every call.
+pub type Client = LearnerClient<InterceptedService<Channel, BearerToken>>;
+
+/// Why [`connect`] failed.
+#[derive(Debug)]
+pub enum ConnectError {
+    /// `WINDFARM_TOKEN` is not a valid token.
+    Token(String),
+    /// The learner could not be reached.
+    Transport(String),
+}
+
+impl std::fmt::Display for ConnectError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ConnectError::Token(reason) | ConnectError::Transport(reason) => f.write_str(reason),
+        }
+    }
+}
+
+impl std::error::Error for ConnectError {}
+
+/// Connects to `endpoint` with the bearer token of `WINDFARM_TOKEN` (if set).
+pub async fn connect(endpoint: &str) -> Result<Client, ConnectError> {
+    let token = BearerToken::from_env().map_err(ConnectError::Token)?;
+    let channel = Endpoint::from_shared(endpoint.to_string())
+        .map_err(|e| ConnectError::Transport(format!("{endpoint}: {e}")))?
+        .connect()
+        .await
+        .map_err(|e| ConnectError::Transport(e.to_string()))?;
+    Ok(LearnerClient::with_interceptor(channel, token))
 }
 
 /// Connects and registers, retrying with exponential backoff while the learner is unreachable.
@@ -94,9 +129,12 @@ async fn try_register(
     name: &str,
     capabilities: &Capabilities,
 ) -> Result<Session, RegisterError> {
-    let mut client = LearnerClient::connect(endpoint.to_string())
-        .await
-        .map_err(|e| RegisterError::Unreachable(e.to_string()))?;
+    let mut client = connect(endpoint).await.map_err(|e| match e {
+        ConnectError::Token(reason) => {
+            RegisterError::Refused(tonic::Status::invalid_argument(reason))
+        }
+        ConnectError::Transport(reason) => RegisterError::Unreachable(reason),
+    })?;
     let reply = client
         .register(RegisterRequest {
             actor_name: name.to_string(),
