@@ -162,6 +162,8 @@ impl ActorProcess {
     pub fn start_with_env(endpoint: &str, name: &str, envs: &[(&str, &str)]) -> Self {
         let child = Command::new(workspace_binary("actor"))
             .args(["work", "--learner", endpoint, "--name", name])
+            // Test boxes stay out of the user's cache.
+            .env("WINDFARM_BOX_CACHE", std::env::temp_dir().join("windfarm-test-boxes"))
             .envs(envs.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
