@@ -163,7 +163,10 @@ impl ActorProcess {
         let child = Command::new(workspace_binary("actor"))
             .args(["work", "--learner", endpoint, "--name", name])
             // Test boxes stay out of the user's cache.
-            .env("WINDFARM_BOX_CACHE", std::env::temp_dir().join("windfarm-test-boxes"))
+            .env(
+                "WINDFARM_BOX_CACHE",
+                std::env::temp_dir().join("windfarm-test-boxes"),
+            )
             .envs(envs.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -217,6 +220,19 @@ fn signal_group(pid: u32, sig: &str) {
         .args([sig, "--", &format!("-{pid}")])
         .stderr(Stdio::null())
         .status();
+}
+
+/// Polls `probe` every 100 ms until it answers true; panics with `failure` after `limit`.
+pub async fn eventually<F, Fut>(limit: Duration, failure: &str, mut probe: F)
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = bool>,
+{
+    let deadline = Instant::now() + limit;
+    while !probe().await {
+        assert!(Instant::now() < deadline, "{failure}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
 }
 
 /// The `key=value` fields of a "run finished:" line.

@@ -2,11 +2,11 @@
 //! backoff), registers once it is, and stops cleanly on SIGTERM.
 
 use std::net::TcpListener;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use common::proto::learner_client::LearnerClient;
 use common::proto::StatusRequest;
-use integration_tests::{ActorProcess, LearnerProcess};
+use integration_tests::{eventually, ActorProcess, LearnerProcess};
 
 fn free_loopback_port() -> u16 {
     TcpListener::bind("127.0.0.1:0")
@@ -28,20 +28,19 @@ async fn an_actor_started_before_its_learner_registers_once_it_is_up_and_stops_o
     );
     let listen = format!("127.0.0.1:{port}");
     let learner = LearnerProcess::start_with(&["serve", "--listen", &listen], None);
-    let mut client = LearnerClient::connect(learner.endpoint()).await.unwrap();
-    let deadline = Instant::now() + Duration::from_secs(15);
-    loop {
-        let status = client
-            .status(StatusRequest::default())
-            .await
-            .unwrap()
-            .into_inner();
-        if status.actors_registered == 1 {
-            break;
-        }
-        assert!(Instant::now() < deadline, "the actor never registered");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
+    let client = LearnerClient::connect(learner.endpoint()).await.unwrap();
+    eventually(
+        Duration::from_secs(15),
+        "the actor never registered",
+        || {
+            let mut client = client.clone();
+            async move {
+                let status = client.status(StatusRequest::default()).await.unwrap();
+                status.into_inner().actors_registered == 1
+            }
+        },
+    )
+    .await;
     actor.terminate();
     let status = actor
         .wait_exit(Duration::from_secs(5))

@@ -1,12 +1,12 @@
 //! The optional bearer token: a learner started with `WINDFARM_TOKEN` refuses calls without it and
 //! serves actors that carry it.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use common::auth::{BearerToken, TOKEN_ENV};
 use common::proto::learner_client::LearnerClient;
 use common::proto::StatusRequest;
-use integration_tests::{ActorProcess, LearnerProcess};
+use integration_tests::{eventually, ActorProcess, LearnerProcess};
 use tonic::transport::Endpoint;
 
 #[tokio::test]
@@ -54,20 +54,16 @@ async fn a_learner_with_a_token_serves_only_callers_that_carry_it() {
 
     let _member =
         ActorProcess::start_with_env(&learner.endpoint(), "member", &[(TOKEN_ENV, token)]);
-    let deadline = Instant::now() + Duration::from_secs(15);
-    loop {
-        let status = authed
-            .status(StatusRequest::default())
-            .await
-            .unwrap()
-            .into_inner();
-        if status.actors_registered == 1 {
-            break;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "the actor with the token never registered"
-        );
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
+    eventually(
+        Duration::from_secs(15),
+        "the actor with the token never registered",
+        || {
+            let mut client = authed.clone();
+            async move {
+                let status = client.status(StatusRequest::default()).await.unwrap();
+                status.into_inner().actors_registered == 1
+            }
+        },
+    )
+    .await;
 }
