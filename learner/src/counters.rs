@@ -17,8 +17,6 @@ pub struct RunCounters {
     pub transitions_received: AtomicU64,
     /// Gradient updates performed.
     pub updates_done: AtomicU64,
-    /// Newest policy version broadcast.
-    pub policy_version: AtomicU64,
     /// Episodes reported by actors.
     pub episodes_completed: AtomicU64,
     /// Tasks re-issued after their lease expired.
@@ -40,7 +38,6 @@ impl RunCounters {
             actors_registered: AtomicU64::new(0),
             transitions_received: AtomicU64::new(0),
             updates_done: AtomicU64::new(0),
-            policy_version: AtomicU64::new(0),
             episodes_completed: AtomicU64::new(0),
             tasks_reissued: AtomicU64::new(0),
             batches_rejected: AtomicU64::new(0),
@@ -83,7 +80,8 @@ impl RunCounters {
             actors_registered: read(&self.actors_registered),
             transitions_received: read(&self.transitions_received),
             updates_done: read(&self.updates_done),
-            policy_version: read(&self.policy_version),
+            // The broadcast (`WeightsBroadcast`) owns the version; the service fills it in.
+            policy_version: 0,
             episodes_completed: read(&self.episodes_completed),
             tasks_reissued: read(&self.tasks_reissued),
             batches_rejected: read(&self.batches_rejected),

@@ -14,8 +14,6 @@ pub struct ActorInfo {
     pub capabilities: Capabilities,
     /// Last call received from it.
     pub last_seen: Instant,
-    /// Newest policy version it said it holds.
-    pub policy_version: u64,
 }
 
 /// Actor ids and their details.
@@ -35,7 +33,6 @@ impl Registry {
                 name,
                 capabilities,
                 last_seen: now,
-                policy_version: 0,
             },
         );
         self.next_id
@@ -46,11 +43,6 @@ impl Registry {
         let info = self.actors.get_mut(&actor_id)?;
         info.last_seen = now;
         Some(info)
-    }
-
-    /// Details of an actor.
-    pub fn get(&self, actor_id: u64) -> Option<&ActorInfo> {
-        self.actors.get(&actor_id)
     }
 
     /// Forgets an actor.

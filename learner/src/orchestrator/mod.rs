@@ -236,10 +236,6 @@ impl Orchestrator {
         self.state
             .weights
             .publish(self.progress.policy_version, self.sac.updates_done, bytes);
-        self.state.counters.policy_version.store(
-            self.progress.policy_version,
-            std::sync::atomic::Ordering::Relaxed,
-        );
         Ok(())
     }
 

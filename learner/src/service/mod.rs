@@ -160,14 +160,12 @@ impl Learner for LearnerService {
         }
         let now = Instant::now();
         self.state.expire(now);
-        let capabilities = {
-            let mut registry = self.state.registry();
-            let info = registry
-                .touch(request.actor_id, now)
-                .ok_or_else(|| Status::failed_precondition("actor timed out; register again"))?;
-            info.policy_version = request.policy_version;
-            info.capabilities.clone()
-        };
+        let capabilities = self
+            .state
+            .registry()
+            .touch(request.actor_id, now)
+            .map(|info| info.capabilities.clone())
+            .ok_or_else(|| Status::failed_precondition("actor timed out; register again"))?;
         let held_version = request.policy_version;
         let accepts = |item: &WorkItem| match &item.kind {
             WorkKind::Expert => capabilities.can_collect_expert,
