@@ -8,11 +8,11 @@ use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use actor::dwm::inflow::Inflow;
-use actor::dwm::setup::{build_inflow, InflowKind};
-use actor::dwm::{DwmConfig, DwmFarm};
-use actor::layout::Layout;
-use actor::turbine::Turbine;
+use actor::physics::dwm::inflow::Inflow;
+use actor::physics::dwm::setup::{build_inflow, InflowKind};
+use actor::physics::dwm::{DwmConfig, DwmFarm};
+use actor::physics::layout::Layout;
+use actor::physics::turbine::Turbine;
 
 fn spun_up_farm(n_side: usize, inflow: Arc<dyn Inflow>) -> DwmFarm {
     let turbine = Turbine::dtu10mw();

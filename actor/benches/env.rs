@@ -14,13 +14,13 @@ use std::hint::black_box;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use actor::controllers::{Controller, Expert, Greedy, LutController, PolicyController};
-use actor::controllers::{EpisodeStart, SerialRefineSetpoints};
-use actor::dwm::DwmConfig;
+use actor::env::controllers::{Controller, Expert, Greedy, LutController, PolicyController};
+use actor::env::controllers::{EpisodeStart, SerialRefineSetpoints};
 use actor::env::runner::run_episode;
 use actor::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
-use actor::lut::{Axis, LutGrid, YawLut};
-use actor::optimize;
+use actor::physics::dwm::DwmConfig;
+use actor::physics::lut::{Axis, LutGrid, YawLut};
+use actor::physics::optimize;
 use common::env_config::EnvConfig;
 use common::policy::{MlpPolicy, NamedTensor};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};

@@ -5,7 +5,7 @@
 //! executable again, with `MANN_BENCH_CHILD=N1,N2,N3`), so its peak resident memory (`VmHWM` from
 //! `/proc/self/status`) is its own. `MANN_BENCH_SIZES=default` skips the reference size.
 
-use actor::turbulence::{BoxSpec, TurbulenceBox};
+use actor::physics::turbulence::{BoxSpec, TurbulenceBox};
 use std::hint::black_box;
 use std::process::Command;
 use std::time::Instant;

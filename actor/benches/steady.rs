@@ -14,11 +14,11 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use std::hint::black_box;
 use std::time::Duration;
 
-use actor::layout::Layout;
-use actor::lut::{LutGrid, YawLut};
-use actor::optimize::{optimal_yaws_deg, Expert};
-use actor::steady::{BlondelCathelain2020, Inflow, SteadyFarm};
-use actor::turbine::Turbine;
+use actor::physics::layout::Layout;
+use actor::physics::lut::{LutGrid, YawLut};
+use actor::physics::optimize::{optimal_yaws_deg, Expert};
+use actor::physics::steady::{BlondelCathelain2020, Inflow, SteadyFarm};
+use actor::physics::turbine::Turbine;
 
 const GRIDS: [usize; 3] = [2, 4, 8];
 

@@ -4,12 +4,12 @@ use std::alloc::{GlobalAlloc, Layout as AllocLayout, System};
 use std::cell::Cell;
 use std::sync::Arc;
 
-use actor::dwm::added_turbulence::AddedTurbulence;
-use actor::dwm::inflow::WhiteNoiseField;
-use actor::dwm::setup::{build_inflow, InflowKind};
-use actor::dwm::{DwmConfig, DwmFarm};
-use actor::layout::Layout;
-use actor::turbine::Turbine;
+use actor::physics::dwm::added_turbulence::AddedTurbulence;
+use actor::physics::dwm::inflow::WhiteNoiseField;
+use actor::physics::dwm::setup::{build_inflow, InflowKind};
+use actor::physics::dwm::{DwmConfig, DwmFarm};
+use actor::physics::layout::Layout;
+use actor::physics::turbine::Turbine;
 
 /// The system allocator, counting the allocations of each thread (the test harness allocates on
 /// threads of its own).

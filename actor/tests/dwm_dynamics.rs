@@ -3,13 +3,13 @@
 
 use std::sync::Arc;
 
-use actor::dwm::inflow::Inflow;
-use actor::dwm::setup::{box_spec, build_inflow, InflowKind};
-use actor::dwm::{DwmConfig, DwmFarm, SweptInflow, UniformInflow};
-use actor::layout::Layout;
-use actor::turbine::Turbine;
-use actor::turbulence::field::TurbulenceBox;
-use actor::turbulence::params::{BoxSpec, ScalingMethod};
+use actor::physics::dwm::inflow::Inflow;
+use actor::physics::dwm::setup::{box_spec, build_inflow, InflowKind};
+use actor::physics::dwm::{DwmConfig, DwmFarm, SweptInflow, UniformInflow};
+use actor::physics::layout::Layout;
+use actor::physics::turbine::Turbine;
+use actor::physics::turbulence::field::TurbulenceBox;
+use actor::physics::turbulence::params::{BoxSpec, ScalingMethod};
 
 const D: f64 = 178.3;
 

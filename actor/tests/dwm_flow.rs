@@ -2,14 +2,14 @@
 
 use std::sync::Arc;
 
-use actor::dwm::added_turbulence::AddedTurbulence;
-use actor::dwm::flow_map::FlowMap;
-use actor::dwm::inflow::FluctuationField;
-use actor::dwm::{DwmConfig, DwmFarm, UniformInflow};
-use actor::layout::Layout;
-use actor::turbine::Turbine;
-use actor::turbulence::field::TurbulenceBox;
-use actor::turbulence::params::{BoxSpec, MannParams, ScalingMethod};
+use actor::physics::dwm::added_turbulence::AddedTurbulence;
+use actor::physics::dwm::flow_map::FlowMap;
+use actor::physics::dwm::inflow::FluctuationField;
+use actor::physics::dwm::{DwmConfig, DwmFarm, UniformInflow};
+use actor::physics::layout::Layout;
+use actor::physics::turbine::Turbine;
+use actor::physics::turbulence::field::TurbulenceBox;
+use actor::physics::turbulence::params::{BoxSpec, MannParams, ScalingMethod};
 
 const D: f64 = 178.3;
 

@@ -3,9 +3,9 @@
 
 use std::sync::Arc;
 
-use actor::dwm::{DwmConfig, DwmFarm, UniformInflow};
-use actor::layout::Layout;
-use actor::turbine::Turbine;
+use actor::physics::dwm::{DwmConfig, DwmFarm, UniformInflow};
+use actor::physics::layout::Layout;
+use actor::physics::turbine::Turbine;
 
 fn steady_pair(upstream_yaw_deg: f64) -> DwmFarm {
     let turbine = Turbine::dtu10mw();

@@ -3,12 +3,12 @@
 
 use std::sync::Arc;
 
-use actor::controllers::{Controller, Expert, LutController, PolicyController, YawSetpoints};
-use actor::dwm::DwmConfig;
+use actor::env::controllers::{Controller, Expert, LutController, PolicyController, YawSetpoints};
 use actor::env::runner::run_episode;
 use actor::env::{BoxRef, Conditions, EpisodeLength, UniformSource, WindFarmEnv};
-use actor::lut::{Axis, LutGrid, YawLut};
-use actor::optimize;
+use actor::physics::dwm::DwmConfig;
+use actor::physics::lut::{Axis, LutGrid, YawLut};
+use actor::physics::optimize;
 use common::env_config::EnvConfig;
 use common::policy::{write_weights, NamedTensor};
 

@@ -3,13 +3,13 @@
 
 use std::sync::Arc;
 
-use actor::controllers::{ConstantYaw, Controller, Greedy};
-use actor::dwm::DwmConfig;
+use actor::env::controllers::{ConstantYaw, Controller, Greedy};
 use actor::env::runner::run_episode;
 use actor::env::{
     BoxRef, Conditions, EpisodeLength, InflowSource, StepResult, UniformSource, WhiteNoiseSource,
     WindFarmEnv,
 };
+use actor::physics::dwm::DwmConfig;
 use common::env_config::{BaselineController, EnvConfig};
 
 fn fast_dwm() -> DwmConfig {

@@ -2,11 +2,11 @@
 //! averaged over seeds, the u spectrum along x, exact std scaling, bit-identical regeneration
 //! whatever the thread count, and periodic trilinear sampling.
 
-use actor::turbulence::amplitudes::BoxAmplitudes;
-use actor::turbulence::expectation::expected_std;
-use actor::turbulence::scaling::spectral_ae;
-use actor::turbulence::stats::mean_std;
-use actor::turbulence::{BoxSpec, ScalingMethod, TurbulenceBox};
+use actor::physics::turbulence::amplitudes::BoxAmplitudes;
+use actor::physics::turbulence::expectation::expected_std;
+use actor::physics::turbulence::scaling::spectral_ae;
+use actor::physics::turbulence::stats::mean_std;
+use actor::physics::turbulence::{BoxSpec, ScalingMethod, TurbulenceBox};
 use rustfft::num_complex::Complex;
 use rustfft::FftPlanner;
 

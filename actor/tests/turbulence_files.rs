@@ -1,8 +1,8 @@
 //! HAWC2 box files and the box library cache: exact round trip, clear errors on bad files, and a
 //! cache that is verified on every hit.
 
-use actor::turbulence::library::{box_id, box_seed, load_or_generate};
-use actor::turbulence::{hawc2, BoxLibrary, BoxSpec, MismatchPolicy, Role, TurbulenceBox};
+use actor::physics::turbulence::library::{box_id, box_seed, load_or_generate};
+use actor::physics::turbulence::{hawc2, BoxLibrary, BoxSpec, MismatchPolicy, Role, TurbulenceBox};
 use indicatif::ProgressBar;
 use std::path::PathBuf;
 

@@ -2,11 +2,11 @@
 //! σ of the box modes with and without the low-wavenumber correction, the box's expected u
 //! spectrum against F11, and isotropy at Γ = 0. None of these needs an FFT or noise.
 
-use actor::turbulence::amplitudes::BoxAmplitudes;
-use actor::turbulence::expectation::{expected_std, expected_u_spectrum};
-use actor::turbulence::scaling::{f11, spectral_ae};
-use actor::turbulence::spectrum::MannTensor;
-use actor::turbulence::{BoxSpec, MannParams};
+use actor::physics::turbulence::amplitudes::BoxAmplitudes;
+use actor::physics::turbulence::expectation::{expected_std, expected_u_spectrum};
+use actor::physics::turbulence::scaling::{f11, spectral_ae};
+use actor::physics::turbulence::spectrum::MannTensor;
+use actor::physics::turbulence::{BoxSpec, MannParams};
 
 fn spec(n: [usize; 3]) -> BoxSpec {
     BoxSpec {

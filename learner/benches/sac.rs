@@ -5,10 +5,10 @@
 
 use common::policy::MlpPolicy;
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
-use learner::bc::{pretrain_actor, ActorBcConfig};
 use learner::bench::{synthetic_demos, synthetic_replay};
-use learner::sac::{Sac, SacConfig};
-use learner::torch_setup;
+use learner::trainer::bc::{pretrain_actor, ActorBcConfig};
+use learner::trainer::sac::{Sac, SacConfig};
+use learner::trainer::torch_setup;
 use tch::Device;
 
 fn sac_updates(c: &mut Criterion) {

@@ -6,9 +6,9 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use common::env_config::EnvConfig;
-use learner::counters::RunCounters;
-use learner::rate_limiter::RateLimiter;
-use learner::server;
+use learner::service::counters::RunCounters;
+use learner::service::rate_limiter::RateLimiter;
+use learner::service::server;
 use learner::service::state::{RunDescription, SharedState};
 use learner::service::LearnerService;
 
@@ -34,7 +34,7 @@ enum Command {
         listen: SocketAddr,
     },
     /// Run a training run: demonstrations, pretraining, online SAC, snapshots and evaluation.
-    Train(learner::train::TrainArgs),
+    Train(learner::run::train::TrainArgs),
     /// Measure throughput (e.g. `learner bench sac --batch 256 --threads 1 --json`).
     Bench {
         #[command(subcommand)]
@@ -51,7 +51,7 @@ async fn main() -> anyhow::Result<()> {
         )
         .init();
     match Cli::parse().command {
-        Command::Train(args) => learner::train::train(args, shutdown_signal()).await?,
+        Command::Train(args) => learner::run::train::train(args, shutdown_signal()).await?,
         Command::Serve { listen } => {
             let (listener, bound) = server::bind(listen).await?;
             // The exact line tests and scripts parse to find the port.

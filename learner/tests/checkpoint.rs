@@ -1,9 +1,9 @@
 //! Resume test: N updates, save, load, N more updates equals 2N updates straight, bit for bit (CPU).
 
 use learner::bench::synthetic_replay;
-use learner::checkpoint;
-use learner::replay::ReplayBuffer;
-use learner::sac::{Sac, SacConfig, UpdateMetrics};
+use learner::trainer::checkpoint;
+use learner::trainer::replay::ReplayBuffer;
+use learner::trainer::sac::{Sac, SacConfig, UpdateMetrics};
 use tch::{Device, Tensor};
 
 const N: usize = 15;
@@ -31,7 +31,7 @@ fn state(sac: &Sac) -> Vec<Tensor> {
 
 #[test]
 fn resumed_learner_continues_bit_identically() {
-    learner::torch_setup::set_threads(1);
+    learner::trainer::torch_setup::set_threads(1);
     let config = SacConfig {
         batch_size: 64,
         hidden_sizes: vec![64, 64],

@@ -4,13 +4,13 @@ use std::time::Instant;
 
 use common::policy::MlpPolicy;
 use learner::bench::synthetic_replay;
-use learner::sac::{Sac, SacConfig};
+use learner::trainer::sac::{Sac, SacConfig};
 use rand::{Rng, SeedableRng};
 use tch::{Device, Kind, Tensor};
 
 #[test]
 fn exported_policy_matches_the_tch_actor_on_1000_observations() {
-    learner::torch_setup::set_threads(1);
+    learner::trainer::torch_setup::set_threads(1);
     let mut sac = Sac::new(
         SacConfig {
             batch_size: 32,

@@ -2,9 +2,9 @@
 //! returns, and the pretrained agent reads its demonstrations from the `common::demos` file format.
 
 use common::demos::{DemoSet, Episode};
-use learner::bc::{self, discounted_returns, PretrainConfig};
 use learner::bench::synthetic_demos;
-use learner::sac::{Sac, SacConfig};
+use learner::trainer::bc::{self, discounted_returns, PretrainConfig};
+use learner::trainer::sac::{Sac, SacConfig};
 use rand::{Rng, SeedableRng};
 use tch::{Device, Tensor};
 
@@ -58,7 +58,7 @@ fn returns_are_discounted_backwards_within_each_episode() {
 
 #[test]
 fn actor_cloning_recovers_a_deterministic_expert() {
-    learner::torch_setup::set_threads(1);
+    learner::trainer::torch_setup::set_threads(1);
     // The file the environment will write, read back as behaviour cloning reads it.
     let path = std::env::temp_dir().join(format!("bc-demos-{}.bin", std::process::id()));
     synthetic_demos(20, 100, 8, 2, 4).write(&path).unwrap();
@@ -117,7 +117,7 @@ fn actor_cloning_recovers_a_deterministic_expert() {
 
 #[test]
 fn critic_pretraining_fits_held_out_returns_in_return_units() {
-    learner::torch_setup::set_threads(1);
+    learner::trainer::torch_setup::set_threads(1);
     let demos = level_episodes(30, 100, 2);
     let mut sac = Sac::new(
         SacConfig {

@@ -1,7 +1,7 @@
 //! Replay ring: wrap-around, uniform seeded sampling, batch validation, demonstration pre-loading.
 
 use common::demos::{DemoSet, Episode};
-use learner::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use learner::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
 
 /// `n` transitions on obs 2 / act 1 whose every value encodes the transition id `first + i`.
 fn numbered(first: usize, n: usize) -> Transitions {

@@ -9,8 +9,8 @@
 
 use std::time::Instant;
 
-use learner::replay::{ReplayBuffer, ReplayConfig, Transitions};
-use learner::sac::{Sac, SacConfig};
+use learner::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use learner::trainer::sac::{Sac, SacConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tch::Device;
@@ -71,7 +71,7 @@ fn evaluate(sac: &mut Sac, episodes: usize, seed: u64) -> f32 {
 
 #[test]
 fn sac_learns_to_reach_a_random_goal() {
-    learner::torch_setup::set_threads(1);
+    learner::trainer::torch_setup::set_threads(1);
     let config = SacConfig {
         hidden_sizes: vec![64, 64],
         batch_size: 128,

@@ -11,12 +11,12 @@ use common::proto::{
     next_task_reply, task, ActRequest, Capabilities, EpisodeReport, NextTaskRequest,
     RegisterRequest, StatusRequest, TransitionBatch, WatchWeightsRequest,
 };
-use learner::counters::RunCounters;
-use learner::rate_limiter::RateLimiter;
-use learner::server;
+use learner::service::counters::RunCounters;
+use learner::service::rate_limiter::RateLimiter;
+use learner::service::server;
 use learner::service::state::{CompletedEpisode, RunDescription, SharedState};
+use learner::service::task_board::{WorkItem, WorkKind};
 use learner::service::{LearnerService, PROTOCOL_VERSION};
-use learner::tasks::{WorkItem, WorkKind};
 use tokio::sync::mpsc::UnboundedReceiver;
 use tokio_stream::StreamExt;
 use tonic::transport::Channel;

@@ -16,10 +16,10 @@ use common::demos::{DemoWriter, Episode};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::episode::EnvArgs;
-use crate::controllers::{Expert, SerialRefineSetpoints};
 use crate::env::conditions::{episode_seed, sample_training};
+use crate::env::controllers::{Expert, SerialRefineSetpoints};
 use crate::env::runner::run_episode;
-use crate::optimize;
+use crate::physics::optimize;
 
 /// Arguments of `actor demos`.
 #[derive(Debug, clap::Args)]

@@ -16,15 +16,15 @@ use common::env_config::{BaselineController, EnvConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::controllers::{
+use crate::env::controllers::{
     ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
 };
-use crate::dwm::DwmConfig;
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
 use crate::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
-use crate::lut::{Axis, LutGrid, YawLut};
-use crate::optimize;
+use crate::physics::dwm::DwmConfig;
+use crate::physics::lut::{Axis, LutGrid, YawLut};
+use crate::physics::optimize;
 
 /// Environment settings shared by `actor episode` and `actor demos`.
 #[derive(Debug, clap::Args)]
@@ -227,7 +227,7 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
             let ti = table.grid.ti;
             Box::new(LutController::new(
                 Arc::new(table),
-                crate::controllers::lut::DEFAULT_RHO,
+                crate::env::controllers::lut::DEFAULT_RHO,
                 ti,
             ))
         }

@@ -8,7 +8,7 @@ use anyhow::ensure;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::simulate::FarmArgs;
-use crate::dwm::flow_map::{FlowMap, SCALE_MAX_FRACTION, SCALE_MIN_FRACTION};
+use crate::physics::dwm::flow_map::{FlowMap, SCALE_MAX_FRACTION, SCALE_MIN_FRACTION};
 
 /// Arguments of `actor flow`.
 #[derive(Debug, clap::Args)]

@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::bail;
 
 use super::steady::{check_direction_deg, FarmArgs, OptimizerArgs};
-use crate::lut::{Axis, LutGrid, YawLut};
+use crate::physics::lut::{Axis, LutGrid, YawLut};
 
 /// Arguments of `actor lut`.
 #[derive(Debug, clap::Args)]

@@ -9,10 +9,10 @@ use std::path::PathBuf;
 use anyhow::{ensure, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::dwm::setup::{build_inflow, InflowKind};
-use crate::dwm::{DwmConfig, DwmFarm};
-use crate::layout::Layout;
-use crate::turbine::Turbine;
+use crate::physics::dwm::setup::{build_inflow, InflowKind};
+use crate::physics::dwm::{DwmConfig, DwmFarm};
+use crate::physics::layout::Layout;
+use crate::physics::turbine::Turbine;
 
 /// The farm settings shared by `actor simulate` and `actor flow`.
 #[derive(Debug, clap::Args)]

@@ -9,10 +9,10 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::layout::Layout;
-use crate::optimize::{Expert, Optimizer, SerialRefine};
-use crate::steady::{DeficitModel, Inflow};
-use crate::turbine::Turbine;
+use crate::physics::layout::Layout;
+use crate::physics::optimize::{Expert, Optimizer, SerialRefine};
+use crate::physics::steady::{DeficitModel, Inflow};
+use crate::physics::turbine::Turbine;
 
 /// Arguments of `actor steady`.
 #[derive(Debug, clap::Args)]

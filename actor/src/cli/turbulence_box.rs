@@ -11,9 +11,9 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
-use crate::turbulence::params::ROTOR_DIAMETER_M;
-use crate::turbulence::stats::BoxStats;
-use crate::turbulence::{generator, hawc2, BoxSpec, MannParams, ScalingMethod};
+use crate::physics::turbulence::params::ROTOR_DIAMETER_M;
+use crate::physics::turbulence::stats::BoxStats;
+use crate::physics::turbulence::{generator, hawc2, BoxSpec, MannParams, ScalingMethod};
 
 /// Arguments of `actor box`.
 #[derive(Debug, clap::Args)]

@@ -25,9 +25,9 @@ use rand_distr::{Distribution, Normal};
 use super::conditions::{Conditions, EpisodeLength};
 use super::history::{History, SubstepAverager};
 use super::inflow::InflowSource;
-use crate::dwm::{DwmConfig, DwmFarm};
-use crate::layout::Layout;
-use crate::turbine::Turbine;
+use crate::physics::dwm::{DwmConfig, DwmFarm};
+use crate::physics::layout::Layout;
+use crate::physics::turbine::Turbine;
 
 /// What one step reports besides observation and reward (env-step means over the sub-steps).
 #[derive(Debug, Clone, PartialEq, Default)]

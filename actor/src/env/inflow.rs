@@ -16,10 +16,10 @@ use anyhow::{bail, Context};
 use indicatif::ProgressBar;
 
 use super::conditions::{BoxRef, Conditions};
-use crate::dwm::inflow::FluctuationField;
-use crate::dwm::{Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
-use crate::turbulence::library::{self, BoxLibrary, MismatchPolicy, Role};
-use crate::turbulence::{BoxSpec, TurbulenceBox};
+use crate::physics::dwm::inflow::FluctuationField;
+use crate::physics::dwm::{Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
+use crate::physics::turbulence::library::{self, BoxLibrary, MismatchPolicy, Role};
+use crate::physics::turbulence::{BoxSpec, TurbulenceBox};
 
 /// The ambient wind of one episode.
 #[derive(Debug, Clone)]

@@ -6,11 +6,14 @@
 //! * [`history`]: sub-step averaging and the measurement histories behind observation and reward.
 //! * [`inflow`]: where an episode's ambient wind comes from.
 //! * [`runner`]: one episode with a controller, its time series and its summary.
+//! * [`controllers`]: the controllers that act in the environment (greedy, constant, expert, LUT,
+//!   policy).
+//! * [`plot`]: the episode figure (farm power gain and yaws over time).
 //!
 //! ```no_run
 //! use std::sync::Arc;
 //! use actor::env::{conditions, UniformSource, WindFarmEnv};
-//! use actor::dwm::DwmConfig;
+//! use actor::physics::dwm::DwmConfig;
 //! use common::env_config::EnvConfig;
 //! let config = EnvConfig::default();
 //! let mut env = WindFarmEnv::new(config.clone(), DwmConfig::default(), Arc::new(UniformSource)).unwrap();
@@ -22,6 +25,7 @@
 //! ```
 
 pub mod conditions;
+pub mod controllers;
 pub mod environment;
 pub mod history;
 pub mod inflow;

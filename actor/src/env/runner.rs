@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::conditions::Conditions;
 use super::environment::{StepResult, WindFarmEnv};
-use crate::controllers::{Controller, EpisodeStart};
+use crate::env::controllers::{Controller, EpisodeStart};
 
 /// One environment transition as the loop sees it.
 #[derive(Debug, Clone, Copy)]

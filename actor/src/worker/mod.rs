@@ -19,8 +19,8 @@ use std::time::Duration;
 
 use common::proto::{next_task_reply, Capabilities, NextTaskRequest};
 
-use crate::dwm::DwmConfig;
 use crate::env::{MannSource, WindFarmEnv};
+use crate::physics::dwm::DwmConfig;
 use connection::{Backoff, SharedPolicy};
 use task_runner::{TaskContext, TaskOutcome};
 

@@ -20,14 +20,14 @@ use tokio::runtime::Handle;
 use tokio_stream::wrappers::ReceiverStream;
 
 use super::connection::{Session, SharedPolicy};
-use crate::controllers::{
+use crate::env::conditions::{evaluation_grid, sample_training};
+use crate::env::controllers::{
     Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
 };
-use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::runner::run_episode;
 use crate::env::{Conditions, WindFarmEnv};
-use crate::lut::{Axis, LutGrid, YawLut};
-use crate::optimize;
+use crate::physics::lut::{Axis, LutGrid, YawLut};
+use crate::physics::optimize;
 
 /// Transitions per `TransitionBatch`.
 pub const BATCH_STEPS: usize = 64;
@@ -220,7 +220,7 @@ pub fn run_task(
                         (
                             Box::new(LutController::new(
                                 table,
-                                crate::controllers::lut::DEFAULT_RHO,
+                                crate::env::controllers::lut::DEFAULT_RHO,
                                 ti,
                             )),
                             0,

@@ -1,11 +1,25 @@
-//! The `windfarm.v1.Learner` gRPC service.
+//! The service side of the learner: the `windfarm.v1.Learner` gRPC handlers and what they share.
+//!
+//! * this module: [`LearnerService`], the handlers;
+//! * [`state`]: the state handlers and the orchestrator share; [`validation`]: input checks;
+//! * [`task_board`]: work items, leases and staged transitions; [`registry`]: the actors;
+//! * [`weights`]: the policy broadcast; [`inference`]: remote `Act`;
+//! * [`rate_limiter`]: updates per inserted transition; [`counters`]: progress counters (`Status`);
+//! * [`server`]: binding, serving and graceful shutdown.
 //!
 //! Handlers are thin: they validate ([`validation`]), then act on the [`state::SharedState`] that
 //! the orchestrator also holds. Nothing a handler refuses changes the state, and nothing is inserted
-//! into the learner's buffers before its task completes (see [`crate::tasks`]).
+//! into the learner's buffers before its task completes (see [`crate::service::task_board`]).
 
+pub mod counters;
+pub mod inference;
+pub mod rate_limiter;
+pub mod registry;
+pub mod server;
 pub mod state;
+pub mod task_board;
 pub mod validation;
+pub mod weights;
 
 use std::pin::Pin;
 use std::sync::atomic::Ordering;
@@ -22,8 +36,8 @@ use common::proto::{
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
-use crate::inference::RemotePolicy;
-use crate::tasks::{StageOutcome, TaskError, WorkItem, WorkKind};
+use crate::service::inference::RemotePolicy;
+use crate::service::task_board::{StageOutcome, TaskError, WorkItem, WorkKind};
 use state::{CompletedEpisode, SharedState};
 
 /// The protocol version this learner speaks (`RegisterRequest.protocol_version`).

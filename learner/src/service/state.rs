@@ -9,12 +9,12 @@ use common::env_config::EnvConfig;
 use common::proto::EpisodeReport;
 use tokio::sync::mpsc;
 
-use crate::counters::RunCounters;
-use crate::rate_limiter::RateLimiter;
-use crate::registry::Registry;
+use crate::service::counters::RunCounters;
+use crate::service::rate_limiter::RateLimiter;
+use crate::service::registry::Registry;
+use crate::service::task_board::{CompletedTask, TaskBoard, WorkItem, WorkKind};
 use crate::service::validation::Dimensions;
-use crate::tasks::{CompletedTask, TaskBoard, WorkItem, WorkKind};
-use crate::weights::WeightsBroadcast;
+use crate::service::weights::WeightsBroadcast;
 
 /// What every actor is told about the run when it registers.
 #[derive(Debug, Clone)]
@@ -217,7 +217,8 @@ impl SharedState {
             return None;
         }
         let episode = gate.next_episode.fetch_add(1, Ordering::Relaxed);
-        item.episode_seed = crate::seeds::training_episode_seed(self.run.run_seed, episode);
+        item.episode_seed =
+            crate::trainer::seeds::training_episode_seed(self.run.run_seed, episode);
         Some(item)
     }
 }

@@ -1,0 +1,246 @@
+//! The run configuration: one TOML file, one struct tree, defaults that reproduce the paper.
+//!
+//! ```toml
+//! name = "paper"          # run folder: runs/<name>/
+//! seed = 1                # every random stream derives from it
+//! [env]                   # common::env_config::EnvConfig (farm, timing, observation, ...)
+//! [sac]                   # learner::trainer::sac::SacConfig
+//! [pretrain]              # learner::trainer::bc::PretrainConfig (actor and critic BC)
+//! [replay]                # learner::trainer::replay::ReplayConfig
+//! [rate_limiter]          # learner::service::rate_limiter::RateLimiterConfig
+//! [schedule]              # phases: demonstrations, step budget, snapshots, evaluation
+//! [service]               # where the learner listens, task leases
+//! ```
+//! Unknown keys are errors, and every error names the file and the field.
+
+use std::path::Path;
+
+use anyhow::Context;
+use common::env_config::EnvConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::service::rate_limiter::RateLimiterConfig;
+use crate::trainer::bc::PretrainConfig;
+use crate::trainer::replay::ReplayConfig;
+use crate::trainer::sac::SacConfig;
+
+/// The embedded quick configuration: the README's main job (a few minutes on 2 cores).
+pub const QUICK_CONFIG_TOML: &str = include_str!("../../../configs/quick.toml");
+
+/// A whole training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Run name; artefacts go to `runs/<name>/`.
+    pub name: String,
+    /// Run seed. Default 1.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// The environment every actor simulates.
+    #[serde(default)]
+    pub env: EnvConfig,
+    /// SAC hyper-parameters.
+    #[serde(default)]
+    pub sac: SacConfig,
+    /// Behaviour-cloning pretraining of actor and critic.
+    #[serde(default)]
+    pub pretrain: PretrainConfig,
+    /// Replay buffer.
+    #[serde(default)]
+    pub replay: ReplayConfig,
+    /// Updates per insert, tolerance.
+    #[serde(default)]
+    pub rate_limiter: RateLimiterConfig,
+    /// The phases of the run.
+    #[serde(default)]
+    pub schedule: ScheduleConfig,
+    /// The gRPC service.
+    #[serde(default)]
+    pub service: ServiceConfig,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// The phases: demonstrations → BC → online SAC with snapshots and evaluation rounds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScheduleConfig {
+    /// Expert demonstration episodes before pretraining: 0, 10, 50 or 200 are the paper's None,
+    /// Small, Medium and Large. Default 50. With 0, pretraining is skipped.
+    pub demo_episodes: u64,
+    /// Online environment steps (committed training transitions) of the run. Paper: 1,000,000.
+    pub total_env_steps: u64,
+    /// Environment steps between snapshots (checkpoint + evaluation round). Paper: 250,000.
+    pub snapshot_interval_steps: u64,
+    /// Gradient updates between weight broadcasts to the actors. Default 100.
+    pub broadcast_interval_updates: u64,
+    /// Gradient updates between rows of `metrics.csv`. Default 1000.
+    pub metrics_interval_updates: u64,
+    /// Evaluate the policy on the grid before online training (after pretraining). Default true.
+    pub evaluate_initial_policy: bool,
+    /// Reference controllers evaluated once on the same grid (the paper's PyWake LUT). Default
+    /// `["lut"]`.
+    pub reference_controllers: Vec<String>,
+    /// Only the first `n` cases of the evaluation grid (for quick runs); `None` = all 168; `0` = no
+    /// evaluation rounds at all (e.g. a run fed only by external simulators). Default `None`.
+    pub evaluation_cases: Option<usize>,
+    /// Sample the policy's actions during evaluation (the paper's choice) instead of the mean.
+    /// Default true.
+    pub stochastic_evaluation: bool,
+}
+
+impl Default for ScheduleConfig {
+    fn default() -> Self {
+        Self {
+            demo_episodes: 50,
+            total_env_steps: 1_000_000,
+            snapshot_interval_steps: 250_000,
+            broadcast_interval_updates: 100,
+            metrics_interval_updates: 1000,
+            evaluate_initial_policy: true,
+            reference_controllers: vec!["lut".into()],
+            evaluation_cases: None,
+            stochastic_evaluation: true,
+        }
+    }
+}
+
+/// Where and how the learner serves.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ServiceConfig {
+    /// Listen address. Default `127.0.0.1:50051` (loopback; use `0.0.0.0:50051` on a cluster).
+    pub listen: String,
+    /// Seconds a task lease lasts without a sign of life from its actor. Default 60.
+    pub lease_s: f64,
+}
+
+impl Default for ServiceConfig {
+    fn default() -> Self {
+        Self {
+            listen: "127.0.0.1:50051".into(),
+            lease_s: 60.0,
+        }
+    }
+}
+
+impl RunConfig {
+    /// Parses a config; `source_name` (a path or "embedded quick config") names it in errors.
+    pub fn from_toml_str(text: &str, source_name: &str) -> anyhow::Result<Self> {
+        let config: Self = toml::from_str(text).with_context(|| format!("config {source_name}"))?;
+        config
+            .validate()
+            .with_context(|| format!("config {source_name}"))?;
+        Ok(config)
+    }
+
+    /// Reads and parses a config file.
+    pub fn from_file(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config {}", path.display()))?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The embedded quick configuration.
+    pub fn quick() -> Self {
+        Self::from_toml_str(QUICK_CONFIG_TOML, "embedded quick config")
+            .expect("the embedded quick config is valid (tested)")
+    }
+
+    /// The config as TOML (written to `runs/<name>/config.toml`).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a run config always serialises")
+    }
+
+    /// Checks values that parse but make no sense; the error names the field.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        let field = |name: &str, reason: &str| anyhow::anyhow!("field `{name}`: {reason}");
+        if self.name.is_empty() || self.name.contains(['/', '\\']) || self.name.starts_with('.') {
+            return Err(field("name", "must be a plain folder name"));
+        }
+        self.env
+            .validate()
+            .map_err(|(f, reason)| field(&format!("env.{f}"), &reason))?;
+        let s = &self.schedule;
+        if s.snapshot_interval_steps == 0 {
+            return Err(field(
+                "schedule.snapshot_interval_steps",
+                "must be at least 1",
+            ));
+        }
+        if s.broadcast_interval_updates == 0 {
+            return Err(field(
+                "schedule.broadcast_interval_updates",
+                "must be at least 1",
+            ));
+        }
+        if s.metrics_interval_updates == 0 {
+            return Err(field(
+                "schedule.metrics_interval_updates",
+                "must be at least 1",
+            ));
+        }
+        if let Some(bad) = s
+            .reference_controllers
+            .iter()
+            .find(|c| !["greedy", "lut", "expert"].contains(&c.as_str()))
+        {
+            return Err(field(
+                "schedule.reference_controllers",
+                &format!("`{bad}` is not one of greedy, lut, expert"),
+            ));
+        }
+        if !(self.service.lease_s > 0.0 && self.service.lease_s.is_finite()) {
+            return Err(field(
+                "service.lease_s",
+                "must be a positive number of seconds",
+            ));
+        }
+        if self.sac.batch_size == 0 {
+            return Err(field("sac.batch_size", "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_quick_config_is_valid_and_round_trips() {
+        let quick = RunConfig::quick();
+        let again = RunConfig::from_toml_str(&quick.to_toml_string(), "round trip").unwrap();
+        assert_eq!(quick, again);
+    }
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let config = RunConfig::from_toml_str("name = \"paper\"", "inline").unwrap();
+        assert_eq!(config.schedule.total_env_steps, 1_000_000);
+        assert_eq!(config.schedule.snapshot_interval_steps, 250_000);
+        assert_eq!(config.sac.hidden_sizes, vec![256, 256]);
+        assert_eq!(config.sac.gamma, 0.99);
+        assert_eq!(config.env.observation_dim(), 24);
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let unknown =
+            RunConfig::from_toml_str("name = \"x\"\n[schedule]\ndemo_epsiodes = 3", "f.toml")
+                .unwrap_err();
+        let text = format!("{unknown:#}");
+        assert!(
+            text.contains("f.toml") && text.contains("demo_epsiodes"),
+            "{text}"
+        );
+        let bad = RunConfig::from_toml_str("name = \"x\"\n[service]\nlease_s = -1", "g.toml")
+            .unwrap_err();
+        assert!(format!("{bad:#}").contains("service.lease_s"), "{bad:#}");
+        let wrong_type =
+            RunConfig::from_toml_str("name = \"x\"\nseed = \"one\"", "h.toml").unwrap_err();
+        assert!(format!("{wrong_type:#}").contains("seed"), "{wrong_type:#}");
+    }
+}

@@ -1,0 +1,14 @@
+//! A training run as a person starts it: its configuration, its folder, the `train` command that
+//! wires the service and the trainer together, the local actor processes and the figures.
+//!
+//! * [`config`]: the run configuration (one TOML tree, defaults = the paper).
+//! * [`dir`]: the run folder `runs/<name>/` and the files in it.
+//! * [`train`]: `learner train`: serve, orchestrate, shut down.
+//! * [`local_actors`]: actor processes started by `--local-actors N`.
+//! * [`plots`]: the learning-curve figure.
+
+pub mod config;
+pub mod dir;
+pub mod local_actors;
+pub mod plots;
+pub mod train;

@@ -1,0 +1,455 @@
+//! The task board: work waiting for an actor, leases on work in progress, and the transitions each
+//! leased task has sent so far.
+//!
+//! A unit of work (one episode) is a [`WorkItem`]. Leasing it to an actor creates a task with a fresh
+//! id and a lease that expires unless the actor shows signs of life ([`TaskBoard::heartbeat`]). An
+//! expired task is abandoned: its staged transitions are dropped and its work item goes back to the
+//! front of the queue under a new task id, with the same episode seed, so the episode is simulated
+//! again from the start. Transitions reach the learner's buffers only when a task completes
+//! ([`TaskBoard::complete`]), which makes every count exact: no abandoned, partial or duplicate
+//! episode is ever inserted, and a batch re-sent with the same `(task_id, sequence)` is ignored.
+
+use std::collections::{HashMap, HashSet, VecDeque};
+use std::time::{Duration, Instant};
+
+use common::proto::TransitionBatch;
+
+use crate::trainer::replay::Transitions;
+
+/// What an episode is for.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WorkKind {
+    /// A demonstration episode with the steady-state expert.
+    Expert,
+    /// A training episode with a policy of at least this version.
+    Training {
+        /// Minimum policy version the actor must hold.
+        min_policy_version: u64,
+    },
+    /// An evaluation episode of one controller on one case of the evaluation grid.
+    Evaluate {
+        /// Controller name ("greedy", "lut", "expert", "policy").
+        controller: String,
+        /// Case index in the evaluation grid.
+        case_index: u32,
+        /// Policy version under evaluation (controller "policy").
+        policy_version: u64,
+        /// Learner step of the snapshot.
+        snapshot_step: u64,
+    },
+}
+
+/// One episode of work, independent of who runs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorkItem {
+    /// What the episode is for.
+    pub kind: WorkKind,
+    /// Seed of the episode's random streams; kept when the work is re-issued.
+    pub episode_seed: u64,
+}
+
+/// A task handed to an actor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LeasedTask {
+    /// The task id the actor quotes.
+    pub task_id: u64,
+    /// The work.
+    pub item: WorkItem,
+    /// Lease length.
+    pub lease: Duration,
+}
+
+/// A task that completed: its work and every transition it sent, in sequence order.
+#[derive(Debug)]
+pub struct CompletedTask {
+    /// The task id.
+    pub task_id: u64,
+    /// The actor that ran it.
+    pub actor_id: u64,
+    /// The work it did.
+    pub item: WorkItem,
+    /// All its transitions, in order.
+    pub transitions: Transitions,
+    /// Policy version quoted by each batch, with the batch's transition count.
+    pub batch_versions: Vec<(u64, u32)>,
+}
+
+/// Why the board refused a call; the service maps it to a gRPC status.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TaskError {
+    /// The task is unknown, abandoned, or leased to another actor.
+    #[error("task {task_id} is not leased to actor {actor_id} (unknown, expired or re-issued)")]
+    NotLeased {
+        /// Task quoted.
+        task_id: u64,
+        /// Actor quoting it.
+        actor_id: u64,
+    },
+    /// The report says more batches were sent than arrived.
+    #[error("task {task_id}: the report counts {reported} batches but {received} arrived (sequences 0..{reported} expected)")]
+    MissingBatches {
+        /// Task quoted.
+        task_id: u64,
+        /// Batches the actor says it sent.
+        reported: u32,
+        /// Batches the learner holds.
+        received: u32,
+    },
+}
+
+struct Lease {
+    actor_id: u64,
+    item: WorkItem,
+    expires: Instant,
+    batches: HashMap<u32, TransitionBatch>,
+}
+
+/// Queue of work, leases and staged transitions. Not thread-safe by itself: the service keeps it
+/// behind a mutex and every call is short.
+pub struct TaskBoard {
+    queue: VecDeque<WorkItem>,
+    leases: HashMap<u64, Lease>,
+    completed: HashSet<u64>,
+    next_task_id: u64,
+    lease: Duration,
+    reissued: u64,
+}
+
+/// What happened to a staged batch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StageOutcome {
+    /// Stored for its task.
+    Accepted,
+    /// The same (task, sequence) had arrived already, or the task has completed; ignored.
+    Duplicate,
+}
+
+impl TaskBoard {
+    /// An empty board whose leases last `lease`.
+    pub fn new(lease: Duration) -> Self {
+        Self {
+            queue: VecDeque::new(),
+            leases: HashMap::new(),
+            completed: HashSet::new(),
+            next_task_id: 1,
+            lease,
+            reissued: 0,
+        }
+    }
+
+    /// Adds work at the back of the queue.
+    pub fn push(&mut self, item: WorkItem) {
+        self.queue.push_back(item);
+    }
+
+    /// Work waiting for an actor.
+    pub fn queued(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// Tasks leased and not yet completed.
+    pub fn in_flight(&self) -> usize {
+        self.leases.len()
+    }
+
+    /// Queued plus leased work matching `pred`.
+    pub fn outstanding(&self, pred: impl Fn(&WorkItem) -> bool) -> usize {
+        self.queue.iter().filter(|i| pred(i)).count()
+            + self.leases.values().filter(|l| pred(&l.item)).count()
+    }
+
+    /// Tasks re-issued so far because their lease expired.
+    pub fn reissued(&self) -> u64 {
+        self.reissued
+    }
+
+    /// Leases the first queued item that `accept` takes to `actor_id`.
+    pub fn lease_next(
+        &mut self,
+        actor_id: u64,
+        now: Instant,
+        accept: impl Fn(&WorkItem) -> bool,
+    ) -> Option<LeasedTask> {
+        let position = self.queue.iter().position(accept)?;
+        let item = self.queue.remove(position)?;
+        let task_id = self.next_task_id;
+        self.next_task_id += 1;
+        self.leases.insert(
+            task_id,
+            Lease {
+                actor_id,
+                item: item.clone(),
+                expires: now + self.lease,
+                batches: HashMap::new(),
+            },
+        );
+        Some(LeasedTask {
+            task_id,
+            item,
+            lease: self.lease,
+        })
+    }
+
+    /// Extends every lease held by `actor_id`.
+    pub fn heartbeat(&mut self, actor_id: u64, now: Instant) {
+        for lease in self.leases.values_mut().filter(|l| l.actor_id == actor_id) {
+            lease.expires = now + self.lease;
+        }
+    }
+
+    /// Abandons every lease that expired before `now`; their work goes back to the front of the
+    /// queue. Returns the abandoned task ids.
+    pub fn expire(&mut self, now: Instant) -> Vec<u64> {
+        let mut expired: Vec<u64> = self
+            .leases
+            .iter()
+            .filter(|(_, l)| l.expires <= now)
+            .map(|(id, _)| *id)
+            .collect();
+        expired.sort_unstable();
+        for id in expired.iter().rev() {
+            if let Some(lease) = self.leases.remove(id) {
+                self.queue.push_front(lease.item);
+                self.reissued += 1;
+            }
+        }
+        expired
+    }
+
+    /// Abandons every lease of an actor that is known to be gone (e.g. it registered again).
+    pub fn release_actor(&mut self, actor_id: u64) -> usize {
+        let ids: Vec<u64> = self
+            .leases
+            .iter()
+            .filter(|(_, l)| l.actor_id == actor_id)
+            .map(|(id, _)| *id)
+            .collect();
+        for id in &ids {
+            if let Some(lease) = self.leases.remove(id) {
+                self.queue.push_front(lease.item);
+                self.reissued += 1;
+            }
+        }
+        ids.len()
+    }
+
+    /// Stores a (validated) batch for its task.
+    pub fn stage(
+        &mut self,
+        batch: TransitionBatch,
+        now: Instant,
+    ) -> Result<StageOutcome, TaskError> {
+        if self.completed.contains(&batch.task_id) {
+            return Ok(StageOutcome::Duplicate);
+        }
+        let lease = self
+            .leases
+            .get_mut(&batch.task_id)
+            .filter(|l| l.actor_id == batch.actor_id)
+            .ok_or(TaskError::NotLeased {
+                task_id: batch.task_id,
+                actor_id: batch.actor_id,
+            })?;
+        lease.expires = now + self.lease;
+        if lease.batches.contains_key(&batch.sequence) {
+            return Ok(StageOutcome::Duplicate);
+        }
+        lease.batches.insert(batch.sequence, batch);
+        Ok(StageOutcome::Accepted)
+    }
+
+    /// Whether a task has already completed (a repeated report is then a no-op).
+    pub fn is_completed(&self, task_id: u64) -> bool {
+        self.completed.contains(&task_id)
+    }
+
+    /// Closes a task whose actor reports `batches_sent` batches; all of sequences
+    /// `0..batches_sent` must have arrived.
+    pub fn complete(
+        &mut self,
+        actor_id: u64,
+        task_id: u64,
+        batches_sent: u32,
+    ) -> Result<CompletedTask, TaskError> {
+        let lease = self
+            .leases
+            .get(&task_id)
+            .filter(|l| l.actor_id == actor_id)
+            .ok_or(TaskError::NotLeased { task_id, actor_id })?;
+        let received = lease.batches.len() as u32;
+        if received != batches_sent || !(0..batches_sent).all(|s| lease.batches.contains_key(&s)) {
+            return Err(TaskError::MissingBatches {
+                task_id,
+                reported: batches_sent,
+                received,
+            });
+        }
+        let mut lease = self.leases.remove(&task_id).expect("lease checked above");
+        self.completed.insert(task_id);
+        let mut transitions = Transitions::default();
+        let mut batch_versions = Vec::with_capacity(batches_sent as usize);
+        for sequence in 0..batches_sent {
+            let batch = lease
+                .batches
+                .remove(&sequence)
+                .expect("sequence checked above");
+            batch_versions.push((batch.policy_version, batch.count));
+            append_batch(&mut transitions, &batch);
+        }
+        Ok(CompletedTask {
+            task_id,
+            actor_id,
+            item: lease.item,
+            transitions,
+            batch_versions,
+        })
+    }
+}
+
+/// Appends a validated wire batch to transition columns.
+fn append_batch(columns: &mut Transitions, batch: &TransitionBatch) {
+    let flag = |b: &bool| if *b { 1.0 } else { 0.0 };
+    columns.obs.extend_from_slice(&batch.observations);
+    columns.actions.extend_from_slice(&batch.actions);
+    columns.rewards.extend_from_slice(&batch.rewards);
+    columns.next_obs.extend_from_slice(&batch.next_observations);
+    columns.terminal.extend(batch.terminal.iter().map(flag));
+    columns.truncated.extend(batch.truncated.iter().map(flag));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn batch(actor_id: u64, task_id: u64, sequence: u32, count: u32) -> TransitionBatch {
+        let n = count as usize;
+        TransitionBatch {
+            actor_id,
+            task_id,
+            policy_version: 3,
+            sequence,
+            observation_dim: 2,
+            action_dim: 1,
+            count,
+            observations: vec![sequence as f32; 2 * n],
+            actions: vec![0.0; n],
+            rewards: vec![1.0; n],
+            next_observations: vec![0.0; 2 * n],
+            truncated: vec![false; n],
+            terminal: vec![false; n],
+        }
+    }
+
+    fn expert(seed: u64) -> WorkItem {
+        WorkItem {
+            kind: WorkKind::Expert,
+            episode_seed: seed,
+        }
+    }
+
+    #[test]
+    fn completed_task_yields_batches_in_sequence_order_exactly_once() {
+        let mut board = TaskBoard::new(Duration::from_secs(10));
+        let now = Instant::now();
+        board.push(expert(11));
+        let task = board.lease_next(5, now, |_| true).unwrap();
+        assert_eq!(task.item.episode_seed, 11);
+        for sequence in [1, 0, 1] {
+            board
+                .stage(batch(5, task.task_id, sequence, 3), now)
+                .unwrap();
+        }
+        let done = board.complete(5, task.task_id, 2).unwrap();
+        assert_eq!(done.transitions.len(), 6);
+        assert_eq!(done.transitions.obs[..2], [0.0, 0.0]);
+        assert_eq!(done.transitions.obs[6..8], [1.0, 1.0]);
+        assert_eq!(done.batch_versions, vec![(3, 3), (3, 3)]);
+        // A late duplicate after completion is ignored, and the task cannot complete twice.
+        let late = board.stage(batch(5, task.task_id, 0, 3), now).unwrap();
+        assert_eq!(late, StageOutcome::Duplicate);
+        assert!(board.complete(5, task.task_id, 2).is_err());
+        assert!(board.is_completed(task.task_id));
+    }
+
+    #[test]
+    fn a_repeated_sequence_is_a_duplicate() {
+        let mut board = TaskBoard::new(Duration::from_secs(10));
+        let now = Instant::now();
+        board.push(expert(1));
+        let task = board.lease_next(1, now, |_| true).unwrap();
+        assert_eq!(
+            board.stage(batch(1, task.task_id, 0, 1), now),
+            Ok(StageOutcome::Accepted)
+        );
+        assert_eq!(
+            board.stage(batch(1, task.task_id, 0, 1), now),
+            Ok(StageOutcome::Duplicate)
+        );
+    }
+
+    #[test]
+    fn expired_lease_reissues_the_same_work_under_a_new_id_and_drops_its_batches() {
+        let lease = Duration::from_secs(2);
+        let mut board = TaskBoard::new(lease);
+        let t0 = Instant::now();
+        board.push(expert(42));
+        board.push(expert(43));
+        let first = board.lease_next(1, t0, |_| true).unwrap();
+        board.stage(batch(1, first.task_id, 0, 4), t0).unwrap();
+        assert!(board.expire(t0 + Duration::from_secs(1)).is_empty());
+        assert_eq!(board.expire(t0 + lease), vec![first.task_id]);
+        assert_eq!(board.reissued(), 1);
+        // The abandoned work comes first again, with its seed, under a new id.
+        let again = board.lease_next(2, t0 + lease, |_| true).unwrap();
+        assert_eq!(again.item.episode_seed, 42);
+        assert_ne!(again.task_id, first.task_id);
+        // The dead actor's batches are refused, its staged ones are gone.
+        let refused = board.stage(batch(1, first.task_id, 1, 4), t0 + lease);
+        assert!(matches!(refused, Err(TaskError::NotLeased { .. })));
+        assert!(matches!(
+            board.complete(2, again.task_id, 1),
+            Err(TaskError::MissingBatches { received: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn heartbeat_keeps_a_lease_alive() {
+        let lease = Duration::from_secs(2);
+        let mut board = TaskBoard::new(lease);
+        let t0 = Instant::now();
+        board.push(expert(1));
+        board.lease_next(9, t0, |_| true).unwrap();
+        board.heartbeat(9, t0 + Duration::from_secs(1));
+        assert!(board.expire(t0 + lease).is_empty());
+        assert_eq!(board.in_flight(), 1);
+    }
+
+    #[test]
+    fn another_actor_cannot_push_into_a_task() {
+        let mut board = TaskBoard::new(Duration::from_secs(5));
+        let now = Instant::now();
+        board.push(expert(1));
+        let task = board.lease_next(1, now, |_| true).unwrap();
+        assert!(board.stage(batch(2, task.task_id, 0, 1), now).is_err());
+    }
+
+    #[test]
+    fn lease_next_skips_work_the_actor_cannot_take() {
+        let mut board = TaskBoard::new(Duration::from_secs(5));
+        board.push(expert(1));
+        board.push(WorkItem {
+            kind: WorkKind::Training {
+                min_policy_version: 1,
+            },
+            episode_seed: 2,
+        });
+        let task = board
+            .lease_next(1, Instant::now(), |i| {
+                matches!(i.kind, WorkKind::Training { .. })
+            })
+            .unwrap();
+        assert_eq!(task.item.episode_seed, 2);
+        assert_eq!(board.queued(), 1);
+        assert_eq!(board.outstanding(|i| i.kind == WorkKind::Expert), 1);
+    }
+}

@@ -1,0 +1,126 @@
+//! Actor behaviour cloning, the paper's Algorithm 1 (§2.4.1).
+//!
+//! The expert's actions `a ∈ [-1, 1]` (scale 1, bias 0, so `log|scale| = 0`) are clipped into
+//! `[−1 + ε, 1 − ε]` and inverted through the squashing, `â = atanh(a)`. Their log-likelihood under the
+//! actor's Gaussian with the change-of-variables correction is
+//! `log p(a|s) = Σ_d [log N(â_d; μ_d(s), σ_d(s)) − log(1 − tanh² â_d)]`,
+//! and the loss is its negative mean over a mini-batch, `L_BC = −(1/N_B) Σ_j log p(a_j|s_j)`.
+//! Adam (lr 3e-5) for up to 200 epochs, early stopping on the validation loss with patience 5, best
+//! parameters restored. Since `tanh² â = a²` for the clipped action, the correction is computed once
+//! per step as `log(1 − a²)`.
+
+use anyhow::Result;
+use common::demos::DemoSet;
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor};
+
+use super::{fit, phase_rng, stack, LossCurve, Schedule, Split};
+use crate::trainer::sac::adam::Adam;
+use crate::trainer::sac::networks::Actor;
+
+/// Settings of actor behaviour cloning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActorBcConfig {
+    /// Adam learning rate. Paper: 3e-5.
+    pub learning_rate: f64,
+    /// Mini-batch size. The paper does not state it; 64, as for its critic pretraining.
+    pub batch_size: usize,
+    /// Maximum epochs `E_max`. Paper: 200.
+    pub max_epochs: usize,
+    /// Epochs without validation improvement before stopping, `P_early`. Paper: 5.
+    pub patience: usize,
+    /// Share of the steps held out for validation. Paper: 0.2 (80/20 split).
+    pub validation_fraction: f64,
+    /// Expert actions are clipped into `[−1 + ε, 1 − ε]` before `atanh`.
+    pub action_clip_eps: f64,
+    /// Seed of the split and of the shuffling.
+    pub seed: u64,
+}
+
+impl Default for ActorBcConfig {
+    fn default() -> Self {
+        Self {
+            learning_rate: 3e-5,
+            batch_size: 64,
+            max_epochs: 200,
+            patience: 5,
+            validation_fraction: 0.2,
+            action_clip_eps: 1e-6,
+            seed: 0,
+        }
+    }
+}
+
+/// What actor behaviour cloning achieved.
+#[derive(Debug, Clone)]
+pub struct ActorBcReport {
+    /// `L_BC` per epoch (negative log-likelihood per step).
+    pub curve: LossCurve,
+    /// Mean absolute difference `|tanh(μ(s)) − a|` over the validation steps and action dimensions,
+    /// with the restored parameters.
+    pub validation_action_error: f64,
+}
+
+/// Trains `actor` to imitate the demonstrations; the best epoch's parameters are left in `actor`.
+pub fn pretrain_actor(
+    actor: &mut Actor,
+    demos: &DemoSet,
+    config: &ActorBcConfig,
+    device: Device,
+) -> Result<ActorBcReport> {
+    let mut rng = phase_rng(config.seed);
+    let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
+    let expert = stack(demos, |e| &e.actions, demos.act_dim, device);
+    let clipped = expert.clamp(-1.0 + config.action_clip_eps, 1.0 - config.action_clip_eps);
+    let pre_squash = clipped.atanh();
+    let log_det = (-clipped.square() + 1.0)
+        .log()
+        .sum_dim_intlist(-1, false, None);
+    let mut split = Split::new(demos.steps(), config.validation_fraction, &mut rng)?;
+    let val = Tensor::from_slice(&split.validation).to_device(device);
+    let nll = |actor: &Actor, rows: &Tensor| {
+        let (mean, log_std) = actor.forward(&obs.index_select(0, rows));
+        let z = (pre_squash.index_select(0, rows) - mean) / log_std.exp();
+        let gaussian = (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln())
+            .sum_dim_intlist(-1, false, None);
+        -(gaussian - log_det.index_select(0, rows)).mean(Kind::Float)
+    };
+
+    let mut adam = Adam::new(&actor.params.flat, config.learning_rate, (0.9, 0.999), 1e-8);
+    let handle = actor.params.flat.shallow_clone();
+    let schedule = Schedule {
+        max_epochs: config.max_epochs,
+        patience: config.patience,
+    };
+    let actor_cell = std::cell::RefCell::new(actor);
+    let curve = fit(
+        handle,
+        schedule,
+        "bc/actor",
+        || {
+            let mut actor = actor_cell.borrow_mut();
+            let batches = split.minibatches(config.batch_size, &mut rng, device);
+            let mut total = 0.0;
+            for rows in &batches {
+                let loss = nll(&actor, rows);
+                total += loss.double_value(&[]);
+                adam.minimise(&loss, &mut actor.params.flat);
+            }
+            total / batches.len() as f64
+        },
+        || tch::no_grad(|| nll(&actor_cell.borrow(), &val).double_value(&[])),
+    );
+    let actor = actor_cell.into_inner();
+    let validation_action_error = tch::no_grad(|| {
+        let (mean, _) = actor.forward(&obs.index_select(0, &val));
+        (mean.tanh() - expert.index_select(0, &val))
+            .abs()
+            .mean(Kind::Float)
+            .double_value(&[])
+    });
+    Ok(ActorBcReport {
+        curve,
+        validation_action_error,
+    })
+}

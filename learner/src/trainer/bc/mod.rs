@@ -1,0 +1,198 @@
+//! Behaviour-cloning pretraining of the SAC actor and critics on expert demonstrations (paper §2.4).
+//!
+//! * [`actor`]: maximum likelihood of the expert's actions under the squashed Gaussian (Algorithm 1).
+//! * [`critic`]: regression of both critics on the discounted expert returns `G_t`.
+//!
+//! Both share the procedure here: the demonstrations are flattened into steps, split 80/20 at random
+//! into training and validation sets, trained epoch by epoch on shuffled mini-batches with Adam, and
+//! stopped once the validation loss has not improved for `patience` epochs; the parameters of the best
+//! epoch are restored. Every epoch's training and validation losses are recorded in a [`LossCurve`].
+
+pub mod actor;
+pub mod critic;
+
+use anyhow::{ensure, Result};
+use common::demos::DemoSet;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::{Device, Tensor};
+
+use crate::trainer::sac::Sac;
+
+pub use actor::{pretrain_actor, ActorBcConfig, ActorBcReport};
+pub use critic::{discounted_returns, pretrain_critics, CriticBcConfig, CriticBcReport};
+
+/// Settings of both pretraining phases.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PretrainConfig {
+    /// Actor behaviour cloning.
+    pub actor: ActorBcConfig,
+    /// Critic return regression.
+    pub critic: CriticBcConfig,
+}
+
+/// What [`pretrain`] did.
+#[derive(Debug, Clone)]
+pub struct PretrainReport {
+    /// The actor phase.
+    pub actor: ActorBcReport,
+    /// The critic phase.
+    pub critic: CriticBcReport,
+}
+
+/// Pretrains the agent's actor, then its critics (copied into the target critics).
+pub fn pretrain(sac: &mut Sac, demos: &DemoSet, config: &PretrainConfig) -> Result<PretrainReport> {
+    ensure!(
+        demos.obs_dim == sac.obs_dim && demos.act_dim == sac.act_dim,
+        "demonstrations have obs/act dims {}/{}, the agent {}/{}",
+        demos.obs_dim,
+        demos.act_dim,
+        sac.obs_dim,
+        sac.act_dim
+    );
+    let actor = pretrain_actor(&mut sac.actor, demos, &config.actor, sac.device)?;
+    let critic = pretrain_critics(
+        &mut sac.critic,
+        &mut sac.critic_target,
+        demos,
+        &config.critic,
+        sac.device,
+    )?;
+    Ok(PretrainReport { actor, critic })
+}
+
+/// Per-epoch losses of one pretraining phase.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LossCurve {
+    /// Mean training mini-batch loss of each epoch.
+    pub train: Vec<f64>,
+    /// Validation loss after each epoch.
+    pub validation: Vec<f64>,
+    /// The epoch (1-based) whose parameters were restored.
+    pub best_epoch: usize,
+}
+
+impl LossCurve {
+    /// The restored epoch's validation loss (infinite when no epoch ran or none was finite).
+    pub fn best_validation(&self) -> f64 {
+        let best = self
+            .best_epoch
+            .checked_sub(1)
+            .and_then(|i| self.validation.get(i));
+        best.copied().unwrap_or(f64::INFINITY)
+    }
+}
+
+/// Early-stopping settings shared by both phases.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Schedule {
+    pub max_epochs: usize,
+    pub patience: usize,
+}
+
+/// The demonstration steps flattened, with a random training/validation split of row indices.
+#[derive(Debug)]
+pub(crate) struct Split {
+    pub train: Vec<i64>,
+    pub validation: Vec<i64>,
+}
+
+impl Split {
+    /// Shuffles `0..n` and keeps `validation_fraction` of it (at least one row) for validation.
+    pub fn new(n: usize, validation_fraction: f64, rng: &mut ChaCha8Rng) -> Result<Self> {
+        ensure!(
+            n >= 2,
+            "pretraining needs at least 2 demonstration steps, got {n}"
+        );
+        let mut rows: Vec<i64> = (0..n as i64).collect();
+        rows.shuffle(rng);
+        let n_val = ((n as f64 * validation_fraction).round() as usize).clamp(1, n - 1);
+        let train = rows.split_off(n_val);
+        Ok(Self {
+            train,
+            validation: rows,
+        })
+    }
+
+    /// Mini-batches of training rows for one epoch, freshly shuffled.
+    pub fn minibatches(
+        &mut self,
+        batch_size: usize,
+        rng: &mut ChaCha8Rng,
+        device: Device,
+    ) -> Vec<Tensor> {
+        self.train.shuffle(rng);
+        self.train
+            .chunks(batch_size.max(1))
+            .map(|c| Tensor::from_slice(c).to_device(device))
+            .collect()
+    }
+}
+
+/// Stacks a column of every episode into one `[steps, width]` tensor.
+pub(crate) fn stack(
+    demos: &DemoSet,
+    column: impl Fn(&common::demos::Episode) -> &[f32],
+    width: usize,
+    device: Device,
+) -> Tensor {
+    let values: Vec<f32> = demos
+        .episodes
+        .iter()
+        .flat_map(|e| column(e).iter().copied())
+        .collect();
+    Tensor::from_slice(&values)
+        .view([-1, width as i64])
+        .to_device(device)
+}
+
+/// A seeded RNG for a phase.
+pub(crate) fn phase_rng(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed)
+}
+
+/// Algorithm 1's loop: train epochs until the validation loss stops improving, then restore the best
+/// parameters into `params` (a handle sharing storage with the network's flat parameters).
+pub(crate) fn fit(
+    mut params: Tensor,
+    schedule: Schedule,
+    phase: &str,
+    mut train_epoch: impl FnMut() -> f64,
+    mut validate: impl FnMut() -> f64,
+) -> LossCurve {
+    let mut curve = LossCurve::default();
+    let mut best = (f64::INFINITY, params.detach().copy());
+    let mut patience_used = 0;
+    for epoch in 1..=schedule.max_epochs {
+        let train = train_epoch();
+        let validation = validate();
+        curve.train.push(train);
+        curve.validation.push(validation);
+        if validation < best.0 {
+            best = (validation, params.detach().copy());
+            curve.best_epoch = epoch;
+            patience_used = 0;
+        } else {
+            patience_used += 1;
+        }
+        if epoch % 10 == 0 || epoch == 1 {
+            tracing::info!(phase, epoch, train, validation, "pretraining");
+        }
+        if patience_used >= schedule.patience {
+            tracing::info!(
+                phase,
+                epoch,
+                best_epoch = curve.best_epoch,
+                "early stopping"
+            );
+            break;
+        }
+    }
+    if curve.best_epoch > 0 {
+        tch::no_grad(|| params.copy_(&best.1));
+    }
+    curve
+}

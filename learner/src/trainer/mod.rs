@@ -1,0 +1,17 @@
+//! The trainer side of the learner: everything that turns data into a policy.
+//!
+//! * [`orchestrator`]: the phases of a run (demonstrations, pretraining, online SAC, snapshots,
+//!   evaluation) and the work it generates for actors.
+//! * [`sac`]: Soft Actor-Critic (networks, configuration, the update).
+//! * [`bc`]: behaviour-cloning pretraining of the policy and the critics.
+//! * [`replay`]: the replay buffer.
+//! * [`checkpoint`]: saving and resuming the learner bit-identically.
+//! * [`seeds`]: the run's stable seeds; [`torch_setup`]: libtorch threading and device selection.
+
+pub mod bc;
+pub mod checkpoint;
+pub mod orchestrator;
+pub mod replay;
+pub mod sac;
+pub mod seeds;
+pub mod torch_setup;

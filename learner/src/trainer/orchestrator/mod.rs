@@ -1,0 +1,357 @@
+//! The run's phases, in order (paper §2.4–2.5; architecture.md "Data flow of a training run"):
+//!
+//! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
+//!    transitions become `runs/<name>/demos/demos.bin`.
+//! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
+//!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
+//!    is broadcast as version 1.
+//! 3. **Evaluation** of the initial policy and, once, of the reference controllers (LUT).
+//! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows;
+//!    each committed episode goes into the replay buffer and the learner runs the updates the
+//!    schedule allows, broadcasting weights every `broadcast_interval_updates`.
+//! 5. **Snapshots** every `snapshot_interval_steps` and at the end: collection pauses, in-flight
+//!    training episodes finish, the learner catches up, saves a checkpoint and runs an evaluation
+//!    round (a barrier: no weights change while the round runs, so every case sees the snapshot's
+//!    policy).
+//!
+//! Everything runs on one blocking thread that owns the networks; the gRPC handlers only stage and
+//! deliver episodes through [`SharedState`].
+
+pub mod evaluation;
+pub mod progress;
+mod training;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use common::demos::{DemoSet, Episode};
+use common::proto::Phase;
+use tokio::sync::mpsc::UnboundedReceiver;
+
+use crate::run::config::RunConfig;
+use crate::run::dir::{CsvLog, RunDir};
+use crate::service::state::{CompletedEpisode, SharedState};
+use crate::service::task_board::{WorkItem, WorkKind};
+use crate::trainer::replay::{ReplayBuffer, Transitions};
+use crate::trainer::sac::Sac;
+use evaluation::{EvalRound, EVAL_HEADER};
+use progress::RunProgress;
+
+/// How long the orchestrator blocks on its inbox when there is nothing else to do.
+const IDLE_WAIT: Duration = Duration::from_millis(20);
+/// Seconds between progress lines.
+const PROGRESS_EVERY: Duration = Duration::from_secs(5);
+
+/// The owner of the networks, the replay buffer and the run's artefacts.
+pub struct Orchestrator {
+    config: RunConfig,
+    run: RunDir,
+    state: Arc<SharedState>,
+    inbox: UnboundedReceiver<CompletedEpisode>,
+    sac: Sac,
+    replay: ReplayBuffer,
+    progress: RunProgress,
+    eval_log: CsvLog,
+    metrics_log: CsvLog,
+    last_progress_line: Instant,
+    recent_rewards: std::collections::VecDeque<f64>,
+}
+
+/// Training episodes whose mean reward the metrics average.
+const RECENT_EPISODES: usize = 20;
+
+impl Orchestrator {
+    /// An orchestrator for a new run or, with `resumed`, one continuing from a checkpoint.
+    pub fn new(
+        config: RunConfig,
+        run: RunDir,
+        state: Arc<SharedState>,
+        inbox: UnboundedReceiver<CompletedEpisode>,
+        resumed: Option<(Sac, ReplayBuffer, RunProgress)>,
+    ) -> anyhow::Result<Self> {
+        let dims = state.run.dims;
+        let (sac, replay, progress) = match resumed {
+            Some(parts) => parts,
+            None => (
+                Sac::new(
+                    config.sac.clone(),
+                    dims.observation_dim,
+                    dims.action_dim,
+                    tch::Device::Cpu,
+                ),
+                ReplayBuffer::new(config.replay.clone(), dims.observation_dim, dims.action_dim),
+                RunProgress::default(),
+            ),
+        };
+        let eval_log = CsvLog::append(&run.csv("eval.csv"), &EVAL_HEADER)?;
+        let metrics_log = CsvLog::append(&run.csv("metrics.csv"), &training::METRICS_HEADER)?;
+        Ok(Self {
+            config,
+            run,
+            state,
+            inbox,
+            sac,
+            replay,
+            progress,
+            eval_log,
+            metrics_log,
+            last_progress_line: Instant::now(),
+            recent_rewards: std::collections::VecDeque::new(),
+        })
+    }
+
+    /// Runs every remaining phase; on return the run is finished and actors are told to stop.
+    pub fn run(mut self) -> anyhow::Result<RunProgress> {
+        if !self.progress.pretrained {
+            let demos = self.collect_demonstrations()?;
+            self.pretrain(&demos)?;
+            self.progress.pretrained = true;
+        }
+        // Version 1 after pretraining; on resume, the restored policy under the next version
+        // (the new process has broadcast nothing yet).
+        self.publish_policy()?;
+        if self.progress.evaluated_snapshot.is_none()
+            && self.config.schedule.evaluate_initial_policy
+        {
+            self.evaluation_round()?;
+        }
+        let online = (
+            Instant::now(),
+            self.progress.env_steps,
+            self.sac.updates_done,
+        );
+        self.train_online()?;
+        let online_s = online.0.elapsed().as_secs_f64().max(1e-9);
+        let env_steps_per_s = (self.progress.env_steps - online.1) as f64 / online_s;
+        let updates_per_s = (self.sac.updates_done - online.2) as f64 / online_s;
+        if self.progress.evaluated_snapshot != Some(self.progress.env_steps) {
+            self.snapshot()?;
+        }
+        self.state.counters.set_phase(Phase::Finished);
+        self.state.finish();
+        training::plot_learning_curve(&self.run)?;
+        tracing::info!(run = %self.run.root().display(), env_steps = self.progress.env_steps, "run finished");
+        let status = self.state.counters.status();
+        // One parseable line for scripts and tests.
+        println!(
+            "run finished: env_steps={} updates={} episodes={} transitions={} tasks_reissued={} batches_rejected={} \
+             online_env_steps_per_s={env_steps_per_s:.1} online_updates_per_s={updates_per_s:.1}",
+            self.progress.env_steps,
+            self.sac.updates_done,
+            status.episodes_completed,
+            status.transitions_received,
+            status.tasks_reissued,
+            status.batches_rejected
+        );
+        Ok(self.progress)
+    }
+
+    /// Phase 1: expert episodes from the actors, written as the demonstration set.
+    fn collect_demonstrations(&mut self) -> anyhow::Result<DemoSet> {
+        let dims = self.state.run.dims;
+        let wanted = self.config.schedule.demo_episodes;
+        let mut demos = DemoSet {
+            obs_dim: dims.observation_dim,
+            act_dim: dims.action_dim,
+            episodes: Vec::new(),
+        };
+        if wanted == 0 {
+            return Ok(demos);
+        }
+        self.state.counters.set_phase(Phase::Demonstrations);
+        tracing::info!(episodes = wanted, "phase: expert demonstrations");
+        for index in 0..wanted {
+            self.state.enqueue(WorkItem {
+                kind: WorkKind::Expert,
+                episode_seed: crate::trainer::seeds::expert_episode_seed(self.config.seed, index),
+            });
+        }
+        let started = Instant::now();
+        while (demos.episodes.len() as u64) < wanted {
+            let Some(episode) = self.next_episode(IDLE_WAIT * 10) else {
+                continue;
+            };
+            if matches!(episode.task.item.kind, WorkKind::Expert) {
+                demos
+                    .episodes
+                    .push(to_demo_episode(&episode.task.transitions));
+                let done = demos.episodes.len();
+                tracing::info!(
+                    "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
+                    demos.steps(),
+                    done as f64 / started.elapsed().as_secs_f64() * 60.0
+                );
+            }
+        }
+        demos
+            .write(&self.run.demos())
+            .context("writing the demonstrations")?;
+        Ok(demos)
+    }
+
+    /// Phase 2: BC of the actor and the critics on the demonstrations.
+    fn pretrain(&mut self, demos: &DemoSet) -> anyhow::Result<()> {
+        if demos.episodes.is_empty() {
+            tracing::info!("no demonstrations: pretraining skipped");
+            return Ok(());
+        }
+        self.state.counters.set_phase(Phase::Pretraining);
+        tracing::info!(
+            steps = demos.steps(),
+            "phase: behaviour-cloning pretraining"
+        );
+        let report = crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain)?;
+        for (name, curve) in [
+            ("pretrain_actor.csv", &report.actor.curve),
+            ("pretrain_critic.csv", &report.critic.curve),
+        ] {
+            let mut log = CsvLog::append(
+                &self.run.csv(name),
+                &["epoch", "train_loss", "validation_loss"],
+            )?;
+            for (epoch, (train, validation)) in
+                curve.train.iter().zip(&curve.validation).enumerate()
+            {
+                log.row(&[
+                    (epoch + 1).to_string(),
+                    format!("{train:.6}"),
+                    format!("{validation:.6}"),
+                ])?;
+            }
+        }
+        tracing::info!(
+            actor_best_epoch = report.actor.curve.best_epoch,
+            actor_action_error = report.actor.validation_action_error,
+            critic_r2 = report.critic.validation_r2,
+            "pretraining done"
+        );
+        Ok(())
+    }
+
+    /// Exports the actor and broadcasts it as the next policy version.
+    fn publish_policy(&mut self) -> anyhow::Result<()> {
+        self.progress.policy_version += 1;
+        let bytes = common::policy::encode_weights(&self.sac.actor.export());
+        self.state
+            .weights
+            .publish(self.progress.policy_version, self.sac.updates_done, bytes);
+        Ok(())
+    }
+
+    /// Checkpoint, then an evaluation round.
+    fn snapshot(&mut self) -> anyhow::Result<()> {
+        let dir = self.run.checkpoint(self.progress.env_steps);
+        std::fs::create_dir_all(&dir)?;
+        crate::trainer::checkpoint::save(&dir, &self.sac, Some(&self.replay))?;
+        self.progress.save(&dir)?;
+        self.run.mark_latest(&dir)?;
+        tracing::info!(dir = %dir.display(), "checkpoint saved");
+        self.evaluation_round()?;
+        // Record the round in the checkpoint too, so a resumed run does not evaluate it again.
+        self.progress.save(&dir)
+    }
+
+    /// One evaluation round of the current policy (and the reference controllers, once).
+    fn evaluation_round(&mut self) -> anyhow::Result<()> {
+        self.state.counters.set_phase(Phase::Evaluation);
+        let schedule = &self.config.schedule;
+        let grid = self.config.env.evaluation.wd_deg.len()
+            * self.config.env.evaluation.ws_ms.len()
+            * self.config.env.boxes.evaluation;
+        let cases = schedule.evaluation_cases.map_or(grid, |n| n.min(grid)) as u32;
+        if cases == 0 {
+            self.progress.evaluated_snapshot = Some(self.progress.env_steps);
+            return Ok(());
+        }
+        let mut controllers = vec![("policy".to_string(), self.progress.policy_version)];
+        if !self.progress.references_evaluated {
+            controllers.extend(
+                schedule
+                    .reference_controllers
+                    .iter()
+                    .map(|c| (c.clone(), 0)),
+            );
+        }
+        let items = evaluation::round_items(
+            &controllers,
+            cases,
+            self.progress.env_steps,
+            self.config.seed,
+        );
+        tracing::info!(
+            cases,
+            controllers = controllers.len(),
+            "evaluation round at step {}",
+            self.progress.env_steps
+        );
+        let mut round = EvalRound::new(items.len());
+        for item in items {
+            self.state.enqueue(item);
+        }
+        while !round.is_complete() {
+            let Some(episode) = self.next_episode(IDLE_WAIT * 10) else {
+                continue;
+            };
+            match episode.task.item.kind {
+                WorkKind::Evaluate { .. } => {
+                    round.record(&episode.task.item, &episode.report, &mut self.eval_log)?
+                }
+                _ => self.accept_training(episode),
+            }
+        }
+        for (controller, gain) in round.mean_gains() {
+            tracing::info!(
+                controller,
+                step = self.progress.env_steps,
+                "mean evaluation gain {gain:+.2} %"
+            );
+        }
+        self.progress.references_evaluated = true;
+        self.progress.evaluated_snapshot = Some(self.progress.env_steps);
+        Ok(())
+    }
+
+    /// The next completed episode, waiting at most `wait`; also expires dead actors' leases.
+    fn next_episode(&mut self, wait: Duration) -> Option<CompletedEpisode> {
+        self.state.expire(Instant::now());
+        match self.inbox.try_recv() {
+            Ok(episode) => Some(episode),
+            Err(_) => {
+                std::thread::sleep(wait);
+                self.inbox.try_recv().ok()
+            }
+        }
+    }
+
+    /// Inserts a committed training episode into the replay buffer.
+    fn accept_training(&mut self, episode: CompletedEpisode) {
+        if !matches!(episode.task.item.kind, WorkKind::Training { .. }) {
+            tracing::warn!(kind = ?episode.task.item.kind, "unexpected episode outside its phase; ignored");
+            return;
+        }
+        let transitions = &episode.task.transitions;
+        if let Err(error) = self.replay.insert(transitions) {
+            tracing::error!(%error, "replay insert failed; episode dropped");
+            return;
+        }
+        self.progress.env_steps += transitions.len() as u64;
+        if self.recent_rewards.len() == RECENT_EPISODES {
+            self.recent_rewards.pop_front();
+        }
+        let steps = f64::from(episode.report.steps.max(1));
+        self.recent_rewards
+            .push_back(episode.report.episode_return / steps);
+    }
+}
+
+/// A committed expert task as a demonstration episode.
+fn to_demo_episode(t: &Transitions) -> Episode {
+    Episode {
+        obs: t.obs.clone(),
+        actions: t.actions.clone(),
+        rewards: t.rewards.clone(),
+        next_obs: t.next_obs.clone(),
+        truncated: t.truncated.iter().map(|f| *f > 0.5).collect(),
+    }
+}
