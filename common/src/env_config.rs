@@ -70,7 +70,7 @@ pub struct EnvConfig {
     pub reward: RewardConfig,
     /// Training condition sampling.
     pub sampling: SamplingConfig,
-    /// Sizes of the turbulence box libraries.
+    /// Seed and sizes of the turbulence box libraries.
     pub boxes: BoxLibraryConfig,
     /// The evaluation grid.
     pub evaluation: EvaluationConfig,
@@ -187,10 +187,17 @@ pub struct SamplingConfig {
     pub initial_yaw_range_deg: [f64; 2],
 }
 
-/// Sizes of the turbulence box libraries drawn from the run seed.
+/// The turbulence box libraries: their own seed and their sizes.
+///
+/// The boxes are part of the environment, not of the agent: every run of a study keeps the default
+/// seed, so all runs (whatever their run seed) train on the same training boxes and are evaluated
+/// in the same evaluation inflows, which makes their gains and the reference controllers' directly
+/// comparable.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BoxLibraryConfig {
+    /// Seed of both libraries (box `i` of a library is derived from it and `i`). Default 1.
+    pub seed: u64,
     /// Boxes available to training episodes. Default 10.
     pub training: usize,
     /// Unseen boxes of the evaluation grid. Default 6.
@@ -285,6 +292,7 @@ impl Default for SamplingConfig {
 impl Default for BoxLibraryConfig {
     fn default() -> Self {
         Self {
+            seed: 1,
             training: 10,
             evaluation: 6,
             grid_points: [4096, 128, 32],

@@ -35,6 +35,12 @@ enum Command {
     },
     /// Run a training run: demonstrations, pretraining, online SAC, snapshots and evaluation.
     Train(learner::run::train::TrainArgs),
+    /// Run a study (every pretraining level × seed of the config's `[study]`), then its report.
+    Study(learner::study::StudyArgs),
+    /// Write the summary, report and figures of a study folder or a run folder.
+    Report(learner::report::ReportArgs),
+    /// Write a checkpoint's actor as a policy file for `actor episode --controller policy`.
+    ExportPolicy(learner::run::export::ExportArgs),
     /// Measure throughput (e.g. `learner bench sac --batch 256 --threads 1 --json`).
     Bench {
         #[command(subcommand)]
@@ -52,6 +58,9 @@ async fn main() -> anyhow::Result<()> {
         .init();
     match Cli::parse().command {
         Command::Train(args) => learner::run::train::train(args, shutdown_signal()).await?,
+        Command::Study(args) => learner::study::study(args, shutdown_signal()).await?,
+        Command::Report(args) => learner::report::run(&args)?,
+        Command::ExportPolicy(args) => learner::run::export::run(&args)?,
         Command::Serve { listen } => {
             let (listener, bound) = server::bind(listen).await?;
             // The exact line tests and scripts parse to find the port.

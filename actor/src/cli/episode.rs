@@ -1,11 +1,16 @@
 //! `actor episode`: runs one episode with a chosen controller and reports the mean % farm power gain
-//! versus the baseline farm (physics.md §6), optionally with the time series (CSV) and the paper's
-//! single-case figure (PNG).
+//! versus the baseline farm (physics.md §6), optionally with the time series (CSV), the paper's
+//! single-case figure (PNG) and the flow field at the episode's end (PNG).
 //!
 //! ```text
 //! actor episode --controller lut --ws 12 --wd 275 --box eval:0 --duration 3600 --baseline zero \
 //!     --json --out run.csv --plot run.png
+//! actor episode --controller replay --replay run.csv --ws 12 --wd 275 --duration 3000 --flow flow.png
 //! ```
+//!
+//! The replay controller tracks the `yaw_t<i>_deg` columns of a time-series CSV (the `--out` file,
+//! or one written by `learner report` from a stored evaluation episode), so an episode's flow field
+//! can be drawn at any time without its controller.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -18,12 +23,15 @@ use serde::Serialize;
 
 use crate::env::controllers::{
     ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    YawReplay,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
 use crate::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
+use crate::physics::dwm::flow_map::FlowMap;
 use crate::physics::dwm::DwmConfig;
 use crate::physics::lut::{Axis, LutGrid, YawLut};
+use crate::physics::numeric_csv::NumericCsv;
 use crate::physics::optimize;
 
 /// Environment settings shared by `actor episode` and `actor demos`.
@@ -35,9 +43,13 @@ pub struct EnvArgs {
     /// Baseline farm controller, overriding the config: local, zero (alias global).
     #[arg(long, value_parser = parse_baseline)]
     pub baseline: Option<BaselineController>,
-    /// Run seed: derives the turbulence boxes of both libraries (and the training draws).
+    /// Run seed: the training draws and the episode's own seed (measurement noise, policy
+    /// sampling). The turbulence boxes come from `boxes.seed` of the config (or `--box-seed`).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Seed of the turbulence box libraries, overriding the config's `boxes.seed`.
+    #[arg(long)]
+    pub box_seed: Option<u64>,
     /// Mann box grid points `N1,N2,N3`, overriding the config's `boxes.grid_points`.
     #[arg(long, value_delimiter = ',')]
     pub box_n: Option<Vec<usize>>,
@@ -67,6 +79,9 @@ impl EnvArgs {
         if let Some(baseline) = self.baseline {
             config.baseline = baseline;
         }
+        if let Some(seed) = self.box_seed {
+            config.boxes.seed = seed;
+        }
         if let Some(n) = &self.box_n {
             config.boxes.grid_points = n.as_slice().try_into().map_err(|_| {
                 anyhow::anyhow!("--box-n: expected N1,N2,N3, got {} values", n.len())
@@ -84,10 +99,17 @@ impl EnvArgs {
             added_turbulence: !self.no_added_turbulence,
             ..DwmConfig::default()
         };
-        let source = MannSource::new(self.seed, config.boxes.grid_points, self.box_cache.clone());
+        let source = MannSource::new(
+            config.boxes.seed,
+            config.boxes.grid_points,
+            self.box_cache.clone(),
+        );
         WindFarmEnv::new(config, dwm, Arc::new(source))
     }
 }
+
+/// Grid cell of the `--flow` map, m (as `actor flow`'s default).
+const FLOW_CELL_M: f64 = 5.0;
 
 /// The controllers `actor episode` can run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -102,6 +124,8 @@ pub enum ControllerKind {
     Policy,
     /// Fixed yaw targets (`--yaw`).
     Constant,
+    /// The yaws recorded in a time-series CSV (`--replay`).
+    Replay,
 }
 
 /// Arguments of `actor episode`.
@@ -145,6 +169,9 @@ pub struct EpisodeArgs {
     /// Sample policy actions instead of taking the deterministic tanh(mean).
     #[arg(long)]
     pub stochastic: bool,
+    /// Time-series CSV whose `yaw_t<i>_deg` columns the replay controller tracks, one row per step.
+    #[arg(long)]
+    pub replay: Option<PathBuf>,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -154,6 +181,10 @@ pub struct EpisodeArgs {
     /// Draw the single-case figure (PNG) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Draw the agent farm's hub-height flow field at the end of the episode (PNG) here; choose
+    /// the time with `--duration`.
+    #[arg(long)]
+    pub flow: Option<PathBuf>,
     /// Environment settings.
     #[command(flatten)]
     pub env: EnvArgs,
@@ -238,7 +269,22 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller policy needs --policy FILE")?;
             Box::new(PolicyController::load(path, args.stochastic, env.config())?)
         }
+        ControllerKind::Replay => {
+            let path = args
+                .replay
+                .as_ref()
+                .context("--controller replay needs --replay FILE")?;
+            Box::new(YawReplay::new(recorded_yaws(path, env.layout().len())?))
+        }
     })
+}
+
+/// The `yaw_t<i>_deg` columns of a time-series CSV, one vector per row.
+fn recorded_yaws(path: &std::path::Path, turbines: usize) -> anyhow::Result<Vec<Vec<f64>>> {
+    let names: Vec<String> = (0..turbines).map(|i| format!("yaw_t{i}_deg")).collect();
+    let columns: Vec<&str> = names.iter().map(String::as_str).collect();
+    let table = NumericCsv::read(path, &columns)?;
+    Ok(table.rows.into_iter().map(|row| row.values).collect())
 }
 
 /// Runs `actor episode`.
@@ -313,6 +359,10 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         },
     )?;
     bar.finish_and_clear();
+    if let Some(path) = &args.flow {
+        let (agent, _) = env.farms().context("the episode's farms")?;
+        FlowMap::sample(agent, FLOW_CELL_M).draw_png(agent, 1, path)?;
+    }
     if let Some(path) = &args.out {
         std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
     }

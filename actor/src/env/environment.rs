@@ -144,6 +144,13 @@ impl WindFarmEnv {
         &self.config
     }
 
+    /// Sets the controller of the baseline farm for the episodes reset from now on. Evaluation
+    /// episodes compare against the zero-yaw farm (the paper's Greedy) whatever baseline the
+    /// training reward uses.
+    pub fn set_baseline(&mut self, baseline: BaselineController) {
+        self.config.baseline = baseline;
+    }
+
     /// The farm layout (east, north).
     pub fn layout(&self) -> &Layout {
         &self.layout

@@ -83,24 +83,25 @@ impl InflowSource for WhiteNoiseSource {
     }
 }
 
-/// Mann boxes of the run's training and evaluation libraries, generated on first use with the
+/// Mann boxes of the training and evaluation libraries, generated on first use with the
 /// library's seeds ([`library::box_seed`]) and the default spec of §2.2 on `n` grid points, so box
 /// `eval:i` here is box `i` of the run's [`BoxLibrary`]. With a cache folder the boxes are stored
 /// there and memory-mapped (shared with the library's cache); without one only the most recently
 /// used box stays in memory (a full-size box holds 200 MB).
 #[derive(Debug)]
 pub struct MannSource {
-    run_seed: u64,
+    library_seed: u64,
     n: [usize; 3],
     cache_dir: Option<PathBuf>,
     recent: Mutex<Option<(BoxRef, Arc<TurbulenceBox>)>>,
 }
 
 impl MannSource {
-    /// Boxes of the run seeded `run_seed` with `n` grid points, cached under `cache_dir` if given.
-    pub fn new(run_seed: u64, n: [usize; 3], cache_dir: Option<PathBuf>) -> Self {
+    /// Boxes of the libraries seeded `library_seed` (`env.boxes.seed`) with `n` grid points,
+    /// cached under `cache_dir` if given.
+    pub fn new(library_seed: u64, n: [usize; 3], cache_dir: Option<PathBuf>) -> Self {
         Self {
-            run_seed,
+            library_seed,
             n,
             cache_dir,
             recent: Mutex::new(None),
@@ -121,7 +122,7 @@ impl MannSource {
             }
         }
         let spec = BoxSpec {
-            seed: library::box_seed(self.run_seed, role, index),
+            seed: library::box_seed(self.library_seed, role, index),
             n: self.n,
             ..BoxSpec::default()
         };

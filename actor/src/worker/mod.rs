@@ -111,7 +111,7 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
             session_stop.clone(),
         ));
         let source = Arc::new(MannSource::new(
-            session.run_seed,
+            session.env_config.boxes.seed,
             session.env_config.boxes.grid_points,
             box_cache.clone(),
         ));

@@ -8,13 +8,16 @@
 //! | evaluate C on case k | case k of the evaluation grid | C (greedy, lut, expert, policy) | no |
 //!
 //! Evaluation episodes send no transitions (they are not training data); their report carries the
-//! per-step farm power of the agent and the baseline farm.
+//! per-step farm power of the agent and the baseline farm and the agent's per-step yaws. Their
+//! baseline farm is the zero-yaw (Greedy) farm whatever the training baseline, and a stochastic
+//! policy samples with the run seed mixed in (the episode seed is the same for every run).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use anyhow::{bail, Context};
+use common::env_config::BaselineController;
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
 use tokio::runtime::Handle;
 use tokio_stream::wrappers::ReceiverStream;
@@ -232,14 +235,10 @@ pub fn run_task(
                         else {
                             return Ok(TaskOutcome::Abandoned);
                         };
-                        (
-                            Box::new(PolicyController::new(
-                                network,
-                                evaluate.stochastic,
-                                &config,
-                            )?),
-                            version,
-                        )
+                        let controller =
+                            PolicyController::new(network, evaluate.stochastic, &config)?
+                                .with_sampling_salt(ctx.session.run_seed);
+                        (Box::new(controller), version)
                     }
                     other => bail!("unknown controller `{other}`"),
                 };
@@ -247,6 +246,11 @@ pub fn run_task(
         }
     };
 
+    env.set_baseline(if sends_transitions {
+        ctx.session.env_config.baseline
+    } else {
+        BaselineController::Zero
+    });
     let session = ctx.session;
     let (obs_dim, act_dim) = (config.observation_dim(), config.action_dim());
     let (sender, receiver) = tokio::sync::mpsc::channel::<TransitionBatch>(8);
@@ -262,7 +266,7 @@ pub fn run_task(
         act_dim,
     );
     let (mut batches_sent, mut episode_return) = (0u32, 0.0f64);
-    let (mut farm_power_w, mut baseline_power_w) = (Vec::new(), Vec::new());
+    let (mut farm_power_w, mut baseline_power_w, mut yaw_deg) = (Vec::new(), Vec::new(), Vec::new());
     let mut stream_open = true;
     let summary = run_episode(
         env,
@@ -271,9 +275,13 @@ pub fn run_task(
         &conditions,
         |t| {
             episode_return += t.step.reward;
-            farm_power_w.push(t.step.info.agent_farm_power_w);
-            baseline_power_w.push(t.step.info.baseline_farm_power_w);
-            if !sends_transitions || !stream_open {
+            if !sends_transitions {
+                farm_power_w.push(t.step.info.agent_farm_power_w);
+                baseline_power_w.push(t.step.info.baseline_farm_power_w);
+                yaw_deg.extend(t.step.info.yaw_deg.iter().map(|y| *y as f32));
+                return;
+            }
+            if !stream_open {
                 return;
             }
             builder.push(
@@ -308,16 +316,9 @@ pub fn run_task(
         wd_deg: conditions.wd_deg,
         ti: conditions.ti,
         box_id: conditions.box_ref.to_string(),
-        farm_power_w: if sends_transitions {
-            Vec::new()
-        } else {
-            farm_power_w
-        },
-        baseline_power_w: if sends_transitions {
-            Vec::new()
-        } else {
-            baseline_power_w
-        },
+        farm_power_w,
+        baseline_power_w,
+        yaw_deg,
     };
     let mut client = session.client.clone();
     ctx.runtime

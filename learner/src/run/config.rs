@@ -10,6 +10,7 @@
 //! [rate_limiter]          # learner::service::rate_limiter::RateLimiterConfig
 //! [schedule]              # phases: demonstrations, step budget, snapshots, evaluation
 //! [service]               # where the learner listens, task leases
+//! [study]                 # only for `learner study`: levels × seeds, report settings
 //! ```
 //! Unknown keys are errors, and every error names the file and the field.
 
@@ -33,7 +34,9 @@ pub const QUICK_CONFIG_TOML: &str = include_str!("../../../configs/quick.toml");
 pub struct RunConfig {
     /// Run name; artefacts go to `runs/<name>/`.
     pub name: String,
-    /// Run seed. Default 1.
+    /// Run seed. Default 1. Every agent stream (network initialisation, update noise, replay
+    /// sampling, BC splits and shuffles) and every training and demonstration episode derives from
+    /// it; the turbulence boxes and the evaluation conditions do not (`env.boxes.seed`).
     #[serde(default = "default_seed")]
     pub seed: u64,
     /// The environment every actor simulates.
@@ -57,6 +60,9 @@ pub struct RunConfig {
     /// The gRPC service.
     #[serde(default)]
     pub service: ServiceConfig,
+    /// The study this config describes (`learner study`); ignored by `learner train`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study: Option<crate::study::config::StudyConfig>,
 }
 
 fn default_seed() -> u64 {
@@ -80,8 +86,8 @@ pub struct ScheduleConfig {
     pub metrics_interval_updates: u64,
     /// Evaluate the policy on the grid before online training (after pretraining). Default true.
     pub evaluate_initial_policy: bool,
-    /// Reference controllers evaluated once on the same grid (the paper's PyWake LUT). Default
-    /// `["lut"]`.
+    /// Reference controllers evaluated once on the same grid: the paper's Greedy (zero yaw, gain 0
+    /// by definition: a check of the metric) and its PyWake LUT. Default `["greedy", "lut"]`.
     pub reference_controllers: Vec<String>,
     /// Only the first `n` cases of the evaluation grid (for quick runs); `None` = all 168; `0` = no
     /// evaluation rounds at all (e.g. a run fed only by external simulators). Default `None`.
@@ -100,7 +106,7 @@ impl Default for ScheduleConfig {
             broadcast_interval_updates: 100,
             metrics_interval_updates: 1000,
             evaluate_initial_policy: true,
-            reference_controllers: vec!["lut".into()],
+            reference_controllers: vec!["greedy".into(), "lut".into()],
             evaluation_cases: None,
             stochastic_evaluation: true,
         }
@@ -154,6 +160,20 @@ impl RunConfig {
         toml::to_string(self).expect("a run config always serialises")
     }
 
+    /// The config with the agent's stream seeds derived from the run seed
+    /// ([`crate::trainer::seeds::agent_stream_seed`]): the per-stream `seed` fields of `[sac]`,
+    /// `[replay]` and `[pretrain.*]` become the seeds the streams really use.
+    pub fn with_agent_seeds(mut self) -> Self {
+        use crate::trainer::seeds::{agent_stream_seed, AgentStream};
+        let run = self.seed;
+        self.sac.seed = agent_stream_seed(run, AgentStream::Networks, self.sac.seed);
+        self.replay.seed = agent_stream_seed(run, AgentStream::Replay, self.replay.seed);
+        let p = &mut self.pretrain;
+        p.actor.seed = agent_stream_seed(run, AgentStream::ActorBc, p.actor.seed);
+        p.critic.seed = agent_stream_seed(run, AgentStream::CriticBc, p.critic.seed);
+        self
+    }
+
     /// Checks values that parse but make no sense; the error names the field.
     pub fn validate(&self) -> anyhow::Result<()> {
         let field = |name: &str, reason: &str| anyhow::anyhow!("field `{name}`: {reason}");
@@ -200,6 +220,11 @@ impl RunConfig {
         }
         if self.sac.batch_size == 0 {
             return Err(field("sac.batch_size", "must be at least 1"));
+        }
+        if let Some(study) = &self.study {
+            study
+                .validate()
+                .map_err(|(name, reason)| field(&name, &reason))?;
         }
         Ok(())
     }

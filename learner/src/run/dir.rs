@@ -6,9 +6,10 @@
 //! | `demos/demos.bin` | the expert demonstrations (`common::demos` format) |
 //! | `pretrain_actor.csv`, `pretrain_critic.csv` | BC loss curves: epoch, train, validation |
 //! | `metrics.csv` | online training: updates, env steps, losses, α, staleness, rates |
-//! | `eval.csv` | one row per evaluation episode: snapshot, controller, case, gain % |
+//! | `eval.csv` | one row per evaluation episode: snapshot, controller, case, gain % (written when the round completes) |
+//! | `evaluation/step_<N>.series` | per-step farm powers and yaws of every episode of the round at step N (`crate::run::series`) |
 //! | `learning_curve.svg` | mean evaluation gain per snapshot, with the reference controllers |
-//! | `checkpoints/step_<N>/` | learner checkpoint + `run_state.toml`; `checkpoints/latest` names the newest |
+//! | `checkpoints/step_<N>/` | learner checkpoint + `run_state.toml`; `checkpoints/latest` names the newest (step 0: after pretraining) |
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
@@ -61,6 +62,13 @@ impl RunDir {
     /// A CSV artefact, e.g. `metrics.csv`.
     pub fn csv(&self, name: &str) -> PathBuf {
         self.root.join(name)
+    }
+
+    /// `evaluation/step_<N>.series`: the per-step series of the round at step `env_steps`.
+    pub fn series(&self, env_steps: u64) -> PathBuf {
+        self.root
+            .join("evaluation")
+            .join(format!("step_{env_steps}.series"))
     }
 
     /// `learning_curve.svg`.

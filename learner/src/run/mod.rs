@@ -6,9 +6,13 @@
 //! * [`train`]: `learner train`: serve, orchestrate, shut down.
 //! * [`local_actors`]: actor processes started by `--local-actors N`.
 //! * [`plots`]: the learning-curve figure.
+//! * [`series`]: the per-step series of every evaluation round.
+//! * [`export`]: `learner export-policy`, a checkpoint's actor as a policy file.
 
 pub mod config;
 pub mod dir;
 pub mod local_actors;
 pub mod plots;
+pub mod series;
+pub mod export;
 pub mod train;

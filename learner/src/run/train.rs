@@ -127,12 +127,13 @@ pub async fn train(
     counters
         .updates_done
         .store(updates, std::sync::atomic::Ordering::Relaxed);
-    let description = RunDescription::new(
+    let mut description = RunDescription::new(
         &config.env,
         config.name.clone(),
         config.seed,
         Duration::from_secs_f64(config.service.lease_s),
     );
+    description.stochastic_evaluation = config.schedule.stochastic_evaluation;
     let (state, inbox) = SharedState::new(description, counters, limiter);
 
     let listen = match args.listen {
@@ -158,7 +159,7 @@ pub async fn train(
         },
     ));
     let mut actors = if args.local_actors > 0 {
-        // Boxes depend on the run seed and grid only, so runs in one folder share them.
+        // Boxes depend on `env.boxes` only, so the runs in one folder (a study) share them.
         let box_cache = run.root().parent().unwrap_or(run.root()).join("box-cache");
         Some(LocalActors::spawn(
             args.local_actors,

@@ -87,7 +87,8 @@ fn task_error(error: TaskError) -> Status {
     Status::failed_precondition(error.to_string())
 }
 
-fn to_task(task_id: u64, item: &WorkItem, lease_s: f64) -> Task {
+/// The task message of `item`; evaluation tasks sample the policy when `stochastic_evaluation`.
+fn to_task(task_id: u64, item: &WorkItem, lease_s: f64, stochastic_evaluation: bool) -> Task {
     let work = match &item.kind {
         WorkKind::Expert => task::Work::CollectExpert(CollectExpert {}),
         WorkKind::Training { min_policy_version } => task::Work::CollectTraining(CollectTraining {
@@ -103,7 +104,7 @@ fn to_task(task_id: u64, item: &WorkItem, lease_s: f64) -> Task {
             case_index: *case_index,
             policy_version: *policy_version,
             snapshot_step: *snapshot_step,
-            stochastic: true,
+            stochastic: stochastic_evaluation,
         }),
     };
     Task {
@@ -202,6 +203,7 @@ impl Learner for LearnerService {
                 task.task_id,
                 &task.item,
                 task.lease.as_secs_f64(),
+                self.state.run.stochastic_evaluation,
             ))),
             None => reply(next_task_reply::Reply::Wait(Wait {
                 retry_after_s: WAIT_RETRY_S,
@@ -243,6 +245,7 @@ impl Learner for LearnerService {
     ) -> Result<Response<EpisodeAck>, Status> {
         let report = request.into_inner();
         self.known_actor(report.actor_id)?;
+        validation::check_report(&report, self.state.run.dims)?;
         if self.state.board().is_completed(report.task_id) {
             // A retried report after a lost reply: idempotent, nothing is committed twice.
             return Ok(Response::new(EpisodeAck {
@@ -330,6 +333,34 @@ impl Learner for LearnerService {
         }
         let mut reply = self.state.counters.status();
         reply.policy_version = self.state.weights.version();
+        reply.env_steps = self.state.limiter.inserted();
         Ok(Response::new(reply))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn evaluation_tasks_carry_the_stochastic_setting_both_ways() {
+        let item = WorkItem {
+            kind: WorkKind::Evaluate {
+                controller: "policy".into(),
+                case_index: 3,
+                policy_version: 2,
+                snapshot_step: 100,
+            },
+            episode_seed: 9,
+        };
+        for stochastic in [true, false] {
+            let task = to_task(1, &item, 5.0, stochastic);
+            match task.work {
+                Some(task::Work::Evaluate(e)) => {
+                    assert_eq!((e.stochastic, e.case_index), (stochastic, 3));
+                }
+                other => panic!("not an evaluation task: {other:?}"),
+            }
+        }
     }
 }

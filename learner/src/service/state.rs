@@ -31,6 +31,8 @@ pub struct RunDescription {
     pub observation_names: Vec<String>,
     /// Task lease length.
     pub lease: Duration,
+    /// Whether evaluation tasks sample the policy's actions (`schedule.stochastic_evaluation`).
+    pub stochastic_evaluation: bool,
 }
 
 impl RunDescription {
@@ -46,6 +48,7 @@ impl RunDescription {
             },
             observation_names: env.observation_names(),
             lease,
+            stochastic_evaluation: true,
         }
     }
 }

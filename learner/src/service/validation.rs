@@ -5,7 +5,7 @@
 //!   actions outside [-1, 1]).
 //! * `FAILED_PRECONDITION`: well formed but out of place (unknown actor, protocol version mismatch).
 
-use common::proto::{ActRequest, TransitionBatch};
+use common::proto::{ActRequest, EpisodeReport, TransitionBatch};
 use tonic::Status;
 
 /// The dimensions every message of this run must have.
@@ -111,6 +111,41 @@ pub fn check_act(request: &ActRequest, dims: Dimensions) -> Result<(), Status> {
     check_finite(&request.observations, "observations", &|| "Act".to_string())
 }
 
+/// Validates the per-step series of an episode report: when present, the farm powers have one
+/// value per step and the yaws one per step and turbine (the action dimension).
+pub fn check_report(report: &EpisodeReport, dims: Dimensions) -> Result<(), Status> {
+    let context = || format!("report of task {}", report.task_id);
+    let steps = report.steps as usize;
+    for (name, len) in [
+        ("farm_power_w", report.farm_power_w.len()),
+        ("baseline_power_w", report.baseline_power_w.len()),
+        ("yaw_deg", report.yaw_deg.len() / dims.action_dim.max(1)),
+    ] {
+        if len != 0 && len != steps {
+            return Err(Status::invalid_argument(format!(
+                "{}: {name} covers {len} steps, the episode has {steps}",
+                context()
+            )));
+        }
+    }
+    if report.yaw_deg.len() % dims.action_dim.max(1) != 0 {
+        return Err(Status::invalid_argument(format!(
+            "{}: yaw_deg has {} values, not a whole number of steps of {} turbines",
+            context(),
+            report.yaw_deg.len(),
+            dims.action_dim
+        )));
+    }
+    let powers: Vec<f32> = report
+        .farm_power_w
+        .iter()
+        .chain(&report.baseline_power_w)
+        .map(|p| *p as f32)
+        .collect();
+    check_finite(&powers, "farm powers", &context)?;
+    check_finite(&report.yaw_deg, "yaw_deg", &context)
+}
+
 fn check_finite(values: &[f32], name: &str, context: &dyn Fn() -> String) -> Result<(), Status> {
     match values.iter().position(|v| !v.is_finite()) {
         Some(i) => Err(Status::invalid_argument(format!(
@@ -199,6 +234,32 @@ mod tests {
     #[test]
     fn empty_batch_is_refused() {
         assert!(refusal(&good_batch(0)).message().contains("count is 0"));
+    }
+
+    #[test]
+    fn report_series_must_cover_every_step() {
+        let mut report = EpisodeReport {
+            task_id: 4,
+            steps: 2,
+            farm_power_w: vec![1.0, 2.0],
+            baseline_power_w: vec![1.0, 2.0],
+            yaw_deg: vec![0.0; 4],
+            ..Default::default()
+        };
+        check_report(&report, DIMS).unwrap();
+        report.yaw_deg.pop();
+        let status = check_report(&report, DIMS).unwrap_err();
+        assert!(status.message().contains("yaw_deg has 3 values"), "{status}");
+        report.yaw_deg = vec![0.0; 6];
+        assert!(check_report(&report, DIMS)
+            .unwrap_err()
+            .message()
+            .contains("yaw_deg covers 3 steps"));
+        report.yaw_deg.clear();
+        report.baseline_power_w[1] = f64::NAN;
+        assert!(check_report(&report, DIMS).is_err());
+        report.baseline_power_w = Vec::new();
+        check_report(&report, DIMS).unwrap();
     }
 
     #[test]

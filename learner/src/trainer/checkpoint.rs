@@ -164,6 +164,20 @@ pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<()> 
 
 /// Loads a checkpoint written by [`save`]; the replay buffer comes back when one was saved.
 pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
+    let (sac, manifest) = load_networks(dir, device)?;
+    let replay = match manifest.replay {
+        Some(r) => Some(load_replay(dir, &sac, r)?),
+        None => None,
+    };
+    Ok((sac, replay))
+}
+
+/// Loads only the agent (networks, α, optimiser state) of a checkpoint, not its replay buffer.
+pub fn load_agent(dir: &Path, device: Device) -> Result<Sac> {
+    Ok(load_networks(dir, device)?.0)
+}
+
+fn load_networks(dir: &Path, device: Device) -> Result<(Sac, Manifest)> {
     let path = dir.join("manifest.toml");
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
@@ -176,7 +190,12 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
             manifest.format_version
         );
     }
-    let mut sac = Sac::new(manifest.sac, manifest.obs_dim, manifest.act_dim, device);
+    let mut sac = Sac::new(
+        manifest.sac.clone(),
+        manifest.obs_dim,
+        manifest.act_dim,
+        device,
+    );
     let mut stored = read_tensors(&dir.join("learner.safetensors"))?;
     let mut take = |name: &str, into: &mut Tensor| -> Result<()> {
         let src = stored
@@ -215,36 +234,33 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
     ] = manifest.adam_steps;
     sac.updates_done = manifest.updates_done;
     sac.rng = manifest.rng.restore()?;
+    Ok((sac, manifest))
+}
 
-    let replay = match manifest.replay {
-        Some(r) => {
-            let mut cols = read_tensors(&dir.join("replay.safetensors"))?;
-            let mut column = |name: &str| -> Result<Vec<f32>> {
-                let t = cols.remove(name).with_context(|| {
-                    format!("{}: replay column {name} is missing", dir.display())
-                })?;
-                Ok(Vec::<f32>::try_from(&t.view([-1]))?)
-            };
-            let data = Transitions {
-                obs: column("obs")?,
-                actions: column("actions")?,
-                rewards: column("rewards")?,
-                next_obs: column("next_obs")?,
-                terminal: column("terminal")?,
-                truncated: column("truncated")?,
-            };
-            let buffer = ReplayBuffer::restore(
-                r.config,
-                sac.obs_dim,
-                sac.act_dim,
-                data,
-                (r.len, r.head, r.inserted, r.rng.restore()?),
-            );
-            Some(buffer.map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?)
-        }
-        None => None,
+fn load_replay(dir: &Path, sac: &Sac, r: ReplayManifest) -> Result<ReplayBuffer> {
+    let mut cols = read_tensors(&dir.join("replay.safetensors"))?;
+    let mut column = |name: &str| -> Result<Vec<f32>> {
+        let t = cols
+            .remove(name)
+            .with_context(|| format!("{}: replay column {name} is missing", dir.display()))?;
+        Ok(Vec::<f32>::try_from(&t.view([-1]))?)
     };
-    Ok((sac, replay))
+    let data = Transitions {
+        obs: column("obs")?,
+        actions: column("actions")?,
+        rewards: column("rewards")?,
+        next_obs: column("next_obs")?,
+        terminal: column("terminal")?,
+        truncated: column("truncated")?,
+    };
+    ReplayBuffer::restore(
+        r.config,
+        sac.obs_dim,
+        sac.act_dim,
+        data,
+        (r.len, r.head, r.inserted, r.rng.restore()?),
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))
 }
 
 fn load_params(

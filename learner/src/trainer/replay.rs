@@ -21,7 +21,8 @@ pub struct ReplayConfig {
     pub capacity: usize,
     /// Whether the orchestrator pre-loads the demonstrations into the buffer. Paper: false.
     pub preload_demos: bool,
-    /// Seed of the sampling RNG.
+    /// Seed of the sampling RNG. In a run this is the per-stream seed, mixed with the run
+    /// seed (`RunConfig::with_agent_seeds`); default 0.
     pub seed: u64,
 }
 

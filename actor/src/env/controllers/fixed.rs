@@ -1,4 +1,5 @@
-//! The simplest controllers: hold the yaws (greedy) or track a constant yaw vector.
+//! The simplest controllers: hold the yaws (greedy), track a constant yaw vector, or replay a
+//! recorded yaw trajectory.
 
 use anyhow::ensure;
 
@@ -61,5 +62,52 @@ impl Controller for ConstantYaw {
 
     fn act(&mut self, m: &Measurements<'_>, action: &mut [f32]) {
         track_yaws(&self.target_deg, m.yaw_deg, self.max_step_deg, action);
+    }
+}
+
+/// Replays a recorded yaw trajectory: at step `k` it tracks the yaws recorded after step `k`
+/// (the last record is held once the recording ends). The environment applies an action at once,
+/// so a recording of the same environment is reproduced to float precision.
+#[derive(Debug, Clone)]
+pub struct YawReplay {
+    yaw_deg: Vec<Vec<f64>>,
+    step: usize,
+    max_step_deg: f64,
+}
+
+impl YawReplay {
+    /// Replays `yaw_deg`, one yaw vector per agent step.
+    pub fn new(yaw_deg: Vec<Vec<f64>>) -> Self {
+        Self {
+            yaw_deg,
+            step: 0,
+            max_step_deg: 1.0,
+        }
+    }
+}
+
+impl Controller for YawReplay {
+    fn name(&self) -> &str {
+        "replay"
+    }
+
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+        let n = start.layout.len();
+        ensure!(!self.yaw_deg.is_empty(), "yaw replay: the recording is empty");
+        if let Some(bad) = self.yaw_deg.iter().position(|row| row.len() != n) {
+            anyhow::bail!(
+                "yaw replay: step {bad} records {} yaws for {n} turbines",
+                self.yaw_deg[bad].len()
+            );
+        }
+        self.step = 0;
+        self.max_step_deg = start.config.yaw.max_step_deg;
+        Ok(())
+    }
+
+    fn act(&mut self, m: &Measurements<'_>, action: &mut [f32]) {
+        let target = &self.yaw_deg[self.step.min(self.yaw_deg.len() - 1)];
+        track_yaws(target, m.yaw_deg, self.max_step_deg, action);
+        self.step += 1;
     }
 }

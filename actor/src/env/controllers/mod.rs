@@ -6,6 +6,7 @@
 //!
 //! * [`fixed::Greedy`]: always 0 (hold the yaws).
 //! * [`fixed::ConstantYaw`]: track one fixed yaw vector.
+//! * [`fixed::YawReplay`]: replay a recorded yaw trajectory (e.g. an evaluation episode's).
 //! * [`expert::Expert`]: Serial-Refine yaws for the true inflow, computed once per episode.
 //! * [`lut::LutController`]: LUT yaws for a Polyak-averaged inflow estimate (ρ = 0.05) from the most
 //!   upstream turbine.
@@ -22,7 +23,7 @@ use crate::env::{Conditions, Measurements};
 use crate::physics::layout::Layout;
 
 pub use expert::{Expert, SerialRefineSetpoints};
-pub use fixed::{ConstantYaw, Greedy};
+pub use fixed::{ConstantYaw, Greedy, YawReplay};
 pub use lut::LutController;
 pub use policy::PolicyController;
 

@@ -1,5 +1,9 @@
 //! The learned policy as a controller: the SAC actor MLP of [`common::policy`], deterministic
 //! (`a = tanh μ(s)`) or stochastic (`a = tanh(μ + σ ε)`, ε from a per-episode seeded generator).
+//!
+//! The generator is seeded from the episode seed, mixed with a sampling salt when one is set: an
+//! evaluation episode's seed is the same for every run of a study (identical conditions), and
+//! the salt (the run seed) keeps each run's sampled actions its own.
 
 use std::path::Path;
 
@@ -17,6 +21,7 @@ use crate::env::Measurements;
 pub struct PolicyController {
     policy: MlpPolicy,
     stochastic: bool,
+    sampling_salt: Option<u64>,
     rng: ChaCha8Rng,
 }
 
@@ -34,8 +39,15 @@ impl PolicyController {
         Ok(Self {
             policy,
             stochastic,
+            sampling_salt: None,
             rng: ChaCha8Rng::seed_from_u64(0),
         })
+    }
+
+    /// Mixes `salt` into the seed of every episode's sampling generator.
+    pub fn with_sampling_salt(mut self, salt: u64) -> Self {
+        self.sampling_salt = Some(salt);
+        self
     }
 
     /// Loads the weight file at `path` (see [`common::policy`]) and checks its dimensions.
@@ -52,7 +64,11 @@ impl Controller for PolicyController {
     }
 
     fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
-        self.rng = ChaCha8Rng::seed_from_u64(start.seed);
+        let seed = match self.sampling_salt {
+            Some(salt) => common::seeds::mix64(start.seed ^ common::seeds::splitmix64(salt)),
+            None => start.seed,
+        };
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
         Ok(())
     }
 

@@ -1,8 +1,8 @@
-//! The box library: 10 training and 6 evaluation boxes per run, generated once, cached on disk
-//! in the HAWC2 layout of [`super::hawc2`] and memory-mapped (physics.md §2.2; architecture:
-//! "every random stream is seeded from the run seed and a stable id").
+//! The box library: 10 training and 6 evaluation boxes, generated once, cached on disk in the
+//! HAWC2 layout of [`super::hawc2`] and memory-mapped (physics.md §2.2). The libraries have their
+//! own seed (`env.boxes.seed`), not the run seed, so every run of a study meets the same inflows.
 //!
-//! Box `i` of a role gets the seed `splitmix64(run_seed ⊕ tag(role) ⊕ i)`, so training and
+//! Box `i` of a role gets the seed `splitmix64(splitmix64(library_seed) ⊕ tag(role) ⊕ i)`, so training and
 //! evaluation seeds never coincide and a box can be regenerated anywhere from its id. The cache
 //! entry of a spec is the directory `mann-<seed>-<params>` (hex; `params` hashes the JSON of the
 //! rest of the spec). A hit is used only if its `box.json` records the same spec and every
@@ -44,13 +44,13 @@ pub enum MismatchPolicy {
     Error,
 }
 
-/// Seed of box `index` of `role` in the run seeded by `run_seed`.
-pub fn box_seed(run_seed: u64, role: Role, index: usize) -> u64 {
+/// Seed of box `index` of `role` in the libraries seeded by `library_seed`.
+pub fn box_seed(library_seed: u64, role: Role, index: usize) -> u64 {
     let tag: u64 = match role {
         Role::Training => 0x7452_4149_4e00_0000,
         Role::Evaluation => 0x4556_414c_0000_0000,
     };
-    splitmix64(splitmix64(run_seed) ^ tag ^ index as u64)
+    splitmix64(splitmix64(library_seed) ^ tag ^ index as u64)
 }
 
 /// Cache directory name of the box of `spec`: `mann-<seed>-<hash of the other parameters>`.
@@ -114,7 +114,7 @@ fn verified(dir: &Path, spec: &BoxSpec) -> anyhow::Result<TurbulenceBox> {
     hawc2::read(dir, true)
 }
 
-/// The training and evaluation boxes of one run, shared (`Arc`) by the farms that sweep them.
+/// The training and evaluation boxes of one library seed, shared (`Arc`) by the farms that sweep them.
 #[derive(Debug)]
 pub struct BoxLibrary {
     training: Vec<Arc<TurbulenceBox>>,
@@ -124,17 +124,17 @@ pub struct BoxLibrary {
 
 impl BoxLibrary {
     /// Loads (generating where needed) the [`TRAINING_BOXES`] + [`EVALUATION_BOXES`] boxes of the
-    /// run `run_seed`, each with the parameters of `template` and its own seed, with a progress
+    /// libraries seeded `library_seed`, each with the parameters of `template` and its own seed, with a progress
     /// bar on stderr.
     pub fn open(
         cache_dir: &Path,
-        run_seed: u64,
+        library_seed: u64,
         template: &BoxSpec,
         policy: MismatchPolicy,
     ) -> anyhow::Result<Self> {
         Self::open_sized(
             cache_dir,
-            run_seed,
+            library_seed,
             template,
             policy,
             [TRAINING_BOXES, EVALUATION_BOXES],
@@ -144,7 +144,7 @@ impl BoxLibrary {
     /// As [`Self::open`] with `counts = [training, evaluation]` boxes (smaller libraries for tests).
     pub fn open_sized(
         cache_dir: &Path,
-        run_seed: u64,
+        library_seed: u64,
         template: &BoxSpec,
         policy: MismatchPolicy,
         counts: [usize; 2],
@@ -163,7 +163,7 @@ impl BoxLibrary {
             for i in 0..count {
                 bar.set_prefix(format!("turbulence box {}/{total}", boxes.len() + 1));
                 let spec = BoxSpec {
-                    seed: box_seed(run_seed, role, i),
+                    seed: box_seed(library_seed, role, i),
                     ..*template
                 };
                 boxes.push(Arc::new(load_or_generate(cache_dir, &spec, policy, &bar)?));

@@ -34,7 +34,8 @@ pub struct ActorBcConfig {
     pub validation_fraction: f64,
     /// Expert actions are clipped into `[−1 + ε, 1 − ε]` before `atanh`.
     pub action_clip_eps: f64,
-    /// Seed of the split and of the shuffling.
+    /// Seed of the split and of the shuffling. In a run this is the per-stream seed, mixed with the run
+    /// seed (`RunConfig::with_agent_seeds`); default 0.
     pub seed: u64,
 }
 

@@ -40,7 +40,8 @@ pub struct CriticBcConfig {
     pub patience: usize,
     /// Share of the steps held out for validation. Paper: 0.2.
     pub validation_fraction: f64,
-    /// Seed of the split and of the shuffling.
+    /// Seed of the split and of the shuffling. In a run this is the per-stream seed, mixed with the run
+    /// seed (`RunConfig::with_agent_seeds`); default 0.
     pub seed: u64,
 }
 

@@ -1,14 +1,20 @@
-//! Evaluation rounds: the grid's cases as tasks, and their results as rows of `eval.csv`.
+//! Evaluation rounds: the grid's cases as tasks, and their results as rows of `eval.csv` and a
+//! series file (`crate::run::series`).
 //!
 //! A case's gain is the paper's metric for one episode: the mean over its agent steps of
-//! `100 (P_farm / P_baseline − 1)`, with the baseline farm simulated in the identical inflow; steps
-//! where the baseline produces nothing are left out. The round's figure is the mean over its cases.
+//! `100 (P_farm / P_baseline − 1)`, with the baseline farm (zero yaw, the paper's Greedy) simulated
+//! in the identical inflow; steps where the baseline produces nothing are left out. The round's
+//! figure is the mean over its cases. A round's results are written only once every episode is in,
+//! so a run killed mid-round leaves no partial round behind and evaluates it again on resume.
 
 use std::collections::BTreeMap;
+
+use std::path::Path;
 
 use common::proto::EpisodeReport;
 
 use crate::run::dir::CsvLog;
+use crate::run::series::{EpisodeMeta, EpisodeSeries, RoundSeries};
 use crate::service::task_board::{WorkItem, WorkKind};
 
 /// Header of `eval.csv`.
@@ -43,12 +49,13 @@ pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
     }
 }
 
-/// The work items of one round: every case for every controller.
+/// The work items of one round: every case for every controller; case `k` has the same episode
+/// seed for every controller, snapshot and run seed (it derives from `env_seed`).
 pub fn round_items(
     controllers: &[(String, u64)],
     cases: u32,
     snapshot_step: u64,
-    run_seed: u64,
+    env_seed: u64,
 ) -> Vec<WorkItem> {
     let mut items = Vec::new();
     for (controller, policy_version) in controllers {
@@ -61,7 +68,7 @@ pub fn round_items(
                     snapshot_step,
                 },
                 episode_seed: crate::trainer::seeds::evaluation_episode_seed(
-                    run_seed,
+                    env_seed,
                     case_index.into(),
                 ),
             });
@@ -70,35 +77,40 @@ pub fn round_items(
     items
 }
 
-/// Collects one round's results and writes them to `eval.csv`.
+/// Collects one round's results; [`EvalRound::write`] stores them once the round is complete.
 pub struct EvalRound {
     expected: usize,
+    snapshot_step: u64,
     gains: BTreeMap<String, Vec<f64>>,
-    received: usize,
+    rows: Vec<Vec<String>>,
+    series: RoundSeries,
 }
 
 impl EvalRound {
-    /// A round waiting for `expected` episodes.
-    pub fn new(expected: usize) -> Self {
+    /// A round of the snapshot at `snapshot_step` waiting for `expected` episodes of a farm of
+    /// `turbines` turbines stepping every `dt_env_s`.
+    pub fn new(expected: usize, snapshot_step: u64, turbines: usize, dt_env_s: f64) -> Self {
         Self {
             expected,
+            snapshot_step,
             gains: BTreeMap::new(),
-            received: 0,
+            rows: Vec::with_capacity(expected),
+            series: RoundSeries {
+                snapshot_step,
+                turbines,
+                dt_env_s,
+                episodes: Vec::with_capacity(expected),
+            },
         }
     }
 
     /// Whether every episode has come back.
     pub fn is_complete(&self) -> bool {
-        self.received >= self.expected
+        self.rows.len() >= self.expected
     }
 
-    /// Records one evaluation episode.
-    pub fn record(
-        &mut self,
-        item: &WorkItem,
-        report: &EpisodeReport,
-        log: &mut CsvLog,
-    ) -> anyhow::Result<()> {
+    /// Records one evaluation episode (kept in memory until [`Self::write`]).
+    pub fn record(&mut self, item: &WorkItem, report: &EpisodeReport) -> anyhow::Result<()> {
         let WorkKind::Evaluate {
             controller,
             case_index,
@@ -109,7 +121,12 @@ impl EvalRound {
             anyhow::bail!("not an evaluation episode: {item:?}");
         };
         let gain = episode_gain_pct(report);
-        log.row(&[
+        anyhow::ensure!(
+            *snapshot_step == self.snapshot_step,
+            "an episode of snapshot {snapshot_step} in the round of {}",
+            self.snapshot_step
+        );
+        self.rows.push(vec![
             snapshot_step.to_string(),
             controller.clone(),
             policy_version.to_string(),
@@ -121,9 +138,48 @@ impl EvalRound {
             format!("{gain:.4}"),
             format!("{:.1}", report.mean_farm_power_w),
             format!("{:.1}", report.mean_baseline_power_w),
-        ])?;
+        ]);
         self.gains.entry(controller.clone()).or_default().push(gain);
-        self.received += 1;
+        // Episodes from simulators that send no per-step series are stored with none.
+        let turbines = self.series.turbines;
+        let complete = report.farm_power_w.len() == report.steps as usize
+            && report.baseline_power_w.len() == report.steps as usize
+            && report.yaw_deg.len() == report.steps as usize * turbines;
+        let narrow = |v: &[f64]| v.iter().map(|p| *p as f32).collect::<Vec<f32>>();
+        self.series.episodes.push(EpisodeSeries {
+            meta: EpisodeMeta {
+                controller: controller.clone(),
+                case_index: *case_index,
+                policy_version: *policy_version,
+                ws_ms: report.ws_ms,
+                wd_deg: report.wd_deg,
+                box_id: report.box_id.clone(),
+                steps: if complete { report.steps as usize } else { 0 },
+            },
+            farm_power_w: if complete { narrow(&report.farm_power_w) } else { Vec::new() },
+            baseline_power_w: if complete {
+                narrow(&report.baseline_power_w)
+            } else {
+                Vec::new()
+            },
+            yaw_deg: if complete { report.yaw_deg.clone() } else { Vec::new() },
+        });
+        Ok(())
+    }
+
+    /// Writes the complete round: its rows to `eval.csv` (sorted by controller and case) and its
+    /// series to `series_path`.
+    pub fn write(mut self, log: &mut CsvLog, series_path: &Path) -> anyhow::Result<()> {
+        anyhow::ensure!(self.is_complete(), "writing an incomplete evaluation round");
+        self.series.episodes.sort_by(|a, b| {
+            (&a.meta.controller, a.meta.case_index).cmp(&(&b.meta.controller, b.meta.case_index))
+        });
+        self.series.write(series_path)?;
+        self.rows
+            .sort_by(|a, b| (&a[1], a[3].parse::<u32>().ok()).cmp(&(&b[1], b[3].parse().ok())));
+        for row in &self.rows {
+            log.row(row)?;
+        }
         Ok(())
     }
 

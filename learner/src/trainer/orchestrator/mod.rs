@@ -1,18 +1,20 @@
 //! The run's phases, in order (paper §2.4–2.5; architecture.md "Data flow of a training run"):
 //!
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
-//!    transitions become `runs/<name>/demos/demos.bin`.
+//!    transitions become `runs/<name>/demos/demos.bin`. A set already there with enough episodes
+//!    (an interrupted attempt's) is reused, not collected again.
 //! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
 //!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
 //!    is broadcast as version 1.
-//! 3. **Evaluation** of the initial policy and, once, of the reference controllers (LUT).
+//! 3. **Snapshot at step 0**: a checkpoint of the pretrained agent and the evaluation of the
+//!    initial policy and, once, of the reference controllers (Greedy and LUT by default).
 //! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows;
 //!    each committed episode goes into the replay buffer and the learner runs the updates the
 //!    schedule allows, broadcasting weights every `broadcast_interval_updates`.
 //! 5. **Snapshots** every `snapshot_interval_steps` and at the end: collection pauses, in-flight
 //!    training episodes finish, the learner catches up, saves a checkpoint and runs an evaluation
 //!    round (a barrier: no weights change while the round runs, so every case sees the snapshot's
-//!    policy).
+//!    policy). A run resumed from a checkpoint whose round did not complete runs that round first.
 //!
 //! Everything runs on one blocking thread that owns the networks; the gRPC handlers only stage and
 //! deliver episodes through [`SharedState`].
@@ -71,6 +73,7 @@ impl Orchestrator {
         resumed: Option<(Sac, ReplayBuffer, RunProgress)>,
     ) -> anyhow::Result<Self> {
         let dims = state.run.dims;
+        let config = config.with_agent_seeds();
         let (sac, replay, progress) = match resumed {
             Some(parts) => parts,
             None => (
@@ -111,10 +114,15 @@ impl Orchestrator {
         // Version 1 after pretraining; on resume, the restored policy under the next version
         // (the new process has broadcast nothing yet).
         self.publish_policy()?;
-        if self.progress.evaluated_snapshot.is_none()
-            && self.config.schedule.evaluate_initial_policy
-        {
-            self.evaluation_round()?;
+        let step = self.progress.env_steps;
+        if self.progress.evaluated_snapshot != Some(step) {
+            if self.run.latest_checkpoint()? == Some(self.run.checkpoint(step)) {
+                // Resumed from a checkpoint whose evaluation round did not complete.
+                self.evaluation_round()?;
+                self.progress.save(&self.run.checkpoint(step))?;
+            } else if step == 0 && self.config.schedule.evaluate_initial_policy {
+                self.snapshot()?;
+            }
         }
         let online = (
             Instant::now(),
@@ -147,10 +155,23 @@ impl Orchestrator {
         Ok(self.progress)
     }
 
-    /// Phase 1: expert episodes from the actors, written as the demonstration set.
+    /// Phase 1: expert episodes from the actors, written as the demonstration set (or the set an
+    /// earlier attempt of this run wrote, if it holds enough episodes of the right dimensions).
     fn collect_demonstrations(&mut self) -> anyhow::Result<DemoSet> {
         let dims = self.state.run.dims;
         let wanted = self.config.schedule.demo_episodes;
+        if wanted > 0 && self.run.demos().is_file() {
+            let stored = DemoSet::read(&self.run.demos())?;
+            if stored.obs_dim == dims.observation_dim
+                && stored.act_dim == dims.action_dim
+                && stored.episodes.len() as u64 >= wanted
+            {
+                tracing::info!(episodes = wanted, "reusing the stored demonstrations");
+                let mut demos = stored;
+                demos.episodes.truncate(wanted as usize);
+                return Ok(demos);
+            }
+        }
         let mut demos = DemoSet {
             obs_dim: dims.observation_dim,
             act_dim: dims.action_dim,
@@ -277,7 +298,7 @@ impl Orchestrator {
             &controllers,
             cases,
             self.progress.env_steps,
-            self.config.seed,
+            self.config.env.boxes.seed,
         );
         tracing::info!(
             cases,
@@ -285,7 +306,12 @@ impl Orchestrator {
             "evaluation round at step {}",
             self.progress.env_steps
         );
-        let mut round = EvalRound::new(items.len());
+        let mut round = EvalRound::new(
+            items.len(),
+            self.progress.env_steps,
+            self.config.env.n_turbines(),
+            self.config.env.timing.dt_env_s,
+        );
         for item in items {
             self.state.enqueue(item);
         }
@@ -294,9 +320,7 @@ impl Orchestrator {
                 continue;
             };
             match episode.task.item.kind {
-                WorkKind::Evaluate { .. } => {
-                    round.record(&episode.task.item, &episode.report, &mut self.eval_log)?
-                }
+                WorkKind::Evaluate { .. } => round.record(&episode.task.item, &episode.report)?,
                 _ => self.accept_training(episode),
             }
         }
@@ -307,6 +331,10 @@ impl Orchestrator {
                 "mean evaluation gain {gain:+.2} %"
             );
         }
+        round.write(
+            &mut self.eval_log,
+            &self.run.series(self.progress.env_steps),
+        )?;
         self.progress.references_evaluated = true;
         self.progress.evaluated_snapshot = Some(self.progress.env_steps);
         Ok(())

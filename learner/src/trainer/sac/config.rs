@@ -37,7 +37,8 @@ pub struct SacConfig {
     pub log_std_max: f64,
     /// Updates between Polyak steps of the target critics. SB3: 1.
     pub target_update_interval: u64,
-    /// Seed of weight initialisation and of the exploration noise in the updates.
+    /// Seed of weight initialisation and of the exploration noise in the updates. In a run this is the per-stream seed, mixed with the run
+    /// seed (`RunConfig::with_agent_seeds`); default 0.
     pub seed: u64,
 }
 

@@ -1,0 +1,254 @@
+//! What a report is drawn from: the runs of a study folder (or one run folder), their configs,
+//! their `eval.csv` rows and, on demand, their rounds' series files.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use serde::Deserialize;
+
+use crate::run::config::RunConfig;
+use crate::run::dir::RunDir;
+use crate::run::series::RoundSeries;
+use crate::study::config::ReportConfig;
+
+/// One row of `eval.csv`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct EvalRow {
+    /// Environment steps of the snapshot.
+    pub snapshot_step: u64,
+    /// Controller.
+    pub controller: String,
+    /// Policy version evaluated.
+    pub policy_version: u64,
+    /// Case index in the grid.
+    pub case_index: u32,
+    /// Wind speed, m/s.
+    pub ws_ms: f64,
+    /// Wind direction, degrees.
+    pub wd_deg: f64,
+    /// Turbulence box.
+    pub box_id: String,
+    /// Agent steps.
+    pub steps: u32,
+    /// Mean % gain over the zero-yaw farm.
+    pub gain_pct: f64,
+    /// Mean controlled farm power, W.
+    pub mean_farm_power_w: f64,
+    /// Mean baseline farm power, W.
+    pub mean_baseline_power_w: f64,
+}
+
+/// One run and its evaluation rows.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// Folder name.
+    pub name: String,
+    /// The run folder.
+    pub dir: PathBuf,
+    /// Its config.
+    pub config: RunConfig,
+    /// Every row of its `eval.csv`.
+    pub rows: Vec<EvalRow>,
+}
+
+impl RunData {
+    /// Demonstration episodes (the pretraining level).
+    pub fn level(&self) -> u64 {
+        self.config.schedule.demo_episodes
+    }
+
+    /// Run seed.
+    pub fn seed(&self) -> u64 {
+        self.config.seed
+    }
+
+    /// The policy's rows at `step`.
+    pub fn policy_rows(&self, step: u64) -> impl Iterator<Item = &EvalRow> {
+        self.rows
+            .iter()
+            .filter(move |r| r.controller == "policy" && r.snapshot_step == step)
+    }
+
+    /// The series of the round at `step`.
+    pub fn series(&self, step: u64) -> anyhow::Result<RoundSeries> {
+        Ok(RoundSeries::read(&RunDir::open(&self.dir)?.series(step))?)
+    }
+}
+
+/// A study (or one run) loaded for the report.
+#[derive(Debug, Clone)]
+pub struct StudyData {
+    /// The folder reported on.
+    pub dir: PathBuf,
+    /// The study's name (the folder's).
+    pub name: String,
+    /// The runs, by level then seed.
+    pub runs: Vec<RunData>,
+    /// The report's choices.
+    pub report: ReportConfig,
+    /// FNV-1a hash of the config text (`study.toml`, or the run's `config.toml`).
+    pub config_hash: String,
+}
+
+/// 64-bit FNV-1a of `text`, as 16 hex digits.
+pub fn config_hash(text: &str) -> String {
+    let hash = text.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01B3)
+    });
+    format!("{hash:016x}")
+}
+
+fn load_run(dir: &Path) -> anyhow::Result<RunData> {
+    let run = RunDir::open(dir)?;
+    let config = RunConfig::from_file(&run.config())?;
+    let eval = run.csv("eval.csv");
+    let mut rows = Vec::new();
+    if eval.is_file() {
+        let mut reader = csv::Reader::from_path(&eval)
+            .with_context(|| format!("reading {}", eval.display()))?;
+        for (line, row) in reader.deserialize().enumerate() {
+            rows.push(row.with_context(|| format!("{} row {}", eval.display(), line + 1))?);
+        }
+    }
+    Ok(RunData {
+        name: dir
+            .file_name()
+            .map_or_else(|| config.name.clone(), |n| n.to_string_lossy().into_owned()),
+        dir: dir.to_path_buf(),
+        config,
+        rows,
+    })
+}
+
+impl StudyData {
+    /// Loads `dir`: a run folder (it has `config.toml`) or a study folder (its sub-folders are
+    /// runs; `study.toml` holds the report choices).
+    pub fn load(dir: &Path) -> anyhow::Result<Self> {
+        let name = dir
+            .canonicalize()
+            .ok()
+            .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .unwrap_or_else(|| dir.display().to_string());
+        let (runs, config_path) = if dir.join("config.toml").is_file() {
+            (vec![load_run(dir)?], dir.join("config.toml"))
+        } else {
+            let mut runs = Vec::new();
+            let entries =
+                std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
+            for entry in entries {
+                let path = entry?.path();
+                if path.join("config.toml").is_file() {
+                    runs.push(load_run(&path)?);
+                }
+            }
+            anyhow::ensure!(
+                !runs.is_empty(),
+                "{} is neither a run folder nor a study folder (no config.toml in it or its sub-folders)",
+                dir.display()
+            );
+            runs.sort_by_key(|r| (r.level(), r.seed()));
+            (runs, dir.join("study.toml"))
+        };
+        let (report, config_hash) = match std::fs::read_to_string(&config_path) {
+            Ok(text) => {
+                let config = RunConfig::from_toml_str(&text, &config_path.display().to_string())?;
+                (config.study.unwrap_or_default().report, config_hash(&text))
+            }
+            Err(_) => (ReportConfig::default(), "unknown (no study.toml)".into()),
+        };
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            name,
+            runs,
+            report,
+            config_hash,
+        })
+    }
+
+    /// The pretraining levels, ascending.
+    pub fn levels(&self) -> Vec<u64> {
+        let set: BTreeSet<u64> = self.runs.iter().map(RunData::level).collect();
+        set.into_iter().collect()
+    }
+
+    /// The seeds, ascending.
+    pub fn seeds(&self) -> Vec<u64> {
+        let set: BTreeSet<u64> = self.runs.iter().map(RunData::seed).collect();
+        set.into_iter().collect()
+    }
+
+    /// Every snapshot step at which some run evaluated its policy, ascending.
+    pub fn snapshots(&self) -> Vec<u64> {
+        let set: BTreeSet<u64> = self
+            .runs
+            .iter()
+            .flat_map(|r| r.rows.iter())
+            .filter(|r| r.controller == "policy")
+            .map(|r| r.snapshot_step)
+            .collect();
+        set.into_iter().collect()
+    }
+
+    /// The runs of one level.
+    pub fn runs_of(&self, level: u64) -> impl Iterator<Item = &RunData> {
+        self.runs.iter().filter(move |r| r.level() == level)
+    }
+
+    /// The reference controllers evaluated in the study, each with the run that evaluated it
+    /// (the first, in level-then-seed order) and its rows.
+    pub fn references(&self) -> Vec<(String, &RunData, Vec<&EvalRow>)> {
+        let mut names: Vec<String> = self
+            .runs
+            .iter()
+            .flat_map(|r| r.rows.iter())
+            .filter(|r| r.controller != "policy")
+            .map(|r| r.controller.clone())
+            .collect::<BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        // Greedy first, then the others alphabetically.
+        names.sort_by_key(|n| (n != "greedy", n.clone()));
+        names
+            .into_iter()
+            .filter_map(|name| {
+                let run = self
+                    .runs
+                    .iter()
+                    .find(|r| r.rows.iter().any(|row| row.controller == name))?;
+                let rows = run.rows.iter().filter(|r| r.controller == name).collect();
+                Some((name, run, rows))
+            })
+            .collect()
+    }
+
+    /// The mean gain of reference controller `name`, if evaluated.
+    pub fn reference_mean(&self, name: &str) -> Option<f64> {
+        self.references()
+            .into_iter()
+            .find(|(n, _, _)| n == name)
+            .and_then(|(_, _, rows)| {
+                let gains: Vec<f64> = rows.iter().map(|r| r.gain_pct).collect();
+                crate::report::figures::mean_std(&gains).map(|(m, _)| m)
+            })
+    }
+
+    /// The snapshot in `self.snapshots()` nearest to `step`.
+    pub fn nearest_snapshot(&self, step: u64) -> Option<u64> {
+        self.snapshots()
+            .into_iter()
+            .min_by_key(|s| s.abs_diff(step))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_config_hash_is_stable_and_sensitive() {
+        assert_eq!(config_hash("a = 1"), config_hash("a = 1"));
+        assert_ne!(config_hash("a = 1"), config_hash("a = 2"));
+        assert_eq!(config_hash("").len(), 16);
+    }
+}

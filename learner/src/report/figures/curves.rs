@@ -1,0 +1,99 @@
+//! `learning_curves.png`: the mean gain over seeds of every level at each snapshot, with a ± std
+//! band, and the LUT and Greedy means as horizontal lines. Levels differ in colour and marker;
+//! the references are dashed.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::{
+    ensure_font, level_colour, level_label, padded_range, plot_error, step_label, FONT,
+    GREEDY_COLOUR, LUT_COLOUR,
+};
+use crate::report::summary::LevelCell;
+
+/// Draws the curves of `cells` with the references `(name, mean gain)` to `path`.
+pub fn draw(
+    path: &Path,
+    levels: &[u64],
+    cells: &[LevelCell],
+    references: &[(String, f64)],
+) -> anyhow::Result<()> {
+    ensure_font()?;
+    let err = |e| plot_error(path, e);
+    let root = BitMapBackend::new(path, (1100, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let max_step = cells.iter().map(|c| c.step).max().unwrap_or(1).max(1) as f64;
+    let values = cells
+        .iter()
+        .flat_map(|c| [c.mean - c.std, c.mean + c.std])
+        .chain(references.iter().map(|r| r.1));
+    let (lo, hi) = padded_range(values, 2.0);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Mean gain over the Greedy farm on the evaluation grid (mean ± std over seeds)",
+            (FONT, 20),
+        )
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-0.02 * max_step..max_step * 1.02, lo..hi)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("environment steps")
+        .y_desc("gain (%)")
+        .x_label_formatter(&|x| step_label(x.max(0.0).round() as u64))
+        .label_style((FONT, 15))
+        .draw()
+        .map_err(err)?;
+    for (index, level) in levels.iter().enumerate() {
+        let colour = level_colour(index);
+        let mut own: Vec<&LevelCell> = cells.iter().filter(|c| c.level == *level).collect();
+        own.sort_by_key(|c| c.step);
+        if own.is_empty() {
+            continue;
+        }
+        let mut band: Vec<(f64, f64)> = own.iter().map(|c| (c.step as f64, c.mean + c.std)).collect();
+        band.extend(own.iter().rev().map(|c| (c.step as f64, c.mean - c.std)));
+        chart
+            .draw_series(std::iter::once(Polygon::new(band, colour.mix(0.15).filled())))
+            .map_err(err)?;
+        let line: Vec<(f64, f64)> = own.iter().map(|c| (c.step as f64, c.mean)).collect();
+        let style = colour.stroke_width(3);
+        chart
+            .draw_series(LineSeries::new(line.clone(), style))
+            .map_err(err)?
+            .label(level_label(*level))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(3)));
+        // The marker's shape follows the level, so that overlapping curves stay apart.
+        let drawn = match index % 4 {
+            0 => chart.draw_series(line.iter().map(|p| Circle::new(*p, 6, colour.filled()))),
+            1 => chart.draw_series(line.iter().map(|p| TriangleMarker::new(*p, 8, colour.filled()))),
+            2 => chart.draw_series(line.iter().map(|p| Cross::new(*p, 7, colour.stroke_width(3)))),
+            _ => chart.draw_series(line.iter().map(|p| Circle::new(*p, 7, colour.stroke_width(3)))),
+        };
+        drawn.map_err(err)?;
+    }
+    for (name, gain) in references {
+        let colour = if name == "lut" { LUT_COLOUR } else { GREEDY_COLOUR };
+        let (dash, gap) = if name == "lut" { (12, 6) } else { (4, 4) };
+        let style = colour.stroke_width(2);
+        let points = vec![(0.0, *gain), (max_step, *gain)];
+        chart
+            .draw_series(DashedLineSeries::new(points, dash, gap, style))
+            .map_err(err)?
+            .label(format!("{} {gain:+.2} %", name.to_uppercase()))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .label_font((FONT, 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}

@@ -1,0 +1,114 @@
+//! `report.md`: the heatmap's table, the reference means, the study's shape (levels, seeds, steps,
+//! wall time, config hash), the paper's figures next to this study's, and the figure files.
+
+use std::fmt::Write;
+
+use super::data::StudyData;
+use super::figures::{level_label, step_label};
+use super::summary::LevelCell;
+
+/// The paper's headline figures (mean gain over Greedy on the 168-case grid), for comparison.
+const PAPER: [(&str, &str); 4] = [
+    ("untrained SAC (None) at step 0", "≈ −12 %"),
+    ("pretrained SAC (Small–Large) at step 0", "≈ 0 %"),
+    ("every level at 250,000 steps", "≈ 4 %"),
+    ("PyWake LUT", "5.96 %"),
+];
+
+/// The markdown text of the report.
+pub fn render(data: &StudyData, cells: &[LevelCell], wall_s: Option<f64>, figures: &[&str]) -> String {
+    let mut md = String::new();
+    let steps = data.snapshots();
+    let _ = writeln!(md, "# Study `{}`\n", data.name);
+    let _ = writeln!(
+        md,
+        "Mean farm power gain (%) over the zero-yaw Greedy farm in identical inflow, averaged over the \
+         evaluation grid; each cell is the mean over seeds ± their standard deviation.\n"
+    );
+    let _ = write!(md, "| level |");
+    for s in &steps {
+        let _ = write!(md, " {} |", step_label(*s));
+    }
+    let _ = write!(md, "\n|---|");
+    md.push_str(&"---|".repeat(steps.len()));
+    md.push('\n');
+    for level in data.levels() {
+        let _ = write!(md, "| {} |", level_label(level));
+        for s in &steps {
+            match cells.iter().find(|c| c.level == level && c.step == *s) {
+                Some(c) => {
+                    let _ = write!(md, " {:+.2} ± {:.2} |", c.mean, c.std);
+                }
+                None => md.push_str(" n/a |"),
+            }
+        }
+        md.push('\n');
+    }
+    md.push_str("\nReference controllers (evaluated once, in the inflow every run shares):\n\n");
+    for (name, run, rows) in data.references() {
+        let gains: Vec<f64> = rows.iter().map(|r| r.gain_pct).collect();
+        if let Some((mean, std)) = super::figures::mean_std(&gains) {
+            let _ = writeln!(
+                md,
+                "* {}: {mean:+.2} % (std over cases {std:.2}, {} cases, run `{}`)",
+                name.to_uppercase(),
+                gains.len(),
+                run.name
+            );
+        }
+    }
+    let first = &data.runs[0].config;
+    let cases: std::collections::BTreeSet<u32> = data.runs[0].rows.iter().map(|r| r.case_index).collect();
+    let seeds: Vec<String> = data.seeds().iter().map(u64::to_string).collect();
+    let _ = writeln!(md, "\n## Set-up\n");
+    let _ = writeln!(md, "* runs: {} ({} levels × {} seeds)", data.runs.len(), data.levels().len(), seeds.len());
+    let _ = writeln!(md, "* seeds: {}", seeds.join(", "));
+    let _ = writeln!(
+        md,
+        "* online steps per run: {}, snapshots every {} steps",
+        first.schedule.total_env_steps, first.schedule.snapshot_interval_steps
+    );
+    let _ = writeln!(
+        md,
+        "* evaluation: {} cases per round, {} s episodes, {} policy actions",
+        cases.len(),
+        first.env.timing.evaluation_duration_s,
+        if first.schedule.stochastic_evaluation { "sampled" } else { "mean" }
+    );
+    let _ = writeln!(md, "* box libraries: seed {} ({} training, {} evaluation boxes of {:?} points)",
+        first.env.boxes.seed, first.env.boxes.training, first.env.boxes.evaluation, first.env.boxes.grid_points);
+    match wall_s {
+        Some(s) => {
+            let _ = writeln!(md, "* wall time of all runs' attempts: {:.1} min (sum over runs; parallel runs overlap)", s / 60.0);
+        }
+        None => md.push_str("* wall time: not recorded (no study_runs.csv)\n"),
+    }
+    let _ = writeln!(md, "* config hash (FNV-1a of the config file): `{}`", data.config_hash);
+
+    md.push_str("\n## Against the paper\n\n| figure | paper | this study |\n|---|---|---|\n");
+    let at = |level_pred: &dyn Fn(u64) -> bool, step: u64| -> String {
+        let values: Vec<f64> = cells
+            .iter()
+            .filter(|c| level_pred(c.level) && c.step == step)
+            .map(|c| c.mean)
+            .collect();
+        super::figures::mean_std(&values).map_or("not evaluated".into(), |(m, _)| format!("{m:+.2} %"))
+    };
+    let last = steps.last().copied().unwrap_or(0);
+    let mid = data.nearest_snapshot(250_000).unwrap_or(0);
+    let ours = [
+        at(&|l| l == 0, 0),
+        at(&|l| l > 0, 0),
+        format!("{} (at {} steps)", at(&|_| true, mid), step_label(mid)),
+        data.reference_mean("lut").map_or("not evaluated".into(), |m| format!("{m:+.2} %")),
+    ];
+    for ((what, paper), ours) in PAPER.iter().zip(ours) {
+        let _ = writeln!(md, "| {what} | {paper} | {ours} |");
+    }
+    let _ = writeln!(md, "\nLast snapshot: {} steps (the paper trains 1,000,000).", step_label(last));
+    md.push_str("\n## Figures\n\n");
+    for f in figures {
+        let _ = writeln!(md, "![{f}]({f})");
+    }
+    md
+}

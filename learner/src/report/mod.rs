@@ -1,0 +1,199 @@
+//! `learner report DIR [--out OUT]`: the report of a study folder (or of one run folder), drawn
+//! from stored results only (`eval.csv` and the rounds' series files).
+//!
+//! * [`data`]: loading the runs; [`summary`]: `summary.csv` and the level × snapshot table;
+//! * [`markdown`]: `report.md`; [`figures`]: the PNGs.
+//!
+//! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`,
+//! `case_timeseries.png`, `case_mean_std.png` and `flow.png`.
+
+pub mod data;
+pub mod figures;
+pub mod markdown;
+pub mod summary;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+use crate::run::series::{EpisodeSeries, RoundSeries};
+use data::{RunData, StudyData};
+use figures::case::{sac_title, CaseChoice};
+
+/// Arguments of `learner report`.
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    /// A study folder (`runs/<name>`) or a run folder.
+    pub dir: PathBuf,
+    /// Where to write the report (default: DIR).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs `learner report`.
+pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+    let out = args.out.clone().unwrap_or_else(|| args.dir.clone());
+    let written = write_report(&args.dir, &out)?;
+    println!("report written to {}", written.display());
+    Ok(())
+}
+
+/// The figure files, in the order `report.md` lists them.
+pub const FIGURES: [&str; 6] = [
+    "heatmap.png",
+    "learning_curves.png",
+    "boxplots.png",
+    "case_timeseries.png",
+    "case_mean_std.png",
+    "flow.png",
+];
+
+/// Writes the report of `dir` into `out`; returns the path of `report.md`.
+pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let data = StudyData::load(dir)?;
+    let cells = summary::level_cells(&data);
+    anyhow::ensure!(!cells.is_empty(), "{}: no policy evaluation rounds to report", dir.display());
+    summary::write_summary(&out.join("summary.csv"), &summary::summary_rows(&data))?;
+    let levels = data.levels();
+    let steps = data.snapshots();
+    let lut = data.reference_mean("lut");
+    figures::heatmap::draw(&out.join("heatmap.png"), &levels, &steps, &cells, lut)?;
+    let references: Vec<(String, f64)> = ["lut", "greedy"]
+        .iter()
+        .filter_map(|n| data.reference_mean(n).map(|m| (n.to_string(), m)))
+        .collect();
+    figures::curves::draw(&out.join("learning_curves.png"), &levels, &cells, &references)?;
+    figures::boxplots::draw(&out.join("boxplots.png"), &data, &boxplot_steps(&data))?;
+    case_figures(&data, out)?;
+    let wall_s = crate::study::runner::read_attempts(&dir.join("study_runs.csv"))?
+        .iter()
+        .map(|a| a.wall_s)
+        .reduce(|a, b| a + b);
+    let md = markdown::render(&data, &cells, wall_s, &FIGURES);
+    let path = out.join("report.md");
+    std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
+    for f in FIGURES {
+        figures::check_written(&out.join(f))?;
+    }
+    Ok(path)
+}
+
+/// The snapshots of the box plots: the configured ones (nearest evaluated), else the first,
+/// middle and last.
+fn boxplot_steps(data: &StudyData) -> Vec<u64> {
+    let steps = data.snapshots();
+    let mut chosen: Vec<u64> = if data.report.boxplot_steps.is_empty() {
+        [0, steps.len() / 2, steps.len().saturating_sub(1)]
+            .iter()
+            .filter_map(|i| steps.get(*i).copied())
+            .collect()
+    } else {
+        data.report
+            .boxplot_steps
+            .iter()
+            .filter_map(|s| data.nearest_snapshot(*s))
+            .collect()
+    };
+    chosen.dedup();
+    chosen
+}
+
+/// The run whose policy has the highest mean gain at its last snapshot, with that snapshot.
+fn best_run(data: &StudyData) -> Option<(&RunData, u64)> {
+    data.runs
+        .iter()
+        .filter_map(|run| {
+            let last = run.rows.iter().filter(|r| r.controller == "policy").map(|r| r.snapshot_step).max()?;
+            let gains: Vec<f64> = run.policy_rows(last).map(|r| r.gain_pct).collect();
+            figures::mean_std(&gains).map(|(m, _)| (run, last, m))
+        })
+        .max_by(|a, b| a.2.total_cmp(&b.2))
+        .map(|(run, last, _)| (run, last))
+}
+
+fn take_episode(round: &RoundSeries, controller: &str, case: u32) -> Option<EpisodeSeries> {
+    round
+        .episodes
+        .iter()
+        .find(|e| e.meta.controller == controller && e.meta.case_index == case && e.meta.steps > 0)
+        .cloned()
+}
+
+/// `case_timeseries.png`, `case_mean_std.png` and `flow.png`.
+fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
+    let (run, step) = best_run(data).context("no run with an evaluated policy")?;
+    let rows: Vec<_> = run.policy_rows(step).collect();
+    let choice = &data.report;
+    let nearest = |value: f64, key: fn(&data::EvalRow) -> f64| {
+        rows.iter()
+            .map(|r| key(r))
+            .min_by(|a, b| (a - value).abs().total_cmp(&(b - value).abs()))
+    };
+    let ws = nearest(choice.case_ws_ms, |r| r.ws_ms).context("no evaluation rows")?;
+    let wd = nearest(choice.case_wd_deg, |r| r.wd_deg).context("no evaluation rows")?;
+    let in_case = |r: &&&data::EvalRow| r.ws_ms == ws && r.wd_deg == wd;
+    let wanted_box = format!("eval:{}", choice.case_box);
+    let case_row = rows
+        .iter()
+        .filter(in_case)
+        .find(|r| r.box_id == wanted_box)
+        .or_else(|| rows.iter().find(in_case))
+        .context("the case is not in the grid")?;
+    let round = run.series(step)?;
+    let references = data.references();
+    let reference_round = |name: &str| -> anyhow::Result<Option<RoundSeries>> {
+        match references.iter().find(|(n, _, _)| n == name) {
+            Some((_, r, rows)) => r.series(rows[0].snapshot_step).map(Some),
+            None => Ok(None),
+        }
+    };
+    let lut_round = reference_round("lut")?;
+    let greedy_round = reference_round("greedy")?;
+    let sac = take_episode(&round, "policy", case_row.case_index)
+        .context("the case's policy episode has no stored series")?;
+    let lut = lut_round.as_ref().and_then(|r| take_episode(r, "lut", case_row.case_index));
+    let greedy = greedy_round.as_ref().and_then(|r| take_episode(r, "greedy", case_row.case_index));
+    let case = CaseChoice {
+        case: format!("U = {ws} m/s, wd = {wd}°, box {}", case_row.box_id),
+        sac: sac_title(&run.name, step),
+        dt_env_s: round.dt_env_s,
+        turbines: round.turbines,
+    };
+    figures::case::draw_timeseries(&out.join("case_timeseries.png"), &case, &sac, lut.as_ref(), greedy.as_ref())?;
+
+    // Mean ± std at (ws, wd) over every box, SAC over the seeds of the chosen run's level.
+    let cases: Vec<u32> = rows.iter().filter(in_case).map(|r| r.case_index).collect();
+    let mut sac_all = Vec::new();
+    for other in data.runs_of(run.level()) {
+        let round = other.series(step)?;
+        sac_all.extend(cases.iter().filter_map(|c| take_episode(&round, "policy", *c)));
+    }
+    let lut_all: Vec<EpisodeSeries> = lut_round
+        .iter()
+        .flat_map(|r| cases.iter().filter_map(|c| take_episode(r, "lut", *c)))
+        .collect();
+    let mean_case = CaseChoice {
+        case: format!("U = {ws} m/s, wd = {wd}°"),
+        sac: format!("level {} after {} steps", figures::level_label(run.level()), figures::step_label(step)),
+        ..case.clone()
+    };
+    figures::case::draw_mean_std(
+        &out.join("case_mean_std.png"),
+        &mean_case,
+        &sac_all.iter().collect::<Vec<_>>(),
+        &lut_all.iter().collect::<Vec<_>>(),
+    )?;
+    let box_cache = run.dir.parent().unwrap_or(&run.dir).join("box-cache");
+    let scratch = std::env::temp_dir().join(format!("windfarm-flow-replay-{}", std::process::id()));
+    let drawn = figures::flow::draw(
+        &out.join("flow.png"),
+        &run.config,
+        &sac,
+        choice.flow_time_s,
+        &box_cache,
+        &scratch,
+    );
+    let _ = std::fs::remove_dir_all(&scratch);
+    drawn
+}

@@ -1,0 +1,123 @@
+//! `summary.csv`: the mean gain over the evaluation grid of every run × snapshot × controller,
+//! plus, per level and snapshot, the mean and the standard deviation over seeds.
+//!
+//! Columns `demo_episodes, seed, snapshot_step, controller, mean_gain_pct`. Rows with
+//! `seed = all` aggregate the seeds: controller `policy` holds their mean, `policy_std` their
+//! sample standard deviation. The reference controllers (evaluated once per study, in the
+//! inflow every run shares) have `demo_episodes = all` and `seed = all`.
+
+use std::path::Path;
+
+use anyhow::Context;
+use serde::Serialize;
+
+use super::data::StudyData;
+use super::figures::mean_std;
+
+/// One row of `summary.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SummaryRow {
+    /// Demonstration episodes, or `all`.
+    pub demo_episodes: String,
+    /// Run seed, or `all`.
+    pub seed: String,
+    /// Environment steps of the snapshot.
+    pub snapshot_step: u64,
+    /// `policy`, `policy_std` or a reference controller.
+    pub controller: String,
+    /// Mean % gain over the zero-yaw farm on the evaluation grid (or its std over seeds).
+    pub mean_gain_pct: f64,
+}
+
+/// Per level and snapshot: the mean gain of each seed's policy, and their mean and std.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LevelCell {
+    /// Demonstration episodes.
+    pub level: u64,
+    /// Snapshot step.
+    pub step: u64,
+    /// `(seed, mean gain)` of each run that evaluated this snapshot.
+    pub per_seed: Vec<(u64, f64)>,
+    /// Mean over seeds.
+    pub mean: f64,
+    /// Standard deviation over seeds (0 with one seed).
+    pub std: f64,
+}
+
+/// The level × snapshot table of the study's policies.
+pub fn level_cells(data: &StudyData) -> Vec<LevelCell> {
+    let mut cells = Vec::new();
+    for level in data.levels() {
+        for step in data.snapshots() {
+            let per_seed: Vec<(u64, f64)> = data
+                .runs_of(level)
+                .filter_map(|run| {
+                    let gains: Vec<f64> = run.policy_rows(step).map(|r| r.gain_pct).collect();
+                    mean_std(&gains).map(|(m, _)| (run.seed(), m))
+                })
+                .collect();
+            let values: Vec<f64> = per_seed.iter().map(|p| p.1).collect();
+            if let Some((mean, std)) = mean_std(&values) {
+                cells.push(LevelCell {
+                    level,
+                    step,
+                    per_seed,
+                    mean,
+                    std,
+                });
+            }
+        }
+    }
+    cells
+}
+
+/// Every row of `summary.csv`, in level, snapshot, seed order; the references last.
+pub fn summary_rows(data: &StudyData) -> Vec<SummaryRow> {
+    let mut rows = Vec::new();
+    for cell in level_cells(data) {
+        let row = |seed: String, controller: &str, value: f64| SummaryRow {
+            demo_episodes: cell.level.to_string(),
+            seed,
+            snapshot_step: cell.step,
+            controller: controller.into(),
+            mean_gain_pct: value,
+        };
+        for (seed, gain) in &cell.per_seed {
+            rows.push(row(seed.to_string(), "policy", *gain));
+        }
+        rows.push(row("all".into(), "policy", cell.mean));
+        rows.push(row("all".into(), "policy_std", cell.std));
+    }
+    for (name, _, reference_rows) in data.references() {
+        let steps: std::collections::BTreeSet<u64> =
+            reference_rows.iter().map(|r| r.snapshot_step).collect();
+        for step in steps {
+            let gains: Vec<f64> = reference_rows
+                .iter()
+                .filter(|r| r.snapshot_step == step)
+                .map(|r| r.gain_pct)
+                .collect();
+            if let Some((mean, _)) = mean_std(&gains) {
+                rows.push(SummaryRow {
+                    demo_episodes: "all".into(),
+                    seed: "all".into(),
+                    snapshot_step: step,
+                    controller: name.clone(),
+                    mean_gain_pct: mean,
+                });
+            }
+        }
+    }
+    rows
+}
+
+/// Writes `rows` as `path`.
+pub fn write_summary(path: &Path, rows: &[SummaryRow]) -> anyhow::Result<()> {
+    let mut writer =
+        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
+    for row in rows {
+        writer.serialize(row)?;
+    }
+    writer.flush()?;
+    Ok(())
+}

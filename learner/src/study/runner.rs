@@ -1,0 +1,336 @@
+//! Runs a study's runs as `learner train` child processes, K at a time, each with its own local
+//! actors and one libtorch thread, and shows the study's progress and ETA.
+//!
+//! A child's stderr goes to `<run>/train.log` (appended across attempts); its stdout is read for
+//! the `listening on` line, and its `Status` RPC for its step count. Children get SIGTERM when the
+//! study stops (a signal, or the study process dying: `PR_SET_PDEATHSIG`), so an interrupted study
+//! leaves runs that resume from their newest checkpoint.
+
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime};
+
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::process::{Child, Command};
+
+use crate::study::plan::PlannedRun;
+
+/// Seconds between progress lines.
+const PROGRESS_EVERY: Duration = Duration::from_secs(10);
+
+/// How every child is started.
+#[derive(Debug, Clone)]
+pub struct ChildOptions {
+    /// The `learner` binary.
+    pub learner: PathBuf,
+    /// The study folder (the children's `--runs-dir`).
+    pub study_dir: PathBuf,
+    /// Local actor processes per run.
+    pub local_actors: usize,
+    /// Listen address of each run's learner.
+    pub listen: String,
+}
+
+/// A run to start: fresh (from its `config.toml`) or resumed.
+#[derive(Debug, Clone)]
+pub struct Launch {
+    /// The run.
+    pub run: PlannedRun,
+    /// Resume from the newest checkpoint.
+    pub resume: bool,
+    /// Environment steps already done (its checkpoint's).
+    pub env_steps_done: u64,
+}
+
+/// One attempt of a run, as `study_runs.csv` records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Attempt {
+    /// Run folder name.
+    pub run: String,
+    /// Start, seconds since the Unix epoch.
+    pub started_unix_s: u64,
+    /// Wall time of the attempt, s.
+    pub wall_s: f64,
+    /// `finished`, `interrupted` or `failed (<status>)`.
+    pub outcome: String,
+}
+
+struct Running {
+    launch: Launch,
+    child: Child,
+    address: Arc<Mutex<Option<String>>>,
+    started: Instant,
+    started_unix_s: u64,
+}
+
+impl Running {
+    fn start(launch: Launch, options: &ChildOptions) -> anyhow::Result<Self> {
+        let dir = options.study_dir.join(&launch.run.name);
+        let log_path = dir.join("train.log");
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&log_path)
+            .with_context(|| format!("opening {}", log_path.display()))?;
+        let mut command = Command::new(&options.learner);
+        command.arg("train");
+        if launch.resume {
+            command.arg("--resume").arg(&dir);
+        } else {
+            command
+                .arg("--config")
+                .arg(dir.join("config.toml"))
+                .arg("--runs-dir")
+                .arg(&options.study_dir);
+        }
+        command
+            .args(["--local-actors", &options.local_actors.to_string()])
+            .args(["--listen", &options.listen, "--threads", "1"])
+            .env("OMP_NUM_THREADS", "1")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::from(log))
+            .kill_on_drop(true);
+        // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
+        unsafe {
+            command.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
+        let mut child = command
+            .spawn()
+            .with_context(|| format!("starting {}", options.learner.display()))?;
+        let address = Arc::new(Mutex::new(None));
+        let stdout = child.stdout.take().context("child stdout")?;
+        let (found, name) = (address.clone(), launch.run.name.clone());
+        tokio::spawn(async move {
+            let mut lines = BufReader::new(stdout).lines();
+            while let Ok(Some(line)) = lines.next_line().await {
+                if let Some(addr) = line.strip_prefix("listening on ") {
+                    *found.lock().expect("address lock") = Some(addr.trim().to_string());
+                } else if line.starts_with("run finished:") {
+                    tracing::info!(run = %name, "{line}");
+                }
+            }
+        });
+        tracing::info!(
+            run = %launch.run.name,
+            resume = launch.resume,
+            log = %log_path.display(),
+            "run started"
+        );
+        let started_unix_s = SystemTime::now()
+            .duration_since(SystemTime::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        Ok(Self {
+            launch,
+            child,
+            address,
+            started: Instant::now(),
+            started_unix_s,
+        })
+    }
+
+    /// The run's online step count from its learner's `Status` (what its checkpoint said until
+    /// the learner answers).
+    async fn env_steps(&self) -> u64 {
+        let address = self.address.lock().expect("address lock").clone();
+        let Some(address) = address else {
+            return self.launch.env_steps_done;
+        };
+        let endpoint = format!("http://{address}");
+        let status = tokio::time::timeout(Duration::from_secs(2), async {
+            let mut client =
+                common::proto::learner_client::LearnerClient::connect(endpoint).await.ok()?;
+            client
+                .status(common::proto::StatusRequest::default())
+                .await
+                .ok()
+                .map(|r| r.into_inner())
+        })
+        .await;
+        match status {
+            Ok(Some(reply)) => reply.env_steps,
+            _ => self.launch.env_steps_done,
+        }
+    }
+
+    fn attempt(&self, outcome: String) -> Attempt {
+        Attempt {
+            run: self.launch.run.name.clone(),
+            started_unix_s: self.started_unix_s,
+            wall_s: self.started.elapsed().as_secs_f64(),
+            outcome,
+        }
+    }
+}
+
+/// The study's total work in environment steps and what was done before this invocation.
+#[derive(Debug, Clone, Copy)]
+pub struct Work {
+    /// Steps of every run of the study.
+    pub total_steps: u64,
+    /// Steps done before this invocation started (finished runs and checkpoints).
+    pub done_before: u64,
+}
+
+/// Runs `launches`, `parallel` at a time, until all have ended or `shutdown` resolves (then every
+/// child gets SIGTERM). Returns every attempt.
+pub async fn run_all(
+    launches: Vec<Launch>,
+    parallel: usize,
+    options: &ChildOptions,
+    work: Work,
+    shutdown: impl std::future::Future<Output = ()>,
+) -> anyhow::Result<Vec<Attempt>> {
+    let mut queue: std::collections::VecDeque<Launch> = launches.into();
+    let mut running: Vec<Running> = Vec::new();
+    let mut attempts = Vec::new();
+    let (started, mut last_line) = (Instant::now(), Instant::now());
+    let mut finished_steps = 0u64;
+    tokio::pin!(shutdown);
+    loop {
+        while running.len() < parallel.max(1) {
+            let Some(launch) = queue.pop_front() else {
+                break;
+            };
+            running.push(Running::start(launch, options)?);
+        }
+        if running.is_empty() {
+            return Ok(attempts);
+        }
+        let mut index = 0;
+        while index < running.len() {
+            match running[index].child.try_wait()? {
+                Some(status) => {
+                    let done = running.swap_remove(index);
+                    let outcome = if status.success() {
+                        finished_steps += done.launch.run.config.schedule.total_env_steps
+                            - done.launch.env_steps_done;
+                        tracing::info!(run = %done.launch.run.name, wall_s = done.started.elapsed().as_secs_f64(), "run finished");
+                        "finished".to_string()
+                    } else {
+                        tracing::error!(run = %done.launch.run.name, %status, "run failed; see its train.log");
+                        format!("failed ({status})")
+                    };
+                    attempts.push(done.attempt(outcome));
+                }
+                None => index += 1,
+            }
+        }
+        if last_line.elapsed() >= PROGRESS_EVERY {
+            last_line = Instant::now();
+            progress_line(&running, &queue, work, finished_steps, started).await;
+        }
+        tokio::select! {
+            () = &mut shutdown => {
+                tracing::info!("study stopping on signal; run it again to resume");
+                for mut r in running {
+                    if let Some(pid) = r.child.id() {
+                        // SAFETY: sending a signal to our own child process.
+                        unsafe { libc::kill(pid as i32, libc::SIGTERM) };
+                    }
+                    let _ = tokio::time::timeout(Duration::from_secs(30), r.child.wait()).await;
+                    attempts.push(r.attempt("interrupted".into()));
+                }
+                return Ok(attempts);
+            }
+            () = tokio::time::sleep(Duration::from_millis(200)) => {}
+        }
+    }
+}
+
+async fn progress_line(
+    running: &[Running],
+    queue: &std::collections::VecDeque<Launch>,
+    work: Work,
+    finished_steps: u64,
+    started: Instant,
+) {
+    let mut done_now = work.done_before + finished_steps;
+    let mut parts = Vec::new();
+    for r in running {
+        let steps = r.env_steps().await;
+        done_now += steps - r.launch.env_steps_done.min(steps);
+        parts.push(format!(
+            "{} {steps}/{}",
+            r.launch.run.name, r.launch.run.config.schedule.total_env_steps
+        ));
+    }
+    let this_session = done_now.saturating_sub(work.done_before) as f64;
+    let rate = this_session / started.elapsed().as_secs_f64().max(1e-9);
+    let left = work.total_steps.saturating_sub(done_now) as f64;
+    let eta = if rate > 0.0 {
+        format!("{:.0} min", left / rate / 60.0)
+    } else {
+        "unknown".into()
+    };
+    tracing::info!(
+        "study: {:.0} % of the training steps ({done_now}/{}), running [{}], {} waiting, ETA {eta} (training steps only; evaluation rounds add to it)",
+        100.0 * done_now as f64 / work.total_steps.max(1) as f64,
+        work.total_steps,
+        parts.join(", "),
+        queue.len()
+    );
+}
+
+/// Appends `attempts` to the study's `study_runs.csv`.
+pub fn record_attempts(path: &Path, attempts: &[Attempt]) -> anyhow::Result<()> {
+    let exists = path.is_file();
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    let mut writer = csv::WriterBuilder::new()
+        .has_headers(!exists)
+        .from_writer(file);
+    for attempt in attempts {
+        writer.serialize(attempt)?;
+    }
+    writer.flush()?;
+    Ok(())
+}
+
+/// Every attempt recorded in `study_runs.csv` (none if the file is absent).
+pub fn read_attempts(path: &Path) -> anyhow::Result<Vec<Attempt>> {
+    if !path.is_file() {
+        return Ok(Vec::new());
+    }
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    reader
+        .deserialize()
+        .map(|row| row.with_context(|| format!("{}: a malformed row", path.display())))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn attempts_append_and_read_back() {
+        let dir = std::env::temp_dir().join(format!("attempts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("study_runs.csv");
+        let first = Attempt {
+            run: "0-s1".into(),
+            started_unix_s: 10,
+            wall_s: 2.5,
+            outcome: "interrupted".into(),
+        };
+        record_attempts(&path, std::slice::from_ref(&first)).unwrap();
+        let second = Attempt {
+            outcome: "finished".into(),
+            ..first.clone()
+        };
+        record_attempts(&path, std::slice::from_ref(&second)).unwrap();
+        assert_eq!(read_attempts(&path).unwrap(), vec![first, second]);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
