@@ -67,6 +67,20 @@ impl LearnerProcess {
 
     /// Like [`LearnerProcess::start_with`], with extra environment variables.
     pub fn start_with_env(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
+        let mut learner = Self::spawn(args, cwd, envs);
+        let line = learner
+            .wait_for_line("listening on ", Duration::from_secs(60))
+            .expect("learner did not start listening");
+        learner.addr = line["listening on ".len()..]
+            .trim()
+            .parse()
+            .expect("bound address");
+        learner
+    }
+
+    /// Starts the learner with `args` in `cwd` without waiting for anything (e.g. `learner
+    /// study`, which serves nothing itself); `addr` stays a placeholder.
+    pub fn spawn(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
         let mut command = Command::new(workspace_binary("learner"));
         command
             .args(args)
@@ -89,19 +103,11 @@ impl LearnerProcess {
                 }
             }
         });
-        let mut learner = Self {
+        Self {
             child,
             addr: "127.0.0.1:0".parse().expect("placeholder"),
             lines,
-        };
-        let line = learner
-            .wait_for_line("listening on ", Duration::from_secs(60))
-            .expect("learner did not start listening");
-        learner.addr = line["listening on ".len()..]
-            .trim()
-            .parse()
-            .expect("bound address");
-        learner
+        }
     }
 
     /// The endpoint URL for a tonic client.

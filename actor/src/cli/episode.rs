@@ -22,8 +22,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::env::controllers::{
-    ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
-    YawReplay,
+    ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController,
+    SerialRefineSetpoints, YawReplay,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;

@@ -210,38 +210,38 @@ pub fn run_task(
             let case = grid.get(evaluate.case_index as usize).with_context(|| {
                 format!("evaluation case {} of {}", evaluate.case_index, grid.len())
             })?;
-            let (controller, version): (Box<dyn Controller>, u64) =
-                match evaluate.controller.as_str() {
-                    "greedy" => (Box::new(Greedy), 0),
-                    "expert" => (expert_controller(env), 0),
-                    "lut" => {
-                        let table = ctx
-                            .lut
-                            .get_or_init(|| Arc::new(evaluation_lut(env)))
-                            .clone();
-                        let ti = table.grid.ti;
-                        (
-                            Box::new(LutController::new(
-                                table,
-                                crate::env::controllers::lut::DEFAULT_RHO,
-                                ti,
-                            )),
-                            0,
-                        )
-                    }
-                    "policy" => {
-                        let Some((version, network)) =
-                            policy_at_least(ctx, evaluate.policy_version)
-                        else {
-                            return Ok(TaskOutcome::Abandoned);
-                        };
-                        let controller =
-                            PolicyController::new(network, evaluate.stochastic, &config)?
-                                .with_sampling_salt(ctx.session.run_seed);
-                        (Box::new(controller), version)
-                    }
-                    other => bail!("unknown controller `{other}`"),
-                };
+            let (controller, version): (Box<dyn Controller>, u64) = match evaluate
+                .controller
+                .as_str()
+            {
+                "greedy" => (Box::new(Greedy), 0),
+                "expert" => (expert_controller(env), 0),
+                "lut" => {
+                    let table = ctx
+                        .lut
+                        .get_or_init(|| Arc::new(evaluation_lut(env)))
+                        .clone();
+                    let ti = table.grid.ti;
+                    (
+                        Box::new(LutController::new(
+                            table,
+                            crate::env::controllers::lut::DEFAULT_RHO,
+                            ti,
+                        )),
+                        0,
+                    )
+                }
+                "policy" => {
+                    let Some((version, network)) = policy_at_least(ctx, evaluate.policy_version)
+                    else {
+                        return Ok(TaskOutcome::Abandoned);
+                    };
+                    let controller = PolicyController::new(network, evaluate.stochastic, &config)?
+                        .with_sampling_salt(ctx.session.run_seed);
+                    (Box::new(controller), version)
+                }
+                other => bail!("unknown controller `{other}`"),
+            };
             (controller, case.conditions(&config), version, false)
         }
     };
@@ -266,7 +266,8 @@ pub fn run_task(
         act_dim,
     );
     let (mut batches_sent, mut episode_return) = (0u32, 0.0f64);
-    let (mut farm_power_w, mut baseline_power_w, mut yaw_deg) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut farm_power_w, mut baseline_power_w, mut yaw_deg) =
+        (Vec::new(), Vec::new(), Vec::new());
     let mut stream_open = true;
     let summary = run_episode(
         env,

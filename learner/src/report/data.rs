@@ -1,5 +1,10 @@
 //! What a report is drawn from: the runs of a study folder (or one run folder), their configs,
 //! their `eval.csv` rows and, on demand, their rounds' series files.
+//!
+//! A snapshot falls at the first episode boundary after its step count, so runs evaluate at
+//! slightly different steps (e.g. 250,140 and 250,071); the report puts each round at its
+//! nominal step (the multiple of `snapshot_interval_steps` it belongs to, or the run's
+//! `total_env_steps` for the last) so that the runs line up.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -37,6 +42,19 @@ pub struct EvalRow {
     pub mean_farm_power_w: f64,
     /// Mean baseline farm power, W.
     pub mean_baseline_power_w: f64,
+    /// The snapshot's nominal step (set when loaded; not a column).
+    #[serde(default)]
+    pub nominal_step: u64,
+}
+
+/// The nominal step of a snapshot taken at `step`: `total` for the last one, else the multiple
+/// of `interval` it was due at.
+pub fn nominal_step(step: u64, interval: u64, total: u64) -> u64 {
+    if step >= total {
+        total
+    } else {
+        step / interval.max(1) * interval.max(1)
+    }
 }
 
 /// One run and its evaluation rows.
@@ -63,16 +81,31 @@ impl RunData {
         self.config.seed
     }
 
-    /// The policy's rows at `step`.
+    /// The policy's rows at the nominal step `step`.
     pub fn policy_rows(&self, step: u64) -> impl Iterator<Item = &EvalRow> {
         self.rows
             .iter()
-            .filter(move |r| r.controller == "policy" && r.snapshot_step == step)
+            .filter(move |r| r.controller == "policy" && r.nominal_step == step)
     }
 
-    /// The series of the round at `step`.
-    pub fn series(&self, step: u64) -> anyhow::Result<RoundSeries> {
-        Ok(RoundSeries::read(&RunDir::open(&self.dir)?.series(step))?)
+    /// The series of `controller`'s round at the nominal step `step`.
+    pub fn series(&self, controller: &str, step: u64) -> anyhow::Result<RoundSeries> {
+        let actual = self
+            .rows
+            .iter()
+            .find(|r| r.controller == controller && r.nominal_step == step)
+            .map(|r| r.snapshot_step)
+            .with_context(|| format!("{}: no {controller} round at step {step}", self.name))?;
+        Ok(RoundSeries::read(&RunDir::open(&self.dir)?.series(actual))?)
+    }
+
+    /// The nominal step of the policy's last evaluated snapshot.
+    pub fn last_snapshot(&self) -> Option<u64> {
+        self.rows
+            .iter()
+            .filter(|r| r.controller == "policy")
+            .map(|r| r.nominal_step)
+            .max()
     }
 }
 
@@ -105,10 +138,18 @@ fn load_run(dir: &Path) -> anyhow::Result<RunData> {
     let eval = run.csv("eval.csv");
     let mut rows = Vec::new();
     if eval.is_file() {
-        let mut reader = csv::Reader::from_path(&eval)
-            .with_context(|| format!("reading {}", eval.display()))?;
+        let mut reader =
+            csv::Reader::from_path(&eval).with_context(|| format!("reading {}", eval.display()))?;
+        let s = &config.schedule;
         for (line, row) in reader.deserialize().enumerate() {
-            rows.push(row.with_context(|| format!("{} row {}", eval.display(), line + 1))?);
+            let mut row: EvalRow =
+                row.with_context(|| format!("{} row {}", eval.display(), line + 1))?;
+            row.nominal_step = nominal_step(
+                row.snapshot_step,
+                s.snapshot_interval_steps,
+                s.total_env_steps,
+            );
+            rows.push(row);
         }
     }
     Ok(RunData {
@@ -185,7 +226,7 @@ impl StudyData {
             .iter()
             .flat_map(|r| r.rows.iter())
             .filter(|r| r.controller == "policy")
-            .map(|r| r.snapshot_step)
+            .map(|r| r.nominal_step)
             .collect();
         set.into_iter().collect()
     }
@@ -244,6 +285,15 @@ impl StudyData {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn snapshots_line_up_at_their_nominal_steps() {
+        assert_eq!(nominal_step(0, 100, 200), 0);
+        assert_eq!(nominal_step(108, 100, 200), 100);
+        assert_eq!(nominal_step(234, 100, 200), 200);
+        assert_eq!(nominal_step(1000, 300, 1000), 1000);
+        assert_eq!(nominal_step(905, 300, 1000), 900);
+    }
 
     #[test]
     fn the_config_hash_is_stable_and_sensitive() {

@@ -16,7 +16,12 @@ const PAPER: [(&str, &str); 4] = [
 ];
 
 /// The markdown text of the report.
-pub fn render(data: &StudyData, cells: &[LevelCell], wall_s: Option<f64>, figures: &[&str]) -> String {
+pub fn render(
+    data: &StudyData,
+    cells: &[LevelCell],
+    wall_s: Option<f64>,
+    figures: &[&str],
+) -> String {
     let mut md = String::new();
     let steps = data.snapshots();
     let _ = writeln!(md, "# Study `{}`\n", data.name);
@@ -58,10 +63,17 @@ pub fn render(data: &StudyData, cells: &[LevelCell], wall_s: Option<f64>, figure
         }
     }
     let first = &data.runs[0].config;
-    let cases: std::collections::BTreeSet<u32> = data.runs[0].rows.iter().map(|r| r.case_index).collect();
+    let cases: std::collections::BTreeSet<u32> =
+        data.runs[0].rows.iter().map(|r| r.case_index).collect();
     let seeds: Vec<String> = data.seeds().iter().map(u64::to_string).collect();
     let _ = writeln!(md, "\n## Set-up\n");
-    let _ = writeln!(md, "* runs: {} ({} levels × {} seeds)", data.runs.len(), data.levels().len(), seeds.len());
+    let _ = writeln!(
+        md,
+        "* runs: {} ({} levels × {} seeds)",
+        data.runs.len(),
+        data.levels().len(),
+        seeds.len()
+    );
     let _ = writeln!(md, "* seeds: {}", seeds.join(", "));
     let _ = writeln!(
         md,
@@ -73,17 +85,31 @@ pub fn render(data: &StudyData, cells: &[LevelCell], wall_s: Option<f64>, figure
         "* evaluation: {} cases per round, {} s episodes, {} policy actions",
         cases.len(),
         first.env.timing.evaluation_duration_s,
-        if first.schedule.stochastic_evaluation { "sampled" } else { "mean" }
+        if first.schedule.stochastic_evaluation {
+            "sampled"
+        } else {
+            "mean"
+        }
     );
-    let _ = writeln!(md, "* box libraries: seed {} ({} training, {} evaluation boxes of {:?} points)",
-        first.env.boxes.seed, first.env.boxes.training, first.env.boxes.evaluation, first.env.boxes.grid_points);
+    let _ = writeln!(
+        md,
+        "* box libraries: seed {} ({} training, {} evaluation boxes of {:?} points)",
+        first.env.boxes.seed,
+        first.env.boxes.training,
+        first.env.boxes.evaluation,
+        first.env.boxes.grid_points
+    );
     match wall_s {
         Some(s) => {
             let _ = writeln!(md, "* wall time of all runs' attempts: {:.1} min (sum over runs; parallel runs overlap)", s / 60.0);
         }
         None => md.push_str("* wall time: not recorded (no study_runs.csv)\n"),
     }
-    let _ = writeln!(md, "* config hash (FNV-1a of the config file): `{}`", data.config_hash);
+    let _ = writeln!(
+        md,
+        "* config hash (FNV-1a of the config file): `{}`",
+        data.config_hash
+    );
 
     md.push_str("\n## Against the paper\n\n| figure | paper | this study |\n|---|---|---|\n");
     let at = |level_pred: &dyn Fn(u64) -> bool, step: u64| -> String {
@@ -92,7 +118,8 @@ pub fn render(data: &StudyData, cells: &[LevelCell], wall_s: Option<f64>, figure
             .filter(|c| level_pred(c.level) && c.step == step)
             .map(|c| c.mean)
             .collect();
-        super::figures::mean_std(&values).map_or("not evaluated".into(), |(m, _)| format!("{m:+.2} %"))
+        super::figures::mean_std(&values)
+            .map_or("not evaluated".into(), |(m, _)| format!("{m:+.2} %"))
     };
     let last = steps.last().copied().unwrap_or(0);
     let mid = data.nearest_snapshot(250_000).unwrap_or(0);
@@ -100,12 +127,17 @@ pub fn render(data: &StudyData, cells: &[LevelCell], wall_s: Option<f64>, figure
         at(&|l| l == 0, 0),
         at(&|l| l > 0, 0),
         format!("{} (at {} steps)", at(&|_| true, mid), step_label(mid)),
-        data.reference_mean("lut").map_or("not evaluated".into(), |m| format!("{m:+.2} %")),
+        data.reference_mean("lut")
+            .map_or("not evaluated".into(), |m| format!("{m:+.2} %")),
     ];
     for ((what, paper), ours) in PAPER.iter().zip(ours) {
         let _ = writeln!(md, "| {what} | {paper} | {ours} |");
     }
-    let _ = writeln!(md, "\nLast snapshot: {} steps (the paper trains 1,000,000).", step_label(last));
+    let _ = writeln!(
+        md,
+        "\nLast snapshot: {} steps (the paper trains 1,000,000).",
+        step_label(last)
+    );
     md.push_str("\n## Figures\n\n");
     for f in figures {
         let _ = writeln!(md, "![{f}]({f})");

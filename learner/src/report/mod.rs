@@ -53,7 +53,11 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let data = StudyData::load(dir)?;
     let cells = summary::level_cells(&data);
-    anyhow::ensure!(!cells.is_empty(), "{}: no policy evaluation rounds to report", dir.display());
+    anyhow::ensure!(
+        !cells.is_empty(),
+        "{}: no policy evaluation rounds to report",
+        dir.display()
+    );
     summary::write_summary(&out.join("summary.csv"), &summary::summary_rows(&data))?;
     let levels = data.levels();
     let steps = data.snapshots();
@@ -63,7 +67,12 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         .iter()
         .filter_map(|n| data.reference_mean(n).map(|m| (n.to_string(), m)))
         .collect();
-    figures::curves::draw(&out.join("learning_curves.png"), &levels, &cells, &references)?;
+    figures::curves::draw(
+        &out.join("learning_curves.png"),
+        &levels,
+        &cells,
+        &references,
+    )?;
     figures::boxplots::draw(&out.join("boxplots.png"), &data, &boxplot_steps(&data))?;
     case_figures(&data, out)?;
     let wall_s = crate::study::runner::read_attempts(&dir.join("study_runs.csv"))?
@@ -104,7 +113,7 @@ fn best_run(data: &StudyData) -> Option<(&RunData, u64)> {
     data.runs
         .iter()
         .filter_map(|run| {
-            let last = run.rows.iter().filter(|r| r.controller == "policy").map(|r| r.snapshot_step).max()?;
+            let last = run.last_snapshot()?;
             let gains: Vec<f64> = run.policy_rows(last).map(|r| r.gain_pct).collect();
             figures::mean_std(&gains).map(|(m, _)| (run, last, m))
         })
@@ -140,11 +149,11 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
         .find(|r| r.box_id == wanted_box)
         .or_else(|| rows.iter().find(in_case))
         .context("the case is not in the grid")?;
-    let round = run.series(step)?;
+    let round = run.series("policy", step)?;
     let references = data.references();
     let reference_round = |name: &str| -> anyhow::Result<Option<RoundSeries>> {
         match references.iter().find(|(n, _, _)| n == name) {
-            Some((_, r, rows)) => r.series(rows[0].snapshot_step).map(Some),
+            Some((_, r, rows)) => r.series(name, rows[0].nominal_step).map(Some),
             None => Ok(None),
         }
     };
@@ -152,22 +161,40 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
     let greedy_round = reference_round("greedy")?;
     let sac = take_episode(&round, "policy", case_row.case_index)
         .context("the case's policy episode has no stored series")?;
-    let lut = lut_round.as_ref().and_then(|r| take_episode(r, "lut", case_row.case_index));
-    let greedy = greedy_round.as_ref().and_then(|r| take_episode(r, "greedy", case_row.case_index));
+    let lut = lut_round
+        .as_ref()
+        .and_then(|r| take_episode(r, "lut", case_row.case_index));
+    let greedy = greedy_round
+        .as_ref()
+        .and_then(|r| take_episode(r, "greedy", case_row.case_index));
     let case = CaseChoice {
         case: format!("U = {ws} m/s, wd = {wd}°, box {}", case_row.box_id),
         sac: sac_title(&run.name, step),
         dt_env_s: round.dt_env_s,
         turbines: round.turbines,
     };
-    figures::case::draw_timeseries(&out.join("case_timeseries.png"), &case, &sac, lut.as_ref(), greedy.as_ref())?;
+    figures::case::draw_timeseries(
+        &out.join("case_timeseries.png"),
+        &case,
+        &sac,
+        lut.as_ref(),
+        greedy.as_ref(),
+    )?;
 
-    // Mean ± std at (ws, wd) over every box, SAC over the seeds of the chosen run's level.
+    // Mean ± std at (ws, wd) over every box, SAC over the seeds of the chosen run's level, each
+    // at its last snapshot.
     let cases: Vec<u32> = rows.iter().filter(in_case).map(|r| r.case_index).collect();
     let mut sac_all = Vec::new();
     for other in data.runs_of(run.level()) {
-        let round = other.series(step)?;
-        sac_all.extend(cases.iter().filter_map(|c| take_episode(&round, "policy", *c)));
+        let Some(last) = other.last_snapshot() else {
+            continue;
+        };
+        let round = other.series("policy", last)?;
+        sac_all.extend(
+            cases
+                .iter()
+                .filter_map(|c| take_episode(&round, "policy", *c)),
+        );
     }
     let lut_all: Vec<EpisodeSeries> = lut_round
         .iter()
@@ -175,7 +202,11 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
         .collect();
     let mean_case = CaseChoice {
         case: format!("U = {ws} m/s, wd = {wd}°"),
-        sac: format!("level {} after {} steps", figures::level_label(run.level()), figures::step_label(step)),
+        sac: format!(
+            "level {} after {} steps",
+            figures::level_label(run.level()),
+            figures::step_label(step)
+        ),
         ..case.clone()
     };
     figures::case::draw_mean_std(

@@ -1,7 +1,8 @@
 //! `summary.csv`: the mean gain over the evaluation grid of every run × snapshot × controller,
 //! plus, per level and snapshot, the mean and the standard deviation over seeds.
 //!
-//! Columns `demo_episodes, seed, snapshot_step, controller, mean_gain_pct`. Rows with
+//! Columns `demo_episodes, seed, snapshot_step, controller, mean_gain_pct` (`snapshot_step` is the
+//! nominal step, see [`super::data`]). Rows with
 //! `seed = all` aggregate the seeds: controller `policy` holds their mean, `policy_std` their
 //! sample standard deviation. The reference controllers (evaluated once per study, in the
 //! inflow every run shares) have `demo_episodes = all` and `seed = all`.
@@ -90,11 +91,11 @@ pub fn summary_rows(data: &StudyData) -> Vec<SummaryRow> {
     }
     for (name, _, reference_rows) in data.references() {
         let steps: std::collections::BTreeSet<u64> =
-            reference_rows.iter().map(|r| r.snapshot_step).collect();
+            reference_rows.iter().map(|r| r.nominal_step).collect();
         for step in steps {
             let gains: Vec<f64> = reference_rows
                 .iter()
-                .filter(|r| r.snapshot_step == step)
+                .filter(|r| r.nominal_step == step)
                 .map(|r| r.gain_pct)
                 .collect();
             if let Some((mean, _)) = mean_std(&gains) {
@@ -116,7 +117,11 @@ pub fn write_summary(path: &Path, rows: &[SummaryRow]) -> anyhow::Result<()> {
     let mut writer =
         csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
     for row in rows {
-        writer.serialize(row)?;
+        let rounded = SummaryRow {
+            mean_gain_pct: (row.mean_gain_pct * 1e4).round() / 1e4,
+            ..row.clone()
+        };
+        writer.serialize(rounded)?;
     }
     writer.flush()?;
     Ok(())

@@ -28,7 +28,12 @@ pub fn checkpoint_folder(path: &Path) -> anyhow::Result<PathBuf> {
         return Ok(path.to_path_buf());
     }
     RunDir::open(path)
-        .with_context(|| format!("{} is neither a checkpoint nor a run folder", path.display()))?
+        .with_context(|| {
+            format!(
+                "{} is neither a checkpoint nor a run folder",
+                path.display()
+            )
+        })?
         .latest_checkpoint()?
         .with_context(|| format!("run folder {} has no checkpoint yet", path.display()))
 }

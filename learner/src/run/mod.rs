@@ -11,8 +11,8 @@
 
 pub mod config;
 pub mod dir;
+pub mod export;
 pub mod local_actors;
 pub mod plots;
 pub mod series;
-pub mod export;
 pub mod train;

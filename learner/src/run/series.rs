@@ -287,7 +287,10 @@ mod tests {
         round.write(&path).unwrap();
         let back = RoundSeries::read(&path).unwrap();
         assert_eq!(back, round);
-        assert_eq!(back.episodes[1].turbine_yaw_deg(1, 2), vec![0.5, 1.5, 2.5, 3.5, 4.5]);
+        assert_eq!(
+            back.episodes[1].turbine_yaw_deg(1, 2),
+            vec![0.5, 1.5, 2.5, 3.5, 4.5]
+        );
         assert!((back.episodes[0].gain_pct()[2] - 2e-5).abs() < 1e-9);
 
         let mut bytes = std::fs::read(&path).unwrap();
@@ -296,7 +299,10 @@ mod tests {
         let error = RoundSeries::read(&path).unwrap_err().to_string();
         assert!(error.contains("bytes of series"), "{error}");
         std::fs::write(&path, b"not a series file at all").unwrap();
-        assert!(RoundSeries::read(&path).unwrap_err().to_string().contains("magic"));
+        assert!(RoundSeries::read(&path)
+            .unwrap_err()
+            .to_string()
+            .contains("magic"));
 
         let mut short = round.clone();
         short.episodes[0].yaw_deg.pop();

@@ -249,7 +249,10 @@ mod tests {
         check_report(&report, DIMS).unwrap();
         report.yaw_deg.pop();
         let status = check_report(&report, DIMS).unwrap_err();
-        assert!(status.message().contains("yaw_deg has 3 values"), "{status}");
+        assert!(
+            status.message().contains("yaw_deg has 3 values"),
+            "{status}"
+        );
         report.yaw_deg = vec![0.0; 6];
         assert!(check_report(&report, DIMS)
             .unwrap_err()

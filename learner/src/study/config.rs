@@ -78,7 +78,8 @@ impl StudyConfig {
         if self.seeds.is_empty() {
             return fail("seeds", "needs at least one seed");
         }
-        let unique = |v: &[u64]| v.iter().collect::<std::collections::HashSet<_>>().len() == v.len();
+        let unique =
+            |v: &[u64]| v.iter().collect::<std::collections::HashSet<_>>().len() == v.len();
         if !unique(&self.demo_episodes) {
             return fail("demo_episodes", "levels must differ");
         }

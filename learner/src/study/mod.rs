@@ -77,12 +77,21 @@ pub async fn study(
             "k8s" | "kubernetes" => emit::kubernetes(&dir, &config, &runs, &options)?,
             other => bail!("--emit {other}: expected slurm or k8s"),
         }
-        println!("wrote the {} jobs of {} runs to {}", emit[0], runs.len(), dir.display());
+        println!(
+            "wrote the {} jobs of {} runs to {}",
+            emit[0],
+            runs.len(),
+            dir.display()
+        );
         return Ok(());
     }
     let fixed_port = !args.listen.ends_with(":0");
     if fixed_port && args.parallel > 1 && args.run.is_none() {
-        bail!("--listen {} with --parallel {}: parallel runs need port 0", args.listen, args.parallel);
+        bail!(
+            "--listen {} with --parallel {}: parallel runs need port 0",
+            args.listen,
+            args.parallel
+        );
     }
     let study_dir = plan::study_dir(&args.runs_dir, &config);
     std::fs::create_dir_all(&study_dir)
@@ -90,7 +99,11 @@ pub async fn study(
     std::fs::write(study_dir.join("study.toml"), config.to_toml_string())?;
     let selected: Vec<&plan::PlannedRun> = match args.run {
         Some(index) => vec![runs.get(index).with_context(|| {
-            format!("--run {index}: the study has {} runs (0..{})", runs.len(), runs.len())
+            format!(
+                "--run {index}: the study has {} runs (0..{})",
+                runs.len(),
+                runs.len()
+            )
         })?],
         None => runs.iter().collect(),
     };
@@ -140,8 +153,16 @@ pub async fn study(
         parallel = args.parallel,
         "study"
     );
-    let attempts = runner::run_all(launches, args.parallel, &options, work, shutdown).await?;
-    runner::record_attempts(&study_dir.join("study_runs.csv"), &attempts)?;
+    let attempts_csv = study_dir.join("study_runs.csv");
+    let attempts = runner::run_all(
+        launches,
+        args.parallel,
+        &options,
+        work,
+        &attempts_csv,
+        shutdown,
+    )
+    .await?;
     let failed: Vec<&str> = attempts
         .iter()
         .filter(|a| a.outcome.starts_with("failed"))
@@ -154,7 +175,10 @@ pub async fn study(
         return Ok(());
     }
     if args.run.is_some() {
-        println!("run finished; once every run is, `learner report {}` draws the report", study_dir.display());
+        println!(
+            "run finished; once every run is, `learner report {}` draws the report",
+            study_dir.display()
+        );
         return Ok(());
     }
     let written = crate::report::write_report(&study_dir, &study_dir)?;

@@ -12,7 +12,6 @@ use anyhow::Context;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
-use crate::study::config::StudyConfig;
 use crate::trainer::orchestrator::progress::RunProgress;
 
 /// One run of a study.
@@ -125,6 +124,8 @@ pub fn prepare_fresh(dir: &Path, run: &PlannedRun) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::study::config::StudyConfig;
+    use common::env_config::EnvConfig;
 
     #[test]
     fn every_level_and_seed_is_a_run_and_only_the_first_evaluates_references() {
@@ -148,6 +149,42 @@ mod tests {
             runs[0].config.env.boxes.seed, runs[3].config.env.boxes.seed,
             "one box library for the whole study"
         );
+    }
+
+    #[test]
+    fn the_shipped_study_configs_are_the_papers_and_the_small_one() {
+        let paper = RunConfig::from_toml_str(
+            include_str!("../../../configs/paper-study.toml"),
+            "configs/paper-study.toml",
+        )
+        .unwrap();
+        let runs = plan(&paper);
+        assert_eq!(runs.len(), 20, "4 levels x 5 seeds");
+        let s = &runs[0].config.schedule;
+        assert_eq!(
+            (s.total_env_steps, s.snapshot_interval_steps),
+            (1_000_000, 250_000)
+        );
+        assert!(s.stochastic_evaluation);
+        assert_eq!(
+            runs[0].config.env,
+            EnvConfig::default(),
+            "the paper's environment and grid"
+        );
+        assert_eq!(runs[0].config.replay.capacity, 1_000_000);
+        let small = RunConfig::from_toml_str(
+            include_str!("../../../configs/study-small.toml"),
+            "configs/study-small.toml",
+        )
+        .unwrap();
+        let runs = plan(&small);
+        assert_eq!(runs.len(), 8, "4 levels x 2 seeds");
+        assert_eq!(
+            runs[0].config.env,
+            EnvConfig::default(),
+            "the full 168-case grid"
+        );
+        assert_eq!(runs[7].config.schedule.total_env_steps, 20_000);
     }
 
     #[test]

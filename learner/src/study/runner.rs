@@ -144,8 +144,9 @@ impl Running {
         };
         let endpoint = format!("http://{address}");
         let status = tokio::time::timeout(Duration::from_secs(2), async {
-            let mut client =
-                common::proto::learner_client::LearnerClient::connect(endpoint).await.ok()?;
+            let mut client = common::proto::learner_client::LearnerClient::connect(endpoint)
+                .await
+                .ok()?;
             client
                 .status(common::proto::StatusRequest::default())
                 .await
@@ -179,12 +180,13 @@ pub struct Work {
 }
 
 /// Runs `launches`, `parallel` at a time, until all have ended or `shutdown` resolves (then every
-/// child gets SIGTERM). Returns every attempt.
+/// child gets SIGTERM). Every attempt is appended to `attempts_csv` as it ends, and returned.
 pub async fn run_all(
     launches: Vec<Launch>,
     parallel: usize,
     options: &ChildOptions,
     work: Work,
+    attempts_csv: &Path,
     shutdown: impl std::future::Future<Output = ()>,
 ) -> anyhow::Result<Vec<Attempt>> {
     let mut queue: std::collections::VecDeque<Launch> = launches.into();
@@ -217,7 +219,9 @@ pub async fn run_all(
                         tracing::error!(run = %done.launch.run.name, %status, "run failed; see its train.log");
                         format!("failed ({status})")
                     };
-                    attempts.push(done.attempt(outcome));
+                    let attempt = done.attempt(outcome);
+                    record_attempts(attempts_csv, std::slice::from_ref(&attempt))?;
+                    attempts.push(attempt);
                 }
                 None => index += 1,
             }
@@ -229,6 +233,7 @@ pub async fn run_all(
         tokio::select! {
             () = &mut shutdown => {
                 tracing::info!("study stopping on signal; run it again to resume");
+                let interrupted = running.len();
                 for mut r in running {
                     if let Some(pid) = r.child.id() {
                         // SAFETY: sending a signal to our own child process.
@@ -237,6 +242,7 @@ pub async fn run_all(
                     let _ = tokio::time::timeout(Duration::from_secs(30), r.child.wait()).await;
                     attempts.push(r.attempt("interrupted".into()));
                 }
+                record_attempts(attempts_csv, &attempts[attempts.len() - interrupted..])?;
                 return Ok(attempts);
             }
             () = tokio::time::sleep(Duration::from_millis(200)) => {}

@@ -40,9 +40,10 @@ impl AgentStream {
 }
 
 /// Seed of an agent stream: the run seed mixed with the stream and the per-stream seed of the
-/// config (default 0), which picks another stream for the same run seed.
+/// config (default 0), which picks another stream for the same run seed. It is kept below 2⁶³:
+/// checkpoints store it in TOML, whose integers are signed 64-bit.
 pub fn agent_stream_seed(run_seed: u64, stream: AgentStream, configured: u64) -> u64 {
-    derive(run_seed, stream.tag(), configured)
+    derive(run_seed, stream.tag(), configured) >> 1
 }
 
 fn derive(run_seed: u64, stream: u64, index: u64) -> u64 {
@@ -90,7 +91,15 @@ mod tests {
             .iter()
             .flat_map(|s| [1, 2].map(|run| agent_stream_seed(run, *s, 0)))
             .collect();
-        assert_eq!(seeds.len(), 8, "every (run seed, stream) pair has its own seed");
+        assert_eq!(
+            seeds.len(),
+            8,
+            "every (run seed, stream) pair has its own seed"
+        );
+        assert!(
+            seeds.iter().all(|s| *s <= i64::MAX as u64),
+            "TOML can store them"
+        );
         assert_ne!(
             agent_stream_seed(1, AgentStream::Replay, 0),
             agent_stream_seed(1, AgentStream::Replay, 1)

@@ -93,7 +93,10 @@ impl Controller for YawReplay {
 
     fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
         let n = start.layout.len();
-        ensure!(!self.yaw_deg.is_empty(), "yaw replay: the recording is empty");
+        ensure!(
+            !self.yaw_deg.is_empty(),
+            "yaw replay: the recording is empty"
+        );
         if let Some(bad) = self.yaw_deg.iter().position(|row| row.len() != n) {
             anyhow::bail!(
                 "yaw replay: step {bad} records {} yaws for {n} turbines",

@@ -3,7 +3,7 @@
 //! LUT as the last box (as the paper's box-plot figure, with the LUT added for reference).
 //!
 //! A box spans the quartiles with the median as a line; whiskers reach the furthest case within
-//! 1.5 × the inter-quartile range.
+//! 1.5 × the inter-quartile range; cases beyond are drawn as rings.
 
 use std::path::Path;
 
@@ -15,7 +15,7 @@ use super::{
 use crate::report::data::{EvalRow, StudyData};
 
 /// Quartiles and whiskers of a sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BoxStats {
     /// Lower whisker.
     pub low: f64,
@@ -27,6 +27,8 @@ pub struct BoxStats {
     pub q3: f64,
     /// Upper whisker.
     pub high: f64,
+    /// Values beyond the whiskers.
+    pub outliers: Vec<f64>,
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
@@ -45,14 +47,31 @@ pub fn box_stats(values: &[f64]) -> Option<BoxStats> {
     v.sort_by(f64::total_cmp);
     let (q1, median, q3) = (quantile(&v, 0.25), quantile(&v, 0.5), quantile(&v, 0.75));
     let reach = 1.5 * (q3 - q1);
-    let low = v.iter().copied().find(|x| *x >= q1 - reach).unwrap_or(q1);
-    let high = v.iter().rev().copied().find(|x| *x <= q3 + reach).unwrap_or(q3);
+    let low = v
+        .iter()
+        .copied()
+        .find(|x| *x >= q1 - reach)
+        .unwrap_or(q1)
+        .min(q1);
+    let high = v
+        .iter()
+        .rev()
+        .copied()
+        .find(|x| *x <= q3 + reach)
+        .unwrap_or(q3)
+        .max(q3);
+    let outliers = v
+        .iter()
+        .copied()
+        .filter(|x| *x < low || *x > high)
+        .collect();
     Some(BoxStats {
         low,
         q1,
         median,
         q3,
         high,
+        outliers,
     })
 }
 
@@ -103,12 +122,18 @@ fn categories(
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
-fn panel(area: &Area<'_>, path: &Path, title: &str, x_desc: &str, groups: &[Category]) -> anyhow::Result<()> {
+fn panel(
+    area: &Area<'_>,
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    groups: &[Category],
+) -> anyhow::Result<()> {
     let err = |e| plot_error(path, e);
-    let values = groups
-        .iter()
-        .flat_map(|g| g.1.iter())
-        .flat_map(|(_, s)| s.iter().flat_map(|s| [s.low, s.high]));
+    let values = groups.iter().flat_map(|g| g.1.iter()).flat_map(|(_, s)| {
+        s.iter()
+            .flat_map(|s| s.outliers.iter().copied().chain([s.low, s.high]))
+    });
     let (lo, hi) = padded_range(values, 2.0);
     let n = groups.len().max(1);
     let mut chart = ChartBuilder::on(area)
@@ -124,7 +149,9 @@ fn panel(area: &Area<'_>, path: &Path, title: &str, x_desc: &str, groups: &[Cate
         .x_label_formatter(&|x| {
             let i = x.round();
             if (x - i).abs() < 1e-6 && i >= 0.0 {
-                groups.get(i as usize).map_or(String::new(), |g| g.0.clone())
+                groups
+                    .get(i as usize)
+                    .map_or(String::new(), |g| g.0.clone())
             } else {
                 String::new()
             }
@@ -150,18 +177,37 @@ fn panel(area: &Area<'_>, path: &Path, title: &str, x_desc: &str, groups: &[Cate
             let line = colour.stroke_width(2);
             chart
                 .draw_series([
-                    Rectangle::new([(centre - half, s.q1), (centre + half, s.q3)], colour.mix(0.35).filled()),
+                    Rectangle::new(
+                        [(centre - half, s.q1), (centre + half, s.q3)],
+                        colour.mix(0.35).filled(),
+                    ),
                     Rectangle::new([(centre - half, s.q1), (centre + half, s.q3)], line),
                 ])
                 .map_err(err)?;
             chart
                 .draw_series([
-                    PathElement::new(vec![(centre - half, s.median), (centre + half, s.median)], BLACK.stroke_width(2)),
+                    PathElement::new(
+                        vec![(centre - half, s.median), (centre + half, s.median)],
+                        BLACK.stroke_width(2),
+                    ),
                     PathElement::new(vec![(centre, s.q3), (centre, s.high)], line),
                     PathElement::new(vec![(centre, s.q1), (centre, s.low)], line),
-                    PathElement::new(vec![(centre - half / 2.0, s.high), (centre + half / 2.0, s.high)], line),
-                    PathElement::new(vec![(centre - half / 2.0, s.low), (centre + half / 2.0, s.low)], line),
+                    PathElement::new(
+                        vec![(centre - half / 2.0, s.high), (centre + half / 2.0, s.high)],
+                        line,
+                    ),
+                    PathElement::new(
+                        vec![(centre - half / 2.0, s.low), (centre + half / 2.0, s.low)],
+                        line,
+                    ),
                 ])
+                .map_err(err)?;
+            chart
+                .draw_series(
+                    s.outliers
+                        .iter()
+                        .map(|y| Circle::new((centre, *y), 4, line)),
+                )
                 .map_err(err)?;
         }
     }
@@ -192,10 +238,17 @@ pub fn draw(path: &Path, data: &StudyData, steps: &[u64]) -> anyhow::Result<()> 
         .collect();
     for (label, colour) in labels {
         legend
-            .draw(&Rectangle::new([(x, 20), (x + 24, 40)], colour.mix(0.6).filled()))
+            .draw(&Rectangle::new(
+                [(x, 20), (x + 24, 40)],
+                colour.mix(0.6).filled(),
+            ))
             .map_err(err)?;
         legend
-            .draw_text(&label, &TextStyle::from((FONT, 16).into_font()), (x + 30, 22))
+            .draw_text(
+                &label,
+                &TextStyle::from((FONT, 16).into_font()),
+                (x + 30, 22),
+            )
             .map_err(err)?;
         x += 40 + 10 * label.len() as i32;
     }
@@ -204,8 +257,20 @@ pub fn draw(path: &Path, data: &StudyData, steps: &[u64]) -> anyhow::Result<()> 
         let by_ws = categories(data, *step, |r| r.ws_ms, &lut_rows);
         let by_wd = categories(data, *step, |r| r.wd_deg, &lut_rows);
         let when = format!("after {} steps", step_label(*step));
-        panel(&panels[2 * row], path, &format!("by wind speed, {when}"), "wind speed (m/s)", &by_ws)?;
-        panel(&panels[2 * row + 1], path, &format!("by wind direction, {when}"), "wind direction (deg)", &by_wd)?;
+        panel(
+            &panels[2 * row],
+            path,
+            &format!("by wind speed, {when}"),
+            "wind speed (m/s)",
+            &by_ws,
+        )?;
+        panel(
+            &panels[2 * row + 1],
+            path,
+            &format!("by wind direction, {when}"),
+            "wind direction (deg)",
+            &by_wd,
+        )?;
     }
     root.present().map_err(err)?;
     Ok(())
@@ -220,7 +285,11 @@ mod tests {
         let s = box_stats(&[1.0, 2.0, 3.0, 4.0, 5.0, 100.0]).unwrap();
         assert_eq!((s.q1, s.median), (2.25, 3.5));
         assert_eq!(s.high, 5.0, "100 is an outlier");
-        assert_eq!(s.low, 1.0);
+        assert_eq!((s.low, s.outliers.clone()), (1.0, vec![100.0]));
+        // With few cases an outlier can pull the quartile past the next case: whiskers never
+        // end inside the box.
+        let few = box_stats(&[-20.0, -3.6, -0.3, 1.2]).unwrap();
+        assert!(few.low <= few.q1 && few.high >= few.q3, "{few:?}");
         assert!(box_stats(&[f64::NAN]).is_none());
     }
 }

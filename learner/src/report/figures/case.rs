@@ -12,7 +12,10 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{ensure_font, padded_range, plot_error, step_label, FONT, GREEDY_COLOUR, LEVEL_COLOURS, LUT_COLOUR};
+use super::{
+    ensure_font, padded_range, plot_error, step_label, FONT, GREEDY_COLOUR, LEVEL_COLOURS,
+    LUT_COLOUR,
+};
 use crate::run::series::EpisodeSeries;
 
 /// Whose episodes a case figure shows.
@@ -74,7 +77,9 @@ pub fn draw_timeseries(
         .map_err(err)?;
     for ((name, colour, episode), gain) in episodes.iter().zip(&gains) {
         let mean = crate::report::figures::mean_std(gain).map_or(f64::NAN, |m| m.0);
-        let points: Vec<(f64, f64)> = times(episode.meta.steps, dt).zip(gain.iter().copied()).collect();
+        let points: Vec<(f64, f64)> = times(episode.meta.steps, dt)
+            .zip(gain.iter().copied())
+            .collect();
         let style = colour.stroke_width(2);
         let label = format!("{name} (mean {mean:+.2} %)");
         let drawn = match *name {
@@ -116,14 +121,20 @@ pub fn draw_timeseries(
         .map_err(err)?;
     for (i, series) in sac_yaw.iter().enumerate() {
         let colour = LEVEL_COLOURS[(i + 1) % LEVEL_COLOURS.len()];
-        let points: Vec<(f64, f64)> = times(series.len(), dt).zip(series.iter().copied()).collect();
+        let points: Vec<(f64, f64)> = times(series.len(), dt)
+            .zip(series.iter().copied())
+            .collect();
         chart
             .draw_series(LineSeries::new(points, colour.stroke_width(2)))
             .map_err(err)?
             .label(format!("turbine {i}: SAC solid, LUT dashed"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2))
+            });
         if let Some(lut_series) = lut_yaw.get(i) {
-            let points: Vec<(f64, f64)> = times(lut_series.len(), dt).zip(lut_series.iter().copied()).collect();
+            let points: Vec<(f64, f64)> = times(lut_series.len(), dt)
+                .zip(lut_series.iter().copied())
+                .collect();
             chart
                 .draw_series(DashedLineSeries::new(points, 10, 5, colour.stroke_width(2)))
                 .map_err(err)?;
@@ -204,24 +215,48 @@ pub fn draw_mean_std(
         .zip(&lut_stats)
         .enumerate()
         .filter(|(_, (s, l))| s.0 > l.0)
-        .map(|(k, _)| Rectangle::new([(k as f64 * dt, lo), ((k + 1) as f64 * dt, hi)], beats.filled()))
+        .map(|(k, _)| {
+            Rectangle::new(
+                [(k as f64 * dt, lo), ((k + 1) as f64 * dt, hi)],
+                beats.filled(),
+            )
+        })
         .collect();
     chart
         .draw_series(wins)
         .map_err(err)?
         .label("SAC's mean above the LUT's")
         .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 24, y + 6)], beats.filled()));
-    for (name, colour, stats) in [("SAC", LEVEL_COLOURS[0], &sac_stats), ("LUT", LUT_COLOUR, &lut_stats)] {
+    for (name, colour, stats) in [
+        ("SAC", LEVEL_COLOURS[0], &sac_stats),
+        ("LUT", LUT_COLOUR, &lut_stats),
+    ] {
         if stats.is_empty() {
             continue;
         }
         let t: Vec<f64> = times(stats.len(), dt).collect();
-        let mut band: Vec<(f64, f64)> = t.iter().zip(stats.iter()).map(|(t, (m, s))| (*t, m + s)).collect();
-        band.extend(t.iter().zip(stats.iter()).rev().map(|(t, (m, s))| (*t, m - s)));
+        let mut band: Vec<(f64, f64)> = t
+            .iter()
+            .zip(stats.iter())
+            .map(|(t, (m, s))| (*t, m + s))
+            .collect();
+        band.extend(
+            t.iter()
+                .zip(stats.iter())
+                .rev()
+                .map(|(t, (m, s))| (*t, m - s)),
+        );
         chart
-            .draw_series(std::iter::once(Polygon::new(band, colour.mix(0.18).filled())))
+            .draw_series(std::iter::once(Polygon::new(
+                band,
+                colour.mix(0.18).filled(),
+            )))
             .map_err(err)?;
-        let line: Vec<(f64, f64)> = t.iter().zip(stats.iter()).map(|(t, (m, _))| (*t, *m)).collect();
+        let line: Vec<(f64, f64)> = t
+            .iter()
+            .zip(stats.iter())
+            .map(|(t, (m, _))| (*t, *m))
+            .collect();
         let style = colour.stroke_width(2);
         let drawn = if name == "SAC" {
             chart.draw_series(LineSeries::new(line, style))
@@ -234,10 +269,17 @@ pub fn draw_mean_std(
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
     }
     chart
-        .draw_series(DashedLineSeries::new(vec![(0.0, 0.0), (t_end, 0.0)], 3, 4, GREEDY_COLOUR.stroke_width(2)))
+        .draw_series(DashedLineSeries::new(
+            vec![(0.0, 0.0), (t_end, 0.0)],
+            3,
+            4,
+            GREEDY_COLOUR.stroke_width(2),
+        ))
         .map_err(err)?
         .label("Greedy (0 %)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], GREEDY_COLOUR.stroke_width(2)));
+        .legend(|(x, y)| {
+            PathElement::new(vec![(x, y), (x + 24, y)], GREEDY_COLOUR.stroke_width(2))
+        });
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::LowerRight)

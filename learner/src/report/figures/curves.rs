@@ -54,10 +54,16 @@ pub fn draw(
         if own.is_empty() {
             continue;
         }
-        let mut band: Vec<(f64, f64)> = own.iter().map(|c| (c.step as f64, c.mean + c.std)).collect();
+        let mut band: Vec<(f64, f64)> = own
+            .iter()
+            .map(|c| (c.step as f64, c.mean + c.std))
+            .collect();
         band.extend(own.iter().rev().map(|c| (c.step as f64, c.mean - c.std)));
         chart
-            .draw_series(std::iter::once(Polygon::new(band, colour.mix(0.15).filled())))
+            .draw_series(std::iter::once(Polygon::new(
+                band,
+                colour.mix(0.15).filled(),
+            )))
             .map_err(err)?;
         let line: Vec<(f64, f64)> = own.iter().map(|c| (c.step as f64, c.mean)).collect();
         let style = colour.stroke_width(3);
@@ -65,18 +71,33 @@ pub fn draw(
             .draw_series(LineSeries::new(line.clone(), style))
             .map_err(err)?
             .label(level_label(*level))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(3)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(3))
+            });
         // The marker's shape follows the level, so that overlapping curves stay apart.
         let drawn = match index % 4 {
             0 => chart.draw_series(line.iter().map(|p| Circle::new(*p, 6, colour.filled()))),
-            1 => chart.draw_series(line.iter().map(|p| TriangleMarker::new(*p, 8, colour.filled()))),
-            2 => chart.draw_series(line.iter().map(|p| Cross::new(*p, 7, colour.stroke_width(3)))),
-            _ => chart.draw_series(line.iter().map(|p| Circle::new(*p, 7, colour.stroke_width(3)))),
+            1 => chart.draw_series(
+                line.iter()
+                    .map(|p| TriangleMarker::new(*p, 8, colour.filled())),
+            ),
+            2 => chart.draw_series(
+                line.iter()
+                    .map(|p| Cross::new(*p, 7, colour.stroke_width(3))),
+            ),
+            _ => chart.draw_series(
+                line.iter()
+                    .map(|p| Circle::new(*p, 7, colour.stroke_width(3))),
+            ),
         };
         drawn.map_err(err)?;
     }
     for (name, gain) in references {
-        let colour = if name == "lut" { LUT_COLOUR } else { GREEDY_COLOUR };
+        let colour = if name == "lut" {
+            LUT_COLOUR
+        } else {
+            GREEDY_COLOUR
+        };
         let (dash, gap) = if name == "lut" { (12, 6) } else { (4, 4) };
         let style = colour.stroke_width(2);
         let points = vec![(0.0, *gain), (max_step, *gain)];

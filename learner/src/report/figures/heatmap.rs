@@ -42,7 +42,7 @@ pub fn draw(
 ) -> anyhow::Result<()> {
     ensure_font()?;
     let err = |e| plot_error(path, e);
-    let width = (LEFT + CELL_W * steps.len() as i32 + 200) as u32;
+    let width = ((LEFT + CELL_W * steps.len() as i32 + 220) as u32).max(760);
     let height = (TOP + CELL_H * levels.len() as i32 + 70) as u32;
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -52,15 +52,19 @@ pub fn draw(
         .chain(lut_mean.map(f64::abs))
         .fold(1.0f64, f64::max);
     root.draw_text(
-        "Mean farm power gain over the Greedy farm on the evaluation grid (%), mean ± std over seeds",
+        "Mean gain over the Greedy farm on the grid (%), mean ± std over seeds",
         &TextStyle::from((FONT, 18).into_font()),
         (10, 15),
     )
     .map_err(err)?;
     for (row, level) in levels.iter().enumerate() {
         let y = TOP + CELL_H * row as i32;
-        root.draw_text(&level_label(*level), &centred(16), (LEFT / 2, y + CELL_H / 2))
-            .map_err(err)?;
+        root.draw_text(
+            &level_label(*level),
+            &centred(16),
+            (LEFT / 2, y + CELL_H / 2),
+        )
+        .map_err(err)?;
         for (col, step) in steps.iter().enumerate() {
             let x = LEFT + CELL_W * col as i32;
             let cell = cells.iter().find(|c| c.level == *level && c.step == *step);
@@ -76,12 +80,24 @@ pub fn draw(
             ))
             .map_err(err)?;
             if let Some(c) = cell {
-                let ink = if (c.mean / span).abs() > 0.6 { WHITE } else { BLACK };
+                let ink = if (c.mean / span).abs() > 0.6 {
+                    WHITE
+                } else {
+                    BLACK
+                };
                 let text = centred(20).color(&ink);
-                root.draw_text(&format!("{:+.2}", c.mean), &text, (x + CELL_W / 2, y + CELL_H / 2 - 10))
-                    .map_err(err)?;
+                root.draw_text(
+                    &format!("{:+.2}", c.mean),
+                    &text,
+                    (x + CELL_W / 2, y + CELL_H / 2 - 10),
+                )
+                .map_err(err)?;
                 let small = centred(14).color(&ink);
-                root.draw_text(&format!("± {:.2}", c.std), &small, (x + CELL_W / 2, y + CELL_H / 2 + 14))
+                let spread = match c.per_seed.len() {
+                    1 => "1 seed".to_string(),
+                    _ => format!("± {:.2}", c.std),
+                };
+                root.draw_text(&spread, &small, (x + CELL_W / 2, y + CELL_H / 2 + 14))
                     .map_err(err)?;
             } else {
                 root.draw_text("n/a", &centred(16), (x + CELL_W / 2, y + CELL_H / 2))
@@ -101,8 +117,14 @@ pub fn draw(
         (LEFT + CELL_W * steps.len() as i32 / 2, bottom + 44),
     )
     .map_err(err)?;
-    colour_bar(&root, LEFT + CELL_W * steps.len() as i32 + 30, bottom, span, lut_mean)
-        .map_err(err)?;
+    colour_bar(
+        &root,
+        LEFT + CELL_W * steps.len() as i32 + 30,
+        bottom,
+        span,
+        lut_mean,
+    )
+    .map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
 }
@@ -130,12 +152,18 @@ fn colour_bar(
     root.draw(&Rectangle::new([(x, top), (x + BAR_W, bottom)], BLACK))?;
     let label = TextStyle::from((FONT, 14).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
     for v in [-span, -span / 2.0, 0.0, span / 2.0, span] {
-        root.draw(&PathElement::new(vec![(x + BAR_W, y_of(v)), (x + BAR_W + 5, y_of(v))], BLACK))?;
+        root.draw(&PathElement::new(
+            vec![(x + BAR_W, y_of(v)), (x + BAR_W + 5, y_of(v))],
+            BLACK,
+        ))?;
         root.draw_text(&format!("{v:+.1}"), &label, (x + BAR_W + 8, y_of(v)))?;
     }
     if let Some(lut) = lut_mean {
         let y = y_of(lut.clamp(-span, span));
-        root.draw(&PathElement::new(vec![(x - 6, y), (x + BAR_W + 6, y)], BLACK.stroke_width(4)))?;
+        root.draw(&PathElement::new(
+            vec![(x - 6, y), (x + BAR_W + 6, y)],
+            BLACK.stroke_width(4),
+        ))?;
         root.draw_text(
             &format!("LUT {lut:+.2}"),
             &TextStyle::from((FONT, 15).into_font()).pos(Pos::new(HPos::Left, VPos::Center)),

@@ -156,13 +156,21 @@ impl EvalRound {
                 box_id: report.box_id.clone(),
                 steps: if complete { report.steps as usize } else { 0 },
             },
-            farm_power_w: if complete { narrow(&report.farm_power_w) } else { Vec::new() },
+            farm_power_w: if complete {
+                narrow(&report.farm_power_w)
+            } else {
+                Vec::new()
+            },
             baseline_power_w: if complete {
                 narrow(&report.baseline_power_w)
             } else {
                 Vec::new()
             },
-            yaw_deg: if complete { report.yaw_deg.clone() } else { Vec::new() },
+            yaw_deg: if complete {
+                report.yaw_deg.clone()
+            } else {
+                Vec::new()
+            },
         });
         Ok(())
     }

@@ -260,8 +260,13 @@ impl Orchestrator {
         Ok(())
     }
 
-    /// Checkpoint, then an evaluation round.
+    /// Checkpoint, then an evaluation round of the checkpointed policy (published first if the
+    /// catch-up updates after the last broadcast changed it).
     fn snapshot(&mut self) -> anyhow::Result<()> {
+        let published = self.state.weights.current().map(|w| w.learner_step);
+        if published != Some(self.sac.updates_done) {
+            self.publish_policy()?;
+        }
         let dir = self.run.checkpoint(self.progress.env_steps);
         std::fs::create_dir_all(&dir)?;
         crate::trainer::checkpoint::save(&dir, &self.sac, Some(&self.replay))?;

@@ -1,0 +1,139 @@
+//! Two runs that differ only in their run seed meet the same inflow (boxes, cases) and the same
+//! Greedy and LUT results, but start from different policies; the policy exported from a
+//! checkpoint, run by `actor episode`, reproduces the learner's own evaluation of it.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
+
+use integration_tests::{scratch_dir, test_config, workspace_binary, LearnerProcess};
+
+fn eval_rows(run: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(run.join("eval.csv")).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect()
+}
+
+/// Runs the tiny config with `seed`, Greedy and LUT references and mean-action evaluation.
+fn tiny_run(dir: &Path, seed: u64) -> std::path::PathBuf {
+    let tiny = std::fs::read_to_string(test_config("tiny")).unwrap();
+    let text = tiny
+        .replace("name = \"tiny\"", &format!("name = \"tiny-s{seed}\""))
+        .replace("seed = 3", &format!("seed = {seed}"))
+        .replace(
+            "reference_controllers = [\"greedy\"]",
+            "reference_controllers = [\"greedy\", \"lut\"]\nstochastic_evaluation = false",
+        );
+    let config = dir.join(format!("tiny-s{seed}.toml"));
+    std::fs::write(&config, text).unwrap();
+    let mut learner = LearnerProcess::start_with(
+        &[
+            "train",
+            "--config",
+            config.to_str().unwrap(),
+            "--listen",
+            "127.0.0.1:0",
+            "--local-actors",
+            "1",
+        ],
+        Some(dir),
+    );
+    learner
+        .wait_for_line("run finished:", Duration::from_secs(240))
+        .expect("the run did not finish");
+    assert!(learner
+        .wait_exit(Duration::from_secs(30))
+        .expect("learner exits")
+        .success());
+    dir.join("runs").join(format!("tiny-s{seed}"))
+}
+
+#[test]
+fn seeds_change_the_agent_not_the_inflow_and_an_exported_policy_replays_its_evaluation() {
+    let dir = scratch_dir("seeds");
+    let (one, two) = (tiny_run(&dir, 1), tiny_run(&dir, 2));
+    let (rows_one, rows_two) = (eval_rows(&one), eval_rows(&two));
+    let references = |rows: &[Vec<String>]| -> Vec<Vec<String>> {
+        rows.iter().filter(|r| r[1] != "policy").cloned().collect()
+    };
+    assert_eq!(references(&rows_one).len(), 2, "greedy and lut on one case");
+    assert_eq!(
+        references(&rows_one),
+        references(&rows_two),
+        "identical boxes and cases give identical Greedy and LUT results"
+    );
+    let greedy = rows_one.iter().find(|r| r[1] == "greedy").unwrap();
+    assert_eq!(
+        greedy[8].parse::<f64>().unwrap(),
+        0.0,
+        "Greedy vs the zero-yaw farm"
+    );
+    let initial = |rows: &[Vec<String>]| {
+        rows.iter()
+            .find(|r| r[0] == "0" && r[1] == "policy")
+            .cloned()
+            .unwrap()
+    };
+    let (first, second) = (initial(&rows_one), initial(&rows_two));
+    assert_eq!(first[6], second[6], "same evaluation box");
+    assert_ne!(
+        first[8], second[8],
+        "different seeds, different initial policies"
+    );
+
+    // The final checkpoint's actor, exported and run by `actor episode` on the same case.
+    let policy = dir.join("policy.bin");
+    let status = Command::new(workspace_binary("learner"))
+        .args([
+            "export-policy",
+            one.to_str().unwrap(),
+            "--out",
+            policy.to_str().unwrap(),
+        ])
+        .env_remove("LD_LIBRARY_PATH")
+        .status()
+        .unwrap();
+    assert!(status.success(), "export-policy failed");
+    let config: toml::Value = std::fs::read_to_string(one.join("config.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let env_toml = dir.join("env.toml");
+    std::fs::write(&env_toml, toml::to_string(&config["env"]).unwrap()).unwrap();
+    let output = Command::new(workspace_binary("actor"))
+        .args([
+            "episode",
+            "--controller",
+            "policy",
+            "--baseline",
+            "zero",
+            "--json",
+        ])
+        .args([
+            "--policy",
+            policy.to_str().unwrap(),
+            "--config",
+            env_toml.to_str().unwrap(),
+        ])
+        .args(["--ws", "10", "--wd", "270", "--box", "eval:0"])
+        .arg("--box-cache")
+        .arg(dir.join("runs").join("box-cache"))
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let last = rows_one.iter().filter(|r| r[1] == "policy").last().unwrap();
+    let learner_gain: f64 = last[8].parse().unwrap();
+    let replayed = report["gain_pct"].as_f64().unwrap();
+    assert!(
+        (replayed - learner_gain).abs() < 1e-3,
+        "actor episode gives {replayed} %, the learner's evaluation {learner_gain} %"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
