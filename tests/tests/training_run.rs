@@ -205,7 +205,11 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         .unwrap()
         .filter(|e| e.as_ref().unwrap().path().is_dir())
         .count();
-    assert_eq!(checkpoints, snapshots.len(), "a checkpoint per snapshot");
+    assert_eq!(
+        checkpoints,
+        snapshots.len() + 1,
+        "a checkpoint per snapshot, and one at step 0 after pretraining"
+    );
 
     assert!(learner
         .wait_exit(Duration::from_secs(30))
