@@ -1,7 +1,8 @@
-//! DWM farm step cost (physics.md §3.9): simulated seconds per CPU-second for the paper's 2 × 2
-//! farm at dt = 5 s with the default Mann box (4096 × 128 × 32, generated once) and wake-added
-//! turbulence, and the growth of the step cost with 4 × 4 and 8 × 8 grids (5D spacing, same box),
-//! with the fitted exponent of cost ∝ N^p printed. Timings are single-threaded wall clock.
+//! DWM farm step cost (docs/physics/dwm.md, "Cost"): simulated seconds per CPU-second for the
+//! paper's 2 × 2 farm at dt = 5 s with the default Mann box (4096 × 128 × 32, generated once) and
+//! wake-added turbulence, and the growth of the step cost with 4 × 4 and 8 × 8 grids (5D spacing,
+//! same box), with the fitted exponent of cost ∝ N^p printed. Timings are single-threaded wall
+//! clock.
 
 use std::sync::Arc;
 use std::time::Instant;

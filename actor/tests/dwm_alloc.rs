@@ -1,4 +1,5 @@
-//! The DWM step allocates nothing (physics.md §3.9: everything is preallocated at construction).
+//! The DWM step allocates nothing (docs/physics/dwm.md, "Cost": everything is preallocated at
+//! construction).
 
 use std::alloc::{GlobalAlloc, Layout as AllocLayout, System};
 use std::cell::Cell;

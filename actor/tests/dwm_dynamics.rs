@@ -1,5 +1,6 @@
-//! Dynamic behaviour of the DWM farm: the advection delay of a yaw step (physics.md §7, §8.8),
-//! reproducibility, identical inflow for an agent/baseline pair, and invariance under rotation.
+//! Dynamic behaviour of the DWM farm: the advection delay of a yaw step (docs/physics/dwm.md,
+//! "Reference behaviours"; docs/environment.md, "Reference figures"), reproducibility, identical
+//! inflow for an agent/baseline pair, and invariance under rotation.
 
 use std::sync::Arc;
 

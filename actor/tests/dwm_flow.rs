@@ -1,4 +1,5 @@
-//! The flow-field snapshot and the wake-added turbulence of the DWM farm (physics.md §3.5, §3.6).
+//! The flow-field snapshot and the wake-added turbulence of the DWM farm (docs/physics/dwm.md,
+//! "Wind at a point" and "Added turbulence").
 
 use std::sync::Arc;
 

@@ -1,5 +1,5 @@
-//! Steady DWM regression against physics.md §8.5: two DTU 10 MW turbines 5D apart in uniform
-//! 10 m/s inflow, TI 0.05, dt 5 s, 600 s, no wake-added turbulence.
+//! Steady DWM regression against docs/physics/dwm.md, "Reference figures": two DTU 10 MW turbines
+//! 5D apart in uniform 10 m/s inflow, TI 0.05, dt 5 s, 600 s, no wake-added turbulence.
 
 use std::sync::Arc;
 

@@ -1,5 +1,6 @@
-//! The environment invariants of physics.md §8.8, plus action clipping, episode length and
-//! reproducibility. Short episodes (few flow passes) and white-noise turbulence keep them fast.
+//! The environment invariants of docs/environment.md ("Reference figures"), plus action clipping,
+//! episode length and reproducibility. Short episodes (few flow passes) and white-noise turbulence
+//! keep them fast.
 
 use std::sync::Arc;
 

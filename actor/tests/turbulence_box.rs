@@ -1,6 +1,6 @@
-//! Generated Mann boxes against their seed-free expectations (physics.md §8.6): zero mean, σ
-//! averaged over seeds, the u spectrum along x, exact std scaling, bit-identical regeneration
-//! whatever the thread count, and periodic trilinear sampling.
+//! Generated Mann boxes against their seed-free expectations (docs/physics/mann-boxes.md,
+//! "Reference figures"): zero mean, σ averaged over seeds, the u spectrum along x, exact std
+//! scaling, bit-identical regeneration whatever the thread count, and periodic trilinear sampling.
 
 use actor::physics::turbulence::amplitudes::BoxAmplitudes;
 use actor::physics::turbulence::expectation::expected_std;

@@ -1,6 +1,7 @@
-//! Seed-free checks of the Mann box (physics.md §8.6): the ae of spectral scaling, the expected
-//! σ of the box modes with and without the low-wavenumber correction, the box's expected u
-//! spectrum against F11, and isotropy at Γ = 0. None of these needs an FFT or noise.
+//! Seed-free checks of the Mann box (docs/physics/mann-boxes.md, "Reference figures"): the ae of
+//! spectral scaling, the expected σ of the box modes with and without the low-wavenumber
+//! correction, the box's expected u spectrum against F11, and isotropy at Γ = 0. None of these
+//! needs an FFT or noise.
 
 use actor::physics::turbulence::amplitudes::BoxAmplitudes;
 use actor::physics::turbulence::expectation::{expected_std, expected_u_spectrum};

@@ -1,5 +1,5 @@
-//! The environment configuration (physics.md §6): one serde struct tree whose defaults reproduce the
-//! paper, read from and written to TOML.
+//! The environment configuration (docs/environment.md): one serde struct tree whose defaults
+//! reproduce the paper, read from and written to TOML.
 //!
 //! Every table rejects unknown keys, and [`EnvConfig::validate`] checks the values, so a bad file fails
 //! with one line that names the file, the field and the reason. The learner sends this config to its
@@ -76,7 +76,7 @@ pub struct EnvConfig {
     pub evaluation: EvaluationConfig,
 }
 
-/// Farm layout: a regular grid of one turbine type (physics.md §6 "Layout").
+/// Farm layout: a regular grid of one turbine type (docs/environment.md, "Layout").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FarmConfig {
@@ -92,7 +92,7 @@ pub struct FarmConfig {
     pub spacing_north_d: f64,
 }
 
-/// Time steps and episode lengths (physics.md §6 "Timing", "Reset", "Episode length").
+/// Time steps and episode lengths (docs/environment.md, "Timing", "Reset", "Episode length").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimingConfig {
@@ -111,7 +111,7 @@ pub struct TimingConfig {
     pub evaluation_duration_s: f64,
 }
 
-/// Yaw limits (physics.md §1 "Yaw actuator", §6 "Step").
+/// Yaw limits (docs/physics/turbine.md, "Yaw actuator"; docs/environment.md, "Step").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct YawConfig {
@@ -125,7 +125,7 @@ pub struct YawConfig {
     pub baseline_rate_deg_per_s: f64,
 }
 
-/// The controller of the baseline farm (physics.md §6 "Step" 2).
+/// The controller of the baseline farm (docs/environment.md, "Baseline farm").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum BaselineController {
@@ -137,7 +137,7 @@ pub enum BaselineController {
     Zero,
 }
 
-/// What the agent observes (physics.md §6 "Observation").
+/// What the agent observes (docs/environment.md, "Observation").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ObservationConfig {
@@ -158,14 +158,15 @@ pub struct ObservationConfig {
     pub wd_range_deg: [f64; 2],
     /// Turbulence intensity scaling range. Default [0, 0.5].
     pub ti_range: [f64; 2],
-    /// Power scaling range, W. Default [0, 10 042 680] (P_max of the DTU 10 MW table, physics.md §1).
+    /// Power scaling range, W. Default [0, 10 042 680] (P_max of the DTU 10 MW table,
+    /// docs/physics/turbine.md).
     pub power_range_w: [f64; 2],
     /// Standard deviation of Gaussian noise added to measured wind direction, degrees. Default 0
     /// (off); the reference option is 2.
     pub wd_noise_std_deg: f64,
 }
 
-/// Reward `r = mean_K P_agent / mean_K P_base − 1` (physics.md §6 "Step" 4).
+/// Reward `r = mean_K P_agent / mean_K P_base − 1` (docs/environment.md, "Reward").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardConfig {
@@ -173,7 +174,7 @@ pub struct RewardConfig {
     pub window: usize,
 }
 
-/// Training condition sampling (physics.md §6 "Episode sampling").
+/// Training condition sampling (docs/environment.md, "Training sampling").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SamplingConfig {
@@ -195,12 +196,13 @@ pub struct BoxLibraryConfig {
     pub training: usize,
     /// Unseen boxes of the evaluation grid. Default 6.
     pub evaluation: usize,
-    /// Grid points `(N1, N2, N3)` of every box, at the spacing `(D/20, D/10, D/10)` (physics.md
-    /// §2.2). Default `[4096, 128, 32]`, the recommended size for the 2×2 farm.
+    /// Grid points `(N1, N2, N3)` of every box, at the spacing `(D/20, D/10, D/10)`
+    /// (docs/physics/mann-boxes.md, "Parameters"). Default `[4096, 128, 32]`, the recommended size
+    /// for the 2×2 farm.
     pub grid_points: [usize; 3],
 }
 
-/// The paper's evaluation grid (physics.md §6 "Evaluation grid").
+/// The paper's evaluation grid (docs/environment.md, "Evaluation grid").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvaluationConfig {

@@ -1,5 +1,5 @@
 //! The observation vector: which entries it holds, their names, and the `[-1, 1]` scaling
-//! (physics.md §6 "Observation").
+//! (docs/environment.md, "Observation").
 //!
 //! Per turbine, turbine by turbine, for each configured feature in order: the latest env-step value
 //! ("now") and the mean of the last `W` env-step values ("avg", fewer early in an episode). The paper's

@@ -1,11 +1,12 @@
 //! `actor demos`: expert demonstrations on sampled training conditions, for behaviour cloning.
 //!
-//! Episode `k` draws its conditions from the run seed and `k` (physics.md §6 "Episode sampling"),
-//! the expert (Serial-Refine on the true inflow, once per episode) steers the agent farm, and every
-//! step `(s, a, r, s', truncated)` is appended to `OUT/demos.bin` in the [`common::demos`] format.
-//! `OUT/env.toml` records the environment config the observations belong to, and
-//! `OUT/episodes.csv` the conditions and the gain of every episode. A progress bar shows episodes and
-//! steps per second on a terminal; otherwise one line per finished episode goes to stderr.
+//! Episode `k` draws its conditions from the run seed and `k` (docs/environment.md,
+//! "Training sampling"), the expert (Serial-Refine on the true inflow, once per episode) steers the
+//! agent farm, and every step `(s, a, r, s', truncated)` is appended to `OUT/demos.bin` in the
+//! [`common::demos`] format. `OUT/env.toml` records the environment config the observations belong
+//! to, and `OUT/episodes.csv` the conditions and the gain of every episode. A progress bar shows
+//! episodes and steps per second on a terminal; otherwise one line per finished episode goes to
+//! stderr.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

@@ -1,6 +1,6 @@
 //! `actor episode`: runs one episode with a chosen controller and reports the mean % farm power gain
-//! versus the baseline farm (physics.md §6), optionally with the time series (CSV) and the paper's
-//! single-case figure (PNG).
+//! versus the baseline farm (docs/environment.md), optionally with the time series (CSV) and the
+//! paper's single-case figure (PNG).
 //!
 //! ```text
 //! actor episode --controller lut --ws 12 --wd 275 --box eval:0 --duration 3600 --baseline zero \

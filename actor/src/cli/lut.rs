@@ -1,4 +1,4 @@
-//! `actor lut`: build and query the yaw look-up table of the LUT baseline (physics.md §6).
+//! `actor lut`: build and query the yaw look-up table of the LUT baseline (docs/physics/lut.md).
 //!
 //! * `actor lut build --out lut.csv`: the default grid (4–25 m/s by 1, 0–359° by 1, TI 0.05) for the
 //!   paper's farm, on all cores with a progress bar;

@@ -1,5 +1,5 @@
 //! `actor box`: generate a Mann turbulence box into a HAWC2 box directory, or print the
-//! statistics of one (physics.md §2, §8.6).
+//! statistics of one (docs/physics/mann-boxes.md).
 //!
 //! ```text
 //! actor box generate --seed 1 --ti 0.05 --ws 10 --out DIR [--n 4096,128,32] [--dx 8.915,17.83,17.83]

@@ -1,5 +1,5 @@
-//! Episode conditions: training sampling and the evaluation grid (physics.md §6 "Episode sampling",
-//! "Evaluation grid").
+//! Episode conditions: training sampling and the evaluation grid (docs/environment.md,
+//! "Training sampling", "Evaluation grid").
 //!
 //! Training episodes draw `U ~ U(8, 15)` m/s, `wd ~ U(255°, 285°)`, `TI = 0.05`, one box uniformly
 //! from the training library and each initial yaw `γ_i ~ U(−15°, 15°)` (ranges from

@@ -1,4 +1,5 @@
-//! The WindGym-equivalent environment (physics.md §6 "Reset", "Timing", "Step", "Episode length").
+//! The WindGym-equivalent environment (docs/environment.md, "Reset", "Timing", "Step",
+//! "Episode length").
 //!
 //! **Reset.** Both farms are built on one inflow instance with the same initial yaws; they run for
 //! `int(2 t_in)` s (`t_in = X_farm/U`, `X_farm` the streamwise extent of the rotors in the flow frame)

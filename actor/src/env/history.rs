@@ -1,4 +1,4 @@
-//! Measurement histories of the environment (physics.md §6 "Step" 3, "Observation").
+//! Measurement histories of the environment (docs/environment.md, "Step" 3, "Observation").
 //!
 //! Each environment step contributes one record per turbine, the mean of its sub-step samples, and
 //! one pair of farm powers (agent, baseline). The observation's "now" value is the latest record, its

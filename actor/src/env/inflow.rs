@@ -1,4 +1,5 @@
-//! Where an episode's ambient wind comes from (physics.md §2.5, §6 "Reset" 1).
+//! Where an episode's ambient wind comes from (docs/physics/mann-boxes.md,
+//! "Sweeping through the farm"; docs/environment.md, "Reset" 1).
 //!
 //! An [`InflowSource`] turns an episode's [`Conditions`] (speed, TI, box reference) into one
 //! [`Inflow`] instance; the environment hands the same `Arc` to the agent and the baseline farm, so

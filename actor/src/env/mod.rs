@@ -1,4 +1,5 @@
-//! The WindGym-equivalent RL environment (physics.md §6, invariants §8.8).
+//! The WindGym-equivalent RL environment (docs/environment.md; invariants in its
+//! "Reference figures").
 //!
 //! * [`environment`]: [`WindFarmEnv`] with `reset(seed, conditions)` and `step(action)`: an agent
 //!   farm and a baseline farm driven by one inflow instance, reward `P_agent/P_base − 1`.

@@ -1,8 +1,9 @@
 //! One episode with a controller: reset, then act and step until truncation.
 //!
 //! The summary's gain is the paper's metric for one case: the mean over the episode's steps of the
-//! % farm power gain `100 (P_agent/P_base − 1)` versus the baseline farm (physics.md §6 "Evaluation
-//! grid"), from the env-step farm powers; steps where the baseline produces nothing are skipped.
+//! % farm power gain `100 (P_agent/P_base − 1)` versus the baseline farm (docs/environment.md,
+//! "Evaluation grid"), from the env-step farm powers; steps where the baseline produces nothing are
+//! skipped.
 
 use serde::Serialize;
 

@@ -1,4 +1,5 @@
-//! Farm layouts: turbine positions in (east, north) and their flow-frame coordinates (physics.md §0).
+//! Farm layouts: turbine positions in (east, north) and their flow-frame coordinates
+//! (docs/conventions.md, "Flow frame").
 //!
 //! The flow frame of wind direction `wd` rotates the positions about the farm centre
 //! `c = ((max e + min e)/2, (max n + min n)/2)` by `θ = wd − 270°`:
@@ -84,7 +85,7 @@ impl Layout {
         Self::new(east_m, north_m)
     }
 
-    /// The paper's farm (physics.md §6): 2 × 2 turbines at 5D in both directions.
+    /// The paper's farm (docs/environment.md, "Layout"): 2 × 2 turbines at 5D in both directions.
     pub fn paper_2x2(diameter_m: f64) -> Self {
         Self::grid(2, 2, 5.0, 5.0, diameter_m).expect("the paper's grid is valid")
     }

@@ -1,6 +1,6 @@
-//! The yaw look-up table of the LUT baseline controller (physics.md §6): optimal yaws `γ*(U, wd)` of
-//! the expert (§5.1) on a regular grid at one turbulence intensity, bilinear lookup with periodic
-//! wind direction.
+//! The yaw look-up table of the LUT baseline controller (docs/physics/lut.md): optimal yaws
+//! `γ*(U, wd)` of the expert (docs/physics/serial-refine.md) on a regular grid at one turbulence
+//! intensity, bilinear lookup with periodic wind direction.
 //!
 //! **Grid.** Default: `U = 4…25 m/s` by 1, `wd = 0…359°` by 1, `TI = 0.05`. When the direction axis
 //! covers the whole circle (`count · step = 360°`) lookups wrap across 0°/360°; otherwise, like the

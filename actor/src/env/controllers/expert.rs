@@ -1,6 +1,6 @@
-//! The expert (physics.md §6 "Expert"): with perfect knowledge of `(U, wd, TI)` it computes the
-//! Serial-Refine yaws `γ*` once per episode and steers towards them with
-//! `a_i = clip((γ*_i − γ_i)/γ_max, −1, 1)`.
+//! The expert (docs/environment.md, "Controllers"; docs/physics/serial-refine.md): with perfect
+//! knowledge of `(U, wd, TI)` it computes the Serial-Refine yaws `γ*` once per episode and steers
+//! towards them with `a_i = clip((γ*_i − γ_i)/γ_max, −1, 1)`.
 
 use std::sync::Arc;
 

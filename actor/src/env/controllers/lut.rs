@@ -1,4 +1,4 @@
-//! The PyWake look-up-table controller (physics.md §6 "PyWake LUT controller").
+//! The PyWake look-up-table controller (docs/physics/lut.md, "The LUT controller").
 //!
 //! Each agent step it picks the most upstream turbine by flow-frame `x` at the current direction
 //! estimate (ties, within 1 mm, go to the lowest index), updates the inflow estimate from that

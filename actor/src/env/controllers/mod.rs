@@ -1,4 +1,5 @@
-//! Yaw controllers behind one trait, for the environment loop and the actors (physics.md §6).
+//! Yaw controllers behind one trait, for the environment loop and the actors (docs/environment.md,
+//! "Controllers").
 //!
 //! Every controller turns the latest [`Measurements`] into an action in `[−1, 1]^N` (±1 = ±γ_max per
 //! step). Those that steer towards target yaws `γ*` use the expert mapping

@@ -1,4 +1,5 @@
-//! Wake-added turbulence (physics.md §3.6, IEC 61400-1 Annex E style; on by default).
+//! Wake-added turbulence (docs/physics/dwm.md, "Added turbulence"; IEC 61400-1 Annex E style; on by
+//! default).
 //!
 //! Each source turbine i adds `T_i(P, t) ∘ u_s (k_m1 |d̂| + k_m2 |∂U/∂ρ|)` to its deficit vector,
 //! with `k_m1 = 0.6`, `k_m2 = 0.35`, `d̂` the normalised deficit vector (componentwise absolute

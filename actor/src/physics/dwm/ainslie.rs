@@ -1,5 +1,5 @@
 //! Quasi-steady axisymmetric wake deficit: Ainslie eddy-viscosity model with the Madsen boundary
-//! condition (physics.md §3.4).
+//! condition (docs/physics/dwm.md, "Ainslie deficit profile").
 //!
 //! Lengths are in rotor radii R, velocities normalised by the particle's scale `u_s`. The profile
 //! lives on the regular grid `r_j = j Δr`, `Δr = 0.06`, `j = 0…50` (r = 0…3).
@@ -222,7 +222,8 @@ impl Ainslie {
 mod tests {
     use super::*;
 
-    /// Madsen induction polynomial of physics.md §1 (the turbine module owns the production copy).
+    /// Madsen induction polynomial of docs/physics/turbine.md, "Induction" (the turbine module owns
+    /// the production copy).
     fn a_of_ct(ct: f64) -> f64 {
         0.2460 * ct + 0.0586 * ct * ct + 0.0883 * ct * ct * ct
     }

@@ -1,5 +1,5 @@
-//! Settings of the DWM farm simulation (physics.md §3). The defaults reproduce the reference
-//! solver; unknown keys are errors.
+//! Settings of the DWM farm simulation (docs/physics/dwm.md, "Settings"). The defaults reproduce
+//! the reference solver; unknown keys are errors.
 
 use serde::{Deserialize, Serialize};
 

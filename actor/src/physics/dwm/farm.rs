@@ -1,4 +1,5 @@
-//! The DWM farm simulation (physics.md §3.1, §3.2, §7).
+//! The DWM farm simulation (docs/physics/dwm.md, "Particles", "Time step" and
+//! "Reference behaviours").
 //!
 //! One step of `dt` (default 5 s):
 //! 1. `t ← t + dt`; yaw actuators move towards their targets by at most `rate · dt`.

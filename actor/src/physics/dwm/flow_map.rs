@@ -1,6 +1,6 @@
 //! Flow-field snapshot: the wind speed `|(u, v, w)|` on the hub-height plane over a DWM farm at
-//! its current time (ambient inflow minus all wakes, physics.md §3.5), drawn to a PNG with the
-//! rotors as lines across their yawed axes.
+//! its current time (ambient inflow minus all wakes, docs/physics/dwm.md, "Wind at a point"), drawn
+//! to a PNG with the rotors as lines across their yawed axes.
 //!
 //! The picture is in the flow frame: wind from left to right, `y` (left looking downstream) up.
 //! A rotor of yaw γ faces `(−cos γ, −sin γ)` upwind, so its disc is the segment

@@ -1,4 +1,4 @@
-//! Ambient inflow sources for the DWM farm (physics.md §2.5).
+//! Ambient inflow sources for the DWM farm (docs/physics/dwm.md, "Inflow").
 //!
 //! The ambient wind at flow-frame point `(x, y, z)` and time `t` is `(U + u′, v′, w′)`, where the
 //! fluctuation comes from a frozen field swept with the mean wind (Taylor): it is sampled at box
@@ -30,7 +30,8 @@ pub trait Inflow: Send + Sync + Debug {
     fn wind_ms(&self, p_m: [f64; 3], t_s: f64) -> [f64; 3];
 }
 
-/// Uniform wind `(U, 0, 0)` without turbulence (the steady case of physics.md §8.5).
+/// Uniform wind `(U, 0, 0)` without turbulence (the steady case of docs/physics/dwm.md,
+/// "Reference figures").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UniformInflow {
     /// Mean wind speed, m/s.

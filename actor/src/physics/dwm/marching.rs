@@ -1,4 +1,5 @@
-//! Downstream marching of Ainslie profiles (physics.md §3.4 c, d), several profiles at once.
+//! Downstream marching of Ainslie profiles (docs/physics/dwm.md, "Eddy viscosity" and "Marching"),
+//! several profiles at once.
 //!
 //! * **Eddy viscosity** `ν(x) = F1(x) k1 TI + F2(x) k2 W (1 − min U)`, `k1 = 0.07`, `k2 = 0.008`, x in
 //!   R: `F1 = x/4` below 4 R, else 1; `F2 = 0.0625` below 4; `0.025x − 0.0375` on [4, 12);

@@ -1,4 +1,5 @@
-//! Wake meandering and self-induced deflection of particles (physics.md §3.3).
+//! Wake meandering and self-induced deflection of particles (docs/physics/dwm.md,
+//! "Meandering and self-induced drift").
 //!
 //! * **Low-pass filter.** The particle's lateral and vertical transport velocities follow the
 //!   ambient point velocity through a first-order filter `v ← (1−α) v + α v_raw` with

@@ -1,4 +1,5 @@
-//! Dynamic wake meandering farm simulation (physics.md §3), after the DYNAMIKS particle solver.
+//! Dynamic wake meandering farm simulation (docs/physics/dwm.md), after the DYNAMIKS particle
+//! solver.
 //!
 //! [`farm::DwmFarm`] steps a farm of particle wakes ([`particles`]) that meander with the filtered
 //! ambient flow and drift under their own deficit ([`meandering`]), carry Ainslie deficit profiles

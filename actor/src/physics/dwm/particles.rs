@@ -1,5 +1,5 @@
 //! The wake particles of one turbine: a fixed ring buffer with emission and recycling
-//! (physics.md §3.1, §3.2).
+//! (docs/physics/dwm.md, "Particles" and "Time step").
 //!
 //! The ring holds `Np = max(10, ⌈1.2 X_farm / d_p⌉)` particles (`d_p = 0.2 D`). Exactly one, the
 //! **boundary particle**, sits at the rotor centre unemitted and carries the profile made from the

@@ -1,4 +1,4 @@
-//! Turbine sensors of the DWM farm (physics.md §3.7).
+//! Turbine sensors of the DWM farm (docs/physics/dwm.md, "Sensors").
 //!
 //! * Rotor-averaged wind `(u, v, w)_i`: the CGI-7 weighted sum of the wind at the seven rotor
 //!   nodes (hub + R (0, ξ, η), not rotated with yaw), the turbine's own wake excluded.

@@ -1,5 +1,6 @@
 //! Building the inputs of a DWM farm: the ambient inflow source and the wake-added turbulence
-//! field (physics.md §2.5, §3.6), shared by the command line, the environment and the benchmarks.
+//! field (docs/physics/dwm.md, "Inflow" and "Added turbulence"), shared by the command line, the
+//! environment and the benchmarks.
 
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -22,8 +23,8 @@ pub enum InflowKind {
     Noise,
 }
 
-/// The Mann box spec of physics.md §2.2 for seed `seed`, scaled to `ti` at `ws_ms`, with grid
-/// `n` (the default `(4096, 128, 32)` when `None`).
+/// The Mann box spec of docs/physics/mann-boxes.md ("Parameters") for seed `seed`, scaled to `ti`
+/// at `ws_ms`, with grid `n` (the default `(4096, 128, 32)` when `None`).
 pub fn box_spec(seed: u64, ws_ms: f64, ti: f64, n: Option<[usize; 3]>) -> BoxSpec {
     let default = BoxSpec::default();
     BoxSpec {

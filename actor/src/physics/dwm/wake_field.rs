@@ -1,4 +1,4 @@
-//! One turbine's wake deficit at a point (physics.md §3.5).
+//! One turbine's wake deficit at a point (docs/physics/dwm.md, "Wind at a point").
 //!
 //! For a query point `P = (x, y, z)` and a source turbine:
 //! 1. its sensing chain (active particles from the boundary on, x strictly increasing) must bracket

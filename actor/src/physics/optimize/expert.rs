@@ -1,4 +1,5 @@
-//! The expert controller's core: optimal yaws for a known `(U, wd, TI)` (physics.md §5.1, §6).
+//! The expert controller's core: optimal yaws for a known `(U, wd, TI)`
+//! (docs/physics/serial-refine.md, "Tie-break and ordering"; docs/environment.md, "Controllers").
 //!
 //! Exact alignments make the optimum ambiguous (a wake can be steered either way), so the
 //! optimiser works at `wd + 0.001°`: that direction orders the turbines upstream first (by the

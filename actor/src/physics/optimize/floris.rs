@@ -1,5 +1,5 @@
-//! The FLORIS `YawOptimizationSR` variant of Serial-Refine (Fleming et al. 2022; physics.md §5.2),
-//! offered as an option.
+//! The FLORIS `YawOptimizationSR` variant of Serial-Refine (Fleming et al. 2022;
+//! docs/physics/serial-refine.md, "FLORIS variant"), offered as an option.
 //!
 //! Yaws are bounded to `[lower, upper]` (default `[0°, 25°]`, single-sided) and start at 0 (clipped
 //! into the bounds). Pass 1 evaluates `linspace(lb, ub, N₁)` for each turbine in turn, upstream first,

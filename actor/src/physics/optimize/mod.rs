@@ -1,4 +1,5 @@
-//! Yaw optimisation on the steady-state model (physics.md §5) and the expert built on it.
+//! Yaw optimisation on the steady-state model (docs/physics/serial-refine.md) and the expert built
+//! on it.
 //!
 //! * [`serial_refine`]: the project's Serial-Refine (§5.1), the default;
 //! * [`floris`]: the FLORIS `YawOptimizationSR` variant (§5.2), as an option;

@@ -1,4 +1,5 @@
-//! Serial-Refine yaw optimisation, the project default (physics.md §5.1).
+//! Serial-Refine yaw optimisation, the project default (docs/physics/serial-refine.md,
+//! "Project Serial-Refine (default)").
 //!
 //! Starting from `γ = 0` and `P* = P_farm(0)`, each pass `s = 1…n_pass` sweeps the turbines
 //! upstream first; turbine t tries `γ_t + o_k` for the offsets `o = linspace(−Y_s, Y_s, n_y)`, the

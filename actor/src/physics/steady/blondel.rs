@@ -1,4 +1,5 @@
-//! The Blondel & Cathelain (2020) super-Gaussian wake deficit, the default of physics.md §4.
+//! The Blondel & Cathelain (2020) super-Gaussian wake deficit, the default of
+//! docs/physics/steady-wake.md.
 //!
 //! With `x = dw/D`, the source's (yawed, clipped at 0.999) thrust coefficient `Ct` and effective
 //! turbulence intensity `TI_i`:

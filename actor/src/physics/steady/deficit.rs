@@ -1,4 +1,5 @@
-//! The interface between the steady-state farm model and its wake deficit models (physics.md §4).
+//! The interface between the steady-state farm model and its wake deficit models
+//! (docs/physics/steady-wake.md).
 //!
 //! A deficit model gives the normalised velocity deficit `ΔU/WS_i` that source turbine i causes at
 //! a point `dw` downstream and `r` off its (deflected) wake centre, where `WS_i` is the source's

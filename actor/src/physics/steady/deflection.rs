@@ -1,4 +1,5 @@
-//! Jiménez wake deflection (Jiménez et al. 2010), as physics.md §4 evaluates it.
+//! Jiménez wake deflection (Jiménez et al. 2010), as docs/physics/steady-wake.md
+//! ("Jiménez deflection") evaluates it.
 //!
 //! A source with yaw `γ` and yawed thrust coefficient `Ct` skews its wake by
 //! `θ(x') = θ₀ / (1 + β x'/D)²` with `θ₀ = (Ct/2) cos²γ sin γ` and `β = 0.1`; the lateral deflection

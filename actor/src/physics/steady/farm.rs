@@ -1,4 +1,5 @@
-//! Steady-state farm evaluation (physics.md §4): upstream-first, linear superposition.
+//! Steady-state farm evaluation (docs/physics/steady-wake.md, "Evaluation order"): upstream-first,
+//! linear superposition.
 //!
 //! Turbines are visited in order of flow-frame `x` (upstream first). Turbine j gets
 //! * `WS_j = U − Σ_i WS_i·f_i(dw_ij, |hcw_ij + δ_ij|)` over the sources i upstream of it

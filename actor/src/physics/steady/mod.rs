@@ -1,4 +1,4 @@
-//! The steady-state wake model of the expert and the look-up table (physics.md §4).
+//! The steady-state wake model of the expert and the look-up table (docs/physics/steady-wake.md).
 //!
 //! Blondel–Cathelain (2020) super-Gaussian deficit ([`blondel`], the default) or the
 //! Bastankhah/Niayifar Gaussian ([`gaussian`]), both behind the [`Deficit`] trait; Jiménez deflection

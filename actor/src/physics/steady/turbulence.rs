@@ -1,4 +1,5 @@
-//! Crespo–Hernández wake-added turbulence with the disc-overlap weight (physics.md §4).
+//! Crespo–Hernández wake-added turbulence with the disc-overlap weight
+//! (docs/physics/steady-wake.md, "Crespo–Hernández added turbulence").
 //!
 //! A source adds `TI_add = 0.73 a(Ct)^{0.8325} TI^{−0.0325} (dw/D)^{−0.32}` at `dw > 0` downstream,
 //! with `TI` the ambient turbulence intensity and `a(Ct)` the induction polynomial of §1. The

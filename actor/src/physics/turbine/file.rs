@@ -12,7 +12,8 @@
 //!
 //! The table is a numeric CSV (see [`crate::physics::numeric_csv`]) with the columns `ws_ms` (m/s, strictly
 //! increasing), `power_kW` (≥ 0) and `ct` (≥ 0); other columns are ignored. It may hold only the
-//! operating range (it is then augmented as physics.md §1 describes) or the augmented table itself.
+//! operating range (it is then augmented as docs/physics/turbine.md, "Power and thrust tables"
+//! describes) or the augmented table itself.
 
 use std::path::Path;
 

@@ -1,5 +1,5 @@
-//! The wind turbine model of physics.md §1: power and thrust tables, the yaw law, rotor quadrature,
-//! induction and the yaw actuator limit.
+//! The wind turbine model of docs/physics/turbine.md: power and thrust tables, the yaw law, rotor
+//! quadrature, induction and the yaw actuator limit.
 //!
 //! * **Tables.** Power `P_tab(u)` and thrust coefficient `Ct_tab(u)` are piecewise linear in the wind
 //!   speed over an augmented table: outside the operating range the turbine idles with power 0 and
@@ -19,7 +19,7 @@ pub mod file;
 
 pub use file::TurbineError;
 
-/// Maximum yaw rate of the actuator (physics.md §1), degrees per second.
+/// Maximum yaw rate of the actuator (docs/physics/turbine.md, "Yaw actuator"), degrees per second.
 pub const MAX_YAW_RATE_DEG_PER_S: f64 = 0.5;
 
 /// Width of the linear ramp that joins the idle state to the table at cut-in and cut-out, m/s.
@@ -44,8 +44,9 @@ const SQRT_2_3: f64 = 0.816_496_580_927_726;
 const SQRT_1_6: f64 = 0.408_248_290_463_863;
 const SQRT_1_2: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
-/// The CGI-7 circular Gauss quadrature over the rotor disc (physics.md §1): the hub with weight 1/4,
-/// `(±√(2/3), 0)` and `(±√(1/6), ±√(1/2))` with weight 1/8 each. Not rotated with yaw.
+/// The CGI-7 circular Gauss quadrature over the rotor disc (docs/physics/turbine.md,
+/// "Rotor averaging (CGI-7)"): the hub with weight 1/4, `(±√(2/3), 0)` and `(±√(1/6), ±√(1/2))`
+/// with weight 1/8 each. Not rotated with yaw.
 pub const CGI7_NODES: [RotorNode; 7] = [
     RotorNode {
         xi: 0.0,

@@ -1,4 +1,5 @@
-//! The amplitude matrices of all modes of a box grid (physics.md §2.3 steps 1–3).
+//! The amplitude matrices of all modes of a box grid (docs/physics/mann-boxes.md, "Generation"
+//! steps 1–2 and "Low-wavenumber correction").
 //!
 //! Mode `(m1, m2, m3)` has `k = (2π m1/L1, 2π m2/L2, 2π m3/L3)` (m2, m3 signed in FFT order) and
 //! amplitude `A(k) √(8π³/(L1 L2 L3)) √ae`, or the corrected `√Φ̄(k) √ae` of

@@ -1,5 +1,5 @@
-//! Checksum of a component's samples, to verify a cached box on every hit (physics.md §2; the
-//! box library of [`super::library`]).
+//! Checksum of a component's samples, to verify a cached box on every hit
+//! (docs/physics/mann-boxes.md, "Box library and cache"; the box library of [`super::library`]).
 //!
 //! The samples are cut into fixed chunks of 2^16 values; each chunk is folded over its f32 bit
 //! patterns with a 64-bit multiply-xorshift mix, and the chunk hashes are combined in order. The

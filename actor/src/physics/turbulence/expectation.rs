@@ -1,4 +1,5 @@
-//! Seed-free expectations of a box's statistics (physics.md §8.6).
+//! Seed-free expectations of a box's statistics (docs/physics/mann-boxes.md,
+//! "Seed-free expectations").
 //!
 //! With `C_i = (1/√2) Σ_j A_ij n_j` and `E|n_j|² = 2`, each mode carries `E|C_i|² = Σ_j A_ij²`.
 //! The variance of component i is the sum over the full spectrum: modes with `0 < m1 < N1/2`

@@ -1,4 +1,5 @@
-//! In-place inverse real 3-D FFT of a half spectrum (physics.md §2.3 step 6).
+//! In-place inverse real 3-D FFT of a half spectrum (docs/physics/mann-boxes.md,
+//! "Generation" step 5).
 //!
 //! Input: `C(m1, m2, m3)` for `m1 = 0…N1/2` (the real-FFT half axis, slowest), `m2` and `m3` in
 //! FFT order (`m3` fastest), Hermitian on the planes `m1 = 0` and `m1 = N1/2`. Output:

@@ -1,5 +1,6 @@
 //! The turbulence box: a frozen periodic field `u', v', w'` and its sampling by periodic wrap,
-//! trilinear interpolation and Taylor sweeping (physics.md §2.5).
+//! trilinear interpolation and Taylor sweeping (docs/physics/mann-boxes.md,
+//! "Sweeping through the farm").
 //!
 //! Grid point `(i, j, k)` sits at box coordinates `(i Δx, j Δy, k Δz)`. A point `X` is wrapped
 //! into `[0, Ni Δi)` on every axis and interpolated trilinearly from the 8 surrounding points,
@@ -78,7 +79,8 @@ impl TurbulenceBox {
         })
     }
 
-    /// Generates the box that `spec` describes (physics.md §2.3–§2.4), without a progress bar.
+    /// Generates the box that `spec` describes (docs/physics/mann-boxes.md, "Generation" and
+    /// "Scaling to the target TI"), without a progress bar.
     pub fn generate(spec: &BoxSpec) -> anyhow::Result<Self> {
         super::generator::generate(spec, &indicatif::ProgressBar::hidden())
     }

@@ -1,4 +1,5 @@
-//! The Mann box generator (physics.md §2.3, scaled as §2.4).
+//! The Mann box generator (docs/physics/mann-boxes.md, "Generation", scaled as in
+//! "Scaling to the target TI").
 //!
 //! 1. Wavenumbers `k1 = 2π m1/L1` (`m1 = 0…N1/2`), `k2 = 2π m2/L2`, `k3 = 2π m3/L3` in FFT order.
 //! 2. Amplitudes `A(k) √(8π³/(L1 L2 L3)) √ae` ([`super::amplitudes`]), replaced near the origin

@@ -1,6 +1,6 @@
 //! The box library: 10 training and 6 evaluation boxes per run, generated once, cached on disk
-//! in the HAWC2 layout of [`super::hawc2`] and memory-mapped (physics.md §2.2; architecture:
-//! "every random stream is seeded from the run seed and a stable id").
+//! in the HAWC2 layout of [`super::hawc2`] and memory-mapped (docs/physics/mann-boxes.md,
+//! "Box library and cache"; docs/conventions.md, "Seeds and reproducibility").
 //!
 //! Box `i` of a role gets the seed `splitmix64(run_seed ⊕ tag(role) ⊕ i)`, so training and
 //! evaluation seeds never coincide and a box can be regenerated anywhere from its id. The cache

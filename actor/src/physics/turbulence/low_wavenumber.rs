@@ -1,4 +1,5 @@
-//! Low-wavenumber correction of the amplitude matrix (Mann 1998, eq. 47; physics.md §2.3 step 3).
+//! Low-wavenumber correction of the amplitude matrix (Mann 1998, eq. 47;
+//! docs/physics/mann-boxes.md, "Low-wavenumber correction").
 //!
 //! A box resolves only wave vectors on its grid, so the few modes nearest the origin stand for a
 //! whole cell of the spectrum where `Φ` changes fast. For `|k1| < 3/L`, `|k2| < 4π/L2` and

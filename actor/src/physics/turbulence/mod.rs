@@ -1,5 +1,5 @@
 //! Mann (1994) turbulence boxes: generation, TI scaling, sampling, caching and file exchange
-//! (physics.md §2).
+//! (docs/physics/mann-boxes.md).
 //!
 //! A box is a frozen, periodic field of velocity fluctuations `u', v', w'` on an `N1 × N2 × N3`
 //! grid with spacing `Δ`. The generator draws seeded complex noise, colours it with the amplitude

@@ -1,5 +1,5 @@
 //! Parameters of a Mann box: the tensor parameters `(ae, L, Γ)`, the grid `N, Δ`, the seed and the
-//! TI scaling (physics.md §2.2, §2.4).
+//! TI scaling (docs/physics/mann-boxes.md, "Parameters" and "Scaling to the target TI").
 //!
 //! Defaults reproduce §2.2: `L = 33.6 m`, `Γ = 3.9`, initial `ae = 0.1`, `N = (4096, 128, 32)`,
 //! `Δ = (D/20, D/10, D/10)` with the DTU 10 MW rotor diameter `D = 178.3 m`, target `TI = 0.05`

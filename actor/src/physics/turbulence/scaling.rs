@@ -1,4 +1,5 @@
-//! Scaling a box to the target turbulence intensity (physics.md §2.4).
+//! Scaling a box to the target turbulence intensity (docs/physics/mann-boxes.md,
+//! "Scaling to the target TI").
 //!
 //! Spectral method (default): the one-point spectrum `F11(k1) = ∬ Φ11(k1, k2, k3) dk2 dk3` is
 //! integrated by the trapezoidal rule on the symmetric log grid `±10^{−6…2}` rad/m with

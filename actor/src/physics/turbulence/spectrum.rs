@@ -1,4 +1,5 @@
-//! The sheared Mann (1994) spectral tensor and its amplitude matrix (physics.md §2.1).
+//! The sheared Mann (1994) spectral tensor and its amplitude matrix (docs/physics/mann-boxes.md,
+//! "Spectral tensor").
 //!
 //! * von Kármán energy spectrum `E(k) = ae L^{5/3} (kL)⁴ / (1 + (kL)²)^{17/6}` (here `ae = 1`).
 //! * Eddy lifetime `τ(s)`, `s = max(kL, 0.005)`, by the rational approximation of §2.1, and

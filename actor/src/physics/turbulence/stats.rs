@@ -1,6 +1,6 @@
 //! Sample statistics of a box: per-component mean and standard deviation, and the measured TI
-//! `σ_u / U` (physics.md §8.6). Sums run in f64 over fixed chunks combined in order, so the result
-//! does not depend on the number of threads.
+//! `σ_u / U` (docs/physics/mann-boxes.md, "Reference figures"). Sums run in f64 over fixed chunks
+//! combined in order, so the result does not depend on the number of threads.
 
 use rayon::prelude::*;
 use serde::Serialize;

@@ -1,4 +1,4 @@
-//! The run's phases, in order (paper §2.4–2.5; architecture.md "Data flow of a training run"):
+//! The run's phases, in order (paper §2.4–2.5; docs/runtime.md, "Phases"):
 //!
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
 //!    transitions become `runs/<name>/demos/demos.bin`.
