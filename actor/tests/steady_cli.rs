@@ -61,7 +61,7 @@ fn power_reports_each_turbine_and_the_farm() {
         .map(|t| t["power_w"].as_f64().unwrap())
         .sum();
     assert!((value["farm_power_w"].as_f64().unwrap() - sum).abs() < 1e-6);
-    // Two rows of the §8.2 pair: 7700.1 kW each.
+    // Two rows of the pair of docs/physics/steady-wake.md, "Reference figures": 7700.1 kW each.
     assert!(
         (sum / 2.0 - 7_700_100.0).abs() / 7_700_100.0 < 1e-3,
         "{sum}"

@@ -36,13 +36,13 @@ fn spectral_scaling_gives_the_reference_ae() {
     }
 }
 
-/// §8.6 quotes the seed-free sums σ = (0.479, 0.325, 0.217) with the correction and
-/// (0.467, 0.311, 0.229) without. They are those of the (1024, 64, 32) box: they coincide with the
-/// reference generator's mean over seeds 1–8 for that box, (0.480, 0.325, 0.218). For the default
-/// (4096, 128, 32) box the seed-free sum is checked against the reference seed mean
-/// (0.479, 0.318, 0.212).
+/// docs/physics/mann-boxes.md, "Reference figures", quotes the seed-free sums
+/// σ = (0.479, 0.325, 0.217) with the correction and (0.467, 0.311, 0.229) without. They are those
+/// of the (1024, 64, 32) box: they coincide with the reference generator's mean over seeds 1–8 for
+/// that box, (0.480, 0.325, 0.218). For the default (4096, 128, 32) box the seed-free sum is
+/// checked against the reference seed mean (0.479, 0.318, 0.212).
 #[test]
-#[allow(clippy::approx_constant)] // 0.318 is the §8.6 figure, not 1/π
+#[allow(clippy::approx_constant)] // 0.318 is a figure of docs/physics/mann-boxes.md, not 1/π
 fn seed_free_sigma_matches_the_reference_with_and_without_correction() {
     let narrow = spec([1024, 64, 32]);
     assert!(

@@ -127,7 +127,8 @@ pub fn check_direction_deg(wd_deg: f64) -> anyhow::Result<()> {
 /// The optimiser options.
 #[derive(Debug, clap::Args)]
 pub struct OptimizerArgs {
-    /// Optimiser: serial-refine (§5.1, default) or floris (§5.2).
+    /// Optimiser: serial-refine (default; docs/physics/serial-refine.md, "Project Serial-Refine
+    /// (default)") or floris ("FLORIS variant").
     #[arg(long, default_value = "serial-refine")]
     pub optimizer: Optimizer,
     /// Serial-Refine passes.

@@ -6,8 +6,10 @@
 //! both see bit-identical ambient wind.
 //!
 //! [`MannSource`] (lazily, one box at a time) and [`LibrarySource`] (an opened [`BoxLibrary`]) give
-//! the Mann boxes of the run's training and evaluation libraries, generated at the spec's reference
-//! `U = 10 m/s`, `TI = 0.05`; each episode rescales the fluctuations by `TI·U / (TI_box·U_box)` (§2.4).
+//! the Mann boxes of the run's training and evaluation libraries, generated at the reference
+//! `U = 10 m/s`, `TI = 0.05` (docs/physics/mann-boxes.md, "Parameters"); each episode rescales the
+//! fluctuations by `TI·U / (TI_box·U_box)` (docs/physics/mann-boxes.md, "Scaling to the target
+//! TI").
 
 use std::fmt::Debug;
 use std::path::PathBuf;
@@ -85,10 +87,11 @@ impl InflowSource for WhiteNoiseSource {
 }
 
 /// Mann boxes of the run's training and evaluation libraries, generated on first use with the
-/// library's seeds ([`library::box_seed`]) and the default spec of §2.2 on `n` grid points, so box
-/// `eval:i` here is box `i` of the run's [`BoxLibrary`]. With a cache folder the boxes are stored
-/// there and memory-mapped (shared with the library's cache); without one only the most recently
-/// used box stays in memory (a full-size box holds 200 MB).
+/// library's seeds ([`library::box_seed`]) and the default spec (docs/physics/mann-boxes.md,
+/// "Parameters") on `n` grid points, so box `eval:i` here is box `i` of the run's [`BoxLibrary`].
+/// With a cache folder the boxes are stored there and memory-mapped (shared with the library's
+/// cache); without one only the most recently used box stays in memory (a full-size box holds
+/// 200 MB).
 #[derive(Debug)]
 pub struct MannSource {
     run_seed: u64,
@@ -108,7 +111,8 @@ impl MannSource {
         }
     }
 
-    /// The box of `box_ref` (at the spec's reference speed and TI).
+    /// The box of `box_ref` (at the reference speed and TI of docs/physics/mann-boxes.md,
+    /// "Parameters").
     pub fn reference_box(&self, box_ref: BoxRef) -> anyhow::Result<Arc<TurbulenceBox>> {
         let (role, index) = match box_ref {
             BoxRef::Uniform => bail!("the uniform inflow has no box"),
@@ -174,7 +178,8 @@ impl FluctuationField for ScaledField {
     }
 }
 
-/// The inflow of `c` over `tbox` rescaled to the episode's `TI · U` (§2.4).
+/// The inflow of `c` over `tbox` rescaled to the episode's `TI · U` (docs/physics/mann-boxes.md,
+/// "Scaling to the target TI").
 fn swept_box(c: &Conditions, tbox: Arc<TurbulenceBox>) -> anyhow::Result<EpisodeInflow> {
     let factor = tbox.amplitude_factor(c.ws_ms, c.ti)?;
     let field = Arc::new(ScaledField { tbox, factor });

@@ -148,7 +148,7 @@ mod tests {
     const D: f64 = 178.3;
 
     #[test]
-    fn paper_layout_has_the_spec_index_order() {
+    fn paper_layout_numbers_turbines_east_then_north() {
         let l = Layout::paper_2x2(D);
         assert_eq!(l.east_m, vec![0.0, 5.0 * D, 0.0, 5.0 * D]);
         assert_eq!(l.north_m, vec![0.0, 0.0, 5.0 * D, 5.0 * D]);

@@ -12,7 +12,8 @@ use crate::physics::layout::Layout;
 use crate::physics::optimize;
 use crate::physics::turbine::Turbine;
 
-/// Serial-Refine (§5.1) on the steady-state model (§4) for one farm: the expert's optimiser.
+/// Serial-Refine (docs/physics/serial-refine.md, "Project Serial-Refine (default)") on the
+/// steady-state model (docs/physics/steady-wake.md) for one farm: the expert's optimiser.
 #[derive(Debug, Clone)]
 pub struct SerialRefineSetpoints {
     /// Steady-state model and optimiser settings.

@@ -158,12 +158,14 @@ impl Ainslie {
         self.ti
     }
 
-    /// Radial induction `a_j` at the grid nodes for rotor-mean induction `a_mean` (§3.4 a).
+    /// Radial induction `a_j` at the grid nodes for rotor-mean induction `a_mean`
+    /// (docs/physics/dwm.md, "Radial induction").
     pub fn induction(&self, a_mean: f64) -> [f64; N_R] {
         self.shape.map(|s| a_mean * s)
     }
 
-    /// The expanded near-wake profile at the rotor plane (§3.4 b), travel distance 0.
+    /// The expanded near-wake profile at the rotor plane (docs/physics/dwm.md, "Expanded-wake
+    /// boundary condition"), travel distance 0.
     pub fn boundary_profile(&self, a_mean: f64) -> Profile {
         let a = self
             .induction(a_mean)
@@ -208,7 +210,8 @@ impl Ainslie {
     }
 
     /// Marches `profile` from its current travel distance to `target_r` (in R) in steps of the
-    /// model's step, the last one shortened to land on the target (§3.4 d, [`super::marching`]).
+    /// model's step, the last one shortened to land on the target (docs/physics/dwm.md,
+    /// "Marching"; [`super::marching`]).
     /// No-op if the profile is already there.
     pub fn march_to(&self, profile: &mut Profile, target_r: f64) {
         let mut lane = MarchLanes::<1>::default();
@@ -236,7 +239,7 @@ mod tests {
     }
 
     #[test]
-    fn induction_matches_spec_8_4() {
+    fn induction_matches_the_reference_at_ct_0_814() {
         let model = Ainslie::new(0.05, 0.1);
         let a_mean = a_of_ct(0.814);
         close(a_mean, 0.2867, 5e-4);
@@ -248,7 +251,7 @@ mod tests {
     }
 
     #[test]
-    fn boundary_profile_matches_spec_8_4() {
+    fn boundary_profile_matches_the_reference_at_ct_0_814() {
         let model = Ainslie::new(0.05, 0.1);
         let p = model.boundary_profile(a_of_ct(0.814));
         for (rho, want) in [
@@ -264,7 +267,7 @@ mod tests {
     }
 
     #[test]
-    fn marched_profile_matches_spec_8_4() {
+    fn marched_profile_matches_the_reference_up_to_10d() {
         let model = Ainslie::new(0.05, 0.1);
         let mut p = model.boundary_profile(a_of_ct(0.814));
         for (x_d, want) in [(2.0, 0.4765), (5.0, 0.3955), (8.0, 0.4673), (10.0, 0.5405)] {

@@ -10,17 +10,21 @@ use super::wake_field::CentreInterpolation;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DwmConfig {
-    /// Simulation time step, s (§3.2; default 5).
+    /// Simulation time step, s (docs/physics/dwm.md, "Time step"; default 5).
     pub dt_s: f64,
-    /// Ainslie marching step in rotor radii (§3.4 d; default 0.1).
+    /// Ainslie marching step in rotor radii (docs/physics/dwm.md, "Marching"; default 0.1).
     pub march_step_r: f64,
-    /// Meandering filter cut-off rule (§3.3; default `quarter_rotor_pass`, f_c = U/(4D)).
+    /// Meandering filter cut-off rule (docs/physics/dwm.md, "Meandering and self-induced drift";
+    /// default `quarter_rotor_pass`, f_c = U/(4D)).
     pub cutoff: CutoffRule,
-    /// Wake-centre interpolation between particles (§3.5; default `pchip`).
+    /// Wake-centre interpolation between particles (docs/physics/dwm.md, "Wind at a point";
+    /// default `pchip`).
     pub centre_interpolation: CentreInterpolation,
-    /// Whether wake-added turbulence is applied (§3.6; default true, as in the reference).
+    /// Whether wake-added turbulence is applied (docs/physics/dwm.md, "Added turbulence";
+    /// default true, as in the reference).
     pub added_turbulence: bool,
-    /// Maximum yaw rate of the actuator, °/s (§1; default 0.5).
+    /// Maximum yaw rate of the actuator, °/s (docs/physics/turbine.md, "Yaw actuator"; default
+    /// 0.5).
     pub yaw_rate_deg_s: f64,
 }
 

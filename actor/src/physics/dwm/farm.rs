@@ -11,7 +11,7 @@
 //! 3. **Motion** of the emitted particles: filtered ambient `v, w` plus the Hill-vortex drift
 //!    (see [`super::meandering`]), one explicit Euler step.
 //! 4. Profiles are marched to the particles' new travel distances, and rotor winds, power and `Ct`
-//!    are refreshed (§3.7).
+//!    are refreshed (docs/physics/dwm.md, "Sensors").
 //!
 //! Yaw changes reach a wake only through particles emitted after the change, hence the ~5D/U delay
 //! before a downstream rotor responds. The step allocates nothing.
@@ -57,8 +57,9 @@ pub struct DwmFarm {
 impl DwmFarm {
     /// A farm at rest at `t = 0` with zero yaw: turbines of `layout` rotated into the flow frame of
     /// `wd_deg`, mean wind `ws_ms` (must equal the inflow's), ambient `ti` for the eddy viscosity.
-    /// With `config.added_turbulence` the default unit field of §3.6 is generated (once per
-    /// process) unless [`Self::with_added_turbulence`] supplies another.
+    /// With `config.added_turbulence` the default unit field of docs/physics/dwm.md, "Added
+    /// turbulence", is generated (once per process) unless [`Self::with_added_turbulence`] supplies
+    /// another.
     pub fn new(
         layout: &Layout,
         turbine: Turbine,
@@ -349,12 +350,12 @@ impl DwmFarm {
         self.readings[i].wind_ms
     }
 
-    /// Measured wind speed of turbine `i` (§3.7), m/s.
+    /// Measured wind speed of turbine `i` (docs/physics/dwm.md, "Sensors"), m/s.
     pub fn measured_ws_ms(&self, i: usize) -> f64 {
         self.readings[i].measured_speed_ms()
     }
 
-    /// Measured wind direction of turbine `i` (§3.7), degrees.
+    /// Measured wind direction of turbine `i` (docs/physics/dwm.md, "Sensors"), degrees.
     pub fn measured_wd_deg(&self, i: usize) -> f64 {
         self.readings[i].measured_direction_deg(self.wd_deg)
     }

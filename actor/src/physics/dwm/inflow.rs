@@ -48,7 +48,8 @@ impl Inflow for UniformInflow {
     }
 }
 
-/// A frozen fluctuation field swept through the farm at the mean wind speed (Taylor, §2.5).
+/// A frozen fluctuation field swept through the farm at the mean wind speed (Taylor;
+/// docs/physics/mann-boxes.md, "Sweeping through the farm").
 #[derive(Debug, Clone)]
 pub struct SweptInflow {
     ws_ms: f64,

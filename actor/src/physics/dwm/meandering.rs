@@ -74,7 +74,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn filter_coefficients_match_spec_8_7() {
+    fn filter_coefficients_match_the_reference_at_dt_5s() {
         let d = 178.3;
         for (u, want) in [(8.0, 0.2945), (10.0, 0.3518), (15.0, 0.4716)] {
             let fc = CutoffRule::QuarterRotorPass.frequency_hz(u, d);

@@ -2,8 +2,9 @@
 //!
 //! * Rotor-averaged wind `(u, v, w)_i`: the CGI-7 weighted sum of the wind at the seven rotor
 //!   nodes (hub + R (0, ξ, η), not rotated with yaw), the turbine's own wake excluded.
-//! * Power `P_i = P_tab(u_i cos γ_i)`, thrust `Ct_i = Ct_tab(u_i cos γ_i) cos²γ_i` (the yaw law of §1;
-//!   `u_i` is the x component, γ the yaw relative to the mean direction).
+//! * Power `P_i = P_tab(u_i cos γ_i)`, thrust `Ct_i = Ct_tab(u_i cos γ_i) cos²γ_i` (the yaw law of
+//!   docs/physics/turbine.md, "Yaw corrections"; `u_i` is the x component, γ the yaw relative to
+//!   the mean direction).
 //! * Measured wind speed `|(u, v, w)_i|`; measured direction `wd + atan(v_i/u_i)` (the reference's
 //!   sign, kept so that observations match).
 

@@ -63,9 +63,9 @@ pub fn build_inflow(
     })
 }
 
-/// The unit isotropic Mann field of §3.6 on grid spacing `dx_m` for rotor diameter `diameter_m`
-/// (`ae = 1`, `L = D/16`, `Γ = 0`, 128³ points, sample std of u′ = 1, fixed seed). Generated once
-/// per process and spacing, then shared.
+/// The unit isotropic Mann field of docs/physics/dwm.md, "Added turbulence", on grid spacing `dx_m`
+/// for rotor diameter `diameter_m` (`ae = 1`, `L = D/16`, `Γ = 0`, 128³ points, sample std of
+/// u′ = 1, fixed seed). Generated once per process and spacing, then shared.
 pub fn added_turbulence_field(
     dx_m: [f64; 3],
     diameter_m: f64,
@@ -99,7 +99,8 @@ pub fn added_turbulence_field(
     Ok(field)
 }
 
-/// Wake-added turbulence for `n_turbines` turbines on the default box spacing of §2.2.
+/// Wake-added turbulence for `n_turbines` turbines on the default box spacing
+/// (docs/physics/mann-boxes.md, "Parameters").
 pub fn default_added_turbulence(
     n_turbines: usize,
     ws_ms: f64,

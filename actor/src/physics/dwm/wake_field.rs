@@ -45,7 +45,8 @@ pub struct WakeSlice<'a> {
 pub struct WakeContribution {
     /// Deficit vector `d` (subtracted from the ambient wind), m/s.
     pub deficit_ms: [f64; 3],
-    /// Amplitude that multiplies the wake-added turbulence field, m/s (§3.6).
+    /// Amplitude that multiplies the wake-added turbulence field, m/s (docs/physics/dwm.md,
+    /// "Added turbulence").
     pub turbulence_scale_ms: [f64; 3],
 }
 

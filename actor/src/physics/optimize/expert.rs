@@ -90,7 +90,8 @@ pub fn optimal_yaws_deg(
 mod tests {
     use super::*;
 
-    /// Spec §8.3: (U, wd) → (upstream yaw, gain %), downstream yaw 0.
+    /// docs/physics/serial-refine.md, "Reference figures": (U, wd) → (upstream yaw, gain %),
+    /// downstream yaw 0.
     const CASES: [(f64, f64, f64, f64); 6] = [
         (10.0, 270.0, 20.45, 4.85),
         (8.0, 270.0, 22.15, 11.26),
@@ -130,7 +131,7 @@ mod tests {
     }
 
     #[test]
-    fn two_turbines_match_spec_8_3() {
+    fn two_turbines_reference_yaws_and_gains() {
         let turbine = Turbine::dtu10mw();
         let layout = Layout::grid(2, 1, 5.0, 5.0, turbine.diameter_m).unwrap();
         for (ws_ms, wd_deg, yaw, gain) in CASES {
@@ -160,7 +161,7 @@ mod tests {
     }
 
     #[test]
-    fn optimiser_ratio_at_the_shifted_direction_matches_spec_8_3() {
+    fn optimiser_ratio_at_the_shifted_direction_matches_the_reference() {
         let turbine = Turbine::dtu10mw();
         let layout = Layout::grid(2, 1, 5.0, 5.0, turbine.diameter_m).unwrap();
         for (wd_deg, expected_pct) in [(270.0, 4.865), (275.0, 33.460), (265.0, 33.473)] {

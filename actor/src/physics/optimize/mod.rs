@@ -1,8 +1,9 @@
 //! Yaw optimisation on the steady-state model (docs/physics/serial-refine.md) and the expert built
 //! on it.
 //!
-//! * [`serial_refine`]: the project's Serial-Refine (§5.1), the default;
-//! * [`floris`]: the FLORIS `YawOptimizationSR` variant (§5.2), as an option;
+//! * [`serial_refine`]: the project's Serial-Refine ("Project Serial-Refine (default)"), the
+//!   default;
+//! * [`floris`]: the FLORIS `YawOptimizationSR` variant ("FLORIS variant"), as an option;
 //! * [`expert`]: optimal yaws for a known inflow, with the exact-alignment tie-break, and the
 //!   resulting gain over zero yaw.
 
@@ -17,9 +18,9 @@ pub use serial_refine::SerialRefine;
 /// The choice of yaw optimiser.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Optimizer {
-    /// Serial-Refine of §5.1.
+    /// Serial-Refine of docs/physics/serial-refine.md, "Project Serial-Refine (default)".
     SerialRefine(SerialRefine),
-    /// FLORIS Serial-Refine of §5.2.
+    /// FLORIS Serial-Refine of docs/physics/serial-refine.md, "FLORIS variant".
     Floris(FlorisSerialRefine),
 }
 

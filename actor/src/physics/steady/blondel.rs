@@ -135,7 +135,7 @@ mod tests {
     }
 
     #[test]
-    fn normalised_deficit_matches_spec_8_2() {
+    fn normalised_deficit_matches_the_reference_at_5d() {
         let model = BlondelCathelain2020::default();
         let ct = 0.8;
         let terms = model.terms(5.0);

@@ -25,7 +25,8 @@ pub trait Deficit: Send + Sync + Clone {
     fn fraction(&self, terms: &Self::Terms, ct: f64, sigma_d: f64, r_d: f64) -> f64;
 }
 
-/// The largest thrust coefficient the deficit models accept; larger values are clipped (§4).
+/// The largest thrust coefficient the deficit models accept; larger values are clipped
+/// (docs/physics/steady-wake.md, "Blondel–Cathelain deficit").
 pub const CT_CLIP: f64 = 0.999;
 
 /// The wake expansion parameter `β = ½ (1 + √(1−Ct)) / √(1−Ct)` of Bastankhah & Porté-Agel, with

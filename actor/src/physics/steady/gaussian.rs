@@ -1,5 +1,6 @@
 //! The Gaussian wake deficit of Bastankhah & Porté-Agel (2014) with the turbulence-dependent wake
-//! growth of Niayifar & Porté-Agel (2016): an alternative to the default Blondel model (§4).
+//! growth of Niayifar & Porté-Agel (2016): an alternative to the default Blondel model
+//! (docs/physics/steady-wake.md, "Bastankhah–Niayifar alternative").
 //!
 //! With `x = dw/D`, the source's (yawed, clipped at 0.999) `Ct` and effective `TI_i`:
 //! * `σ/D = k* x + ε` with `k* = 0.3837 TI_i + 0.003678` and `ε = 0.2 √β`,

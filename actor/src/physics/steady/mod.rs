@@ -103,7 +103,7 @@ mod tests {
     }
 
     #[test]
-    fn two_turbines_match_spec_8_2() {
+    fn two_turbines_reference_speeds_and_farm_power() {
         let turbine = Turbine::dtu10mw();
         let inflow = Inflow {
             ws_ms: 10.0,

@@ -2,9 +2,10 @@
 //! (docs/physics/steady-wake.md, "Crespo–Hernández added turbulence").
 //!
 //! A source adds `TI_add = 0.73 a(Ct)^{0.8325} TI^{−0.0325} (dw/D)^{−0.32}` at `dw > 0` downstream,
-//! with `TI` the ambient turbulence intensity and `a(Ct)` the induction polynomial of §1. The
-//! destination sees it weighted by `A`, the fraction of its rotor disc inside the wake circle of
-//! radius `2σ` around the deflected wake centre, and combines sources as
+//! with `TI` the ambient turbulence intensity and `a(Ct)` the induction polynomial of
+//! docs/physics/turbine.md, "Induction". The destination sees it weighted by `A`, the fraction of
+//! its rotor disc inside the wake circle of radius `2σ` around the deflected wake centre, and
+//! combines sources as
 //! `TI_j = √(TI² + max_i (A_ij TI_add,ij)²)`.
 //!
 //! The formula factors into an ambient, a source and a distance term, so that a farm computes each

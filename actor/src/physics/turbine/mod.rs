@@ -85,7 +85,8 @@ pub const CGI7_NODES: [RotorNode; 7] = [
     },
 ];
 
-/// Axial induction factor from the thrust coefficient (Madsen et al. 2020 polynomial, §1).
+/// Axial induction factor from the thrust coefficient (Madsen et al. 2020 polynomial;
+/// docs/physics/turbine.md, "Induction").
 pub fn induction(ct: f64) -> f64 {
     ct * (0.2460 + ct * (0.0586 + ct * 0.0883))
 }
@@ -114,7 +115,7 @@ pub struct Turbine {
     table: Vec<TablePoint>,
 }
 
-/// The DTU 10 MW table shipped with the crate (a copy of the spec's `dtu10mw.csv`).
+/// The DTU 10 MW table shipped with the crate (docs/physics/turbine.md, "Power and thrust tables").
 const DTU10MW_CSV: &str = include_str!("../../../data/dtu10mw.csv");
 
 impl Turbine {
@@ -243,7 +244,7 @@ mod tests {
     }
 
     #[test]
-    fn dtu10mw_matches_spec_8_1() {
+    fn dtu10mw_reference_table_values() {
         let t = Turbine::dtu10mw();
         assert_eq!(t.diameter_m, 178.3);
         assert_eq!(t.hub_height_m, 119.0);
@@ -257,7 +258,7 @@ mod tests {
     }
 
     #[test]
-    fn yaw_law_matches_spec_8_1() {
+    fn yaw_law_reference_power_ratio_and_thrust() {
         let t = Turbine::dtu10mw();
         let (p0, _) = t.yawed_power_ct(8.0, 0.0);
         let (p20, ct20) = t.yawed_power_ct(8.0, 20f64.to_radians());
@@ -297,7 +298,7 @@ mod tests {
     }
 
     #[test]
-    fn cgi7_nodes_are_the_spec_quadrature() {
+    fn cgi7_weights_sum_to_one_and_integrate_r_squared() {
         let total: f64 = CGI7_NODES.iter().map(|n| n.weight).sum();
         assert!((total - 1.0).abs() < 1e-15);
         assert!((SQRT_2_3 - (2.0f64 / 3.0).sqrt()).abs() < 1e-15);

@@ -140,8 +140,9 @@ impl TurbulenceBox {
         })
     }
 
-    /// Taylor's frozen turbulence (§2.5): the fluctuation at flow-frame point `(x, y, z)` and time
-    /// `t_s` for mean wind `ws_ms`, i.e. [`Self::velocity_at`] at `(x − U t, y, z)`.
+    /// Taylor's frozen turbulence (docs/physics/mann-boxes.md, "Sweeping through the farm"): the
+    /// fluctuation at flow-frame point `(x, y, z)` and time `t_s` for mean wind `ws_ms`, i.e.
+    /// [`Self::velocity_at`] at `(x − U t, y, z)`.
     #[inline]
     pub fn swept_velocity_at(
         &self,

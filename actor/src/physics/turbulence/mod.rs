@@ -3,10 +3,11 @@
 //!
 //! A box is a frozen, periodic field of velocity fluctuations `u', v', w'` on an `N1 × N2 × N3`
 //! grid with spacing `Δ`. The generator draws seeded complex noise, colours it with the amplitude
-//! matrix of the sheared Mann tensor (§2.1, [`spectrum`]), corrects the lowest wavenumbers
-//! (§2.3 step 3, [`low_wavenumber`]) and applies an inverse real 3-D FFT ([`fft3`]). The result is
-//! scaled to a target turbulence intensity (§2.4, [`scaling`]) and swept through the farm with
-//! Taylor's frozen-turbulence hypothesis (§2.5, [`TurbulenceBox::swept_velocity_at`]).
+//! matrix of the sheared Mann tensor (docs/physics/mann-boxes.md, "Spectral tensor", [`spectrum`]),
+//! corrects the lowest wavenumbers ("Low-wavenumber correction", [`low_wavenumber`]) and applies an
+//! inverse real 3-D FFT ([`fft3`]). The result is scaled to a target turbulence intensity ("Scaling
+//! to the target TI", [`scaling`]) and swept through the farm with Taylor's frozen-turbulence
+//! hypothesis ("Sweeping through the farm", [`TurbulenceBox::swept_velocity_at`]).
 //!
 //! ```no_run
 //! use actor::turbulence::{BoxSpec, TurbulenceBox};

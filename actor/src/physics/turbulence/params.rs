@@ -1,20 +1,22 @@
 //! Parameters of a Mann box: the tensor parameters `(ae, L, Γ)`, the grid `N, Δ`, the seed and the
 //! TI scaling (docs/physics/mann-boxes.md, "Parameters" and "Scaling to the target TI").
 //!
-//! Defaults reproduce §2.2: `L = 33.6 m`, `Γ = 3.9`, initial `ae = 0.1`, `N = (4096, 128, 32)`,
-//! `Δ = (D/20, D/10, D/10)` with the DTU 10 MW rotor diameter `D = 178.3 m`, target `TI = 0.05`
-//! at `U = 10 m/s`, spectral scaling, low-wavenumber correction on.
+//! Defaults reproduce docs/physics/mann-boxes.md, "Parameters": `L = 33.6 m`, `Γ = 3.9`, initial
+//! `ae = 0.1`, `N = (4096, 128, 32)`, `Δ = (D/20, D/10, D/10)` with the DTU 10 MW rotor diameter
+//! `D = 178.3 m`, target `TI = 0.05` at `U = 10 m/s`, spectral scaling, low-wavenumber correction
+//! on.
 
 use serde::{Deserialize, Serialize};
 
 /// Rotor diameter of the DTU 10 MW reference turbine, which sets the default grid spacing.
 pub const ROTOR_DIAMETER_M: f64 = 178.3;
 
-/// Parameters of the Mann (1994) spectral tensor (§2.1).
+/// Parameters of the Mann (1994) spectral tensor (docs/physics/mann-boxes.md, "Spectral tensor").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MannParams {
-    /// `αε^{2/3}` before scaling, in m^{4/3}/s²; arbitrary because the box is rescaled (§2.2).
+    /// `αε^{2/3}` before scaling, in m^{4/3}/s²; arbitrary because the box is rescaled
+    /// (docs/physics/mann-boxes.md, "Parameters").
     pub ae_initial: f64,
     /// Turbulence length scale `L` in metres.
     pub l_m: f64,
@@ -32,7 +34,8 @@ impl Default for MannParams {
     }
 }
 
-/// How the generated box is scaled to the target turbulence intensity (§2.4).
+/// How the generated box is scaled to the target turbulence intensity (docs/physics/mann-boxes.md,
+/// "Scaling to the target TI").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum ScalingMethod {
@@ -61,7 +64,8 @@ pub struct BoxSpec {
     pub ws_ms: f64,
     /// TI scaling method.
     pub scaling: ScalingMethod,
-    /// Mann (1998) eq. 47 correction of the lowest wavenumbers (§2.3 step 3); on by default.
+    /// Mann (1998) eq. 47 correction of the lowest wavenumbers (docs/physics/mann-boxes.md,
+    /// "Low-wavenumber correction"); on by default.
     pub low_wavenumber_correction: bool,
 }
 

@@ -158,7 +158,8 @@ mod tests {
 
     #[test]
     fn f11_has_the_inertial_range_slope() {
-        // d ln F11 / d ln k1 → −5/3 above k1 ≈ 1/L (§8.6).
+        // d ln F11 / d ln k1 → −5/3 above k1 ≈ 1/L (the von Kármán spectrum of
+        // docs/physics/mann-boxes.md, "Spectral tensor").
         let t = MannTensor::new(33.6, 3.9);
         let l = 33.6;
         for (a, b) in [

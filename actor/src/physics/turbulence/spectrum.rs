@@ -2,16 +2,17 @@
 //! "Spectral tensor").
 //!
 //! * von Kármán energy spectrum `E(k) = ae L^{5/3} (kL)⁴ / (1 + (kL)²)^{17/6}` (here `ae = 1`).
-//! * Eddy lifetime `τ(s)`, `s = max(kL, 0.005)`, by the rational approximation of §2.1, and
-//!   `β = Γ τ(|k| L)`.
+//! * Eddy lifetime `τ(s)`, `s = max(kL, 0.005)`, by the rational approximation of
+//!   docs/physics/mann-boxes.md, "Spectral tensor", and `β = Γ τ(|k| L)`.
 //! * Sheared wave vector `k30 = k3 + β k1`, `k0² = k1² + k2² + k30²`.
 //! * `C1 = β k1² (k0² − 2k30² + β k1 k30) / (k² (k1² + k2²))`,
 //!   `C2 = k2 k0² (k1² + k2²)^{−3/2} atan2(β k1 √(k1² + k2²), k0² − k30 k1 β)`,
 //!   `ζ1 = C1 − (k2/k1) C2`, `ζ2 = (k2/k1) C1 + C2` (`ζ1 = −β`, `ζ2 = 0` at `k1 = 0`).
 //! * With `e = √(E(k0) / (4π k0⁴))` and `q = k0²/k²` the amplitude matrix `A` has rows
 //!   u `[e ζ1 k2, e (k30 − ζ1 k1), −e k2]`, v `[e (ζ2 k2 − k30), −e ζ2 k1, e k1]`,
-//!   w `[e q k2, −e q k1, 0]`; `A = 0` at `k = 0`. The tensor is `Φ = A Aᵀ` (§2.3 step 3 lists
-//!   its components).
+//!   w `[e q k2, −e q k1, 0]`; `A = 0` at `k = 0`. The tensor is `Φ = A Aᵀ` ([`MannTensor::phi`]
+//!   gives its components in closed form, for docs/physics/mann-boxes.md, "Low-wavenumber
+//!   correction").
 
 use std::f64::consts::PI;
 
@@ -115,7 +116,8 @@ impl MannTensor {
         ]
     }
 
-    /// The spectral tensor `Φ_ij(k)` at `ae = 1` from the closed forms of §2.3 step 3.
+    /// The spectral tensor `Φ_ij(k)` at `ae = 1` from its closed forms (as used by
+    /// docs/physics/mann-boxes.md, "Low-wavenumber correction").
     pub fn phi(&self, k: [f64; 3]) -> Mat3 {
         let Some(s) = self.sheared(k) else {
             return [[0.0; 3]; 3];
@@ -133,7 +135,8 @@ impl MannTensor {
         [[p11, p12, p13], [p12, p22, p23], [p13, p23, p33]]
     }
 
-    /// `Φ11(k)` alone (the integrand of the one-point spectrum F11, §2.4).
+    /// `Φ11(k)` alone (the integrand of the one-point spectrum F11; docs/physics/mann-boxes.md,
+    /// "Scaling to the target TI").
     pub fn phi11(&self, k: [f64; 3]) -> f64 {
         self.sheared(k).map_or(0.0, |s| {
             let kh_sq = s.k1 * s.k1 + s.k2 * s.k2;
@@ -149,7 +152,8 @@ impl MannTensor {
 }
 
 /// Signed wavenumber index of FFT-order index `m` on an axis of `n` points:
-/// `0 … ⌈n/2⌉−1` then `−⌊n/2⌋ … −1` (for even `n`: `0 … n/2−1, −n/2 … −1`, §2.3 step 1).
+/// `0 … ⌈n/2⌉−1` then `−⌊n/2⌋ … −1` (for even `n`: `0 … n/2−1, −n/2 … −1`;
+/// docs/physics/mann-boxes.md, "Generation", step 1).
 #[inline]
 pub fn signed_index(m: usize, n: usize) -> i64 {
     if m < n.div_ceil(2) {
