@@ -1,5 +1,6 @@
 //! Building the inputs of a DWM farm: the ambient inflow source and the wake-added turbulence
-//! field (physics.md §2.5, §3.6), shared by the command line, the environment and the benchmarks.
+//! field (docs/physics/dwm.md, "Inflow" and "Added turbulence"), shared by the command line, the
+//! environment and the benchmarks.
 
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -22,8 +23,8 @@ pub enum InflowKind {
     Noise,
 }
 
-/// The Mann box spec of physics.md §2.2 for seed `seed`, scaled to `ti` at `ws_ms`, with grid
-/// `n` (the default `(4096, 128, 32)` when `None`).
+/// The Mann box spec of docs/physics/mann-boxes.md ("Parameters") for seed `seed`, scaled to `ti`
+/// at `ws_ms`, with grid `n` (the default `(4096, 128, 32)` when `None`).
 pub fn box_spec(seed: u64, ws_ms: f64, ti: f64, n: Option<[usize; 3]>) -> BoxSpec {
     let default = BoxSpec::default();
     BoxSpec {
@@ -62,9 +63,9 @@ pub fn build_inflow(
     })
 }
 
-/// The unit isotropic Mann field of §3.6 on grid spacing `dx_m` for rotor diameter `diameter_m`
-/// (`ae = 1`, `L = D/16`, `Γ = 0`, 128³ points, sample std of u′ = 1, fixed seed). Generated once
-/// per process and spacing, then shared.
+/// The unit isotropic Mann field of docs/physics/dwm.md, "Added turbulence", on grid spacing `dx_m`
+/// for rotor diameter `diameter_m` (`ae = 1`, `L = D/16`, `Γ = 0`, 128³ points, sample std of
+/// u′ = 1, fixed seed). Generated once per process and spacing, then shared.
 pub fn added_turbulence_field(
     dx_m: [f64; 3],
     diameter_m: f64,
@@ -98,7 +99,8 @@ pub fn added_turbulence_field(
     Ok(field)
 }
 
-/// Wake-added turbulence for `n_turbines` turbines on the default box spacing of §2.2.
+/// Wake-added turbulence for `n_turbines` turbines on the default box spacing
+/// (docs/physics/mann-boxes.md, "Parameters").
 pub fn default_added_turbulence(
     n_turbines: usize,
     ws_ms: f64,

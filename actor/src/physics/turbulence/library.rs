@@ -1,6 +1,7 @@
 //! The box library: 10 training and 6 evaluation boxes, generated once, cached on disk in the
-//! HAWC2 layout of [`super::hawc2`] and memory-mapped (physics.md §2.2). The libraries have their
-//! own seed (`env.boxes.seed`), not the run seed, so every run of a study meets the same inflows.
+//! HAWC2 layout of [`super::hawc2`] and memory-mapped (docs/physics/mann-boxes.md, "Box library
+//! and cache"; docs/conventions.md, "Seeds and reproducibility"). The libraries have their own seed
+//! (`env.boxes.seed`), not the run seed, so every run of a study meets the same inflows.
 //!
 //! Box `i` of a role gets the seed `splitmix64(splitmix64(library_seed) ⊕ tag(role) ⊕ i)`, so training and
 //! evaluation seeds never coincide and a box can be regenerated anywhere from its id. The cache
