@@ -128,7 +128,7 @@ fn seeds_change_the_agent_not_the_inflow_and_an_exported_policy_replays_its_eval
         String::from_utf8_lossy(&output.stderr)
     );
     let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
-    let last = rows_one.iter().filter(|r| r[1] == "policy").last().unwrap();
+    let last = rows_one.iter().rfind(|r| r[1] == "policy").unwrap();
     let learner_gain: f64 = last[8].parse().unwrap();
     let replayed = report["gain_pct"].as_f64().unwrap();
     assert!(

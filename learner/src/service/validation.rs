@@ -128,7 +128,7 @@ pub fn check_report(report: &EpisodeReport, dims: Dimensions) -> Result<(), Stat
             )));
         }
     }
-    if report.yaw_deg.len() % dims.action_dim.max(1) != 0 {
+    if !report.yaw_deg.len().is_multiple_of(dims.action_dim.max(1)) {
         return Err(Status::invalid_argument(format!(
             "{}: yaw_deg has {} values, not a whole number of steps of {} turbines",
             context(),

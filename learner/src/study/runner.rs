@@ -135,12 +135,13 @@ impl Running {
         })
     }
 
-    /// The run's online step count from its learner's `Status` (what its checkpoint said until
-    /// the learner answers).
-    async fn env_steps(&self) -> u64 {
+    /// The run's online step count and phase from its learner's `Status` (what its checkpoint
+    /// said, and "starting", until the learner answers).
+    async fn progress(&self) -> (u64, String) {
+        let starting = (self.launch.env_steps_done, "starting".to_string());
         let address = self.address.lock().expect("address lock").clone();
         let Some(address) = address else {
-            return self.launch.env_steps_done;
+            return starting;
         };
         let endpoint = format!("http://{address}");
         let status = tokio::time::timeout(Duration::from_secs(2), async {
@@ -155,8 +156,12 @@ impl Running {
         })
         .await;
         match status {
-            Ok(Some(reply)) => reply.env_steps,
-            _ => self.launch.env_steps_done,
+            Ok(Some(reply)) => {
+                let phase = common::proto::Phase::try_from(reply.phase)
+                    .map_or("unknown", |p| p.as_str_name().trim_start_matches("PHASE_"));
+                (reply.env_steps, phase.to_ascii_lowercase())
+            }
+            _ => starting,
         }
     }
 
@@ -260,10 +265,10 @@ async fn progress_line(
     let mut done_now = work.done_before + finished_steps;
     let mut parts = Vec::new();
     for r in running {
-        let steps = r.env_steps().await;
+        let (steps, phase) = r.progress().await;
         done_now += steps - r.launch.env_steps_done.min(steps);
         parts.push(format!(
-            "{} {steps}/{}",
+            "{} {phase} {steps}/{}",
             r.launch.run.name, r.launch.run.config.schedule.total_env_steps
         ));
     }
