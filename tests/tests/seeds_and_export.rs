@@ -6,14 +6,10 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use integration_tests::{scratch_dir, test_config, workspace_binary, LearnerProcess};
+use integration_tests::{csv_rows, scratch_dir, test_config, workspace_binary, LearnerProcess};
 
 fn eval_rows(run: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(run.join("eval.csv")).unwrap();
-    text.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect()
+    csv_rows(&run.join("eval.csv"))
 }
 
 /// Runs the tiny config with `seed`, Greedy and LUT references and mean-action evaluation.

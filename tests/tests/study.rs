@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use integration_tests::{scratch_dir, test_config, workspace_binary, LearnerProcess};
+use integration_tests::{csv_rows, scratch_dir, test_config, workspace_binary, LearnerProcess};
 
 const STUDY_LIMIT: Duration = Duration::from_secs(400);
 const RUNS: [&str; 4] = ["0-s1", "3-s1", "0-s2", "3-s2"];
@@ -19,14 +19,6 @@ const FIGURES: [&str; 6] = [
     "case_mean_std.png",
     "flow.png",
 ];
-
-fn csv_rows(path: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect()
-}
 
 /// Width and height of a PNG, checking its signature.
 fn png_size(path: &Path) -> (u32, u32) {
@@ -215,10 +207,13 @@ fn a_killed_study_resumes_and_does_not_redo_finished_runs() {
     let root = study_dir(&dir);
     let mut first = study(&dir, &["--parallel", "1"]);
     let deadline = Instant::now() + STUDY_LIMIT;
-    // Kill the whole process group once the first run has finished and the second has started.
-    while !(run_progress(&root.join("0-s1")).is_some_and(|p| p.0 >= 300 && p.1)
-        && root.join("3-s1").join("config.toml").is_file())
-    {
+    // Kill the whole process group once the study has recorded the first run as finished and has
+    // started the second.
+    let recorded = |run: &str| {
+        std::fs::read_to_string(root.join("study_runs.csv"))
+            .is_ok_and(|t| t.lines().any(|l| l.starts_with(&format!("{run},"))))
+    };
+    while !(recorded("0-s1") && root.join("3-s1").join("train.log").is_file()) {
         assert!(Instant::now() < deadline, "the first run did not finish");
         std::thread::sleep(Duration::from_millis(100));
     }

@@ -9,17 +9,11 @@ use common::proto::learner_client::LearnerClient;
 use common::proto::{
     next_task_reply, Capabilities, NextTaskRequest, RegisterRequest, TransitionBatch,
 };
-use integration_tests::{finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess};
+use integration_tests::{
+    csv_rows, finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess,
+};
 
 const RUN_LIMIT: Duration = Duration::from_secs(240);
-
-fn read_csv(path: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect()
-}
 
 fn rogue_batch(actor_id: u64, task_id: u64, obs: u32) -> TransitionBatch {
     TransitionBatch {
@@ -177,8 +171,8 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
     ] {
         assert!(run.join(artefact).is_file(), "missing {artefact}");
     }
-    assert!(read_csv(&run.join("metrics.csv")).len() >= 2);
-    let eval = read_csv(&run.join("eval.csv"));
+    assert!(csv_rows(&run.join("metrics.csv")).len() >= 2);
+    let eval = csv_rows(&run.join("eval.csv"));
     let initial: Vec<_> = eval.iter().filter(|r| r[0] == "0").collect();
     assert_eq!(
         initial.len(),

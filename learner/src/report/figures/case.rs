@@ -13,8 +13,8 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{
-    ensure_font, padded_range, plot_error, step_label, FONT, GREEDY_COLOUR, LEVEL_COLOURS,
-    LUT_COLOUR,
+    draw_legend, ensure_font, padded_range, plot_error, step_label, FONT, GREEDY_COLOUR,
+    LEVEL_COLOURS, LUT_COLOUR,
 };
 use crate::run::series::EpisodeSeries;
 
@@ -92,14 +92,7 @@ pub fn draw_timeseries(
             .label(label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .label_font((FONT, 15))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    draw_legend(&mut chart, SeriesLabelPosition::LowerRight).map_err(err)?;
 
     let n = choice.turbines;
     let yaws = |e: &EpisodeSeries| (0..n).map(|i| e.turbine_yaw_deg(i, n)).collect::<Vec<_>>();
@@ -135,19 +128,20 @@ pub fn draw_timeseries(
             let points: Vec<(f64, f64)> = times(lut_series.len(), dt)
                 .zip(lut_series.iter().copied())
                 .collect();
+            // The LUT's yaws of symmetric turbines coincide; dashes of different lengths let both
+            // colours show where they overlap.
+            let (dash, gap) = (6 + 5 * i as u32, 4 + 3 * i as u32);
             chart
-                .draw_series(DashedLineSeries::new(points, 10, 5, colour.stroke_width(2)))
+                .draw_series(DashedLineSeries::new(
+                    points,
+                    dash,
+                    gap,
+                    colour.stroke_width(2),
+                ))
                 .map_err(err)?;
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
 }
@@ -280,14 +274,7 @@ pub fn draw_mean_std(
         .legend(|(x, y)| {
             PathElement::new(vec![(x, y), (x + 24, y)], GREEDY_COLOUR.stroke_width(2))
         });
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    draw_legend(&mut chart, SeriesLabelPosition::LowerRight).map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
 }

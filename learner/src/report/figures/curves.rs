@@ -7,8 +7,8 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{
-    ensure_font, level_colour, level_label, padded_range, plot_error, step_label, FONT,
-    GREEDY_COLOUR, LUT_COLOUR,
+    draw_legend, ensure_font, level_colour, level_label, padded_range, plot_error, step_label,
+    FONT, GREEDY_COLOUR, LUT_COLOUR,
 };
 use crate::report::summary::LevelCell;
 
@@ -107,14 +107,7 @@ pub fn draw(
             .label(format!("{} {gain:+.2} %", name.to_uppercase()))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .label_font((FONT, 15))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    draw_legend(&mut chart, SeriesLabelPosition::LowerRight).map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
 }

@@ -133,6 +133,20 @@ pub fn step_label(step: u64) -> String {
     }
 }
 
+/// Draws the legend of `chart` at `position` (every figure's legend style).
+pub fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font((FONT, 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+}
+
 /// Fails unless the PNG at `path` was written (a figure with no data is an error, not a blank).
 pub fn check_written(path: &Path) -> anyhow::Result<()> {
     match std::fs::metadata(path) {
