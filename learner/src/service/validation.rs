@@ -115,6 +115,14 @@ pub fn check_act(request: &ActRequest, dims: Dimensions) -> Result<(), Status> {
 /// value per step and the yaws one per step and turbine (the action dimension).
 pub fn check_report(report: &EpisodeReport, dims: Dimensions) -> Result<(), Status> {
     let context = || format!("report of task {}", report.task_id);
+    if !report.yaw_deg.len().is_multiple_of(dims.action_dim.max(1)) {
+        return Err(Status::invalid_argument(format!(
+            "{}: yaw_deg has {} values, not a whole number of steps of {} turbines",
+            context(),
+            report.yaw_deg.len(),
+            dims.action_dim
+        )));
+    }
     let steps = report.steps as usize;
     for (name, len) in [
         ("farm_power_w", report.farm_power_w.len()),
@@ -127,14 +135,6 @@ pub fn check_report(report: &EpisodeReport, dims: Dimensions) -> Result<(), Stat
                 context()
             )));
         }
-    }
-    if !report.yaw_deg.len().is_multiple_of(dims.action_dim.max(1)) {
-        return Err(Status::invalid_argument(format!(
-            "{}: yaw_deg has {} values, not a whole number of steps of {} turbines",
-            context(),
-            report.yaw_deg.len(),
-            dims.action_dim
-        )));
     }
     let powers: Vec<f32> = report
         .farm_power_w
