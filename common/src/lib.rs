@@ -2,6 +2,7 @@
 //!
 //! * [`proto`]: the generated gRPC code of the `windfarm.v1` contract (`proto/windfarm/v1/`).
 //! * [`conventions`]: the angle and unit conventions every crate uses.
+//! * [`controller`]: the yaw controllers by name ([`controller::ControllerKind`]), here and on the wire.
 //! * [`policy`]: the SAC actor's forward pass (nalgebra) and its weight file format.
 //! * [`env_config`]: the environment configuration (TOML, defaults = the paper).
 //! * [`observation`]: the observation layout, names and `[-1, 1]` scaling.
@@ -10,6 +11,7 @@
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
 
 pub mod auth;
+pub mod controller;
 pub mod conventions;
 pub mod demos;
 pub mod env_config;

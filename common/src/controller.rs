@@ -1,0 +1,248 @@
+//! The yaw controllers the project knows, as one enum for configs, command lines, files and the wire.
+//!
+//! A controller is named by [`ControllerKind`] everywhere: its [`Display`](std::fmt::Display) and
+//! [`FromStr`] forms are the lower-case names (`greedy`, `lut`, `expert`, `policy`, `constant`)
+//! used in TOML, CSV columns and `--controller`; on the wire it is the `windfarm.v1.Controller`
+//! enum. The protocol also keeps the older name fields (`Evaluate.controller`,
+//! `Capabilities.controllers`) filled for peers that predate the enum; [`evaluated_controller`] and
+//! [`capable_controllers`] read the enum first and fall back to those names.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::proto;
+
+/// A yaw controller, by what it does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum ControllerKind {
+    /// Hold the yaws (action 0).
+    Greedy,
+    /// Look-up table yaws for a Polyak-averaged inflow estimate.
+    Lut,
+    /// Serial-Refine yaws for the true inflow.
+    Expert,
+    /// The SAC policy network.
+    Policy,
+    /// Fixed yaw targets (local runs only: a task carries no targets).
+    Constant,
+}
+
+/// A controller name or wire value that names no controller.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ControllerError {
+    /// A name that is not one of [`ControllerKind::ALL`].
+    #[error("unknown controller `{0}` (valid: greedy, lut, expert, policy, constant)")]
+    UnknownName(String),
+    /// A wire value outside the `Controller` enum, or unspecified without a name beside it.
+    #[error("controller value {0} is not a known windfarm.v1.Controller")]
+    UnknownWireValue(i32),
+}
+
+impl ControllerKind {
+    /// Every controller, in the order of the wire enum.
+    pub const ALL: [ControllerKind; 5] = [
+        ControllerKind::Greedy,
+        ControllerKind::Lut,
+        ControllerKind::Expert,
+        ControllerKind::Policy,
+        ControllerKind::Constant,
+    ];
+
+    /// The controllers that need nothing from the learner: valid reference controllers of a run.
+    pub const REFERENCES: [ControllerKind; 3] = [
+        ControllerKind::Greedy,
+        ControllerKind::Lut,
+        ControllerKind::Expert,
+    ];
+
+    /// The lower-case name (configs, CSV, command line, the deprecated wire fields).
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Greedy => "greedy",
+            ControllerKind::Lut => "lut",
+            ControllerKind::Expert => "expert",
+            ControllerKind::Policy => "policy",
+            ControllerKind::Constant => "constant",
+        }
+    }
+
+    /// The wire enum value.
+    pub fn to_proto(self) -> proto::Controller {
+        match self {
+            ControllerKind::Greedy => proto::Controller::Greedy,
+            ControllerKind::Lut => proto::Controller::Lut,
+            ControllerKind::Expert => proto::Controller::Expert,
+            ControllerKind::Policy => proto::Controller::Policy,
+            ControllerKind::Constant => proto::Controller::Constant,
+        }
+    }
+
+    /// The controller of a wire value; `None` for `CONTROLLER_UNSPECIFIED`.
+    pub fn from_proto(value: i32) -> Result<Option<Self>, ControllerError> {
+        let wire = proto::Controller::try_from(value)
+            .map_err(|_| ControllerError::UnknownWireValue(value))?;
+        Ok(Self::ALL.into_iter().find(|kind| kind.to_proto() == wire))
+    }
+}
+
+impl fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = ControllerError;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|kind| kind.name() == name)
+            .ok_or_else(|| ControllerError::UnknownName(name.to_string()))
+    }
+}
+
+impl TryFrom<String> for ControllerKind {
+    type Error = ControllerError;
+
+    fn try_from(name: String) -> Result<Self, Self::Error> {
+        name.parse()
+    }
+}
+
+impl From<ControllerKind> for String {
+    fn from(kind: ControllerKind) -> Self {
+        kind.name().to_string()
+    }
+}
+
+/// An `Evaluate` task for `controller`, with both the enum and the deprecated name filled.
+#[allow(deprecated)] // fills the old name field for older actors
+pub fn evaluate_task(
+    controller: ControllerKind,
+    case_index: u32,
+    policy_version: u64,
+    snapshot_step: u64,
+    stochastic: bool,
+) -> proto::Evaluate {
+    proto::Evaluate {
+        controller: controller.name().to_string(),
+        controller_kind: controller.to_proto() as i32,
+        case_index,
+        policy_version,
+        snapshot_step,
+        stochastic,
+    }
+}
+
+/// The controller an `Evaluate` task asks for: the enum field, else the deprecated name.
+#[allow(deprecated)] // reads the old name field of older learners
+pub fn evaluated_controller(evaluate: &proto::Evaluate) -> Result<ControllerKind, ControllerError> {
+    match ControllerKind::from_proto(evaluate.controller_kind)? {
+        Some(kind) => Ok(kind),
+        None if !evaluate.controller.is_empty() => evaluate.controller.parse(),
+        None => Err(ControllerError::UnknownWireValue(evaluate.controller_kind)),
+    }
+}
+
+/// Fills both the enum list and the deprecated name list of `capabilities` with `controllers`.
+#[allow(deprecated)] // fills the old name list for older learners
+pub fn set_capable_controllers(
+    capabilities: &mut proto::Capabilities,
+    controllers: &[ControllerKind],
+) {
+    capabilities.controller_kinds = controllers.iter().map(|c| c.to_proto() as i32).collect();
+    capabilities.controllers = controllers.iter().map(|c| c.name().to_string()).collect();
+}
+
+/// The controllers a client can run: the enum list, else (an older client) the deprecated names.
+/// Values and names this learner does not know are skipped: the client keeps the rest.
+#[allow(deprecated)] // reads the old name list of older clients
+pub fn capable_controllers(capabilities: &proto::Capabilities) -> Vec<ControllerKind> {
+    if !capabilities.controller_kinds.is_empty() {
+        return capabilities
+            .controller_kinds
+            .iter()
+            .filter_map(|&value| ControllerKind::from_proto(value).ok().flatten())
+            .collect();
+    }
+    capabilities
+        .controllers
+        .iter()
+        .filter_map(|name| name.parse().ok())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_a_bad_name_lists_the_valid_ones() {
+        for kind in ControllerKind::ALL {
+            assert_eq!(kind.to_string().parse::<ControllerKind>(), Ok(kind));
+            assert_eq!(ControllerKind::from_proto(kind.to_proto() as i32), Ok(Some(kind)));
+        }
+        let err = "lookup".parse::<ControllerKind>().unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "unknown controller `lookup` (valid: greedy, lut, expert, policy, constant)"
+        );
+        assert_eq!(ControllerKind::from_proto(0), Ok(None));
+        assert_eq!(
+            ControllerKind::from_proto(99),
+            Err(ControllerError::UnknownWireValue(99))
+        );
+    }
+
+    #[test]
+    fn serde_uses_the_names() {
+        #[derive(Debug, PartialEq, Serialize, Deserialize)]
+        struct Row {
+            controllers: Vec<ControllerKind>,
+        }
+        let row: Row = toml::from_str("controllers = [\"lut\", \"greedy\"]").unwrap();
+        assert_eq!(row.controllers, [ControllerKind::Lut, ControllerKind::Greedy]);
+        assert_eq!(
+            toml::to_string(&row).unwrap().trim(),
+            "controllers = [\"lut\", \"greedy\"]"
+        );
+        let bad = toml::from_str::<Row>("controllers = [\"lutt\"]").unwrap_err();
+        assert!(bad.to_string().contains("unknown controller `lutt`"), "{bad}");
+    }
+
+    #[test]
+    #[allow(deprecated)] // builds messages of older peers
+    fn the_wire_reads_the_enum_first_and_the_old_names_otherwise() {
+        let task = evaluate_task(ControllerKind::Lut, 3, 0, 0, true);
+        assert_eq!(evaluated_controller(&task), Ok(ControllerKind::Lut));
+        let old_learner = proto::Evaluate {
+            controller: "expert".into(),
+            ..Default::default()
+        };
+        assert_eq!(evaluated_controller(&old_learner), Ok(ControllerKind::Expert));
+        assert_eq!(
+            evaluated_controller(&proto::Evaluate::default()),
+            Err(ControllerError::UnknownWireValue(0))
+        );
+
+        let mut capabilities = proto::Capabilities::default();
+        set_capable_controllers(
+            &mut capabilities,
+            &[ControllerKind::Greedy, ControllerKind::Policy],
+        );
+        assert_eq!(
+            capable_controllers(&capabilities),
+            [ControllerKind::Greedy, ControllerKind::Policy]
+        );
+        let old_actor = proto::Capabilities {
+            controllers: vec!["lut".into(), "telepathy".into()],
+            ..Default::default()
+        };
+        assert_eq!(capable_controllers(&old_actor), [ControllerKind::Lut]);
+    }
+}
