@@ -120,15 +120,14 @@ fn env_steps(c: &mut Criterion) {
     print_gain_table(&mut env);
     let conditions = case(10.0, 270.0, EpisodeLength::Seconds(1e9));
     let config = env.config().clone();
-    let controllers: [(&str, Box<dyn Controller>); 2] = [
-        ("greedy", Box::new(Greedy)),
-        ("policy", Box::new(random_policy(&config))),
-    ];
+    let controllers: [Box<dyn Controller>; 2] =
+        [Box::new(Greedy), Box::new(random_policy(&config))];
     let mut group = c.benchmark_group("env_step");
     group
         .throughput(Throughput::Elements(1))
         .measurement_time(Duration::from_secs(5));
-    for (name, mut controller) in controllers {
+    for mut controller in controllers {
+        let name = controller.kind().name();
         env.reset(0, &conditions).expect("reset");
         controller
             .begin_episode(&EpisodeStart {

@@ -185,7 +185,10 @@ mod tests {
     fn names_round_trip_and_a_bad_name_lists_the_valid_ones() {
         for kind in ControllerKind::ALL {
             assert_eq!(kind.to_string().parse::<ControllerKind>(), Ok(kind));
-            assert_eq!(ControllerKind::from_proto(kind.to_proto() as i32), Ok(Some(kind)));
+            assert_eq!(
+                ControllerKind::from_proto(kind.to_proto() as i32),
+                Ok(Some(kind))
+            );
         }
         let err = "lookup".parse::<ControllerKind>().unwrap_err().to_string();
         assert_eq!(
@@ -206,13 +209,19 @@ mod tests {
             controllers: Vec<ControllerKind>,
         }
         let row: Row = toml::from_str("controllers = [\"lut\", \"greedy\"]").unwrap();
-        assert_eq!(row.controllers, [ControllerKind::Lut, ControllerKind::Greedy]);
+        assert_eq!(
+            row.controllers,
+            [ControllerKind::Lut, ControllerKind::Greedy]
+        );
         assert_eq!(
             toml::to_string(&row).unwrap().trim(),
             "controllers = [\"lut\", \"greedy\"]"
         );
         let bad = toml::from_str::<Row>("controllers = [\"lutt\"]").unwrap_err();
-        assert!(bad.to_string().contains("unknown controller `lutt`"), "{bad}");
+        assert!(
+            bad.to_string().contains("unknown controller `lutt`"),
+            "{bad}"
+        );
     }
 
     #[test]
@@ -224,7 +233,10 @@ mod tests {
             controller: "expert".into(),
             ..Default::default()
         };
-        assert_eq!(evaluated_controller(&old_learner), Ok(ControllerKind::Expert));
+        assert_eq!(
+            evaluated_controller(&old_learner),
+            Ok(ControllerKind::Expert)
+        );
         assert_eq!(
             evaluated_controller(&proto::Evaluate::default()),
             Err(ControllerError::UnknownWireValue(0))

@@ -155,7 +155,7 @@ class Client:
             capabilities=pb2.Capabilities(
                 environments=1,
                 runs_policy=False,
-                controllers=[],
+                controller_kinds=[],
                 external_simulator=True,
                 can_collect_expert=False,
             ),

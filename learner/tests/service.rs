@@ -8,7 +8,7 @@ use common::env_config::EnvConfig;
 use common::policy::{encode_weights, NamedTensor};
 use common::proto::learner_client::LearnerClient;
 use common::proto::{
-    next_task_reply, task, ActRequest, Capabilities, EpisodeReport, NextTaskRequest,
+    next_task_reply, task, ActRequest, Capabilities, Controller, EpisodeReport, NextTaskRequest,
     RegisterRequest, StatusRequest, TransitionBatch, WatchWeightsRequest,
 };
 use learner::service::counters::RunCounters;
@@ -71,9 +71,10 @@ async fn register(client: &mut LearnerClient<Channel>) -> (u64, usize, usize) {
             capabilities: Some(Capabilities {
                 environments: 1,
                 runs_policy: true,
-                controllers: vec!["greedy".into()],
+                controller_kinds: vec![Controller::Greedy as i32],
                 external_simulator: false,
                 can_collect_expert: true,
+                ..Default::default()
             }),
         })
         .await

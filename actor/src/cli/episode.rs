@@ -17,7 +17,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::env::controllers::{
-    ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    ConstantYaw, Controller, ControllerKind, Expert, Greedy, LutController, PolicyController,
+    SerialRefineSetpoints,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
@@ -89,21 +90,6 @@ impl EnvArgs {
     }
 }
 
-/// The controllers `actor episode` can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ControllerKind {
-    /// Hold the yaws (action 0).
-    Greedy,
-    /// Look-up table with a Polyak-averaged inflow estimate.
-    Lut,
-    /// Serial-Refine yaws for the true inflow.
-    Expert,
-    /// A policy weight file.
-    Policy,
-    /// Fixed yaw targets (`--yaw`).
-    Constant,
-}
-
 /// Arguments of `actor episode`.
 #[derive(Debug, clap::Args)]
 pub struct EpisodeArgs {
@@ -162,7 +148,7 @@ pub struct EpisodeArgs {
 /// The JSON summary.
 #[derive(Debug, Serialize)]
 struct Report {
-    controller: String,
+    controller: ControllerKind,
     ws_ms: f64,
     wd_deg: f64,
     ti: f64,
@@ -317,7 +303,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
     }
     let report = Report {
-        controller: controller.name().to_string(),
+        controller: controller.kind(),
         ws_ms: args.ws,
         wd_deg: args.wd,
         ti: args.ti,

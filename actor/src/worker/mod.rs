@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock, RwLock};
 use std::time::Duration;
 
+use common::controller::{set_capable_controllers, ControllerKind};
 use common::proto::{next_task_reply, Capabilities, NextTaskRequest};
 
 use crate::env::{MannSource, WindFarmEnv};
@@ -76,15 +77,22 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
         .name
         .clone()
         .unwrap_or_else(|| format!("{}/pid-{}", hostname(), std::process::id()));
-    let capabilities = Capabilities {
+    let mut capabilities = Capabilities {
         environments: args.envs as u32,
         runs_policy: true,
-        controllers: ["greedy", "lut", "expert", "policy"]
-            .map(String::from)
-            .to_vec(),
         external_simulator: false,
         can_collect_expert: true,
+        ..Default::default()
     };
+    set_capable_controllers(
+        &mut capabilities,
+        &[
+            ControllerKind::Greedy,
+            ControllerKind::Lut,
+            ControllerKind::Expert,
+            ControllerKind::Policy,
+        ],
+    );
     let lut = OnceLock::new();
     let box_cache = box_cache_dir(args.box_cache.clone());
     let mut backoff = Backoff::default();

@@ -15,6 +15,7 @@ use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use anyhow::{bail, Context};
+use common::controller::evaluated_controller;
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
 use tokio::runtime::Handle;
 use tokio_stream::wrappers::ReceiverStream;
@@ -22,7 +23,8 @@ use tokio_stream::wrappers::ReceiverStream;
 use super::connection::{Session, SharedPolicy};
 use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::controllers::{
-    Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    Controller, ControllerKind, Expert, Greedy, LutController, PolicyController,
+    SerialRefineSetpoints,
 };
 use crate::env::runner::run_episode;
 use crate::env::{Conditions, WindFarmEnv};
@@ -207,42 +209,46 @@ pub fn run_task(
             let case = grid.get(evaluate.case_index as usize).with_context(|| {
                 format!("evaluation case {} of {}", evaluate.case_index, grid.len())
             })?;
-            let (controller, version): (Box<dyn Controller>, u64) =
-                match evaluate.controller.as_str() {
-                    "greedy" => (Box::new(Greedy), 0),
-                    "expert" => (expert_controller(env), 0),
-                    "lut" => {
-                        let table = ctx
-                            .lut
-                            .get_or_init(|| Arc::new(evaluation_lut(env)))
-                            .clone();
-                        let ti = table.grid.ti;
-                        (
-                            Box::new(LutController::new(
-                                table,
-                                crate::env::controllers::lut::DEFAULT_RHO,
-                                ti,
-                            )),
-                            0,
-                        )
-                    }
-                    "policy" => {
-                        let Some((version, network)) =
-                            policy_at_least(ctx, evaluate.policy_version)
-                        else {
-                            return Ok(TaskOutcome::Abandoned);
-                        };
-                        (
-                            Box::new(PolicyController::new(
-                                network,
-                                evaluate.stochastic,
-                                &config,
-                            )?),
-                            version,
-                        )
-                    }
-                    other => bail!("unknown controller `{other}`"),
-                };
+            let (controller, version): (Box<dyn Controller>, u64) = match evaluated_controller(
+                evaluate,
+            )? {
+                ControllerKind::Greedy => (Box::new(Greedy), 0),
+                ControllerKind::Expert => (expert_controller(env), 0),
+                ControllerKind::Lut => {
+                    let table = ctx
+                        .lut
+                        .get_or_init(|| Arc::new(evaluation_lut(env)))
+                        .clone();
+                    let ti = table.grid.ti;
+                    (
+                        Box::new(LutController::new(
+                            table,
+                            crate::env::controllers::lut::DEFAULT_RHO,
+                            ti,
+                        )),
+                        0,
+                    )
+                }
+                ControllerKind::Policy => {
+                    let Some((version, network)) = policy_at_least(ctx, evaluate.policy_version)
+                    else {
+                        return Ok(TaskOutcome::Abandoned);
+                    };
+                    (
+                        Box::new(PolicyController::new(
+                            network,
+                            evaluate.stochastic,
+                            &config,
+                        )?),
+                        version,
+                    )
+                }
+                ControllerKind::Constant => {
+                    bail!(
+                        "controller constant cannot run an evaluation task (it has no yaw targets)"
+                    )
+                }
+            };
             (controller, case.conditions(&config), version, false)
         }
     };

@@ -16,6 +16,7 @@
 use std::path::Path;
 
 use anyhow::Context;
+use common::controller::ControllerKind;
 use common::env_config::EnvConfig;
 use serde::{Deserialize, Serialize};
 
@@ -82,7 +83,7 @@ pub struct ScheduleConfig {
     pub evaluate_initial_policy: bool,
     /// Reference controllers evaluated once on the same grid (the paper's PyWake LUT). Default
     /// `["lut"]`.
-    pub reference_controllers: Vec<String>,
+    pub reference_controllers: Vec<ControllerKind>,
     /// Only the first `n` cases of the evaluation grid (for quick runs); `None` = all 168; `0` = no
     /// evaluation rounds at all (e.g. a run fed only by external simulators). Default `None`.
     pub evaluation_cases: Option<usize>,
@@ -100,7 +101,7 @@ impl Default for ScheduleConfig {
             broadcast_interval_updates: 100,
             metrics_interval_updates: 1000,
             evaluate_initial_policy: true,
-            reference_controllers: vec!["lut".into()],
+            reference_controllers: vec![ControllerKind::Lut],
             evaluation_cases: None,
             stochastic_evaluation: true,
         }
@@ -185,7 +186,7 @@ impl RunConfig {
         if let Some(bad) = s
             .reference_controllers
             .iter()
-            .find(|c| !["greedy", "lut", "expert"].contains(&c.as_str()))
+            .find(|c| !ControllerKind::REFERENCES.contains(c))
         {
             return Err(field(
                 "schedule.reference_controllers",
@@ -242,5 +243,28 @@ mod tests {
         let wrong_type =
             RunConfig::from_toml_str("name = \"x\"\nseed = \"one\"", "h.toml").unwrap_err();
         assert!(format!("{wrong_type:#}").contains("seed"), "{wrong_type:#}");
+        let unknown_controller = RunConfig::from_toml_str(
+            "name = \"x\"\n[schedule]\nreference_controllers = [\"lutt\"]",
+            "i.toml",
+        )
+        .unwrap_err();
+        let text = format!("{unknown_controller:#}");
+        assert!(
+            text.contains("reference_controllers")
+                && text.contains(
+                    "unknown controller `lutt` (valid: greedy, lut, expert, policy, constant)"
+                ),
+            "{text}"
+        );
+        let not_a_reference = RunConfig::from_toml_str(
+            "name = \"x\"\n[schedule]\nreference_controllers = [\"policy\"]",
+            "j.toml",
+        )
+        .unwrap_err();
+        let text = format!("{not_a_reference:#}");
+        assert!(
+            text.contains("schedule.reference_controllers") && text.contains("`policy`"),
+            "{text}"
+        );
     }
 }

@@ -26,12 +26,13 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Instant;
 
+use common::controller::{capable_controllers, evaluate_task};
 use common::proto::learner_server::Learner;
 use common::proto::{
     next_task_reply, task, ActReply, ActRequest, CollectExpert, CollectTraining, EpisodeAck,
-    EpisodeReport, Evaluate, NextTaskReply, NextTaskRequest, PolicyWeights, PushSummary,
-    RegisterReply, RegisterRequest, Shutdown, StatusReply, StatusRequest, Task, TransitionBatch,
-    Wait, WatchWeightsRequest,
+    EpisodeReport, NextTaskReply, NextTaskRequest, PolicyWeights, PushSummary, RegisterReply,
+    RegisterRequest, Shutdown, StatusReply, StatusRequest, Task, TransitionBatch, Wait,
+    WatchWeightsRequest,
 };
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
@@ -98,13 +99,13 @@ fn to_task(task_id: u64, item: &WorkItem, lease_s: f64) -> Task {
             case_index,
             policy_version,
             snapshot_step,
-        } => task::Work::Evaluate(Evaluate {
-            controller: controller.clone(),
-            case_index: *case_index,
-            policy_version: *policy_version,
-            snapshot_step: *snapshot_step,
-            stochastic: true,
-        }),
+        } => task::Work::Evaluate(evaluate_task(
+            *controller,
+            *case_index,
+            *policy_version,
+            *snapshot_step,
+            true,
+        )),
     };
     Task {
         task_id,
@@ -185,7 +186,7 @@ impl Learner for LearnerService {
             WorkKind::Expert => capabilities.can_collect_expert,
             WorkKind::Training { min_policy_version } => held_version >= *min_policy_version,
             WorkKind::Evaluate { controller, .. } => {
-                capabilities.controllers.iter().any(|c| c == controller)
+                capable_controllers(&capabilities).contains(controller)
             }
         };
         let mut board = self.state.board();

@@ -12,6 +12,7 @@
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::{Duration, Instant};
 
+use common::controller::ControllerKind;
 use common::proto::TransitionBatch;
 
 use crate::trainer::replay::Transitions;
@@ -28,11 +29,11 @@ pub enum WorkKind {
     },
     /// An evaluation episode of one controller on one case of the evaluation grid.
     Evaluate {
-        /// Controller name ("greedy", "lut", "expert", "policy").
-        controller: String,
+        /// The controller to evaluate.
+        controller: ControllerKind,
         /// Case index in the evaluation grid.
         case_index: u32,
-        /// Policy version under evaluation (controller "policy").
+        /// Policy version under evaluation (controller `policy`).
         policy_version: u64,
         /// Learner step of the snapshot.
         snapshot_step: u64,

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use anyhow::{ensure, Context};
 
-use super::{track_yaws, Controller, EpisodeStart, YawSetpoints};
+use super::{track_yaws, Controller, ControllerKind, EpisodeStart, YawSetpoints};
 use crate::env::Measurements;
 use crate::physics::layout::Layout;
 use crate::physics::optimize;
@@ -64,8 +64,8 @@ impl Expert {
 }
 
 impl Controller for Expert {
-    fn name(&self) -> &str {
-        "expert"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Expert
     }
 
     fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {

@@ -2,7 +2,7 @@
 
 use anyhow::ensure;
 
-use super::{track_yaws, Controller, EpisodeStart};
+use super::{track_yaws, Controller, ControllerKind, EpisodeStart};
 use crate::env::Measurements;
 
 /// Action 0 on every turbine: the yaws stay where they are.
@@ -10,8 +10,8 @@ use crate::env::Measurements;
 pub struct Greedy;
 
 impl Controller for Greedy {
-    fn name(&self) -> &str {
-        "greedy"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Greedy
     }
 
     fn begin_episode(&mut self, _start: &EpisodeStart<'_>) -> anyhow::Result<()> {
@@ -41,8 +41,8 @@ impl ConstantYaw {
 }
 
 impl Controller for ConstantYaw {
-    fn name(&self) -> &str {
-        "constant"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Constant
     }
 
     fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {

@@ -8,7 +8,7 @@
 
 use std::sync::Arc;
 
-use super::{track_yaws, Controller, EpisodeStart, YawSetpoints};
+use super::{track_yaws, Controller, ControllerKind, EpisodeStart, YawSetpoints};
 use crate::env::Measurements;
 use crate::physics::layout::Layout;
 use crate::physics::lut::YawLut;
@@ -85,8 +85,8 @@ pub fn most_upstream(layout: &Layout, wd_deg: f64) -> usize {
 }
 
 impl Controller for LutController {
-    fn name(&self) -> &str {
-        "lut"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Lut
     }
 
     fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {

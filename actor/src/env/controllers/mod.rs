@@ -21,6 +21,7 @@ use common::env_config::EnvConfig;
 use crate::env::{Conditions, Measurements};
 use crate::physics::layout::Layout;
 
+pub use common::controller::ControllerKind;
 pub use expert::{Expert, SerialRefineSetpoints};
 pub use fixed::{ConstantYaw, Greedy};
 pub use lut::LutController;
@@ -41,8 +42,8 @@ pub struct EpisodeStart<'a> {
 
 /// A yaw controller.
 pub trait Controller: Send {
-    /// A short name for logs and files.
-    fn name(&self) -> &str;
+    /// Which controller this is (its name goes into logs and files).
+    fn kind(&self) -> ControllerKind;
 
     /// Prepares for a new episode.
     fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()>;

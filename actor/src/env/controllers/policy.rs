@@ -9,7 +9,7 @@ use common::policy::MlpPolicy;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Controller, EpisodeStart};
+use super::{Controller, ControllerKind, EpisodeStart};
 use crate::env::Measurements;
 
 /// A policy network driving the yaws.
@@ -47,8 +47,8 @@ impl PolicyController {
 }
 
 impl Controller for PolicyController {
-    fn name(&self) -> &str {
-        "policy"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Policy
     }
 
     fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {

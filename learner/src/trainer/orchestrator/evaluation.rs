@@ -6,6 +6,7 @@
 
 use std::collections::BTreeMap;
 
+use common::controller::ControllerKind;
 use common::proto::EpisodeReport;
 
 use crate::run::dir::CsvLog;
@@ -45,7 +46,7 @@ pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
 
 /// The work items of one round: every case for every controller.
 pub fn round_items(
-    controllers: &[(String, u64)],
+    controllers: &[(ControllerKind, u64)],
     cases: u32,
     snapshot_step: u64,
     run_seed: u64,
@@ -55,7 +56,7 @@ pub fn round_items(
         for case_index in 0..cases {
             items.push(WorkItem {
                 kind: WorkKind::Evaluate {
-                    controller: controller.clone(),
+                    controller: *controller,
                     case_index,
                     policy_version: *policy_version,
                     snapshot_step,
@@ -73,7 +74,7 @@ pub fn round_items(
 /// Collects one round's results and writes them to `eval.csv`.
 pub struct EvalRound {
     expected: usize,
-    gains: BTreeMap<String, Vec<f64>>,
+    gains: BTreeMap<ControllerKind, Vec<f64>>,
     received: usize,
 }
 
@@ -111,7 +112,7 @@ impl EvalRound {
         let gain = episode_gain_pct(report);
         log.row(&[
             snapshot_step.to_string(),
-            controller.clone(),
+            controller.to_string(),
             policy_version.to_string(),
             case_index.to_string(),
             format!("{:.3}", report.ws_ms),
@@ -122,16 +123,16 @@ impl EvalRound {
             format!("{:.1}", report.mean_farm_power_w),
             format!("{:.1}", report.mean_baseline_power_w),
         ])?;
-        self.gains.entry(controller.clone()).or_default().push(gain);
+        self.gains.entry(*controller).or_default().push(gain);
         self.received += 1;
         Ok(())
     }
 
     /// Mean gain per controller.
-    pub fn mean_gains(&self) -> BTreeMap<String, f64> {
+    pub fn mean_gains(&self) -> BTreeMap<ControllerKind, f64> {
         self.gains
             .iter()
-            .map(|(c, g)| (c.clone(), g.iter().sum::<f64>() / g.len().max(1) as f64))
+            .map(|(c, g)| (*c, g.iter().sum::<f64>() / g.len().max(1) as f64))
             .collect()
     }
 }
@@ -158,7 +159,12 @@ mod tests {
 
     #[test]
     fn a_round_covers_every_case_for_every_controller_with_shared_seeds() {
-        let items = round_items(&[("policy".into(), 3), ("lut".into(), 0)], 4, 1000, 9);
+        let items = round_items(
+            &[(ControllerKind::Policy, 3), (ControllerKind::Lut, 0)],
+            4,
+            1000,
+            9,
+        );
         assert_eq!(items.len(), 8);
         assert_eq!(
             items[0].episode_seed, items[4].episode_seed,

@@ -25,6 +25,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use common::controller::ControllerKind;
 use common::demos::{DemoSet, Episode};
 use common::proto::Phase;
 use tokio::sync::mpsc::UnboundedReceiver;
@@ -264,14 +265,9 @@ impl Orchestrator {
             self.progress.evaluated_snapshot = Some(self.progress.env_steps);
             return Ok(());
         }
-        let mut controllers = vec![("policy".to_string(), self.progress.policy_version)];
+        let mut controllers = vec![(ControllerKind::Policy, self.progress.policy_version)];
         if !self.progress.references_evaluated {
-            controllers.extend(
-                schedule
-                    .reference_controllers
-                    .iter()
-                    .map(|c| (c.clone(), 0)),
-            );
+            controllers.extend(schedule.reference_controllers.iter().map(|&c| (c, 0)));
         }
         let items = evaluation::round_items(
             &controllers,
@@ -302,7 +298,7 @@ impl Orchestrator {
         }
         for (controller, gain) in round.mean_gains() {
             tracing::info!(
-                controller,
+                %controller,
                 step = self.progress.env_steps,
                 "mean evaluation gain {gain:+.2} %"
             );
