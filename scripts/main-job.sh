@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job on the embedded default configuration (learner/../configs/quick.toml): one learner
 # and two local actor processes on loopback run the whole pipeline -- expert demonstrations, BC of
-# actor and critic, online SAC, snapshots with evaluation against the LUT controller -- into
+# policy and critics, online SAC, snapshots with evaluation against the LUT controller -- into
 # runs/quick/. A few minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -3,7 +3,7 @@
 //! * [`proto`]: the generated gRPC code of the `windfarm.v1` contract (`proto/windfarm/v1/`).
 //! * [`conventions`]: the angle and unit conventions every crate uses.
 //! * [`controller`]: the yaw controllers by name ([`controller::ControllerKind`]), here and on the wire.
-//! * [`policy`]: the SAC actor's forward pass (nalgebra) and its weight file format.
+//! * [`policy`]: the SAC policy network's forward pass (nalgebra) and its weight file format.
 //! * [`env_config`]: the environment configuration (TOML, defaults = the paper).
 //! * [`observation`]: the observation layout, names and `[-1, 1]` scaling.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.

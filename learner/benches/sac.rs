@@ -1,12 +1,12 @@
 //! Criterion benchmarks of the learner core (issue 4): SAC updates at batch 256 with obs 24 and
-//! action 4, on 1 thread and on all threads (and CUDA when available), and actor behaviour-cloning
+//! action 4, on 1 thread and on all threads (and CUDA when available), and policy behaviour-cloning
 //! epochs on 50 synthetic demonstration episodes of 178 steps, and batch-1 inference of the exported
 //! policy in `common`. Each group's throughput prints as elements (updates, epochs, actions) per second.
 
 use common::policy::MlpPolicy;
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use learner::bench::{synthetic_demos, synthetic_replay};
-use learner::trainer::bc::{pretrain_actor, ActorBcConfig};
+use learner::trainer::bc::{pretrain_policy, PolicyBcConfig};
 use learner::trainer::sac::{Sac, SacConfig};
 use learner::trainer::torch_setup;
 use tch::Device;
@@ -46,25 +46,26 @@ fn sac_updates(c: &mut Criterion) {
 fn bc_epochs(c: &mut Criterion) {
     torch_setup::set_threads(1);
     let demos = synthetic_demos(50, 178, 24, 4, 2);
-    let config = ActorBcConfig {
+    let config = PolicyBcConfig {
         max_epochs: 1,
         patience: usize::MAX,
-        ..ActorBcConfig::default()
+        ..PolicyBcConfig::default()
     };
     let mut sac = Sac::new(SacConfig::default(), 24, 4, Device::Cpu);
-    let mut group = c.benchmark_group("bc_actor_epoch_50x178");
+    let mut group = c.benchmark_group("bc_policy_epoch_50x178");
     group.throughput(Throughput::Elements(1));
     group.sample_size(10);
     group.bench_function("cpu/1-thread", |b| {
-        b.iter(|| pretrain_actor(&mut sac.actor, &demos, &config, Device::Cpu).expect("bc epoch"))
+        b.iter(|| pretrain_policy(&mut sac.policy, &demos, &config, Device::Cpu).expect("bc epoch"))
     });
     group.finish();
 }
 
-/// Batch-1 inference of the exported actor with `common`'s nalgebra forward pass (what actors run).
+/// Batch-1 inference of the exported policy with `common`'s nalgebra forward pass (what actors
+/// run).
 fn policy_inference(c: &mut Criterion) {
     let sac = Sac::new(SacConfig::default(), 24, 4, Device::Cpu);
-    let mut policy = MlpPolicy::from_tensors(&sac.actor.export()).expect("exported actor loads");
+    let mut policy = MlpPolicy::from_tensors(&sac.policy.export()).expect("exported policy loads");
     let obs: Vec<f32> = (0..24).map(|i| (i as f32 / 12.0) - 1.0).collect();
     let mut group = c.benchmark_group("policy_inference_nalgebra_24_256_256_4");
     group.throughput(Throughput::Elements(1));

@@ -17,12 +17,12 @@ fn run(sac: &mut Sac, replay: &mut ReplayBuffer, updates: usize) -> Vec<UpdateMe
 /// Every tensor of the learner's state, for exact comparison.
 fn state(sac: &Sac) -> Vec<Tensor> {
     let mut out = vec![
-        sac.actor.params.flat.detach().copy(),
+        sac.policy.params.flat.detach().copy(),
         sac.critic.params.flat.detach().copy(),
         sac.critic_target.params.flat.detach().copy(),
         sac.log_alpha.detach().copy(),
     ];
-    for opt in [&sac.actor_opt, &sac.critic_opt, &sac.alpha_opt] {
+    for opt in [&sac.policy_opt, &sac.critic_opt, &sac.alpha_opt] {
         out.push(opt.m.copy());
         out.push(opt.v.copy());
     }
@@ -57,7 +57,7 @@ fn resumed_learner_continues_bit_identically() {
         assert!(a.equal(&b), "state tensor #{k} differs after resuming");
     }
     assert_eq!(
-        (resumed.actor_opt.steps, resumed.alpha_opt.steps),
+        (resumed.policy_opt.steps, resumed.alpha_opt.steps),
         (2 * N as u64, 2 * N as u64)
     );
 

@@ -1,4 +1,5 @@
-//! The actors' nalgebra forward pass (`common::policy`) reproduces the tch actor it was exported from.
+//! The actors' nalgebra forward pass (`common::policy`) reproduces the tch policy network it was
+//! exported from.
 
 use std::time::Instant;
 
@@ -9,7 +10,7 @@ use rand::{Rng, SeedableRng};
 use tch::{Device, Kind, Tensor};
 
 #[test]
-fn exported_policy_matches_the_tch_actor_on_1000_observations() {
+fn exported_policy_matches_the_tch_policy_network_on_1000_observations() {
     learner::trainer::torch_setup::set_threads(1);
     let mut sac = Sac::new(
         SacConfig {
@@ -36,7 +37,7 @@ fn exported_policy_matches_the_tch_actor_on_1000_observations() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let obs: Vec<f32> = (0..1000 * 24).map(|_| rng.gen_range(-3.0..3.0)).collect();
     let (mean, log_std) = tch::no_grad(|| {
-        sac.actor
+        sac.policy
             .forward(&Tensor::from_slice(&obs).view([1000, 24]))
     });
     let tch_action = Vec::<f32>::try_from(&mean.tanh().view([-1])).unwrap();

@@ -1,4 +1,4 @@
-//! Behaviour cloning learns: the actor imitates a known deterministic expert, the critics fit
+//! Behaviour cloning learns: the policy imitates a known deterministic expert, the critics fit
 //! returns, and the pretrained agent reads its demonstrations from the `common::demos` file format.
 
 use common::demos::{DemoSet, Episode};
@@ -57,7 +57,7 @@ fn returns_are_discounted_backwards_within_each_episode() {
 }
 
 #[test]
-fn actor_cloning_recovers_a_deterministic_expert() {
+fn policy_cloning_recovers_a_deterministic_expert() {
     learner::trainer::torch_setup::set_threads(1);
     // The file the environment will write, read back as behaviour cloning reads it.
     let path = std::env::temp_dir().join(format!("bc-demos-{}.bin", std::process::id()));
@@ -75,10 +75,10 @@ fn actor_cloning_recovers_a_deterministic_expert() {
         Device::Cpu,
     );
     let config = PretrainConfig::default();
-    let report = bc::pretrain_actor(&mut sac.actor, &demos, &config.actor, Device::Cpu).unwrap();
+    let report = bc::pretrain_policy(&mut sac.policy, &demos, &config.policy, Device::Cpu).unwrap();
     let curve = &report.curve;
     println!(
-        "actor BC: {} epochs, best {} (val NLL {:.3} from {:.3}), action error {:.4}",
+        "policy BC: {} epochs, best {} (val NLL {:.3} from {:.3}), action error {:.4}",
         curve.validation.len(),
         curve.best_epoch,
         curve.best_validation(),
@@ -101,7 +101,7 @@ fn actor_cloning_recovers_a_deterministic_expert() {
     // Early stopping: either the epoch budget ran out, or exactly `patience` epochs followed the best.
     let epochs = curve.validation.len();
     assert!(
-        epochs == config.actor.max_epochs || epochs == curve.best_epoch + config.actor.patience,
+        epochs == config.policy.max_epochs || epochs == curve.best_epoch + config.policy.patience,
         "{epochs} epochs, best {}",
         curve.best_epoch
     );

@@ -171,7 +171,7 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
 
     for artefact in [
         "config.toml",
-        "pretrain_actor.csv",
+        "pretrain_policy.csv",
         "pretrain_critic.csv",
         "learning_curve.svg",
     ] {

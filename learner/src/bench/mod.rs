@@ -2,8 +2,8 @@
 //!
 //! * `learner bench sac --batch 256 --threads 1 --json`: SAC updates per second on synthetic data
 //!   (obs 24, action 4 by default: the 2×2 farm's sizes), key `updates_per_s`.
-//! * `learner bench bc --episodes 50 --threads 1 --json`: actor behaviour-cloning epochs per second on
-//!   synthetic demonstrations of ~178 steps per episode, key `epochs_per_s`.
+//! * `learner bench bc --episodes 50 --threads 1 --json`: policy behaviour-cloning epochs per
+//!   second on synthetic demonstrations of ~178 steps per episode, key `epochs_per_s`.
 
 pub mod runtime;
 
@@ -15,7 +15,7 @@ use common::demos::{DemoSet, Episode};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::trainer::bc::{pretrain_actor, ActorBcConfig};
+use crate::trainer::bc::{pretrain_policy, PolicyBcConfig};
 use crate::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
 use crate::trainer::sac::{Sac, SacConfig};
 use crate::trainer::torch_setup;
@@ -25,7 +25,7 @@ use crate::trainer::torch_setup;
 pub enum BenchTarget {
     /// SAC gradient updates per second.
     Sac(SacBench),
-    /// Actor behaviour-cloning epochs per second.
+    /// Policy behaviour-cloning epochs per second.
     Bc(BcBench),
     /// Transitions per second ingested over loopback gRPC.
     Ingest(crate::bench::runtime::IngestBench),
@@ -111,7 +111,7 @@ pub async fn run(target: &BenchTarget) -> Result<()> {
                 );
             } else {
                 println!(
-                    "BC actor: {rate:.2} epochs/s ({steps} steps, {} thread(s))",
+                    "BC policy: {rate:.2} epochs/s ({steps} steps, {} thread(s))",
                     args.threads
                 );
             }
@@ -170,18 +170,18 @@ fn process_cpu_s() -> f64 {
     seconds(usage.ru_utime) + seconds(usage.ru_stime)
 }
 
-/// Measures actor behaviour-cloning epochs per second (paper settings, early stopping disabled).
+/// Measures policy behaviour-cloning epochs per second (paper settings, early stopping disabled).
 pub fn bc_epochs_per_s(args: &BcBench) -> Result<f64> {
     torch_setup::set_threads(args.threads);
     let demos = synthetic_demos(args.episodes, args.steps, 24, 4, 2);
     let mut sac = Sac::new(SacConfig::default(), 24, 4, tch::Device::Cpu);
-    let config = ActorBcConfig {
+    let config = PolicyBcConfig {
         max_epochs: args.epochs,
         patience: usize::MAX,
-        ..ActorBcConfig::default()
+        ..PolicyBcConfig::default()
     };
     let start = Instant::now();
-    let report = pretrain_actor(&mut sac.actor, &demos, &config, tch::Device::Cpu)?;
+    let report = pretrain_policy(&mut sac.policy, &demos, &config, tch::Device::Cpu)?;
     Ok(report.curve.train.len() as f64 / start.elapsed().as_secs_f64())
 }
 

@@ -170,7 +170,7 @@ fn bench_batch(actor_id: u64, task_id: u64, sequence: u32, count: usize) -> Tran
     }
 }
 
-/// The paper's actor (24 → 256 → 256 → 4 mean and 4 log-std) as weight bytes.
+/// The paper's policy network (24 → 256 → 256 → 4 mean and 4 log-std) as weight bytes.
 fn paper_policy_bytes() -> Vec<u8> {
     let tensor = |name: &str, shape: Vec<usize>| NamedTensor {
         name: name.into(),

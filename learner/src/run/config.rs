@@ -5,7 +5,7 @@
 //! seed = 1                # every random stream derives from it
 //! [env]                   # common::env_config::EnvConfig (farm, timing, observation, ...)
 //! [sac]                   # learner::trainer::sac::SacConfig
-//! [pretrain]              # learner::trainer::bc::PretrainConfig (actor and critic BC)
+//! [pretrain]              # learner::trainer::bc::PretrainConfig (policy and critic BC)
 //! [replay]                # learner::trainer::replay::ReplayConfig
 //! [rate_limiter]          # learner::service::rate_limiter::RateLimiterConfig
 //! [schedule]              # phases: demonstrations, step budget, snapshots, evaluation
@@ -43,7 +43,7 @@ pub struct RunConfig {
     /// SAC hyper-parameters.
     #[serde(default)]
     pub sac: SacConfig,
-    /// Behaviour-cloning pretraining of actor and critic.
+    /// Behaviour-cloning pretraining of policy and critics.
     #[serde(default)]
     pub pretrain: PretrainConfig,
     /// Replay buffer.

@@ -4,7 +4,7 @@
 //! |---|---|
 //! | `config.toml` | the run config as used (resume reads it back) |
 //! | `demos/demos.bin` | the expert demonstrations (`common::demos` format) |
-//! | `pretrain_actor.csv`, `pretrain_critic.csv` | BC loss curves: epoch, train, validation |
+//! | `pretrain_policy.csv`, `pretrain_critic.csv` | BC loss curves: epoch, train, validation |
 //! | `metrics.csv` | online training: updates, env steps, losses, α, staleness, rates |
 //! | `eval.csv` | one row per evaluation episode: snapshot, controller, case, gain % |
 //! | `learning_curve.svg` | mean evaluation gain per snapshot, with the reference controllers |

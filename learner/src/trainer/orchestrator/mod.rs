@@ -2,7 +2,7 @@
 //!
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
 //!    transitions become `runs/<name>/demos/demos.bin`.
-//! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
+//! 2. **Pretraining**: behaviour cloning of the policy and return regression of the critics
 //!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
 //!    is broadcast as version 1.
 //! 3. **Evaluation** of the initial policy and, once, of the reference controllers (LUT).
@@ -191,7 +191,7 @@ impl Orchestrator {
         Ok(demos)
     }
 
-    /// Phase 2: BC of the actor and the critics on the demonstrations.
+    /// Phase 2: BC of the policy and the critics on the demonstrations.
     fn pretrain(&mut self, demos: &DemoSet) -> anyhow::Result<()> {
         if demos.episodes.is_empty() {
             tracing::info!("no demonstrations: pretraining skipped");
@@ -204,7 +204,7 @@ impl Orchestrator {
         );
         let report = crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain)?;
         for (name, curve) in [
-            ("pretrain_actor.csv", &report.actor.curve),
+            ("pretrain_policy.csv", &report.policy.curve),
             ("pretrain_critic.csv", &report.critic.curve),
         ] {
             let mut log = CsvLog::append(
@@ -222,18 +222,18 @@ impl Orchestrator {
             }
         }
         tracing::info!(
-            actor_best_epoch = report.actor.curve.best_epoch,
-            actor_action_error = report.actor.validation_action_error,
+            policy_best_epoch = report.policy.curve.best_epoch,
+            policy_action_error = report.policy.validation_action_error,
             critic_r2 = report.critic.validation_r2,
             "pretraining done"
         );
         Ok(())
     }
 
-    /// Exports the actor and broadcasts it as the next policy version.
+    /// Exports the policy network and broadcasts it as the next policy version.
     fn publish_policy(&mut self) -> anyhow::Result<()> {
         self.progress.policy_version += 1;
-        let bytes = common::policy::encode_weights(&self.sac.actor.export());
+        let bytes = common::policy::encode_weights(&self.sac.policy.export());
         self.state
             .weights
             .publish(self.progress.policy_version, self.sac.updates_done, bytes);

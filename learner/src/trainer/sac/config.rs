@@ -6,13 +6,14 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SacConfig {
-    /// Widths of the hidden ReLU layers of the actor and of each critic. Paper: `[256, 256]`.
+    /// Widths of the hidden ReLU layers of the policy network and of each critic. Paper:
+    /// `[256, 256]`.
     pub hidden_sizes: Vec<usize>,
     /// Discount factor γ of the Bellman target. Paper: 0.99.
     pub gamma: f64,
     /// Polyak coefficient τ of the target critics, `φ' ← (1 − τ) φ' + τ φ`. SB3: 0.005.
     pub tau: f64,
-    /// Adam learning rate of actor, critics and entropy coefficient. SB3: 3e-4.
+    /// Adam learning rate of policy, critics and entropy coefficient. SB3: 3e-4.
     pub learning_rate: f64,
     /// Adam β1. PyTorch: 0.9.
     pub adam_beta1: f64,
@@ -31,9 +32,9 @@ pub struct SacConfig {
     pub initial_alpha: f64,
     /// Target entropy of the automatic α tuning; `None` means −dim(A) (SB3's "auto").
     pub target_entropy: Option<f64>,
-    /// Lower clamp of the actor's log σ. SB3: −20.
+    /// Lower clamp of the policy's log σ. SB3: −20.
     pub log_std_min: f64,
-    /// Upper clamp of the actor's log σ. SB3: 2.
+    /// Upper clamp of the policy's log σ. SB3: 2.
     pub log_std_max: f64,
     /// Updates between Polyak steps of the target critics. SB3: 1.
     pub target_update_interval: u64,

@@ -1,7 +1,8 @@
 //! Soft Actor-Critic (Haarnoja et al. 2018) as the paper uses it (§2.2), on tch.
 //!
 //! * [`config`]: every hyper-parameter with its documented default.
-//! * [`networks`]: the tanh-squashed Gaussian actor and the batched twin critics.
+//! * [`networks`]: the tanh-squashed Gaussian policy network (the actor of actor-critic) and the
+//!   batched twin critics.
 //! * [`adam`]: Adam on flat parameter tensors, its state checkpointable.
 //! * [`update`]: the agent and its gradient update, readable top to bottom.
 //!

@@ -1,10 +1,12 @@
-//! The SAC networks: a tanh-squashed Gaussian actor and twin Q critics, all MLPs with ReLU (paper §2.2).
+//! The SAC networks: a tanh-squashed Gaussian policy and twin Q critics, all MLPs with ReLU (paper
+//! §2.2). The policy network is what SAC calls the actor; here "actor" is only the process that
+//! simulates.
 //!
 //! Each network keeps its parameters in **one flat leaf tensor** ([`FlatParams`]); layers are views into
 //! it. One gradient call yields one flat gradient, so an Adam step or a Polyak step is a handful of
 //! tensor operations per network instead of a handful per layer.
 //!
-//! * Actor `π_ψ`: `h = relu(… relu(W_0 s + b_0) …)`, mean `μ = W_μ h + b_μ`,
+//! * Policy `π_ψ`: `h = relu(… relu(W_0 s + b_0) …)`, mean `μ = W_μ h + b_μ`,
 //!   `log σ = clamp(W_σ h + b_σ, log σ_min, log σ_max)`; the action is `a = tanh(u)`, `u = μ + σ ε`.
 //!   Its log-density (change of variables through tanh) is
 //!   `log π(a|s) = Σ_d [log N(u_d; μ_d, σ_d) − log(1 − tanh² u_d)]`, with the exact, stable identity
@@ -95,9 +97,9 @@ impl FlatParams {
     }
 }
 
-/// The squashed-Gaussian actor.
+/// The squashed-Gaussian policy network.
 #[derive(Debug)]
-pub struct Actor {
+pub struct PolicyNetwork {
     /// Parameters: `hidden.{k}.weight/bias`, `mean.weight/bias`, `log_std.weight/bias` (`[out, in]`).
     pub params: FlatParams,
     layers: usize,
@@ -114,8 +116,8 @@ pub struct ActionSample {
     pub log_prob: Tensor,
 }
 
-impl Actor {
-    /// A freshly initialised actor for `obs_dim → hidden… → act_dim`.
+impl PolicyNetwork {
+    /// A freshly initialised policy network for `obs_dim → hidden… → act_dim`.
     pub fn new(
         obs_dim: usize,
         act_dim: usize,
@@ -167,7 +169,7 @@ impl Actor {
         }
     }
 
-    /// The actor in `common`'s policy weight format (what actors load for inference).
+    /// The network in `common`'s policy weight format (what actors load for inference).
     pub fn export(&self) -> Vec<NamedTensor> {
         let mut out: Vec<NamedTensor> = self
             .params
@@ -297,11 +299,11 @@ mod tests {
     #[test]
     fn log_density_matches_the_naive_formula_and_critics_fold() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let actor = Actor::new(5, 3, &[16, 16], (-20.0, 2.0), &mut rng, Device::Cpu);
+        let policy = PolicyNetwork::new(5, 3, &[16, 16], (-20.0, 2.0), &mut rng, Device::Cpu);
         let obs = Tensor::randn([7, 5], (Kind::Float, Device::Cpu));
         let noise = Tensor::randn([7, 3], (Kind::Float, Device::Cpu));
-        let s = actor.sample(&obs, &noise);
-        let (mean, log_std) = actor.forward(&obs);
+        let s = policy.sample(&obs, &noise);
+        let (mean, log_std) = policy.forward(&obs);
         let u = &mean + log_std.exp() * &noise;
         let naive = (-((&u - &mean) / log_std.exp()).square() * 0.5
             - &log_std

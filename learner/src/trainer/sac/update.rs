@@ -5,7 +5,7 @@
 //! 2. entropy coefficient: `J(α) = −log α · (log π(ã|s) + H̄)`, `H̄ = −dim(A)` by default;
 //! 3. critics: `y = r + γ (1 − d) (min_k Q_φ'k(s', a') − α log π(a'|s'))`, `a' ~ π_ψ(·|s')`, without
 //!    gradients; `J(φ) = ½ Σ_k mean (Q_φk(s, a) − y)²`;
-//! 4. actor: `J(ψ) = mean(α log π(ã|s) − min_k Q_φk(s, ã))`;
+//! 4. policy: `J(ψ) = mean(α log π(ã|s) − min_k Q_φk(s, ã))`;
 //! 5. targets: `φ' ← (1 − τ) φ' + τ φ` every `target_update_interval` updates.
 //!
 //! All randomness (initial weights, the noise `ε`) comes from one seeded ChaCha stream owned by the
@@ -18,7 +18,7 @@ use tch::{Device, Kind, Tensor};
 
 use super::adam::Adam;
 use super::config::SacConfig;
-use super::networks::{Actor, TwinCritic};
+use super::networks::{PolicyNetwork, TwinCritic};
 use crate::trainer::replay::Transitions;
 
 /// Scalars of one update, namespaced like the metrics they become (`losses/critic`, …).
@@ -26,8 +26,8 @@ use crate::trainer::replay::Transitions;
 pub struct UpdateMetrics {
     /// `losses/critic`: `J(φ)`.
     pub critic_loss: f64,
-    /// `losses/actor`: `J(ψ)`.
-    pub actor_loss: f64,
+    /// `losses/policy`: `J(ψ)`.
+    pub policy_loss: f64,
     /// `losses/alpha`: `J(α)`.
     pub alpha_loss: f64,
     /// `charts/alpha`: α used in this update.
@@ -46,15 +46,15 @@ pub struct Sac {
     /// Action dimension.
     pub act_dim: usize,
     /// The policy `π_ψ`.
-    pub actor: Actor,
+    pub policy: PolicyNetwork,
     /// The twin critics `Q_φ1, Q_φ2`.
     pub critic: TwinCritic,
     /// Their Polyak-averaged targets `Q_φ'1, Q_φ'2`.
     pub critic_target: TwinCritic,
     /// `log α`, shape `[1]`.
     pub log_alpha: Tensor,
-    /// Adam of the actor.
-    pub actor_opt: Adam,
+    /// Adam of the policy network.
+    pub policy_opt: Adam,
     /// Adam of the critics.
     pub critic_opt: Adam,
     /// Adam of `log α`.
@@ -72,7 +72,7 @@ impl Sac {
     pub fn new(config: SacConfig, obs_dim: usize, act_dim: usize, device: Device) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let log_std = (config.log_std_min, config.log_std_max);
-        let actor = Actor::new(
+        let policy = PolicyNetwork::new(
             obs_dim,
             act_dim,
             &config.hidden_sizes,
@@ -93,8 +93,8 @@ impl Sac {
                 config.adam_eps,
             )
         };
-        let (actor_opt, critic_opt, alpha_opt) = (
-            adam(&actor.params.flat),
+        let (policy_opt, critic_opt, alpha_opt) = (
+            adam(&policy.params.flat),
             adam(&critic.params.flat),
             adam(&log_alpha),
         );
@@ -102,11 +102,11 @@ impl Sac {
             config,
             obs_dim,
             act_dim,
-            actor,
+            policy,
             critic,
             critic_target,
             log_alpha,
-            actor_opt,
+            policy_opt,
             critic_opt,
             alpha_opt,
             updates_done: 0,
@@ -140,8 +140,8 @@ impl Sac {
         let noise_now = self.noise(b);
         let noise_next = self.noise(b);
 
-        // 1. Current-policy actions, kept with their graph for the actor loss.
-        let pi = self.actor.sample(&obs, &noise_now);
+        // 1. Current-policy actions, kept with their graph for the policy loss.
+        let pi = self.policy.sample(&obs, &noise_now);
 
         // 2. Entropy coefficient α, tuned towards the target entropy H̄.
         let target_entropy = self.config.target_entropy_for(self.act_dim);
@@ -152,7 +152,7 @@ impl Sac {
 
         // 3. Critics against the clipped double-Q soft target.
         let target = tch::no_grad(|| {
-            let next = self.actor.sample(&next_obs, &noise_next);
+            let next = self.policy.sample(&next_obs, &noise_next);
             let q_next = self
                 .critic_target
                 .forward(&next_obs, &next.action)
@@ -169,11 +169,11 @@ impl Sac {
         self.critic_opt
             .minimise(&critic_loss, &mut self.critic.params.flat);
 
-        // 4. Actor: maximise the soft value of its own actions under the updated critics.
+        // 4. Policy: maximise the soft value of its own actions under the updated critics.
         let q_pi = self.critic.forward(&obs, &pi.action).amin(0, false);
-        let actor_loss = (&alpha * &pi.log_prob - q_pi).mean(Kind::Float);
-        self.actor_opt
-            .minimise(&actor_loss, &mut self.actor.params.flat);
+        let policy_loss = (&alpha * &pi.log_prob - q_pi).mean(Kind::Float);
+        self.policy_opt
+            .minimise(&policy_loss, &mut self.policy.params.flat);
 
         // 5. Polyak averaging of the target critics.
         self.updates_done += 1;
@@ -190,7 +190,7 @@ impl Sac {
         }
         UpdateMetrics {
             critic_loss: critic_loss.double_value(&[]),
-            actor_loss: actor_loss.double_value(&[]),
+            policy_loss: policy_loss.double_value(&[]),
             alpha_loss: alpha_loss.double_value(&[]),
             alpha: alpha.double_value(&[0]),
             q_mean: q.get(0).mean(Kind::Float).double_value(&[]),
@@ -214,16 +214,16 @@ impl Sac {
             .view([b, self.obs_dim as i64])
             .to_device(self.device);
         let action = if deterministic {
-            tch::no_grad(|| self.actor.forward(&obs).0.tanh())
+            tch::no_grad(|| self.policy.forward(&obs).0.tanh())
         } else {
             let noise = self.noise(b);
-            tch::no_grad(|| self.actor.sample(&obs, &noise).action)
+            tch::no_grad(|| self.policy.sample(&obs, &noise).action)
         };
         Vec::<f32>::try_from(&action.to_device(Device::Cpu).view([-1])).expect("float actions")
     }
 
-    /// Writes the actor in `common`'s policy weight format.
+    /// Writes the policy network in `common`'s policy weight format.
     pub fn export_policy(&self, path: &std::path::Path) -> Result<(), common::policy::PolicyError> {
-        common::policy::write_weights(path, &self.actor.export())
+        common::policy::write_weights(path, &self.policy.export())
     }
 }
