@@ -8,13 +8,13 @@ use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use actor::physics::dwm::inflow::Inflow;
+use actor::physics::dwm::inflow::InflowField;
 use actor::physics::dwm::setup::{build_inflow, InflowKind};
 use actor::physics::dwm::{DwmConfig, DwmFarm};
 use actor::physics::layout::Layout;
 use actor::physics::turbine::Turbine;
 
-fn spun_up_farm(n_side: usize, inflow: Arc<dyn Inflow>) -> DwmFarm {
+fn spun_up_farm(n_side: usize, inflow: Arc<dyn InflowField>) -> DwmFarm {
     let turbine = Turbine::dtu10mw();
     let layout = Layout::grid(n_side, n_side, 5.0, 5.0, turbine.diameter_m).unwrap();
     let mut farm = DwmFarm::new(

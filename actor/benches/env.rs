@@ -14,7 +14,9 @@ use std::hint::black_box;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use actor::env::controllers::{Controller, Expert, Greedy, LutController, PolicyController};
+use actor::env::controllers::{
+    Controller, ExpertController, Greedy, LutController, PolicyController,
+};
 use actor::env::controllers::{EpisodeStart, SerialRefineSetpoints};
 use actor::env::runner::run_episode;
 use actor::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
@@ -93,10 +95,10 @@ fn print_gain_table(env: &mut WindFarmEnv) {
             },
             ti: 0.05,
         };
-        let expert = optimize::Expert::default();
+        let expert = optimize::SteadyExpert::default();
         let table = YawLut::build(grid, env.layout(), env.turbine(), &expert, false);
         let mut lut = LutController::new(Arc::new(table), 0.05, 0.05);
-        let mut exp = Expert::new(Arc::new(SerialRefineSetpoints {
+        let mut exp = ExpertController::new(Arc::new(SerialRefineSetpoints {
             expert,
             layout: env.layout().clone(),
             turbine: env.turbine().clone(),

@@ -16,8 +16,8 @@ use std::time::Duration;
 
 use actor::physics::layout::Layout;
 use actor::physics::lut::{LutGrid, YawLut};
-use actor::physics::optimize::{optimal_yaws_deg, Expert};
-use actor::physics::steady::{BlondelCathelain2020, Inflow, SteadyFarm};
+use actor::physics::optimize::{optimal_yaws_deg, SteadyExpert};
+use actor::physics::steady::{BlondelCathelain2020, SteadyFarm, SteadyInflow};
 use actor::physics::turbine::Turbine;
 
 const GRIDS: [usize; 3] = [2, 4, 8];
@@ -32,7 +32,7 @@ fn farm_power(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     for n in GRIDS {
         let layout = square(n, &turbine);
-        let inflow = Inflow {
+        let inflow = SteadyInflow {
             ws_ms: 10.0,
             wd_deg: 270.001,
             ti: 0.05,
@@ -83,7 +83,7 @@ fn lut_build(c: &mut Criterion) {
                 LutGrid::default(),
                 &layout,
                 &turbine,
-                &Expert::default(),
+                &SteadyExpert::default(),
                 false,
             )
         })

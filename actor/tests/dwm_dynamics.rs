@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use actor::physics::dwm::inflow::Inflow;
+use actor::physics::dwm::inflow::InflowField;
 use actor::physics::dwm::setup::{box_spec, build_inflow, InflowKind};
 use actor::physics::dwm::{DwmConfig, DwmFarm, SweptInflow, UniformInflow};
 use actor::physics::layout::Layout;
@@ -20,14 +20,14 @@ fn no_added() -> DwmConfig {
     }
 }
 
-fn farm(layout: &Layout, wd_deg: f64, inflow: Arc<dyn Inflow>, config: DwmConfig) -> DwmFarm {
+fn farm(layout: &Layout, wd_deg: f64, inflow: Arc<dyn InflowField>, config: DwmConfig) -> DwmFarm {
     let ws = inflow.mean_speed_ms();
     DwmFarm::new(layout, Turbine::dtu10mw(), wd_deg, ws, 0.05, inflow, config).unwrap()
 }
 
 /// A small Mann box (256 × 32 × 16 at the default spacing, sample-std scaling, no low-wavenumber
 /// correction, so that it generates fast) swept at 10 m/s.
-fn small_box(seed: u64) -> Arc<dyn Inflow> {
+fn small_box(seed: u64) -> Arc<dyn InflowField> {
     let spec = BoxSpec {
         scaling: ScalingMethod::SampleStd,
         low_wavenumber_correction: false,

@@ -17,7 +17,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::episode::EnvArgs;
 use crate::env::conditions::{episode_seed, sample_training};
-use crate::env::controllers::{Expert, SerialRefineSetpoints};
+use crate::env::controllers::{ExpertController, SerialRefineSetpoints};
 use crate::env::runner::run_episode;
 use crate::physics::optimize;
 
@@ -46,8 +46,8 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
     std::fs::write(args.out.join("env.toml"), config.to_toml_string())
         .with_context(|| format!("writing {}", args.out.join("env.toml").display()))?;
     let mut env = args.env.build(config.clone())?;
-    let mut expert = Expert::new(Arc::new(SerialRefineSetpoints {
-        expert: optimize::Expert::default(),
+    let mut expert = ExpertController::new(Arc::new(SerialRefineSetpoints {
+        expert: optimize::SteadyExpert::default(),
         layout: env.layout().clone(),
         turbine: env.turbine().clone(),
     }));

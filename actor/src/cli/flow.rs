@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::ensure;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::simulate::FarmArgs;
+use super::simulate::DwmFarmArgs;
 use crate::physics::dwm::flow_map::{FlowMap, SCALE_MAX_FRACTION, SCALE_MIN_FRACTION};
 
 /// Arguments of `actor flow`.
@@ -15,7 +15,7 @@ use crate::physics::dwm::flow_map::{FlowMap, SCALE_MAX_FRACTION, SCALE_MIN_FRACT
 pub struct FlowArgs {
     /// Farm, inflow and yaw settings.
     #[command(flatten)]
-    pub farm: FarmArgs,
+    pub farm: DwmFarmArgs,
     /// Time of the snapshot, s.
     #[arg(long, default_value_t = 3000.0)]
     pub t: f64,

@@ -16,7 +16,7 @@ use crate::physics::turbine::Turbine;
 
 /// The farm settings shared by `actor simulate` and `actor flow`.
 #[derive(Debug, clap::Args)]
-pub struct FarmArgs {
+pub struct DwmFarmArgs {
     /// Mean wind speed, m/s.
     #[arg(long, default_value_t = 10.0)]
     pub ws: f64,
@@ -49,7 +49,7 @@ pub struct FarmArgs {
     pub yaw: Option<Vec<f64>>,
 }
 
-impl FarmArgs {
+impl DwmFarmArgs {
     /// Builds the farm (DTU 10 MW turbines) and returns it with the validated yaw targets.
     pub fn build(&self) -> anyhow::Result<(DwmFarm, Vec<f64>)> {
         let turbine = Turbine::dtu10mw();
@@ -89,7 +89,7 @@ impl FarmArgs {
 pub struct SimulateArgs {
     /// Farm, inflow and yaw settings.
     #[command(flatten)]
-    pub farm: FarmArgs,
+    pub farm: DwmFarmArgs,
     /// Averaging duration after the spin-up, s.
     #[arg(long, default_value_t = 3600.0)]
     pub duration: f64,

@@ -10,8 +10,8 @@ use std::path::PathBuf;
 use anyhow::{bail, Context};
 
 use crate::physics::layout::Layout;
-use crate::physics::optimize::{Expert, Optimizer, SerialRefine};
-use crate::physics::steady::{DeficitModel, Inflow};
+use crate::physics::optimize::{Optimizer, SerialRefine, SteadyExpert};
+use crate::physics::steady::{DeficitModel, SteadyInflow};
 use crate::physics::turbine::Turbine;
 
 /// Arguments of `actor steady`.
@@ -33,7 +33,7 @@ pub enum SteadyCommand {
 
 /// The farm: turbine type, layout and wake model.
 #[derive(Debug, clap::Args)]
-pub struct FarmArgs {
+pub struct SteadyFarmArgs {
     /// Turbine description (TOML with name, diameter_m, hub_height_m, table); default DTU 10 MW.
     #[arg(long)]
     pub turbine_file: Option<PathBuf>,
@@ -57,7 +57,7 @@ pub struct FarmArgs {
     pub deficit: DeficitModel,
 }
 
-impl FarmArgs {
+impl SteadyFarmArgs {
     /// Loads the turbine and builds the layout.
     pub fn load(&self) -> anyhow::Result<(Turbine, Layout)> {
         let turbine = match &self.turbine_file {
@@ -94,13 +94,13 @@ pub struct InflowArgs {
 
 impl InflowArgs {
     /// The checked inflow.
-    pub fn inflow(&self) -> anyhow::Result<Inflow> {
+    pub fn inflow(&self) -> anyhow::Result<SteadyInflow> {
         check_speed_ms(self.ws)?;
         check_direction_deg(self.wd)?;
         if !(self.ti > 0.0 && self.ti < 1.0) {
             bail!("--ti {} must lie in (0, 1)", self.ti);
         }
-        Ok(Inflow {
+        Ok(SteadyInflow {
             ws_ms: self.ws,
             wd_deg: self.wd,
             ti: self.ti,
@@ -140,7 +140,7 @@ pub struct OptimizerArgs {
 
 impl OptimizerArgs {
     /// The expert for `deficit` with the chosen optimiser.
-    pub fn expert(&self, deficit: DeficitModel) -> anyhow::Result<Expert> {
+    pub fn expert(&self, deficit: DeficitModel) -> anyhow::Result<SteadyExpert> {
         let optimizer = match &self.optimizer {
             Optimizer::SerialRefine(defaults) => {
                 if self.points < 2 {
@@ -154,7 +154,7 @@ impl OptimizerArgs {
             }
             floris => floris.clone(),
         };
-        Ok(Expert { deficit, optimizer })
+        Ok(SteadyExpert { deficit, optimizer })
     }
 }
 
@@ -163,7 +163,7 @@ impl OptimizerArgs {
 pub struct PowerArgs {
     /// The farm.
     #[command(flatten)]
-    pub farm: FarmArgs,
+    pub farm: SteadyFarmArgs,
     /// The inflow.
     #[command(flatten)]
     pub inflow: InflowArgs,
@@ -180,7 +180,7 @@ pub struct PowerArgs {
 pub struct OptimizeArgs {
     /// The farm.
     #[command(flatten)]
-    pub farm: FarmArgs,
+    pub farm: SteadyFarmArgs,
     /// The inflow.
     #[command(flatten)]
     pub inflow: InflowArgs,

@@ -23,7 +23,7 @@ use tokio_stream::wrappers::ReceiverStream;
 use super::connection::{Session, SharedPolicy};
 use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::controllers::{
-    Controller, ControllerKind, Expert, Greedy, LutController, PolicyController,
+    Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
     SerialRefineSetpoints,
 };
 use crate::env::runner::run_episode;
@@ -137,14 +137,14 @@ fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
         grid,
         env.layout(),
         env.turbine(),
-        &optimize::Expert::default(),
+        &optimize::SteadyExpert::default(),
         false,
     )
 }
 
 fn expert_controller(env: &WindFarmEnv) -> Box<dyn Controller> {
-    Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-        expert: optimize::Expert::default(),
+    Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+        expert: optimize::SteadyExpert::default(),
         layout: env.layout().clone(),
         turbine: env.turbine().clone(),
     })))
@@ -209,46 +209,46 @@ pub fn run_task(
             let case = grid.get(evaluate.case_index as usize).with_context(|| {
                 format!("evaluation case {} of {}", evaluate.case_index, grid.len())
             })?;
-            let (controller, version): (Box<dyn Controller>, u64) = match evaluated_controller(
-                evaluate,
-            )? {
-                ControllerKind::Greedy => (Box::new(Greedy), 0),
-                ControllerKind::Expert => (expert_controller(env), 0),
-                ControllerKind::Lut => {
-                    let table = ctx
-                        .lut
-                        .get_or_init(|| Arc::new(evaluation_lut(env)))
-                        .clone();
-                    let ti = table.grid.ti;
-                    (
-                        Box::new(LutController::new(
-                            table,
-                            crate::env::controllers::lut::DEFAULT_RHO,
-                            ti,
-                        )),
-                        0,
-                    )
-                }
-                ControllerKind::Policy => {
-                    let Some((version, network)) = policy_at_least(ctx, evaluate.policy_version)
-                    else {
-                        return Ok(TaskOutcome::Abandoned);
-                    };
-                    (
-                        Box::new(PolicyController::new(
-                            network,
-                            evaluate.stochastic,
-                            &config,
-                        )?),
-                        version,
-                    )
-                }
-                ControllerKind::Constant => {
-                    bail!(
+            let (controller, version): (Box<dyn Controller>, u64) =
+                match evaluated_controller(evaluate)? {
+                    ControllerKind::Greedy => (Box::new(Greedy), 0),
+                    ControllerKind::Expert => (expert_controller(env), 0),
+                    ControllerKind::Lut => {
+                        let table = ctx
+                            .lut
+                            .get_or_init(|| Arc::new(evaluation_lut(env)))
+                            .clone();
+                        let ti = table.grid.ti;
+                        (
+                            Box::new(LutController::new(
+                                table,
+                                crate::env::controllers::lut::DEFAULT_RHO,
+                                ti,
+                            )),
+                            0,
+                        )
+                    }
+                    ControllerKind::Policy => {
+                        let Some((version, network)) =
+                            policy_at_least(ctx, evaluate.policy_version)
+                        else {
+                            return Ok(TaskOutcome::Abandoned);
+                        };
+                        (
+                            Box::new(PolicyController::new(
+                                network,
+                                evaluate.stochastic,
+                                &config,
+                            )?),
+                            version,
+                        )
+                    }
+                    ControllerKind::Constant => {
+                        bail!(
                         "controller constant cannot run an evaluation task (it has no yaw targets)"
                     )
-                }
-            };
+                    }
+                };
             (controller, case.conditions(&config), version, false)
         }
     };

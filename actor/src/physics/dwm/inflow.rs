@@ -22,7 +22,7 @@ pub trait FluctuationField: Send + Sync + Debug {
 }
 
 /// An ambient wind source in the flow frame.
-pub trait Inflow: Send + Sync + Debug {
+pub trait InflowField: Send + Sync + Debug {
     /// The mean wind speed `U` along flow-frame x, m/s.
     fn mean_speed_ms(&self) -> f64;
 
@@ -37,7 +37,7 @@ pub struct UniformInflow {
     pub ws_ms: f64,
 }
 
-impl Inflow for UniformInflow {
+impl InflowField for UniformInflow {
     fn mean_speed_ms(&self) -> f64 {
         self.ws_ms
     }
@@ -61,7 +61,7 @@ impl SweptInflow {
     }
 }
 
-impl Inflow for SweptInflow {
+impl InflowField for SweptInflow {
     fn mean_speed_ms(&self) -> f64 {
         self.ws_ms
     }

@@ -4,20 +4,20 @@
 //! optimiser works at `wd + 0.001°`: that direction orders the turbines upstream first (by the
 //! rotated coordinate `x cos ψ + y sin ψ`, `ψ = (270° − wd) mod 360°`, which is the flow-frame `x`)
 //! and is used for every farm evaluation of the optimisation. The gain reported by
-//! [`Expert::solve`] re-evaluates both farm powers at the nominal `wd`:
+//! [`SteadyExpert::solve`] re-evaluates both farm powers at the nominal `wd`:
 //! `gain = P_farm(γ*)/P_farm(0) − 1`.
 
 use super::Optimizer;
 use crate::physics::layout::Layout;
-use crate::physics::steady::{DeficitModel, Inflow};
+use crate::physics::steady::{DeficitModel, SteadyInflow};
 use crate::physics::turbine::Turbine;
 
 /// The shift of the wind direction that breaks exact-alignment ties, degrees.
 pub const TIE_BREAK_DEG: f64 = 0.001;
 
-/// The expert: a steady-state model and an optimiser.
+/// The expert's optimiser: a steady-state wake model and a yaw search; it knows the inflow exactly.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Expert {
+pub struct SteadyExpert {
     /// The wake deficit model (default Blondel–Cathelain 2020).
     pub deficit: DeficitModel,
     /// The yaw optimiser (default Serial-Refine, 8 × 9).
@@ -37,7 +37,7 @@ pub struct ExpertSolution {
     pub gain_pct: f64,
 }
 
-impl Expert {
+impl SteadyExpert {
     /// Optimal yaws (degrees, one per turbine of `layout`) for the inflow `(ws_ms, wd_deg, ti)`.
     pub fn optimal_yaws_deg(
         &self,
@@ -47,7 +47,7 @@ impl Expert {
         wd_deg: f64,
         ti: f64,
     ) -> Vec<f64> {
-        let shifted = Inflow {
+        let shifted = SteadyInflow {
             ws_ms,
             wd_deg: wd_deg + TIE_BREAK_DEG,
             ti,
@@ -59,7 +59,12 @@ impl Expert {
     }
 
     /// Optimal yaws and the farm powers at zero and optimal yaw, evaluated at the nominal `inflow`.
-    pub fn solve(&self, layout: &Layout, turbine: &Turbine, inflow: Inflow) -> ExpertSolution {
+    pub fn solve(
+        &self,
+        layout: &Layout,
+        turbine: &Turbine,
+        inflow: SteadyInflow,
+    ) -> ExpertSolution {
         let yaw_deg =
             self.optimal_yaws_deg(layout, turbine, inflow.ws_ms, inflow.wd_deg, inflow.ti);
         let mut farm = self.deficit.farm(turbine, layout, inflow);
@@ -82,7 +87,7 @@ pub fn optimal_yaws_deg(
     wd_deg: f64,
     ti: f64,
 ) -> Vec<f64> {
-    Expert::default().optimal_yaws_deg(layout, turbine, ws_ms, wd_deg, ti)
+    SteadyExpert::default().optimal_yaws_deg(layout, turbine, ws_ms, wd_deg, ti)
 }
 
 #[cfg(test)]
@@ -133,12 +138,12 @@ mod tests {
         let turbine = Turbine::dtu10mw();
         let layout = Layout::grid(2, 1, 5.0, 5.0, turbine.diameter_m).unwrap();
         for (ws_ms, wd_deg, yaw, gain) in CASES {
-            let inflow = Inflow {
+            let inflow = SteadyInflow {
                 ws_ms,
                 wd_deg,
                 ti: 0.05,
             };
-            let solution = Expert::default().solve(&layout, &turbine, inflow);
+            let solution = SteadyExpert::default().solve(&layout, &turbine, inflow);
             check(&solution, &[0], &[1], yaw, gain, (ws_ms, wd_deg));
         }
     }
@@ -148,12 +153,12 @@ mod tests {
         let turbine = Turbine::dtu10mw();
         let layout = Layout::paper_2x2(turbine.diameter_m);
         for (ws_ms, wd_deg, yaw, gain) in CASES {
-            let inflow = Inflow {
+            let inflow = SteadyInflow {
                 ws_ms,
                 wd_deg,
                 ti: 0.05,
             };
-            let solution = Expert::default().solve(&layout, &turbine, inflow);
+            let solution = SteadyExpert::default().solve(&layout, &turbine, inflow);
             check(&solution, &[0, 2], &[1, 3], yaw, gain, (ws_ms, wd_deg));
         }
     }
@@ -164,7 +169,7 @@ mod tests {
         let layout = Layout::grid(2, 1, 5.0, 5.0, turbine.diameter_m).unwrap();
         for (wd_deg, expected_pct) in [(270.0, 4.865), (275.0, 33.460), (265.0, 33.473)] {
             let yaw_deg = optimal_yaws_deg(&layout, &turbine, 10.0, wd_deg, 0.05);
-            let shifted = Inflow {
+            let shifted = SteadyInflow {
                 ws_ms: 10.0,
                 wd_deg: wd_deg + TIE_BREAK_DEG,
                 ti: 0.05,
@@ -183,11 +188,11 @@ mod tests {
     fn floris_variant_stays_in_its_bounds_and_gains() {
         let turbine = Turbine::dtu10mw();
         let layout = Layout::paper_2x2(turbine.diameter_m);
-        let expert = Expert {
+        let expert = SteadyExpert {
             optimizer: "floris".parse().unwrap(),
-            ..Expert::default()
+            ..SteadyExpert::default()
         };
-        let inflow = Inflow {
+        let inflow = SteadyInflow {
             ws_ms: 10.0,
             wd_deg: 270.0,
             ti: 0.05,

@@ -29,7 +29,7 @@ use crate::physics::turbine::{induction, Turbine};
 
 /// The ambient inflow of a steady-state case.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Inflow {
+pub struct SteadyInflow {
     /// Free-stream wind speed, m/s.
     pub ws_ms: f64,
     /// Meteorological wind direction, degrees.
@@ -67,7 +67,7 @@ struct Pair<T> {
 pub struct SteadyFarm<D: Deficit> {
     turbine: Turbine,
     deficit: D,
-    inflow: Inflow,
+    inflow: SteadyInflow,
     ambient_factor: f64,
     /// Turbine indices, upstream first.
     order: Vec<usize>,
@@ -93,7 +93,7 @@ struct Checkpoint {
 
 impl<D: Deficit> SteadyFarm<D> {
     /// Prepares the farm of `layout` with `turbine`s for `inflow`.
-    pub fn new(turbine: &Turbine, layout: &Layout, deficit: D, inflow: Inflow) -> Self {
+    pub fn new(turbine: &Turbine, layout: &Layout, deficit: D, inflow: SteadyInflow) -> Self {
         let (x_m, y_m) = layout.flow_frame_m(inflow.wd_deg);
         let n = layout.len();
         let mut order: Vec<usize> = (0..n).collect();
@@ -155,7 +155,7 @@ impl<D: Deficit> SteadyFarm<D> {
     }
 
     /// The inflow the farm was prepared for.
-    pub fn inflow(&self) -> Inflow {
+    pub fn inflow(&self) -> SteadyInflow {
         self.inflow
     }
 
@@ -252,7 +252,7 @@ mod tests {
     fn resumed_evaluations_equal_full_ones_bit_for_bit() {
         let turbine = Turbine::dtu10mw();
         let layout = Layout::grid(3, 3, 5.0, 4.0, turbine.diameter_m).unwrap();
-        let inflow = Inflow {
+        let inflow = SteadyInflow {
             ws_ms: 9.0,
             wd_deg: 263.0,
             ti: 0.06,
