@@ -3,7 +3,9 @@
 
 use std::sync::Arc;
 
-use actor::env::controllers::{Controller, Expert, LutController, PolicyController, YawSetpoints};
+use actor::env::controllers::{
+    Controller, ExpertController, LutController, PolicyController, YawSetpoints,
+};
 use actor::env::runner::run_episode;
 use actor::env::{BoxRef, Conditions, EpisodeLength, UniformSource, WindFarmEnv};
 use actor::physics::dwm::DwmConfig;
@@ -35,9 +37,9 @@ fn steady(ws_ms: f64, wd_deg: f64, yaw: [f64; 4], passes: f64) -> Conditions {
 struct Fixed(Vec<f64>, std::sync::Mutex<Vec<(f64, f64, f64)>>);
 
 impl YawSetpoints for Fixed {
-    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> anyhow::Result<Vec<f64>> {
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> Vec<f64> {
         self.1.lock().unwrap().push((ws_ms, wd_deg, ti));
-        Ok(self.0.clone())
+        self.0.clone()
     }
 }
 
@@ -46,7 +48,7 @@ fn expert_maps_the_yaw_error_to_clipped_actions_and_reaches_its_targets() {
     let mut env = uniform_env();
     let targets = vec![12.0, -7.0, 0.0, 3.3];
     let setpoints = Arc::new(Fixed(targets.clone(), Default::default()));
-    let mut expert = Expert::new(setpoints.clone());
+    let mut expert = ExpertController::new(setpoints.clone());
     let cond = steady(11.0, 268.0, [0.0, 0.0, 10.0, 2.3], 2.0);
     let mut actions = Vec::new();
     let mut last_yaw = Vec::new();
@@ -92,7 +94,7 @@ fn lut_controller_converges_to_the_lut_yaws_under_steady_inflow() {
         grid,
         env.layout(),
         env.turbine(),
-        &optimize::Expert::default(),
+        &optimize::SteadyExpert::default(),
         false,
     );
     let expected = table.yaw_deg(10.4, 273.0);

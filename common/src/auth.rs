@@ -18,10 +18,13 @@ pub fn token_from_env() -> Option<String> {
     std::env::var(TOKEN_ENV).ok().filter(|t| !t.is_empty())
 }
 
-fn bearer(token: &str) -> Result<MetadataValue<Ascii>, String> {
-    format!("Bearer {token}")
-        .parse()
-        .map_err(|_| format!("{TOKEN_ENV} must be printable ASCII"))
+/// A token that cannot travel in gRPC metadata.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{} must be printable ASCII", TOKEN_ENV)]
+pub struct InvalidToken;
+
+fn bearer(token: &str) -> Result<MetadataValue<Ascii>, InvalidToken> {
+    format!("Bearer {token}").parse().map_err(|_| InvalidToken)
 }
 
 /// Client side: adds the token to every outgoing call (nothing when there is none).
@@ -32,14 +35,14 @@ pub struct BearerToken {
 
 impl BearerToken {
     /// Sends `token`, or nothing for `None`.
-    pub fn new(token: Option<&str>) -> Result<Self, String> {
+    pub fn new(token: Option<&str>) -> Result<Self, InvalidToken> {
         Ok(Self {
             header: token.map(bearer).transpose()?,
         })
     }
 
     /// The token of [`TOKEN_ENV`].
-    pub fn from_env() -> Result<Self, String> {
+    pub fn from_env() -> Result<Self, InvalidToken> {
         Self::new(token_from_env().as_deref())
     }
 }
@@ -64,14 +67,14 @@ pub struct RequireToken {
 
 impl RequireToken {
     /// Requires `token`, or nothing for `None`.
-    pub fn new(token: Option<&str>) -> Result<Self, String> {
+    pub fn new(token: Option<&str>) -> Result<Self, InvalidToken> {
         Ok(Self {
             expected: token.map(bearer).transpose()?,
         })
     }
 
     /// Requires the token of [`TOKEN_ENV`], if set.
-    pub fn from_env() -> Result<Self, String> {
+    pub fn from_env() -> Result<Self, InvalidToken> {
         Self::new(token_from_env().as_deref())
     }
 

@@ -34,12 +34,12 @@ const HEADER_BYTES: usize = 20;
 #[derive(Debug, thiserror::Error)]
 pub enum DemoError {
     /// The file could not be opened, read or written.
-    #[error("demonstration file {path}: {source}")]
+    #[error("demonstration file {path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The bytes are not a valid demonstration file.
     #[error("demonstration file {path}: {reason}")]
@@ -144,14 +144,11 @@ impl DemoSet {
         let mut bytes = Vec::new();
         std::fs::File::open(path)
             .and_then(|mut f| f.read_to_end(&mut bytes))
-            .map_err(|source| DemoError::Io {
+            .map_err(|error| DemoError::Io {
                 path: path.into(),
-                source,
+                error,
             })?;
-        parse(&bytes).map_err(|reason| DemoError::Format {
-            path: path.into(),
-            reason,
-        })
+        parse(&bytes, path)
     }
 }
 
@@ -167,9 +164,9 @@ pub struct DemoWriter {
 impl DemoWriter {
     /// Creates (or truncates) `path` and writes the header.
     pub fn create(path: &Path, obs_dim: usize, act_dim: usize) -> Result<Self, DemoError> {
-        let io = |source| DemoError::Io {
+        let io = |error| DemoError::Io {
             path: path.into(),
-            source,
+            error,
         };
         let mut out = BufWriter::new(std::fs::File::create(path).map_err(io)?);
         let mut header = Vec::with_capacity(HEADER_BYTES);
@@ -207,37 +204,44 @@ impl DemoWriter {
                 .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
         }
         buf.extend(episode.truncated.iter().map(|&t| u8::from(t)));
-        self.out.write_all(&buf).map_err(|source| DemoError::Io {
+        self.out.write_all(&buf).map_err(|error| DemoError::Io {
             path: self.path.clone(),
-            source,
+            error,
         })
     }
 
     /// Flushes everything to disk.
     pub fn finish(mut self) -> Result<(), DemoError> {
-        self.out.flush().map_err(|source| DemoError::Io {
+        self.out.flush().map_err(|error| DemoError::Io {
             path: self.path.clone(),
-            source,
+            error,
         })
     }
 }
 
-fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
+/// Decodes the bytes of the demonstration file at `path` (named in every error).
+fn parse(bytes: &[u8], path: &Path) -> Result<DemoSet, DemoError> {
+    let bad = |reason: String| DemoError::Format {
+        path: path.into(),
+        reason,
+    };
     if bytes.len() < HEADER_BYTES || &bytes[..8] != DEMOS_MAGIC {
-        return Err("not a demonstration file (magic \"WFDEMOS\" missing or header short)".into());
+        return Err(bad(
+            "not a demonstration file (magic \"WFDEMOS\" missing or header short)".into(),
+        ));
     }
     let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
     let version = word(8);
     if version != DEMOS_FORMAT_VERSION {
-        return Err(format!(
+        return Err(bad(format!(
             "format version {version}, this build reads {DEMOS_FORMAT_VERSION}"
-        ));
+        )));
     }
     let (obs_dim, act_dim) = (word(12) as usize, word(16) as usize);
     if obs_dim == 0 || act_dim == 0 {
-        return Err(format!(
+        return Err(bad(format!(
             "header: obs_dim {obs_dim} and act_dim {act_dim} must be positive"
-        ));
+        )));
     }
     let mut set = DemoSet {
         obs_dim,
@@ -247,10 +251,13 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
     let mut pos = HEADER_BYTES;
     while pos < bytes.len() {
         let index = set.episodes.len();
-        let mut take = |n: usize, field: &str| -> Result<&[u8], String> {
+        let mut take = |n: usize, field: &str| -> Result<&[u8], DemoError> {
             let end = pos.checked_add(n).filter(|&e| e <= bytes.len());
-            let end =
-                end.ok_or_else(|| format!("episode {index}: {field} truncated (file ends early)"))?;
+            let end = end.ok_or_else(|| {
+                bad(format!(
+                    "episode {index}: {field} truncated (file ends early)"
+                ))
+            })?;
             let slice = &bytes[pos..end];
             pos = end;
             Ok(slice)
@@ -258,7 +265,9 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
         let steps =
             u64::from_le_bytes(take(8, "step count")?.try_into().expect("8 bytes")) as usize;
         if steps == 0 || steps > bytes.len() {
-            return Err(format!("episode {index}: implausible step count {steps}"));
+            return Err(bad(format!(
+                "episode {index}: implausible step count {steps}"
+            )));
         }
         let floats = |raw: &[u8]| -> Vec<f32> {
             raw.chunks_exact(4)
@@ -271,10 +280,10 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
         let next_obs = floats(take(4 * steps * obs_dim, "next_obs")?);
         let flags = take(steps, "truncated")?;
         if let Some(t) = flags.iter().position(|&f| f > 1) {
-            return Err(format!(
+            return Err(bad(format!(
                 "episode {index}: truncated flag of step {t} is {}, not 0 or 1",
                 flags[t]
-            ));
+            )));
         }
         let truncated = flags.iter().map(|&f| f == 1).collect();
         let columns = [
@@ -287,7 +296,9 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
             .iter()
             .find(|(_, c)| c.iter().any(|v| !v.is_finite()))
         {
-            return Err(format!("episode {index}: {name} holds a non-finite value"));
+            return Err(bad(format!(
+                "episode {index}: {name} holds a non-finite value"
+            )));
         }
         set.episodes.push(Episode {
             obs,

@@ -1,9 +1,10 @@
-//! The SAC actor's forward pass in plain Rust (nalgebra), and the weight file it is loaded from.
+//! The SAC policy network's forward pass in plain Rust (nalgebra), and the weight file it is
+//! loaded from.
 //!
 //! # Network
-//! The learner's actor (`learner::sac::networks`) and this module share one layout: hidden layers
-//! `h_{k+1} = relu(W_k h_k + b_k)` starting from the observation `h_0 = s`, then two heads on the last
-//! hidden vector `h`:
+//! The learner's `PolicyNetwork` (`learner::trainer::sac::networks`) and this module share one
+//! layout: hidden layers `h_{k+1} = relu(W_k h_k + b_k)` starting from the observation `h_0 = s`,
+//! then two heads on the last hidden vector `h`:
 //!
 //! * mean `μ = W_μ h + b_μ`,
 //! * log standard deviation `log σ = clamp(W_σ h + b_σ, log_std_min, log_std_max)`.
@@ -110,14 +111,14 @@ impl MlpPolicy {
     /// Loads a policy from a weight file.
     pub fn load(path: &Path) -> Result<Self, PolicyError> {
         let tensors = read_weights(path)?;
-        Self::from_tensors(&tensors).map_err(|reason| PolicyError::Format {
+        Self::from_tensors(&tensors).map_err(|e| PolicyError::Format {
             path: path.display().to_string(),
-            reason,
+            reason: e.to_string(),
         })
     }
 
     /// Builds the policy from named tensors; the error names the missing or misshapen tensor.
-    pub fn from_tensors(tensors: &[NamedTensor]) -> Result<Self, String> {
+    pub fn from_tensors(tensors: &[NamedTensor]) -> Result<Self, PolicyError> {
         let find = |name: &str| tensors.iter().find(|t| t.name == name);
         let mut hidden = Vec::new();
         let mut width = None;
@@ -127,16 +128,18 @@ impl MlpPolicy {
             hidden.push(layer);
         }
         let Some(h) = width else {
-            return Err("tensor hidden.0.weight is missing".into());
+            return Err(PolicyError::Network(
+                "tensor hidden.0.weight is missing".into(),
+            ));
         };
         let mean = affine(tensors, "mean", Some(h))?;
         let log_std = affine(tensors, "log_std", Some(h))?;
         if log_std.outputs() != mean.outputs() {
-            return Err(format!(
+            return Err(PolicyError::Network(format!(
                 "tensor log_std.weight has {} rows, mean.weight has {}",
                 log_std.outputs(),
                 mean.outputs()
-            ));
+            )));
         }
         let bounds = tensor(tensors, "log_std_bounds", &[Some(2)])?;
         let (obs_dim, act_dim) = (hidden[0].weight_t.nrows(), mean.outputs());
@@ -222,11 +225,11 @@ fn tensor<'a>(
     tensors: &'a [NamedTensor],
     name: &str,
     expected: &[Option<usize>],
-) -> Result<&'a NamedTensor, String> {
+) -> Result<&'a NamedTensor, PolicyError> {
     let t = tensors
         .iter()
         .find(|t| t.name == name)
-        .ok_or_else(|| format!("tensor {name} is missing"))?;
+        .ok_or_else(|| PolicyError::Network(format!("tensor {name} is missing")))?;
     let fits = t.shape.len() == expected.len()
         && t.shape
             .iter()
@@ -237,17 +240,21 @@ fn tensor<'a>(
             .iter()
             .map(|e| e.map_or("_".into(), |d| d.to_string()))
             .collect();
-        return Err(format!(
+        return Err(PolicyError::Network(format!(
             "tensor {name} has shape {:?}, expected [{}]",
             t.shape,
             want.join(", ")
-        ));
+        )));
     }
     Ok(t)
 }
 
 /// Reads `{prefix}.weight` `[out, in]` and `{prefix}.bias` `[out]`; `inputs` fixes `in` when known.
-fn affine(tensors: &[NamedTensor], prefix: &str, inputs: Option<usize>) -> Result<Affine, String> {
+fn affine(
+    tensors: &[NamedTensor],
+    prefix: &str,
+    inputs: Option<usize>,
+) -> Result<Affine, PolicyError> {
     let w = tensor(tensors, &format!("{prefix}.weight"), &[None, inputs])?;
     let b = tensor(tensors, &format!("{prefix}.bias"), &[Some(w.shape[0])])?;
     Ok(Affine {
@@ -308,7 +315,7 @@ mod tests {
 
         let mut missing = tiny();
         missing.retain(|t| t.name != "mean.bias");
-        let err = MlpPolicy::from_tensors(&missing).unwrap_err();
+        let err = MlpPolicy::from_tensors(&missing).unwrap_err().to_string();
         assert!(
             err.contains("mean.bias") && err.contains("missing"),
             "{err}"
@@ -316,7 +323,7 @@ mod tests {
 
         let mut wrong = tiny();
         wrong[2].shape = vec![3, 1];
-        let err = MlpPolicy::from_tensors(&wrong).unwrap_err();
+        let err = MlpPolicy::from_tensors(&wrong).unwrap_err().to_string();
         assert!(
             err.contains("mean.weight") && err.contains("shape"),
             "{err}"

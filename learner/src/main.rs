@@ -65,7 +65,7 @@ async fn main() -> anyhow::Result<()> {
             );
             let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
             let (state, _inbox) = SharedState::new(run, RunCounters::new(), limiter);
-            let auth = common::auth::RequireToken::from_env().map_err(anyhow::Error::msg)?;
+            let auth = common::auth::RequireToken::from_env()?;
             server::serve(
                 listener,
                 LearnerService::new(state),

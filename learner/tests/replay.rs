@@ -104,7 +104,7 @@ fn bad_batches_are_rejected_without_changing_the_buffer() {
     let mut replay = buffer(4, 0);
     let mut short = numbered(0, 2);
     short.next_obs.pop();
-    let err = replay.insert(&short).unwrap_err();
+    let err = replay.insert(&short).unwrap_err().to_string();
     assert!(
         err.contains("next_obs has 3 values, expected 4 for 2 rows"),
         "{err}"
@@ -114,6 +114,7 @@ fn bad_batches_are_rejected_without_changing_the_buffer() {
     assert!(replay
         .insert(&nan)
         .unwrap_err()
+        .to_string()
         .contains("rewards row 1 is not finite"));
     assert_eq!(replay.len(), 0);
     // 4 rows × (2 + 1 + 1 + 2 + 1 + 1) f32.

@@ -17,8 +17,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::env::controllers::{
-    ConstantYaw, Controller, ControllerKind, Expert, Greedy, LutController, PolicyController,
-    SerialRefineSetpoints,
+    ConstantYaw, Controller, ControllerKind, ExpertController, Greedy, LutController,
+    PolicyController, SerialRefineSetpoints,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
@@ -86,7 +86,7 @@ impl EnvArgs {
             ..DwmConfig::default()
         };
         let source = MannSource::new(self.seed, config.boxes.grid_points, self.box_cache.clone());
-        WindFarmEnv::new(config, dwm, Arc::new(source))
+        Ok(WindFarmEnv::new(config, dwm, Arc::new(source))?)
     }
 }
 
@@ -179,7 +179,7 @@ fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         },
         ti: 0.05,
     };
-    let expert = optimize::Expert::default();
+    let expert = optimize::SteadyExpert::default();
     YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
 }
 
@@ -194,11 +194,13 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller constant needs --yaw")?;
             Box::new(ConstantYaw::new(yaw))
         }
-        ControllerKind::Expert => Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-            expert: optimize::Expert::default(),
-            layout: env.layout().clone(),
-            turbine: env.turbine().clone(),
-        }))),
+        ControllerKind::Expert => {
+            Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+                expert: optimize::SteadyExpert::default(),
+                layout: env.layout().clone(),
+                turbine: env.turbine().clone(),
+            })))
+        }
         ControllerKind::Lut => {
             let table = match &args.lut {
                 Some(path) => {

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use anyhow::bail;
 
-use super::steady::{check_direction_deg, FarmArgs, OptimizerArgs};
+use super::steady::{check_direction_deg, OptimizerArgs, SteadyFarmArgs};
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 
 /// Arguments of `actor lut`.
@@ -52,7 +52,7 @@ pub struct BuildArgs {
     pub ti: f64,
     /// The farm.
     #[command(flatten)]
-    pub farm: FarmArgs,
+    pub farm: SteadyFarmArgs,
     /// The optimiser.
     #[command(flatten)]
     pub optimizer: OptimizerArgs,
@@ -82,7 +82,7 @@ impl BuildArgs {
             },
             ti: self.ti,
         };
-        grid.validate().map_err(anyhow::Error::msg)?;
+        grid.validate()?;
         Ok(grid)
     }
 }

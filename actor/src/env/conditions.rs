@@ -25,20 +25,34 @@ pub enum BoxRef {
     Evaluation(usize),
 }
 
+/// A box reference that is not `uniform`, `train:I` or `eval:I`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("box `{text}`: {reason}")]
+pub struct BadBoxRef {
+    /// The text given.
+    pub text: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
 impl std::str::FromStr for BoxRef {
-    type Err = String;
+    type Err = BadBoxRef;
 
     /// Parses `uniform`, `train:I` or `eval:I`.
-    fn from_str(text: &str) -> Result<Self, String> {
+    fn from_str(text: &str) -> Result<Self, BadBoxRef> {
+        let bad = |reason: String| BadBoxRef {
+            text: text.to_string(),
+            reason,
+        };
         let index = |s: &str| {
             s.parse::<usize>()
-                .map_err(|_| format!("box `{text}`: `{s}` is not a box index"))
+                .map_err(|_| bad(format!("`{s}` is not a box index")))
         };
         match text.split_once(':') {
             None if text == "uniform" => Ok(BoxRef::Uniform),
             Some(("train", i)) => index(i).map(BoxRef::Training),
             Some(("eval", i)) => index(i).map(BoxRef::Evaluation),
-            _ => Err(format!("box `{text}`: expected uniform, train:I or eval:I")),
+            _ => Err(bad("expected uniform, train:I or eval:I".into())),
         }
     }
 }
@@ -206,6 +220,7 @@ mod tests {
         assert!("eval:x"
             .parse::<BoxRef>()
             .unwrap_err()
+            .to_string()
             .contains("not a box index"));
         assert!("box:1".parse::<BoxRef>().is_err());
     }

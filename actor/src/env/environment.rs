@@ -15,7 +15,6 @@
 
 use std::sync::Arc;
 
-use anyhow::{bail, ensure, Context};
 use common::env_config::{BaselineController, EnvConfig};
 use common::observation::{Feature, FeatureRow, ObservationLayout};
 use rand::SeedableRng;
@@ -23,8 +22,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::conditions::{Conditions, EpisodeLength};
+use super::error::EnvError;
 use super::history::{History, SubstepAverager};
-use super::inflow::InflowSource;
+use super::inflow_source::InflowSource;
 use crate::physics::dwm::{DwmConfig, DwmFarm};
 use crate::physics::layout::Layout;
 use crate::physics::turbine::Turbine;
@@ -72,9 +72,9 @@ pub struct Measurements<'a> {
     pub wd_deg: &'a [f64],
 }
 
-/// A running episode.
+/// The state of the running episode: both farms, the histories and the latest outputs.
 #[derive(Debug, Clone)]
-struct Episode {
+struct RunningEpisode {
     conditions: Conditions,
     agent: DwmFarm,
     baseline: DwmFarm,
@@ -101,7 +101,7 @@ pub struct WindFarmEnv {
     turbine: Turbine,
     source: Arc<dyn InflowSource>,
     obs_layout: ObservationLayout,
-    episode: Option<Episode>,
+    episode: Option<RunningEpisode>,
 }
 
 impl WindFarmEnv {
@@ -111,10 +111,10 @@ impl WindFarmEnv {
         config: EnvConfig,
         dwm: DwmConfig,
         source: Arc<dyn InflowSource>,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, EnvError> {
         config
             .validate()
-            .map_err(|(field, reason)| anyhow::anyhow!("env config: field `{field}`: {reason}"))?;
+            .map_err(|(field, reason)| EnvError::Config { field, reason })?;
         let turbine = Turbine::dtu10mw();
         let f = &config.farm;
         let layout = Layout::grid(
@@ -178,18 +178,20 @@ impl WindFarmEnv {
     }
 
     /// Starts an episode; `seed` drives the measurement noise. Returns the first observation.
-    pub fn reset(&mut self, seed: u64, conditions: &Conditions) -> anyhow::Result<Vec<f32>> {
+    pub fn reset(&mut self, seed: u64, conditions: &Conditions) -> Result<Vec<f32>, EnvError> {
         let n = self.layout.len();
-        ensure!(
-            conditions.initial_yaw_deg.len() == n,
-            "conditions: {} initial yaws for {n} turbines",
-            conditions.initial_yaw_deg.len()
-        );
-        ensure!(
-            conditions.ws_ms.is_finite() && conditions.ws_ms > 0.0,
-            "conditions: wind speed must be positive, got {}",
-            conditions.ws_ms
-        );
+        if conditions.initial_yaw_deg.len() != n {
+            return Err(EnvError::Conditions(format!(
+                "{} initial yaws for {n} turbines",
+                conditions.initial_yaw_deg.len()
+            )));
+        }
+        if !(conditions.ws_ms.is_finite() && conditions.ws_ms > 0.0) {
+            return Err(EnvError::Conditions(format!(
+                "wind speed must be positive, got {}",
+                conditions.ws_ms
+            )));
+        }
         let inflow = self.source.episode_inflow(conditions)?;
         let build = || {
             DwmFarm::new(
@@ -201,7 +203,7 @@ impl WindFarmEnv {
                 inflow.inflow.clone(),
                 self.dwm,
             )
-            .context("building the DWM farms")
+            .map_err(EnvError::Farms)
         };
         let mut agent = build()?;
         let mut baseline = build()?;
@@ -225,7 +227,7 @@ impl WindFarmEnv {
             (ChaCha8Rng::seed_from_u64(seed), normal)
         });
         let o = &self.config.observation;
-        let mut episode = Episode {
+        let mut episode = RunningEpisode {
             conditions: conditions.clone(),
             agent,
             baseline,
@@ -251,17 +253,17 @@ impl WindFarmEnv {
     }
 
     /// Applies `action` (one value per turbine, clipped to `[−1, 1]`; NaN counts as 0) for one step.
-    pub fn step(&mut self, action: &[f32]) -> anyhow::Result<StepResult> {
-        let mut episode = self.episode.take().context("step before reset")?;
-        if episode.steps_taken >= episode.episode_steps {
-            bail!("step after truncation: call reset first");
+    pub fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
+        if action.len() != self.layout.len() {
+            return Err(EnvError::ActionLength {
+                got: action.len(),
+                turbines: self.layout.len(),
+            });
         }
-        ensure!(
-            action.len() == self.layout.len(),
-            "action has {} values for {} turbines",
-            action.len(),
-            self.layout.len()
-        );
+        let mut episode = self.episode.take().ok_or(EnvError::NotReset)?;
+        if episode.steps_taken >= episode.episode_steps {
+            return Err(EnvError::AfterTruncation);
+        }
         let y = &self.config.yaw;
         for (i, &a) in action.iter().enumerate() {
             let a = if a.is_nan() { 0.0 } else { a.clamp(-1.0, 1.0) };
@@ -284,7 +286,7 @@ impl WindFarmEnv {
 
     /// One env step of simulation: sub-steps, baseline control (when `control`), records, history,
     /// observation and info.
-    fn advance(&self, e: &mut Episode, control: bool) {
+    fn advance(&self, e: &mut RunningEpisode, control: bool) {
         let n = self.layout.len();
         let dt = self.config.timing.dt_sim_s;
         let max_sub_deg = self.config.yaw.baseline_rate_deg_per_s * dt;

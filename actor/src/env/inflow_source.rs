@@ -1,7 +1,7 @@
 //! Where an episode's ambient wind comes from (physics.md §2.5, §6 "Reset" 1).
 //!
 //! An [`InflowSource`] turns an episode's [`Conditions`] (speed, TI, box reference) into one
-//! [`Inflow`] instance; the environment hands the same `Arc` to the agent and the baseline farm, so
+//! [`InflowField`] instance; the environment hands the same `Arc` to the agent and the baseline farm, so
 //! both see bit-identical ambient wind.
 //!
 //! [`MannSource`] (lazily, one box at a time) and [`LibrarySource`] (an opened [`BoxLibrary`]) give
@@ -12,12 +12,12 @@ use std::fmt::Debug;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use anyhow::{bail, Context};
 use indicatif::ProgressBar;
 
 use super::conditions::{BoxRef, Conditions};
+use super::error::EnvError;
 use crate::physics::dwm::inflow::FluctuationField;
-use crate::physics::dwm::{Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
+use crate::physics::dwm::{InflowField, SweptInflow, UniformInflow, WhiteNoiseField};
 use crate::physics::turbulence::library::{self, BoxLibrary, MismatchPolicy, Role};
 use crate::physics::turbulence::{BoxSpec, TurbulenceBox};
 
@@ -25,13 +25,13 @@ use crate::physics::turbulence::{BoxSpec, TurbulenceBox};
 #[derive(Debug, Clone)]
 pub struct EpisodeInflow {
     /// Ambient wind for both farms.
-    pub inflow: Arc<dyn Inflow>,
+    pub inflow: Arc<dyn InflowField>,
 }
 
 /// Builds the inflow of an episode from its conditions.
 pub trait InflowSource: Send + Sync + Debug {
     /// The inflow for `conditions`; an error names the box that cannot be provided.
-    fn episode_inflow(&self, conditions: &Conditions) -> anyhow::Result<EpisodeInflow>;
+    fn episode_inflow(&self, conditions: &Conditions) -> Result<EpisodeInflow, EnvError>;
 }
 
 /// Steady uniform wind `(U, 0, 0)`; only for [`BoxRef::Uniform`].
@@ -39,12 +39,9 @@ pub trait InflowSource: Send + Sync + Debug {
 pub struct UniformSource;
 
 impl InflowSource for UniformSource {
-    fn episode_inflow(&self, conditions: &Conditions) -> anyhow::Result<EpisodeInflow> {
+    fn episode_inflow(&self, conditions: &Conditions) -> Result<EpisodeInflow, EnvError> {
         if conditions.box_ref != BoxRef::Uniform {
-            bail!(
-                "box {}: this environment has no turbulence library (uniform inflow only)",
-                conditions.box_ref
-            );
+            return Err(EnvError::NoLibrary(conditions.box_ref));
         }
         Ok(EpisodeInflow {
             inflow: Arc::new(UniformInflow {
@@ -66,7 +63,7 @@ pub struct WhiteNoiseSource {
 }
 
 impl InflowSource for WhiteNoiseSource {
-    fn episode_inflow(&self, c: &Conditions) -> anyhow::Result<EpisodeInflow> {
+    fn episode_inflow(&self, c: &Conditions) -> Result<EpisodeInflow, EnvError> {
         let box_seed = match c.box_ref {
             BoxRef::Uniform => return UniformSource.episode_inflow(c),
             BoxRef::Training(i) => 2 * i as u64,
@@ -108,9 +105,9 @@ impl MannSource {
     }
 
     /// The box of `box_ref` (at the spec's reference speed and TI).
-    pub fn reference_box(&self, box_ref: BoxRef) -> anyhow::Result<Arc<TurbulenceBox>> {
+    pub fn reference_box(&self, box_ref: BoxRef) -> Result<Arc<TurbulenceBox>, EnvError> {
         let (role, index) = match box_ref {
-            BoxRef::Uniform => bail!("the uniform inflow has no box"),
+            BoxRef::Uniform => return Err(EnvError::UniformHasNoBox),
             BoxRef::Training(i) => (Role::Training, i),
             BoxRef::Evaluation(i) => (Role::Evaluation, i),
         };
@@ -145,17 +142,16 @@ pub struct LibrarySource {
 }
 
 impl LibrarySource {
-    fn reference_box(&self, box_ref: BoxRef) -> anyhow::Result<Arc<TurbulenceBox>> {
+    fn reference_box(&self, box_ref: BoxRef) -> Result<Arc<TurbulenceBox>, EnvError> {
         let (boxes, index, name) = match box_ref {
-            BoxRef::Uniform => bail!("the uniform inflow has no box"),
+            BoxRef::Uniform => return Err(EnvError::UniformHasNoBox),
             BoxRef::Training(i) => (self.library.training(), i, "training"),
             BoxRef::Evaluation(i) => (self.library.evaluation(), i, "evaluation"),
         };
-        boxes.get(index).cloned().with_context(|| {
-            format!(
-                "box {box_ref}: the {name} library has {} boxes",
-                boxes.len()
-            )
+        boxes.get(index).cloned().ok_or(EnvError::MissingBox {
+            box_ref,
+            library: name,
+            count: boxes.len(),
         })
     }
 }
@@ -174,7 +170,7 @@ impl FluctuationField for ScaledField {
 }
 
 /// The inflow of `c` over `tbox` rescaled to the episode's `TI · U` (§2.4).
-fn swept_box(c: &Conditions, tbox: Arc<TurbulenceBox>) -> anyhow::Result<EpisodeInflow> {
+fn swept_box(c: &Conditions, tbox: Arc<TurbulenceBox>) -> Result<EpisodeInflow, EnvError> {
     let factor = tbox.amplitude_factor(c.ws_ms, c.ti)?;
     let field = Arc::new(ScaledField { tbox, factor });
     Ok(EpisodeInflow {
@@ -183,7 +179,7 @@ fn swept_box(c: &Conditions, tbox: Arc<TurbulenceBox>) -> anyhow::Result<Episode
 }
 
 impl InflowSource for MannSource {
-    fn episode_inflow(&self, c: &Conditions) -> anyhow::Result<EpisodeInflow> {
+    fn episode_inflow(&self, c: &Conditions) -> Result<EpisodeInflow, EnvError> {
         if c.box_ref == BoxRef::Uniform {
             return UniformSource.episode_inflow(c);
         }
@@ -192,7 +188,7 @@ impl InflowSource for MannSource {
 }
 
 impl InflowSource for LibrarySource {
-    fn episode_inflow(&self, c: &Conditions) -> anyhow::Result<EpisodeInflow> {
+    fn episode_inflow(&self, c: &Conditions) -> Result<EpisodeInflow, EnvError> {
         if c.box_ref == BoxRef::Uniform {
             return UniformSource.episode_inflow(c);
         }

@@ -4,7 +4,7 @@
 //!   farm and a baseline farm driven by one inflow instance, reward `P_agent/P_base − 1`.
 //! * [`conditions`]: training condition sampling and the evaluation grid with stable case ids.
 //! * [`history`]: sub-step averaging and the measurement histories behind observation and reward.
-//! * [`inflow`]: where an episode's ambient wind comes from.
+//! * [`inflow_source`]: where an episode's ambient wind comes from.
 //! * [`runner`]: one episode with a controller, its time series and its summary.
 //! * [`controllers`]: the controllers that act in the environment (greedy, constant, expert, LUT,
 //!   policy).
@@ -27,13 +27,15 @@
 pub mod conditions;
 pub mod controllers;
 pub mod environment;
+pub mod error;
 pub mod history;
-pub mod inflow;
+pub mod inflow_source;
 pub mod plot;
 pub mod runner;
 
 pub use conditions::{BoxRef, Conditions, EpisodeLength, EvalCase};
 pub use environment::{Measurements, StepInfo, StepResult, WindFarmEnv};
-pub use inflow::{
+pub use error::EnvError;
+pub use inflow_source::{
     EpisodeInflow, InflowSource, LibrarySource, MannSource, UniformSource, WhiteNoiseSource,
 };

@@ -7,9 +7,10 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use anyhow::{anyhow, Context};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
+
+use super::error::EnvError;
 
 /// Where a sans-serif TrueType font is looked for.
 pub const FONT_PATHS: [&str; 3] = [
@@ -64,9 +65,12 @@ fn padded_range<'a>(values: impl Iterator<Item = &'a f64>, min_span: f64) -> (f6
 }
 
 /// Draws `series` into a PNG at `path` with the caption `title`.
-pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> anyhow::Result<()> {
+pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> Result<(), EnvError> {
     let text = font_available();
-    let err = |e: String| anyhow!("plot {}: {e}", path.display());
+    let err = |reason: String| EnvError::Plot {
+        path: path.to_path_buf(),
+        reason,
+    };
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let root = if text {
@@ -165,5 +169,5 @@ pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> anyhow:
             .map_err(|e| err(e.to_string()))?;
     }
     root.present()
-        .with_context(|| format!("writing plot {}", path.display()))
+        .map_err(|e| err(format!("cannot write: {e}")))
 }

@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use super::conditions::Conditions;
 use super::environment::{StepResult, WindFarmEnv};
+use super::error::EnvError;
 use crate::env::controllers::{Controller, EpisodeStart};
 
 /// One environment transition as the loop sees it.
@@ -44,7 +45,7 @@ pub fn run_episode(
     seed: u64,
     conditions: &Conditions,
     mut on_step: impl FnMut(&Transition<'_>),
-) -> anyhow::Result<EpisodeSummary> {
+) -> Result<EpisodeSummary, EnvError> {
     let mut obs = env.reset(seed, conditions)?;
     controller.begin_episode(&EpisodeStart {
         config: env.config(),

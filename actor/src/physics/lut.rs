@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use crate::physics::layout::Layout;
 use crate::physics::numeric_csv::CsvError;
-use crate::physics::optimize::Expert;
+use crate::physics::optimize::SteadyExpert;
 use crate::physics::turbine::Turbine;
 
 pub mod file;
@@ -35,6 +35,9 @@ pub enum LutError {
     /// The table does not fit the farm it is used with.
     #[error("look-up table does not match the farm: {0}")]
     Mismatch(String),
+    /// An axis or the turbulence intensity of the grid is out of range.
+    #[error("{0}")]
+    Grid(String),
     /// The table could not be written.
     #[error("{path}: cannot write: {error}")]
     Write {
@@ -67,12 +70,12 @@ impl Axis {
         self.value(self.count - 1)
     }
 
-    fn validate(&self, name: &str) -> Result<(), String> {
+    fn validate(&self, name: &str) -> Result<(), LutError> {
         if self.count == 0 || !self.start.is_finite() || !self.step.is_finite() || self.step <= 0.0
         {
-            return Err(format!(
+            return Err(LutError::Grid(format!(
                 "{name} axis needs a finite start, a positive step and ≥ 1 value"
-            ));
+            )));
         }
         Ok(())
     }
@@ -126,14 +129,17 @@ impl Default for LutGrid {
 
 impl LutGrid {
     /// Checks the axes and the turbulence intensity.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), LutError> {
         self.ws_ms.validate("ws_ms")?;
         self.wd_deg.validate("wd_deg")?;
         if self.ws_ms.start <= 0.0 {
-            return Err("wind speeds must be positive".into());
+            return Err(LutError::Grid("wind speeds must be positive".into()));
         }
         if !(self.ti > 0.0 && self.ti < 1.0) {
-            return Err(format!("ti must lie in (0, 1), got {}", self.ti));
+            return Err(LutError::Grid(format!(
+                "ti must lie in (0, 1), got {}",
+                self.ti
+            )));
         }
         Ok(())
     }
@@ -166,7 +172,7 @@ impl YawLut {
         grid: LutGrid,
         layout: &Layout,
         turbine: &Turbine,
-        expert: &Expert,
+        expert: &SteadyExpert,
         progress: bool,
     ) -> Self {
         let bar = if progress {
@@ -272,7 +278,7 @@ mod tests {
             },
             ti: 0.05,
         };
-        YawLut::build(grid, &layout, &turbine, &Expert::default(), false)
+        YawLut::build(grid, &layout, &turbine, &SteadyExpert::default(), false)
     }
 
     #[test]

@@ -83,7 +83,7 @@ impl std::error::Error for ConnectError {}
 
 /// Connects to `endpoint` with the bearer token of `WINDFARM_TOKEN` (if set).
 pub async fn connect(endpoint: &str) -> Result<Client, ConnectError> {
-    let token = BearerToken::from_env().map_err(ConnectError::Token)?;
+    let token = BearerToken::from_env().map_err(|e| ConnectError::Token(e.to_string()))?;
     let channel = Endpoint::from_shared(endpoint.to_string())
         .map_err(|e| ConnectError::Transport(format!("{endpoint}: {e}")))?
         .connect()
@@ -208,7 +208,6 @@ pub async fn follow_weights(session: Session, policy: SharedPolicy, stop: Arc<At
                 while let Some(message) = stream.next().await {
                     let Ok(weights) = message else { break };
                     match decode_weights(&weights.weights, "broadcast weights")
-                        .map_err(|e| e.to_string())
                         .and_then(|t| MlpPolicy::from_tensors(&t))
                     {
                         Ok(network) => {

@@ -27,12 +27,12 @@ pub const POLICY_FORMAT_VERSION: u32 = 1;
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
     /// The file could not be opened, read or written.
-    #[error("policy file {path}: {source}")]
+    #[error("policy file {path}: {error}")]
     Io {
         /// The file.
         path: String,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The content is not a valid weight file or not a valid policy.
     #[error("policy file {path}: {reason}")]
@@ -42,6 +42,9 @@ pub enum PolicyError {
         /// What is wrong, naming the tensor where one is at fault.
         reason: String,
     },
+    /// Named tensors that do not form a policy network (a missing or misshapen tensor).
+    #[error("{0}")]
+    Network(String),
 }
 
 /// One named row-major f32 tensor of a weight file.
@@ -59,9 +62,9 @@ pub struct NamedTensor {
 pub fn write_weights(path: &Path, tensors: &[NamedTensor]) -> Result<(), PolicyError> {
     std::fs::File::create(path)
         .and_then(|mut f| f.write_all(&encode_weights(tensors)))
-        .map_err(|source| PolicyError::Io {
+        .map_err(|error| PolicyError::Io {
             path: path.display().to_string(),
-            source,
+            error,
         })
 }
 
@@ -98,9 +101,9 @@ pub fn read_weights(path: &Path) -> Result<Vec<NamedTensor>, PolicyError> {
     let mut bytes = Vec::new();
     std::fs::File::open(path)
         .and_then(|mut f| f.read_to_end(&mut bytes))
-        .map_err(|source| PolicyError::Io {
+        .map_err(|error| PolicyError::Io {
             path: name.clone(),
-            source,
+            error,
         })?;
     decode_weights(&bytes, &name)
 }
@@ -112,34 +115,38 @@ pub fn decode_weights(bytes: &[u8], origin: &str) -> Result<Vec<NamedTensor>, Po
         path: origin.to_string(),
         reason,
     };
-    let mut rd = ByteReader { bytes, pos: 0 };
+    let mut rd = ByteReader {
+        bytes,
+        pos: 0,
+        origin,
+    };
     if rd.take(8, "magic").ok() != Some(POLICY_MAGIC.as_slice()) {
         return Err(fail(
             "not a policy weight file (magic \"WFPOLICY\" missing)".into(),
         ));
     }
-    let version = rd.u32("format version").map_err(&fail)?;
+    let version = rd.u32("format version")?;
     if version != POLICY_FORMAT_VERSION {
         return Err(fail(format!(
             "format version {version}, this build reads {POLICY_FORMAT_VERSION}"
         )));
     }
-    let count = rd.u32("tensor count").map_err(&fail)?;
+    let count = rd.u32("tensor count")?;
     let mut tensors = Vec::with_capacity(count as usize);
     for index in 0..count {
         let what = format!("tensor #{index}");
-        let len = rd.u32(&what).map_err(&fail)? as usize;
-        let raw = rd.take(len, &what).map_err(&fail)?;
+        let len = rd.u32(&what)? as usize;
+        let raw = rd.take(len, &what)?;
         let tname = String::from_utf8(raw.to_vec())
             .map_err(|_| fail(format!("{what}: name is not UTF-8")))?;
-        let ndim = rd.u32(&tname).map_err(&fail)?;
+        let ndim = rd.u32(&tname)?;
         let mut shape = Vec::with_capacity(ndim as usize);
         for _ in 0..ndim {
-            let raw = rd.take(8, &tname).map_err(&fail)?;
+            let raw = rd.take(8, &tname)?;
             shape.push(u64::from_le_bytes(raw.try_into().expect("8 bytes")) as usize);
         }
         let numel: usize = shape.iter().product();
-        let raw = rd.take(numel * 4, &tname).map_err(&fail)?;
+        let raw = rd.take(numel * 4, &tname)?;
         let data = raw
             .chunks_exact(4)
             .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
@@ -159,22 +166,26 @@ pub fn decode_weights(bytes: &[u8], origin: &str) -> Result<Vec<NamedTensor>, Po
     Ok(tensors)
 }
 
-/// A little-endian cursor whose errors say which item ran past the end.
+/// A little-endian cursor whose errors say which item of which file ran past the end.
 struct ByteReader<'a> {
     bytes: &'a [u8],
     pos: usize,
+    origin: &'a str,
 }
 
 impl<'a> ByteReader<'a> {
-    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], PolicyError> {
         let end = self.pos.checked_add(n).filter(|&e| e <= self.bytes.len());
-        let end = end.ok_or_else(|| format!("{what}: file ends early (truncated)"))?;
+        let end = end.ok_or_else(|| PolicyError::Format {
+            path: self.origin.to_string(),
+            reason: format!("{what}: file ends early (truncated)"),
+        })?;
         let slice = &self.bytes[self.pos..end];
         self.pos = end;
         Ok(slice)
     }
 
-    fn u32(&mut self, what: &str) -> Result<u32, String> {
+    fn u32(&mut self, what: &str) -> Result<u32, PolicyError> {
         Ok(u32::from_le_bytes(
             self.take(4, what)?.try_into().expect("4 bytes"),
         ))

@@ -144,7 +144,7 @@ pub async fn train(
             )
         })?,
     };
-    let auth = RequireToken::from_env().map_err(anyhow::Error::msg)?;
+    let auth = RequireToken::from_env()?;
     let (listener, bound) = crate::service::server::bind(listen).await?;
     println!("listening on {bound}");
     tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), "learner serving");

@@ -39,7 +39,8 @@ impl RemotePolicy {
         if cached.as_ref().map(|(v, _)| *v) != Some(weights.version) {
             let tensors = decode_weights(&weights.weights, "broadcast weights")
                 .map_err(|e| Status::internal(e.to_string()))?;
-            let policy = MlpPolicy::from_tensors(&tensors).map_err(Status::internal)?;
+            let policy =
+                MlpPolicy::from_tensors(&tensors).map_err(|e| Status::internal(e.to_string()))?;
             *cached = Some((weights.version, policy));
         }
         let (_, policy) = cached.as_mut().expect("cached above");

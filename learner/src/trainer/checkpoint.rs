@@ -1,8 +1,8 @@
 //! Checkpoints: everything needed to resume the learner exactly where it stopped.
 //!
 //! A checkpoint is a folder holding
-//! * `learner.safetensors`: `actor.*`, `critic.*`, `critic_target.*` (named parameter tensors),
-//!   `log_alpha`, and the Adam moments `adam.{actor,critic,alpha}.{m,v}`;
+//! * `learner.safetensors`: `policy.*`, `critic.*`, `critic_target.*` (named parameter tensors),
+//!   `log_alpha`, and the Adam moments `adam.{policy,critic,alpha}.{m,v}`;
 //! * `manifest.toml`: format version, dimensions, the SAC config, update and Adam step counters and
 //!   the position of the agent's ChaCha noise stream (seed, stream, word position);
 //! * optionally `replay.safetensors` plus a `[replay]` manifest table: the buffer's columns, cursor and
@@ -11,19 +11,111 @@
 //! On the CPU a resumed learner continues bit-identically: N updates, save, load, N more updates give
 //! the same parameters as 2N updates straight (test `learner/tests/checkpoint.rs`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{bail, ensure, Context, Result};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
-use crate::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use crate::trainer::replay::{ReplayBuffer, ReplayConfig, ReplayError, Transitions};
 use crate::trainer::sac::networks::FlatParams;
 use crate::trainer::sac::{Sac, SacConfig};
 
 /// Version of the checkpoint layout this build writes and reads.
 pub const CHECKPOINT_FORMAT_VERSION: u32 = 1;
+
+/// Why a checkpoint could not be written or read back.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// A file or folder operation failed.
+    #[error("{action} {}: {error}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What was being done ("writing", "reading", ...).
+        action: &'static str,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// A tensor file could not be written or read.
+    #[error("{action} {}: {error}", path.display())]
+    Tensors {
+        /// The safetensors file.
+        path: PathBuf,
+        /// What was being done.
+        action: &'static str,
+        /// libtorch's error.
+        error: tch::TchError,
+    },
+    /// The manifest could not be serialised.
+    #[error("writing {}: {error}", path.display())]
+    ManifestWrite {
+        /// The manifest file.
+        path: PathBuf,
+        /// The serialiser's error.
+        error: toml::ser::Error,
+    },
+    /// The manifest is not valid TOML for this layout.
+    #[error("parsing {}: {error}", path.display())]
+    ManifestParse {
+        /// The manifest file.
+        path: PathBuf,
+        /// The parser's error.
+        error: toml::de::Error,
+    },
+    /// The checkpoint was written in another layout.
+    #[error("{}: format_version {found}, this build reads {CHECKPOINT_FORMAT_VERSION}", path.display())]
+    FormatVersion {
+        /// The manifest file.
+        path: PathBuf,
+        /// The version it records.
+        found: u32,
+    },
+    /// A tensor the agent needs is not in the file.
+    #[error("{}: tensor {name} is missing", dir.display())]
+    MissingTensor {
+        /// The checkpoint folder.
+        dir: PathBuf,
+        /// The tensor.
+        name: String,
+    },
+    /// A tensor of the wrong shape for the agent the manifest describes.
+    #[error("{}: tensor {name} has shape {got:?}, expected {expected:?}", dir.display())]
+    TensorShape {
+        /// The checkpoint folder.
+        dir: PathBuf,
+        /// The tensor.
+        name: String,
+        /// Its shape in the file.
+        got: Vec<i64>,
+        /// The agent's shape.
+        expected: Vec<i64>,
+    },
+    /// A replay column is not in the file.
+    #[error("{}: replay column {name} is missing", dir.display())]
+    MissingColumn {
+        /// The checkpoint folder.
+        dir: PathBuf,
+        /// The column.
+        name: String,
+    },
+    /// A recorded random-stream position cannot be decoded.
+    #[error("rng {field}: {reason}")]
+    Rng {
+        /// `seed_hex` or `word_pos`.
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The stored replay buffer does not fit its recorded configuration.
+    #[error("{}: {error}", dir.display())]
+    Replay {
+        /// The checkpoint folder.
+        dir: PathBuf,
+        /// What does not fit.
+        error: ReplayError,
+    },
+}
 
 /// The TOML manifest.
 #[derive(Debug, Serialize, Deserialize)]
@@ -68,31 +160,38 @@ impl RngState {
         }
     }
 
-    fn restore(&self) -> Result<ChaCha8Rng> {
+    fn restore(&self) -> Result<ChaCha8Rng, CheckpointError> {
         use rand::SeedableRng;
-        ensure!(
-            self.seed_hex.len() == 64,
-            "rng seed_hex must have 64 hex digits"
-        );
+        let bad = |field: &'static str, reason: String| CheckpointError::Rng { field, reason };
+        if self.seed_hex.len() != 64 || !self.seed_hex.is_ascii() {
+            return Err(bad("seed_hex", "must have 64 hex digits".into()));
+        }
         let mut seed = [0u8; 32];
         for (i, byte) in seed.iter_mut().enumerate() {
-            *byte =
-                u8::from_str_radix(&self.seed_hex[2 * i..2 * i + 2], 16).context("rng seed_hex")?;
+            *byte = u8::from_str_radix(&self.seed_hex[2 * i..2 * i + 2], 16)
+                .map_err(|e| bad("seed_hex", e.to_string()))?;
         }
         let mut rng = ChaCha8Rng::from_seed(seed);
         rng.set_stream(self.stream);
-        rng.set_word_pos(self.word_pos.parse().context("rng word_pos")?);
+        let word_pos = self
+            .word_pos
+            .parse()
+            .map_err(|e: std::num::ParseIntError| bad("word_pos", e.to_string()))?;
+        rng.set_word_pos(word_pos);
         Ok(rng)
     }
 }
 
 /// Saves the agent (and, if given, the replay buffer) into folder `dir`, creating it.
-pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("creating checkpoint folder {}", dir.display()))?;
+pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<(), CheckpointError> {
+    std::fs::create_dir_all(dir).map_err(|error| CheckpointError::Io {
+        path: dir.to_path_buf(),
+        action: "creating checkpoint folder",
+        error,
+    })?;
     let mut tensors: Vec<(String, Tensor)> = Vec::new();
     for (prefix, params) in [
-        ("actor", &sac.actor.params),
+        ("policy", &sac.policy.params),
         ("critic", &sac.critic.params),
         ("critic_target", &sac.critic_target.params),
     ] {
@@ -105,7 +204,7 @@ pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<()> 
     }
     tensors.push(("log_alpha".into(), sac.log_alpha.shallow_clone()));
     for (name, opt) in [
-        ("actor", &sac.actor_opt),
+        ("policy", &sac.policy_opt),
         ("critic", &sac.critic_opt),
         ("alpha", &sac.alpha_opt),
     ] {
@@ -149,7 +248,7 @@ pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<()> 
         act_dim: sac.act_dim,
         updates_done: sac.updates_done,
         adam_steps: [
-            sac.actor_opt.steps,
+            sac.policy_opt.steps,
             sac.critic_opt.steps,
             sac.alpha_opt.steps,
         ],
@@ -158,42 +257,62 @@ pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<()> 
         replay: replay_manifest,
     };
     let path = dir.join("manifest.toml");
-    std::fs::write(&path, toml::to_string(&manifest)?)
-        .with_context(|| format!("writing {}", path.display()))
+    let text = match toml::to_string(&manifest) {
+        Ok(text) => text,
+        Err(error) => return Err(CheckpointError::ManifestWrite { path, error }),
+    };
+    std::fs::write(&path, text).map_err(|error| CheckpointError::Io {
+        path,
+        action: "writing",
+        error,
+    })
 }
 
 /// Loads a checkpoint written by [`save`]; the replay buffer comes back when one was saved.
-pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
+pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>), CheckpointError> {
     let path = dir.join("manifest.toml");
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let manifest: Manifest =
-        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(error) => {
+            return Err(CheckpointError::Io {
+                path,
+                action: "reading",
+                error,
+            })
+        }
+    };
+    let manifest: Manifest = match toml::from_str(&text) {
+        Ok(manifest) => manifest,
+        Err(error) => return Err(CheckpointError::ManifestParse { path, error }),
+    };
     if manifest.format_version != CHECKPOINT_FORMAT_VERSION {
-        bail!(
-            "{}: format_version {}, this build reads {CHECKPOINT_FORMAT_VERSION}",
-            path.display(),
-            manifest.format_version
-        );
+        return Err(CheckpointError::FormatVersion {
+            path,
+            found: manifest.format_version,
+        });
     }
     let mut sac = Sac::new(manifest.sac, manifest.obs_dim, manifest.act_dim, device);
     let mut stored = read_tensors(&dir.join("learner.safetensors"))?;
-    let mut take = |name: &str, into: &mut Tensor| -> Result<()> {
+    let mut take = |name: &str, into: &mut Tensor| -> Result<(), CheckpointError> {
         let src = stored
             .remove(name)
-            .with_context(|| format!("{}: tensor {name} is missing", dir.display()))?;
-        ensure!(
-            src.size() == into.size(),
-            "{}: tensor {name} has shape {:?}, expected {:?}",
-            dir.display(),
-            src.size(),
-            into.size()
-        );
+            .ok_or_else(|| CheckpointError::MissingTensor {
+                dir: dir.to_path_buf(),
+                name: name.to_string(),
+            })?;
+        if src.size() != into.size() {
+            return Err(CheckpointError::TensorShape {
+                dir: dir.to_path_buf(),
+                name: name.to_string(),
+                got: src.size(),
+                expected: into.size(),
+            });
+        }
         tch::no_grad(|| into.copy_(&src));
         Ok(())
     };
     for (prefix, params) in [
-        ("actor", &sac.actor.params),
+        ("policy", &sac.policy.params),
         ("critic", &sac.critic.params),
         ("critic_target", &sac.critic_target.params),
     ] {
@@ -201,7 +320,7 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
     }
     take("log_alpha", &mut sac.log_alpha)?;
     for (name, opt) in [
-        ("actor", &mut sac.actor_opt),
+        ("policy", &mut sac.policy_opt),
         ("critic", &mut sac.critic_opt),
         ("alpha", &mut sac.alpha_opt),
     ] {
@@ -209,7 +328,7 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
         take(&format!("adam.{name}.v"), &mut opt.v)?;
     }
     [
-        sac.actor_opt.steps,
+        sac.policy_opt.steps,
         sac.critic_opt.steps,
         sac.alpha_opt.steps,
     ] = manifest.adam_steps;
@@ -218,12 +337,20 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
 
     let replay = match manifest.replay {
         Some(r) => {
-            let mut cols = read_tensors(&dir.join("replay.safetensors"))?;
-            let mut column = |name: &str| -> Result<Vec<f32>> {
-                let t = cols.remove(name).with_context(|| {
-                    format!("{}: replay column {name} is missing", dir.display())
-                })?;
-                Ok(Vec::<f32>::try_from(&t.view([-1]))?)
+            let replay_path = dir.join("replay.safetensors");
+            let mut cols = read_tensors(&replay_path)?;
+            let mut column = |name: &str| -> Result<Vec<f32>, CheckpointError> {
+                let t = cols
+                    .remove(name)
+                    .ok_or_else(|| CheckpointError::MissingColumn {
+                        dir: dir.to_path_buf(),
+                        name: name.to_string(),
+                    })?;
+                Vec::<f32>::try_from(&t.view([-1])).map_err(|error| CheckpointError::Tensors {
+                    path: replay_path.clone(),
+                    action: "reading column of",
+                    error,
+                })
             };
             let data = Transitions {
                 obs: column("obs")?,
@@ -240,7 +367,10 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
                 data,
                 (r.len, r.head, r.inserted, r.rng.restore()?),
             );
-            Some(buffer.map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?)
+            Some(buffer.map_err(|error| CheckpointError::Replay {
+                dir: dir.to_path_buf(),
+                error,
+            })?)
         }
         None => None,
     };
@@ -250,24 +380,31 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
 fn load_params(
     params: &FlatParams,
     prefix: &str,
-    take: &mut impl FnMut(&str, &mut Tensor) -> Result<()>,
-) -> Result<()> {
+    take: &mut impl FnMut(&str, &mut Tensor) -> Result<(), CheckpointError>,
+) -> Result<(), CheckpointError> {
     for (name, mut view) in params.named() {
         take(&format!("{prefix}.{name}"), &mut view)?;
     }
     Ok(())
 }
 
-fn write_tensors(path: &Path, tensors: Vec<(String, Tensor)>) -> Result<()> {
+fn write_tensors(path: &Path, tensors: Vec<(String, Tensor)>) -> Result<(), CheckpointError> {
     let cpu: Vec<(String, Tensor)> = tensors
         .into_iter()
         .map(|(n, t)| (n, t.detach().to_device(Device::Cpu).contiguous()))
         .collect();
-    Tensor::write_safetensors(&cpu, path).with_context(|| format!("writing {}", path.display()))
+    Tensor::write_safetensors(&cpu, path).map_err(|error| CheckpointError::Tensors {
+        path: path.to_path_buf(),
+        action: "writing",
+        error,
+    })
 }
 
-fn read_tensors(path: &Path) -> Result<std::collections::HashMap<String, Tensor>> {
-    let tensors =
-        Tensor::read_safetensors(path).with_context(|| format!("reading {}", path.display()))?;
+fn read_tensors(path: &Path) -> Result<std::collections::HashMap<String, Tensor>, CheckpointError> {
+    let tensors = Tensor::read_safetensors(path).map_err(|error| CheckpointError::Tensors {
+        path: path.to_path_buf(),
+        action: "reading",
+        error,
+    })?;
     Ok(tensors.into_iter().collect())
 }

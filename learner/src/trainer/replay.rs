@@ -87,6 +87,51 @@ impl Transitions {
     }
 }
 
+/// Why a batch or a checkpointed buffer was refused; the buffer is left unchanged.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayError {
+    /// A column of an inserted batch has the wrong number of values.
+    #[error("transition batch: {column} has {got} values, expected {expected} for {rows} rows")]
+    BatchLength {
+        /// The column (`obs`, `actions`, ...).
+        column: &'static str,
+        /// Values given.
+        got: usize,
+        /// Values expected for the batch's rows.
+        expected: usize,
+        /// Rows in the batch.
+        rows: usize,
+    },
+    /// An inserted value is NaN or infinite.
+    #[error("transition batch: {column} row {row} is not finite")]
+    NotFinite {
+        /// The column.
+        column: &'static str,
+        /// The row within the batch.
+        row: usize,
+    },
+    /// A checkpointed column does not fill the configured capacity.
+    #[error("replay column {column} has {got} values, expected {expected}")]
+    StoredLength {
+        /// The column.
+        column: &'static str,
+        /// Values stored.
+        got: usize,
+        /// Values for `capacity` rows.
+        expected: usize,
+    },
+    /// A checkpointed cursor outside the buffer.
+    #[error("replay cursor len {len} / head {head} outside capacity {capacity}")]
+    Cursor {
+        /// Rows in use.
+        len: usize,
+        /// Next row to write.
+        head: usize,
+        /// The configured capacity.
+        capacity: usize,
+    },
+}
+
 const COLUMN_NAMES: [&str; 6] = [
     "obs",
     "actions",
@@ -167,21 +212,19 @@ impl ReplayBuffer {
 
     /// Appends a batch, overwriting the oldest rows once full. Checks shapes and finiteness first, so
     /// a bad batch changes nothing.
-    pub fn insert(&mut self, batch: &Transitions) -> Result<(), String> {
+    pub fn insert(&mut self, batch: &Transitions) -> Result<(), ReplayError> {
         let n = batch.len();
-        for ((col, name), w) in batch.columns().iter().zip(COLUMN_NAMES).zip(self.widths) {
+        for ((col, column), w) in batch.columns().iter().zip(COLUMN_NAMES).zip(self.widths) {
             if col.len() != n * w {
-                return Err(format!(
-                    "transition batch: {name} has {} values, expected {} for {n} rows",
-                    col.len(),
-                    n * w
-                ));
+                return Err(ReplayError::BatchLength {
+                    column,
+                    got: col.len(),
+                    expected: n * w,
+                    rows: n,
+                });
             }
             if let Some(i) = col.iter().position(|v| !v.is_finite()) {
-                return Err(format!(
-                    "transition batch: {name} row {} is not finite",
-                    i / w
-                ));
+                return Err(ReplayError::NotFinite { column, row: i / w });
             }
         }
         for row in 0..n {
@@ -204,7 +247,7 @@ impl ReplayBuffer {
 
     /// Inserts every step of every demonstration episode; an episode's last step is terminal unless it
     /// was truncated.
-    pub fn preload(&mut self, demos: &DemoSet) -> Result<(), String> {
+    pub fn preload(&mut self, demos: &DemoSet) -> Result<(), ReplayError> {
         for episode in &demos.episodes {
             let n = episode.len();
             let truncated: Vec<f32> = episode
@@ -266,7 +309,7 @@ impl ReplayBuffer {
         act_dim: usize,
         data: Transitions,
         cursor: (usize, usize, u64, ChaCha8Rng),
-    ) -> Result<Self, String> {
+    ) -> Result<Self, ReplayError> {
         let mut buffer = Self::new(
             ReplayConfig {
                 capacity: 0,
@@ -275,21 +318,22 @@ impl ReplayBuffer {
             obs_dim,
             act_dim,
         );
-        for ((col, name), w) in data.columns().iter().zip(COLUMN_NAMES).zip(buffer.widths) {
+        for ((col, column), w) in data.columns().iter().zip(COLUMN_NAMES).zip(buffer.widths) {
             if col.len() != config.capacity * w {
-                return Err(format!(
-                    "replay column {name} has {} values, expected {}",
-                    col.len(),
-                    config.capacity * w
-                ));
+                return Err(ReplayError::StoredLength {
+                    column,
+                    got: col.len(),
+                    expected: config.capacity * w,
+                });
             }
         }
         let (len, head, inserted, rng) = cursor;
         if len > config.capacity || head >= config.capacity.max(1) {
-            return Err(format!(
-                "replay cursor len {len} / head {head} outside capacity {}",
-                config.capacity
-            ));
+            return Err(ReplayError::Cursor {
+                len,
+                head,
+                capacity: config.capacity,
+            });
         }
         buffer.config = config;
         buffer.data = data;

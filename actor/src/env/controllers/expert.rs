@@ -4,9 +4,7 @@
 
 use std::sync::Arc;
 
-use anyhow::{ensure, Context};
-
-use super::{track_yaws, Controller, ControllerKind, EpisodeStart, YawSetpoints};
+use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart, YawSetpoints};
 use crate::env::Measurements;
 use crate::physics::layout::Layout;
 use crate::physics::optimize;
@@ -16,7 +14,7 @@ use crate::physics::turbine::Turbine;
 #[derive(Debug, Clone)]
 pub struct SerialRefineSetpoints {
     /// Steady-state model and optimiser settings.
-    pub expert: optimize::Expert,
+    pub expert: optimize::SteadyExpert,
     /// The farm.
     pub layout: Layout,
     /// Its turbine.
@@ -24,30 +22,29 @@ pub struct SerialRefineSetpoints {
 }
 
 impl YawSetpoints for SerialRefineSetpoints {
-    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> anyhow::Result<Vec<f64>> {
-        Ok(self
-            .expert
-            .optimal_yaws_deg(&self.layout, &self.turbine, ws_ms, wd_deg, ti))
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> Vec<f64> {
+        self.expert
+            .optimal_yaws_deg(&self.layout, &self.turbine, ws_ms, wd_deg, ti)
     }
 }
 
 /// The demonstrator: optimal yaws for the true inflow.
 #[derive(Clone)]
-pub struct Expert {
+pub struct ExpertController {
     setpoints: Arc<dyn YawSetpoints>,
     target_deg: Vec<f64>,
     max_step_deg: f64,
 }
 
-impl std::fmt::Debug for Expert {
+impl std::fmt::Debug for ExpertController {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Expert")
+        f.debug_struct("ExpertController")
             .field("target_deg", &self.target_deg)
             .finish_non_exhaustive()
     }
 }
 
-impl Expert {
+impl ExpertController {
     /// An expert whose optimiser is `setpoints` (Serial-Refine on the steady-state model).
     pub fn new(setpoints: Arc<dyn YawSetpoints>) -> Self {
         Self {
@@ -63,23 +60,20 @@ impl Expert {
     }
 }
 
-impl Controller for Expert {
+impl Controller for ExpertController {
     fn kind(&self) -> ControllerKind {
         ControllerKind::Expert
     }
 
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
         let c = start.conditions;
-        self.target_deg = self
-            .setpoints
-            .yaws_deg(c.ws_ms, c.wd_deg, c.ti)
-            .context("expert: optimising the yaws")?;
-        ensure!(
-            self.target_deg.len() == start.layout.len(),
-            "expert: the optimiser returned {} yaws for {} turbines",
-            self.target_deg.len(),
-            start.layout.len()
-        );
+        self.target_deg = self.setpoints.yaws_deg(c.ws_ms, c.wd_deg, c.ti);
+        if self.target_deg.len() != start.layout.len() {
+            return Err(ControllerError::ExpertYawCount {
+                got: self.target_deg.len(),
+                turbines: start.layout.len(),
+            });
+        }
         self.max_step_deg = start.config.yaw.max_step_deg;
         Ok(())
     }

@@ -1,8 +1,6 @@
 //! The simplest controllers: hold the yaws (greedy) or track a constant yaw vector.
 
-use anyhow::ensure;
-
-use super::{track_yaws, Controller, ControllerKind, EpisodeStart};
+use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart};
 use crate::env::Measurements;
 
 /// Action 0 on every turbine: the yaws stay where they are.
@@ -14,7 +12,7 @@ impl Controller for Greedy {
         ControllerKind::Greedy
     }
 
-    fn begin_episode(&mut self, _start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+    fn begin_episode(&mut self, _start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
         Ok(())
     }
 
@@ -45,16 +43,17 @@ impl Controller for ConstantYaw {
         ControllerKind::Constant
     }
 
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
         let n = start.layout.len();
         if self.target_deg.len() == 1 {
             self.target_deg = vec![self.target_deg[0]; n];
         }
-        ensure!(
-            self.target_deg.len() == n,
-            "constant yaw: {} yaws for {n} turbines",
-            self.target_deg.len()
-        );
+        if self.target_deg.len() != n {
+            return Err(ControllerError::ConstantYawCount {
+                got: self.target_deg.len(),
+                turbines: n,
+            });
+        }
         self.max_step_deg = start.config.yaw.max_step_deg;
         Ok(())
     }

@@ -8,7 +8,7 @@
 
 use std::sync::Arc;
 
-use super::{track_yaws, Controller, ControllerKind, EpisodeStart, YawSetpoints};
+use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart, YawSetpoints};
 use crate::env::Measurements;
 use crate::physics::layout::Layout;
 use crate::physics::lut::YawLut;
@@ -67,8 +67,8 @@ impl LutController {
 
 impl YawSetpoints for YawLut {
     /// Bilinear lookup; the table's own TI applies, `ti` is ignored.
-    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, _ti: f64) -> anyhow::Result<Vec<f64>> {
-        Ok(self.yaw_deg(ws_ms, wd_deg))
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, _ti: f64) -> Vec<f64> {
+        self.yaw_deg(ws_ms, wd_deg)
     }
 }
 
@@ -89,7 +89,7 @@ impl Controller for LutController {
         ControllerKind::Lut
     }
 
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
         self.layout = Some(start.layout.clone());
         self.max_step_deg = start.config.yaw.max_step_deg;
         self.estimate = None;
@@ -113,17 +113,7 @@ impl Controller for LutController {
             )
         });
         self.estimate = Some(next);
-        match self.table.yaws_deg(next.0, next.1, self.ti) {
-            Ok(target) => self.target_deg = target,
-            Err(e) => {
-                tracing::warn!(
-                    "lut lookup at ({:.2} m/s, {:.1}°): {e}; holding",
-                    next.0,
-                    next.1
-                );
-                self.target_deg = m.yaw_deg.to_vec();
-            }
-        }
+        self.target_deg = self.table.yaws_deg(next.0, next.1, self.ti);
         track_yaws(&self.target_deg, m.yaw_deg, self.max_step_deg, action);
     }
 }
@@ -138,8 +128,8 @@ mod tests {
     struct Echo;
 
     impl YawSetpoints for Echo {
-        fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, _ti: f64) -> anyhow::Result<Vec<f64>> {
-            Ok(vec![ws_ms, wd_deg - 270.0, 0.0, 0.0])
+        fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, _ti: f64) -> Vec<f64> {
+            vec![ws_ms, wd_deg - 270.0, 0.0, 0.0]
         }
     }
 

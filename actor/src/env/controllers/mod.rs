@@ -6,11 +6,12 @@
 //!
 //! * [`fixed::Greedy`]: always 0 (hold the yaws).
 //! * [`fixed::ConstantYaw`]: track one fixed yaw vector.
-//! * [`expert::Expert`]: Serial-Refine yaws for the true inflow, computed once per episode.
+//! * [`expert::ExpertController`]: Serial-Refine yaws for the true inflow, computed once per episode.
 //! * [`lut::LutController`]: LUT yaws for a Polyak-averaged inflow estimate (ρ = 0.05) from the most
 //!   upstream turbine.
 //! * [`policy::PolicyController`]: the SAC actor MLP of `common::policy`.
 
+pub mod error;
 pub mod expert;
 pub mod fixed;
 pub mod lut;
@@ -22,7 +23,8 @@ use crate::env::{Conditions, Measurements};
 use crate::physics::layout::Layout;
 
 pub use common::controller::ControllerKind;
-pub use expert::{Expert, SerialRefineSetpoints};
+pub use error::ControllerError;
+pub use expert::{ExpertController, SerialRefineSetpoints};
 pub use fixed::{ConstantYaw, Greedy};
 pub use lut::LutController;
 pub use policy::PolicyController;
@@ -46,7 +48,7 @@ pub trait Controller: Send {
     fn kind(&self) -> ControllerKind;
 
     /// Prepares for a new episode.
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()>;
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError>;
 
     /// Writes the action for the current measurements into `action` (one value per turbine).
     fn act(&mut self, measurements: &Measurements<'_>, action: &mut [f32]);
@@ -55,7 +57,7 @@ pub trait Controller: Send {
 /// A source of optimal yaw set-points for a known inflow (Serial-Refine, or a look-up table).
 pub trait YawSetpoints: Send + Sync {
     /// Optimal yaw of every turbine for free-stream `ws_ms`, direction `wd_deg` and `ti`, degrees.
-    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> anyhow::Result<Vec<f64>>;
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> Vec<f64>;
 }
 
 /// The expert action mapping `a_i = clip((γ*_i − γ_i)/γ_max, −1, 1)`.

@@ -1,15 +1,14 @@
-//! The learned policy as a controller: the SAC actor MLP of [`common::policy`], deterministic
+//! The learned policy as a controller: the SAC policy MLP of [`common::policy`], deterministic
 //! (`a = tanh μ(s)`) or stochastic (`a = tanh(μ + σ ε)`, ε from a per-episode seeded generator).
 
 use std::path::Path;
 
-use anyhow::bail;
 use common::env_config::EnvConfig;
 use common::policy::MlpPolicy;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Controller, ControllerKind, EpisodeStart};
+use super::{Controller, ControllerError, ControllerKind, EpisodeStart};
 use crate::env::Measurements;
 
 /// A policy network driving the yaws.
@@ -22,14 +21,19 @@ pub struct PolicyController {
 
 impl PolicyController {
     /// Wraps `policy`; refuses one whose dimensions do not match `config`'s observation and action.
-    pub fn new(policy: MlpPolicy, stochastic: bool, config: &EnvConfig) -> anyhow::Result<Self> {
+    pub fn new(
+        policy: MlpPolicy,
+        stochastic: bool,
+        config: &EnvConfig,
+    ) -> Result<Self, ControllerError> {
         let (obs, act) = (config.observation_dim(), config.action_dim());
         if policy.obs_dim() != obs || policy.act_dim() != act {
-            bail!(
-                "policy has observation dim {} and action dim {}, the environment needs {obs} and {act}",
-                policy.obs_dim(),
-                policy.act_dim()
-            );
+            return Err(ControllerError::PolicyDims {
+                policy_obs: policy.obs_dim(),
+                policy_act: policy.act_dim(),
+                env_obs: obs,
+                env_act: act,
+            });
         }
         Ok(Self {
             policy,
@@ -39,10 +43,16 @@ impl PolicyController {
     }
 
     /// Loads the weight file at `path` (see [`common::policy`]) and checks its dimensions.
-    pub fn load(path: &Path, stochastic: bool, config: &EnvConfig) -> anyhow::Result<Self> {
+    pub fn load(
+        path: &Path,
+        stochastic: bool,
+        config: &EnvConfig,
+    ) -> Result<Self, ControllerError> {
         let policy = MlpPolicy::load(path)?;
-        Self::new(policy, stochastic, config)
-            .map_err(|e| anyhow::anyhow!("policy file {}: {e}", path.display()))
+        Self::new(policy, stochastic, config).map_err(|e| ControllerError::PolicyFile {
+            path: path.to_path_buf(),
+            error: Box::new(e),
+        })
     }
 }
 
@@ -51,7 +61,7 @@ impl Controller for PolicyController {
         ControllerKind::Policy
     }
 
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
         self.rng = ChaCha8Rng::seed_from_u64(start.seed);
         Ok(())
     }

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::DwmError;
 use super::meandering::CutoffRule;
 use super::wake_field::CentreInterpolation;
 
@@ -39,14 +40,15 @@ impl Default for DwmConfig {
 
 impl DwmConfig {
     /// Checks the settings; the error names the offending field.
-    pub fn validate(&self) -> Result<(), String> {
-        let positive = |name: &str, v: f64| {
+    pub fn validate(&self) -> Result<(), DwmError> {
+        let positive = |field: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!(
-                    "dwm config: {name} must be positive and finite, got {v}"
-                ))
+                Err(DwmError::Config {
+                    field,
+                    reason: format!("must be positive and finite, got {v}"),
+                })
             }
         };
         positive("dt_s", self.dt_s)?;
@@ -74,6 +76,7 @@ mod tests {
         assert!(DwmConfig { dt_s: 0.0, ..c }
             .validate()
             .unwrap_err()
+            .to_string()
             .contains("dt_s"));
     }
 }

@@ -20,7 +20,8 @@ use std::sync::Arc;
 use super::added_turbulence::AddedTurbulence;
 use super::ainslie::Ainslie;
 use super::config::DwmConfig;
-use super::inflow::Inflow;
+use super::error::DwmError;
+use super::inflow::InflowField;
 use super::marching::MarchLanes;
 use super::meandering::{self, MIN_TRANSPORT_MS};
 use super::particles::{particle_count, Particle, ParticleRing, SPACING_D};
@@ -40,7 +41,7 @@ pub struct DwmFarm {
     config: DwmConfig,
     wd_deg: f64,
     ws_ms: f64,
-    inflow: Arc<dyn Inflow>,
+    inflow: Arc<dyn InflowField>,
     added: Option<AddedTurbulence>,
     ainslie: Ainslie,
     alpha: f64,
@@ -64,19 +65,19 @@ impl DwmFarm {
         wd_deg: f64,
         ws_ms: f64,
         ti: f64,
-        inflow: Arc<dyn Inflow>,
+        inflow: Arc<dyn InflowField>,
         config: DwmConfig,
-    ) -> anyhow::Result<Self> {
-        config.validate().map_err(anyhow::Error::msg)?;
-        anyhow::ensure!(
-            ws_ms.is_finite() && ws_ms > 0.0 && (inflow.mean_speed_ms() - ws_ms).abs() < 1e-9,
-            "dwm farm: ws_ms = {ws_ms} must be positive and equal the inflow's mean speed {}",
-            inflow.mean_speed_ms()
-        );
-        anyhow::ensure!(
-            ti.is_finite() && ti >= 0.0,
-            "dwm farm: ti must be non-negative, got {ti}"
-        );
+    ) -> Result<Self, DwmError> {
+        config.validate()?;
+        if !(ws_ms.is_finite() && ws_ms > 0.0 && (inflow.mean_speed_ms() - ws_ms).abs() < 1e-9) {
+            return Err(DwmError::Farm(format!(
+                "ws_ms = {ws_ms} must be positive and equal the inflow's mean speed {}",
+                inflow.mean_speed_ms()
+            )));
+        }
+        if !(ti.is_finite() && ti >= 0.0) {
+            return Err(DwmError::Farm(format!("ti must be non-negative, got {ti}")));
+        }
         let added = if config.added_turbulence {
             Some(default_added_turbulence(
                 layout.len(),
@@ -87,7 +88,7 @@ impl DwmFarm {
             None
         };
         let cutoff_hz = config.cutoff.frequency_hz(ws_ms, turbine.diameter_m);
-        let alpha = meandering::filter_alpha(cutoff_hz, config.dt_s).map_err(anyhow::Error::msg)?;
+        let alpha = meandering::filter_alpha(cutoff_hz, config.dt_s)?;
         let (xs, ys) = layout.flow_frame_m(wd_deg);
         let hubs_m: Vec<[f64; 3]> = xs
             .iter()

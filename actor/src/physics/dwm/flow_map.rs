@@ -9,9 +9,9 @@
 
 use std::path::Path;
 
-use anyhow::Context;
 use plotters::prelude::*;
 
+use super::error::DwmError;
 use super::farm::DwmFarm;
 
 /// Lower end of the colour scale as a fraction of the mean wind speed.
@@ -67,9 +67,15 @@ impl FlowMap {
         farm: &DwmFarm,
         pixels_per_cell: u32,
         path: &Path,
-    ) -> anyhow::Result<()> {
+    ) -> Result<(), DwmError> {
         let (nx, ny) = (self.x_m.len(), self.y_m.len());
-        anyhow::ensure!(nx > 0 && ny > 0, "flow map: empty grid");
+        if nx == 0 || ny == 0 {
+            return Err(DwmError::EmptyFlowMap);
+        }
+        let drawing = |e: &dyn std::fmt::Display| DwmError::Drawing {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
         let scale = pixels_per_cell.max(1);
         let (width, height) = (nx as u32 * scale, ny as u32 * scale);
         let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
@@ -84,7 +90,7 @@ impl FlowMap {
                     [corner(i, j), corner(i + 1, j + 1)],
                     colour.filled(),
                 ))
-                .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+                .map_err(|e| drawing(&e))?;
             }
         }
         let cell_m = self.x_m.get(1).map_or(1.0, |x1| x1 - self.x_m[0]);
@@ -104,10 +110,9 @@ impl FlowMap {
                 ends.to_vec(),
                 BLACK.stroke_width(3 * scale),
             ))
-            .map_err(|e| anyhow::anyhow!("drawing {}: {e}", path.display()))?;
+            .map_err(|e| drawing(&e))?;
         }
-        root.present()
-            .with_context(|| format!("writing {}", path.display()))?;
+        root.present().map_err(|e| drawing(&e))?;
         Ok(())
     }
 }

@@ -12,6 +12,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::DwmError;
+
 /// Coefficient of the self-induced (Hill-vortex) velocity.
 pub const SELF_INDUCED_FACTOR: f64 = 0.4;
 
@@ -40,17 +42,17 @@ impl CutoffRule {
 }
 
 /// The filter coefficient `α(f_c, dt)`; errors if `f_c` exceeds the Nyquist frequency `0.5/dt`.
-pub fn filter_alpha(cutoff_hz: f64, dt_s: f64) -> Result<f64, String> {
+pub fn filter_alpha(cutoff_hz: f64, dt_s: f64) -> Result<f64, DwmError> {
     if !(cutoff_hz > 0.0 && dt_s > 0.0) {
-        return Err(format!(
+        return Err(DwmError::Meandering(format!(
             "meandering filter needs a positive cut-off and step, got f_c = {cutoff_hz} Hz, dt = {dt_s} s"
-        ));
+        )));
     }
     if cutoff_hz > 0.5 / dt_s {
-        return Err(format!(
+        return Err(DwmError::Meandering(format!(
             "meandering cut-off {cutoff_hz:.4} Hz exceeds the Nyquist frequency {:.4} Hz of dt = {dt_s} s",
             0.5 / dt_s
-        ));
+        )));
     }
     let c = (2.0 * std::f64::consts::PI * cutoff_hz * dt_s).cos();
     Ok(c - 1.0 + (c * c - 4.0 * c + 3.0).sqrt())
@@ -95,7 +97,7 @@ mod tests {
 
     #[test]
     fn cutoff_above_nyquist_is_an_error() {
-        let err = filter_alpha(0.2, 5.0).unwrap_err();
+        let err = filter_alpha(0.2, 5.0).unwrap_err().to_string();
         assert!(err.contains("Nyquist"), "{err}");
     }
 

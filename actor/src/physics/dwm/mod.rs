@@ -4,11 +4,12 @@
 //! ambient flow and drift under their own deficit ([`meandering`]), carry Ainslie deficit profiles
 //! marched lazily to their travel distance ([`ainslie`]), and superpose linearly at any point
 //! ([`wake_field`], [`added_turbulence`]); rotors sense CGI-7 averages ([`sensors`]). Inflow comes
-//! from any [`inflow::Inflow`].
+//! from any [`inflow::InflowField`].
 
 pub mod added_turbulence;
 pub mod ainslie;
 pub mod config;
+pub mod error;
 pub mod farm;
 pub mod flow_map;
 pub mod inflow;
@@ -20,5 +21,6 @@ pub mod setup;
 pub mod wake_field;
 
 pub use config::DwmConfig;
+pub use error::DwmError;
 pub use farm::DwmFarm;
-pub use inflow::{Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
+pub use inflow::{InflowField, SweptInflow, UniformInflow, WhiteNoiseField};

@@ -6,9 +6,10 @@ use std::sync::{Arc, Mutex, OnceLock};
 use serde::{Deserialize, Serialize};
 
 use super::added_turbulence::{AddedTurbulence, BOX_POINTS};
-use super::inflow::{FluctuationField, Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
+use super::inflow::{FluctuationField, InflowField, SweptInflow, UniformInflow, WhiteNoiseField};
 use crate::physics::turbulence::field::TurbulenceBox;
 use crate::physics::turbulence::params::{BoxSpec, MannParams, ScalingMethod};
+use crate::physics::turbulence::TurbulenceError;
 
 /// Which ambient inflow drives a farm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -43,7 +44,7 @@ pub fn build_inflow(
     ti: f64,
     seed: u64,
     box_n: Option<[usize; 3]>,
-) -> anyhow::Result<Arc<dyn Inflow>> {
+) -> Result<Arc<dyn InflowField>, TurbulenceError> {
     let spec = box_spec(seed, ws_ms, ti, box_n);
     Ok(match kind {
         InflowKind::Uniform => Arc::new(UniformInflow { ws_ms }),
@@ -68,7 +69,7 @@ pub fn build_inflow(
 pub fn added_turbulence_field(
     dx_m: [f64; 3],
     diameter_m: f64,
-) -> anyhow::Result<Arc<TurbulenceBox>> {
+) -> Result<Arc<TurbulenceBox>, TurbulenceError> {
     type Cache = Mutex<Vec<([u64; 4], Arc<TurbulenceBox>)>>;
     static CACHE: OnceLock<Cache> = OnceLock::new();
     let key = [dx_m[0], dx_m[1], dx_m[2], diameter_m].map(f64::to_bits);
@@ -103,7 +104,7 @@ pub fn default_added_turbulence(
     n_turbines: usize,
     ws_ms: f64,
     diameter_m: f64,
-) -> anyhow::Result<AddedTurbulence> {
+) -> Result<AddedTurbulence, TurbulenceError> {
     let dx_m = BoxSpec::default().dx_m;
     let field: Arc<dyn FluctuationField> = added_turbulence_field(dx_m, diameter_m)?;
     Ok(AddedTurbulence::new(field, dx_m, n_turbines, ws_ms))

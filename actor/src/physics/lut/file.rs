@@ -148,7 +148,7 @@ impl YawLut {
             wd_deg: axis("wd_deg")?,
             ti: scalar("ti")?,
         };
-        grid.validate().map_err(header)?;
+        grid.validate().map_err(|e| header(e.to_string()))?;
         let layout = Layout::new(field("east_m")?.1, field("north_m")?.1)
             .map_err(|e| header(e.to_string()))?;
         if layout.len() != turbines {

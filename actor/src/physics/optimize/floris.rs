@@ -9,6 +9,8 @@
 //! which is `γ*` itself. `N_p` must be even for the later passes (default `[5, 4]`). Only strict
 //! improvements of farm power are accepted.
 
+use super::error::OptimizeError;
+
 /// FLORIS Serial-Refine settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlorisSerialRefine {
@@ -32,24 +34,25 @@ impl Default for FlorisSerialRefine {
 
 impl FlorisSerialRefine {
     /// Checks the settings: a first pass of at least 2 points, even later passes, ordered bounds.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), OptimizeError> {
+        let invalid = |reason: String| Err(OptimizeError::FlorisSettings(reason));
         match self.points_per_pass.split_first() {
-            None => return Err("at least one pass is needed".into()),
+            None => return invalid("at least one pass is needed".into()),
             Some((&first, rest)) => {
                 if first < 2 {
-                    return Err(format!(
+                    return invalid(format!(
                         "the first pass needs at least 2 points, got {first}"
                     ));
                 }
                 if let Some(bad) = rest.iter().find(|&&n| n < 2 || n % 2 == 1) {
-                    return Err(format!(
+                    return invalid(format!(
                         "later passes need an even number of points ≥ 2, got {bad}"
                     ));
                 }
             }
         }
         if self.lower_deg.is_nan() || self.upper_deg.is_nan() || self.lower_deg >= self.upper_deg {
-            return Err(format!(
+            return invalid(format!(
                 "bounds [{}, {}] are not ordered",
                 self.lower_deg, self.upper_deg
             ));

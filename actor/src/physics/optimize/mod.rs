@@ -5,11 +5,13 @@
 //! * [`expert`]: optimal yaws for a known inflow, with the exact-alignment tie-break, and the
 //!   resulting gain over zero yaw.
 
+pub mod error;
 pub mod expert;
 pub mod floris;
 pub mod serial_refine;
 
-pub use expert::{optimal_yaws_deg, Expert, ExpertSolution};
+pub use error::OptimizeError;
+pub use expert::{optimal_yaws_deg, ExpertSolution, SteadyExpert};
 pub use floris::FlorisSerialRefine;
 pub use serial_refine::SerialRefine;
 
@@ -39,15 +41,13 @@ impl Optimizer {
 }
 
 impl std::str::FromStr for Optimizer {
-    type Err = String;
+    type Err = OptimizeError;
     /// `serial-refine` or `floris`, each with its default settings.
-    fn from_str(name: &str) -> Result<Self, String> {
+    fn from_str(name: &str) -> Result<Self, OptimizeError> {
         match name {
             "serial-refine" => Ok(Self::default()),
             "floris" => Ok(Self::Floris(FlorisSerialRefine::default())),
-            other => Err(format!(
-                "unknown optimiser `{other}` (serial-refine, floris)"
-            )),
+            other => Err(OptimizeError::UnknownOptimizer(other.to_string())),
         }
     }
 }

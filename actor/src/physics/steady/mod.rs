@@ -16,7 +16,7 @@ pub mod turbulence;
 
 pub use blondel::BlondelCathelain2020;
 pub use deficit::Deficit;
-pub use farm::{Inflow, SteadyFarm, TurbineState};
+pub use farm::{SteadyFarm, SteadyInflow, TurbineState};
 pub use gaussian::BastankhahNiayifar;
 
 use crate::physics::layout::Layout;
@@ -56,7 +56,12 @@ pub enum DeficitModel {
 
 impl DeficitModel {
     /// Prepares `layout` with `turbine`s for `inflow` under this deficit model.
-    pub fn farm(self, turbine: &Turbine, layout: &Layout, inflow: Inflow) -> Box<dyn FarmModel> {
+    pub fn farm(
+        self,
+        turbine: &Turbine,
+        layout: &Layout,
+        inflow: SteadyInflow,
+    ) -> Box<dyn FarmModel> {
         match self {
             Self::Blondel => Box::new(SteadyFarm::new(
                 turbine,
@@ -74,15 +79,18 @@ impl DeficitModel {
     }
 }
 
+/// A deficit model name that is not `blondel` or `gaussian`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown deficit model `{0}` (blondel, gaussian)")]
+pub struct UnknownDeficitModel(pub String);
+
 impl std::str::FromStr for DeficitModel {
-    type Err = String;
-    fn from_str(name: &str) -> Result<Self, String> {
+    type Err = UnknownDeficitModel;
+    fn from_str(name: &str) -> Result<Self, UnknownDeficitModel> {
         match name {
             "blondel" => Ok(Self::Blondel),
             "gaussian" => Ok(Self::Gaussian),
-            other => Err(format!(
-                "unknown deficit model `{other}` (blondel, gaussian)"
-            )),
+            other => Err(UnknownDeficitModel(other.to_string())),
         }
     }
 }
@@ -105,7 +113,7 @@ mod tests {
     #[test]
     fn two_turbines_match_spec_8_2() {
         let turbine = Turbine::dtu10mw();
-        let inflow = Inflow {
+        let inflow = SteadyInflow {
             ws_ms: 10.0,
             wd_deg: 270.0,
             ti: 0.05,
@@ -132,7 +140,7 @@ mod tests {
         // At 275° the downstream turbine sits at +y: positive yaw steers the wake away from it.
         let turbine = Turbine::dtu10mw();
         let layout = two_in_a_row(&turbine);
-        let inflow = Inflow {
+        let inflow = SteadyInflow {
             ws_ms: 10.0,
             wd_deg: 275.0,
             ti: 0.05,
@@ -148,7 +156,7 @@ mod tests {
     #[test]
     fn gaussian_deficit_is_a_working_alternative() {
         let turbine = Turbine::dtu10mw();
-        let inflow = Inflow {
+        let inflow = SteadyInflow {
             ws_ms: 10.0,
             wd_deg: 270.0,
             ti: 0.05,

@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::TurbulenceError;
 use super::params::BoxSpec;
 use super::samples::Samples;
 
@@ -50,25 +51,28 @@ pub struct TurbulenceBox {
 impl TurbulenceBox {
     /// Assembles a box from its metadata and u, v, w samples (z fastest, x slowest); errors if a
     /// component does not hold `N1·N2·N3` values or the grid is degenerate.
-    pub fn from_parts(meta: BoxMeta, components: [Samples; 3]) -> anyhow::Result<Self> {
-        anyhow::ensure!(
-            meta.n.iter().all(|&n| n >= 1),
-            "box: every n must be >= 1, got {:?}",
-            meta.n
-        );
-        anyhow::ensure!(
-            meta.dx_m.iter().all(|d| d.is_finite() && *d > 0.0),
-            "box: dx_m must be positive, got {:?}",
-            meta.dx_m
-        );
+    pub fn from_parts(meta: BoxMeta, components: [Samples; 3]) -> Result<Self, TurbulenceError> {
+        if !meta.n.iter().all(|&n| n >= 1) {
+            return Err(TurbulenceError::Grid(format!(
+                "every n must be >= 1, got {:?}",
+                meta.n
+            )));
+        }
+        if !meta.dx_m.iter().all(|d| d.is_finite() && *d > 0.0) {
+            return Err(TurbulenceError::Grid(format!(
+                "dx_m must be positive, got {:?}",
+                meta.dx_m
+            )));
+        }
         let len = meta.n.iter().product::<usize>();
         for (name, c) in ["u", "v", "w"].iter().zip(&components) {
             let got = c.as_slice().len();
-            anyhow::ensure!(
-                got == len,
-                "box: component {name} has {got} values, expected {len} for n = {:?}",
-                meta.n
-            );
+            if got != len {
+                return Err(TurbulenceError::Grid(format!(
+                    "component {name} has {got} values, expected {len} for n = {:?}",
+                    meta.n
+                )));
+            }
         }
         let inv_dx = meta.dx_m.map(|d| 1.0 / d);
         Ok(Self {
@@ -79,7 +83,7 @@ impl TurbulenceBox {
     }
 
     /// Generates the box that `spec` describes (physics.md §2.3–§2.4), without a progress bar.
-    pub fn generate(spec: &BoxSpec) -> anyhow::Result<Self> {
+    pub fn generate(spec: &BoxSpec) -> Result<Self, TurbulenceError> {
         super::generator::generate(spec, &indicatif::ProgressBar::hidden())
     }
 
@@ -154,10 +158,10 @@ impl TurbulenceBox {
 
     /// Factor by which to multiply the box's fluctuations to use it at another wind speed and TI:
     /// `(TI · U) / (TI_box · U_box)`; errors if the box does not record its target TI and speed.
-    pub fn amplitude_factor(&self, ws_ms: f64, ti: f64) -> anyhow::Result<f64> {
+    pub fn amplitude_factor(&self, ws_ms: f64, ti: f64) -> Result<f64, TurbulenceError> {
         match (self.meta.target_ti, self.meta.ws_ms) {
             (Some(ti_box), Some(ws_box)) => Ok(ti * ws_ms / (ti_box * ws_box)),
-            _ => anyhow::bail!("box records no target TI and wind speed, cannot rescale it"),
+            _ => Err(TurbulenceError::NoReference),
         }
     }
 }

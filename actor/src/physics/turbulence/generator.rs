@@ -22,6 +22,7 @@ use std::f64::consts::FRAC_1_SQRT_2;
 
 use super::amplitudes::BoxAmplitudes;
 use super::checksum::checksum_hex;
+use super::error::TurbulenceError;
 use super::fft3::inverse_real_3d;
 use super::field::{BoxMeta, TurbulenceBox};
 use super::params::{BoxSpec, ScalingMethod};
@@ -30,7 +31,7 @@ use super::scaling::spectral_ae;
 use super::stats::mean_std;
 
 /// Generates the box of `spec`, reporting progress on `bar` (one tick per `m1` slab and per FFT).
-pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceBox> {
+pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> Result<TurbulenceBox, TurbulenceError> {
     spec.validate()?;
     let [n1, n2, n3] = spec.n;
     let (h, p) = (n1 / 2 + 1, n2 * n3);
@@ -92,10 +93,9 @@ pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceB
         ScalingMethod::Spectral => ((ae_gen / spec.mann.ae_initial).sqrt(), ae_gen),
         ScalingMethod::SampleStd => {
             let (_, std_u) = mean_std(&fields[0]);
-            anyhow::ensure!(
-                std_u > 0.0,
-                "generated box has zero u variance; cannot scale to TI"
-            );
+            if std_u <= 0.0 {
+                return Err(TurbulenceError::ZeroVariance);
+            }
             let s = spec.target_sigma_ms() / std_u;
             for f in &mut fields {
                 f.par_iter_mut()

@@ -7,7 +7,6 @@
 //! `{"n": [8192, 32, 32], "dx_m": [2.0, 4.0, 4.0], "scale": 1.0}`. Reading memory-maps the
 //! component files and rejects a wrong size, a truncated file and any NaN or infinite value.
 
-use anyhow::Context;
 use memmap2::Mmap;
 use rayon::prelude::*;
 use std::fs::File;
@@ -15,6 +14,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::checksum::checksum_hex;
+use super::error::TurbulenceError;
 use super::field::{BoxMeta, TurbulenceBox};
 use super::samples::Samples;
 
@@ -25,41 +25,38 @@ pub const META_FILE: &str = "box.json";
 
 /// Writes `tbox` into `dir` (created if needed): three component files and `box.json` with the
 /// checksums of the written samples.
-pub fn write(tbox: &TurbulenceBox, dir: &Path) -> anyhow::Result<()> {
+pub fn write(tbox: &TurbulenceBox, dir: &Path) -> Result<(), TurbulenceError> {
     std::fs::create_dir_all(dir)
-        .with_context(|| format!("{}: cannot create box directory", dir.display()))?;
+        .map_err(TurbulenceError::io(dir, "cannot create box directory"))?;
     let mut meta = tbox.meta().clone();
     meta.checksums = Some([0, 1, 2].map(|c| checksum_hex(tbox.component(c))));
     for (c, name) in COMPONENT_FILES.iter().enumerate() {
         let path = dir.join(name);
-        let file =
-            File::create(&path).with_context(|| format!("{}: cannot create", path.display()))?;
+        let file = File::create(&path).map_err(TurbulenceError::io(&path, "cannot create"))?;
         let mut out = BufWriter::with_capacity(1 << 20, file);
         for chunk in tbox.component(c).chunks(1 << 16) {
             let bytes: Vec<u8> = chunk.iter().flat_map(|v| v.to_le_bytes()).collect();
             out.write_all(&bytes)
-                .with_context(|| format!("{}: write failed", path.display()))?;
+                .map_err(TurbulenceError::io(&path, "write failed"))?;
         }
         out.flush()
-            .with_context(|| format!("{}: write failed", path.display()))?;
+            .map_err(TurbulenceError::io(&path, "write failed"))?;
     }
     let path = dir.join(META_FILE);
-    let text = serde_json::to_string_pretty(&meta)?;
-    std::fs::write(&path, text + "\n").with_context(|| format!("{}: cannot write", path.display()))
+    let text = serde_json::to_string_pretty(&meta).expect("box metadata serialises");
+    std::fs::write(&path, text + "\n").map_err(TurbulenceError::io(&path, "cannot write"))
 }
 
 /// Reads the metadata file of box directory `dir`.
-pub fn read_meta(dir: &Path) -> anyhow::Result<BoxMeta> {
+pub fn read_meta(dir: &Path) -> Result<BoxMeta, TurbulenceError> {
     let path = dir.join(META_FILE);
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    serde_json::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: line {}: {e}", path.display(), e.line()))
+    let text = std::fs::read_to_string(&path).map_err(TurbulenceError::io(&path, "cannot read"))?;
+    serde_json::from_str(&text).map_err(|error| TurbulenceError::Meta { path, error })
 }
 
 /// Reads the box in `dir`, memory-mapped. With `verify_checksums`, checksums recorded in
 /// `box.json` must match the data (a box without recorded checksums is then an error too).
-pub fn read(dir: &Path, verify_checksums: bool) -> anyhow::Result<TurbulenceBox> {
+pub fn read(dir: &Path, verify_checksums: bool) -> Result<TurbulenceBox, TurbulenceError> {
     let meta = read_meta(dir)?;
     let expected = meta.n.iter().product::<usize>();
     let mut components = Vec::with_capacity(3);
@@ -69,56 +66,68 @@ pub fn read(dir: &Path, verify_checksums: bool) -> anyhow::Result<TurbulenceBox>
         if verify_checksums {
             let recorded = meta.checksums.as_ref().map(|s| s[c].as_str());
             let actual = checksum_hex(samples.as_slice());
-            anyhow::ensure!(
-                recorded == Some(actual.as_str()),
-                "{}: checksum {actual} does not match {} recorded in {META_FILE}",
-                path.display(),
-                recorded.unwrap_or("none")
-            );
+            if recorded != Some(actual.as_str()) {
+                return Err(TurbulenceError::File {
+                    reason: format!(
+                        "checksum {actual} does not match {} recorded in {META_FILE}",
+                        recorded.unwrap_or("none")
+                    ),
+                    path,
+                });
+            }
         }
         components.push(samples);
     }
     let components: [Samples; 3] = components
         .try_into()
-        .map_err(|_| anyhow::anyhow!("three components"))?;
-    TurbulenceBox::from_parts(meta, components)
-        .with_context(|| format!("{}: bad box", dir.display()))
+        .unwrap_or_else(|_| unreachable!("one entry per component file"));
+    TurbulenceBox::from_parts(meta, components).map_err(|e| TurbulenceError::File {
+        path: dir.to_path_buf(),
+        reason: format!("bad box: {e}"),
+    })
 }
 
 /// Maps one component file, checking its size and that every value is finite.
-fn map_component(path: &PathBuf, expected: usize, n: [usize; 3]) -> anyhow::Result<Samples> {
-    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+fn map_component(
+    path: &PathBuf,
+    expected: usize,
+    n: [usize; 3],
+) -> Result<Samples, TurbulenceError> {
+    let bad_file = |reason: String| TurbulenceError::File {
+        path: path.clone(),
+        reason,
+    };
+    let file = File::open(path).map_err(TurbulenceError::io(path, "cannot open"))?;
     let bytes = file
         .metadata()
-        .with_context(|| format!("{}: cannot stat", path.display()))?
+        .map_err(TurbulenceError::io(path, "cannot stat"))?
         .len() as usize;
     let want = 4 * expected;
-    anyhow::ensure!(
-        bytes >= want,
-        "{}: truncated: {bytes} bytes, expected {want} (n = {n:?} float32 values)",
-        path.display()
-    );
-    anyhow::ensure!(
-        bytes == want,
-        "{}: bad size: {bytes} bytes, expected {want} (n = {n:?} float32 values)",
-        path.display()
-    );
+    if bytes < want {
+        return Err(bad_file(format!(
+            "truncated: {bytes} bytes, expected {want} (n = {n:?} float32 values)"
+        )));
+    }
+    if bytes != want {
+        return Err(bad_file(format!(
+            "bad size: {bytes} bytes, expected {want} (n = {n:?} float32 values)"
+        )));
+    }
     // SAFETY: the file is opened read-only and treated as immutable while mapped; a box directory
     // must not be rewritten by another process while a box from it is in use.
-    let map = unsafe { Mmap::map(&file) }
-        .with_context(|| format!("{}: cannot memory-map", path.display()))?;
-    let samples = Samples::mapped(map).with_context(|| format!("{}", path.display()))?;
+    let map =
+        unsafe { Mmap::map(&file) }.map_err(TurbulenceError::io(path, "cannot memory-map"))?;
+    let samples = Samples::mapped(map).map_err(|e| bad_file(e.to_string()))?;
     if let Some(i) = samples
         .as_slice()
         .par_iter()
         .position_first(|v| !v.is_finite())
     {
         let (ix, iy, iz) = (i / (n[1] * n[2]), (i / n[2]) % n[1], i % n[2]);
-        anyhow::bail!(
-            "{}: value {} at index {i} (x {ix}, y {iy}, z {iz}) is not finite",
-            path.display(),
+        return Err(bad_file(format!(
+            "value {} at index {i} (x {ix}, y {iy}, z {iz}) is not finite",
             samples.as_slice()[i]
-        );
+        )));
     }
     Ok(samples)
 }

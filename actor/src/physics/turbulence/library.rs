@@ -10,12 +10,12 @@
 //! as the [`MismatchPolicy`] says — never used silently. New entries are written to a temporary
 //! directory and renamed into place, so a crash or a concurrent writer leaves no half box.
 
-use anyhow::Context;
 use common::seeds::splitmix64;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use super::error::TurbulenceError;
 use super::field::TurbulenceBox;
 use super::params::BoxSpec;
 use super::{generator, hawc2};
@@ -70,21 +70,21 @@ pub fn load_or_generate(
     spec: &BoxSpec,
     policy: MismatchPolicy,
     bar: &ProgressBar,
-) -> anyhow::Result<TurbulenceBox> {
+) -> Result<TurbulenceBox, TurbulenceError> {
     let dir = cache_dir.join(box_id(spec));
     if dir.exists() {
         match verified(&dir, spec) {
             Ok(b) => return Ok(b),
             Err(e) if policy == MismatchPolicy::Error => {
-                anyhow::bail!(
-                    "cache entry {} does not verify: {e:#} (delete it to regenerate)",
-                    dir.display()
-                )
+                return Err(TurbulenceError::CacheMismatch {
+                    dir,
+                    reason: Box::new(e),
+                });
             }
             Err(e) => {
-                tracing::warn!(entry = %dir.display(), reason = %format!("{e:#}"), "regenerating turbulence box");
+                tracing::warn!(entry = %dir.display(), reason = %e, "regenerating turbulence box");
                 std::fs::remove_dir_all(&dir)
-                    .with_context(|| format!("{}: cannot remove", dir.display()))?;
+                    .map_err(TurbulenceError::io(&dir, "cannot remove"))?;
             }
         }
     }
@@ -96,21 +96,24 @@ pub fn load_or_generate(
         // Another process may have stored the same box meanwhile; use theirs if it verifies.
         std::fs::remove_dir_all(&tmp).ok();
         if !dir.exists() {
-            return Err(e)
-                .with_context(|| format!("{}: cannot move the new box into place", dir.display()));
+            return Err(TurbulenceError::io(
+                &dir,
+                "cannot move the new box into place",
+            )(e));
         }
     }
     verified(&dir, spec)
 }
 
 /// Opens a cache entry, requiring the recorded spec to equal `spec` and the checksums to match.
-fn verified(dir: &Path, spec: &BoxSpec) -> anyhow::Result<TurbulenceBox> {
+fn verified(dir: &Path, spec: &BoxSpec) -> Result<TurbulenceBox, TurbulenceError> {
     let meta = hawc2::read_meta(dir)?;
-    anyhow::ensure!(
-        meta.spec.as_ref() == Some(spec),
-        "recorded parameters {:?} differ from {spec:?}",
-        meta.spec
-    );
+    if meta.spec.as_ref() != Some(spec) {
+        return Err(TurbulenceError::SpecMismatch {
+            recorded: format!("{:?}", meta.spec),
+            expected: format!("{spec:?}"),
+        });
+    }
     hawc2::read(dir, true)
 }
 
@@ -131,7 +134,7 @@ impl BoxLibrary {
         run_seed: u64,
         template: &BoxSpec,
         policy: MismatchPolicy,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, TurbulenceError> {
         Self::open_sized(
             cache_dir,
             run_seed,
@@ -148,10 +151,10 @@ impl BoxLibrary {
         template: &BoxSpec,
         policy: MismatchPolicy,
         counts: [usize; 2],
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, TurbulenceError> {
         template.validate()?;
         std::fs::create_dir_all(cache_dir)
-            .with_context(|| format!("{}: cannot create cache", cache_dir.display()))?;
+            .map_err(TurbulenceError::io(cache_dir, "cannot create cache"))?;
         let bar = ProgressBar::new(0).with_style(
             ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
                 .expect("valid template")

@@ -18,6 +18,7 @@
 
 pub mod amplitudes;
 pub mod checksum;
+pub mod error;
 pub mod expectation;
 pub mod fft3;
 pub mod field;
@@ -31,6 +32,7 @@ pub mod scaling;
 pub mod spectrum;
 pub mod stats;
 
+pub use error::TurbulenceError;
 pub use field::{BoxMeta, TurbulenceBox};
 pub use library::{BoxLibrary, MismatchPolicy, Role};
 pub use params::{BoxSpec, MannParams, ScalingMethod};

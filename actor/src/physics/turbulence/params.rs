@@ -7,6 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::TurbulenceError;
+
 /// Rotor diameter of the DTU 10 MW reference turbine, which sets the default grid spacing.
 pub const ROTOR_DIAMETER_M: f64 = 178.3;
 
@@ -96,34 +98,44 @@ impl BoxSpec {
     }
 
     /// Checks that the spec describes a box that can be generated; the error names the field.
-    pub fn validate(&self) -> anyhow::Result<()> {
-        let positive = |name: &str, v: f64| -> anyhow::Result<()> {
-            anyhow::ensure!(
-                v.is_finite() && v > 0.0,
-                "box spec: {name} must be positive and finite, got {v}"
-            );
-            Ok(())
+    pub fn validate(&self) -> Result<(), TurbulenceError> {
+        let invalid = |field: &str, reason: String| TurbulenceError::Spec {
+            field: field.to_string(),
+            reason,
         };
-        anyhow::ensure!(
-            self.n.iter().all(|&n| n >= 2),
-            "box spec: n must have at least 2 points per axis, got {:?}",
-            self.n
-        );
-        anyhow::ensure!(
-            self.n[0].is_multiple_of(2),
-            "box spec: n[0] must be even (real FFT along x), got {}",
-            self.n[0]
-        );
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(
+                    field,
+                    format!("must be positive and finite, got {v}"),
+                ))
+            }
+        };
+        if !self.n.iter().all(|&n| n >= 2) {
+            return Err(invalid(
+                "n",
+                format!("must have at least 2 points per axis, got {:?}", self.n),
+            ));
+        }
+        if !self.n[0].is_multiple_of(2) {
+            return Err(invalid(
+                "n[0]",
+                format!("must be even (real FFT along x), got {}", self.n[0]),
+            ));
+        }
         for (i, &d) in self.dx_m.iter().enumerate() {
             positive(&format!("dx_m[{i}]"), d)?;
         }
         positive("mann.ae_initial", self.mann.ae_initial)?;
         positive("mann.l_m", self.mann.l_m)?;
-        anyhow::ensure!(
-            self.mann.gamma.is_finite() && self.mann.gamma >= 0.0,
-            "box spec: mann.gamma must be >= 0, got {}",
-            self.mann.gamma
-        );
+        if !(self.mann.gamma.is_finite() && self.mann.gamma >= 0.0) {
+            return Err(invalid(
+                "mann.gamma",
+                format!("must be >= 0, got {}", self.mann.gamma),
+            ));
+        }
         positive("target_ti", self.target_ti)?;
         positive("ws_ms", self.ws_ms)?;
         Ok(())

@@ -3,6 +3,8 @@
 
 use memmap2::Mmap;
 
+use super::error::TurbulenceError;
+
 /// The samples of one component, `N1·N2·N3` values with z fastest and x slowest.
 #[derive(Debug)]
 pub enum Samples {
@@ -15,20 +17,22 @@ pub enum Samples {
 impl Samples {
     /// Wraps a memory map of little-endian `f32` values; errors if its length is not a multiple
     /// of 4 bytes or the host is big-endian (then the caller decodes the file instead).
-    pub fn mapped(map: Mmap) -> anyhow::Result<Self> {
-        anyhow::ensure!(
-            cfg!(target_endian = "little"),
-            "memory-mapping little-endian f32 needs a little-endian host"
-        );
-        anyhow::ensure!(
-            map.len().is_multiple_of(4),
-            "mapped length {} is not a multiple of 4 bytes",
-            map.len()
-        );
-        anyhow::ensure!(
-            map.as_ptr().align_offset(std::mem::align_of::<f32>()) == 0,
-            "memory map is not 4-byte aligned"
-        );
+    pub fn mapped(map: Mmap) -> Result<Self, TurbulenceError> {
+        let unmappable = |reason: String| Err(TurbulenceError::Unmappable(reason));
+        if !cfg!(target_endian = "little") {
+            return unmappable(
+                "memory-mapping little-endian f32 needs a little-endian host".into(),
+            );
+        }
+        if !map.len().is_multiple_of(4) {
+            return unmappable(format!(
+                "mapped length {} is not a multiple of 4 bytes",
+                map.len()
+            ));
+        }
+        if map.as_ptr().align_offset(std::mem::align_of::<f32>()) != 0 {
+            return unmappable("memory map is not 4-byte aligned".into());
+        }
         Ok(Self::Mapped(map))
     }
 

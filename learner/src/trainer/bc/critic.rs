@@ -3,7 +3,7 @@
 //! For each demonstration episode, `G_t = Σ_{k=t}^{T} λ^{k−t} r_k` (λ = 0.99), computed backwards as
 //! `G_t = r_t + λ G_{t+1}`. Both critics regress `Q_φk(s_t, a_t^expert)` on the normalised targets
 //! `ĝ_t = (G_t − μ_G) / σ_G` (μ_G, σ_G over the training steps) with the summed mean-squared error,
-//! Adam (lr 1e-3), batch 64 and the actor's early stopping.
+//! Adam (lr 1e-3), batch 64 and the policy's early stopping.
 //!
 //! # Why the normalisation is folded back into the last layer
 //! The normalised targets make the regression well conditioned whatever the reward scale, but SAC's
@@ -15,11 +15,11 @@
 //! the pretrained critics, so that the first bootstrapped targets use the pretrained values rather
 //! than those of a random network.
 
-use anyhow::{ensure, Result};
 use common::demos::DemoSet;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
+use super::error::BcError;
 use super::{fit, phase_rng, stack, LossCurve, Schedule, Split};
 use crate::trainer::sac::adam::Adam;
 use crate::trainer::sac::networks::TwinCritic;
@@ -34,7 +34,7 @@ pub struct CriticBcConfig {
     pub learning_rate: f64,
     /// Mini-batch size. Paper: 64.
     pub batch_size: usize,
-    /// Maximum epochs. Paper: 200 (as for the actor).
+    /// Maximum epochs. Paper: 200 (as for the policy).
     pub max_epochs: usize,
     /// Early-stopping patience in epochs. Paper: 5.
     pub patience: usize,
@@ -99,7 +99,7 @@ pub fn pretrain_critics(
     demos: &DemoSet,
     config: &CriticBcConfig,
     device: Device,
-) -> Result<CriticBcReport> {
+) -> Result<CriticBcReport, BcError> {
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
     let actions = stack(demos, |e| &e.actions, demos.act_dim, device);
@@ -112,7 +112,9 @@ pub fn pretrain_critics(
         .to_kind(Kind::Double);
     let return_mean = train_returns.mean(Kind::Double).double_value(&[]);
     let std = train_returns.std(false).double_value(&[]);
-    ensure!(std.is_finite(), "expert returns are not finite");
+    if !std.is_finite() {
+        return Err(BcError::NonFiniteReturns);
+    }
     // Constant returns: any scale works; 1 avoids dividing by zero.
     let return_std = if std > 1e-12 { std } else { 1.0 };
     let normalised = (&returns - return_mean) / return_std;

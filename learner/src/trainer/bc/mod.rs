@@ -1,6 +1,8 @@
-//! Behaviour-cloning pretraining of the SAC actor and critics on expert demonstrations (paper §2.4).
+//! Behaviour-cloning pretraining of the SAC policy network and critics on expert demonstrations
+//! (paper §2.4; the paper's "actor pretraining" is the policy part).
 //!
-//! * [`actor`]: maximum likelihood of the expert's actions under the squashed Gaussian (Algorithm 1).
+//! * [`policy`]: maximum likelihood of the expert's actions under the squashed Gaussian
+//!   (Algorithm 1).
 //! * [`critic`]: regression of both critics on the discounted expert returns `G_t`.
 //!
 //! Both share the procedure here: the demonstrations are flattened into steps, split 80/20 at random
@@ -8,10 +10,10 @@
 //! stopped once the validation loss has not improved for `patience` epochs; the parameters of the best
 //! epoch are restored. Every epoch's training and validation losses are recorded in a [`LossCurve`].
 
-pub mod actor;
 pub mod critic;
+pub mod error;
+pub mod policy;
 
-use anyhow::{ensure, Result};
 use common::demos::DemoSet;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -21,15 +23,16 @@ use tch::{Device, Tensor};
 
 use crate::trainer::sac::Sac;
 
-pub use actor::{pretrain_actor, ActorBcConfig, ActorBcReport};
 pub use critic::{discounted_returns, pretrain_critics, CriticBcConfig, CriticBcReport};
+pub use error::BcError;
+pub use policy::{pretrain_policy, PolicyBcConfig, PolicyBcReport};
 
 /// Settings of both pretraining phases.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PretrainConfig {
-    /// Actor behaviour cloning.
-    pub actor: ActorBcConfig,
+    /// Policy behaviour cloning.
+    pub policy: PolicyBcConfig,
     /// Critic return regression.
     pub critic: CriticBcConfig,
 }
@@ -37,23 +40,27 @@ pub struct PretrainConfig {
 /// What [`pretrain`] did.
 #[derive(Debug, Clone)]
 pub struct PretrainReport {
-    /// The actor phase.
-    pub actor: ActorBcReport,
+    /// The policy phase.
+    pub policy: PolicyBcReport,
     /// The critic phase.
     pub critic: CriticBcReport,
 }
 
-/// Pretrains the agent's actor, then its critics (copied into the target critics).
-pub fn pretrain(sac: &mut Sac, demos: &DemoSet, config: &PretrainConfig) -> Result<PretrainReport> {
-    ensure!(
-        demos.obs_dim == sac.obs_dim && demos.act_dim == sac.act_dim,
-        "demonstrations have obs/act dims {}/{}, the agent {}/{}",
-        demos.obs_dim,
-        demos.act_dim,
-        sac.obs_dim,
-        sac.act_dim
-    );
-    let actor = pretrain_actor(&mut sac.actor, demos, &config.actor, sac.device)?;
+/// Pretrains the agent's policy network, then its critics (copied into the target critics).
+pub fn pretrain(
+    sac: &mut Sac,
+    demos: &DemoSet,
+    config: &PretrainConfig,
+) -> Result<PretrainReport, BcError> {
+    if demos.obs_dim != sac.obs_dim || demos.act_dim != sac.act_dim {
+        return Err(BcError::Dims {
+            demo_obs: demos.obs_dim,
+            demo_act: demos.act_dim,
+            agent_obs: sac.obs_dim,
+            agent_act: sac.act_dim,
+        });
+    }
+    let policy = pretrain_policy(&mut sac.policy, demos, &config.policy, sac.device)?;
     let critic = pretrain_critics(
         &mut sac.critic,
         &mut sac.critic_target,
@@ -61,7 +68,7 @@ pub fn pretrain(sac: &mut Sac, demos: &DemoSet, config: &PretrainConfig) -> Resu
         &config.critic,
         sac.device,
     )?;
-    Ok(PretrainReport { actor, critic })
+    Ok(PretrainReport { policy, critic })
 }
 
 /// Per-epoch losses of one pretraining phase.
@@ -102,11 +109,10 @@ pub(crate) struct Split {
 
 impl Split {
     /// Shuffles `0..n` and keeps `validation_fraction` of it (at least one row) for validation.
-    pub fn new(n: usize, validation_fraction: f64, rng: &mut ChaCha8Rng) -> Result<Self> {
-        ensure!(
-            n >= 2,
-            "pretraining needs at least 2 demonstration steps, got {n}"
-        );
+    pub fn new(n: usize, validation_fraction: f64, rng: &mut ChaCha8Rng) -> Result<Self, BcError> {
+        if n < 2 {
+            return Err(BcError::TooFewSteps(n));
+        }
         let mut rows: Vec<i64> = (0..n as i64).collect();
         rows.shuffle(rng);
         let n_val = ((n as f64 * validation_fraction).round() as usize).clamp(1, n - 1);

@@ -1,27 +1,27 @@
-//! Actor behaviour cloning, the paper's Algorithm 1 (§2.4.1).
+//! Policy behaviour cloning, the paper's Algorithm 1 (§2.4.1; its "actor pretraining").
 //!
 //! The expert's actions `a ∈ [-1, 1]` (scale 1, bias 0, so `log|scale| = 0`) are clipped into
 //! `[−1 + ε, 1 − ε]` and inverted through the squashing, `â = atanh(a)`. Their log-likelihood under the
-//! actor's Gaussian with the change-of-variables correction is
+//! policy's Gaussian with the change-of-variables correction is
 //! `log p(a|s) = Σ_d [log N(â_d; μ_d(s), σ_d(s)) − log(1 − tanh² â_d)]`,
 //! and the loss is its negative mean over a mini-batch, `L_BC = −(1/N_B) Σ_j log p(a_j|s_j)`.
 //! Adam (lr 3e-5) for up to 200 epochs, early stopping on the validation loss with patience 5, best
 //! parameters restored. Since `tanh² â = a²` for the clipped action, the correction is computed once
 //! per step as `log(1 − a²)`.
 
-use anyhow::Result;
 use common::demos::DemoSet;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
+use super::error::BcError;
 use super::{fit, phase_rng, stack, LossCurve, Schedule, Split};
 use crate::trainer::sac::adam::Adam;
-use crate::trainer::sac::networks::Actor;
+use crate::trainer::sac::networks::PolicyNetwork;
 
-/// Settings of actor behaviour cloning.
+/// Settings of policy behaviour cloning.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct ActorBcConfig {
+pub struct PolicyBcConfig {
     /// Adam learning rate. Paper: 3e-5.
     pub learning_rate: f64,
     /// Mini-batch size. The paper does not state it; 64, as for its critic pretraining.
@@ -38,7 +38,7 @@ pub struct ActorBcConfig {
     pub seed: u64,
 }
 
-impl Default for ActorBcConfig {
+impl Default for PolicyBcConfig {
     fn default() -> Self {
         Self {
             learning_rate: 3e-5,
@@ -52,9 +52,9 @@ impl Default for ActorBcConfig {
     }
 }
 
-/// What actor behaviour cloning achieved.
+/// What policy behaviour cloning achieved.
 #[derive(Debug, Clone)]
-pub struct ActorBcReport {
+pub struct PolicyBcReport {
     /// `L_BC` per epoch (negative log-likelihood per step).
     pub curve: LossCurve,
     /// Mean absolute difference `|tanh(μ(s)) − a|` over the validation steps and action dimensions,
@@ -62,13 +62,13 @@ pub struct ActorBcReport {
     pub validation_action_error: f64,
 }
 
-/// Trains `actor` to imitate the demonstrations; the best epoch's parameters are left in `actor`.
-pub fn pretrain_actor(
-    actor: &mut Actor,
+/// Trains `policy` to imitate the demonstrations; the best epoch's parameters are left in `policy`.
+pub fn pretrain_policy(
+    policy: &mut PolicyNetwork,
     demos: &DemoSet,
-    config: &ActorBcConfig,
+    config: &PolicyBcConfig,
     device: Device,
-) -> Result<ActorBcReport> {
+) -> Result<PolicyBcReport, BcError> {
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
     let expert = stack(demos, |e| &e.actions, demos.act_dim, device);
@@ -79,47 +79,52 @@ pub fn pretrain_actor(
         .sum_dim_intlist(-1, false, None);
     let mut split = Split::new(demos.steps(), config.validation_fraction, &mut rng)?;
     let val = Tensor::from_slice(&split.validation).to_device(device);
-    let nll = |actor: &Actor, rows: &Tensor| {
-        let (mean, log_std) = actor.forward(&obs.index_select(0, rows));
+    let nll = |policy: &PolicyNetwork, rows: &Tensor| {
+        let (mean, log_std) = policy.forward(&obs.index_select(0, rows));
         let z = (pre_squash.index_select(0, rows) - mean) / log_std.exp();
         let gaussian = (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln())
             .sum_dim_intlist(-1, false, None);
         -(gaussian - log_det.index_select(0, rows)).mean(Kind::Float)
     };
 
-    let mut adam = Adam::new(&actor.params.flat, config.learning_rate, (0.9, 0.999), 1e-8);
-    let handle = actor.params.flat.shallow_clone();
+    let mut adam = Adam::new(
+        &policy.params.flat,
+        config.learning_rate,
+        (0.9, 0.999),
+        1e-8,
+    );
+    let handle = policy.params.flat.shallow_clone();
     let schedule = Schedule {
         max_epochs: config.max_epochs,
         patience: config.patience,
     };
-    let actor_cell = std::cell::RefCell::new(actor);
+    let policy_cell = std::cell::RefCell::new(policy);
     let curve = fit(
         handle,
         schedule,
-        "bc/actor",
+        "bc/policy",
         || {
-            let mut actor = actor_cell.borrow_mut();
+            let mut policy = policy_cell.borrow_mut();
             let batches = split.minibatches(config.batch_size, &mut rng, device);
             let mut total = 0.0;
             for rows in &batches {
-                let loss = nll(&actor, rows);
+                let loss = nll(&policy, rows);
                 total += loss.double_value(&[]);
-                adam.minimise(&loss, &mut actor.params.flat);
+                adam.minimise(&loss, &mut policy.params.flat);
             }
             total / batches.len() as f64
         },
-        || tch::no_grad(|| nll(&actor_cell.borrow(), &val).double_value(&[])),
+        || tch::no_grad(|| nll(&policy_cell.borrow(), &val).double_value(&[])),
     );
-    let actor = actor_cell.into_inner();
+    let policy = policy_cell.into_inner();
     let validation_action_error = tch::no_grad(|| {
-        let (mean, _) = actor.forward(&obs.index_select(0, &val));
+        let (mean, _) = policy.forward(&obs.index_select(0, &val));
         (mean.tanh() - expert.index_select(0, &val))
             .abs()
             .mean(Kind::Float)
             .double_value(&[])
     });
-    Ok(ActorBcReport {
+    Ok(PolicyBcReport {
         curve,
         validation_action_error,
     })
