@@ -21,6 +21,8 @@ use crate::observation::{Feature, ObservationLayout};
 
 mod validate;
 
+pub use validate::InvalidField;
+
 /// Why a configuration could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -135,6 +137,24 @@ pub enum BaselineController {
     /// Track zero yaw (also accepted as `"global"`).
     #[serde(alias = "global")]
     Zero,
+}
+
+/// A baseline controller name that is not `local`, `zero` or `global`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}`: expected local, zero or global")]
+pub struct UnknownBaseline(pub String);
+
+impl std::str::FromStr for BaselineController {
+    type Err = UnknownBaseline;
+
+    /// `local`, or `zero` (alias `global`), as in the config file.
+    fn from_str(text: &str) -> Result<Self, UnknownBaseline> {
+        match text {
+            "local" => Ok(Self::Local),
+            "zero" | "global" => Ok(Self::Zero),
+            _ => Err(UnknownBaseline(text.to_string())),
+        }
+    }
 }
 
 /// What the agent observes (physics.md §6 "Observation").
@@ -311,7 +331,7 @@ impl EnvConfig {
         })?;
         config
             .validate()
-            .map_err(|(field, reason)| ConfigError::Invalid {
+            .map_err(|InvalidField { field, reason }| ConfigError::Invalid {
                 source_name: source_name.into(),
                 field,
                 reason,
@@ -420,6 +440,15 @@ mod tests {
     fn global_is_an_alias_of_zero() {
         let c = EnvConfig::from_toml_str("baseline = \"global\"\n", "inline").unwrap();
         assert_eq!(c.baseline, BaselineController::Zero);
+        assert_eq!("global".parse(), Ok(BaselineController::Zero));
+        assert_eq!("local".parse(), Ok(BaselineController::Local));
+        assert_eq!(
+            "greedy"
+                .parse::<BaselineController>()
+                .unwrap_err()
+                .to_string(),
+            "`greedy`: expected local, zero or global"
+        );
     }
 
     #[test]

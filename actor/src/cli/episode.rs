@@ -34,7 +34,7 @@ pub struct EnvArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Baseline farm controller, overriding the config: local, zero (alias global).
-    #[arg(long, value_parser = parse_baseline)]
+    #[arg(long)]
     pub baseline: Option<BaselineController>,
     /// Run seed: derives the turbulence boxes of both libraries (and the training draws).
     #[arg(long, default_value_t = 1)]
@@ -48,14 +48,6 @@ pub struct EnvArgs {
     /// Switch off the wake-added turbulence of the DWM solver.
     #[arg(long)]
     pub no_added_turbulence: bool,
-}
-
-fn parse_baseline(text: &str) -> Result<BaselineController, String> {
-    match text {
-        "local" => Ok(BaselineController::Local),
-        "zero" | "global" => Ok(BaselineController::Zero),
-        _ => Err(format!("`{text}`: expected local, zero or global")),
-    }
 }
 
 impl EnvArgs {
@@ -74,7 +66,7 @@ impl EnvArgs {
             })?;
             config
                 .validate()
-                .map_err(|(field, reason)| anyhow::anyhow!("--box-n: `{field}`: {reason}"))?;
+                .map_err(|e| anyhow::anyhow!("--box-n: `{}`: {}", e.field, e.reason))?;
         }
         Ok(config)
     }

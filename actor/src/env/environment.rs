@@ -112,9 +112,7 @@ impl WindFarmEnv {
         dwm: DwmConfig,
         source: Arc<dyn InflowSource>,
     ) -> Result<Self, EnvError> {
-        config
-            .validate()
-            .map_err(|(field, reason)| EnvError::Config { field, reason })?;
+        config.validate().map_err(EnvError::Config)?;
         let turbine = Turbine::dtu10mw();
         let f = &config.farm;
         let layout = Layout::grid(

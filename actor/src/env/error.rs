@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+use common::env_config::InvalidField;
+
 use super::conditions::BoxRef;
 use super::controllers::ControllerError;
 use crate::physics::dwm::DwmError;
@@ -13,13 +15,8 @@ use crate::physics::turbulence::TurbulenceError;
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
     /// A value of the environment config is out of range.
-    #[error("env config: field `{field}`: {reason}")]
-    Config {
-        /// Dotted path of the field.
-        field: String,
-        /// Why the value is refused.
-        reason: String,
-    },
+    #[error("env config: {0}")]
+    Config(InvalidField),
     /// The farm layout of the config cannot be built.
     #[error(transparent)]
     Layout(#[from] LayoutError),

@@ -2,10 +2,25 @@
 
 use super::EnvConfig;
 
+/// A value out of its allowed range, named by the dotted path of its field.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("field `{field}`: {reason}")]
+pub struct InvalidField {
+    /// Dotted path of the field, e.g. `yaw.max_step_deg`.
+    pub field: String,
+    /// Why the value is refused.
+    pub reason: String,
+}
+
 impl EnvConfig {
-    /// Checks every value; the error is `(dotted field, reason)`.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let fail = |field: &str, reason: &str| Err((field.to_string(), reason.to_string()));
+    /// Checks every value; the error names the first field out of range.
+    pub fn validate(&self) -> Result<(), InvalidField> {
+        let fail = |field: &str, reason: &str| {
+            Err(InvalidField {
+                field: field.to_string(),
+                reason: reason.to_string(),
+            })
+        };
         let (f, t, y, o) = (&self.farm, &self.timing, &self.yaw, &self.observation);
         if f.turbine != "dtu10mw" {
             return fail("farm.turbine", "only \"dtu10mw\" is built in");

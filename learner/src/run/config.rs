@@ -163,7 +163,7 @@ impl RunConfig {
         }
         self.env
             .validate()
-            .map_err(|(f, reason)| field(&format!("env.{f}"), &reason))?;
+            .map_err(|e| field(&format!("env.{}", e.field), &e.reason))?;
         let s = &self.schedule;
         if s.snapshot_interval_steps == 0 {
             return Err(field(
