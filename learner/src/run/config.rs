@@ -243,28 +243,21 @@ mod tests {
         let wrong_type =
             RunConfig::from_toml_str("name = \"x\"\nseed = \"one\"", "h.toml").unwrap_err();
         assert!(format!("{wrong_type:#}").contains("seed"), "{wrong_type:#}");
-        let unknown_controller = RunConfig::from_toml_str(
-            "name = \"x\"\n[schedule]\nreference_controllers = [\"lutt\"]",
-            "i.toml",
-        )
-        .unwrap_err();
-        let text = format!("{unknown_controller:#}");
-        assert!(
-            text.contains("reference_controllers")
-                && text.contains(
-                    "unknown controller `lutt` (valid: greedy, lut, expert, policy, constant)"
-                ),
-            "{text}"
-        );
-        let not_a_reference = RunConfig::from_toml_str(
-            "name = \"x\"\n[schedule]\nreference_controllers = [\"policy\"]",
-            "j.toml",
-        )
-        .unwrap_err();
-        let text = format!("{not_a_reference:#}");
-        assert!(
-            text.contains("schedule.reference_controllers") && text.contains("`policy`"),
-            "{text}"
-        );
+        let controllers = [
+            (
+                "lutt",
+                "unknown controller `lutt` (valid: greedy, lut, expert, policy, constant)",
+            ),
+            ("policy", "`policy` is not one of greedy, lut, expert"),
+        ];
+        for (name, message) in controllers {
+            let text = format!("name = \"x\"\n[schedule]\nreference_controllers = [\"{name}\"]");
+            let err = RunConfig::from_toml_str(&text, "i.toml").unwrap_err();
+            let err = format!("{err:#}");
+            assert!(
+                err.contains("reference_controllers") && err.contains(message),
+                "{err}"
+            );
+        }
     }
 }
