@@ -48,7 +48,7 @@ fn case(ws_ms: f64, wd_deg: f64, length: EpisodeLength) -> Conditions {
     }
 }
 
-/// A policy with the SAC actor's layout and random weights.
+/// A policy with the SAC policy network's layout and random weights.
 fn random_policy(config: &EnvConfig) -> PolicyController {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut t = |name: &str, shape: &[usize], scale: f32| NamedTensor {

@@ -1,6 +1,6 @@
-//! The expert (physics.md §6 "Expert"): with perfect knowledge of `(U, wd, TI)` it computes the
-//! Serial-Refine yaws `γ*` once per episode and steers towards them with
-//! `a_i = clip((γ*_i − γ_i)/γ_max, −1, 1)`.
+//! The expert (docs/environment.md, "Controllers"; docs/physics/serial-refine.md): with perfect
+//! knowledge of `(U, wd, TI)` it computes the Serial-Refine yaws `γ*` once per episode and steers
+//! towards them with `a_i = clip((γ*_i − γ_i)/γ_max, −1, 1)`.
 
 use std::sync::Arc;
 
@@ -10,7 +10,8 @@ use crate::physics::layout::Layout;
 use crate::physics::optimize;
 use crate::physics::turbine::Turbine;
 
-/// Serial-Refine (§5.1) on the steady-state model (§4) for one farm: the expert's optimiser.
+/// Serial-Refine (docs/physics/serial-refine.md, "Project Serial-Refine (default)") on the
+/// steady-state model (docs/physics/steady-wake.md) for one farm: the expert's optimiser.
 #[derive(Debug, Clone)]
 pub struct SerialRefineSetpoints {
     /// Steady-state model and optimiser settings.

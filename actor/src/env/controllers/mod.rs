@@ -1,4 +1,5 @@
-//! Yaw controllers behind one trait, for the environment loop and the actors (physics.md §6).
+//! Yaw controllers behind one trait, for the environment loop and the actors (docs/environment.md,
+//! "Controllers").
 //!
 //! Every controller turns the latest [`Measurements`] into an action in `[−1, 1]^N` (±1 = ±γ_max per
 //! step). Those that steer towards target yaws `γ*` use the expert mapping
@@ -9,7 +10,10 @@
 //! * [`expert::ExpertController`]: Serial-Refine yaws for the true inflow, computed once per episode.
 //! * [`lut::LutController`]: LUT yaws for a Polyak-averaged inflow estimate (ρ = 0.05) from the most
 //!   upstream turbine.
-//! * [`policy::PolicyController`]: the SAC actor MLP of `common::policy`.
+//! * [`policy::PolicyController`]: the SAC policy MLP of `common::policy`.
+//!
+//! Which controller a value is: [`ControllerKind`] ([`Controller::kind`]), the one name for configs,
+//! files and the wire.
 
 pub mod error;
 pub mod expert;

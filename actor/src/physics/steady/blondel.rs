@@ -1,4 +1,5 @@
-//! The Blondel & Cathelain (2020) super-Gaussian wake deficit, the default of physics.md §4.
+//! The Blondel & Cathelain (2020) super-Gaussian wake deficit, the default of
+//! docs/physics/steady-wake.md.
 //!
 //! With `x = dw/D`, the source's (yawed, clipped at 0.999) thrust coefficient `Ct` and effective
 //! turbulence intensity `TI_i`:
@@ -134,7 +135,7 @@ mod tests {
     }
 
     #[test]
-    fn normalised_deficit_matches_spec_8_2() {
+    fn normalised_deficit_matches_the_reference_at_5d() {
         let model = BlondelCathelain2020::default();
         let ct = 0.8;
         let terms = model.terms(5.0);
