@@ -103,7 +103,7 @@ fn print_gain_table(env: &mut WindFarmEnv) {
         }));
         let c = case(ws, wd, EpisodeLength::Seconds(3600.0));
         let mut gain = |controller: &mut dyn Controller| {
-            run_episode(env, controller, 0, &c, |_| {})
+            run_episode(env, controller, 0, &c, |_, _, _| {})
                 .expect("episode")
                 .gain_pct
         };

@@ -122,7 +122,7 @@ fn demos_are_written_in_the_common_format_with_episode_boundaries() {
     for e in &set.episodes {
         let n = e.len();
         assert!(n > 100, "{n} steps");
-        assert!(e.truncated[n - 1] && e.truncated[..n - 1].iter().all(|t| !t));
+        assert!(e.truncated[n - 1] == 1.0 && e.truncated[..n - 1].iter().all(|&t| t == 0.0));
         // s' of one step is s of the next.
         for t in 0..n - 1 {
             assert_eq!(

@@ -50,9 +50,9 @@ fn expert_maps_the_yaw_error_to_clipped_actions_and_reaches_its_targets() {
     let cond = steady(11.0, 268.0, [0.0, 0.0, 10.0, 2.3], 2.0);
     let mut actions = Vec::new();
     let mut last_yaw = Vec::new();
-    run_episode(&mut env, &mut expert, 0, &cond, |t| {
-        actions.push(t.action.to_vec());
-        last_yaw = t.step.info.yaw_deg.clone();
+    run_episode(&mut env, &mut expert, 0, &cond, |_, action, step| {
+        actions.push(action.to_vec());
+        last_yaw = step.info.yaw_deg.clone();
     })
     .unwrap();
     // The true inflow, asked for once per episode.
@@ -103,8 +103,8 @@ fn lut_controller_converges_to_the_lut_yaws_under_steady_inflow() {
     let mut lut = LutController::new(Arc::new(table), 0.05, 0.05);
     let cond = steady(10.4, 273.0, [-4.0, 6.0, 0.0, 0.0], 3.0);
     let mut yaw = Vec::new();
-    run_episode(&mut env, &mut lut, 0, &cond, |t| {
-        yaw = t.step.info.yaw_deg.clone();
+    run_episode(&mut env, &mut lut, 0, &cond, |_, _, step| {
+        yaw = step.info.yaw_deg.clone();
     })
     .unwrap();
     let (ws_hat, wd_hat) = lut.estimate().unwrap();
@@ -171,7 +171,10 @@ fn a_policy_file_with_wrong_dimensions_is_refused() {
         let mut policy = PolicyController::load(&path, stochastic, &config).unwrap();
         let run = |policy: &mut dyn Controller, env: &mut WindFarmEnv| {
             let mut actions = Vec::new();
-            run_episode(env, policy, 5, &cond, |t| actions.push(t.action.to_vec())).unwrap();
+            run_episode(env, policy, 5, &cond, |_, action, _| {
+                actions.push(action.to_vec())
+            })
+            .unwrap();
             actions
         };
         let (a, b) = (run(&mut policy, &mut env), run(&mut policy, &mut env));

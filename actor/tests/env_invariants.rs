@@ -48,7 +48,7 @@ fn collect(
     cond: &Conditions,
 ) -> Vec<StepResult> {
     let mut steps = Vec::new();
-    run_episode(env, c, seed, cond, |t| steps.push(t.step.clone())).unwrap();
+    run_episode(env, c, seed, cond, |_, _, step| steps.push(step.clone())).unwrap();
     steps
 }
 

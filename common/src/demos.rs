@@ -1,9 +1,14 @@
 //! Demonstration datasets: expert episodes that the environment writes and behaviour cloning reads.
 //!
-//! An episode is a sequence of steps `(s_t, a_t, r_t, s_{t+1}, truncated_t)`. Within an episode
-//! `s_{t+1}` of one step is `s_t` of the next. The last step of an episode is either *truncated* (a time
-//! limit ended it: the value of `s_{T+1}` still counts, so learners bootstrap from it) or, when its flag is
-//! false, *terminal* (nothing follows). Steps before the last have `truncated = false`.
+//! An episode is a sequence of steps `(s_t, a_t, r_t, s_{t+1}, truncated_t)`, held in memory as
+//! [`Transitions`] rows. Within an episode `s_{t+1}` of one step is `s_t` of the next. The last step
+//! of an episode is either *truncated* (a time limit ended it: the value of `s_{T+1}` still counts,
+//! so learners bootstrap from it) or, when its flag is false, *terminal* (nothing follows). Steps
+//! before the last have `truncated = false`.
+//!
+//! The file stores the truncation flags only: reading sets the `terminal` column by that rule
+//! ([`Transitions::close_episode`]), and writing refuses an episode whose `terminal` column the rule
+//! would not give back, so that a round trip returns exactly what was written.
 //!
 //! # File format, version 1 (all numbers little-endian)
 //! ```text
@@ -23,6 +28,8 @@
 
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
+
+use crate::transitions::Transitions;
 
 /// First bytes of every demonstration file.
 pub const DEMOS_MAGIC: &[u8; 8] = b"WFDEMOS\0";
@@ -51,66 +58,34 @@ pub enum DemoError {
     },
 }
 
-/// One expert episode, stored as row-major columns.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Episode {
-    /// Observations `s_t`, `steps × obs_dim`.
-    pub obs: Vec<f32>,
-    /// Actions `a_t` in `[-1, 1]`, `steps × act_dim`.
-    pub actions: Vec<f32>,
-    /// Rewards `r_t`, one per step.
-    pub rewards: Vec<f32>,
-    /// Next observations `s_{t+1}`, `steps × obs_dim`.
-    pub next_obs: Vec<f32>,
-    /// Whether a time limit ended the episode after this step.
-    pub truncated: Vec<bool>,
-}
-
-impl Episode {
-    /// Number of steps.
-    pub fn len(&self) -> usize {
-        self.rewards.len()
+/// Why an episode cannot go into a file of `obs_dim` / `act_dim`, if it cannot.
+fn append_error(episode: &Transitions, obs_dim: usize, act_dim: usize) -> Option<String> {
+    if (episode.obs_dim, episode.act_dim) != (obs_dim, act_dim) {
+        return Some(format!(
+            "episode has obs/act dims {}/{}, the file {obs_dim}/{act_dim}",
+            episode.obs_dim, episode.act_dim
+        ));
     }
-
-    /// Whether the episode has no steps.
-    pub fn is_empty(&self) -> bool {
-        self.rewards.is_empty()
+    if episode.is_empty() {
+        return Some("episode has no steps".into());
     }
-
-    /// Appends one step.
-    pub fn push(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        truncated: bool,
-    ) {
-        self.obs.extend_from_slice(obs);
-        self.actions.extend_from_slice(action);
-        self.rewards.push(reward);
-        self.next_obs.extend_from_slice(next_obs);
-        self.truncated.push(truncated);
+    if let Err(error) = episode.check() {
+        return Some(error.to_string());
     }
-
-    /// Why the columns do not fit `obs_dim` / `act_dim`, if they do not.
-    fn shape_error(&self, obs_dim: usize, act_dim: usize) -> Option<String> {
-        let n = self.len();
-        let cols = [
-            ("obs", self.obs.len(), n * obs_dim),
-            ("actions", self.actions.len(), n * act_dim),
-            ("next_obs", self.next_obs.len(), n * obs_dim),
-            ("truncated", self.truncated.len(), n),
-        ];
-        if n == 0 {
-            return Some("episode has no steps".into());
+    let last = episode.len() - 1;
+    let implied = |row: usize| {
+        if row == last {
+            1.0 - episode.truncated[last]
+        } else {
+            0.0
         }
-        cols.iter()
-            .find(|(_, got, want)| got != want)
-            .map(|(name, got, want)| {
-                format!("{name} has {got} values, expected {want} for {n} steps")
-            })
-    }
+    };
+    let row = (0..=last).find(|&row| episode.terminal[row] != implied(row))?;
+    Some(format!(
+        "terminal flag of step {row} is {}, but the format marks only an untruncated last step \
+         terminal (close the episode first)",
+        episode.terminal[row]
+    ))
 }
 
 /// A whole dataset: dimensions and episodes.
@@ -120,14 +95,14 @@ pub struct DemoSet {
     pub obs_dim: usize,
     /// Action dimension.
     pub act_dim: usize,
-    /// The episodes, in the order written.
-    pub episodes: Vec<Episode>,
+    /// The episodes, in the order written, each with the set's dimensions.
+    pub episodes: Vec<Transitions>,
 }
 
 impl DemoSet {
     /// Total steps over all episodes.
     pub fn steps(&self) -> usize {
-        self.episodes.iter().map(Episode::len).sum()
+        self.episodes.iter().map(Transitions::len).sum()
     }
 
     /// Writes the whole set to `path` (replacing it).
@@ -187,8 +162,8 @@ impl DemoWriter {
     }
 
     /// Appends one episode; its columns must match the header's dimensions.
-    pub fn append(&mut self, episode: &Episode) -> Result<(), DemoError> {
-        if let Some(reason) = episode.shape_error(self.obs_dim, self.act_dim) {
+    pub fn append(&mut self, episode: &Transitions) -> Result<(), DemoError> {
+        if let Some(reason) = append_error(episode, self.obs_dim, self.act_dim) {
             return Err(DemoError::Format {
                 path: self.path.clone(),
                 reason: format!("cannot append: {reason}"),
@@ -206,7 +181,7 @@ impl DemoWriter {
                 .iter()
                 .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
         }
-        buf.extend(episode.truncated.iter().map(|&t| u8::from(t)));
+        buf.extend(episode.truncated.iter().map(|&t| u8::from(t > 0.5)));
         self.out.write_all(&buf).map_err(|source| DemoError::Io {
             path: self.path.clone(),
             source,
@@ -276,26 +251,21 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
                 flags[t]
             ));
         }
-        let truncated = flags.iter().map(|&f| f == 1).collect();
-        let columns = [
-            ("obs", &obs),
-            ("actions", &actions),
-            ("rewards", &rewards),
-            ("next_obs", &next_obs),
-        ];
-        if let Some((name, _)) = columns
-            .iter()
-            .find(|(_, c)| c.iter().any(|v| !v.is_finite()))
-        {
-            return Err(format!("episode {index}: {name} holds a non-finite value"));
-        }
-        set.episodes.push(Episode {
+        let mut episode = Transitions {
+            obs_dim,
+            act_dim,
             obs,
             actions,
             rewards,
             next_obs,
-            truncated,
-        });
+            terminal: vec![0.0; steps],
+            truncated: flags.iter().map(|&f| f32::from(f)).collect(),
+        };
+        episode.close_episode();
+        episode
+            .check()
+            .map_err(|error| format!("episode {index}: {error}"))?;
+        set.episodes.push(episode);
     }
     Ok(set)
 }
@@ -303,11 +273,12 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::transitions::StepEnd;
 
     fn sample_set() -> DemoSet {
         let mut episodes = Vec::new();
         for e in 0..3 {
-            let mut ep = Episode::default();
+            let mut ep = Transitions::new(3, 2);
             for t in 0..(4 + e) {
                 let s = [t as f32, e as f32, 0.5];
                 let s_next = [t as f32 + 1.0, e as f32, 0.5];
@@ -316,7 +287,7 @@ mod tests {
                     &[0.1 * t as f32, -0.2],
                     t as f32 * 0.01,
                     &s_next,
-                    t == 3 + e,
+                    StepEnd::time_limit(t == 3 + e),
                 );
             }
             episodes.push(ep);
@@ -335,7 +306,10 @@ mod tests {
         let back = DemoSet::read(&path).unwrap();
         assert_eq!(back, sample_set());
         assert_eq!(
-            back.episodes.iter().map(Episode::len).collect::<Vec<_>>(),
+            back.episodes
+                .iter()
+                .map(Transitions::len)
+                .collect::<Vec<_>>(),
             [4, 5, 6]
         );
         assert_eq!(back.steps(), 15);
@@ -371,6 +345,37 @@ mod tests {
         bad.actions.pop();
         let err = writer.append(&bad).unwrap_err().to_string();
         assert!(err.contains("actions has 7 values, expected 8"), "{err}");
+        let wider = Transitions::new(4, 2);
+        let err = writer.append(&wider).unwrap_err().to_string();
+        assert!(err.contains("obs/act dims 4/2, the file 3/2"), "{err}");
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn an_untruncated_end_reads_back_terminal_and_other_terminal_flags_are_refused() {
+        let path = std::env::temp_dir().join(format!("demos-end-{}.bin", std::process::id()));
+        let mut ended = Transitions::new(1, 1);
+        ended.push(&[0.0], &[0.1], 1.0, &[1.0], StepEnd::Continues);
+        ended.push(&[1.0], &[0.2], 2.0, &[2.0], StepEnd::Terminal);
+        let set = DemoSet {
+            obs_dim: 1,
+            act_dim: 1,
+            episodes: vec![ended.clone()],
+        };
+        set.write(&path).unwrap();
+        let back = DemoSet::read(&path).unwrap();
+        assert_eq!(back.episodes[0].terminal, [0.0, 1.0]);
+        assert_eq!(back, set);
+
+        let mut writer = DemoWriter::create(&path, 1, 1).unwrap();
+        let mut open_end = ended.clone();
+        open_end.terminal[1] = 0.0;
+        let err = writer.append(&open_end).unwrap_err().to_string();
+        assert!(err.contains("terminal flag of step 1 is 0"), "{err}");
+        let mut early = ended;
+        early.terminal[0] = 1.0;
+        let err = writer.append(&early).unwrap_err().to_string();
+        assert!(err.contains("terminal flag of step 0 is 1"), "{err}");
         std::fs::remove_file(&path).unwrap();
     }
 }

@@ -5,6 +5,8 @@
 //! * [`policy`]: the SAC actor's forward pass (nalgebra) and its weight file format.
 //! * [`env_config`]: the environment configuration (TOML, defaults = the paper).
 //! * [`observation`]: the observation layout, names and `[-1, 1]` scaling.
+//! * [`transitions`]: transition columns `(s, a, r, s', terminal, truncated)`, the one form of
+//!   transitions everywhere, and their conversion to and from the wire's `TransitionBatch`.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
@@ -16,6 +18,7 @@ pub mod env_config;
 pub mod observation;
 pub mod policy;
 pub mod seeds;
+pub mod transitions;
 
 /// Generated messages and service stubs of the `windfarm.v1` package.
 pub mod proto {

@@ -12,7 +12,50 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::env_config::ObservationConfig;
+/// What the agent observes (physics.md §6 "Observation").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObservationConfig {
+    /// Per-turbine features, in order. Default `["ws", "wd", "yaw"]`; `"ti"` and `"power"` are optional.
+    pub features: Vec<Feature>,
+    /// Include the latest env-step value of each feature. Default true.
+    pub include_now: bool,
+    /// Include the mean over the last `history_window` env-step values. Default true.
+    pub include_average: bool,
+    /// Length of the averaging window, env steps. Default 25.
+    pub history_window: usize,
+    /// Append farm-level means of every feature after the per-turbine values. Default false.
+    pub farm_means: bool,
+    /// Wind speed scaling range, m/s. Default [2, 25].
+    pub ws_range_ms: [f64; 2],
+    /// Wind direction scaling range, degrees. Default [250, 290]: the sampling range ± 5° (keep the
+    /// two in step when changing either).
+    pub wd_range_deg: [f64; 2],
+    /// Turbulence intensity scaling range. Default [0, 0.5].
+    pub ti_range: [f64; 2],
+    /// Power scaling range, W. Default [0, 10 042 680] (P_max of the DTU 10 MW table, physics.md §1).
+    pub power_range_w: [f64; 2],
+    /// Standard deviation of Gaussian noise added to measured wind direction, degrees. Default 0
+    /// (off); the reference option is 2.
+    pub wd_noise_std_deg: f64,
+}
+
+impl Default for ObservationConfig {
+    fn default() -> Self {
+        Self {
+            features: vec![Feature::Ws, Feature::Wd, Feature::Yaw],
+            include_now: true,
+            include_average: true,
+            history_window: 25,
+            farm_means: false,
+            ws_range_ms: [2.0, 25.0],
+            wd_range_deg: [250.0, 290.0],
+            ti_range: [0.0, 0.5],
+            power_range_w: [0.0, 10_042_680.0],
+            wd_noise_std_deg: 0.0,
+        }
+    }
+}
 
 /// A per-turbine measured quantity the observation can hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

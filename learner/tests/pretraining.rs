@@ -1,7 +1,8 @@
 //! Behaviour cloning learns: the actor imitates a known deterministic expert, the critics fit
 //! returns, and the pretrained agent reads its demonstrations from the `common::demos` file format.
 
-use common::demos::{DemoSet, Episode};
+use common::demos::DemoSet;
+use common::transitions::{StepEnd, Transitions};
 use learner::bench::synthetic_demos;
 use learner::trainer::bc::{self, discounted_returns, PretrainConfig};
 use learner::trainer::sac::{Sac, SacConfig};
@@ -19,7 +20,7 @@ fn level_episodes(episodes: usize, steps: usize, seed: u64) -> DemoSet {
     };
     for _ in 0..episodes {
         let c: f32 = rng.gen_range(-1.0..1.0);
-        let mut episode = Episode::default();
+        let mut episode = Transitions::new(3, 1);
         let obs_at = |t: usize, rng: &mut rand_chacha::ChaCha8Rng| {
             [
                 c,
@@ -31,7 +32,13 @@ fn level_episodes(episodes: usize, steps: usize, seed: u64) -> DemoSet {
         for t in 0..steps {
             let a = (0.8 * c).tanh();
             let next = obs_at(t + 1, &mut rng);
-            episode.push(&s, &[a], c + 0.1 * a, &next, t + 1 == steps);
+            episode.push(
+                &s,
+                &[a],
+                c + 0.1 * a,
+                &next,
+                StepEnd::time_limit(t + 1 == steps),
+            );
             s = next;
         }
         set.episodes.push(episode);
@@ -41,12 +48,12 @@ fn level_episodes(episodes: usize, steps: usize, seed: u64) -> DemoSet {
 
 #[test]
 fn returns_are_discounted_backwards_within_each_episode() {
-    let mut a = Episode::default();
+    let mut a = Transitions::new(1, 1);
     for r in [1.0, 2.0, 4.0] {
-        a.push(&[0.0], &[0.0], r, &[0.0], false);
+        a.push(&[0.0], &[0.0], r, &[0.0], StepEnd::Continues);
     }
-    let mut b = Episode::default();
-    b.push(&[0.0], &[0.0], 5.0, &[0.0], true);
+    let mut b = Transitions::new(1, 1);
+    b.push(&[0.0], &[0.0], 5.0, &[0.0], StepEnd::Truncated);
     let set = DemoSet {
         obs_dim: 1,
         act_dim: 1,

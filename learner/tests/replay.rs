@@ -1,12 +1,15 @@
 //! Replay ring: wrap-around, uniform seeded sampling, batch validation, demonstration pre-loading.
 
-use common::demos::{DemoSet, Episode};
-use learner::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use common::demos::DemoSet;
+use common::transitions::{StepEnd, Transitions};
+use learner::trainer::replay::{ReplayBuffer, ReplayConfig};
 
 /// `n` transitions on obs 2 / act 1 whose every value encodes the transition id `first + i`.
 fn numbered(first: usize, n: usize) -> Transitions {
     let ids: Vec<f32> = (first..first + n).map(|i| i as f32).collect();
     Transitions {
+        obs_dim: 2,
+        act_dim: 1,
         obs: ids.iter().flat_map(|&i| [i, -i]).collect(),
         actions: ids.clone(),
         rewards: ids.iter().map(|i| i * 10.0).collect(),
@@ -21,14 +24,9 @@ fn numbered(first: usize, n: usize) -> Transitions {
 
 /// Concatenates sampled batches (a batch never exceeds the stored rows).
 fn concat(batches: impl Iterator<Item = Transitions>) -> Transitions {
-    let mut all = Transitions::default();
+    let mut all = Transitions::new(2, 1);
     for b in batches {
-        all.obs.extend(b.obs);
-        all.actions.extend(b.actions);
-        all.rewards.extend(b.rewards);
-        all.next_obs.extend(b.next_obs);
-        all.terminal.extend(b.terminal);
-        all.truncated.extend(b.truncated);
+        all.append(&b).unwrap();
     }
     all
 }
@@ -104,7 +102,7 @@ fn bad_batches_are_rejected_without_changing_the_buffer() {
     let mut replay = buffer(4, 0);
     let mut short = numbered(0, 2);
     short.next_obs.pop();
-    let err = replay.insert(&short).unwrap_err();
+    let err = replay.insert(&short).unwrap_err().to_string();
     assert!(
         err.contains("next_obs has 3 values, expected 4 for 2 rows"),
         "{err}"
@@ -114,6 +112,7 @@ fn bad_batches_are_rejected_without_changing_the_buffer() {
     assert!(replay
         .insert(&nan)
         .unwrap_err()
+        .to_string()
         .contains("rewards row 1 is not finite"));
     assert_eq!(replay.len(), 0);
     // 4 rows × (2 + 1 + 1 + 2 + 1 + 1) f32.
@@ -125,11 +124,13 @@ fn bad_batches_are_rejected_without_changing_the_buffer() {
 
 #[test]
 fn preloaded_demonstrations_mark_terminal_and_truncated_ends() {
-    let mut ended = Episode::default();
-    ended.push(&[1.0, 1.0], &[0.1], 1.0, &[2.0, 2.0], false);
-    ended.push(&[2.0, 2.0], &[0.2], 2.0, &[3.0, 3.0], false);
-    let mut timed_out = Episode::default();
-    timed_out.push(&[5.0, 5.0], &[0.5], 5.0, &[6.0, 6.0], true);
+    let mut ended = Transitions::new(2, 1);
+    ended.push(&[1.0, 1.0], &[0.1], 1.0, &[2.0, 2.0], StepEnd::Continues);
+    ended.push(&[2.0, 2.0], &[0.2], 2.0, &[3.0, 3.0], StepEnd::Continues);
+    ended.close_episode();
+    let mut timed_out = Transitions::new(2, 1);
+    timed_out.push(&[5.0, 5.0], &[0.5], 5.0, &[6.0, 6.0], StepEnd::Truncated);
+    timed_out.close_episode();
     let demos = DemoSet {
         obs_dim: 2,
         act_dim: 1,

@@ -9,7 +9,8 @@
 
 use std::time::Instant;
 
-use learner::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use common::transitions::{StepEnd, Transitions};
+use learner::trainer::replay::{ReplayBuffer, ReplayConfig};
 use learner::trainer::sac::{Sac, SacConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -103,14 +104,14 @@ fn sac_learns_to_reach_a_random_goal() {
             sac.act(&obs, false)
         };
         let (reward, truncated) = env.step(&action);
-        let transition = Transitions {
-            obs: obs.to_vec(),
-            actions: action,
-            rewards: vec![reward],
-            next_obs: env.obs().to_vec(),
-            terminal: vec![0.0],
-            truncated: vec![f32::from(u8::from(truncated))],
-        };
+        let mut transition = Transitions::new(obs.len(), action.len());
+        transition.push(
+            &obs,
+            &action,
+            reward,
+            &env.obs(),
+            StepEnd::time_limit(truncated),
+        );
         replay.insert(&transition).unwrap();
         while sac.updates_done < config.updates_due(replay.inserted()) {
             let batch = replay

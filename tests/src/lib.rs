@@ -3,6 +3,11 @@
 //!
 //! The binaries are built by `scripts/test.sh` (`cargo build --release --bins`) before the tests run,
 //! with the same profile as the tests.
+//!
+//! [`import_graph`] reads the workspace's own sources for the check that no two files import each
+//! other, directly or around a loop (`tests/import_cycles.rs`).
+
+pub mod import_graph;
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;

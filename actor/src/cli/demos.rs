@@ -12,13 +12,14 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::Context;
-use common::demos::{DemoWriter, Episode};
+use common::demos::DemoWriter;
+use common::transitions::Transitions;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::episode::EnvArgs;
 use crate::env::conditions::{episode_seed, sample_training};
 use crate::env::controllers::{Expert, SerialRefineSetpoints};
-use crate::env::runner::run_episode;
+use crate::env::runner::{record_step, run_episode};
 use crate::physics::optimize;
 
 /// Arguments of `actor demos`.
@@ -68,20 +69,18 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
     let mut table = String::from("episode,ws_ms,wd_deg,box,steps,gain_pct\n");
     for (k, (id, conditions)) in ids.iter().zip(&cases).enumerate() {
         bar.set_message(format!("episode {}/{}", k + 1, ids.len()));
-        let mut episode = Episode::default();
+        let mut episode = Transitions::new(config.observation_dim(), config.action_dim());
         let seed = episode_seed(args.env.seed, *id);
-        let summary = run_episode(&mut env, &mut expert, seed, conditions, |t| {
-            let step = t.step;
-            let action: Vec<f32> = t.action.iter().map(|a| a.clamp(-1.0, 1.0)).collect();
-            episode.push(
-                t.obs,
-                &action,
-                step.reward as f32,
-                &step.obs,
-                step.truncated,
-            );
-            bar.inc(1);
-        })
+        let summary = run_episode(
+            &mut env,
+            &mut expert,
+            seed,
+            conditions,
+            |obs, action, step| {
+                record_step(&mut episode, obs, action, step);
+                bar.inc(1);
+            },
+        )
         .with_context(|| format!("episode {id}"))?;
         writer.append(&episode)?;
         if bar.is_hidden() {

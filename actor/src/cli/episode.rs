@@ -286,12 +286,12 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         controller.as_mut(),
         args.env.seed,
         &conditions,
-        |t| {
-            let info = &t.step.info;
+        |_, _, step| {
+            let info = &step.info;
             let gain = 100.0 * (info.agent_farm_power_w / info.baseline_farm_power_w - 1.0);
             csv.push_str(&format!(
                 "{k},{},{},{gain},{},{}",
-                info.time_s, t.step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
+                info.time_s, step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
             ));
             for v in info
                 .yaw_deg

@@ -4,22 +4,12 @@
 //! % farm power gain `100 (P_agent/P_base − 1)` versus the baseline farm (physics.md §6 "Evaluation
 //! grid"), from the env-step farm powers; steps where the baseline produces nothing are skipped.
 
+use common::transitions::{StepEnd, Transitions};
 use serde::Serialize;
 
 use super::conditions::Conditions;
 use super::environment::{StepResult, WindFarmEnv};
 use crate::env::controllers::{Controller, EpisodeStart};
-
-/// One environment transition as the loop sees it.
-#[derive(Debug, Clone, Copy)]
-pub struct Transition<'a> {
-    /// The observation the action was chosen from.
-    pub obs: &'a [f32],
-    /// The action as the controller produced it (the environment clips it).
-    pub action: &'a [f32],
-    /// What the step returned (next observation, reward, truncation, info).
-    pub step: &'a StepResult,
-}
 
 /// Totals of one episode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -37,13 +27,15 @@ pub struct EpisodeSummary {
 }
 
 /// Runs one episode of `controller` under `conditions` (`seed` drives the measurement noise and the
-/// controller's randomness), calling `on_step` after every step.
+/// controller's randomness), calling `on_step(obs, action, step)` after every step with the
+/// observation the action was chosen from, the action as the controller produced it (the
+/// environment clips it) and what the step returned.
 pub fn run_episode(
     env: &mut WindFarmEnv,
     controller: &mut dyn Controller,
     seed: u64,
     conditions: &Conditions,
-    mut on_step: impl FnMut(&Transition<'_>),
+    mut on_step: impl FnMut(&[f32], &[f32], &StepResult),
 ) -> anyhow::Result<EpisodeSummary> {
     let mut obs = env.reset(seed, conditions)?;
     controller.begin_episode(&EpisodeStart {
@@ -58,11 +50,7 @@ pub fn run_episode(
     loop {
         controller.act(&env.measurements(), &mut action);
         let step = env.step(&action)?;
-        on_step(&Transition {
-            obs: &obs,
-            action: &action,
-            step: &step,
-        });
+        on_step(&obs, &action, &step);
         steps += 1;
         let (pa, pb) = (
             step.info.agent_farm_power_w,
@@ -88,4 +76,20 @@ pub fn run_episode(
         mean_baseline_power_w: base_w / n,
         mean_reward: reward / n,
     })
+}
+
+/// Appends one step to `rows` as training data: the action clipped to `[-1, 1]` as the environment
+/// applied it, the reward, and the time limit as truncation (the environment has no end states).
+pub fn record_step(rows: &mut Transitions, obs: &[f32], action: &[f32], step: &StepResult) {
+    rows.push(
+        obs,
+        action,
+        step.reward as f32,
+        &step.obs,
+        StepEnd::time_limit(step.truncated),
+    );
+    let first = rows.actions.len() - action.len();
+    for a in &mut rows.actions[first..] {
+        *a = a.clamp(-1.0, 1.0);
+    }
 }

@@ -16,6 +16,8 @@ use std::time::Duration;
 
 use anyhow::{bail, Context};
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
+use common::transitions::wire::BatchHeader;
+use common::transitions::Transitions;
 use tokio::runtime::Handle;
 use tokio_stream::wrappers::ReceiverStream;
 
@@ -24,7 +26,7 @@ use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::controllers::{
     Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
 };
-use crate::env::runner::run_episode;
+use crate::env::runner::{record_step, run_episode};
 use crate::env::{Conditions, WindFarmEnv};
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
@@ -53,66 +55,6 @@ pub enum TaskOutcome {
     Reported,
     /// Abandoned (stop requested, or the stream was refused); the lease will expire.
     Abandoned,
-}
-
-/// Builds an accumulating batch of transitions for one task.
-struct BatchBuilder {
-    batch: TransitionBatch,
-}
-
-impl BatchBuilder {
-    fn new(
-        actor_id: u64,
-        task_id: u64,
-        policy_version: u64,
-        obs_dim: usize,
-        act_dim: usize,
-    ) -> Self {
-        Self {
-            batch: TransitionBatch {
-                actor_id,
-                task_id,
-                policy_version,
-                observation_dim: obs_dim as u32,
-                action_dim: act_dim as u32,
-                ..Default::default()
-            },
-        }
-    }
-
-    fn push(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        truncated: bool,
-    ) {
-        let b = &mut self.batch;
-        b.observations.extend_from_slice(obs);
-        b.actions.extend(action.iter().map(|a| a.clamp(-1.0, 1.0)));
-        b.rewards.push(reward);
-        b.next_observations.extend_from_slice(next_obs);
-        b.truncated.push(truncated);
-        b.terminal.push(false);
-        b.count += 1;
-    }
-
-    /// Takes the batch so far (with its sequence number) and starts the next one.
-    fn take(&mut self) -> TransitionBatch {
-        let next = TransitionBatch {
-            sequence: self.batch.sequence + 1,
-            observations: Vec::new(),
-            actions: Vec::new(),
-            rewards: Vec::new(),
-            next_observations: Vec::new(),
-            truncated: Vec::new(),
-            terminal: Vec::new(),
-            count: 0,
-            ..self.batch.clone()
-        };
-        std::mem::replace(&mut self.batch, next)
-    }
 }
 
 /// The Serial-Refine look-up table of the paper's LUT controller, over every speed from 4 to 25 m/s
@@ -254,13 +196,7 @@ pub fn run_task(
     let push = ctx
         .runtime
         .spawn(async move { client.push_transitions(ReceiverStream::new(receiver)).await });
-    let mut builder = BatchBuilder::new(
-        session.actor_id,
-        task.task_id,
-        policy_version,
-        obs_dim,
-        act_dim,
-    );
+    let mut pending = Transitions::with_capacity(obs_dim, act_dim, BATCH_STEPS);
     let (mut batches_sent, mut episode_return) = (0u32, 0.0f64);
     let (mut farm_power_w, mut baseline_power_w) = (Vec::new(), Vec::new());
     let mut stream_open = true;
@@ -269,22 +205,23 @@ pub fn run_task(
         controller.as_mut(),
         task.episode_seed,
         &conditions,
-        |t| {
-            episode_return += t.step.reward;
-            farm_power_w.push(t.step.info.agent_farm_power_w);
-            baseline_power_w.push(t.step.info.baseline_farm_power_w);
+        |obs, action, step| {
+            episode_return += step.reward;
+            farm_power_w.push(step.info.agent_farm_power_w);
+            baseline_power_w.push(step.info.baseline_farm_power_w);
             if !sends_transitions || !stream_open {
                 return;
             }
-            builder.push(
-                t.obs,
-                t.action,
-                t.step.reward as f32,
-                &t.step.obs,
-                t.step.truncated,
-            );
-            if builder.batch.count as usize == BATCH_STEPS || t.step.truncated {
-                stream_open = sender.blocking_send(builder.take()).is_ok();
+            record_step(&mut pending, obs, action, step);
+            if pending.len() == BATCH_STEPS || step.truncated {
+                let header = BatchHeader {
+                    actor_id: session.actor_id,
+                    task_id: task.task_id,
+                    policy_version,
+                    sequence: batches_sent,
+                };
+                let batch = pending.take().into_wire(header);
+                stream_open = sender.blocking_send(batch).is_ok();
                 batches_sent += 1;
             }
         },

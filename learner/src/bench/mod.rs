@@ -11,12 +11,13 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use common::demos::{DemoSet, Episode};
+use common::demos::DemoSet;
+use common::transitions::{StepEnd, Transitions};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::trainer::bc::{pretrain_actor, ActorBcConfig};
-use crate::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use crate::trainer::replay::{ReplayBuffer, ReplayConfig};
 use crate::trainer::sac::{Sac, SacConfig};
 use crate::trainer::torch_setup;
 
@@ -190,6 +191,8 @@ pub fn synthetic_replay(obs_dim: usize, act_dim: usize, rows: usize, seed: u64) 
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut uniform = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect() };
     let batch = Transitions {
+        obs_dim,
+        act_dim,
         obs: uniform(rows * obs_dim),
         actions: uniform(rows * act_dim),
         rewards: uniform(rows),
@@ -228,7 +231,7 @@ pub fn synthetic_demos(
         episodes: Vec::with_capacity(episodes),
     };
     for _ in 0..episodes {
-        let mut episode = Episode::default();
+        let mut episode = Transitions::with_capacity(obs_dim, act_dim, steps);
         let mut s: Vec<f32> = (0..obs_dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
         for t in 0..steps {
             let a: Vec<f32> = gain
@@ -237,7 +240,7 @@ pub fn synthetic_demos(
                 .collect();
             let next: Vec<f32> = (0..obs_dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
             let reward = -a.iter().map(|v| v * v).sum::<f32>();
-            episode.push(&s, &a, reward, &next, t + 1 == steps);
+            episode.push(&s, &a, reward, &next, StepEnd::time_limit(t + 1 == steps));
             s = next;
         }
         set.episodes.push(episode);

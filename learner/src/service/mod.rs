@@ -33,6 +33,7 @@ use common::proto::{
     RegisterReply, RegisterRequest, Shutdown, StatusReply, StatusRequest, Task, TransitionBatch,
     Wait, WatchWeightsRequest,
 };
+use common::transitions::Transitions;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
@@ -225,7 +226,15 @@ impl Learner for LearnerService {
                 return self.reject(status);
             }
             let count = u64::from(batch.count);
-            match self.state.board().stage(batch, Instant::now()) {
+            let (header, transitions) = match Transitions::from_wire(batch) {
+                Ok(converted) => converted,
+                Err(error) => return self.reject(Status::invalid_argument(error.to_string())),
+            };
+            match self
+                .state
+                .board()
+                .stage(header, transitions, Instant::now())
+            {
                 Ok(StageOutcome::Accepted) => {
                     summary.batches_accepted += 1;
                     summary.transitions_accepted += count;

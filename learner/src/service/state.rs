@@ -118,7 +118,7 @@ impl SharedState {
     ) -> (Arc<Self>, mpsc::UnboundedReceiver<CompletedEpisode>) {
         let (completed, inbox) = mpsc::unbounded_channel();
         let state = Self {
-            board: Mutex::new(TaskBoard::new(run.lease)),
+            board: Mutex::new(TaskBoard::new(run.lease, run.dims)),
             run,
             counters,
             limiter,

@@ -12,9 +12,10 @@
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::{Duration, Instant};
 
-use common::proto::TransitionBatch;
+use common::transitions::wire::BatchHeader;
+use common::transitions::{Transitions, TransitionsError};
 
-use crate::trainer::replay::Transitions;
+use crate::service::validation::Dimensions;
 
 /// What an episode is for.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,18 +96,33 @@ pub enum TaskError {
         /// Batches the learner holds.
         received: u32,
     },
+    /// A batch's dimensions are not the run's.
+    #[error("task {task_id}: {source}")]
+    Dims {
+        /// Task quoted.
+        task_id: u64,
+        /// The dimensions found and expected.
+        source: TransitionsError,
+    },
+}
+
+/// A batch waiting for its task to complete.
+struct StagedBatch {
+    policy_version: u64,
+    transitions: Transitions,
 }
 
 struct Lease {
     actor_id: u64,
     item: WorkItem,
     expires: Instant,
-    batches: HashMap<u32, TransitionBatch>,
+    batches: HashMap<u32, StagedBatch>,
 }
 
 /// Queue of work, leases and staged transitions. Not thread-safe by itself: the service keeps it
 /// behind a mutex and every call is short.
 pub struct TaskBoard {
+    dims: Dimensions,
     queue: VecDeque<WorkItem>,
     leases: HashMap<u64, Lease>,
     completed: HashSet<u64>,
@@ -125,9 +141,10 @@ pub enum StageOutcome {
 }
 
 impl TaskBoard {
-    /// An empty board whose leases last `lease`.
-    pub fn new(lease: Duration) -> Self {
+    /// An empty board whose leases last `lease`, for transitions of the run's `dims`.
+    pub fn new(lease: Duration, dims: Dimensions) -> Self {
         Self {
+            dims,
             queue: VecDeque::new(),
             leases: HashMap::new(),
             completed: HashSet::new(),
@@ -236,25 +253,42 @@ impl TaskBoard {
     /// Stores a (validated) batch for its task.
     pub fn stage(
         &mut self,
-        batch: TransitionBatch,
+        header: BatchHeader,
+        transitions: Transitions,
         now: Instant,
     ) -> Result<StageOutcome, TaskError> {
-        if self.completed.contains(&batch.task_id) {
+        if self.completed.contains(&header.task_id) {
             return Ok(StageOutcome::Duplicate);
         }
         let lease = self
             .leases
-            .get_mut(&batch.task_id)
-            .filter(|l| l.actor_id == batch.actor_id)
+            .get_mut(&header.task_id)
+            .filter(|l| l.actor_id == header.actor_id)
             .ok_or(TaskError::NotLeased {
-                task_id: batch.task_id,
-                actor_id: batch.actor_id,
+                task_id: header.task_id,
+                actor_id: header.actor_id,
             })?;
+        let dims = (self.dims.observation_dim, self.dims.action_dim);
+        if (transitions.obs_dim, transitions.act_dim) != dims {
+            return Err(TaskError::Dims {
+                task_id: header.task_id,
+                source: TransitionsError::Dims {
+                    got_obs: transitions.obs_dim,
+                    got_act: transitions.act_dim,
+                    want_obs: dims.0,
+                    want_act: dims.1,
+                },
+            });
+        }
         lease.expires = now + self.lease;
-        if lease.batches.contains_key(&batch.sequence) {
+        if lease.batches.contains_key(&header.sequence) {
             return Ok(StageOutcome::Duplicate);
         }
-        lease.batches.insert(batch.sequence, batch);
+        let staged = StagedBatch {
+            policy_version: header.policy_version,
+            transitions,
+        };
+        lease.batches.insert(header.sequence, staged);
         Ok(StageOutcome::Accepted)
     }
 
@@ -286,15 +320,20 @@ impl TaskBoard {
         }
         let mut lease = self.leases.remove(&task_id).expect("lease checked above");
         self.completed.insert(task_id);
-        let mut transitions = Transitions::default();
+        let rows = lease.batches.values().map(|b| b.transitions.len()).sum();
+        let (obs_dim, act_dim) = (self.dims.observation_dim, self.dims.action_dim);
+        let mut transitions = Transitions::with_capacity(obs_dim, act_dim, rows);
         let mut batch_versions = Vec::with_capacity(batches_sent as usize);
         for sequence in 0..batches_sent {
             let batch = lease
                 .batches
                 .remove(&sequence)
                 .expect("sequence checked above");
-            batch_versions.push((batch.policy_version, batch.count));
-            append_batch(&mut transitions, &batch);
+            let count = batch.transitions.len() as u32;
+            batch_versions.push((batch.policy_version, count));
+            transitions
+                .append(&batch.transitions)
+                .expect("dimensions checked when staged");
         }
         Ok(CompletedTask {
             task_id,
@@ -306,20 +345,25 @@ impl TaskBoard {
     }
 }
 
-/// Appends a validated wire batch to transition columns.
-fn append_batch(columns: &mut Transitions, batch: &TransitionBatch) {
-    let flag = |b: &bool| if *b { 1.0 } else { 0.0 };
-    columns.obs.extend_from_slice(&batch.observations);
-    columns.actions.extend_from_slice(&batch.actions);
-    columns.rewards.extend_from_slice(&batch.rewards);
-    columns.next_obs.extend_from_slice(&batch.next_observations);
-    columns.terminal.extend(batch.terminal.iter().map(flag));
-    columns.truncated.extend(batch.truncated.iter().map(flag));
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use common::proto::TransitionBatch;
+
+    const DIMS: Dimensions = Dimensions {
+        observation_dim: 2,
+        action_dim: 1,
+    };
+
+    /// Stages a wire batch the way the service does: converted once, then handed to the board.
+    fn stage(
+        board: &mut TaskBoard,
+        batch: TransitionBatch,
+        now: Instant,
+    ) -> Result<StageOutcome, TaskError> {
+        let (header, transitions) = Transitions::from_wire(batch).expect("well-formed batch");
+        board.stage(header, transitions, now)
+    }
 
     fn batch(actor_id: u64, task_id: u64, sequence: u32, count: u32) -> TransitionBatch {
         let n = count as usize;
@@ -349,15 +393,13 @@ mod tests {
 
     #[test]
     fn completed_task_yields_batches_in_sequence_order_exactly_once() {
-        let mut board = TaskBoard::new(Duration::from_secs(10));
+        let mut board = TaskBoard::new(Duration::from_secs(10), DIMS);
         let now = Instant::now();
         board.push(expert(11));
         let task = board.lease_next(5, now, |_| true).unwrap();
         assert_eq!(task.item.episode_seed, 11);
         for sequence in [1, 0, 1] {
-            board
-                .stage(batch(5, task.task_id, sequence, 3), now)
-                .unwrap();
+            stage(&mut board, batch(5, task.task_id, sequence, 3), now).unwrap();
         }
         let done = board.complete(5, task.task_id, 2).unwrap();
         assert_eq!(done.transitions.len(), 6);
@@ -365,7 +407,7 @@ mod tests {
         assert_eq!(done.transitions.obs[6..8], [1.0, 1.0]);
         assert_eq!(done.batch_versions, vec![(3, 3), (3, 3)]);
         // A late duplicate after completion is ignored, and the task cannot complete twice.
-        let late = board.stage(batch(5, task.task_id, 0, 3), now).unwrap();
+        let late = stage(&mut board, batch(5, task.task_id, 0, 3), now).unwrap();
         assert_eq!(late, StageOutcome::Duplicate);
         assert!(board.complete(5, task.task_id, 2).is_err());
         assert!(board.is_completed(task.task_id));
@@ -373,16 +415,16 @@ mod tests {
 
     #[test]
     fn a_repeated_sequence_is_a_duplicate() {
-        let mut board = TaskBoard::new(Duration::from_secs(10));
+        let mut board = TaskBoard::new(Duration::from_secs(10), DIMS);
         let now = Instant::now();
         board.push(expert(1));
         let task = board.lease_next(1, now, |_| true).unwrap();
         assert_eq!(
-            board.stage(batch(1, task.task_id, 0, 1), now),
+            stage(&mut board, batch(1, task.task_id, 0, 1), now),
             Ok(StageOutcome::Accepted)
         );
         assert_eq!(
-            board.stage(batch(1, task.task_id, 0, 1), now),
+            stage(&mut board, batch(1, task.task_id, 0, 1), now),
             Ok(StageOutcome::Duplicate)
         );
     }
@@ -390,12 +432,12 @@ mod tests {
     #[test]
     fn expired_lease_reissues_the_same_work_under_a_new_id_and_drops_its_batches() {
         let lease = Duration::from_secs(2);
-        let mut board = TaskBoard::new(lease);
+        let mut board = TaskBoard::new(lease, DIMS);
         let t0 = Instant::now();
         board.push(expert(42));
         board.push(expert(43));
         let first = board.lease_next(1, t0, |_| true).unwrap();
-        board.stage(batch(1, first.task_id, 0, 4), t0).unwrap();
+        stage(&mut board, batch(1, first.task_id, 0, 4), t0).unwrap();
         assert!(board.expire(t0 + Duration::from_secs(1)).is_empty());
         assert_eq!(board.expire(t0 + lease), vec![first.task_id]);
         assert_eq!(board.reissued(), 1);
@@ -404,7 +446,7 @@ mod tests {
         assert_eq!(again.item.episode_seed, 42);
         assert_ne!(again.task_id, first.task_id);
         // The dead actor's batches are refused, its staged ones are gone.
-        let refused = board.stage(batch(1, first.task_id, 1, 4), t0 + lease);
+        let refused = stage(&mut board, batch(1, first.task_id, 1, 4), t0 + lease);
         assert!(matches!(refused, Err(TaskError::NotLeased { .. })));
         assert!(matches!(
             board.complete(2, again.task_id, 1),
@@ -415,7 +457,7 @@ mod tests {
     #[test]
     fn heartbeat_keeps_a_lease_alive() {
         let lease = Duration::from_secs(2);
-        let mut board = TaskBoard::new(lease);
+        let mut board = TaskBoard::new(lease, DIMS);
         let t0 = Instant::now();
         board.push(expert(1));
         board.lease_next(9, t0, |_| true).unwrap();
@@ -426,16 +468,35 @@ mod tests {
 
     #[test]
     fn another_actor_cannot_push_into_a_task() {
-        let mut board = TaskBoard::new(Duration::from_secs(5));
+        let mut board = TaskBoard::new(Duration::from_secs(5), DIMS);
         let now = Instant::now();
         board.push(expert(1));
         let task = board.lease_next(1, now, |_| true).unwrap();
-        assert!(board.stage(batch(2, task.task_id, 0, 1), now).is_err());
+        assert!(stage(&mut board, batch(2, task.task_id, 0, 1), now).is_err());
+    }
+
+    #[test]
+    fn a_batch_of_other_dimensions_is_refused_and_a_task_without_batches_has_the_runs() {
+        let mut board = TaskBoard::new(Duration::from_secs(5), DIMS);
+        let now = Instant::now();
+        board.push(expert(1));
+        let task = board.lease_next(1, now, |_| true).unwrap();
+        let mut wide = batch(1, task.task_id, 0, 1);
+        wide.observation_dim = 1;
+        let err = stage(&mut board, wide, now).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("obs/act dims 1/1 where 2/1 were expected"),
+            "{err}"
+        );
+        let done = board.complete(1, task.task_id, 0).unwrap();
+        assert!(done.transitions.is_empty());
+        assert_eq!((done.transitions.obs_dim, done.transitions.act_dim), (2, 1));
     }
 
     #[test]
     fn lease_next_skips_work_the_actor_cannot_take() {
-        let mut board = TaskBoard::new(Duration::from_secs(5));
+        let mut board = TaskBoard::new(Duration::from_secs(5), DIMS);
         board.push(expert(1));
         board.push(WorkItem {
             kind: WorkKind::Training {

@@ -14,11 +14,12 @@
 use std::path::Path;
 
 use anyhow::{bail, ensure, Context, Result};
+use common::transitions::Transitions;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
-use crate::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use crate::trainer::replay::{ReplayBuffer, ReplayConfig};
 use crate::trainer::sac::networks::FlatParams;
 use crate::trainer::sac::{Sac, SacConfig};
 
@@ -116,19 +117,12 @@ pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<()> 
 
     let replay_manifest = match replay {
         Some(buffer) => {
-            let data = buffer.storage();
-            let columns = [
-                ("obs", &data.obs),
-                ("actions", &data.actions),
-                ("rewards", &data.rewards),
-                ("next_obs", &data.next_obs),
-                ("terminal", &data.terminal),
-                ("truncated", &data.truncated),
-            ];
+            let columns = Transitions::COLUMN_NAMES
+                .iter()
+                .zip(buffer.storage().columns());
             write_tensors(
                 &dir.join("replay.safetensors"),
                 columns
-                    .iter()
                     .map(|(n, c)| (n.to_string(), Tensor::from_slice(c)))
                     .collect(),
             )?;
@@ -225,14 +219,10 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>)> {
                 })?;
                 Ok(Vec::<f32>::try_from(&t.view([-1]))?)
             };
-            let data = Transitions {
-                obs: column("obs")?,
-                actions: column("actions")?,
-                rewards: column("rewards")?,
-                next_obs: column("next_obs")?,
-                terminal: column("terminal")?,
-                truncated: column("truncated")?,
-            };
+            let mut data = Transitions::new(sac.obs_dim, sac.act_dim);
+            for (name, stored) in Transitions::COLUMN_NAMES.iter().zip(data.columns_mut()) {
+                *stored = column(name)?;
+            }
             let buffer = ReplayBuffer::restore(
                 r.config,
                 sac.obs_dim,

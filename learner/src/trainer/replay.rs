@@ -1,6 +1,7 @@
 //! The replay buffer: a fixed-capacity ring of f32 columns with seeded uniform sampling.
 //!
-//! Each transition `(s, a, r, s', terminal, truncated)` occupies one row of six columns. Once full,
+//! Each transition `(s, a, r, s', terminal, truncated)` occupies one row of the six
+//! [`Transitions`] columns, which are also what goes in and what sampling gives back. Once full,
 //! new rows overwrite the oldest. `terminal` marks a true end state (no bootstrap: the target is `r`);
 //! `truncated` marks a time limit, which is *not* an end state: the Bellman target still bootstraps
 //! from `s'` (`y = r + γ (1 − terminal) V(s')`). Truncation is kept in its own column for bookkeeping.
@@ -9,6 +10,7 @@
 //! [`ReplayConfig::preload_demos`] is off by default.
 
 use common::demos::DemoSet;
+use common::transitions::{Transitions, TransitionsError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -35,73 +37,11 @@ impl Default for ReplayConfig {
     }
 }
 
-/// A batch of transitions as row-major columns (input to [`ReplayBuffer::insert`], output of sampling).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Transitions {
-    /// `s`, `n × obs_dim`.
-    pub obs: Vec<f32>,
-    /// `a`, `n × act_dim`.
-    pub actions: Vec<f32>,
-    /// `r`, `n`.
-    pub rewards: Vec<f32>,
-    /// `s'`, `n × obs_dim`.
-    pub next_obs: Vec<f32>,
-    /// 1.0 where `s'` is a terminal state, else 0.0.
-    pub terminal: Vec<f32>,
-    /// 1.0 where a time limit ended the episode at `s'`, else 0.0.
-    pub truncated: Vec<f32>,
-}
-
-impl Transitions {
-    /// Number of transitions.
-    pub fn len(&self) -> usize {
-        self.rewards.len()
-    }
-
-    /// Whether there are none.
-    pub fn is_empty(&self) -> bool {
-        self.rewards.is_empty()
-    }
-
-    /// The columns in a fixed order with their widths, for generic copying.
-    fn columns(&self) -> [&Vec<f32>; 6] {
-        [
-            &self.obs,
-            &self.actions,
-            &self.rewards,
-            &self.next_obs,
-            &self.terminal,
-            &self.truncated,
-        ]
-    }
-
-    fn columns_mut(&mut self) -> [&mut Vec<f32>; 6] {
-        [
-            &mut self.obs,
-            &mut self.actions,
-            &mut self.rewards,
-            &mut self.next_obs,
-            &mut self.terminal,
-            &mut self.truncated,
-        ]
-    }
-}
-
-const COLUMN_NAMES: [&str; 6] = [
-    "obs",
-    "actions",
-    "rewards",
-    "next_obs",
-    "terminal",
-    "truncated",
-];
-
 /// The ring buffer.
 #[derive(Debug)]
 pub struct ReplayBuffer {
     config: ReplayConfig,
-    widths: [usize; 6],
-    /// Storage, `capacity × width` per column.
+    /// Storage, `capacity` rows.
     data: Transitions,
     len: usize,
     head: usize,
@@ -112,15 +52,10 @@ pub struct ReplayBuffer {
 impl ReplayBuffer {
     /// An empty buffer; memory for all `capacity` rows is reserved up front.
     pub fn new(config: ReplayConfig, obs_dim: usize, act_dim: usize) -> Self {
-        let widths = [obs_dim, act_dim, 1, obs_dim, 1, 1];
-        let mut data = Transitions::default();
-        for (col, w) in data.columns_mut().into_iter().zip(widths) {
-            *col = vec![0.0; config.capacity * w];
-        }
+        let data = Transitions::zeros(obs_dim, act_dim, config.capacity);
         let rng = ChaCha8Rng::seed_from_u64(config.seed);
         Self {
             config,
-            widths,
             data,
             len: 0,
             head: 0,
@@ -156,7 +91,7 @@ impl ReplayBuffer {
 
     /// A one-line memory report, e.g. for the start-up log.
     pub fn memory_report(&self) -> String {
-        let row: usize = self.widths.iter().sum();
+        let row: usize = self.data.widths().iter().sum();
         format!(
             "replay buffer: {} rows x {row} f32 = {:.1} MiB, {} used",
             self.config.capacity,
@@ -165,25 +100,20 @@ impl ReplayBuffer {
         )
     }
 
-    /// Appends a batch, overwriting the oldest rows once full. Checks shapes and finiteness first, so
-    /// a bad batch changes nothing.
-    pub fn insert(&mut self, batch: &Transitions) -> Result<(), String> {
-        let n = batch.len();
-        for ((col, name), w) in batch.columns().iter().zip(COLUMN_NAMES).zip(self.widths) {
-            if col.len() != n * w {
-                return Err(format!(
-                    "transition batch: {name} has {} values, expected {} for {n} rows",
-                    col.len(),
-                    n * w
-                ));
-            }
-            if let Some(i) = col.iter().position(|v| !v.is_finite()) {
-                return Err(format!(
-                    "transition batch: {name} row {} is not finite",
-                    i / w
-                ));
-            }
+    /// Appends a batch, overwriting the oldest rows once full. Checks dimensions, shapes, finiteness
+    /// and flags first ([`Transitions::check`]), so a bad batch changes nothing.
+    pub fn insert(&mut self, batch: &Transitions) -> Result<(), TransitionsError> {
+        let widths = self.data.widths();
+        if batch.widths() != widths {
+            return Err(TransitionsError::Dims {
+                got_obs: batch.obs_dim,
+                got_act: batch.act_dim,
+                want_obs: self.data.obs_dim,
+                want_act: self.data.act_dim,
+            });
         }
+        batch.check()?;
+        let n = batch.len();
         for row in 0..n {
             let dst = self.head;
             for ((store, src), w) in self
@@ -191,7 +121,7 @@ impl ReplayBuffer {
                 .columns_mut()
                 .into_iter()
                 .zip(batch.columns())
-                .zip(self.widths)
+                .zip(widths)
             {
                 store[dst * w..(dst + 1) * w].copy_from_slice(&src[row * w..(row + 1) * w]);
             }
@@ -202,28 +132,13 @@ impl ReplayBuffer {
         Ok(())
     }
 
-    /// Inserts every step of every demonstration episode; an episode's last step is terminal unless it
-    /// was truncated.
-    pub fn preload(&mut self, demos: &DemoSet) -> Result<(), String> {
-        for episode in &demos.episodes {
-            let n = episode.len();
-            let truncated: Vec<f32> = episode
-                .truncated
-                .iter()
-                .map(|&t| f32::from(u8::from(t)))
-                .collect();
-            let mut terminal = vec![0.0; n];
-            terminal[n - 1] = 1.0 - truncated[n - 1];
-            self.insert(&Transitions {
-                obs: episode.obs.clone(),
-                actions: episode.actions.clone(),
-                rewards: episode.rewards.clone(),
-                next_obs: episode.next_obs.clone(),
-                terminal,
-                truncated,
-            })?;
-        }
-        Ok(())
+    /// Inserts every step of every demonstration episode, flags as stored (an episode read from a
+    /// demonstration file ends terminal unless it was truncated).
+    pub fn preload(&mut self, demos: &DemoSet) -> Result<(), TransitionsError> {
+        demos
+            .episodes
+            .iter()
+            .try_for_each(|episode| self.insert(episode))
     }
 
     /// `batch_size` rows drawn uniformly with replacement; `None` while fewer rows are stored.
@@ -231,17 +146,15 @@ impl ReplayBuffer {
         if self.len < batch_size || batch_size == 0 {
             return None;
         }
-        let mut out = Transitions::default();
-        for (col, w) in out.columns_mut().into_iter().zip(self.widths) {
-            col.reserve(batch_size * w);
-        }
+        let mut out = Transitions::with_capacity(self.data.obs_dim, self.data.act_dim, batch_size);
+        let widths = self.data.widths();
         for _ in 0..batch_size {
             let i = self.rng.gen_range(0..self.len);
             for ((dst, src), w) in out
                 .columns_mut()
                 .into_iter()
                 .zip(self.data.columns())
-                .zip(self.widths)
+                .zip(widths)
             {
                 dst.extend_from_slice(&src[i * w..(i + 1) * w]);
             }
@@ -275,7 +188,14 @@ impl ReplayBuffer {
             obs_dim,
             act_dim,
         );
-        for ((col, name), w) in data.columns().iter().zip(COLUMN_NAMES).zip(buffer.widths) {
+        if (data.obs_dim, data.act_dim) != (obs_dim, act_dim) {
+            return Err(format!(
+                "replay columns have obs/act dims {}/{}, the agent {obs_dim}/{act_dim}",
+                data.obs_dim, data.act_dim
+            ));
+        }
+        let columns = Transitions::COLUMN_NAMES.iter().zip(data.columns());
+        for ((name, col), w) in columns.zip(data.widths()) {
             if col.len() != config.capacity * w {
                 return Err(format!(
                     "replay column {name} has {} values, expected {}",

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use anyhow::{ensure, Context};
 
 use super::{track_yaws, Controller, EpisodeStart, YawSetpoints};
-use crate::env::Measurements;
+use crate::env::environment::Measurements;
 use crate::physics::layout::Layout;
 use crate::physics::optimize;
 use crate::physics::turbine::Turbine;

@@ -3,7 +3,7 @@
 use anyhow::ensure;
 
 use super::{track_yaws, Controller, EpisodeStart};
-use crate::env::Measurements;
+use crate::env::environment::Measurements;
 
 /// Action 0 on every turbine: the yaws stay where they are.
 #[derive(Debug, Clone, Copy, Default)]

@@ -9,7 +9,7 @@
 use std::sync::Arc;
 
 use super::{track_yaws, Controller, EpisodeStart, YawSetpoints};
-use crate::env::Measurements;
+use crate::env::environment::Measurements;
 use crate::physics::layout::Layout;
 use crate::physics::lut::YawLut;
 

@@ -18,7 +18,8 @@ pub mod policy;
 
 use common::env_config::EnvConfig;
 
-use crate::env::{Conditions, Measurements};
+use crate::env::conditions::Conditions;
+use crate::env::environment::Measurements;
 use crate::physics::layout::Layout;
 
 pub use expert::{Expert, SerialRefineSetpoints};

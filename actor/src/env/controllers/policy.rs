@@ -10,7 +10,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{Controller, EpisodeStart};
-use crate::env::Measurements;
+use crate::env::environment::Measurements;
 
 /// A policy network driving the yaws.
 #[derive(Debug, Clone)]

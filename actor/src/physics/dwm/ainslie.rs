@@ -14,9 +14,7 @@
 //!   interpolated back onto the grid, `V = 0`.
 //! * **Downstream evolution** by implicit marching of the thin-shear-layer equation
 //!   `U ∂U/∂x + V ∂U/∂r = (1/r) ∂/∂r(ν r ∂U/∂r)` with the Madsen eddy viscosity: see
-//!   [`super::marching`].
-
-use super::marching::MarchLanes;
+//!   [`super::marching`], which also gives [`Ainslie`] its `march_to`.
 
 /// Number of radial grid nodes.
 pub const N_R: usize = 51;
@@ -205,16 +203,6 @@ impl Ainslie {
     /// The marching step, in R.
     pub fn step_r(&self) -> f64 {
         self.step_r
-    }
-
-    /// Marches `profile` from its current travel distance to `target_r` (in R) in steps of the
-    /// model's step, the last one shortened to land on the target (§3.4 d, [`super::marching`]).
-    /// No-op if the profile is already there.
-    pub fn march_to(&self, profile: &mut Profile, target_r: f64) {
-        let mut lane = MarchLanes::<1>::default();
-        lane.push(profile, target_r);
-        lane.march(self);
-        lane.store(0, profile);
     }
 }
 

@@ -14,7 +14,8 @@
 //! [`MarchLanes`] holds `L` profiles side by side (node-major, lane-minor) and steps them
 //! together, so that the serial Thomas recurrences of independent profiles overlap and vectorise.
 //! Each lane does exactly the arithmetic a single profile would: results do not depend on `L` or
-//! on which profiles share a batch.
+//! on which profiles share a batch. [`Ainslie::march_to`] marches one profile as a lane of one; it
+//! lives here, beside the marching it uses, so that the model itself does not depend on this module.
 
 use super::ainslie::{Ainslie, Profile, DR, N_R};
 
@@ -41,6 +42,18 @@ pub fn distance_factors(x_r: f64) -> (f64, f64) {
         1.0
     };
     (f1, f2)
+}
+
+impl Ainslie {
+    /// Marches `profile` from its current travel distance to `target_r` (in R) in steps of the
+    /// model's step, the last one shortened to land on the target (§3.4 d). No-op if the profile is
+    /// already there.
+    pub fn march_to(&self, profile: &mut Profile, target_r: f64) {
+        let mut lane = MarchLanes::<1>::default();
+        lane.push(profile, target_r);
+        lane.march(self);
+        lane.store(0, profile);
+    }
 }
 
 /// Up to `L` profiles marched together.

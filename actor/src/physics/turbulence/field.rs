@@ -78,11 +78,6 @@ impl TurbulenceBox {
         })
     }
 
-    /// Generates the box that `spec` describes (physics.md §2.3–§2.4), without a progress bar.
-    pub fn generate(spec: &BoxSpec) -> anyhow::Result<Self> {
-        super::generator::generate(spec, &indicatif::ProgressBar::hidden())
-    }
-
     /// Metadata: grid, scale, ae, target TI and, for generated boxes, the spec and checksums.
     pub fn meta(&self) -> &BoxMeta {
         &self.meta

@@ -11,6 +11,9 @@
 //! 5. The three half spectra are transformed one after the other in place ([`super::fft3`]):
 //!    peak memory is about three f32 fields (`12 N1 N2 N3` bytes).
 //! 6. Sample-std scaling, if chosen, multiplies all components by `TI·U / std(u')`.
+//!
+//! [`TurbulenceBox::generate`] (no progress bar) is defined here too, so that the field type does
+//! not depend on its generator.
 
 use indicatif::ProgressBar;
 use rand::SeedableRng;
@@ -28,6 +31,13 @@ use super::params::{BoxSpec, ScalingMethod};
 use super::samples::Samples;
 use super::scaling::spectral_ae;
 use super::stats::mean_std;
+
+impl TurbulenceBox {
+    /// Generates the box that `spec` describes (physics.md §2.3–§2.4), without a progress bar.
+    pub fn generate(spec: &BoxSpec) -> anyhow::Result<Self> {
+        generate(spec, &ProgressBar::hidden())
+    }
+}
 
 /// Generates the box of `spec`, reporting progress on `bar` (one tick per `m1` slab and per FFT).
 pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceBox> {

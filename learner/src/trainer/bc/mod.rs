@@ -13,6 +13,7 @@ pub mod critic;
 
 use anyhow::{ensure, Result};
 use common::demos::DemoSet;
+use common::transitions::Transitions;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -135,7 +136,7 @@ impl Split {
 /// Stacks a column of every episode into one `[steps, width]` tensor.
 pub(crate) fn stack(
     demos: &DemoSet,
-    column: impl Fn(&common::demos::Episode) -> &[f32],
+    column: impl Fn(&Transitions) -> &[f32],
     width: usize,
     device: Device,
 ) -> Tensor {

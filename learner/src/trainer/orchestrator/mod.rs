@@ -25,7 +25,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use common::demos::{DemoSet, Episode};
+use common::demos::DemoSet;
 use common::proto::Phase;
 use tokio::sync::mpsc::UnboundedReceiver;
 
@@ -33,7 +33,7 @@ use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
 use crate::service::state::{CompletedEpisode, SharedState};
 use crate::service::task_board::{WorkItem, WorkKind};
-use crate::trainer::replay::{ReplayBuffer, Transitions};
+use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
 use evaluation::{EvalRound, EVAL_HEADER};
 use progress::RunProgress;
@@ -173,9 +173,9 @@ impl Orchestrator {
                 continue;
             };
             if matches!(episode.task.item.kind, WorkKind::Expert) {
-                demos
-                    .episodes
-                    .push(to_demo_episode(&episode.task.transitions));
+                let mut transitions = episode.task.transitions;
+                transitions.close_episode();
+                demos.episodes.push(transitions);
                 let done = demos.episodes.len();
                 tracing::info!(
                     "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
@@ -342,16 +342,5 @@ impl Orchestrator {
         let steps = f64::from(episode.report.steps.max(1));
         self.recent_rewards
             .push_back(episode.report.episode_return / steps);
-    }
-}
-
-/// A committed expert task as a demonstration episode.
-fn to_demo_episode(t: &Transitions) -> Episode {
-    Episode {
-        obs: t.obs.clone(),
-        actions: t.actions.clone(),
-        rewards: t.rewards.clone(),
-        next_obs: t.next_obs.clone(),
-        truncated: t.truncated.iter().map(|f| *f > 0.5).collect(),
     }
 }

@@ -11,6 +11,7 @@
 //! All randomness (initial weights, the noise `ε`) comes from one seeded ChaCha stream owned by the
 //! agent, so a checkpoint that stores the stream's position resumes bit-identically.
 
+use common::transitions::Transitions;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -19,7 +20,6 @@ use tch::{Device, Kind, Tensor};
 use super::adam::Adam;
 use super::config::SacConfig;
 use super::networks::{Actor, TwinCritic};
-use crate::trainer::replay::Transitions;
 
 /// Scalars of one update, namespaced like the metrics they become (`losses/critic`, …).
 #[derive(Debug, Clone, Copy, PartialEq)]
