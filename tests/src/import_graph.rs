@@ -17,35 +17,15 @@
 //! block sits in another file are not seen: only written paths are.
 
 mod lexer;
+mod resolve;
+mod scan;
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
-use lexer::{tokenize, Token};
+use resolve::Resolver;
+use scan::{scan, FileScan, ModulePath};
 
-/// A module path inside a crate, e.g. `["env", "runner"]`; the root is empty.
-type ModulePath = Vec<String>;
-
-/// What one file says about modules and paths.
-#[derive(Debug, Default)]
-struct FileScan {
-    /// Submodules declared with `mod name;`, and inline modules, as paths relative to the file.
-    modules: Vec<(ModulePath, bool)>,
-    /// `use` leaves: the module they appear in (relative), the path, the alias, whether `pub`.
-    uses: Vec<UseLeaf>,
-    /// Other paths of two or more segments: the module they appear in (relative) and the segments.
-    paths: Vec<(ModulePath, Vec<String>)>,
-}
-
-#[derive(Debug, Clone)]
-struct UseLeaf {
-    module: ModulePath,
-    path: Vec<String>,
-    alias: Option<String>,
-    public: bool,
-}
-
-/// The file-level dependency graph of one crate.
 #[derive(Debug)]
 pub struct ImportGraph {
     files: Vec<PathBuf>,
@@ -61,7 +41,7 @@ impl ImportGraph {
         let mut pending = vec![root.to_path_buf()];
         while let Some(path) = pending.pop() {
             let text = std::fs::read_to_string(&path)?;
-            let scan = scan(&tokenize(&text));
+            let scan = scan(&text);
             for (module, inline) in &scan.modules {
                 if !inline && module.len() == 1 {
                     pending.extend(module_file(&path, &module[0], Path::exists));
@@ -84,7 +64,7 @@ impl ImportGraph {
             };
             let id = files.len();
             files.push(path.clone());
-            let scan = scan(&tokenize(text));
+            let scan = scan(text);
             module_file_of.insert(module.clone(), id);
             for (relative, inline) in &scan.modules {
                 let full = [module.clone(), relative.clone()].concat();
@@ -199,311 +179,6 @@ fn shortest_cycle(start: usize, successors: &[Vec<usize>]) -> Option<Vec<usize>>
         frontier = next;
     }
     None
-}
-
-/// Resolves paths to absolute module paths and files.
-struct Resolver<'a> {
-    module_file_of: &'a HashMap<ModulePath, usize>,
-    /// Per module: name → absolute path, for every `use` leaf (private and public).
-    names: HashMap<ModulePath, HashMap<String, (Vec<String>, ModulePath)>>,
-    /// Per module: names it re-exports with `pub use`.
-    exported: HashMap<ModulePath, BTreeSet<String>>,
-}
-
-const MAX_DEPTH: usize = 16;
-
-impl<'a> Resolver<'a> {
-    fn new(
-        module_file_of: &'a HashMap<ModulePath, usize>,
-        scans: &[(ModulePath, FileScan)],
-    ) -> Self {
-        let mut names: HashMap<ModulePath, HashMap<String, (Vec<String>, ModulePath)>> =
-            HashMap::new();
-        let mut exported: HashMap<ModulePath, BTreeSet<String>> = HashMap::new();
-        for (module, scan) in scans {
-            for leaf in &scan.uses {
-                let here = [module.clone(), leaf.module.clone()].concat();
-                let Some(name) = leaf.alias.clone().or_else(|| leaf.path.last().cloned()) else {
-                    continue;
-                };
-                if name == "*" || name == "self" {
-                    continue;
-                }
-                if leaf.public {
-                    exported
-                        .entry(here.clone())
-                        .or_default()
-                        .insert(name.clone());
-                }
-                names
-                    .entry(here.clone())
-                    .or_default()
-                    .insert(name, (leaf.path.clone(), here));
-            }
-        }
-        Self {
-            module_file_of,
-            names,
-            exported,
-        }
-    }
-
-    /// `segments` written in module `here` as an absolute path, or `None` if it leaves the crate.
-    fn absolute(
-        &self,
-        here: &ModulePath,
-        segments: &[String],
-        depth: usize,
-    ) -> Option<Vec<String>> {
-        let (first, rest) = segments.split_first()?;
-        let mut base = match first.as_str() {
-            "crate" => Vec::new(),
-            "self" => here.clone(),
-            "super" => {
-                let mut up = here.clone();
-                up.pop()?;
-                let mut rest = rest;
-                while rest.first().map(String::as_str) == Some("super") {
-                    up.pop()?;
-                    rest = &rest[1..];
-                }
-                return Some([up, rest.to_vec()].concat());
-            }
-            _ => {
-                let child = [here.clone(), vec![first.clone()]].concat();
-                if self.module_file_of.contains_key(&child) {
-                    child
-                } else if depth < MAX_DEPTH {
-                    let (path, module) = self.names.get(here)?.get(first)?;
-                    self.absolute(module, path, depth + 1)?
-                } else {
-                    return None;
-                }
-            }
-        };
-        base.extend(rest.iter().cloned());
-        Some(base)
-    }
-
-    /// The file defining what `absolute` names, following re-exports.
-    fn file_of(&self, absolute: &[String], depth: usize) -> Option<usize> {
-        let known = (0..=absolute.len())
-            .rev()
-            .find(|&n| self.module_file_of.contains_key(&absolute[..n]))?;
-        let module = absolute[..known].to_vec();
-        let file = self.module_file_of[&module];
-        let Some(next) = absolute.get(known) else {
-            return Some(file);
-        };
-        let re_exported = self.exported.get(&module).is_some_and(|e| e.contains(next));
-        if re_exported && depth < MAX_DEPTH {
-            let (path, origin) = &self.names[&module][next];
-            let target = self.absolute(origin, path, depth + 1)?;
-            let target = [target, absolute[known + 1..].to_vec()].concat();
-            return self.file_of(&target, depth + 1).or(Some(file));
-        }
-        Some(file)
-    }
-}
-
-/// Reads modules, `use` declarations and paths from a file's tokens.
-fn scan(tokens: &[Token]) -> FileScan {
-    let mut out = FileScan::default();
-    let mut inline: Vec<(String, usize)> = Vec::new();
-    let mut depth = 0usize;
-    let mut i = 0;
-    let ident = |i: usize| match tokens.get(i) {
-        Some(Token::Ident(word)) => Some(word.as_str()),
-        _ => None,
-    };
-    let punct = |i: usize, c: char| tokens.get(i) == Some(&Token::Punct(c));
-    while i < tokens.len() {
-        let here: ModulePath = inline.iter().map(|(name, _)| name.clone()).collect();
-        if punct(i, '#') {
-            let open = if punct(i + 1, '!') { i + 2 } else { i + 1 };
-            let close = matching(tokens, open, '[', ']');
-            let is_cfg_test = close == open + 5
-                && ident(open + 1) == Some("cfg")
-                && ident(open + 3) == Some("test");
-            i = close + 1;
-            if is_cfg_test {
-                i = skip_item(tokens, i);
-            }
-            continue;
-        }
-        match &tokens[i] {
-            Token::Punct('{') => depth += 1,
-            Token::Punct('}') => {
-                depth = depth.saturating_sub(1);
-                if inline.last().is_some_and(|&(_, d)| d > depth) {
-                    inline.pop();
-                }
-            }
-            Token::Ident(word) if word == "mod" => {
-                if let Some(name) = ident(i + 1) {
-                    let module = [here.clone(), vec![name.to_string()]].concat();
-                    if punct(i + 2, '{') {
-                        out.modules.push((module, true));
-                        inline.push((name.to_string(), depth + 1));
-                    } else if here.is_empty() {
-                        out.modules.push((module, false));
-                    }
-                    i += 2;
-                    continue;
-                }
-            }
-            Token::Ident(word) if word == "use" => {
-                let public = is_public(tokens, i);
-                let end = (i..tokens.len())
-                    .find(|&j| punct(j, ';'))
-                    .unwrap_or(tokens.len());
-                let mut leaves = Vec::new();
-                use_tree(&tokens[i + 1..end], &mut Vec::new(), &mut leaves);
-                for (path, alias) in leaves {
-                    out.uses.push(UseLeaf {
-                        module: here.clone(),
-                        path,
-                        alias,
-                        public,
-                    });
-                }
-                i = end + 1;
-                continue;
-            }
-            Token::Ident(first) if tokens.get(i + 1) == Some(&Token::PathSep) => {
-                let after_sep = i > 0 && tokens[i - 1] == Token::PathSep;
-                if !after_sep {
-                    let mut segments = vec![first.clone()];
-                    let mut j = i + 1;
-                    while tokens.get(j) == Some(&Token::PathSep) {
-                        let Some(next) = ident(j + 1) else { break };
-                        segments.push(next.to_string());
-                        j += 2;
-                    }
-                    out.paths.push((here, segments));
-                    i = j;
-                    continue;
-                }
-            }
-            _ => {}
-        }
-        i += 1;
-    }
-    out
-}
-
-/// Whether the `use` at `at` is preceded by `pub` or `pub(…)`.
-fn is_public(tokens: &[Token], at: usize) -> bool {
-    let pub_at = |i: usize| tokens.get(i) == Some(&Token::Ident("pub".into()));
-    if at >= 1 && pub_at(at - 1) {
-        return true;
-    }
-    if at >= 1 && tokens[at - 1] == Token::Punct(')') {
-        let open = (0..at - 1).rev().find(|&j| tokens[j] == Token::Punct('('));
-        return open.is_some_and(|j| j >= 1 && pub_at(j - 1));
-    }
-    false
-}
-
-/// The index of the bracket closing the one at `open`.
-fn matching(tokens: &[Token], open: usize, left: char, right: char) -> usize {
-    let mut depth = 0;
-    for (j, token) in tokens.iter().enumerate().skip(open) {
-        if *token == Token::Punct(left) {
-            depth += 1;
-        } else if *token == Token::Punct(right) {
-            depth -= 1;
-            if depth == 0 {
-                return j;
-            }
-        }
-    }
-    tokens.len()
-}
-
-/// Past the item starting at `i` (further attributes included): to its `;` or its closing `}`.
-fn skip_item(tokens: &[Token], mut i: usize) -> usize {
-    while tokens.get(i) == Some(&Token::Punct('#')) {
-        i = matching(tokens, i + 1, '[', ']') + 1;
-    }
-    for j in i..tokens.len() {
-        match tokens[j] {
-            Token::Punct(';') => return j + 1,
-            Token::Punct('{') => return matching(tokens, j, '{', '}') + 1,
-            _ => {}
-        }
-    }
-    tokens.len()
-}
-
-/// Expands a use tree (`a::b::{c, d::e as f, g::*}`) into its leaves `(path, alias)`.
-fn use_tree(
-    tokens: &[Token],
-    prefix: &mut Vec<String>,
-    leaves: &mut Vec<(Vec<String>, Option<String>)>,
-) {
-    let mut i = 0;
-    let depth_before = prefix.len();
-    while i < tokens.len() {
-        match &tokens[i] {
-            Token::Ident(word) if word == "as" => {
-                if let Some(Token::Ident(alias)) = tokens.get(i + 1) {
-                    if let Some(last) = leaves.last_mut() {
-                        last.1 = Some(alias.clone());
-                    }
-                }
-                i += 2;
-                continue;
-            }
-            Token::Ident(word) => {
-                prefix.push(word.clone());
-                if tokens.get(i + 1) != Some(&Token::PathSep) {
-                    let mut path = prefix.clone();
-                    if path.last().map(String::as_str) == Some("self") {
-                        path.pop();
-                    }
-                    leaves.push((path, None));
-                    prefix.truncate(depth_before);
-                }
-            }
-            Token::Punct('*') => {
-                let mut path = prefix.clone();
-                path.push("*".into());
-                leaves.push((path, None));
-                prefix.truncate(depth_before);
-            }
-            Token::Punct('{') => {
-                let close = matching(tokens, i, '{', '}');
-                for part in split_top_level(&tokens[i + 1..close.min(tokens.len())]) {
-                    use_tree(part, prefix, leaves);
-                }
-                prefix.truncate(depth_before);
-                i = close + 1;
-                continue;
-            }
-            _ => {}
-        }
-        i += 1;
-    }
-}
-
-/// Splits the inside of a `{…}` group at its top-level commas.
-fn split_top_level(tokens: &[Token]) -> Vec<&[Token]> {
-    let mut parts = Vec::new();
-    let (mut depth, mut start) = (0, 0);
-    for (j, token) in tokens.iter().enumerate() {
-        match token {
-            Token::Punct('{') => depth += 1,
-            Token::Punct('}') => depth -= 1,
-            Token::Punct(',') if depth == 0 => {
-                parts.push(&tokens[start..j]);
-                start = j + 1;
-            }
-            _ => {}
-        }
-    }
-    parts.push(&tokens[start..]);
-    parts
 }
 
 #[cfg(test)]

@@ -481,9 +481,14 @@ mod tests {
         let now = Instant::now();
         board.push(expert(1));
         let task = board.lease_next(1, now, |_| true).unwrap();
-        let mut wide = batch(1, task.task_id, 0, 1);
-        wide.observation_dim = 1;
-        let err = stage(&mut board, wide, now).unwrap_err();
+        let header = BatchHeader {
+            actor_id: 1,
+            task_id: task.task_id,
+            policy_version: 0,
+            sequence: 0,
+        };
+        let narrow = Transitions::zeros(1, 1, 1);
+        let err = board.stage(header, narrow, now).unwrap_err();
         assert!(
             err.to_string()
                 .contains("obs/act dims 1/1 where 2/1 were expected"),
