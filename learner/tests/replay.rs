@@ -2,6 +2,7 @@
 
 use common::demos::DemoSet;
 use common::transitions::{StepEnd, Transitions};
+use learner::bench::synthetic_replay;
 use learner::trainer::replay::{ReplayBuffer, ReplayConfig};
 
 /// `n` transitions on obs 2 / act 1 whose every value encodes the transition id `first + i`.
@@ -154,4 +155,26 @@ fn preloaded_demonstrations_mark_terminal_and_truncated_ends() {
         };
         assert_eq!((terminal, truncated), expected, "reward {reward}");
     }
+}
+
+/// FNV-1a over the bits of every value of every column of 20 batches of 256 from a seeded buffer.
+fn sampled_digest() -> u64 {
+    let mut replay = synthetic_replay(24, 4, 500, 3);
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    for _ in 0..20 {
+        let batch = replay.sample(256).expect("500 rows stored");
+        for column in batch.columns() {
+            for byte in column.iter().flat_map(|v| v.to_bits().to_le_bytes()) {
+                hash = (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    hash
+}
+
+#[test]
+fn sampled_rows_are_pinned_bit_for_bit() {
+    // The digest the replay buffer gave before its columns became `common::transitions`; a change
+    // to filling, storing or sampling the ring that alters any sampled bit changes it.
+    assert_eq!(sampled_digest(), 0x5b8b_b425_7251_4c62);
 }
