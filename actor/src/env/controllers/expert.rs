@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart, YawSetpoints};
-use crate::env::Measurements;
+use crate::env::environment::Measurements;
 use crate::physics::layout::Layout;
 use crate::physics::optimize;
 use crate::physics::turbine::Turbine;

@@ -1,7 +1,7 @@
 //! The simplest controllers: hold the yaws (greedy) or track a constant yaw vector.
 
 use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart};
-use crate::env::Measurements;
+use crate::env::environment::Measurements;
 
 /// Action 0 on every turbine: the yaws stay where they are.
 #[derive(Debug, Clone, Copy, Default)]

@@ -9,7 +9,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{Controller, ControllerError, ControllerKind, EpisodeStart};
-use crate::env::Measurements;
+use crate::env::environment::Measurements;
 
 /// A policy network driving the yaws.
 #[derive(Debug, Clone)]

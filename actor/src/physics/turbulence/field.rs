@@ -83,12 +83,6 @@ impl TurbulenceBox {
         })
     }
 
-    /// Generates the box that `spec` describes (docs/physics/mann-boxes.md, "Generation" and
-    /// "Scaling to the target TI"), without a progress bar.
-    pub fn generate(spec: &BoxSpec) -> Result<Self, TurbulenceError> {
-        super::generator::generate(spec, &indicatif::ProgressBar::hidden())
-    }
-
     /// Metadata: grid, scale, ae, target TI and, for generated boxes, the spec and checksums.
     pub fn meta(&self) -> &BoxMeta {
         &self.meta
