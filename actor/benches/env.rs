@@ -14,7 +14,9 @@ use std::hint::black_box;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use actor::env::controllers::{Controller, Expert, Greedy, LutController, PolicyController};
+use actor::env::controllers::{
+    Controller, ExpertController, Greedy, LutController, PolicyController,
+};
 use actor::env::controllers::{EpisodeStart, SerialRefineSetpoints};
 use actor::env::runner::run_episode;
 use actor::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
@@ -46,7 +48,7 @@ fn case(ws_ms: f64, wd_deg: f64, length: EpisodeLength) -> Conditions {
     }
 }
 
-/// A policy with the SAC actor's layout and random weights.
+/// A policy with the SAC policy network's layout and random weights.
 fn random_policy(config: &EnvConfig) -> PolicyController {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut t = |name: &str, shape: &[usize], scale: f32| NamedTensor {
@@ -93,17 +95,17 @@ fn print_gain_table(env: &mut WindFarmEnv) {
             },
             ti: 0.05,
         };
-        let expert = optimize::Expert::default();
+        let expert = optimize::SteadyExpert::default();
         let table = YawLut::build(grid, env.layout(), env.turbine(), &expert, false);
         let mut lut = LutController::new(Arc::new(table), 0.05, 0.05);
-        let mut exp = Expert::new(Arc::new(SerialRefineSetpoints {
+        let mut exp = ExpertController::new(Arc::new(SerialRefineSetpoints {
             expert,
             layout: env.layout().clone(),
             turbine: env.turbine().clone(),
         }));
         let c = case(ws, wd, EpisodeLength::Seconds(3600.0));
         let mut gain = |controller: &mut dyn Controller| {
-            run_episode(env, controller, 0, &c, |_| {})
+            run_episode(env, controller, 0, &c, |_, _, _| {})
                 .expect("episode")
                 .gain_pct
         };
@@ -120,15 +122,14 @@ fn env_steps(c: &mut Criterion) {
     print_gain_table(&mut env);
     let conditions = case(10.0, 270.0, EpisodeLength::Seconds(1e9));
     let config = env.config().clone();
-    let controllers: [(&str, Box<dyn Controller>); 2] = [
-        ("greedy", Box::new(Greedy)),
-        ("policy", Box::new(random_policy(&config))),
-    ];
+    let controllers: [Box<dyn Controller>; 2] =
+        [Box::new(Greedy), Box::new(random_policy(&config))];
     let mut group = c.benchmark_group("env_step");
     group
         .throughput(Throughput::Elements(1))
         .measurement_time(Duration::from_secs(5));
-    for (name, mut controller) in controllers {
+    for mut controller in controllers {
+        let name = controller.kind().name();
         env.reset(0, &conditions).expect("reset");
         controller
             .begin_episode(&EpisodeStart {

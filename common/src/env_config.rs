@@ -17,9 +17,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::observation::{Feature, ObservationLayout};
+use crate::observation::{ObservationConfig, ObservationLayout};
 
 mod validate;
+
+pub use validate::InvalidField;
 
 /// Why a configuration could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -64,7 +66,8 @@ pub struct EnvConfig {
     pub yaw: YawConfig,
     /// Which controller steers the baseline farm (default `local`).
     pub baseline: BaselineController,
-    /// Observation features, windows and scaling ranges.
+    /// Observation features, windows and scaling ranges (the table belongs to
+    /// [`crate::observation`], which reads it).
     pub observation: ObservationConfig,
     /// Reward definition.
     pub reward: RewardConfig,
@@ -137,33 +140,22 @@ pub enum BaselineController {
     Zero,
 }
 
-/// What the agent observes (docs/environment.md, "Observation").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ObservationConfig {
-    /// Per-turbine features, in order. Default `["ws", "wd", "yaw"]`; `"ti"` and `"power"` are optional.
-    pub features: Vec<Feature>,
-    /// Include the latest env-step value of each feature. Default true.
-    pub include_now: bool,
-    /// Include the mean over the last `history_window` env-step values. Default true.
-    pub include_average: bool,
-    /// Length of the averaging window, env steps. Default 25.
-    pub history_window: usize,
-    /// Append farm-level means of every feature after the per-turbine values. Default false.
-    pub farm_means: bool,
-    /// Wind speed scaling range, m/s. Default [2, 25].
-    pub ws_range_ms: [f64; 2],
-    /// Wind direction scaling range, degrees. Default [250, 290]: the sampling range ± 5° (keep the
-    /// two in step when changing either).
-    pub wd_range_deg: [f64; 2],
-    /// Turbulence intensity scaling range. Default [0, 0.5].
-    pub ti_range: [f64; 2],
-    /// Power scaling range, W. Default [0, 10 042 680] (P_max of the DTU 10 MW table,
-    /// docs/physics/turbine.md).
-    pub power_range_w: [f64; 2],
-    /// Standard deviation of Gaussian noise added to measured wind direction, degrees. Default 0
-    /// (off); the reference option is 2.
-    pub wd_noise_std_deg: f64,
+/// A baseline controller name that is not `local`, `zero` or `global`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}`: expected local, zero or global")]
+pub struct UnknownBaseline(pub String);
+
+impl std::str::FromStr for BaselineController {
+    type Err = UnknownBaseline;
+
+    /// `local`, or `zero` (alias `global`), as in the config file.
+    fn from_str(text: &str) -> Result<Self, UnknownBaseline> {
+        match text {
+            "local" => Ok(Self::Local),
+            "zero" | "global" => Ok(Self::Zero),
+            _ => Err(UnknownBaseline(text.to_string())),
+        }
+    }
 }
 
 /// Reward `r = mean_K P_agent / mean_K P_base − 1` (docs/environment.md, "Reward").
@@ -257,23 +249,6 @@ impl Default for YawConfig {
     }
 }
 
-impl Default for ObservationConfig {
-    fn default() -> Self {
-        Self {
-            features: vec![Feature::Ws, Feature::Wd, Feature::Yaw],
-            include_now: true,
-            include_average: true,
-            history_window: 25,
-            farm_means: false,
-            ws_range_ms: [2.0, 25.0],
-            wd_range_deg: [250.0, 290.0],
-            ti_range: [0.0, 0.5],
-            power_range_w: [0.0, 10_042_680.0],
-            wd_noise_std_deg: 0.0,
-        }
-    }
-}
-
 impl Default for RewardConfig {
     fn default() -> Self {
         Self { window: 1 }
@@ -321,7 +296,7 @@ impl EnvConfig {
         })?;
         config
             .validate()
-            .map_err(|(field, reason)| ConfigError::Invalid {
+            .map_err(|InvalidField { field, reason }| ConfigError::Invalid {
                 source_name: source_name.into(),
                 field,
                 reason,
@@ -396,6 +371,7 @@ fn parse_message(text: &str, error: &toml::de::Error) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observation::Feature;
 
     #[test]
     fn defaults_are_the_paper() {
@@ -430,6 +406,15 @@ mod tests {
     fn global_is_an_alias_of_zero() {
         let c = EnvConfig::from_toml_str("baseline = \"global\"\n", "inline").unwrap();
         assert_eq!(c.baseline, BaselineController::Zero);
+        assert_eq!("global".parse(), Ok(BaselineController::Zero));
+        assert_eq!("local".parse(), Ok(BaselineController::Local));
+        assert_eq!(
+            "greedy"
+                .parse::<BaselineController>()
+                .unwrap_err()
+                .to_string(),
+            "`greedy`: expected local, zero or global"
+        );
     }
 
     #[test]

@@ -22,8 +22,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::env::controllers::{
-    ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController,
-    SerialRefineSetpoints, YawReplay,
+    ConstantYaw, Controller, ControllerKind, ExpertController, Greedy, LutController,
+    PolicyController, SerialRefineSetpoints, YawReplay,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
@@ -41,7 +41,7 @@ pub struct EnvArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Baseline farm controller, overriding the config: local, zero (alias global).
-    #[arg(long, value_parser = parse_baseline)]
+    #[arg(long)]
     pub baseline: Option<BaselineController>,
     /// Run seed: the training draws and the episode's own seed (measurement noise, policy
     /// sampling). The turbulence boxes come from `boxes.seed` of the config (or `--box-seed`).
@@ -59,14 +59,6 @@ pub struct EnvArgs {
     /// Switch off the wake-added turbulence of the DWM solver.
     #[arg(long)]
     pub no_added_turbulence: bool,
-}
-
-fn parse_baseline(text: &str) -> Result<BaselineController, String> {
-    match text {
-        "local" => Ok(BaselineController::Local),
-        "zero" | "global" => Ok(BaselineController::Zero),
-        _ => Err(format!("`{text}`: expected local, zero or global")),
-    }
 }
 
 impl EnvArgs {
@@ -88,7 +80,7 @@ impl EnvArgs {
             })?;
             config
                 .validate()
-                .map_err(|(field, reason)| anyhow::anyhow!("--box-n: `{field}`: {reason}"))?;
+                .map_err(|e| anyhow::anyhow!("--box-n: `{}`: {}", e.field, e.reason))?;
         }
         Ok(config)
     }
@@ -104,29 +96,12 @@ impl EnvArgs {
             config.boxes.grid_points,
             self.box_cache.clone(),
         );
-        WindFarmEnv::new(config, dwm, Arc::new(source))
+        Ok(WindFarmEnv::new(config, dwm, Arc::new(source))?)
     }
 }
 
 /// Grid cell of the `--flow` map, m (as `actor flow`'s default).
 const FLOW_CELL_M: f64 = 5.0;
-
-/// The controllers `actor episode` can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ControllerKind {
-    /// Hold the yaws (action 0).
-    Greedy,
-    /// Look-up table with a Polyak-averaged inflow estimate.
-    Lut,
-    /// Serial-Refine yaws for the true inflow.
-    Expert,
-    /// A policy weight file.
-    Policy,
-    /// Fixed yaw targets (`--yaw`).
-    Constant,
-    /// The yaws recorded in a time-series CSV (`--replay`).
-    Replay,
-}
 
 /// Arguments of `actor episode`.
 #[derive(Debug, clap::Args)]
@@ -193,7 +168,7 @@ pub struct EpisodeArgs {
 /// The JSON summary.
 #[derive(Debug, Serialize)]
 struct Report {
-    controller: String,
+    controller: ControllerKind,
     ws_ms: f64,
     wd_deg: f64,
     ti: f64,
@@ -224,7 +199,7 @@ fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         },
         ti: 0.05,
     };
-    let expert = optimize::Expert::default();
+    let expert = optimize::SteadyExpert::default();
     YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
 }
 
@@ -239,11 +214,13 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller constant needs --yaw")?;
             Box::new(ConstantYaw::new(yaw))
         }
-        ControllerKind::Expert => Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-            expert: optimize::Expert::default(),
-            layout: env.layout().clone(),
-            turbine: env.turbine().clone(),
-        }))),
+        ControllerKind::Expert => {
+            Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+                expert: optimize::SteadyExpert::default(),
+                layout: env.layout().clone(),
+                turbine: env.turbine().clone(),
+            })))
+        }
         ControllerKind::Lut => {
             let table = match &args.lut {
                 Some(path) => {
@@ -332,12 +309,12 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         controller.as_mut(),
         args.env.seed,
         &conditions,
-        |t| {
-            let info = &t.step.info;
+        |_, _, step| {
+            let info = &step.info;
             let gain = 100.0 * (info.agent_farm_power_w / info.baseline_farm_power_w - 1.0);
             csv.push_str(&format!(
                 "{k},{},{},{gain},{},{}",
-                info.time_s, t.step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
+                info.time_s, step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
             ));
             for v in info
                 .yaw_deg
@@ -367,7 +344,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
     }
     let report = Report {
-        controller: controller.name().to_string(),
+        controller: controller.kind(),
         ws_ms: args.ws,
         wd_deg: args.wd,
         ti: args.ti,

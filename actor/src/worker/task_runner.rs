@@ -17,17 +17,21 @@ use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use anyhow::{bail, Context};
+use common::controller::evaluated_controller;
 use common::env_config::BaselineController;
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
+use common::transitions::wire::BatchHeader;
+use common::transitions::Transitions;
 use tokio::runtime::Handle;
 use tokio_stream::wrappers::ReceiverStream;
 
 use super::connection::{Session, SharedPolicy};
 use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::controllers::{
-    Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
+    SerialRefineSetpoints,
 };
-use crate::env::runner::run_episode;
+use crate::env::runner::{record_step, run_episode};
 use crate::env::{Conditions, WindFarmEnv};
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
@@ -58,66 +62,6 @@ pub enum TaskOutcome {
     Abandoned,
 }
 
-/// Builds an accumulating batch of transitions for one task.
-struct BatchBuilder {
-    batch: TransitionBatch,
-}
-
-impl BatchBuilder {
-    fn new(
-        actor_id: u64,
-        task_id: u64,
-        policy_version: u64,
-        obs_dim: usize,
-        act_dim: usize,
-    ) -> Self {
-        Self {
-            batch: TransitionBatch {
-                actor_id,
-                task_id,
-                policy_version,
-                observation_dim: obs_dim as u32,
-                action_dim: act_dim as u32,
-                ..Default::default()
-            },
-        }
-    }
-
-    fn push(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        truncated: bool,
-    ) {
-        let b = &mut self.batch;
-        b.observations.extend_from_slice(obs);
-        b.actions.extend(action.iter().map(|a| a.clamp(-1.0, 1.0)));
-        b.rewards.push(reward);
-        b.next_observations.extend_from_slice(next_obs);
-        b.truncated.push(truncated);
-        b.terminal.push(false);
-        b.count += 1;
-    }
-
-    /// Takes the batch so far (with its sequence number) and starts the next one.
-    fn take(&mut self) -> TransitionBatch {
-        let next = TransitionBatch {
-            sequence: self.batch.sequence + 1,
-            observations: Vec::new(),
-            actions: Vec::new(),
-            rewards: Vec::new(),
-            next_observations: Vec::new(),
-            truncated: Vec::new(),
-            terminal: Vec::new(),
-            count: 0,
-            ..self.batch.clone()
-        };
-        std::mem::replace(&mut self.batch, next)
-    }
-}
-
 /// The Serial-Refine look-up table of the paper's LUT controller, over every speed from 4 to 25 m/s
 /// and the evaluation directions ±20° (clamped beyond): inside that range it equals the full
 /// 0–359° table, at a fraction of the build time.
@@ -138,14 +82,14 @@ fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
         grid,
         env.layout(),
         env.turbine(),
-        &optimize::Expert::default(),
+        &optimize::SteadyExpert::default(),
         false,
     )
 }
 
 fn expert_controller(env: &WindFarmEnv) -> Box<dyn Controller> {
-    Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-        expert: optimize::Expert::default(),
+    Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+        expert: optimize::SteadyExpert::default(),
         layout: env.layout().clone(),
         turbine: env.turbine().clone(),
     })))
@@ -210,13 +154,12 @@ pub fn run_task(
             let case = grid.get(evaluate.case_index as usize).with_context(|| {
                 format!("evaluation case {} of {}", evaluate.case_index, grid.len())
             })?;
-            let (controller, version): (Box<dyn Controller>, u64) = match evaluate
-                .controller
-                .as_str()
-            {
-                "greedy" => (Box::new(Greedy), 0),
-                "expert" => (expert_controller(env), 0),
-                "lut" => {
+            let (controller, version): (Box<dyn Controller>, u64) = match evaluated_controller(
+                evaluate,
+            )? {
+                ControllerKind::Greedy => (Box::new(Greedy), 0),
+                ControllerKind::Expert => (expert_controller(env), 0),
+                ControllerKind::Lut => {
                     let table = ctx
                         .lut
                         .get_or_init(|| Arc::new(evaluation_lut(env)))
@@ -231,7 +174,7 @@ pub fn run_task(
                         0,
                     )
                 }
-                "policy" => {
+                ControllerKind::Policy => {
                     let Some((version, network)) = policy_at_least(ctx, evaluate.policy_version)
                     else {
                         return Ok(TaskOutcome::Abandoned);
@@ -240,7 +183,9 @@ pub fn run_task(
                         .with_sampling_salt(ctx.session.run_seed);
                     (Box::new(controller), version)
                 }
-                other => bail!("unknown controller `{other}`"),
+                kind @ (ControllerKind::Constant | ControllerKind::Replay) => {
+                    bail!("controller {kind} cannot run an evaluation task (it has no yaw targets)")
+                }
             };
             (controller, case.conditions(&config), version, false)
         }
@@ -258,13 +203,7 @@ pub fn run_task(
     let push = ctx
         .runtime
         .spawn(async move { client.push_transitions(ReceiverStream::new(receiver)).await });
-    let mut builder = BatchBuilder::new(
-        session.actor_id,
-        task.task_id,
-        policy_version,
-        obs_dim,
-        act_dim,
-    );
+    let mut pending = Transitions::with_capacity(obs_dim, act_dim, BATCH_STEPS);
     let (mut batches_sent, mut episode_return) = (0u32, 0.0f64);
     let (mut farm_power_w, mut baseline_power_w, mut yaw_deg) =
         (Vec::new(), Vec::new(), Vec::new());
@@ -274,26 +213,27 @@ pub fn run_task(
         controller.as_mut(),
         task.episode_seed,
         &conditions,
-        |t| {
-            episode_return += t.step.reward;
+        |obs, action, step| {
+            episode_return += step.reward;
             if !sends_transitions {
-                farm_power_w.push(t.step.info.agent_farm_power_w);
-                baseline_power_w.push(t.step.info.baseline_farm_power_w);
-                yaw_deg.extend(t.step.info.yaw_deg.iter().map(|y| *y as f32));
+                farm_power_w.push(step.info.agent_farm_power_w);
+                baseline_power_w.push(step.info.baseline_farm_power_w);
+                yaw_deg.extend(step.info.yaw_deg.iter().map(|y| *y as f32));
                 return;
             }
             if !stream_open {
                 return;
             }
-            builder.push(
-                t.obs,
-                t.action,
-                t.step.reward as f32,
-                &t.step.obs,
-                t.step.truncated,
-            );
-            if builder.batch.count as usize == BATCH_STEPS || t.step.truncated {
-                stream_open = sender.blocking_send(builder.take()).is_ok();
+            record_step(&mut pending, obs, action, step);
+            if pending.len() == BATCH_STEPS || step.truncated {
+                let header = BatchHeader {
+                    actor_id: session.actor_id,
+                    task_id: task.task_id,
+                    policy_version,
+                    sequence: batches_sent,
+                };
+                let batch = pending.take().into_wire(header);
+                stream_open = sender.blocking_send(batch).is_ok();
                 batches_sent += 1;
             }
         },

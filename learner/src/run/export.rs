@@ -1,4 +1,4 @@
-//! `learner export-policy CHECKPOINT --out FILE`: the actor network of a checkpoint as a policy
+//! `learner export-policy CHECKPOINT --out FILE`: the policy network of a checkpoint as a policy
 //! weight file (`common::policy` format), the file `actor episode --controller policy --policy
 //! FILE` runs.
 //!
@@ -38,7 +38,7 @@ pub fn checkpoint_folder(path: &Path) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("run folder {} has no checkpoint yet", path.display()))
 }
 
-/// Writes the actor of the checkpoint at `checkpoint` to the policy file `out`; returns the
+/// Writes the policy network of the checkpoint at `checkpoint` to the policy file `out`; returns the
 /// checkpoint folder used.
 pub fn export_policy(checkpoint: &Path, out: &Path) -> anyhow::Result<PathBuf> {
     let folder = checkpoint_folder(checkpoint)?;
@@ -46,7 +46,7 @@ pub fn export_policy(checkpoint: &Path, out: &Path) -> anyhow::Result<PathBuf> {
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    common::policy::write_weights(out, &sac.actor.export())
+    common::policy::write_weights(out, &sac.policy.export())
         .with_context(|| format!("writing the policy file {}", out.display()))?;
     Ok(folder)
 }
@@ -55,7 +55,7 @@ pub fn export_policy(checkpoint: &Path, out: &Path) -> anyhow::Result<PathBuf> {
 pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     let folder = export_policy(&args.checkpoint, &args.out)?;
     println!(
-        "wrote {} (actor of {})",
+        "wrote {} (policy of {})",
         args.out.display(),
         folder.display()
     );

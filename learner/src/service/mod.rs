@@ -26,13 +26,15 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Instant;
 
+use common::controller::{capable_controllers, evaluate_task};
 use common::proto::learner_server::Learner;
 use common::proto::{
     next_task_reply, task, ActReply, ActRequest, CollectExpert, CollectTraining, EpisodeAck,
-    EpisodeReport, Evaluate, NextTaskReply, NextTaskRequest, PolicyWeights, PushSummary,
-    RegisterReply, RegisterRequest, Shutdown, StatusReply, StatusRequest, Task, TransitionBatch,
-    Wait, WatchWeightsRequest,
+    EpisodeReport, NextTaskReply, NextTaskRequest, PolicyWeights, PushSummary, RegisterReply,
+    RegisterRequest, Shutdown, StatusReply, StatusRequest, Task, TransitionBatch, Wait,
+    WatchWeightsRequest,
 };
+use common::transitions::Transitions;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
@@ -99,13 +101,13 @@ fn to_task(task_id: u64, item: &WorkItem, lease_s: f64, stochastic_evaluation: b
             case_index,
             policy_version,
             snapshot_step,
-        } => task::Work::Evaluate(Evaluate {
-            controller: controller.clone(),
-            case_index: *case_index,
-            policy_version: *policy_version,
-            snapshot_step: *snapshot_step,
-            stochastic: stochastic_evaluation,
-        }),
+        } => task::Work::Evaluate(evaluate_task(
+            *controller,
+            *case_index,
+            *policy_version,
+            *snapshot_step,
+            stochastic_evaluation,
+        )),
     };
     Task {
         task_id,
@@ -186,7 +188,7 @@ impl Learner for LearnerService {
             WorkKind::Expert => capabilities.can_collect_expert,
             WorkKind::Training { min_policy_version } => held_version >= *min_policy_version,
             WorkKind::Evaluate { controller, .. } => {
-                capabilities.controllers.iter().any(|c| c == controller)
+                capable_controllers(&capabilities).contains(controller)
             }
         };
         let mut board = self.state.board();
@@ -227,7 +229,15 @@ impl Learner for LearnerService {
                 return self.reject(status);
             }
             let count = u64::from(batch.count);
-            match self.state.board().stage(batch, Instant::now()) {
+            let (header, transitions) = match Transitions::from_wire(batch) {
+                Ok(converted) => converted,
+                Err(error) => return self.reject(Status::invalid_argument(error.to_string())),
+            };
+            match self
+                .state
+                .board()
+                .stage(header, transitions, Instant::now())
+            {
                 Ok(StageOutcome::Accepted) => {
                     summary.batches_accepted += 1;
                     summary.transitions_accepted += count;

@@ -102,7 +102,7 @@ pub fn prepare_fresh(dir: &Path, run: &PlannedRun) -> anyhow::Result<()> {
     for file in [
         "eval.csv",
         "metrics.csv",
-        "pretrain_actor.csv",
+        "pretrain_policy.csv",
         "pretrain_critic.csv",
         "learning_curve.svg",
     ] {
@@ -140,7 +140,10 @@ mod tests {
         assert_eq!(names, ["0-s1", "10-s1", "0-s2", "10-s2"]);
         assert_eq!(runs[3].config.seed, 2);
         assert_eq!(runs[3].config.schedule.demo_episodes, 10);
-        assert_eq!(runs[0].config.schedule.reference_controllers, ["lut"]);
+        assert_eq!(
+            runs[0].config.schedule.reference_controllers,
+            [common::controller::ControllerKind::Lut]
+        );
         assert!(runs[1..]
             .iter()
             .all(|r| r.config.schedule.reference_controllers.is_empty()));

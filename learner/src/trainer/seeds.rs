@@ -22,8 +22,8 @@ pub enum AgentStream {
     Networks,
     /// Replay-buffer sampling.
     Replay,
-    /// Train/validation split and shuffles of the actor's behaviour cloning.
-    ActorBc,
+    /// Train/validation split and shuffles of the policy's behaviour cloning.
+    PolicyBc,
     /// Train/validation split and shuffles of the critics' return regression.
     CriticBc,
 }
@@ -33,7 +33,7 @@ impl AgentStream {
         match self {
             AgentStream::Networks => 0x4e_45_54, // "NET"
             AgentStream::Replay => 0x52_45_50,   // "REP"
-            AgentStream::ActorBc => 0x42_43_41,  // "BCA"
+            AgentStream::PolicyBc => 0x42_43_41, // "BCA"
             AgentStream::CriticBc => 0x42_43_43, // "BCC"
         }
     }
@@ -84,7 +84,7 @@ mod tests {
         let streams = [
             AgentStream::Networks,
             AgentStream::Replay,
-            AgentStream::ActorBc,
+            AgentStream::PolicyBc,
             AgentStream::CriticBc,
         ];
         let seeds: std::collections::HashSet<u64> = streams

@@ -1,21 +1,19 @@
 //! The simplest controllers: hold the yaws (greedy), track a constant yaw vector, or replay a
 //! recorded yaw trajectory.
 
-use anyhow::ensure;
-
-use super::{track_yaws, Controller, EpisodeStart};
-use crate::env::Measurements;
+use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart};
+use crate::env::environment::Measurements;
 
 /// Action 0 on every turbine: the yaws stay where they are.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Greedy;
 
 impl Controller for Greedy {
-    fn name(&self) -> &str {
-        "greedy"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Greedy
     }
 
-    fn begin_episode(&mut self, _start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+    fn begin_episode(&mut self, _start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
         Ok(())
     }
 
@@ -42,20 +40,21 @@ impl ConstantYaw {
 }
 
 impl Controller for ConstantYaw {
-    fn name(&self) -> &str {
-        "constant"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Constant
     }
 
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
         let n = start.layout.len();
         if self.target_deg.len() == 1 {
             self.target_deg = vec![self.target_deg[0]; n];
         }
-        ensure!(
-            self.target_deg.len() == n,
-            "constant yaw: {} yaws for {n} turbines",
-            self.target_deg.len()
-        );
+        if self.target_deg.len() != n {
+            return Err(ControllerError::ConstantYawCount {
+                got: self.target_deg.len(),
+                turbines: n,
+            });
+        }
         self.max_step_deg = start.config.yaw.max_step_deg;
         Ok(())
     }
@@ -87,21 +86,21 @@ impl YawReplay {
 }
 
 impl Controller for YawReplay {
-    fn name(&self) -> &str {
-        "replay"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Replay
     }
 
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
         let n = start.layout.len();
-        ensure!(
-            !self.yaw_deg.is_empty(),
-            "yaw replay: the recording is empty"
-        );
         if let Some(bad) = self.yaw_deg.iter().position(|row| row.len() != n) {
-            anyhow::bail!(
-                "yaw replay: step {bad} records {} yaws for {n} turbines",
-                self.yaw_deg[bad].len()
-            );
+            return Err(ControllerError::ReplayYawCount {
+                step: bad,
+                got: self.yaw_deg[bad].len(),
+                turbines: n,
+            });
+        }
+        if self.yaw_deg.is_empty() {
+            return Err(ControllerError::ReplayEmpty);
         }
         self.step = 0;
         self.max_step_deg = start.config.yaw.max_step_deg;

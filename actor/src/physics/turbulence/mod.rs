@@ -10,7 +10,7 @@
 //! hypothesis ("Sweeping through the farm", [`TurbulenceBox::swept_velocity_at`]).
 //!
 //! ```no_run
-//! use actor::turbulence::{BoxSpec, TurbulenceBox};
+//! use actor::physics::turbulence::{BoxSpec, TurbulenceBox};
 //! let spec = BoxSpec { seed: 1, ..BoxSpec::default() };
 //! let tbox = TurbulenceBox::generate(&spec).unwrap();
 //! let [u, v, w] = tbox.velocity_at(120.0, 40.0, 119.0);
@@ -19,6 +19,7 @@
 
 pub mod amplitudes;
 pub mod checksum;
+pub mod error;
 pub mod expectation;
 pub mod fft3;
 pub mod field;
@@ -32,6 +33,7 @@ pub mod scaling;
 pub mod spectrum;
 pub mod stats;
 
+pub use error::TurbulenceError;
 pub use field::{BoxMeta, TurbulenceBox};
 pub use library::{BoxLibrary, MismatchPolicy, Role};
 pub use params::{BoxSpec, MannParams, ScalingMethod};

@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 
 use std::path::Path;
 
+use common::controller::ControllerKind;
 use common::proto::EpisodeReport;
 
 use crate::run::dir::CsvLog;
@@ -52,7 +53,7 @@ pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
 /// The work items of one round: every case for every controller; case `k` has the same episode
 /// seed for every controller, snapshot and run seed (it derives from `env_seed`).
 pub fn round_items(
-    controllers: &[(String, u64)],
+    controllers: &[(ControllerKind, u64)],
     cases: u32,
     snapshot_step: u64,
     env_seed: u64,
@@ -62,7 +63,7 @@ pub fn round_items(
         for case_index in 0..cases {
             items.push(WorkItem {
                 kind: WorkKind::Evaluate {
-                    controller: controller.clone(),
+                    controller: *controller,
                     case_index,
                     policy_version: *policy_version,
                     snapshot_step,
@@ -81,7 +82,7 @@ pub fn round_items(
 pub struct EvalRound {
     expected: usize,
     snapshot_step: u64,
-    gains: BTreeMap<String, Vec<f64>>,
+    gains: BTreeMap<ControllerKind, Vec<f64>>,
     rows: Vec<Vec<String>>,
     series: RoundSeries,
 }
@@ -128,7 +129,7 @@ impl EvalRound {
         );
         self.rows.push(vec![
             snapshot_step.to_string(),
-            controller.clone(),
+            controller.to_string(),
             policy_version.to_string(),
             case_index.to_string(),
             format!("{:.3}", report.ws_ms),
@@ -139,7 +140,7 @@ impl EvalRound {
             format!("{:.1}", report.mean_farm_power_w),
             format!("{:.1}", report.mean_baseline_power_w),
         ]);
-        self.gains.entry(controller.clone()).or_default().push(gain);
+        self.gains.entry(*controller).or_default().push(gain);
         // Episodes from simulators that send no per-step series are stored with none.
         let turbines = self.series.turbines;
         let complete = report.farm_power_w.len() == report.steps as usize
@@ -148,7 +149,7 @@ impl EvalRound {
         let narrow = |v: &[f64]| v.iter().map(|p| *p as f32).collect::<Vec<f32>>();
         self.series.episodes.push(EpisodeSeries {
             meta: EpisodeMeta {
-                controller: controller.clone(),
+                controller: controller.to_string(),
                 case_index: *case_index,
                 policy_version: *policy_version,
                 ws_ms: report.ws_ms,
@@ -192,10 +193,10 @@ impl EvalRound {
     }
 
     /// Mean gain per controller.
-    pub fn mean_gains(&self) -> BTreeMap<String, f64> {
+    pub fn mean_gains(&self) -> BTreeMap<ControllerKind, f64> {
         self.gains
             .iter()
-            .map(|(c, g)| (c.clone(), g.iter().sum::<f64>() / g.len().max(1) as f64))
+            .map(|(c, g)| (*c, g.iter().sum::<f64>() / g.len().max(1) as f64))
             .collect()
     }
 }
@@ -222,7 +223,12 @@ mod tests {
 
     #[test]
     fn a_round_covers_every_case_for_every_controller_with_shared_seeds() {
-        let items = round_items(&[("policy".into(), 3), ("lut".into(), 0)], 4, 1000, 9);
+        let items = round_items(
+            &[(ControllerKind::Policy, 3), (ControllerKind::Lut, 0)],
+            4,
+            1000,
+            9,
+        );
         assert_eq!(items.len(), 8);
         assert_eq!(
             items[0].episode_seed, items[4].episode_seed,

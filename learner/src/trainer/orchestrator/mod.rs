@@ -3,7 +3,7 @@
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
 //!    transitions become `runs/<name>/demos/demos.bin`. A set already there with enough episodes
 //!    (an interrupted attempt's) is reused, not collected again.
-//! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
+//! 2. **Pretraining**: behaviour cloning of the policy and return regression of the critics
 //!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
 //!    is broadcast as version 1.
 //! 3. **Snapshot at step 0**: a checkpoint of the pretrained agent and the evaluation of the
@@ -27,7 +27,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use common::demos::{DemoSet, Episode};
+use common::controller::ControllerKind;
+use common::demos::DemoSet;
 use common::proto::Phase;
 use tokio::sync::mpsc::UnboundedReceiver;
 
@@ -35,7 +36,7 @@ use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
 use crate::service::state::{CompletedEpisode, SharedState};
 use crate::service::task_board::{WorkItem, WorkKind};
-use crate::trainer::replay::{ReplayBuffer, Transitions};
+use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
 use evaluation::{EvalRound, EVAL_HEADER};
 use progress::RunProgress;
@@ -194,9 +195,9 @@ impl Orchestrator {
                 continue;
             };
             if matches!(episode.task.item.kind, WorkKind::Expert) {
-                demos
-                    .episodes
-                    .push(to_demo_episode(&episode.task.transitions));
+                let mut transitions = episode.task.transitions;
+                transitions.close_episode();
+                demos.episodes.push(transitions);
                 let done = demos.episodes.len();
                 tracing::info!(
                     "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
@@ -211,7 +212,7 @@ impl Orchestrator {
         Ok(demos)
     }
 
-    /// Phase 2: BC of the actor and the critics on the demonstrations.
+    /// Phase 2: BC of the policy and the critics on the demonstrations.
     fn pretrain(&mut self, demos: &DemoSet) -> anyhow::Result<()> {
         if demos.episodes.is_empty() {
             tracing::info!("no demonstrations: pretraining skipped");
@@ -224,7 +225,7 @@ impl Orchestrator {
         );
         let report = crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain)?;
         for (name, curve) in [
-            ("pretrain_actor.csv", &report.actor.curve),
+            ("pretrain_policy.csv", &report.policy.curve),
             ("pretrain_critic.csv", &report.critic.curve),
         ] {
             let mut log = CsvLog::append(
@@ -242,18 +243,18 @@ impl Orchestrator {
             }
         }
         tracing::info!(
-            actor_best_epoch = report.actor.curve.best_epoch,
-            actor_action_error = report.actor.validation_action_error,
+            policy_best_epoch = report.policy.curve.best_epoch,
+            policy_action_error = report.policy.validation_action_error,
             critic_r2 = report.critic.validation_r2,
             "pretraining done"
         );
         Ok(())
     }
 
-    /// Exports the actor and broadcasts it as the next policy version.
+    /// Exports the policy network and broadcasts it as the next policy version.
     fn publish_policy(&mut self) -> anyhow::Result<()> {
         self.progress.policy_version += 1;
-        let bytes = common::policy::encode_weights(&self.sac.actor.export());
+        let bytes = common::policy::encode_weights(&self.sac.policy.export());
         self.state
             .weights
             .publish(self.progress.policy_version, self.sac.updates_done, bytes);
@@ -290,14 +291,9 @@ impl Orchestrator {
             self.progress.evaluated_snapshot = Some(self.progress.env_steps);
             return Ok(());
         }
-        let mut controllers = vec![("policy".to_string(), self.progress.policy_version)];
+        let mut controllers = vec![(ControllerKind::Policy, self.progress.policy_version)];
         if !self.progress.references_evaluated {
-            controllers.extend(
-                schedule
-                    .reference_controllers
-                    .iter()
-                    .map(|c| (c.clone(), 0)),
-            );
+            controllers.extend(schedule.reference_controllers.iter().map(|&c| (c, 0)));
         }
         let items = evaluation::round_items(
             &controllers,
@@ -331,7 +327,7 @@ impl Orchestrator {
         }
         for (controller, gain) in round.mean_gains() {
             tracing::info!(
-                controller,
+                %controller,
                 step = self.progress.env_steps,
                 "mean evaluation gain {gain:+.2} %"
             );
@@ -375,16 +371,5 @@ impl Orchestrator {
         let steps = f64::from(episode.report.steps.max(1));
         self.recent_rewards
             .push_back(episode.report.episode_return / steps);
-    }
-}
-
-/// A committed expert task as a demonstration episode.
-fn to_demo_episode(t: &Transitions) -> Episode {
-    Episode {
-        obs: t.obs.clone(),
-        actions: t.actions.clone(),
-        rewards: t.rewards.clone(),
-        next_obs: t.next_obs.clone(),
-        truncated: t.truncated.iter().map(|f| *f > 0.5).collect(),
     }
 }
