@@ -237,9 +237,10 @@ impl Transitions {
         std::mem::replace(self, next)
     }
 
-    /// Marks the last row as the end of an episode: terminal unless a time limit truncated it.
-    /// No-op without rows.
+    /// Sets the `terminal` column as the rows of one whole episode: only the last row can be
+    /// terminal, and it is unless a time limit truncated it. No-op without rows.
     pub fn close_episode(&mut self) {
+        self.terminal.fill(0.0);
         if let (Some(terminal), Some(truncated)) = (self.terminal.last_mut(), self.truncated.last())
         {
             *terminal = 1.0 - truncated;
@@ -351,6 +352,7 @@ mod tests {
         assert_eq!(timed_out.terminal, [0.0; 3]);
         let mut ended = three_rows();
         ended.truncated[2] = 0.0;
+        ended.terminal[0] = 1.0;
         ended.close_episode();
         assert_eq!(ended.terminal, [0.0, 0.0, 1.0]);
         Transitions::new(1, 1).close_episode();

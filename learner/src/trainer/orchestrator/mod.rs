@@ -173,6 +173,7 @@ impl Orchestrator {
                 continue;
             };
             if matches!(episode.task.item.kind, WorkKind::Expert) {
+                // One whole episode: its end is terminal unless truncated, as the file keeps it.
                 let mut transitions = episode.task.transitions;
                 transitions.close_episode();
                 demos.episodes.push(transitions);
