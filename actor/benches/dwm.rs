@@ -1,20 +1,21 @@
-//! DWM farm step cost (physics.md §3.9): simulated seconds per CPU-second for the paper's 2 × 2
-//! farm at dt = 5 s with the default Mann box (4096 × 128 × 32, generated once) and wake-added
-//! turbulence, and the growth of the step cost with 4 × 4 and 8 × 8 grids (5D spacing, same box),
-//! with the fitted exponent of cost ∝ N^p printed. Timings are single-threaded wall clock.
+//! DWM farm step cost (docs/physics/dwm.md, "Cost"): simulated seconds per CPU-second for the
+//! paper's 2 × 2 farm at dt = 5 s with the default Mann box (4096 × 128 × 32, generated once) and
+//! wake-added turbulence, and the growth of the step cost with 4 × 4 and 8 × 8 grids (5D spacing,
+//! same box), with the fitted exponent of cost ∝ N^p printed. Timings are single-threaded wall
+//! clock.
 
 use std::sync::Arc;
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use actor::physics::dwm::inflow::Inflow;
+use actor::physics::dwm::inflow::InflowField;
 use actor::physics::dwm::setup::{build_inflow, InflowKind};
 use actor::physics::dwm::{DwmConfig, DwmFarm};
 use actor::physics::layout::Layout;
 use actor::physics::turbine::Turbine;
 
-fn spun_up_farm(n_side: usize, inflow: Arc<dyn Inflow>) -> DwmFarm {
+fn spun_up_farm(n_side: usize, inflow: Arc<dyn InflowField>) -> DwmFarm {
     let turbine = Turbine::dtu10mw();
     let layout = Layout::grid(n_side, n_side, 5.0, 5.0, turbine.diameter_m).unwrap();
     let mut farm = DwmFarm::new(

@@ -1,5 +1,5 @@
-//! The environment configuration (physics.md §6): one serde struct tree whose defaults reproduce the
-//! paper, read from and written to TOML.
+//! The environment configuration (docs/environment.md): one serde struct tree whose defaults
+//! reproduce the paper, read from and written to TOML.
 //!
 //! Every table rejects unknown keys, and [`EnvConfig::validate`] checks the values, so a bad file fails
 //! with one line that names the file, the field and the reason. The learner sends this config to its
@@ -20,6 +20,8 @@ use serde::{Deserialize, Serialize};
 use crate::observation::{ObservationConfig, ObservationLayout};
 
 mod validate;
+
+pub use validate::InvalidField;
 
 /// Why a configuration could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -77,7 +79,7 @@ pub struct EnvConfig {
     pub evaluation: EvaluationConfig,
 }
 
-/// Farm layout: a regular grid of one turbine type (physics.md §6 "Layout").
+/// Farm layout: a regular grid of one turbine type (docs/environment.md, "Layout").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FarmConfig {
@@ -93,7 +95,7 @@ pub struct FarmConfig {
     pub spacing_north_d: f64,
 }
 
-/// Time steps and episode lengths (physics.md §6 "Timing", "Reset", "Episode length").
+/// Time steps and episode lengths (docs/environment.md, "Timing", "Reset", "Episode length").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimingConfig {
@@ -112,7 +114,7 @@ pub struct TimingConfig {
     pub evaluation_duration_s: f64,
 }
 
-/// Yaw limits (physics.md §1 "Yaw actuator", §6 "Step").
+/// Yaw limits (docs/physics/turbine.md, "Yaw actuator"; docs/environment.md, "Step").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct YawConfig {
@@ -126,7 +128,7 @@ pub struct YawConfig {
     pub baseline_rate_deg_per_s: f64,
 }
 
-/// The controller of the baseline farm (physics.md §6 "Step" 2).
+/// The controller of the baseline farm (docs/environment.md, "Baseline farm").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum BaselineController {
@@ -138,7 +140,25 @@ pub enum BaselineController {
     Zero,
 }
 
-/// Reward `r = mean_K P_agent / mean_K P_base − 1` (physics.md §6 "Step" 4).
+/// A baseline controller name that is not `local`, `zero` or `global`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}`: expected local, zero or global")]
+pub struct UnknownBaseline(pub String);
+
+impl std::str::FromStr for BaselineController {
+    type Err = UnknownBaseline;
+
+    /// `local`, or `zero` (alias `global`), as in the config file.
+    fn from_str(text: &str) -> Result<Self, UnknownBaseline> {
+        match text {
+            "local" => Ok(Self::Local),
+            "zero" | "global" => Ok(Self::Zero),
+            _ => Err(UnknownBaseline(text.to_string())),
+        }
+    }
+}
+
+/// Reward `r = mean_K P_agent / mean_K P_base − 1` (docs/environment.md, "Reward").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardConfig {
@@ -146,7 +166,7 @@ pub struct RewardConfig {
     pub window: usize,
 }
 
-/// Training condition sampling (physics.md §6 "Episode sampling").
+/// Training condition sampling (docs/environment.md, "Training sampling").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SamplingConfig {
@@ -168,12 +188,13 @@ pub struct BoxLibraryConfig {
     pub training: usize,
     /// Unseen boxes of the evaluation grid. Default 6.
     pub evaluation: usize,
-    /// Grid points `(N1, N2, N3)` of every box, at the spacing `(D/20, D/10, D/10)` (physics.md
-    /// §2.2). Default `[4096, 128, 32]`, the recommended size for the 2×2 farm.
+    /// Grid points `(N1, N2, N3)` of every box, at the spacing `(D/20, D/10, D/10)`
+    /// (docs/physics/mann-boxes.md, "Parameters"). Default `[4096, 128, 32]`, the recommended size
+    /// for the 2×2 farm.
     pub grid_points: [usize; 3],
 }
 
-/// The paper's evaluation grid (physics.md §6 "Evaluation grid").
+/// The paper's evaluation grid (docs/environment.md, "Evaluation grid").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvaluationConfig {
@@ -267,7 +288,7 @@ impl EnvConfig {
         })?;
         config
             .validate()
-            .map_err(|(field, reason)| ConfigError::Invalid {
+            .map_err(|InvalidField { field, reason }| ConfigError::Invalid {
                 source_name: source_name.into(),
                 field,
                 reason,
@@ -377,6 +398,15 @@ mod tests {
     fn global_is_an_alias_of_zero() {
         let c = EnvConfig::from_toml_str("baseline = \"global\"\n", "inline").unwrap();
         assert_eq!(c.baseline, BaselineController::Zero);
+        assert_eq!("global".parse(), Ok(BaselineController::Zero));
+        assert_eq!("local".parse(), Ok(BaselineController::Local));
+        assert_eq!(
+            "greedy"
+                .parse::<BaselineController>()
+                .unwrap_err()
+                .to_string(),
+            "`greedy`: expected local, zero or global"
+        );
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! The observation vector: which entries it holds, their names, and the `[-1, 1]` scaling
-//! (physics.md §6 "Observation").
+//! (docs/environment.md, "Observation").
 //!
 //! Per turbine, turbine by turbine, for each configured feature in order: the latest env-step value
 //! ("now") and the mean of the last `W` env-step values ("avg", fewer early in an episode). The paper's
@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// What the agent observes (physics.md §6 "Observation").
+/// What the agent observes (docs/environment.md, "Observation").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ObservationConfig {
@@ -33,7 +33,8 @@ pub struct ObservationConfig {
     pub wd_range_deg: [f64; 2],
     /// Turbulence intensity scaling range. Default [0, 0.5].
     pub ti_range: [f64; 2],
-    /// Power scaling range, W. Default [0, 10 042 680] (P_max of the DTU 10 MW table, physics.md §1).
+    /// Power scaling range, W. Default [0, 10 042 680] (P_max of the DTU 10 MW table,
+    /// docs/physics/turbine.md).
     pub power_range_w: [f64; 2],
     /// Standard deviation of Gaussian noise added to measured wind direction, degrees. Default 0
     /// (off); the reference option is 2.

@@ -1,6 +1,6 @@
 //! `actor episode`: runs one episode with a chosen controller and reports the mean % farm power gain
-//! versus the baseline farm (physics.md §6), optionally with the time series (CSV) and the paper's
-//! single-case figure (PNG).
+//! versus the baseline farm (docs/environment.md), optionally with the time series (CSV) and the
+//! paper's single-case figure (PNG).
 //!
 //! ```text
 //! actor episode --controller lut --ws 12 --wd 275 --box eval:0 --duration 3600 --baseline zero \
@@ -17,7 +17,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::env::controllers::{
-    ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    ConstantYaw, Controller, ControllerKind, ExpertController, Greedy, LutController,
+    PolicyController, SerialRefineSetpoints,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
@@ -33,7 +34,7 @@ pub struct EnvArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Baseline farm controller, overriding the config: local, zero (alias global).
-    #[arg(long, value_parser = parse_baseline)]
+    #[arg(long)]
     pub baseline: Option<BaselineController>,
     /// Run seed: derives the turbulence boxes of both libraries (and the training draws).
     #[arg(long, default_value_t = 1)]
@@ -47,14 +48,6 @@ pub struct EnvArgs {
     /// Switch off the wake-added turbulence of the DWM solver.
     #[arg(long)]
     pub no_added_turbulence: bool,
-}
-
-fn parse_baseline(text: &str) -> Result<BaselineController, String> {
-    match text {
-        "local" => Ok(BaselineController::Local),
-        "zero" | "global" => Ok(BaselineController::Zero),
-        _ => Err(format!("`{text}`: expected local, zero or global")),
-    }
 }
 
 impl EnvArgs {
@@ -73,7 +66,7 @@ impl EnvArgs {
             })?;
             config
                 .validate()
-                .map_err(|(field, reason)| anyhow::anyhow!("--box-n: `{field}`: {reason}"))?;
+                .map_err(|e| anyhow::anyhow!("--box-n: `{}`: {}", e.field, e.reason))?;
         }
         Ok(config)
     }
@@ -85,23 +78,8 @@ impl EnvArgs {
             ..DwmConfig::default()
         };
         let source = MannSource::new(self.seed, config.boxes.grid_points, self.box_cache.clone());
-        WindFarmEnv::new(config, dwm, Arc::new(source))
+        Ok(WindFarmEnv::new(config, dwm, Arc::new(source))?)
     }
-}
-
-/// The controllers `actor episode` can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ControllerKind {
-    /// Hold the yaws (action 0).
-    Greedy,
-    /// Look-up table with a Polyak-averaged inflow estimate.
-    Lut,
-    /// Serial-Refine yaws for the true inflow.
-    Expert,
-    /// A policy weight file.
-    Policy,
-    /// Fixed yaw targets (`--yaw`).
-    Constant,
 }
 
 /// Arguments of `actor episode`.
@@ -162,7 +140,7 @@ pub struct EpisodeArgs {
 /// The JSON summary.
 #[derive(Debug, Serialize)]
 struct Report {
-    controller: String,
+    controller: ControllerKind,
     ws_ms: f64,
     wd_deg: f64,
     ti: f64,
@@ -193,7 +171,7 @@ fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         },
         ti: 0.05,
     };
-    let expert = optimize::Expert::default();
+    let expert = optimize::SteadyExpert::default();
     YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
 }
 
@@ -208,11 +186,13 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller constant needs --yaw")?;
             Box::new(ConstantYaw::new(yaw))
         }
-        ControllerKind::Expert => Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-            expert: optimize::Expert::default(),
-            layout: env.layout().clone(),
-            turbine: env.turbine().clone(),
-        }))),
+        ControllerKind::Expert => {
+            Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+                expert: optimize::SteadyExpert::default(),
+                layout: env.layout().clone(),
+                turbine: env.turbine().clone(),
+            })))
+        }
         ControllerKind::Lut => {
             let table = match &args.lut {
                 Some(path) => {
@@ -317,7 +297,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
     }
     let report = Report {
-        controller: controller.name().to_string(),
+        controller: controller.kind(),
         ws_ms: args.ws,
         wd_deg: args.wd,
         ti: args.ti,

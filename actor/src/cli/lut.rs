@@ -1,4 +1,4 @@
-//! `actor lut`: build and query the yaw look-up table of the LUT baseline (physics.md §6).
+//! `actor lut`: build and query the yaw look-up table of the LUT baseline (docs/physics/lut.md).
 //!
 //! * `actor lut build --out lut.csv`: the default grid (4–25 m/s by 1, 0–359° by 1, TI 0.05) for the
 //!   paper's farm, on all cores with a progress bar;
@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use anyhow::bail;
 
-use super::steady::{check_direction_deg, FarmArgs, OptimizerArgs};
+use super::steady::{check_direction_deg, OptimizerArgs, SteadyFarmArgs};
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 
 /// Arguments of `actor lut`.
@@ -52,7 +52,7 @@ pub struct BuildArgs {
     pub ti: f64,
     /// The farm.
     #[command(flatten)]
-    pub farm: FarmArgs,
+    pub farm: SteadyFarmArgs,
     /// The optimiser.
     #[command(flatten)]
     pub optimizer: OptimizerArgs,
@@ -82,7 +82,7 @@ impl BuildArgs {
             },
             ti: self.ti,
         };
-        grid.validate().map_err(anyhow::Error::msg)?;
+        grid.validate()?;
         Ok(grid)
     }
 }

@@ -1,14 +1,16 @@
 //! One episode with a controller: reset, then act and step until truncation.
 //!
 //! The summary's gain is the paper's metric for one case: the mean over the episode's steps of the
-//! % farm power gain `100 (P_agent/P_base − 1)` versus the baseline farm (physics.md §6 "Evaluation
-//! grid"), from the env-step farm powers; steps where the baseline produces nothing are skipped.
+//! % farm power gain `100 (P_agent/P_base − 1)` versus the baseline farm (docs/environment.md,
+//! "Evaluation grid"), from the env-step farm powers; steps where the baseline produces nothing are
+//! skipped.
 
 use common::transitions::{StepEnd, Transitions};
 use serde::Serialize;
 
 use super::conditions::Conditions;
 use super::environment::{StepResult, WindFarmEnv};
+use super::error::EnvError;
 use crate::env::controllers::{Controller, EpisodeStart};
 
 /// Totals of one episode.
@@ -36,7 +38,7 @@ pub fn run_episode(
     seed: u64,
     conditions: &Conditions,
     mut on_step: impl FnMut(&[f32], &[f32], &StepResult),
-) -> anyhow::Result<EpisodeSummary> {
+) -> Result<EpisodeSummary, EnvError> {
     let mut obs = env.reset(seed, conditions)?;
     controller.begin_episode(&EpisodeStart {
         config: env.config(),

@@ -15,6 +15,7 @@ use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use anyhow::{bail, Context};
+use common::controller::evaluated_controller;
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
 use common::transitions::wire::BatchHeader;
 use common::transitions::Transitions;
@@ -24,7 +25,8 @@ use tokio_stream::wrappers::ReceiverStream;
 use super::connection::{Session, SharedPolicy};
 use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::controllers::{
-    Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
+    SerialRefineSetpoints,
 };
 use crate::env::runner::{record_step, run_episode};
 use crate::env::{Conditions, WindFarmEnv};
@@ -77,14 +79,14 @@ fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
         grid,
         env.layout(),
         env.turbine(),
-        &optimize::Expert::default(),
+        &optimize::SteadyExpert::default(),
         false,
     )
 }
 
 fn expert_controller(env: &WindFarmEnv) -> Box<dyn Controller> {
-    Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-        expert: optimize::Expert::default(),
+    Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+        expert: optimize::SteadyExpert::default(),
         layout: env.layout().clone(),
         turbine: env.turbine().clone(),
     })))
@@ -150,10 +152,10 @@ pub fn run_task(
                 format!("evaluation case {} of {}", evaluate.case_index, grid.len())
             })?;
             let (controller, version): (Box<dyn Controller>, u64) =
-                match evaluate.controller.as_str() {
-                    "greedy" => (Box::new(Greedy), 0),
-                    "expert" => (expert_controller(env), 0),
-                    "lut" => {
+                match evaluated_controller(evaluate)? {
+                    ControllerKind::Greedy => (Box::new(Greedy), 0),
+                    ControllerKind::Expert => (expert_controller(env), 0),
+                    ControllerKind::Lut => {
                         let table = ctx
                             .lut
                             .get_or_init(|| Arc::new(evaluation_lut(env)))
@@ -168,7 +170,7 @@ pub fn run_task(
                             0,
                         )
                     }
-                    "policy" => {
+                    ControllerKind::Policy => {
                         let Some((version, network)) =
                             policy_at_least(ctx, evaluate.policy_version)
                         else {
@@ -183,7 +185,11 @@ pub fn run_task(
                             version,
                         )
                     }
-                    other => bail!("unknown controller `{other}`"),
+                    ControllerKind::Constant => {
+                        bail!(
+                        "controller constant cannot run an evaluation task (it has no yaw targets)"
+                    )
+                    }
                 };
             (controller, case.conditions(&config), version, false)
         }

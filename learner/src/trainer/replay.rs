@@ -15,6 +15,43 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+/// Why a checkpointed buffer could not be restored; nothing is restored.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayError {
+    /// The checkpointed columns have other dimensions than the agent.
+    #[error("replay columns have obs/act dims {got_obs}/{got_act}, the agent {want_obs}/{want_act}")]
+    StoredDims {
+        /// Observation width stored.
+        got_obs: usize,
+        /// Action width stored.
+        got_act: usize,
+        /// The agent's observation width.
+        want_obs: usize,
+        /// The agent's action width.
+        want_act: usize,
+    },
+    /// A checkpointed column does not fill the configured capacity.
+    #[error("replay column {column} has {got} values, expected {expected}")]
+    StoredLength {
+        /// The column.
+        column: &'static str,
+        /// Values stored.
+        got: usize,
+        /// Values for `capacity` rows.
+        expected: usize,
+    },
+    /// A checkpointed cursor outside the buffer.
+    #[error("replay cursor len {len} / head {head} outside capacity {capacity}")]
+    Cursor {
+        /// Rows in use.
+        len: usize,
+        /// Next row to write.
+        head: usize,
+        /// The configured capacity.
+        capacity: usize,
+    },
+}
+
 /// Replay settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -179,7 +216,7 @@ impl ReplayBuffer {
         act_dim: usize,
         data: Transitions,
         cursor: (usize, usize, u64, ChaCha8Rng),
-    ) -> Result<Self, String> {
+    ) -> Result<Self, ReplayError> {
         let mut buffer = Self::new(
             ReplayConfig {
                 capacity: 0,
@@ -189,27 +226,30 @@ impl ReplayBuffer {
             act_dim,
         );
         if (data.obs_dim, data.act_dim) != (obs_dim, act_dim) {
-            return Err(format!(
-                "replay columns have obs/act dims {}/{}, the agent {obs_dim}/{act_dim}",
-                data.obs_dim, data.act_dim
-            ));
+            return Err(ReplayError::StoredDims {
+                got_obs: data.obs_dim,
+                got_act: data.act_dim,
+                want_obs: obs_dim,
+                want_act: act_dim,
+            });
         }
         let columns = Transitions::COLUMN_NAMES.iter().zip(data.columns());
-        for ((name, col), w) in columns.zip(data.widths()) {
+        for ((&column, col), w) in columns.zip(data.widths()) {
             if col.len() != config.capacity * w {
-                return Err(format!(
-                    "replay column {name} has {} values, expected {}",
-                    col.len(),
-                    config.capacity * w
-                ));
+                return Err(ReplayError::StoredLength {
+                    column,
+                    got: col.len(),
+                    expected: config.capacity * w,
+                });
             }
         }
         let (len, head, inserted, rng) = cursor;
         if len > config.capacity || head >= config.capacity.max(1) {
-            return Err(format!(
-                "replay cursor len {len} / head {head} outside capacity {}",
-                config.capacity
-            ));
+            return Err(ReplayError::Cursor {
+                len,
+                head,
+                capacity: config.capacity,
+            });
         }
         buffer.config = config;
         buffer.data = data;

@@ -1,4 +1,5 @@
-//! Yaw controllers behind one trait, for the environment loop and the actors (physics.md §6).
+//! Yaw controllers behind one trait, for the environment loop and the actors (docs/environment.md,
+//! "Controllers").
 //!
 //! Every controller turns the latest [`Measurements`] into an action in `[−1, 1]^N` (±1 = ±γ_max per
 //! step). Those that steer towards target yaws `γ*` use the expert mapping
@@ -6,11 +7,15 @@
 //!
 //! * [`fixed::Greedy`]: always 0 (hold the yaws).
 //! * [`fixed::ConstantYaw`]: track one fixed yaw vector.
-//! * [`expert::Expert`]: Serial-Refine yaws for the true inflow, computed once per episode.
+//! * [`expert::ExpertController`]: Serial-Refine yaws for the true inflow, computed once per episode.
 //! * [`lut::LutController`]: LUT yaws for a Polyak-averaged inflow estimate (ρ = 0.05) from the most
 //!   upstream turbine.
-//! * [`policy::PolicyController`]: the SAC actor MLP of `common::policy`.
+//! * [`policy::PolicyController`]: the SAC policy MLP of `common::policy`.
+//!
+//! Which controller a value is: [`ControllerKind`] ([`Controller::kind`]), the one name for configs,
+//! files and the wire.
 
+pub mod error;
 pub mod expert;
 pub mod fixed;
 pub mod lut;
@@ -22,7 +27,9 @@ use crate::env::conditions::Conditions;
 use crate::env::environment::Measurements;
 use crate::physics::layout::Layout;
 
-pub use expert::{Expert, SerialRefineSetpoints};
+pub use common::controller::ControllerKind;
+pub use error::ControllerError;
+pub use expert::{ExpertController, SerialRefineSetpoints};
 pub use fixed::{ConstantYaw, Greedy};
 pub use lut::LutController;
 pub use policy::PolicyController;
@@ -42,11 +49,11 @@ pub struct EpisodeStart<'a> {
 
 /// A yaw controller.
 pub trait Controller: Send {
-    /// A short name for logs and files.
-    fn name(&self) -> &str;
+    /// Which controller this is (its name goes into logs and files).
+    fn kind(&self) -> ControllerKind;
 
     /// Prepares for a new episode.
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()>;
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError>;
 
     /// Writes the action for the current measurements into `action` (one value per turbine).
     fn act(&mut self, measurements: &Measurements<'_>, action: &mut [f32]);
@@ -55,7 +62,7 @@ pub trait Controller: Send {
 /// A source of optimal yaw set-points for a known inflow (Serial-Refine, or a look-up table).
 pub trait YawSetpoints: Send + Sync {
     /// Optimal yaw of every turbine for free-stream `ws_ms`, direction `wd_deg` and `ti`, degrees.
-    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> anyhow::Result<Vec<f64>>;
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> Vec<f64>;
 }
 
 /// The expert action mapping `a_i = clip((γ*_i − γ_i)/γ_max, −1, 1)`.

@@ -1,8 +1,9 @@
-//! Settings of the DWM farm simulation (physics.md §3). The defaults reproduce the reference
-//! solver; unknown keys are errors.
+//! Settings of the DWM farm simulation (docs/physics/dwm.md, "Settings"). The defaults reproduce
+//! the reference solver; unknown keys are errors.
 
 use serde::{Deserialize, Serialize};
 
+use super::error::DwmError;
 use super::meandering::CutoffRule;
 use super::wake_field::CentreInterpolation;
 
@@ -10,17 +11,21 @@ use super::wake_field::CentreInterpolation;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DwmConfig {
-    /// Simulation time step, s (§3.2; default 5).
+    /// Simulation time step, s (docs/physics/dwm.md, "Time step"; default 5).
     pub dt_s: f64,
-    /// Ainslie marching step in rotor radii (§3.4 d; default 0.1).
+    /// Ainslie marching step in rotor radii (docs/physics/dwm.md, "Marching"; default 0.1).
     pub march_step_r: f64,
-    /// Meandering filter cut-off rule (§3.3; default `quarter_rotor_pass`, f_c = U/(4D)).
+    /// Meandering filter cut-off rule (docs/physics/dwm.md, "Meandering and self-induced drift";
+    /// default `quarter_rotor_pass`, f_c = U/(4D)).
     pub cutoff: CutoffRule,
-    /// Wake-centre interpolation between particles (§3.5; default `pchip`).
+    /// Wake-centre interpolation between particles (docs/physics/dwm.md, "Wind at a point";
+    /// default `pchip`).
     pub centre_interpolation: CentreInterpolation,
-    /// Whether wake-added turbulence is applied (§3.6; default true, as in the reference).
+    /// Whether wake-added turbulence is applied (docs/physics/dwm.md, "Added turbulence";
+    /// default true, as in the reference).
     pub added_turbulence: bool,
-    /// Maximum yaw rate of the actuator, °/s (§1; default 0.5).
+    /// Maximum yaw rate of the actuator, °/s (docs/physics/turbine.md, "Yaw actuator"; default
+    /// 0.5).
     pub yaw_rate_deg_s: f64,
 }
 
@@ -39,14 +44,15 @@ impl Default for DwmConfig {
 
 impl DwmConfig {
     /// Checks the settings; the error names the offending field.
-    pub fn validate(&self) -> Result<(), String> {
-        let positive = |name: &str, v: f64| {
+    pub fn validate(&self) -> Result<(), DwmError> {
+        let positive = |field: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!(
-                    "dwm config: {name} must be positive and finite, got {v}"
-                ))
+                Err(DwmError::Config {
+                    field,
+                    reason: format!("must be positive and finite, got {v}"),
+                })
             }
         };
         positive("dt_s", self.dt_s)?;
@@ -74,6 +80,7 @@ mod tests {
         assert!(DwmConfig { dt_s: 0.0, ..c }
             .validate()
             .unwrap_err()
+            .to_string()
             .contains("dt_s"));
     }
 }

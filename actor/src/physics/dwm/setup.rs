@@ -1,14 +1,16 @@
 //! Building the inputs of a DWM farm: the ambient inflow source and the wake-added turbulence
-//! field (physics.md §2.5, §3.6), shared by the command line, the environment and the benchmarks.
+//! field (docs/physics/dwm.md, "Inflow" and "Added turbulence"), shared by the command line, the
+//! environment and the benchmarks.
 
 use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::{Deserialize, Serialize};
 
 use super::added_turbulence::{AddedTurbulence, BOX_POINTS};
-use super::inflow::{FluctuationField, Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
+use super::inflow::{FluctuationField, InflowField, SweptInflow, UniformInflow, WhiteNoiseField};
 use crate::physics::turbulence::field::TurbulenceBox;
 use crate::physics::turbulence::params::{BoxSpec, MannParams, ScalingMethod};
+use crate::physics::turbulence::TurbulenceError;
 
 /// Which ambient inflow drives a farm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -22,8 +24,8 @@ pub enum InflowKind {
     Noise,
 }
 
-/// The Mann box spec of physics.md §2.2 for seed `seed`, scaled to `ti` at `ws_ms`, with grid
-/// `n` (the default `(4096, 128, 32)` when `None`).
+/// The Mann box spec of docs/physics/mann-boxes.md ("Parameters") for seed `seed`, scaled to `ti`
+/// at `ws_ms`, with grid `n` (the default `(4096, 128, 32)` when `None`).
 pub fn box_spec(seed: u64, ws_ms: f64, ti: f64, n: Option<[usize; 3]>) -> BoxSpec {
     let default = BoxSpec::default();
     BoxSpec {
@@ -43,7 +45,7 @@ pub fn build_inflow(
     ti: f64,
     seed: u64,
     box_n: Option<[usize; 3]>,
-) -> anyhow::Result<Arc<dyn Inflow>> {
+) -> Result<Arc<dyn InflowField>, TurbulenceError> {
     let spec = box_spec(seed, ws_ms, ti, box_n);
     Ok(match kind {
         InflowKind::Uniform => Arc::new(UniformInflow { ws_ms }),
@@ -62,13 +64,13 @@ pub fn build_inflow(
     })
 }
 
-/// The unit isotropic Mann field of §3.6 on grid spacing `dx_m` for rotor diameter `diameter_m`
-/// (`ae = 1`, `L = D/16`, `Γ = 0`, 128³ points, sample std of u′ = 1, fixed seed). Generated once
-/// per process and spacing, then shared.
+/// The unit isotropic Mann field of docs/physics/dwm.md, "Added turbulence", on grid spacing `dx_m`
+/// for rotor diameter `diameter_m` (`ae = 1`, `L = D/16`, `Γ = 0`, 128³ points, sample std of
+/// u′ = 1, fixed seed). Generated once per process and spacing, then shared.
 pub fn added_turbulence_field(
     dx_m: [f64; 3],
     diameter_m: f64,
-) -> anyhow::Result<Arc<TurbulenceBox>> {
+) -> Result<Arc<TurbulenceBox>, TurbulenceError> {
     type Cache = Mutex<Vec<([u64; 4], Arc<TurbulenceBox>)>>;
     static CACHE: OnceLock<Cache> = OnceLock::new();
     let key = [dx_m[0], dx_m[1], dx_m[2], diameter_m].map(f64::to_bits);
@@ -98,12 +100,13 @@ pub fn added_turbulence_field(
     Ok(field)
 }
 
-/// Wake-added turbulence for `n_turbines` turbines on the default box spacing of §2.2.
+/// Wake-added turbulence for `n_turbines` turbines on the default box spacing
+/// (docs/physics/mann-boxes.md, "Parameters").
 pub fn default_added_turbulence(
     n_turbines: usize,
     ws_ms: f64,
     diameter_m: f64,
-) -> anyhow::Result<AddedTurbulence> {
+) -> Result<AddedTurbulence, TurbulenceError> {
     let dx_m = BoxSpec::default().dx_m;
     let field: Arc<dyn FluctuationField> = added_turbulence_field(dx_m, diameter_m)?;
     Ok(AddedTurbulence::new(field, dx_m, n_turbines, ws_ms))

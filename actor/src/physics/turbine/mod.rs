@@ -1,5 +1,5 @@
-//! The wind turbine model of physics.md §1: power and thrust tables, the yaw law, rotor quadrature,
-//! induction and the yaw actuator limit.
+//! The wind turbine model of docs/physics/turbine.md: power and thrust tables, the yaw law, rotor
+//! quadrature, induction and the yaw actuator limit.
 //!
 //! * **Tables.** Power `P_tab(u)` and thrust coefficient `Ct_tab(u)` are piecewise linear in the wind
 //!   speed over an augmented table: outside the operating range the turbine idles with power 0 and
@@ -19,7 +19,7 @@ pub mod file;
 
 pub use file::TurbineError;
 
-/// Maximum yaw rate of the actuator (physics.md §1), degrees per second.
+/// Maximum yaw rate of the actuator (docs/physics/turbine.md, "Yaw actuator"), degrees per second.
 pub const MAX_YAW_RATE_DEG_PER_S: f64 = 0.5;
 
 /// Width of the linear ramp that joins the idle state to the table at cut-in and cut-out, m/s.
@@ -44,8 +44,9 @@ const SQRT_2_3: f64 = 0.816_496_580_927_726;
 const SQRT_1_6: f64 = 0.408_248_290_463_863;
 const SQRT_1_2: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
-/// The CGI-7 circular Gauss quadrature over the rotor disc (physics.md §1): the hub with weight 1/4,
-/// `(±√(2/3), 0)` and `(±√(1/6), ±√(1/2))` with weight 1/8 each. Not rotated with yaw.
+/// The CGI-7 circular Gauss quadrature over the rotor disc (docs/physics/turbine.md,
+/// "Rotor averaging (CGI-7)"): the hub with weight 1/4, `(±√(2/3), 0)` and `(±√(1/6), ±√(1/2))`
+/// with weight 1/8 each. Not rotated with yaw.
 pub const CGI7_NODES: [RotorNode; 7] = [
     RotorNode {
         xi: 0.0,
@@ -84,7 +85,8 @@ pub const CGI7_NODES: [RotorNode; 7] = [
     },
 ];
 
-/// Axial induction factor from the thrust coefficient (Madsen et al. 2020 polynomial, §1).
+/// Axial induction factor from the thrust coefficient (Madsen et al. 2020 polynomial;
+/// docs/physics/turbine.md, "Induction").
 pub fn induction(ct: f64) -> f64 {
     ct * (0.2460 + ct * (0.0586 + ct * 0.0883))
 }
@@ -113,7 +115,7 @@ pub struct Turbine {
     table: Vec<TablePoint>,
 }
 
-/// The DTU 10 MW table shipped with the crate (a copy of the spec's `dtu10mw.csv`).
+/// The DTU 10 MW table shipped with the crate (docs/physics/turbine.md, "Power and thrust tables").
 const DTU10MW_CSV: &str = include_str!("../../../data/dtu10mw.csv");
 
 impl Turbine {
@@ -242,7 +244,7 @@ mod tests {
     }
 
     #[test]
-    fn dtu10mw_matches_spec_8_1() {
+    fn dtu10mw_reference_table_values() {
         let t = Turbine::dtu10mw();
         assert_eq!(t.diameter_m, 178.3);
         assert_eq!(t.hub_height_m, 119.0);
@@ -256,7 +258,7 @@ mod tests {
     }
 
     #[test]
-    fn yaw_law_matches_spec_8_1() {
+    fn yaw_law_reference_power_ratio_and_thrust() {
         let t = Turbine::dtu10mw();
         let (p0, _) = t.yawed_power_ct(8.0, 0.0);
         let (p20, ct20) = t.yawed_power_ct(8.0, 20f64.to_radians());
@@ -296,7 +298,7 @@ mod tests {
     }
 
     #[test]
-    fn cgi7_nodes_are_the_spec_quadrature() {
+    fn cgi7_weights_sum_to_one_and_integrate_r_squared() {
         let total: f64 = CGI7_NODES.iter().map(|n| n.weight).sum();
         assert!((total - 1.0).abs() < 1e-15);
         assert!((SQRT_2_3 - (2.0f64 / 3.0).sqrt()).abs() < 1e-15);

@@ -1,8 +1,8 @@
-//! The run's phases, in order (paper §2.4–2.5; architecture.md "Data flow of a training run"):
+//! The run's phases, in order (paper §2.4–2.5; docs/runtime.md, "Phases"):
 //!
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
 //!    transitions become `runs/<name>/demos/demos.bin`.
-//! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
+//! 2. **Pretraining**: behaviour cloning of the policy and return regression of the critics
 //!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
 //!    is broadcast as version 1.
 //! 3. **Evaluation** of the initial policy and, once, of the reference controllers (LUT).
@@ -25,6 +25,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use common::controller::ControllerKind;
 use common::demos::DemoSet;
 use common::proto::Phase;
 use tokio::sync::mpsc::UnboundedReceiver;
@@ -191,7 +192,7 @@ impl Orchestrator {
         Ok(demos)
     }
 
-    /// Phase 2: BC of the actor and the critics on the demonstrations.
+    /// Phase 2: BC of the policy and the critics on the demonstrations.
     fn pretrain(&mut self, demos: &DemoSet) -> anyhow::Result<()> {
         if demos.episodes.is_empty() {
             tracing::info!("no demonstrations: pretraining skipped");
@@ -204,7 +205,7 @@ impl Orchestrator {
         );
         let report = crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain)?;
         for (name, curve) in [
-            ("pretrain_actor.csv", &report.actor.curve),
+            ("pretrain_policy.csv", &report.policy.curve),
             ("pretrain_critic.csv", &report.critic.curve),
         ] {
             let mut log = CsvLog::append(
@@ -222,18 +223,18 @@ impl Orchestrator {
             }
         }
         tracing::info!(
-            actor_best_epoch = report.actor.curve.best_epoch,
-            actor_action_error = report.actor.validation_action_error,
+            policy_best_epoch = report.policy.curve.best_epoch,
+            policy_action_error = report.policy.validation_action_error,
             critic_r2 = report.critic.validation_r2,
             "pretraining done"
         );
         Ok(())
     }
 
-    /// Exports the actor and broadcasts it as the next policy version.
+    /// Exports the policy network and broadcasts it as the next policy version.
     fn publish_policy(&mut self) -> anyhow::Result<()> {
         self.progress.policy_version += 1;
-        let bytes = common::policy::encode_weights(&self.sac.actor.export());
+        let bytes = common::policy::encode_weights(&self.sac.policy.export());
         self.state
             .weights
             .publish(self.progress.policy_version, self.sac.updates_done, bytes);
@@ -265,14 +266,9 @@ impl Orchestrator {
             self.progress.evaluated_snapshot = Some(self.progress.env_steps);
             return Ok(());
         }
-        let mut controllers = vec![("policy".to_string(), self.progress.policy_version)];
+        let mut controllers = vec![(ControllerKind::Policy, self.progress.policy_version)];
         if !self.progress.references_evaluated {
-            controllers.extend(
-                schedule
-                    .reference_controllers
-                    .iter()
-                    .map(|c| (c.clone(), 0)),
-            );
+            controllers.extend(schedule.reference_controllers.iter().map(|&c| (c, 0)));
         }
         let items = evaluation::round_items(
             &controllers,
@@ -303,7 +299,7 @@ impl Orchestrator {
         }
         for (controller, gain) in round.mean_gains() {
             tracing::info!(
-                controller,
+                %controller,
                 step = self.progress.env_steps,
                 "mean evaluation gain {gain:+.2} %"
             );
