@@ -19,7 +19,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ReplayError {
     /// The checkpointed columns have other dimensions than the agent.
-    #[error("replay columns have obs/act dims {got_obs}/{got_act}, the agent {want_obs}/{want_act}")]
+    #[error(
+        "replay columns have obs/act dims {got_obs}/{got_act}, the agent {want_obs}/{want_act}"
+    )]
     StoredDims {
         /// Observation width stored.
         got_obs: usize,
