@@ -1,6 +1,7 @@
 //! Shared ground between the `learner`, the `actor`s and external simulators.
 //!
-//! * [`proto`]: the generated gRPC code of the `windfarm.v1` contract (`proto/windfarm/v1/`).
+//! * [`proto`]: the generated gRPC code of the `windfarm.v1` contract (`proto/windfarm/v1/`): the
+//!   learner's service and the environment service of `actor serve-env`.
 //! * [`conventions`]: the angle and unit conventions every crate uses.
 //! * [`policy`]: the SAC actor's forward pass (nalgebra) and its weight file format.
 //! * [`env_config`]: the environment configuration (TOML, defaults = the paper).

@@ -16,15 +16,15 @@ use common::env_config::{BaselineController, EnvConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
+use crate::env::controllers::lut::DEFAULT_RHO;
 use crate::env::controllers::{
-    ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    ConstantYaw, Controller, LutController, PolicyController, ReferenceController,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
 use crate::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
 use crate::physics::dwm::DwmConfig;
-use crate::physics::lut::{Axis, LutGrid, YawLut};
-use crate::physics::optimize;
+use crate::physics::lut::YawLut;
 
 /// Environment settings shared by `actor episode` and `actor demos`.
 #[derive(Debug, clap::Args)]
@@ -177,30 +177,10 @@ struct Report {
     mean_reward: f64,
 }
 
-/// A look-up table around `(ws, wd)`: speeds ±3 m/s, directions ±15°, 1 m/s and 1° steps.
-fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
-    let ws_start = (ws_ms.floor() - 3.0).max(4.0);
-    let grid = LutGrid {
-        ws_ms: Axis {
-            start: ws_start,
-            step: 1.0,
-            count: ((ws_ms.ceil() + 3.0).min(25.0) - ws_start) as usize + 1,
-        },
-        wd_deg: Axis {
-            start: wd_deg.floor() - 15.0,
-            step: 1.0,
-            count: 31,
-        },
-        ti: 0.05,
-    };
-    let expert = optimize::Expert::default();
-    YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
-}
-
 /// The controller `args` asks for.
 fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box<dyn Controller>> {
     Ok(match args.controller {
-        ControllerKind::Greedy => Box::new(Greedy),
+        ControllerKind::Greedy => ReferenceController::Greedy.build(env, args.ws, args.wd),
         ControllerKind::Constant => {
             let yaw = args
                 .yaw
@@ -208,29 +188,18 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller constant needs --yaw")?;
             Box::new(ConstantYaw::new(yaw))
         }
-        ControllerKind::Expert => Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-            expert: optimize::Expert::default(),
-            layout: env.layout().clone(),
-            turbine: env.turbine().clone(),
-        }))),
-        ControllerKind::Lut => {
-            let table = match &args.lut {
-                Some(path) => {
-                    let table = YawLut::read_csv(path)?;
-                    table
-                        .check_layout(env.layout())
-                        .with_context(|| format!("lut {}", path.display()))?;
-                    table
-                }
-                None => local_lut(env, args.ws, args.wd),
-            };
-            let ti = table.grid.ti;
-            Box::new(LutController::new(
-                Arc::new(table),
-                crate::env::controllers::lut::DEFAULT_RHO,
-                ti,
-            ))
-        }
+        ControllerKind::Expert => ReferenceController::Expert.build(env, args.ws, args.wd),
+        ControllerKind::Lut => match &args.lut {
+            Some(path) => {
+                let table = YawLut::read_csv(path)?;
+                table
+                    .check_layout(env.layout())
+                    .with_context(|| format!("lut {}", path.display()))?;
+                let ti = table.grid.ti;
+                Box::new(LutController::new(Arc::new(table), DEFAULT_RHO, ti))
+            }
+            None => ReferenceController::Lut.build(env, args.ws, args.wd),
+        },
         ControllerKind::Policy => {
             let path = args
                 .policy

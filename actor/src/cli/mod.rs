@@ -6,6 +6,7 @@ mod demos;
 mod episode;
 mod flow;
 mod lut;
+mod serve_env;
 mod simulate;
 mod status;
 mod steady;
@@ -43,6 +44,8 @@ pub enum Command {
     Demos(demos::DemosArgs),
     /// Work for a learner: pull tasks, run episodes, stream transitions.
     Work(crate::worker::WorkerArgs),
+    /// Serve the environment over gRPC for other programs (e.g. the `windfarm_gym` Python package).
+    ServeEnv(serve_env::ServeEnvArgs),
     /// Mann turbulence boxes: generate one, print its statistics.
     #[command(name = "box")]
     TurbulenceBox(turbulence_box::BoxArgs),
@@ -59,6 +62,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Episode(args) => episode::run(args),
         Command::Demos(args) => demos::run(args),
         Command::Work(args) => crate::worker::run(args),
+        Command::ServeEnv(args) => serve_env::run(args),
         Command::TurbulenceBox(args) => turbulence_box::run(args),
     }
 }

@@ -361,6 +361,12 @@ impl WindFarmEnv {
         }
     }
 
+    /// The latest step's powers and yaws (after a reset: those of the last warm-up step), if an
+    /// episode is running.
+    pub fn info(&self) -> Option<&StepInfo> {
+        self.episode.as_ref().map(|e| &e.info)
+    }
+
     /// The running episode's conditions, if any.
     pub fn conditions(&self) -> Option<&Conditions> {
         self.episode.as_ref().map(|e| &e.conditions)

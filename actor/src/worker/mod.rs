@@ -44,7 +44,7 @@ pub struct WorkerArgs {
 }
 
 /// The box cache folder: the flag, `$WINDFARM_BOX_CACHE`, or `$HOME/.cache/windfarm-rl/boxes`.
-fn box_cache_dir(flag: Option<PathBuf>) -> Option<PathBuf> {
+pub fn box_cache_dir(flag: Option<PathBuf>) -> Option<PathBuf> {
     flag.or_else(|| std::env::var_os("WINDFARM_BOX_CACHE").map(PathBuf::from))
         .or_else(|| {
             std::env::var_os("HOME")

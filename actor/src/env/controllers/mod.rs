@@ -10,11 +10,13 @@
 //! * [`lut::LutController`]: LUT yaws for a Polyak-averaged inflow estimate (ρ = 0.05) from the most
 //!   upstream turbine.
 //! * [`policy::PolicyController`]: the SAC actor MLP of `common::policy`.
+//! * [`reference::ReferenceController`]: greedy, LUT and expert by name, built alike everywhere.
 
 pub mod expert;
 pub mod fixed;
 pub mod lut;
 pub mod policy;
+pub mod reference;
 
 use common::env_config::EnvConfig;
 
@@ -25,6 +27,7 @@ pub use expert::{Expert, SerialRefineSetpoints};
 pub use fixed::{ConstantYaw, Greedy};
 pub use lut::LutController;
 pub use policy::PolicyController;
+pub use reference::ReferenceController;
 
 /// What a controller learns at the start of an episode.
 #[derive(Debug, Clone, Copy)]
