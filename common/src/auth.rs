@@ -1,8 +1,9 @@
 //! Optional shared-secret authentication of the gRPC API: a bearer token in the `authorization`
 //! metadata of every call (`authorization: Bearer <token>`).
 //!
-//! The learner requires it when started with `WINDFARM_TOKEN` set; actors (and local actors, which
-//! inherit the learner's environment) send it when their `WINDFARM_TOKEN` is set. Off by default,
+//! The learner and `actor serve-env` require it when started with `WINDFARM_TOKEN` set; actors (and
+//! local actors, which inherit the learner's environment) and the `windfarm_gym` Python package
+//! send it when their `WINDFARM_TOKEN` is set. Off by default,
 //! which suits loopback; on a cluster set it (and put TLS in front of the learner's port). A call
 //! without the right token is answered `UNAUTHENTICATED`.
 
@@ -90,7 +91,7 @@ impl Interceptor for RequireToken {
             Some(got) if constant_time_eq(got.as_bytes(), expected.as_bytes()) => Ok(request),
             Some(_) => Err(Status::unauthenticated("wrong bearer token")),
             None => Err(Status::unauthenticated(format!(
-                "this learner requires a bearer token (set {TOKEN_ENV})"
+                "this service requires a bearer token (set {TOKEN_ENV})"
             ))),
         }
     }

@@ -2,7 +2,9 @@
 //! processes on loopback, stopping them when the test ends.
 //!
 //! The binaries are built by `scripts/test.sh` (`cargo build --release --bins`) before the tests run,
-//! with the same profile as the tests.
+//! with the same profile as the tests. [`python`] runs the Python package and example client.
+
+pub mod python;
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
@@ -36,6 +38,12 @@ pub fn test_config(name: &str) -> PathBuf {
         .join(format!("{name}.toml"))
 }
 
+/// The folder where test processes cache their turbulence boxes (shared by the tests, kept
+/// between runs, outside the user's cache).
+pub fn test_box_cache() -> PathBuf {
+    std::env::temp_dir().join("windfarm-test-boxes")
+}
+
 /// A fresh scratch folder for one test.
 pub fn scratch_dir(test: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("windfarm-{test}-{}", std::process::id()));
@@ -44,16 +52,19 @@ pub fn scratch_dir(test: &str) -> PathBuf {
     dir
 }
 
-/// A learner child process (in its own process group, with any actors it spawns) on a free
-/// loopback port; the whole group is killed when dropped.
-pub struct LearnerProcess {
+/// A child process serving gRPC (the learner, or `actor serve-env`) in its own process group, with
+/// any processes it spawns, on a free loopback port; the whole group is killed when dropped.
+pub struct ServiceProcess {
     child: Child,
     /// The address it listens on.
     pub addr: SocketAddr,
     lines: Receiver<String>,
 }
 
-impl LearnerProcess {
+/// The learner as a child process.
+pub type LearnerProcess = ServiceProcess;
+
+impl ServiceProcess {
     /// Starts `learner serve` on 127.0.0.1 port 0.
     pub fn start() -> Self {
         Self::start_with(&["serve", "--listen", "127.0.0.1:0"], None)
@@ -65,23 +76,46 @@ impl LearnerProcess {
         Self::start_with_env(args, cwd, &[])
     }
 
-    /// Like [`LearnerProcess::start_with`], with extra environment variables.
+    /// Like [`ServiceProcess::start_with`], with extra environment variables.
     pub fn start_with_env(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
-        let mut command = Command::new(workspace_binary("learner"));
+        Self::start_binary("learner", args, cwd, envs)
+    }
+
+    /// Starts `actor serve-env` on 127.0.0.1 port 0 with extra `args` and environment variables;
+    /// its turbulence boxes are cached in the temp folder, not the user's cache.
+    pub fn start_env_service(args: &[&str], envs: &[(&str, &str)]) -> Self {
+        let boxes = test_box_cache();
+        let mut all = vec!["serve-env", "--listen", "127.0.0.1:0", "--box-cache"];
+        all.push(boxes.to_str().expect("temp path is UTF-8"));
+        all.extend_from_slice(args);
+        Self::start_binary("actor", &all, None, envs)
+    }
+
+    /// Starts workspace binary `binary` with `args` in `cwd` and waits for its "listening on" line.
+    pub fn start_binary(
+        binary: &str,
+        args: &[&str],
+        cwd: Option<&Path>,
+        envs: &[(&str, &str)],
+    ) -> Self {
+        let mut command = Command::new(workspace_binary(binary));
         command
             .args(args)
             .envs(envs.iter().copied())
             .env_remove("LD_LIBRARY_PATH")
+            .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .process_group(0);
         if let Some(dir) = cwd {
             command.current_dir(dir);
         }
-        let mut child = command.spawn().expect("spawn learner");
-        let stdout = child.stdout.take().expect("learner stdout");
+        let mut child = command
+            .spawn()
+            .unwrap_or_else(|e| panic!("spawn {binary}: {e}"));
+        let stdout = child.stdout.take().expect("service stdout");
         let (sender, lines) = mpsc::channel();
-        // Keep draining stdout so that the learner never writes into a closed pipe.
+        // Keep draining stdout so that the service never writes into a closed pipe.
         std::thread::spawn(move || {
             for line in BufReader::new(stdout).lines().map_while(Result::ok) {
                 if sender.send(line).is_err() {
@@ -89,19 +123,19 @@ impl LearnerProcess {
                 }
             }
         });
-        let mut learner = Self {
+        let mut service = Self {
             child,
             addr: "127.0.0.1:0".parse().expect("placeholder"),
             lines,
         };
-        let line = learner
+        let line = service
             .wait_for_line("listening on ", Duration::from_secs(60))
-            .expect("learner did not start listening");
-        learner.addr = line["listening on ".len()..]
+            .unwrap_or_else(|| panic!("{binary} did not start listening"));
+        service.addr = line["listening on ".len()..]
             .trim()
             .parse()
             .expect("bound address");
-        learner
+        service
     }
 
     /// The endpoint URL for a tonic client.
@@ -133,14 +167,14 @@ impl LearnerProcess {
         wait_child(&mut self.child, limit)
     }
 
-    /// Kills the learner and everything in its process group (SIGKILL), at once.
+    /// Kills the service and everything in its process group (SIGKILL), at once.
     pub fn kill_group(&mut self) {
         signal_group(self.child.id(), "-KILL");
         let _ = self.child.wait();
     }
 }
 
-impl Drop for LearnerProcess {
+impl Drop for ServiceProcess {
     fn drop(&mut self) {
         signal_group(self.child.id(), "-KILL");
         let _ = self.child.wait();
@@ -163,10 +197,7 @@ impl ActorProcess {
         let child = Command::new(workspace_binary("actor"))
             .args(["work", "--learner", endpoint, "--name", name])
             // Test boxes stay out of the user's cache.
-            .env(
-                "WINDFARM_BOX_CACHE",
-                std::env::temp_dir().join("windfarm-test-boxes"),
-            )
+            .env("WINDFARM_BOX_CACHE", test_box_cache())
             .envs(envs.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::null())

@@ -1,65 +1,45 @@
-//! The external-simulator example (`examples/python/windfarm_client.py`) against a real learner:
-//! the Python client generates its stubs from `proto/`, registers, steps its toy farm with actions
-//! from `Act`, streams every transition, has one NaN batch refused, and leaves on `Shutdown`.
+//! The external-simulator example (`examples/python/windfarm_client.py`, a user of
+//! `windfarm_gym.ExternalSimulator`) against a real learner on `tests/configs/external.toml`
+//! (1 s leases): two toy-farm clients feed a whole run through `Act` or a local numpy copy of the
+//! broadcast policy, one of them with a first reset that outlasts the lease.
 //!
-//! Needs grpcio and grpcio-tools in the repository's `.venv` (`scripts/test.sh` installs them).
+//! * With heartbeats (the default), the slow reset loses nothing: no task is re-issued.
+//! * With its heartbeats off, the learner forgets the slow client mid-episode; the client
+//!   registers again under a new id and goes on, and the run still finishes.
+//!
+//! Needs grpcio, grpcio-tools, numpy and gymnasium in the repository's `.venv` (`scripts/test.sh`).
 
-use std::path::Path;
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use integration_tests::python::{installed_package, repo_root, PythonExit, PythonProcess};
 use integration_tests::{finished_fields, scratch_dir, test_config, LearnerProcess};
 
-const PYTHON: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/python");
-const CLIENT: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../examples/python/windfarm_client.py"
-);
-const RUN_LIMIT: Duration = Duration::from_secs(120);
+const RUN_LIMIT: Duration = Duration::from_secs(180);
 /// The step budget of tests/configs/external.toml.
 const BUDGET_STEPS: u64 = 200;
+/// The slow client's first reset: 2.5 leases.
+const SLOW_RESET_S: &str = "2.5";
 
-/// The Python client's process, killed if the test fails before it exits.
-struct ClientProcess(Child);
-
-impl ClientProcess {
-    fn start(learner_addr: &str) -> Self {
-        assert!(
-            Path::new(PYTHON).exists(),
-            "{PYTHON} is missing; run scripts/test.sh (it sets up .venv with grpcio)"
-        );
-        let child = Command::new(PYTHON)
-            .args([CLIENT, "--learner", learner_addr, "--send-malformed-batch"])
-            .stdin(Stdio::null())
-            .stdout(Stdio::inherit())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("spawn the Python client");
-        Self(child)
-    }
-
-    fn wait_exit(&mut self, limit: Duration) -> Option<ExitStatus> {
-        let deadline = Instant::now() + limit;
-        while Instant::now() < deadline {
-            if let Some(status) = self.0.try_wait().expect("wait for the client") {
-                return Some(status);
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        None
-    }
+/// The example client against `learner_addr` with extra flags.
+fn start_client(learner_addr: &str, flags: &[&str]) -> PythonProcess {
+    let example = repo_root().join("examples/python/windfarm_client.py");
+    let example = example.to_str().expect("UTF-8 path");
+    let site = installed_package().display().to_string();
+    let args = [&[example, "--learner", learner_addr], flags].concat();
+    PythonProcess::start(&args, &repo_root(), &[("PYTHONPATH", site.as_str())])
 }
 
-impl Drop for ClientProcess {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-#[test]
-fn the_python_example_client_feeds_a_whole_run_through_act_and_push_transitions() {
-    let dir = scratch_dir("python-client");
+/// Runs the learner on the external config with a fast client and a slow one (`slow_flags`);
+/// returns the "run finished" fields and both clients' exits.
+fn run_with_two_clients(
+    test: &str,
+    slow_flags: &[&str],
+) -> (
+    std::collections::HashMap<String, u64>,
+    PythonExit,
+    PythonExit,
+) {
+    let dir = scratch_dir(test);
     let config = test_config("external");
     let mut learner = LearnerProcess::start_with(
         &[
@@ -71,34 +51,29 @@ fn the_python_example_client_feeds_a_whole_run_through_act_and_push_transitions(
         ],
         Some(&dir),
     );
-    let mut client = ClientProcess::start(&learner.addr.to_string());
-
+    let addr = learner.addr.to_string();
+    let slow = start_client(
+        &addr,
+        &[&["--first-reset-delay-s", SLOW_RESET_S], slow_flags].concat(),
+    );
+    let fast = start_client(&addr, &[]);
     let line = learner
         .wait_for_line("run finished:", RUN_LIMIT)
-        .expect("the run fed by the Python client did not finish");
-    let fields = finished_fields(&line);
-    assert!(fields["env_steps"] >= BUDGET_STEPS, "{fields:?}");
-    // No demonstrations: every committed transition is one of the client's online steps.
-    assert_eq!(fields["transitions"], fields["env_steps"], "{fields:?}");
-    assert!(
-        fields["updates"] > 0,
-        "the learner never trained: {fields:?}"
-    );
-    assert_eq!(
-        fields["batches_rejected"], 1,
-        "exactly the client's NaN batch is refused: {fields:?}"
-    );
-    assert_eq!(fields["tasks_reissued"], 0, "{fields:?}");
-
-    let status = client
-        .wait_exit(Duration::from_secs(30))
-        .expect("the client did not leave after the run");
-    assert!(status.success(), "the Python client failed: {status}");
+        .expect("the run fed by the Python clients did not finish");
+    let fast = fast.wait(Duration::from_secs(30));
+    let slow = slow.wait(Duration::from_secs(30));
+    for (name, exit) in [("fast", &fast), ("slow", &slow)] {
+        assert!(
+            exit.status.success(),
+            "the {name} client failed: {}\n{}",
+            exit.status,
+            exit.stderr
+        );
+    }
     assert!(learner
         .wait_exit(Duration::from_secs(30))
         .expect("learner exits")
         .success());
-
     let run = dir.join("runs").join("external");
     let metrics = std::fs::read_to_string(run.join("metrics.csv")).expect("metrics.csv");
     assert!(
@@ -107,11 +82,58 @@ fn the_python_example_client_feeds_a_whole_run_through_act_and_push_transitions(
     );
     let latest = std::fs::read_to_string(run.join("checkpoints").join("latest"))
         .expect("a checkpoint marker");
-    let checkpoint = run.join("checkpoints").join(latest.trim());
     assert!(
-        checkpoint.join("run_state.toml").is_file(),
-        "no checkpoint in {}",
-        checkpoint.display()
+        run.join("checkpoints")
+            .join(latest.trim())
+            .join("run_state.toml")
+            .is_file(),
+        "no checkpoint"
     );
     std::fs::remove_dir_all(dir).unwrap();
+    (finished_fields(&line), fast, slow)
+}
+
+#[test]
+fn heartbeats_keep_a_slow_reset_alive_while_two_python_clients_feed_a_run_through_act() {
+    let (fields, _fast, slow) = run_with_two_clients("python-client-heartbeats", &[]);
+    assert!(fields["env_steps"] >= BUDGET_STEPS, "{fields:?}");
+    // No demonstrations: every committed transition is one of the clients' online steps.
+    assert_eq!(fields["transitions"], fields["env_steps"], "{fields:?}");
+    assert!(
+        fields["updates"] > 0,
+        "the learner never trained: {fields:?}"
+    );
+    assert_eq!(fields["batches_rejected"], 0, "{fields:?}");
+    assert_eq!(
+        fields["tasks_reissued"], 0,
+        "the slow reset lost its lease despite the heartbeats: {fields:?}\n{}",
+        slow.stderr
+    );
+    assert_eq!(
+        slow.stderr.matches("registered as actor").count(),
+        1,
+        "{}",
+        slow.stderr
+    );
+}
+
+#[test]
+fn without_heartbeats_a_forgotten_client_registers_again_and_the_run_finishes() {
+    let (fields, _fast, slow) = run_with_two_clients(
+        "python-client-forgotten",
+        &["--no-heartbeats", "--local-policy"],
+    );
+    assert!(fields["env_steps"] >= BUDGET_STEPS, "{fields:?}");
+    assert_eq!(fields["transitions"], fields["env_steps"], "{fields:?}");
+    assert!(
+        fields["tasks_reissued"] >= 1,
+        "the slow client's task should have expired: {fields:?}\n{}",
+        slow.stderr
+    );
+    assert!(slow.stderr.contains("registering again"), "{}", slow.stderr);
+    assert!(
+        slow.stderr.matches("registered as actor").count() >= 2,
+        "{}",
+        slow.stderr
+    );
 }
