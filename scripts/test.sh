@@ -5,10 +5,32 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/bootstrap.sh
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
-# gRPC for the Python example client (tests/tests/python_client.rs); the stamp makes reruns free.
+# Python packages for the windfarm_gym tests (tests/tests/python_gym.rs, python_client.rs), pinned;
+# the stamps make reruns free.
 if [ ! -f .venv/.grpcio-1.85.1 ]; then
   .venv/bin/python -m pip install -q --disable-pip-version-check grpcio==1.85.1 grpcio-tools==1.85.1
   touch .venv/.grpcio-1.85.1
+fi
+# gymnasium and stable-baselines3 with their dependencies, but on the lean torch of
+# scripts/bootstrap.sh (--no-deps keeps pip from replacing it), plus torch's pure-Python imports.
+windfarm_gym_stamp=.venv/.windfarm-gym-deps-1
+if [ ! -f "$windfarm_gym_stamp" ]; then
+  .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps \
+    numpy==2.4.6 gymnasium==1.4.0 farama-notifications==0.0.6 cloudpickle==3.1.3 \
+    typing-extensions==4.16.0 stable-baselines3==2.9.2 \
+    sympy==1.14.0 mpmath==1.3.0 networkx==3.6.1 jinja2==3.1.6 markupsafe==3.0.4 filelock==4.6.1 \
+    fsspec==2026.9.0
+  # Python's `import torch` loads libtorch_cuda and its NVIDIA libraries even without a GPU; the
+  # lean CPU set-up lacks them. They go into a folder of their own (the tests put it on
+  # LD_LIBRARY_PATH), not beside torch, so that learner/build.rs keeps linking the CPU libtorch
+  # only. The CUDA set-up has them beside torch already.
+  [ "${WINDFARM_TORCH:-cpu}" != cpu ] || .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps \
+    --target .venv/torch-cuda-libs \
+    nvidia-cublas==13.1.1.3 nvidia-cuda-nvrtc==13.0.88 nvidia-cudnn-cu13==9.20.0.48 \
+    nvidia-cufft==12.0.0.61 nvidia-cufile==1.15.1.6 nvidia-curand==10.4.0.35 \
+    nvidia-cusparse==12.6.3.3 nvidia-cusparselt-cu13==0.8.1 nvidia-nccl-cu13==2.29.7 \
+    nvidia-nvjitlink==13.5.79 nvidia-nvshmem-cu13==3.4.5
+  touch "$windfarm_gym_stamp"
 fi
 cargo fmt --all -- --check
 cargo clippy --release --workspace --all-targets -- -D warnings

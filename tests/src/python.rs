@@ -54,11 +54,14 @@ pub fn installed_package() -> &'static Path {
 }
 
 /// The library folders of the NVIDIA runtime wheels that `scripts/test.sh` installs beside the
-/// lean libtorch, so that Python's `import torch` loads (`LD_LIBRARY_PATH`).
+/// lean CPU libtorch, so that Python's `import torch` loads (for `LD_LIBRARY_PATH`); empty on the
+/// CUDA set-up, whose torch finds its own.
 pub fn torch_runtime_library_path() -> String {
     let root = repo_root().join(".venv/torch-cuda-libs/nvidia");
-    let mut dirs: Vec<String> = std::fs::read_dir(&root)
-        .unwrap_or_else(|e| panic!("{}: {e}; run scripts/test.sh", root.display()))
+    let Ok(entries) = std::fs::read_dir(&root) else {
+        return String::new();
+    };
+    let mut dirs: Vec<String> = entries
         .flatten()
         .map(|entry| entry.path().join("lib"))
         .filter(|lib| lib.is_dir())

@@ -200,3 +200,97 @@ impl Registry {
             .clone()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn registry(max_envs: usize, idle_close: Duration) -> Registry {
+        Registry::new(
+            Limits {
+                max_envs,
+                idle_close,
+            },
+            BoxLibraries {
+                seed: 1,
+                cache_dir: None,
+            },
+        )
+    }
+
+    #[test]
+    fn ids_are_new_and_the_limit_holds() {
+        let r = registry(3, Duration::from_secs(600));
+        let config = EnvConfig::default();
+        assert_eq!(r.create(&config, 2).unwrap(), vec![1, 2]);
+        let full = r.create(&config, 2).unwrap_err();
+        assert!(
+            matches!(
+                full,
+                EnvServiceError::Capacity {
+                    open: 2,
+                    max: 3,
+                    ..
+                }
+            ),
+            "{full}"
+        );
+        r.close(&[1]).unwrap();
+        assert_eq!(
+            r.create(&config, 2).unwrap(),
+            vec![3, 4],
+            "ids are never reused"
+        );
+    }
+
+    #[test]
+    fn idle_environments_make_room() {
+        let r = registry(2, Duration::ZERO);
+        let config = EnvConfig::default();
+        r.create(&config, 2).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+        assert_eq!(r.create(&config, 1).unwrap(), vec![3]);
+        assert_eq!(r.open(), 1, "both idle environments were closed");
+    }
+
+    #[test]
+    fn closing_an_unknown_id_closes_nothing() {
+        let r = registry(4, Duration::from_secs(600));
+        r.create(&EnvConfig::default(), 2).unwrap();
+        let error = r.close(&[1, 9]).unwrap_err();
+        assert!(matches!(error, EnvServiceError::UnknownEnv { env_id: 9 }));
+        assert_eq!(r.open(), 2);
+    }
+
+    #[test]
+    fn a_failed_check_runs_no_work() {
+        let r = registry(4, Duration::from_secs(600));
+        let ids = r.create(&EnvConfig::default(), 3).unwrap();
+        let worked = std::sync::atomic::AtomicUsize::new(0);
+        let refused = r.batch(
+            &ids,
+            |hosted, i| {
+                if i == 2 {
+                    hosted.check_can_step()
+                } else {
+                    Ok(())
+                }
+            },
+            |_, ()| {
+                worked.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                Ok(())
+            },
+        );
+        assert!(matches!(
+            refused,
+            Err(EnvServiceError::NotInEpisode { env_id: 3 })
+        ));
+        assert_eq!(worked.into_inner(), 0);
+        let results = r.batch(&[3, 1], |_, i| Ok(i), |_, i| Ok(i * 10)).unwrap();
+        assert_eq!(results, vec![0, 10], "results follow the order of the ids");
+        assert!(matches!(
+            r.batch(&[1, 7], |_, _| Ok(()), |_, ()| Ok(())),
+            Err(EnvServiceError::UnknownEnv { env_id: 7 })
+        ));
+    }
+}
