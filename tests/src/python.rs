@@ -27,13 +27,18 @@ pub fn venv_python() -> PathBuf {
     python
 }
 
-/// A folder holding `windfarm_gym` installed by `pip install --target` from `python/` (once per
-/// test process), to put on `PYTHONPATH`.
+/// A folder holding `windfarm_gym` installed by `pip install --target` (once per test process), to
+/// put on `PYTHONPATH`. pip builds from a copy of `python/` and `proto/` in the temp folder, so
+/// that its build folders never land in the checkout and parallel test binaries do not race.
 pub fn installed_package() -> &'static Path {
     static SITE: OnceLock<PathBuf> = OnceLock::new();
     SITE.get_or_init(|| {
-        let site = std::env::temp_dir().join(format!("windfarm-gym-site-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&site);
+        let scratch = std::env::temp_dir().join(format!("windfarm-gym-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&scratch);
+        let (source, site) = (scratch.join("src"), scratch.join("site"));
+        for folder in ["python", "proto"] {
+            copy_tree(&repo_root().join(folder), &source.join(folder));
+        }
         let status = Command::new(venv_python())
             .args([
                 "-m",
@@ -45,12 +50,33 @@ pub fn installed_package() -> &'static Path {
             ])
             .args(["--no-build-isolation", "--no-compile", "--target"])
             .arg(&site)
-            .arg(repo_root().join("python"))
+            .arg(source.join("python"))
             .status()
             .expect("run pip");
         assert!(status.success(), "pip install ./python failed: {status}");
         site
     })
+}
+
+/// Copies the files below `from` to `to`, leaving out Python's caches and build folders.
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("create copy folder");
+    for entry in std::fs::read_dir(from)
+        .expect("read source folder")
+        .flatten()
+    {
+        let name = entry.file_name();
+        let name_text = name.to_string_lossy();
+        if name_text == "__pycache__" || name_text == "build" || name_text.ends_with(".egg-info") {
+            continue;
+        }
+        let path = entry.path();
+        if path.is_dir() {
+            copy_tree(&path, &to.join(&name));
+        } else {
+            std::fs::copy(&path, to.join(&name)).expect("copy source file");
+        }
+    }
 }
 
 /// The library folders of the NVIDIA runtime wheels that `scripts/test.sh` installs beside the
