@@ -27,7 +27,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .learner_session import Forgotten, LearnerSession, RunInfo
+from .learner_session import Forgotten, LearnerSession, RunInfo, TaskLost
 
 log = logging.getLogger("windfarm_gym.external")
 
@@ -125,6 +125,9 @@ class ExternalSimulator:
                 except Forgotten as why:
                     log.warning("task %d abandoned (%s); registering again", task.task_id, why)
                     run = session.register()
+                    continue
+                except TaskLost as why:
+                    log.warning("task %d abandoned (%s)", task.task_id, why)
                     continue
                 episodes += 1
         finally:

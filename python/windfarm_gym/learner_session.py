@@ -36,6 +36,10 @@ class Forgotten(Exception):
     """The learner no longer knows our actor id (silent past its lease): register again."""
 
 
+class TaskLost(Exception):
+    """The learner took the running task back (its lease expired): drop it and ask for another."""
+
+
 class LearnerSession:
     """A channel to the learner and our current registration on it."""
 
@@ -96,13 +100,17 @@ class LearnerSession:
         return self.run.actor_id
 
     def call(self, method: str, request: Any) -> Any:
-        """A learner call; FAILED_PRECONDITION about our registration raises :class:`Forgotten`."""
+        """A learner call; FAILED_PRECONDITION about our registration raises :class:`Forgotten`,
+        about a task no longer leased to us :class:`TaskLost`."""
         try:
             return call(method, getattr(self.stub, method), request)
         except ServiceError as error:
-            if error.code == grpc.StatusCode.FAILED_PRECONDITION and "register" in error.details.lower():
-                self._forgotten.set()
-                raise Forgotten(error.details) from error
+            if error.code == grpc.StatusCode.FAILED_PRECONDITION:
+                if "register" in error.details.lower():
+                    self._forgotten.set()
+                    raise Forgotten(error.details) from error
+                if "not leased" in error.details:
+                    raise TaskLost(error.details) from error
             raise
 
     def wait_for_policy(self, min_version: int) -> NumpyPolicy:
