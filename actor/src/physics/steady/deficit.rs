@@ -1,4 +1,5 @@
-//! The interface between the steady-state farm model and its wake deficit models (physics.md §4).
+//! The interface between the steady-state farm model and its wake deficit models
+//! (docs/physics/steady-wake.md).
 //!
 //! A deficit model gives the normalised velocity deficit `ΔU/WS_i` that source turbine i causes at
 //! a point `dw` downstream and `r` off its (deflected) wake centre, where `WS_i` is the source's
@@ -24,7 +25,8 @@ pub trait Deficit: Send + Sync + Clone {
     fn fraction(&self, terms: &Self::Terms, ct: f64, sigma_d: f64, r_d: f64) -> f64;
 }
 
-/// The largest thrust coefficient the deficit models accept; larger values are clipped (§4).
+/// The largest thrust coefficient the deficit models accept; larger values are clipped
+/// (docs/physics/steady-wake.md, "Blondel–Cathelain deficit").
 pub const CT_CLIP: f64 = 0.999;
 
 /// The wake expansion parameter `β = ½ (1 + √(1−Ct)) / √(1−Ct)` of Bastankhah & Porté-Agel, with

@@ -1,4 +1,4 @@
-//! The steady-state wake model of the expert and the look-up table (physics.md §4).
+//! The steady-state wake model of the expert and the look-up table (docs/physics/steady-wake.md).
 //!
 //! Blondel–Cathelain (2020) super-Gaussian deficit ([`blondel`], the default) or the
 //! Bastankhah/Niayifar Gaussian ([`gaussian`]), both behind the [`Deficit`] trait; Jiménez deflection
@@ -103,7 +103,7 @@ mod tests {
     }
 
     #[test]
-    fn two_turbines_match_spec_8_2() {
+    fn two_turbines_reference_speeds_and_farm_power() {
         let turbine = Turbine::dtu10mw();
         let inflow = Inflow {
             ws_ms: 10.0,
