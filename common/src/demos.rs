@@ -1,9 +1,14 @@
 //! Demonstration datasets: expert episodes that the environment writes and behaviour cloning reads.
 //!
-//! An episode is a sequence of steps `(s_t, a_t, r_t, s_{t+1}, truncated_t)`. Within an episode
-//! `s_{t+1}` of one step is `s_t` of the next. The last step of an episode is either *truncated* (a time
-//! limit ended it: the value of `s_{T+1}` still counts, so learners bootstrap from it) or, when its flag is
-//! false, *terminal* (nothing follows). Steps before the last have `truncated = false`.
+//! An episode is a sequence of steps `(s_t, a_t, r_t, s_{t+1}, truncated_t)`, held in memory as
+//! [`Transitions`] rows. Within an episode `s_{t+1}` of one step is `s_t` of the next. The last step
+//! of an episode is either *truncated* (a time limit ended it: the value of `s_{T+1}` still counts,
+//! so learners bootstrap from it) or, when its flag is false, *terminal* (nothing follows). Steps
+//! before the last have `truncated = false`.
+//!
+//! The file stores the truncation flags only: reading sets the `terminal` column by that rule
+//! ([`Transitions::close_episode`]), and writing refuses an episode whose `terminal` column the rule
+//! would not give back, so that a round trip returns exactly what was written.
 //!
 //! # File format, version 1 (all numbers little-endian)
 //! ```text
@@ -24,6 +29,8 @@
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
+use crate::transitions::Transitions;
+
 /// First bytes of every demonstration file.
 pub const DEMOS_MAGIC: &[u8; 8] = b"WFDEMOS\0";
 /// The format version this crate writes and reads.
@@ -34,12 +41,12 @@ const HEADER_BYTES: usize = 20;
 #[derive(Debug, thiserror::Error)]
 pub enum DemoError {
     /// The file could not be opened, read or written.
-    #[error("demonstration file {path}: {source}")]
+    #[error("demonstration file {path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The bytes are not a valid demonstration file.
     #[error("demonstration file {path}: {reason}")]
@@ -51,66 +58,34 @@ pub enum DemoError {
     },
 }
 
-/// One expert episode, stored as row-major columns.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Episode {
-    /// Observations `s_t`, `steps × obs_dim`.
-    pub obs: Vec<f32>,
-    /// Actions `a_t` in `[-1, 1]`, `steps × act_dim`.
-    pub actions: Vec<f32>,
-    /// Rewards `r_t`, one per step.
-    pub rewards: Vec<f32>,
-    /// Next observations `s_{t+1}`, `steps × obs_dim`.
-    pub next_obs: Vec<f32>,
-    /// Whether a time limit ended the episode after this step.
-    pub truncated: Vec<bool>,
-}
-
-impl Episode {
-    /// Number of steps.
-    pub fn len(&self) -> usize {
-        self.rewards.len()
+/// Why an episode cannot go into a file of `obs_dim` / `act_dim`, if it cannot.
+fn append_error(episode: &Transitions, obs_dim: usize, act_dim: usize) -> Option<String> {
+    if (episode.obs_dim, episode.act_dim) != (obs_dim, act_dim) {
+        return Some(format!(
+            "episode has obs/act dims {}/{}, the file {obs_dim}/{act_dim}",
+            episode.obs_dim, episode.act_dim
+        ));
     }
-
-    /// Whether the episode has no steps.
-    pub fn is_empty(&self) -> bool {
-        self.rewards.is_empty()
+    if episode.is_empty() {
+        return Some("episode has no steps".into());
     }
-
-    /// Appends one step.
-    pub fn push(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        truncated: bool,
-    ) {
-        self.obs.extend_from_slice(obs);
-        self.actions.extend_from_slice(action);
-        self.rewards.push(reward);
-        self.next_obs.extend_from_slice(next_obs);
-        self.truncated.push(truncated);
+    if let Err(error) = episode.check() {
+        return Some(error.to_string());
     }
-
-    /// Why the columns do not fit `obs_dim` / `act_dim`, if they do not.
-    fn shape_error(&self, obs_dim: usize, act_dim: usize) -> Option<String> {
-        let n = self.len();
-        let cols = [
-            ("obs", self.obs.len(), n * obs_dim),
-            ("actions", self.actions.len(), n * act_dim),
-            ("next_obs", self.next_obs.len(), n * obs_dim),
-            ("truncated", self.truncated.len(), n),
-        ];
-        if n == 0 {
-            return Some("episode has no steps".into());
+    let last = episode.len() - 1;
+    let implied = |row: usize| {
+        if row == last {
+            1.0 - episode.truncated[last]
+        } else {
+            0.0
         }
-        cols.iter()
-            .find(|(_, got, want)| got != want)
-            .map(|(name, got, want)| {
-                format!("{name} has {got} values, expected {want} for {n} steps")
-            })
-    }
+    };
+    let row = (0..=last).find(|&row| episode.terminal[row] != implied(row))?;
+    Some(format!(
+        "terminal flag of step {row} is {}, but the format marks only an untruncated last step \
+         terminal (close the episode first)",
+        episode.terminal[row]
+    ))
 }
 
 /// A whole dataset: dimensions and episodes.
@@ -120,14 +95,14 @@ pub struct DemoSet {
     pub obs_dim: usize,
     /// Action dimension.
     pub act_dim: usize,
-    /// The episodes, in the order written.
-    pub episodes: Vec<Episode>,
+    /// The episodes, in the order written, each with the set's dimensions.
+    pub episodes: Vec<Transitions>,
 }
 
 impl DemoSet {
     /// Total steps over all episodes.
     pub fn steps(&self) -> usize {
-        self.episodes.iter().map(Episode::len).sum()
+        self.episodes.iter().map(Transitions::len).sum()
     }
 
     /// Writes the whole set to `path` (replacing it).
@@ -144,14 +119,11 @@ impl DemoSet {
         let mut bytes = Vec::new();
         std::fs::File::open(path)
             .and_then(|mut f| f.read_to_end(&mut bytes))
-            .map_err(|source| DemoError::Io {
+            .map_err(|error| DemoError::Io {
                 path: path.into(),
-                source,
+                error,
             })?;
-        parse(&bytes).map_err(|reason| DemoError::Format {
-            path: path.into(),
-            reason,
-        })
+        parse(&bytes, path)
     }
 }
 
@@ -167,9 +139,9 @@ pub struct DemoWriter {
 impl DemoWriter {
     /// Creates (or truncates) `path` and writes the header.
     pub fn create(path: &Path, obs_dim: usize, act_dim: usize) -> Result<Self, DemoError> {
-        let io = |source| DemoError::Io {
+        let io = |error| DemoError::Io {
             path: path.into(),
-            source,
+            error,
         };
         let mut out = BufWriter::new(std::fs::File::create(path).map_err(io)?);
         let mut header = Vec::with_capacity(HEADER_BYTES);
@@ -187,8 +159,8 @@ impl DemoWriter {
     }
 
     /// Appends one episode; its columns must match the header's dimensions.
-    pub fn append(&mut self, episode: &Episode) -> Result<(), DemoError> {
-        if let Some(reason) = episode.shape_error(self.obs_dim, self.act_dim) {
+    pub fn append(&mut self, episode: &Transitions) -> Result<(), DemoError> {
+        if let Some(reason) = append_error(episode, self.obs_dim, self.act_dim) {
             return Err(DemoError::Format {
                 path: self.path.clone(),
                 reason: format!("cannot append: {reason}"),
@@ -206,38 +178,45 @@ impl DemoWriter {
                 .iter()
                 .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
         }
-        buf.extend(episode.truncated.iter().map(|&t| u8::from(t)));
-        self.out.write_all(&buf).map_err(|source| DemoError::Io {
+        buf.extend(episode.truncated.iter().map(|&t| u8::from(t > 0.5)));
+        self.out.write_all(&buf).map_err(|error| DemoError::Io {
             path: self.path.clone(),
-            source,
+            error,
         })
     }
 
     /// Flushes everything to disk.
     pub fn finish(mut self) -> Result<(), DemoError> {
-        self.out.flush().map_err(|source| DemoError::Io {
+        self.out.flush().map_err(|error| DemoError::Io {
             path: self.path.clone(),
-            source,
+            error,
         })
     }
 }
 
-fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
+/// Decodes the bytes of the demonstration file at `path` (named in every error).
+fn parse(bytes: &[u8], path: &Path) -> Result<DemoSet, DemoError> {
+    let bad = |reason: String| DemoError::Format {
+        path: path.into(),
+        reason,
+    };
     if bytes.len() < HEADER_BYTES || &bytes[..8] != DEMOS_MAGIC {
-        return Err("not a demonstration file (magic \"WFDEMOS\" missing or header short)".into());
+        return Err(bad(
+            "not a demonstration file (magic \"WFDEMOS\" missing or header short)".into(),
+        ));
     }
     let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
     let version = word(8);
     if version != DEMOS_FORMAT_VERSION {
-        return Err(format!(
+        return Err(bad(format!(
             "format version {version}, this build reads {DEMOS_FORMAT_VERSION}"
-        ));
+        )));
     }
     let (obs_dim, act_dim) = (word(12) as usize, word(16) as usize);
     if obs_dim == 0 || act_dim == 0 {
-        return Err(format!(
+        return Err(bad(format!(
             "header: obs_dim {obs_dim} and act_dim {act_dim} must be positive"
-        ));
+        )));
     }
     let mut set = DemoSet {
         obs_dim,
@@ -247,10 +226,13 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
     let mut pos = HEADER_BYTES;
     while pos < bytes.len() {
         let index = set.episodes.len();
-        let mut take = |n: usize, field: &str| -> Result<&[u8], String> {
+        let mut take = |n: usize, field: &str| -> Result<&[u8], DemoError> {
             let end = pos.checked_add(n).filter(|&e| e <= bytes.len());
-            let end =
-                end.ok_or_else(|| format!("episode {index}: {field} truncated (file ends early)"))?;
+            let end = end.ok_or_else(|| {
+                bad(format!(
+                    "episode {index}: {field} truncated (file ends early)"
+                ))
+            })?;
             let slice = &bytes[pos..end];
             pos = end;
             Ok(slice)
@@ -258,7 +240,9 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
         let steps =
             u64::from_le_bytes(take(8, "step count")?.try_into().expect("8 bytes")) as usize;
         if steps == 0 || steps > bytes.len() {
-            return Err(format!("episode {index}: implausible step count {steps}"));
+            return Err(bad(format!(
+                "episode {index}: implausible step count {steps}"
+            )));
         }
         let floats = |raw: &[u8]| -> Vec<f32> {
             raw.chunks_exact(4)
@@ -271,31 +255,26 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
         let next_obs = floats(take(4 * steps * obs_dim, "next_obs")?);
         let flags = take(steps, "truncated")?;
         if let Some(t) = flags.iter().position(|&f| f > 1) {
-            return Err(format!(
+            return Err(bad(format!(
                 "episode {index}: truncated flag of step {t} is {}, not 0 or 1",
                 flags[t]
-            ));
+            )));
         }
-        let truncated = flags.iter().map(|&f| f == 1).collect();
-        let columns = [
-            ("obs", &obs),
-            ("actions", &actions),
-            ("rewards", &rewards),
-            ("next_obs", &next_obs),
-        ];
-        if let Some((name, _)) = columns
-            .iter()
-            .find(|(_, c)| c.iter().any(|v| !v.is_finite()))
-        {
-            return Err(format!("episode {index}: {name} holds a non-finite value"));
-        }
-        set.episodes.push(Episode {
+        let mut episode = Transitions {
+            obs_dim,
+            act_dim,
             obs,
             actions,
             rewards,
             next_obs,
-            truncated,
-        });
+            terminal: vec![0.0; steps],
+            truncated: flags.iter().map(|&f| f32::from(f)).collect(),
+        };
+        episode.close_episode();
+        episode
+            .check()
+            .map_err(|error| bad(format!("episode {index}: {error}")))?;
+        set.episodes.push(episode);
     }
     Ok(set)
 }
@@ -303,11 +282,12 @@ fn parse(bytes: &[u8]) -> Result<DemoSet, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::transitions::StepEnd;
 
     fn sample_set() -> DemoSet {
         let mut episodes = Vec::new();
         for e in 0..3 {
-            let mut ep = Episode::default();
+            let mut ep = Transitions::new(3, 2);
             for t in 0..(4 + e) {
                 let s = [t as f32, e as f32, 0.5];
                 let s_next = [t as f32 + 1.0, e as f32, 0.5];
@@ -316,7 +296,7 @@ mod tests {
                     &[0.1 * t as f32, -0.2],
                     t as f32 * 0.01,
                     &s_next,
-                    t == 3 + e,
+                    StepEnd::time_limit(t == 3 + e),
                 );
             }
             episodes.push(ep);
@@ -335,7 +315,10 @@ mod tests {
         let back = DemoSet::read(&path).unwrap();
         assert_eq!(back, sample_set());
         assert_eq!(
-            back.episodes.iter().map(Episode::len).collect::<Vec<_>>(),
+            back.episodes
+                .iter()
+                .map(Transitions::len)
+                .collect::<Vec<_>>(),
             [4, 5, 6]
         );
         assert_eq!(back.steps(), 15);
@@ -371,6 +354,37 @@ mod tests {
         bad.actions.pop();
         let err = writer.append(&bad).unwrap_err().to_string();
         assert!(err.contains("actions has 7 values, expected 8"), "{err}");
+        let wider = Transitions::new(4, 2);
+        let err = writer.append(&wider).unwrap_err().to_string();
+        assert!(err.contains("obs/act dims 4/2, the file 3/2"), "{err}");
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn an_untruncated_end_reads_back_terminal_and_other_terminal_flags_are_refused() {
+        let path = std::env::temp_dir().join(format!("demos-end-{}.bin", std::process::id()));
+        let mut ended = Transitions::new(1, 1);
+        ended.push(&[0.0], &[0.1], 1.0, &[1.0], StepEnd::Continues);
+        ended.push(&[1.0], &[0.2], 2.0, &[2.0], StepEnd::Terminal);
+        let set = DemoSet {
+            obs_dim: 1,
+            act_dim: 1,
+            episodes: vec![ended.clone()],
+        };
+        set.write(&path).unwrap();
+        let back = DemoSet::read(&path).unwrap();
+        assert_eq!(back.episodes[0].terminal, [0.0, 1.0]);
+        assert_eq!(back, set);
+
+        let mut writer = DemoWriter::create(&path, 1, 1).unwrap();
+        let mut open_end = ended.clone();
+        open_end.terminal[1] = 0.0;
+        let err = writer.append(&open_end).unwrap_err().to_string();
+        assert!(err.contains("terminal flag of step 1 is 0"), "{err}");
+        let mut early = ended;
+        early.terminal[0] = 1.0;
+        let err = writer.append(&early).unwrap_err().to_string();
+        assert!(err.contains("terminal flag of step 0 is 1"), "{err}");
         std::fs::remove_file(&path).unwrap();
     }
 }

@@ -99,6 +99,11 @@ class WindFarmEnvTest(unittest.TestCase):
         self.assertIn("resets[0].options.box", bad_box.exception.details)
         with self.assertRaises(ValueError):
             env.reset(seed=1, options={"speed": 3.0})
+        env.reset(seed=1, options=SHORT)
+        with self.assertRaises(windfarm_gym.ServiceError) as policy:
+            env.unwrapped.controller_action("policy")
+        self.assertEqual(policy.exception.code, grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("policy is not a reference controller", policy.exception.details)
         client = env.unwrapped._client
         with self.assertRaises(windfarm_gym.ServiceError) as unknown:
             client.step([987654], np.zeros((1, 4)), 4)

@@ -140,7 +140,7 @@ class EnvClient:
 
     def controller_actions(self, env_ids: Sequence[int], controller: str) -> np.ndarray:
         """The next action of the reference ``controller`` ("greedy", "lut", "expert") per environment."""
-        request = self.stubs.env_pb2.ControllerActionsRequest(env_ids=env_ids, controller=controller)
+        request = self.stubs.env_pb2.ControllerActionsRequest(env_ids=env_ids, controller=self._controller(controller))
         reply = call("ControllerActions", self.stub.ControllerActions, request, self.timeout_s)
         return _rows(reply.actions, len(env_ids), reply.action_dim)
 
@@ -156,6 +156,13 @@ class EnvClient:
     def close(self) -> None:
         """Closes the channel."""
         self.channel.close()
+
+    def _controller(self, name: str) -> int:
+        """The wire value of the controller called `name`."""
+        try:
+            return self.stubs.learner_pb2.Controller.Value(f"CONTROLLER_{name.upper()}")
+        except ValueError:
+            raise ValueError(f"controller {name!r}: expected greedy, lut or expert") from None
 
     def _options(self, options: Mapping[str, Any] | None) -> Any:
         """A ResetOptions message from a gymnasium ``options`` dict."""

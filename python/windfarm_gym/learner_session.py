@@ -69,7 +69,6 @@ class LearnerSession:
         capabilities = self.pb2.Capabilities(
             environments=1,
             runs_policy=self.local_policy,
-            controllers=[],
             external_simulator=True,
             can_collect_expert=False,
         )

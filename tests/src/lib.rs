@@ -3,7 +3,11 @@
 //!
 //! The binaries are built by `scripts/test.sh` (`cargo build --release --bins`) before the tests run,
 //! with the same profile as the tests. [`python`] runs the Python package and example client.
+//!
+//! [`import_graph`] reads the workspace's own sources for the check that no two files import each
+//! other, directly or around a loop (`tests/import_cycles.rs`).
 
+pub mod import_graph;
 pub mod python;
 
 use std::io::{BufRead, BufReader};

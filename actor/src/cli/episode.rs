@@ -17,8 +17,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::env::controllers::lut::DEFAULT_RHO;
+use crate::env::controllers::reference::reference_controller;
 use crate::env::controllers::{
-    ConstantYaw, Controller, LutController, PolicyController, ReferenceController,
+    ConstantYaw, Controller, ControllerKind, LutController, PolicyController,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
@@ -33,7 +34,7 @@ pub struct EnvArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Baseline farm controller, overriding the config: local, zero (alias global).
-    #[arg(long, value_parser = parse_baseline)]
+    #[arg(long)]
     pub baseline: Option<BaselineController>,
     /// Run seed: derives the turbulence boxes of both libraries (and the training draws).
     #[arg(long, default_value_t = 1)]
@@ -47,14 +48,6 @@ pub struct EnvArgs {
     /// Switch off the wake-added turbulence of the DWM solver.
     #[arg(long)]
     pub no_added_turbulence: bool,
-}
-
-fn parse_baseline(text: &str) -> Result<BaselineController, String> {
-    match text {
-        "local" => Ok(BaselineController::Local),
-        "zero" | "global" => Ok(BaselineController::Zero),
-        _ => Err(format!("`{text}`: expected local, zero or global")),
-    }
 }
 
 impl EnvArgs {
@@ -73,7 +66,7 @@ impl EnvArgs {
             })?;
             config
                 .validate()
-                .map_err(|(field, reason)| anyhow::anyhow!("--box-n: `{field}`: {reason}"))?;
+                .map_err(|e| anyhow::anyhow!("--box-n: `{}`: {}", e.field, e.reason))?;
         }
         Ok(config)
     }
@@ -85,23 +78,8 @@ impl EnvArgs {
             ..DwmConfig::default()
         };
         let source = MannSource::new(self.seed, config.boxes.grid_points, self.box_cache.clone());
-        WindFarmEnv::new(config, dwm, Arc::new(source))
+        Ok(WindFarmEnv::new(config, dwm, Arc::new(source))?)
     }
-}
-
-/// The controllers `actor episode` can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ControllerKind {
-    /// Hold the yaws (action 0).
-    Greedy,
-    /// Look-up table with a Polyak-averaged inflow estimate.
-    Lut,
-    /// Serial-Refine yaws for the true inflow.
-    Expert,
-    /// A policy weight file.
-    Policy,
-    /// Fixed yaw targets (`--yaw`).
-    Constant,
 }
 
 /// Arguments of `actor episode`.
@@ -162,7 +140,7 @@ pub struct EpisodeArgs {
 /// The JSON summary.
 #[derive(Debug, Serialize)]
 struct Report {
-    controller: String,
+    controller: ControllerKind,
     ws_ms: f64,
     wd_deg: f64,
     ti: f64,
@@ -180,7 +158,10 @@ struct Report {
 /// The controller `args` asks for.
 fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box<dyn Controller>> {
     Ok(match args.controller {
-        ControllerKind::Greedy => ReferenceController::Greedy.build(env, args.ws, args.wd),
+        ControllerKind::Greedy | ControllerKind::Expert => {
+            reference_controller(args.controller, env, args.ws, args.wd)
+                .expect("greedy and expert are reference controllers")
+        }
         ControllerKind::Constant => {
             let yaw = args
                 .yaw
@@ -188,7 +169,6 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller constant needs --yaw")?;
             Box::new(ConstantYaw::new(yaw))
         }
-        ControllerKind::Expert => ReferenceController::Expert.build(env, args.ws, args.wd),
         ControllerKind::Lut => match &args.lut {
             Some(path) => {
                 let table = YawLut::read_csv(path)?;
@@ -198,7 +178,8 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 let ti = table.grid.ti;
                 Box::new(LutController::new(Arc::new(table), DEFAULT_RHO, ti))
             }
-            None => ReferenceController::Lut.build(env, args.ws, args.wd),
+            None => reference_controller(ControllerKind::Lut, env, args.ws, args.wd)
+                .expect("lut is a reference controller"),
         },
         ControllerKind::Policy => {
             let path = args
@@ -255,12 +236,12 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         controller.as_mut(),
         args.env.seed,
         &conditions,
-        |t| {
-            let info = &t.step.info;
+        |_, _, step| {
+            let info = &step.info;
             let gain = 100.0 * (info.agent_farm_power_w / info.baseline_farm_power_w - 1.0);
             csv.push_str(&format!(
                 "{k},{},{},{gain},{},{}",
-                info.time_s, t.step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
+                info.time_s, step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
             ));
             for v in info
                 .yaw_deg
@@ -286,7 +267,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
     }
     let report = Report {
-        controller: controller.name().to_string(),
+        controller: controller.kind(),
         ws_ms: args.ws,
         wd_deg: args.wd,
         ti: args.ti,

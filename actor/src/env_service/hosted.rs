@@ -6,7 +6,8 @@ use std::time::Instant;
 use common::proto;
 
 use super::error::EnvServiceError;
-use crate::env::controllers::{Controller, EpisodeStart, ReferenceController};
+use crate::env::controllers::reference::reference_controller;
+use crate::env::controllers::{Controller, ControllerKind, EpisodeStart};
 use crate::env::{Conditions, WindFarmEnv};
 
 /// An environment and its per-episode extras.
@@ -14,7 +15,7 @@ pub struct HostedEnv {
     id: u64,
     env: WindFarmEnv,
     episode_seed: u64,
-    controller: Option<(ReferenceController, Box<dyn Controller>)>,
+    controller: Option<Box<dyn Controller>>,
     last_used: Instant,
 }
 
@@ -114,11 +115,12 @@ impl HostedEnv {
         })
     }
 
-    /// The action `kind` takes now; the controller starts with the episode on the first call and
-    /// keeps its state until the next reset (or a call for another kind, which starts that one).
+    /// The action the reference controller `kind` takes now; the controller starts with the
+    /// episode on the first call and keeps its state until the next reset (or a call for another
+    /// kind, which starts that one).
     pub fn controller_action(
         &mut self,
-        kind: ReferenceController,
+        kind: ControllerKind,
         action: &mut [f32],
     ) -> Result<(), EnvServiceError> {
         self.check_can_step()?;
@@ -127,8 +129,10 @@ impl HostedEnv {
             .conditions()
             .expect("checked: in an episode")
             .clone();
-        if !matches!(&self.controller, Some((held, _)) if *held == kind) {
-            let mut controller = kind.build(&self.env, conditions.ws_ms, conditions.wd_deg);
+        if self.controller.as_ref().map(|c| c.kind()) != Some(kind) {
+            let mut controller =
+                reference_controller(kind, &self.env, conditions.ws_ms, conditions.wd_deg)
+                    .ok_or_else(|| not_a_reference(kind))?;
             controller
                 .begin_episode(&EpisodeStart {
                     config: self.env.config(),
@@ -137,9 +141,9 @@ impl HostedEnv {
                     seed: self.episode_seed,
                 })
                 .map_err(|error| self.simulation_error(&error))?;
-            self.controller = Some((kind, controller));
+            self.controller = Some(controller);
         }
-        let (_, controller) = self.controller.as_mut().expect("just set");
+        let controller = self.controller.as_mut().expect("just set");
         controller.act(&self.env.measurements(), action);
         Ok(())
     }
@@ -176,10 +180,24 @@ impl HostedEnv {
         }
     }
 
-    fn simulation_error(&self, error: &anyhow::Error) -> EnvServiceError {
+    fn simulation_error(&self, error: &dyn std::error::Error) -> EnvServiceError {
+        let mut message = error.to_string();
+        let mut cause = error.source();
+        while let Some(inner) = cause {
+            message.push_str(&format!(": {inner}"));
+            cause = inner.source();
+        }
         EnvServiceError::Simulation {
             env_id: self.id,
-            message: format!("{error:#}"),
+            message,
         }
     }
+}
+
+/// The refusal of a controller that is not a reference controller.
+pub fn not_a_reference(kind: ControllerKind) -> EnvServiceError {
+    EnvServiceError::field(
+        "controller",
+        format!("{kind} is not a reference controller (greedy, lut or expert)"),
+    )
 }

@@ -29,7 +29,7 @@ use common::proto::{
 };
 use tonic::{Request, Response, Status};
 
-use crate::env::controllers::ReferenceController;
+use crate::env::controllers::ControllerKind;
 use error::EnvServiceError;
 use hosted::Outcome;
 use registry::Registry;
@@ -190,9 +190,12 @@ impl Environment for EnvService {
             env_ids,
             controller,
         } = request.into_inner();
-        let kind: ReferenceController = controller
-            .parse()
-            .map_err(|reason: String| EnvServiceError::field("controller", reason))?;
+        let kind = ControllerKind::from_proto(controller)
+            .map_err(|error| EnvServiceError::field("controller", error.to_string()))?
+            .ok_or_else(|| EnvServiceError::field("controller", "is unspecified"))?;
+        if !ControllerKind::REFERENCES.contains(&kind) {
+            return Err(hosted::not_a_reference(kind).into());
+        }
         check_unique_ids(&env_ids, "env_ids")?;
         let (action_dim, actions) = self
             .blocking(move |registry| {

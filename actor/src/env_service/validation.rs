@@ -5,6 +5,7 @@
 use common::env_config::EnvConfig;
 
 use super::error::EnvServiceError;
+use crate::env::conditions::BadBoxRef;
 use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::{BoxRef, Conditions, EpisodeLength};
 use common::proto::ResetOptions;
@@ -190,7 +191,7 @@ pub fn episode_conditions(
 
 /// A box reference that exists in `config`'s libraries.
 fn parse_box(config: &EnvConfig, text: &str) -> Result<BoxRef, String> {
-    let box_ref: BoxRef = text.parse()?;
+    let box_ref: BoxRef = text.parse().map_err(|error: BadBoxRef| error.to_string())?;
     let (index, size, name) = match box_ref {
         BoxRef::Uniform => return Ok(box_ref),
         BoxRef::Training(i) => (i, config.boxes.training, "boxes.training"),

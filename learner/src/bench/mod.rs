@@ -2,8 +2,8 @@
 //!
 //! * `learner bench sac --batch 256 --threads 1 --json`: SAC updates per second on synthetic data
 //!   (obs 24, action 4 by default: the 2×2 farm's sizes), key `updates_per_s`.
-//! * `learner bench bc --episodes 50 --threads 1 --json`: actor behaviour-cloning epochs per second on
-//!   synthetic demonstrations of ~178 steps per episode, key `epochs_per_s`.
+//! * `learner bench bc --episodes 50 --threads 1 --json`: policy behaviour-cloning epochs per
+//!   second on synthetic demonstrations of ~178 steps per episode, key `epochs_per_s`.
 
 pub mod runtime;
 
@@ -11,12 +11,13 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use common::demos::{DemoSet, Episode};
+use common::demos::DemoSet;
+use common::transitions::{StepEnd, Transitions};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::trainer::bc::{pretrain_actor, ActorBcConfig};
-use crate::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use crate::trainer::bc::{pretrain_policy, PolicyBcConfig};
+use crate::trainer::replay::{ReplayBuffer, ReplayConfig};
 use crate::trainer::sac::{Sac, SacConfig};
 use crate::trainer::torch_setup;
 
@@ -25,7 +26,7 @@ use crate::trainer::torch_setup;
 pub enum BenchTarget {
     /// SAC gradient updates per second.
     Sac(SacBench),
-    /// Actor behaviour-cloning epochs per second.
+    /// Policy behaviour-cloning epochs per second.
     Bc(BcBench),
     /// Transitions per second ingested over loopback gRPC.
     Ingest(crate::bench::runtime::IngestBench),
@@ -111,7 +112,7 @@ pub async fn run(target: &BenchTarget) -> Result<()> {
                 );
             } else {
                 println!(
-                    "BC actor: {rate:.2} epochs/s ({steps} steps, {} thread(s))",
+                    "BC policy: {rate:.2} epochs/s ({steps} steps, {} thread(s))",
                     args.threads
                 );
             }
@@ -170,18 +171,18 @@ fn process_cpu_s() -> f64 {
     seconds(usage.ru_utime) + seconds(usage.ru_stime)
 }
 
-/// Measures actor behaviour-cloning epochs per second (paper settings, early stopping disabled).
+/// Measures policy behaviour-cloning epochs per second (paper settings, early stopping disabled).
 pub fn bc_epochs_per_s(args: &BcBench) -> Result<f64> {
     torch_setup::set_threads(args.threads);
     let demos = synthetic_demos(args.episodes, args.steps, 24, 4, 2);
     let mut sac = Sac::new(SacConfig::default(), 24, 4, tch::Device::Cpu);
-    let config = ActorBcConfig {
+    let config = PolicyBcConfig {
         max_epochs: args.epochs,
         patience: usize::MAX,
-        ..ActorBcConfig::default()
+        ..PolicyBcConfig::default()
     };
     let start = Instant::now();
-    let report = pretrain_actor(&mut sac.actor, &demos, &config, tch::Device::Cpu)?;
+    let report = pretrain_policy(&mut sac.policy, &demos, &config, tch::Device::Cpu)?;
     Ok(report.curve.train.len() as f64 / start.elapsed().as_secs_f64())
 }
 
@@ -190,6 +191,8 @@ pub fn synthetic_replay(obs_dim: usize, act_dim: usize, rows: usize, seed: u64) 
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut uniform = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect() };
     let batch = Transitions {
+        obs_dim,
+        act_dim,
         obs: uniform(rows * obs_dim),
         actions: uniform(rows * act_dim),
         rewards: uniform(rows),
@@ -228,7 +231,7 @@ pub fn synthetic_demos(
         episodes: Vec::with_capacity(episodes),
     };
     for _ in 0..episodes {
-        let mut episode = Episode::default();
+        let mut episode = Transitions::with_capacity(obs_dim, act_dim, steps);
         let mut s: Vec<f32> = (0..obs_dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
         for t in 0..steps {
             let a: Vec<f32> = gain
@@ -237,7 +240,7 @@ pub fn synthetic_demos(
                 .collect();
             let next: Vec<f32> = (0..obs_dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
             let reward = -a.iter().map(|v| v * v).sum::<f32>();
-            episode.push(&s, &a, reward, &next, t + 1 == steps);
+            episode.push(&s, &a, reward, &next, StepEnd::time_limit(t + 1 == steps));
             s = next;
         }
         set.episodes.push(episode);

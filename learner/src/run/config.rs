@@ -5,7 +5,7 @@
 //! seed = 1                # every random stream derives from it
 //! [env]                   # common::env_config::EnvConfig (farm, timing, observation, ...)
 //! [sac]                   # learner::trainer::sac::SacConfig
-//! [pretrain]              # learner::trainer::bc::PretrainConfig (actor and critic BC)
+//! [pretrain]              # learner::trainer::bc::PretrainConfig (policy and critic BC)
 //! [replay]                # learner::trainer::replay::ReplayConfig
 //! [rate_limiter]          # learner::service::rate_limiter::RateLimiterConfig
 //! [schedule]              # phases: demonstrations, step budget, snapshots, evaluation
@@ -16,6 +16,7 @@
 use std::path::Path;
 
 use anyhow::Context;
+use common::controller::ControllerKind;
 use common::env_config::EnvConfig;
 use serde::{Deserialize, Serialize};
 
@@ -42,7 +43,7 @@ pub struct RunConfig {
     /// SAC hyper-parameters.
     #[serde(default)]
     pub sac: SacConfig,
-    /// Behaviour-cloning pretraining of actor and critic.
+    /// Behaviour-cloning pretraining of policy and critics.
     #[serde(default)]
     pub pretrain: PretrainConfig,
     /// Replay buffer.
@@ -82,7 +83,7 @@ pub struct ScheduleConfig {
     pub evaluate_initial_policy: bool,
     /// Reference controllers evaluated once on the same grid (the paper's PyWake LUT). Default
     /// `["lut"]`.
-    pub reference_controllers: Vec<String>,
+    pub reference_controllers: Vec<ControllerKind>,
     /// Only the first `n` cases of the evaluation grid (for quick runs); `None` = all 168; `0` = no
     /// evaluation rounds at all (e.g. a run fed only by external simulators). Default `None`.
     pub evaluation_cases: Option<usize>,
@@ -100,7 +101,7 @@ impl Default for ScheduleConfig {
             broadcast_interval_updates: 100,
             metrics_interval_updates: 1000,
             evaluate_initial_policy: true,
-            reference_controllers: vec!["lut".into()],
+            reference_controllers: vec![ControllerKind::Lut],
             evaluation_cases: None,
             stochastic_evaluation: true,
         }
@@ -162,7 +163,7 @@ impl RunConfig {
         }
         self.env
             .validate()
-            .map_err(|(f, reason)| field(&format!("env.{f}"), &reason))?;
+            .map_err(|e| field(&format!("env.{}", e.field), &e.reason))?;
         let s = &self.schedule;
         if s.snapshot_interval_steps == 0 {
             return Err(field(
@@ -185,7 +186,7 @@ impl RunConfig {
         if let Some(bad) = s
             .reference_controllers
             .iter()
-            .find(|c| !["greedy", "lut", "expert"].contains(&c.as_str()))
+            .find(|c| !ControllerKind::REFERENCES.contains(c))
         {
             return Err(field(
                 "schedule.reference_controllers",
@@ -242,5 +243,21 @@ mod tests {
         let wrong_type =
             RunConfig::from_toml_str("name = \"x\"\nseed = \"one\"", "h.toml").unwrap_err();
         assert!(format!("{wrong_type:#}").contains("seed"), "{wrong_type:#}");
+        let controllers = [
+            (
+                "lutt",
+                "unknown controller `lutt` (valid: greedy, lut, expert, policy, constant)",
+            ),
+            ("policy", "`policy` is not one of greedy, lut, expert"),
+        ];
+        for (name, message) in controllers {
+            let text = format!("name = \"x\"\n[schedule]\nreference_controllers = [\"{name}\"]");
+            let err = RunConfig::from_toml_str(&text, "i.toml").unwrap_err();
+            let err = format!("{err:#}");
+            assert!(
+                err.contains("reference_controllers") && err.contains(message),
+                "{err}"
+            );
+        }
     }
 }

@@ -1,59 +1,42 @@
-//! The reference controllers by name, built the same way wherever they run (`actor episode`, the
-//! environment service): `greedy` holds the yaws, `expert` tracks the Serial-Refine yaws of the true
-//! inflow, `lut` tracks a look-up table built around the episode's wind speed and direction
-//! ([`local_lut`]), fed a Polyak-averaged inflow estimate.
+//! The reference controllers ([`ControllerKind::REFERENCES`]: greedy, LUT, expert), built the same
+//! way wherever they run (`actor episode`, the environment service): `greedy` holds the yaws,
+//! `expert` tracks the Serial-Refine yaws of the true inflow, `lut` tracks a look-up table built
+//! around the episode's wind speed and direction ([`local_lut`]), fed a Polyak-averaged inflow
+//! estimate.
 
 use std::sync::Arc;
 
-use super::{lut, Controller, Expert, Greedy, LutController, SerialRefineSetpoints};
+use super::{
+    lut, Controller, ControllerKind, ExpertController, Greedy, LutController, SerialRefineSetpoints,
+};
 use crate::env::WindFarmEnv;
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
 
-/// A reference controller that needs nothing but the environment and the case.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ReferenceController {
-    /// Hold the yaws (action 0).
-    Greedy,
-    /// The yaw look-up table of [`local_lut`].
-    Lut,
-    /// Serial-Refine yaws for the true inflow.
-    Expert,
-}
-
-impl std::str::FromStr for ReferenceController {
-    type Err = String;
-
-    /// Parses `greedy`, `lut` or `expert`.
-    fn from_str(text: &str) -> Result<Self, String> {
-        match text {
-            "greedy" => Ok(Self::Greedy),
-            "lut" => Ok(Self::Lut),
-            "expert" => Ok(Self::Expert),
-            _ => Err(format!(
-                "controller `{text}`: expected greedy, lut or expert"
-            )),
-        }
-    }
-}
-
-impl ReferenceController {
-    /// The controller for `env`; the LUT is built around `(ws_ms, wd_deg)` (tens of milliseconds).
-    pub fn build(self, env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> Box<dyn Controller> {
-        match self {
-            Self::Greedy => Box::new(Greedy),
-            Self::Expert => Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-                expert: optimize::Expert::default(),
+/// The reference controller `kind` for `env`, the LUT built around `(ws_ms, wd_deg)` (tens of
+/// milliseconds); `None` for a controller that needs more than the environment (policy, constant).
+pub fn reference_controller(
+    kind: ControllerKind,
+    env: &WindFarmEnv,
+    ws_ms: f64,
+    wd_deg: f64,
+) -> Option<Box<dyn Controller>> {
+    Some(match kind {
+        ControllerKind::Greedy => Box::new(Greedy),
+        ControllerKind::Expert => {
+            Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+                expert: optimize::SteadyExpert::default(),
                 layout: env.layout().clone(),
                 turbine: env.turbine().clone(),
-            }))),
-            Self::Lut => {
-                let table = local_lut(env, ws_ms, wd_deg);
-                let ti = table.grid.ti;
-                Box::new(LutController::new(Arc::new(table), lut::DEFAULT_RHO, ti))
-            }
+            })))
         }
-    }
+        ControllerKind::Lut => {
+            let table = local_lut(env, ws_ms, wd_deg);
+            let ti = table.grid.ti;
+            Box::new(LutController::new(Arc::new(table), lut::DEFAULT_RHO, ti))
+        }
+        ControllerKind::Policy | ControllerKind::Constant => return None,
+    })
 }
 
 /// A look-up table around `(ws, wd)`: speeds ±3 m/s (within 4–25), directions ±15°, 1 m/s and 1°
@@ -73,20 +56,31 @@ pub fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         },
         ti: 0.05,
     };
-    let expert = optimize::Expert::default();
+    let expert = optimize::SteadyExpert::default();
     YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::UniformSource;
+    use crate::physics::dwm::DwmConfig;
+    use common::env_config::EnvConfig;
 
     #[test]
-    fn names_parse_and_unknown_ones_are_refused() {
-        assert_eq!("lut".parse(), Ok(ReferenceController::Lut));
-        assert_eq!("expert".parse(), Ok(ReferenceController::Expert));
-        assert_eq!("greedy".parse(), Ok(ReferenceController::Greedy));
-        let error = "policy".parse::<ReferenceController>().unwrap_err();
-        assert!(error.contains("`policy`"), "{error}");
+    fn exactly_the_references_are_built() {
+        let env = WindFarmEnv::new(
+            EnvConfig::default(),
+            DwmConfig::default(),
+            Arc::new(UniformSource),
+        )
+        .unwrap();
+        for kind in ControllerKind::ALL {
+            let built = reference_controller(kind, &env, 10.0, 270.0);
+            assert_eq!(
+                built.map(|c| c.kind()),
+                ControllerKind::REFERENCES.contains(&kind).then_some(kind)
+            );
+        }
     }
 }
