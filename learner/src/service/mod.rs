@@ -351,12 +351,13 @@ impl Learner for LearnerService {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use common::controller::ControllerKind;
 
     #[test]
     fn evaluation_tasks_carry_the_stochastic_setting_both_ways() {
         let item = WorkItem {
             kind: WorkKind::Evaluate {
-                controller: "policy".into(),
+                controller: ControllerKind::Policy,
                 case_index: 3,
                 policy_version: 2,
                 snapshot_step: 100,

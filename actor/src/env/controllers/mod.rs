@@ -12,6 +12,8 @@
 //! * [`lut::LutController`]: LUT yaws for a Polyak-averaged inflow estimate (ρ = 0.05) from the most
 //!   upstream turbine.
 //! * [`policy::PolicyController`]: the SAC policy MLP of `common::policy`.
+//! * [`reference`]: greedy, LUT and expert built alike wherever they run (`actor episode`, the
+//!   environment service).
 //!
 //! Which controller a value is: [`ControllerKind`] ([`Controller::kind`]), the one name for configs,
 //! files and the wire.
@@ -21,6 +23,7 @@ pub mod expert;
 pub mod fixed;
 pub mod lut;
 pub mod policy;
+pub mod reference;
 
 use common::env_config::EnvConfig;
 
