@@ -6,6 +6,7 @@
 //! * [`env_config`]: the environment configuration (TOML, defaults = the paper).
 //! * [`observation`]: the observation layout, names and `[-1, 1]` scaling.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
+//! * [`shutdown`]: the stop flag every long-running part listens to, stop signals, child signals.
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
 
@@ -16,6 +17,7 @@ pub mod env_config;
 pub mod observation;
 pub mod policy;
 pub mod seeds;
+pub mod shutdown;
 
 /// Generated messages and service stubs of the `windfarm.v1` package.
 pub mod proto {

@@ -56,7 +56,10 @@ fn bc_epochs(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     group.sample_size(10);
     group.bench_function("cpu/1-thread", |b| {
-        b.iter(|| pretrain_actor(&mut sac.actor, &demos, &config, Device::Cpu).expect("bc epoch"))
+        b.iter(|| {
+            pretrain_actor(&mut sac.actor, &demos, &config, Device::Cpu, &|| true)
+                .expect("bc epoch")
+        })
     });
     group.finish();
 }

@@ -6,7 +6,9 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use common::env_config::EnvConfig;
+use common::shutdown::{Shutdown, StopSignals};
 use learner::service::counters::RunCounters;
+use learner::service::events::relay_shutdown;
 use learner::service::rate_limiter::RateLimiter;
 use learner::service::server;
 use learner::service::state::{RunDescription, SharedState};
@@ -50,8 +52,12 @@ async fn main() -> anyhow::Result<()> {
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .init();
-    match Cli::parse().command {
-        Command::Train(args) => learner::run::train::train(args, shutdown_signal()).await?,
+    let command = Cli::parse().command;
+    // First thing: from here on SIGTERM and SIGINT stop the process cleanly.
+    let shutdown = Shutdown::new();
+    tokio::spawn(StopSignals::install()?.forward_to(shutdown.clone()));
+    match command {
+        Command::Train(args) => learner::run::train::train(args, shutdown).await?,
         Command::Serve { listen } => {
             let (listener, bound) = server::bind(listen).await?;
             // The exact line tests and scripts parse to find the port.
@@ -64,34 +70,22 @@ async fn main() -> anyhow::Result<()> {
                 Duration::from_secs(30),
             );
             let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-            let (state, _inbox) = SharedState::new(run, RunCounters::new(), limiter);
+            let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
             let auth = common::auth::RequireToken::from_env().map_err(anyhow::Error::msg)?;
-            server::serve(
-                listener,
-                LearnerService::new(state),
-                auth,
-                shutdown_signal(),
-            )
-            .await?;
+            tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
+            let leases = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());
+            let stop = shutdown.clone();
+            let served = server::serve(listener, LearnerService::new(state), auth, async move {
+                stop.requested().await
+            })
+            .await;
+            // Also when serving failed: the lease thread must end for the process to exit.
+            shutdown.request();
+            leases.await?;
+            served?;
             tracing::info!("learner stopped cleanly");
         }
         Command::Bench { target } => learner::bench::run(&target).await?,
     }
     Ok(())
-}
-
-/// Resolves on SIGTERM or Ctrl-C.
-async fn shutdown_signal() {
-    let ctrl_c = tokio::signal::ctrl_c();
-    #[cfg(unix)]
-    {
-        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-            .expect("install SIGTERM handler");
-        tokio::select! {
-            _ = ctrl_c => {},
-            _ = term.recv() => {},
-        }
-    }
-    #[cfg(not(unix))]
-    let _ = ctrl_c.await;
 }

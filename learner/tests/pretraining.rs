@@ -75,7 +75,8 @@ fn actor_cloning_recovers_a_deterministic_expert() {
         Device::Cpu,
     );
     let config = PretrainConfig::default();
-    let report = bc::pretrain_actor(&mut sac.actor, &demos, &config.actor, Device::Cpu).unwrap();
+    let report =
+        bc::pretrain_actor(&mut sac.actor, &demos, &config.actor, Device::Cpu, &|| true).unwrap();
     let curve = &report.curve;
     println!(
         "actor BC: {} epochs, best {} (val NLL {:.3} from {:.3}), action error {:.4}",
@@ -136,6 +137,7 @@ fn critic_pretraining_fits_held_out_returns_in_return_units() {
         &demos,
         &config.critic,
         Device::Cpu,
+        &|| true,
     )
     .unwrap();
     println!(
@@ -192,10 +194,47 @@ fn pretraining_rejects_demonstrations_of_other_dimensions() {
         &mut sac,
         &synthetic_demos(2, 5, 3, 2, 0),
         &PretrainConfig::default(),
+        &|| true,
     )
     .unwrap_err();
     assert!(
         err.to_string().contains("obs/act dims 3/2, the agent 4/2"),
         "{err}"
+    );
+}
+
+#[test]
+fn pretraining_stops_before_the_first_epoch_the_caller_refuses() {
+    learner::trainer::torch_setup::set_threads(1);
+    let demos = synthetic_demos(4, 20, 3, 2, 1);
+    let mut sac = Sac::new(
+        SacConfig {
+            hidden_sizes: vec![8],
+            ..SacConfig::default()
+        },
+        3,
+        2,
+        Device::Cpu,
+    );
+    let mut config = PretrainConfig::default();
+    config.actor.patience = usize::MAX;
+    config.critic.patience = usize::MAX;
+    // Three epochs allowed, then a stop is requested (as on SIGTERM between two epochs).
+    let asked = std::cell::Cell::new(0);
+    let keep_going = || {
+        asked.set(asked.get() + 1);
+        asked.get() <= 3
+    };
+    let report = bc::pretrain(&mut sac, &demos, &config, &keep_going).unwrap();
+    assert_eq!(report.actor.curve.train.len(), 3);
+    assert!((1..=3).contains(&report.actor.curve.best_epoch));
+    assert!(
+        report.critic.curve.train.is_empty(),
+        "the critics never start"
+    );
+    assert_eq!(
+        asked.get(),
+        5,
+        "asked before each epoch, once more per phase to stop"
     );
 }

@@ -1,8 +1,10 @@
 //! The gRPC service over a real loopback socket: registration, leases, validation with the right
-//! status codes, exactly-once commits, weight broadcast and remote inference.
+//! status codes, exactly-once commits, the events handed to the orchestrator, weight broadcast and
+//! remote inference.
 
+use std::sync::mpsc::Receiver;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use common::env_config::EnvConfig;
 use common::policy::{encode_weights, NamedTensor};
@@ -12,20 +14,48 @@ use common::proto::{
     RegisterRequest, StatusRequest, TransitionBatch, WatchWeightsRequest,
 };
 use learner::service::counters::RunCounters;
+use learner::service::events::{EventInbox, RunEvent};
 use learner::service::rate_limiter::RateLimiter;
 use learner::service::server;
 use learner::service::state::{CompletedEpisode, RunDescription, SharedState};
-use learner::service::task_board::{WorkItem, WorkKind};
+use learner::service::task_board::WorkItem;
 use learner::service::{LearnerService, PROTOCOL_VERSION};
-use tokio::sync::mpsc::UnboundedReceiver;
 use tokio_stream::StreamExt;
 use tonic::transport::Channel;
 
 struct Harness {
     state: Arc<SharedState>,
-    inbox: UnboundedReceiver<CompletedEpisode>,
+    /// Every event the service sent, in order (lease expiry is driven on the way).
+    events: Receiver<RunEvent>,
     client: LearnerClient<Channel>,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
+}
+
+/// Stands in for the orchestrator: waits on the inbox (which expires leases at their deadlines)
+/// and passes every event on to the test.
+fn relay_events(mut inbox: EventInbox) -> Receiver<RunEvent> {
+    let (sender, events) = std::sync::mpsc::channel();
+    std::thread::spawn(move || loop {
+        let event = inbox.wait(None);
+        if let Some(RunEvent::ShutdownRequested) = event {
+            return;
+        }
+        if event.is_some_and(|e| sender.send(e).is_err()) {
+            return;
+        }
+    });
+    events
+}
+
+/// The next committed episode the service reported, waiting at most 5 s.
+fn next_committed(events: &Receiver<RunEvent>, limit: Duration) -> Option<CompletedEpisode> {
+    let deadline = Instant::now() + limit;
+    loop {
+        let left = deadline.checked_duration_since(Instant::now())?;
+        if let RunEvent::EpisodeCommitted(episode) = events.recv_timeout(left).ok()? {
+            return Some(*episode);
+        }
+    }
 }
 
 async fn start(lease: Duration) -> Harness {
@@ -33,6 +63,7 @@ async fn start(lease: Duration) -> Harness {
     let run = RunDescription::new(&env, "test".into(), 7, lease);
     let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
     let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+    let events = relay_events(inbox);
     let (listener, addr) = server::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let service = LearnerService::new(state.clone());
@@ -49,7 +80,7 @@ async fn start(lease: Duration) -> Harness {
         .unwrap();
     Harness {
         state,
-        inbox,
+        events,
         client,
         stop: Some(stop),
     }
@@ -57,6 +88,7 @@ async fn start(lease: Duration) -> Harness {
 
 impl Drop for Harness {
     fn drop(&mut self) {
+        self.state.send_event(RunEvent::ShutdownRequested);
         if let Some(stop) = self.stop.take() {
             let _ = stop.send(());
         }
@@ -134,10 +166,7 @@ async fn malformed_batches_are_refused_and_good_ones_commit_exactly_once() {
     let mut h = start(Duration::from_secs(30)).await;
     let (actor, obs, act) = register(&mut h.client).await;
     assert_eq!((obs, act), (24, 4));
-    h.state.enqueue(WorkItem {
-        kind: WorkKind::Expert,
-        episode_seed: 99,
-    });
+    h.state.enqueue([WorkItem::expert(99)]);
     let task_id = lease_task(&mut h.client, actor).await;
 
     // Good batches 0 and 1, with 1 sent twice (a retried stream).
@@ -218,10 +247,13 @@ async fn malformed_batches_are_refused_and_good_ones_commit_exactly_once() {
     let again = h.client.report_episode(report).await.unwrap().into_inner();
     assert_eq!(again.transitions_committed, 0);
 
-    let episode = h.inbox.recv().await.unwrap();
+    let episode = next_committed(&h.events, Duration::from_secs(5)).expect("committed");
     assert_eq!(episode.task.transitions.len(), 8);
     assert_eq!(episode.task.item.episode_seed, 99);
-    assert!(h.inbox.try_recv().is_err(), "exactly one episode delivered");
+    assert!(
+        next_committed(&h.events, Duration::from_millis(300)).is_none(),
+        "exactly one episode delivered"
+    );
     let status = h
         .client
         .status(StatusRequest::default())
@@ -237,10 +269,7 @@ async fn malformed_batches_are_refused_and_good_ones_commit_exactly_once() {
 async fn an_abandoned_task_is_reissued_and_its_transitions_never_commit() {
     let mut h = start(Duration::from_millis(300)).await;
     let (dead, obs, act) = register(&mut h.client).await;
-    h.state.enqueue(WorkItem {
-        kind: WorkKind::Expert,
-        episode_seed: 5,
-    });
+    h.state.enqueue([WorkItem::expert(5)]);
     let abandoned = lease_task(&mut h.client, dead).await;
     h.client
         .push_transitions(tokio_stream::iter(vec![batch(
@@ -268,10 +297,110 @@ async fn an_abandoned_task_is_reissued_and_its_transitions_never_commit() {
         ..Default::default()
     };
     h.client.report_episode(report).await.unwrap();
-    let episode = h.inbox.recv().await.unwrap();
+    let episode = next_committed(&h.events, Duration::from_secs(5)).expect("committed");
     assert_eq!(episode.task.transitions.len(), 6);
     assert_eq!(episode.task.item.episode_seed, 5);
     assert_eq!(h.state.counters.status().transitions_received, 6);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_actor_without_work_is_reported_and_gets_the_episode_the_orchestrator_queues() {
+    let mut h = start(Duration::from_secs(30)).await;
+    let (actor, _, _) = register(&mut h.client).await;
+    let ask = |mut client: LearnerClient<Channel>| async move {
+        client
+            .next_task(NextTaskRequest {
+                actor_id: actor,
+                policy_version: 2,
+            })
+            .await
+            .unwrap()
+            .into_inner()
+            .reply
+    };
+    let pending = tokio::spawn(ask(h.client.clone()));
+    // The handler decides nothing: it tells the orchestrator who asked, holding which policy.
+    let events = tokio::task::spawn_blocking(move || {
+        let first = h.events.recv_timeout(Duration::from_secs(5)).unwrap();
+        let second = h.events.recv_timeout(Duration::from_secs(5)).unwrap();
+        (first, second, h)
+    });
+    let (first, second, h) = events.await.unwrap();
+    assert!(
+        matches!(first, RunEvent::ActorRegistered { actor_id } if actor_id == actor),
+        "{first:?}"
+    );
+    assert!(
+        matches!(second, RunEvent::WorkWanted { actor_id, policy_version: 2 } if actor_id == actor),
+        "{second:?}"
+    );
+    // The orchestrator's answer: a training episode. The waiting call (or, on a slow machine, the
+    // actor's next one) leases it.
+    h.state.enqueue([WorkItem::training(1, 31)]);
+    let mut reply = pending.await.unwrap();
+    if matches!(reply, Some(next_task_reply::Reply::Wait(_))) {
+        reply = ask(h.client.clone()).await;
+    }
+    match reply {
+        Some(next_task_reply::Reply::Task(t)) => {
+            assert_eq!(t.episode_seed, 31);
+            assert!(
+                matches!(t.work, Some(task::Work::CollectTraining(ref c)) if c.min_policy_version == 1),
+                "{t:?}"
+            );
+        }
+        other => panic!("expected the queued training task, got {other:?}"),
+    }
+}
+
+#[tokio::test]
+async fn a_closed_board_commits_nothing_and_asks_actors_to_wait() {
+    let mut h = start(Duration::from_secs(30)).await;
+    let (actor, obs, act) = register(&mut h.client).await;
+    h.state.enqueue([WorkItem::expert(3)]);
+    let task_id = lease_task(&mut h.client, actor).await;
+    h.client
+        .push_transitions(tokio_stream::iter(vec![batch(
+            actor, task_id, 0, 4, obs, act,
+        )]))
+        .await
+        .unwrap();
+    // What the orchestrator does first when told to stop.
+    h.state.board().close();
+    let report = EpisodeReport {
+        actor_id: actor,
+        task_id,
+        steps: 4,
+        batches_sent: 1,
+        ..Default::default()
+    };
+    let status = h.client.report_episode(report).await.unwrap_err();
+    assert_eq!(
+        status.code(),
+        tonic::Code::Unavailable,
+        "{}",
+        status.message()
+    );
+    assert!(
+        status.message().contains("stopping"),
+        "{}",
+        status.message()
+    );
+    let reply = h
+        .client
+        .next_task(NextTaskRequest {
+            actor_id: actor,
+            policy_version: 0,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    match reply.reply {
+        Some(next_task_reply::Reply::Wait(wait)) => assert!(wait.reason.contains("stopping")),
+        other => panic!("expected Wait, got {other:?}"),
+    }
+    assert!(next_committed(&h.events, Duration::from_millis(300)).is_none());
+    assert_eq!(h.state.counters.status().transitions_received, 0);
 }
 
 fn tiny_policy_weights(obs: usize, act: usize) -> Vec<u8> {

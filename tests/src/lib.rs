@@ -12,6 +12,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{self, Receiver};
 use std::time::{Duration, Instant};
 
+pub use common::shutdown::Signal;
+use common::shutdown::{group_alive, send_signal, send_signal_to_group};
+
 /// Path of a workspace binary built with the same profile as the running test.
 pub fn workspace_binary(name: &str) -> PathBuf {
     // A test executable lives in target/<profile>/deps/; binaries in target/<profile>/.
@@ -129,20 +132,34 @@ impl LearnerProcess {
 
     /// Sends SIGTERM and waits up to `limit` for the process to exit; returns its exit status.
     pub fn terminate(mut self, limit: Duration) -> Option<ExitStatus> {
-        signal(self.child.id(), "-TERM");
+        self.signal(Signal::Terminate);
         wait_child(&mut self.child, limit)
+    }
+
+    /// Sends `signal` to the learner process alone (not to the actors it started), if it is
+    /// still running.
+    pub fn signal(&mut self, signal: Signal) {
+        // Not yet reaped, so the id is still this child's.
+        if self.child.try_wait().ok().flatten().is_none() {
+            send_signal(self.child.id(), signal).expect("signal the learner");
+        }
+    }
+
+    /// Whether any process of the learner's group (the learner and the actors it started) is left.
+    pub fn group_alive(&self) -> bool {
+        group_alive(self.child.id())
     }
 
     /// Kills the learner and everything in its process group (SIGKILL), at once.
     pub fn kill_group(&mut self) {
-        signal_group(self.child.id(), "-KILL");
+        let _ = send_signal_to_group(self.child.id(), Signal::Kill);
         let _ = self.child.wait();
     }
 }
 
 impl Drop for LearnerProcess {
     fn drop(&mut self) {
-        signal_group(self.child.id(), "-KILL");
+        let _ = send_signal_to_group(self.child.id(), Signal::Kill);
         let _ = self.child.wait();
     }
 }
@@ -178,7 +195,10 @@ impl ActorProcess {
 
     /// Asks it to stop (SIGTERM).
     pub fn terminate(&mut self) {
-        signal(self.child.id(), "-TERM");
+        // Not yet reaped (only `wait_exit` and `kill` reap it), so the id is still this child's.
+        if self.child.try_wait().ok().flatten().is_none() {
+            send_signal(self.child.id(), Signal::Terminate).expect("signal the actor");
+        }
     }
 
     /// Kills it at once (SIGKILL), as a crash would.
@@ -209,17 +229,6 @@ fn wait_child(child: &mut Child, limit: Duration) -> Option<ExitStatus> {
         std::thread::sleep(Duration::from_millis(20));
     }
     None
-}
-
-fn signal(pid: u32, sig: &str) {
-    let _ = Command::new("kill").args([sig, &pid.to_string()]).status();
-}
-
-fn signal_group(pid: u32, sig: &str) {
-    let _ = Command::new("kill")
-        .args([sig, "--", &format!("-{pid}")])
-        .stderr(Stdio::null())
-        .status();
 }
 
 /// Polls `probe` every 100 ms until it answers true; panics with `failure` after `limit`.

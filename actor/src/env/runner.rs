@@ -43,8 +43,22 @@ pub fn run_episode(
     controller: &mut dyn Controller,
     seed: u64,
     conditions: &Conditions,
-    mut on_step: impl FnMut(&Transition<'_>),
+    on_step: impl FnMut(&Transition<'_>),
 ) -> anyhow::Result<EpisodeSummary> {
+    let summary = run_episode_until(env, controller, seed, conditions, || false, on_step)?;
+    Ok(summary.expect("an episode that is never stopped runs to its end"))
+}
+
+/// Like [`run_episode`], but asks `stop` before every step and abandons the episode (`None`) as
+/// soon as it answers true.
+pub fn run_episode_until(
+    env: &mut WindFarmEnv,
+    controller: &mut dyn Controller,
+    seed: u64,
+    conditions: &Conditions,
+    stop: impl Fn() -> bool,
+    mut on_step: impl FnMut(&Transition<'_>),
+) -> anyhow::Result<Option<EpisodeSummary>> {
     let mut obs = env.reset(seed, conditions)?;
     controller.begin_episode(&EpisodeStart {
         config: env.config(),
@@ -56,6 +70,9 @@ pub fn run_episode(
     let (mut steps, mut gain_steps) = (0usize, 0usize);
     let (mut gain, mut agent_w, mut base_w, mut reward) = (0.0, 0.0, 0.0, 0.0);
     loop {
+        if stop() {
+            return Ok(None);
+        }
         controller.act(&env.measurements(), &mut action);
         let step = env.step(&action)?;
         on_step(&Transition {
@@ -81,11 +98,11 @@ pub fn run_episode(
         obs = step.obs;
     }
     let n = steps as f64;
-    Ok(EpisodeSummary {
+    Ok(Some(EpisodeSummary {
         steps,
         gain_pct: gain / gain_steps.max(1) as f64,
         mean_agent_power_w: agent_w / n,
         mean_baseline_power_w: base_w / n,
         mean_reward: reward / n,
-    })
+    }))
 }

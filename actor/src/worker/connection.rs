@@ -10,6 +10,7 @@ use common::env_config::EnvConfig;
 use common::policy::{decode_weights, MlpPolicy};
 use common::proto::learner_client::LearnerClient;
 use common::proto::{Capabilities, RegisterRequest, StatusRequest, WatchWeightsRequest};
+use common::shutdown::Shutdown;
 use tokio_stream::StreamExt;
 use tonic::codegen::InterceptedService;
 use tonic::transport::{Channel, Endpoint};
@@ -92,17 +93,25 @@ pub async fn connect(endpoint: &str) -> Result<Client, ConnectError> {
     Ok(LearnerClient::with_interceptor(channel, token))
 }
 
+/// Sleeps for `duration`, or less if a stop is requested meanwhile.
+pub async fn pause(duration: Duration, stop: &Shutdown) {
+    tokio::select! {
+        () = tokio::time::sleep(duration) => {}
+        () = stop.requested() => {}
+    }
+}
+
 /// Connects and registers, retrying with exponential backoff while the learner is unreachable.
 /// Returns `None` if `stop` is raised first.
 pub async fn register(
     endpoint: &str,
     name: &str,
     capabilities: &Capabilities,
-    stop: &AtomicBool,
+    stop: &Shutdown,
 ) -> anyhow::Result<Option<Session>> {
     let mut backoff = Backoff::default();
     loop {
-        if stop.load(Ordering::Relaxed) {
+        if stop.is_requested() {
             return Ok(None);
         }
         match try_register(endpoint, name, capabilities).await {
@@ -113,7 +122,7 @@ pub async fn register(
             Err(RegisterError::Unreachable(reason)) => {
                 let delay = backoff.next_delay();
                 tracing::warn!(endpoint, %reason, retry_in_s = delay.as_secs_f64(), "learner unreachable");
-                tokio::time::sleep(delay).await;
+                pause(delay, stop).await;
             }
         }
     }

@@ -5,8 +5,11 @@
 //! * Unreachable learner: reconnect with exponential backoff (0.1 s doubling to 5 s), then register
 //!   again under a new id; the tasks of the old id are re-issued by the learner when their leases
 //!   expire.
-//! * SIGTERM / Ctrl-C: every environment stops after its current step loop and the process exits 0;
-//!   an unfinished task is simply not reported (the learner re-issues it).
+//! * SIGTERM / Ctrl-C raise the process's [`Shutdown`]: every environment abandons its episode
+//!   before its next step (an unfinished task is simply not reported; the learner re-issues it
+//!   when its lease runs out), registration stops retrying, and the process exits 0, within a
+//!   second or so: a step, or a reply on its way. Work that is not an episode step (generating a
+//!   turbulence box, building the LUT for an evaluation) finishes first.
 //! * Every environment of one actor shares the process's Mann boxes and LUT.
 
 pub mod connection;
@@ -18,6 +21,7 @@ use std::sync::{Arc, OnceLock, RwLock};
 use std::time::Duration;
 
 use common::proto::{next_task_reply, Capabilities, NextTaskRequest};
+use common::shutdown::{Shutdown, StopSignals};
 
 use crate::env::{MannSource, WindFarmEnv};
 use crate::physics::dwm::DwmConfig;
@@ -70,8 +74,9 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
         .worker_threads(1)
         .enable_all()
         .build()?;
-    let stop = Arc::new(AtomicBool::new(false));
-    runtime.spawn(raise_on_signal(stop.clone()));
+    let stop = Shutdown::new();
+    let signals = runtime.block_on(async { StopSignals::install() })?;
+    runtime.spawn(signals.forward_to(stop.clone()));
     let name = args
         .name
         .clone()
@@ -154,18 +159,18 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
                 LoopEnd::Reconnect => reconnect = true,
             }
         }
-        if !reconnect || stop.load(Ordering::Relaxed) {
+        if !reconnect || stop.is_requested() {
             tracing::info!("worker stopped");
             return Ok(());
         }
-        std::thread::sleep(backoff.next_delay());
+        runtime.block_on(connection::pause(backoff.next_delay(), &stop));
     }
 }
 
 /// Pulls and runs tasks in one environment until the run ends, a stop, or a lost connection.
 fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Result<LoopEnd> {
     loop {
-        if ctx.stop.load(Ordering::Relaxed) {
+        if ctx.stop.is_requested() {
             return Ok(LoopEnd::Stopped);
         }
         let held = ctx
@@ -189,13 +194,14 @@ fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Resu
         match reply.reply {
             Some(next_task_reply::Reply::Task(task)) => {
                 if task_runner::run_task(ctx, &mut env, &task)? == TaskOutcome::Abandoned
-                    && ctx.stop.load(Ordering::Relaxed)
+                    && ctx.stop.is_requested()
                 {
                     return Ok(LoopEnd::Stopped);
                 }
             }
             Some(next_task_reply::Reply::Wait(wait)) => {
-                std::thread::sleep(Duration::from_secs_f64(wait.retry_after_s.clamp(0.01, 5.0)));
+                let pause = Duration::from_secs_f64(wait.retry_after_s.clamp(0.01, 5.0));
+                ctx.runtime.block_on(connection::pause(pause, ctx.stop));
             }
             Some(next_task_reply::Reply::Shutdown(shutdown)) => {
                 tracing::info!(reason = %shutdown.reason, "learner says shut down");
@@ -204,27 +210,6 @@ fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Resu
             None => anyhow::bail!("NextTask reply without content"),
         }
     }
-}
-
-/// Raises `stop` on SIGTERM or Ctrl-C.
-async fn raise_on_signal(stop: Arc<AtomicBool>) {
-    let ctrl_c = tokio::signal::ctrl_c();
-    #[cfg(unix)]
-    {
-        let Ok(mut term) =
-            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        else {
-            return;
-        };
-        tokio::select! {
-            _ = ctrl_c => {},
-            _ = term.recv() => {},
-        }
-    }
-    #[cfg(not(unix))]
-    let _ = ctrl_c.await;
-    tracing::info!("stop requested; finishing the current step loop");
-    stop.store(true, Ordering::Relaxed);
 }
 
 fn hostname() -> String {

@@ -9,13 +9,18 @@
 //!
 //! Evaluation episodes send no transitions (they are not training data); their report carries the
 //! per-step farm power of the agent and the baseline farm.
+//!
+//! A stop request (SIGTERM) is looked at before every environment step: the episode is abandoned
+//! where it is, nothing is reported, and the learner re-issues the task once its lease runs out.
+//! A report the learner refuses (the lease expired, the learner is stopping or gone) abandons the
+//! task the same way instead of ending the worker.
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use anyhow::{bail, Context};
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
+use common::shutdown::Shutdown;
 use tokio::runtime::Handle;
 use tokio_stream::wrappers::ReceiverStream;
 
@@ -24,7 +29,7 @@ use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::controllers::{
     Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
 };
-use crate::env::runner::run_episode;
+use crate::env::runner::run_episode_until;
 use crate::env::{Conditions, WindFarmEnv};
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
@@ -40,8 +45,8 @@ pub struct TaskContext<'a> {
     pub policy: &'a SharedPolicy,
     /// Built on the first LUT evaluation, then shared by the actor's environments.
     pub lut: &'a OnceLock<Arc<YawLut>>,
-    /// Raised on SIGTERM: stop waiting.
-    pub stop: &'a AtomicBool,
+    /// Raised on SIGTERM: stop waiting, abandon the episode.
+    pub stop: &'a Shutdown,
     /// The tokio runtime for the RPCs.
     pub runtime: &'a Handle,
 }
@@ -51,7 +56,8 @@ pub struct TaskContext<'a> {
 pub enum TaskOutcome {
     /// Reported to the learner.
     Reported,
-    /// Abandoned (stop requested, or the stream was refused); the lease will expire.
+    /// Abandoned (stop requested, or the learner refused the stream or the report); the lease
+    /// will expire.
     Abandoned,
 }
 
@@ -164,7 +170,7 @@ fn policy_at_least(
                 return Some((*version, network.clone()));
             }
         }
-        if ctx.stop.load(Ordering::Relaxed) {
+        if ctx.stop.is_requested() {
             return None;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -264,11 +270,12 @@ pub fn run_task(
     let (mut batches_sent, mut episode_return) = (0u32, 0.0f64);
     let (mut farm_power_w, mut baseline_power_w) = (Vec::new(), Vec::new());
     let mut stream_open = true;
-    let summary = run_episode(
+    let summary = run_episode_until(
         env,
         controller.as_mut(),
         task.episode_seed,
         &conditions,
+        || ctx.stop.is_requested(),
         |t| {
             episode_return += t.step.reward;
             farm_power_w.push(t.step.info.agent_farm_power_w);
@@ -290,6 +297,14 @@ pub fn run_task(
         },
     )?;
     drop(sender);
+    let Some(summary) = summary else {
+        push.abort();
+        tracing::info!(
+            task_id = task.task_id,
+            "stop requested; episode abandoned (the learner re-issues it)"
+        );
+        return Ok(TaskOutcome::Abandoned);
+    };
     let pushed = ctx.runtime.block_on(push).context("push task")?;
     if let Err(status) = pushed {
         tracing::warn!(task_id = task.task_id, code = ?status.code(), message = status.message(), "transitions refused; task abandoned");
@@ -320,8 +335,9 @@ pub fn run_task(
         },
     };
     let mut client = session.client.clone();
-    ctx.runtime
-        .block_on(client.report_episode(report))
-        .map_err(|status| anyhow::anyhow!("ReportEpisode refused: {}", status.message()))?;
+    if let Err(status) = ctx.runtime.block_on(client.report_episode(report)) {
+        tracing::warn!(task_id = task.task_id, code = ?status.code(), message = status.message(), "report refused; task abandoned");
+        return Ok(TaskOutcome::Abandoned);
+    }
     Ok(TaskOutcome::Reported)
 }

@@ -181,7 +181,7 @@ pub fn bc_epochs_per_s(args: &BcBench) -> Result<f64> {
         ..ActorBcConfig::default()
     };
     let start = Instant::now();
-    let report = pretrain_actor(&mut sac.actor, &demos, &config, tch::Device::Cpu)?;
+    let report = pretrain_actor(&mut sac.actor, &demos, &config, tch::Device::Cpu, &|| true)?;
     Ok(report.curve.train.len() as f64 / start.elapsed().as_secs_f64())
 }
 

@@ -22,9 +22,10 @@ use common::proto::{
 use tokio_stream::StreamExt;
 
 use crate::service::counters::RunCounters;
+use crate::service::events::RunEvent;
 use crate::service::rate_limiter::RateLimiter;
 use crate::service::state::{RunDescription, SharedState};
-use crate::service::task_board::{WorkItem, WorkKind};
+use crate::service::task_board::WorkItem;
 use crate::service::{LearnerService, PROTOCOL_VERSION};
 
 /// Options of `learner bench ingest`.
@@ -61,22 +62,40 @@ pub struct FanoutBench {
     pub json: bool,
 }
 
-/// A service on a free loopback port, its state and its endpoint.
-async fn start_server() -> anyhow::Result<(Arc<SharedState>, String)> {
-    let env = EnvConfig::default();
-    let run = RunDescription::new(&env, "bench".into(), 0, Duration::from_secs(600));
-    let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-    let (state, mut inbox) = SharedState::new(run, RunCounters::new(), limiter);
-    let (listener, addr) = crate::service::server::bind("127.0.0.1:0".parse()?).await?;
-    tokio::spawn(crate::service::server::serve(
-        listener,
-        LearnerService::new(state.clone()),
-        Default::default(),
-        std::future::pending(),
-    ));
-    // The orchestrator's side of the inbox: take the committed episodes away.
-    tokio::spawn(async move { while inbox.recv().await.is_some() {} });
-    Ok((state, format!("http://{addr}")))
+/// A service on a free loopback port: its state, its endpoint and the thread that stands in for
+/// the orchestrator (it takes the committed episodes away).
+struct BenchServer {
+    state: Arc<SharedState>,
+    endpoint: String,
+    inbox_thread: tokio::task::JoinHandle<()>,
+}
+
+impl BenchServer {
+    async fn start() -> anyhow::Result<Self> {
+        let env = EnvConfig::default();
+        let run = RunDescription::new(&env, "bench".into(), 0, Duration::from_secs(600));
+        let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
+        let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+        let (listener, addr) = crate::service::server::bind("127.0.0.1:0".parse()?).await?;
+        tokio::spawn(crate::service::server::serve(
+            listener,
+            LearnerService::new(state.clone()),
+            Default::default(),
+            std::future::pending(),
+        ));
+        let inbox_thread = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());
+        Ok(Self {
+            state,
+            endpoint: format!("http://{addr}"),
+            inbox_thread,
+        })
+    }
+
+    /// Ends the inbox thread (the server task ends with the runtime).
+    async fn close(self) -> anyhow::Result<()> {
+        self.state.send_event(RunEvent::ShutdownRequested);
+        self.inbox_thread.await.context("bench inbox thread")
+    }
 }
 
 async fn register(
@@ -100,7 +119,8 @@ async fn register(
 
 /// Transitions per second through `PushTransitions` + `ReportEpisode`.
 pub async fn ingest(args: &IngestBench) -> anyhow::Result<f64> {
-    let (state, endpoint) = start_server().await?;
+    let server = BenchServer::start().await?;
+    let (state, endpoint) = (server.state.clone(), server.endpoint.clone());
     let deadline = Instant::now() + Duration::from_secs_f64(args.seconds);
     let started = Instant::now();
     let mut clients = Vec::new();
@@ -111,10 +131,7 @@ pub async fn ingest(args: &IngestBench) -> anyhow::Result<f64> {
         clients.push(tokio::spawn(async move {
             let mut committed = 0u64;
             while Instant::now() < deadline {
-                state.enqueue(WorkItem {
-                    kind: WorkKind::Expert,
-                    episode_seed: 0,
-                });
+                state.enqueue([WorkItem::expert(0)]);
                 let next = client
                     .next_task(NextTaskRequest {
                         actor_id,
@@ -149,7 +166,9 @@ pub async fn ingest(args: &IngestBench) -> anyhow::Result<f64> {
     for client in clients {
         total += client.await.context("bench client")??;
     }
-    Ok(total as f64 / started.elapsed().as_secs_f64())
+    let rate = total as f64 / started.elapsed().as_secs_f64();
+    server.close().await?;
+    Ok(rate)
 }
 
 fn bench_batch(actor_id: u64, task_id: u64, sequence: u32, count: usize) -> TransitionBatch {
@@ -192,12 +211,13 @@ fn paper_policy_bytes() -> Vec<u8> {
 
 /// Mean seconds from publishing a version until all subscribers have it.
 pub async fn fanout(args: &FanoutBench) -> anyhow::Result<f64> {
-    let (state, endpoint) = start_server().await?;
+    let server = BenchServer::start().await?;
+    let (state, endpoint) = (&server.state, server.endpoint.as_str());
     let bytes = paper_policy_bytes();
     state.weights.publish(1, 0, bytes.clone());
     let (seen_tx, mut seen_rx) = tokio::sync::mpsc::unbounded_channel::<(u64, Instant)>();
     for _ in 0..args.subscribers {
-        let (mut client, actor_id) = register(&endpoint).await?;
+        let (mut client, actor_id) = register(endpoint).await?;
         let seen = seen_tx.clone();
         let mut stream = client
             .watch_weights(WatchWeightsRequest { actor_id })
@@ -230,6 +250,7 @@ pub async fn fanout(args: &FanoutBench) -> anyhow::Result<f64> {
         }
         total += last - published;
     }
+    server.close().await?;
     Ok(total.as_secs_f64() / args.versions as f64)
 }
 

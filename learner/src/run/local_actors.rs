@@ -1,13 +1,21 @@
 //! Local mode: the learner starts `N` actor processes on loopback itself (`--local-actors N`), so a
 //! whole run needs one command on one machine. The `actor` binary is the one built beside the
-//! `learner` binary. The children are stopped (SIGTERM, then killed) when this handle is dropped.
+//! `learner` binary.
+//!
+//! Stopping them: [`LocalActors::terminate`] asks every child that is still running to stop
+//! (SIGTERM: each abandons its episode and exits within seconds), [`LocalActors::stop`] then waits
+//! for them and kills what is left after the grace period. A child is never signalled after it has
+//! been reaped, so its process id cannot name another process; the children are also killed if
+//! the handle is dropped without [`LocalActors::stop`].
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Stdio;
+use std::time::Duration;
 
 use anyhow::Context;
+use common::shutdown::{send_signal, Signal};
+use tokio::process::{Child, Command};
 
 /// The spawned actor processes.
 pub struct LocalActors {
@@ -28,7 +36,7 @@ pub fn actor_binary() -> anyhow::Result<PathBuf> {
 
 impl LocalActors {
     /// Starts `count` actors, each stepping `envs` environments, connected to `learner`, sharing
-    /// the turbulence-box cache `box_cache`.
+    /// the turbulence-box cache `box_cache`. Must be called inside the tokio runtime.
     pub fn spawn(
         count: usize,
         envs: usize,
@@ -49,6 +57,7 @@ impl LocalActors {
                 .arg("--box-cache")
                 .arg(box_cache)
                 .stdin(Stdio::null())
+                .kill_on_drop(true)
                 .spawn()
                 .with_context(|| format!("starting {}", binary.display()))?;
             children.push(child);
@@ -57,37 +66,45 @@ impl LocalActors {
         Ok(Self { children })
     }
 
-    /// Waits up to `limit` for every actor to exit by itself (they stop when the run finishes).
-    pub fn wait(&mut self, limit: Duration) {
-        let deadline = Instant::now() + limit;
-        while Instant::now() < deadline {
-            let mut running = 0;
-            for child in &mut self.children {
-                if matches!(child.try_wait(), Ok(None)) {
-                    running += 1;
+    /// Asks every actor that is still running to stop (SIGTERM).
+    pub fn terminate(&self) {
+        for child in &self.children {
+            // `id()` is `None` once the child has been reaped.
+            if let Some(pid) = child.id() {
+                if let Err(error) = send_signal(pid, Signal::Terminate) {
+                    tracing::warn!(pid, %error, "could not signal a local actor");
                 }
             }
-            if running == 0 {
-                return;
+        }
+    }
+
+    /// Waits up to `limit` for every actor to exit; returns whether they all did.
+    pub async fn wait(&mut self, limit: Duration) -> bool {
+        let all = wait_all(&mut self.children);
+        tokio::time::timeout(limit, all).await.is_ok()
+    }
+
+    /// Stops every actor: SIGTERM, up to `grace` to exit, then SIGKILL for the rest.
+    pub async fn stop(mut self, grace: Duration) {
+        self.terminate();
+        if !self.wait(grace).await {
+            tracing::warn!(
+                grace_s = grace.as_secs_f64(),
+                "local actors still running after SIGTERM; killing them"
+            );
+            for child in &mut self.children {
+                let _ = child.start_kill();
             }
-            std::thread::sleep(Duration::from_millis(50));
+            wait_all(&mut self.children).await;
         }
     }
 }
 
-impl Drop for LocalActors {
-    fn drop(&mut self) {
-        for child in &mut self.children {
-            if matches!(child.try_wait(), Ok(None)) {
-                let _ = Command::new("kill")
-                    .args(["-TERM", &child.id().to_string()])
-                    .status();
-            }
-        }
-        self.wait(Duration::from_secs(5));
-        for child in &mut self.children {
-            let _ = child.kill();
-            let _ = child.wait();
+/// Waits for each child in turn (their exits overlap; the total is the slowest one).
+async fn wait_all(children: &mut [Child]) {
+    for child in children {
+        if let Err(error) = child.wait().await {
+            tracing::warn!(%error, "waiting for a local actor");
         }
     }
 }

@@ -1,5 +1,9 @@
 //! `learner train`: sets up a run (new or resumed), serves the gRPC API, starts local actors if
-//! asked, and drives the orchestrator to the end of the run.
+//! asked, and drives the orchestrator to the end of the run or to a requested stop.
+//!
+//! One [`Shutdown`] reaches every part: the orchestrator (as an event, and checked between
+//! updates), the server (graceful stop), the local actors (SIGTERM, then SIGKILL after
+//! [`ACTOR_GRACE`]). This function returns only when all of them are done.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -8,16 +12,19 @@ use std::time::Duration;
 
 use anyhow::Context;
 use common::auth::RequireToken;
+use common::demos::DemoSet;
+use common::shutdown::Shutdown;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
 use crate::run::local_actors::LocalActors;
 use crate::service::counters::RunCounters;
+use crate::service::events::relay_shutdown;
 use crate::service::rate_limiter::RateLimiter;
 use crate::service::state::{RunDescription, SharedState};
 use crate::service::LearnerService;
 use crate::trainer::orchestrator::progress::RunProgress;
-use crate::trainer::orchestrator::Orchestrator;
+use crate::trainer::orchestrator::{Orchestrator, RunOutcome, Start};
 
 /// Arguments of `learner train`.
 #[derive(Debug, clap::Args)]
@@ -25,7 +32,8 @@ pub struct TrainArgs {
     /// Run config (TOML). Without it (and without --resume) the embedded quick config runs.
     #[arg(long, conflicts_with = "resume")]
     pub config: Option<PathBuf>,
-    /// Continue the run in this folder from its newest checkpoint.
+    /// Continue the run in this folder from its newest checkpoint (or, when it was stopped before
+    /// pretraining finished, from its demonstrations).
     #[arg(long)]
     pub resume: Option<PathBuf>,
     /// Folder that holds run folders.
@@ -45,36 +53,45 @@ pub struct TrainArgs {
     pub threads: Option<usize>,
 }
 
-/// A run ready to start: config, folder and, when resumed, the restored learner.
+/// A run ready to start: config, folder and where it starts.
 struct Prepared {
     config: RunConfig,
     run: RunDir,
-    resumed: Option<(
-        crate::trainer::sac::Sac,
-        crate::trainer::replay::ReplayBuffer,
-        RunProgress,
-    )>,
+    start: Start,
 }
 
 fn prepare(args: &TrainArgs) -> anyhow::Result<Prepared> {
     if let Some(folder) = &args.resume {
         let run = RunDir::open(folder)?;
         let config = RunConfig::from_file(&run.config())?;
-        let latest = run.latest_checkpoint()?.with_context(|| {
-            format!(
-                "{} has no checkpoint yet; start it again without --resume",
+        let Some(latest) = run.latest_checkpoint()? else {
+            // Stopped before pretraining finished: the demonstrations are all there is to keep.
+            anyhow::ensure!(
+                run.demos().is_file(),
+                "{} has no checkpoint and no demonstrations yet; start it again without --resume",
                 folder.display()
-            )
-        })?;
+            );
+            let demos = DemoSet::read(&run.demos())
+                .with_context(|| format!("reading {}", run.demos().display()))?;
+            tracing::info!(
+                episodes = demos.episodes.len(),
+                "resuming from the demonstrations"
+            );
+            return Ok(Prepared {
+                config,
+                run,
+                start: Start::FromDemos(demos),
+            });
+        };
         let (sac, replay) = crate::trainer::checkpoint::load(&latest, tch::Device::Cpu)?;
         let replay =
             replay.with_context(|| format!("{}: no replay buffer saved", latest.display()))?;
         let progress = RunProgress::load(&latest)?;
-        tracing::info!(checkpoint = %latest.display(), env_steps = progress.env_steps, updates = sac.updates_done, "resuming");
+        tracing::info!(checkpoint = %latest.display(), env_steps = progress.env_steps, updates = sac.updates_done, interrupted = progress.interrupted, "resuming");
         return Ok(Prepared {
             config,
             run,
-            resumed: Some((sac, replay, progress)),
+            start: Start::Checkpoint(Box::new((sac, replay, progress))),
         });
     }
     let config = match &args.config {
@@ -93,15 +110,17 @@ fn prepare(args: &TrainArgs) -> anyhow::Result<Prepared> {
     Ok(Prepared {
         config,
         run,
-        resumed: None,
+        start: Start::Fresh,
     })
 }
 
-/// Runs `learner train` to the end of the run (or until SIGTERM / Ctrl-C).
-pub async fn train(
-    args: TrainArgs,
-    shutdown: impl std::future::Future<Output = ()>,
-) -> anyhow::Result<()> {
+/// How long local actors get to exit after SIGTERM before they are killed.
+const ACTOR_GRACE: Duration = Duration::from_secs(5);
+
+/// Runs `learner train` to the end of the run, or until `shutdown` is raised (SIGTERM, Ctrl-C):
+/// then the orchestrator writes a stop checkpoint, local actors are stopped, the server closes and
+/// this returns `Ok`.
+pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
     let prepared = prepare(&args)?;
     let threads = args.threads.unwrap_or(if args.local_actors > 0 {
         1
@@ -109,14 +128,11 @@ pub async fn train(
         num_threads()
     });
     crate::trainer::torch_setup::set_threads(threads);
-    let Prepared {
-        config,
-        run,
-        resumed,
-    } = prepared;
-    let (env_steps, updates) = resumed
-        .as_ref()
-        .map_or((0, 0), |(sac, _, p)| (p.env_steps, sac.updates_done));
+    let Prepared { config, run, start } = prepared;
+    let (env_steps, updates) = match &start {
+        Start::Checkpoint(parts) => (parts.2.env_steps, parts.0.updates_done),
+        Start::Fresh | Start::FromDemos(_) => (0, 0),
+    };
     let limiter = Arc::new(RateLimiter::resumed(
         &config.sac,
         &config.rate_limiter,
@@ -134,6 +150,7 @@ pub async fn train(
         Duration::from_secs_f64(config.service.lease_s),
     );
     let (state, inbox) = SharedState::new(description, counters, limiter);
+    tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
 
     let listen = match args.listen {
         Some(addr) => addr,
@@ -149,15 +166,21 @@ pub async fn train(
     println!("listening on {bound}");
     tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), "learner serving");
     let (stop_server, server_stopped) = tokio::sync::oneshot::channel::<()>();
+    let server_shutdown = shutdown.clone();
     let server = tokio::spawn(crate::service::server::serve(
         listener,
         LearnerService::new(state.clone()),
         auth,
-        async {
-            let _ = server_stopped.await;
+        async move {
+            // At the end of the run, or at once on a stop request: nothing a call could still
+            // commit after the orchestrator closed the board counts.
+            tokio::select! {
+                _ = server_stopped => {}
+                () = server_shutdown.requested() => {}
+            }
         },
     ));
-    let mut actors = if args.local_actors > 0 {
+    let actors = if args.local_actors > 0 {
         // Boxes depend on the run seed and grid only, so runs in one folder share them.
         let box_cache = run.root().parent().unwrap_or(run.root()).join("box-cache");
         Some(LocalActors::spawn(
@@ -169,45 +192,36 @@ pub async fn train(
     } else {
         None
     };
-    let orchestrator = Orchestrator::new(config, run, state.clone(), inbox, resumed)?;
+    let folder = run.root().to_path_buf();
+    let orchestrator = Orchestrator::new(config, run, state, inbox, start, shutdown.clone())?;
     let mut work = tokio::task::spawn_blocking(move || orchestrator.run());
     let outcome = tokio::select! {
-        finished = &mut work => Some(finished.context("orchestrator thread panicked")?),
-        () = shutdown => None,
-    };
-    match outcome {
-        Some(result) => {
-            result?;
-            drain_actors(&state).await;
-            if let Some(actors) = actors.as_mut() {
-                actors.wait(Duration::from_secs(10));
+        outcome = &mut work => outcome,
+        () = shutdown.requested() => {
+            // The actors stop while the orchestrator writes its checkpoint.
+            if let Some(actors) = &actors {
+                actors.terminate();
             }
-        }
-        None => {
-            tracing::info!("stopping on signal; resume from the newest checkpoint with --resume")
+            work.await
         }
     }
-    drop(actors);
+    .context("orchestrator thread panicked")?;
+    if let Some(mut actors) = actors {
+        if matches!(outcome, Ok(RunOutcome::Finished(_))) {
+            // They leave by themselves once told the run is over.
+            actors.wait(Duration::from_secs(10)).await;
+        }
+        actors.stop(ACTOR_GRACE).await;
+    }
     let _ = stop_server.send(());
     server.await.context("server task")??;
-    Ok(())
-}
-
-/// After the run, keeps serving until every actor has been told to shut down (they learn it at
-/// their next `NextTask`) or has gone silent, for at most two lease lengths.
-async fn drain_actors(state: &SharedState) {
-    let deadline = tokio::time::Instant::now() + 2 * state.run.lease;
-    while tokio::time::Instant::now() < deadline {
-        state.expire(std::time::Instant::now());
-        if state.registry().is_empty() {
-            return;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
+    if let RunOutcome::Stopped(_) = outcome? {
+        tracing::info!(
+            "stopped; continue with: learner train --resume {}",
+            folder.display()
+        );
     }
-    tracing::warn!(
-        actors = state.registry().len(),
-        "actors still registered after the run; stopping anyway"
-    );
+    Ok(())
 }
 
 fn num_threads() -> usize {

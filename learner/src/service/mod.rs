@@ -2,16 +2,22 @@
 //!
 //! * this module: [`LearnerService`], the handlers;
 //! * [`state`]: the state handlers and the orchestrator share; [`validation`]: input checks;
+//! * [`events`]: what handlers tell the orchestrator, over one channel;
 //! * [`task_board`]: work items, leases and staged transitions; [`registry`]: the actors;
 //! * [`weights`]: the policy broadcast; [`inference`]: remote `Act`;
 //! * [`rate_limiter`]: updates per inserted transition; [`counters`]: progress counters (`Status`);
 //! * [`server`]: binding, serving and graceful shutdown.
 //!
 //! Handlers are thin: they validate ([`validation`]), then act on the [`state::SharedState`] that
-//! the orchestrator also holds. Nothing a handler refuses changes the state, and nothing is inserted
-//! into the learner's buffers before its task completes (see [`crate::service::task_board`]).
+//! the orchestrator also holds, and report what happened as [`events::RunEvent`]s. They never
+//! decide what work exists: an actor that finds nothing queued for it is reported to the
+//! orchestrator (`WorkWanted`), which may queue an episode for it; the handler waits briefly for
+//! that before answering `Wait`. Nothing a handler refuses changes the state, and nothing is
+//! inserted into the learner's buffers before its task completes (see
+//! [`crate::service::task_board`]).
 
 pub mod counters;
+pub mod events;
 pub mod inference;
 pub mod rate_limiter;
 pub mod registry;
@@ -24,27 +30,30 @@ pub mod weights;
 use std::pin::Pin;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use common::proto::learner_server::Learner;
 use common::proto::{
-    next_task_reply, task, ActReply, ActRequest, CollectExpert, CollectTraining, EpisodeAck,
-    EpisodeReport, Evaluate, NextTaskReply, NextTaskRequest, PolicyWeights, PushSummary,
-    RegisterReply, RegisterRequest, Shutdown, StatusReply, StatusRequest, Task, TransitionBatch,
-    Wait, WatchWeightsRequest,
+    next_task_reply, task, ActReply, ActRequest, EpisodeAck, EpisodeReport, NextTaskReply,
+    NextTaskRequest, PolicyWeights, PushSummary, RegisterReply, RegisterRequest, Shutdown,
+    StatusReply, StatusRequest, TransitionBatch, Wait, WatchWeightsRequest,
 };
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
+use crate::service::events::RunEvent;
 use crate::service::inference::RemotePolicy;
-use crate::service::task_board::{StageOutcome, TaskError, WorkItem, WorkKind};
-use state::{CompletedEpisode, SharedState};
+use crate::service::task_board::{LeasedTask, StageOutcome, TaskError, WorkItem};
+use state::SharedState;
 
 /// The protocol version this learner speaks (`RegisterRequest.protocol_version`).
 pub const PROTOCOL_VERSION: u32 = 1;
 
 /// Seconds an actor is asked to wait when there is no work for it.
 const WAIT_RETRY_S: f64 = 0.2;
+
+/// How long `NextTask` waits for the orchestrator to queue work after asking it for some.
+const ASK_WAIT: Duration = Duration::from_millis(100);
 
 /// The service: a handle on the shared state plus the remote-inference cache.
 #[derive(Clone)]
@@ -84,33 +93,18 @@ impl LearnerService {
 }
 
 fn task_error(error: TaskError) -> Status {
-    Status::failed_precondition(error.to_string())
+    match error {
+        TaskError::Closed { .. } => Status::unavailable(error.to_string()),
+        _ => Status::failed_precondition(error.to_string()),
+    }
 }
 
-fn to_task(task_id: u64, item: &WorkItem, lease_s: f64) -> Task {
-    let work = match &item.kind {
-        WorkKind::Expert => task::Work::CollectExpert(CollectExpert {}),
-        WorkKind::Training { min_policy_version } => task::Work::CollectTraining(CollectTraining {
-            min_policy_version: *min_policy_version,
-        }),
-        WorkKind::Evaluate {
-            controller,
-            case_index,
-            policy_version,
-            snapshot_step,
-        } => task::Work::Evaluate(Evaluate {
-            controller: controller.clone(),
-            case_index: *case_index,
-            policy_version: *policy_version,
-            snapshot_step: *snapshot_step,
-            stochastic: true,
-        }),
-    };
-    Task {
-        task_id,
-        episode_seed: item.episode_seed,
-        lease_s,
-        work: Some(work),
+fn wait_reply(reason: &str) -> NextTaskReply {
+    NextTaskReply {
+        reply: Some(next_task_reply::Reply::Wait(Wait {
+            retry_after_s: WAIT_RETRY_S,
+            reason: reason.into(),
+        })),
     }
 }
 
@@ -136,15 +130,9 @@ impl Learner for LearnerService {
             ));
         }
         let run = &self.state.run;
-        let actor_id = {
-            let mut registry = self.state.registry();
-            let id = registry.register(request.actor_name.clone(), capabilities, Instant::now());
-            self.state
-                .counters
-                .actors_registered
-                .store(registry.len() as u64, Ordering::Relaxed);
-            id
-        };
+        let actor_id = self
+            .state
+            .register(request.actor_name.clone(), capabilities);
         tracing::info!(actor_id, name = %request.actor_name, "actor registered");
         Ok(Response::new(RegisterReply {
             actor_id,
@@ -172,41 +160,45 @@ impl Learner for LearnerService {
                 reason: "run finished".into(),
             }));
         }
-        let now = Instant::now();
-        self.state.expire(now);
+        if self.state.board().is_closed() {
+            return Ok(Response::new(wait_reply("the learner is stopping")));
+        }
         let capabilities = self
             .state
             .registry()
-            .touch(request.actor_id, now)
+            .touch(request.actor_id, Instant::now())
             .map(|info| info.capabilities.clone())
             .ok_or_else(|| Status::failed_precondition("actor timed out; register again"))?;
         let held_version = request.policy_version;
-        let accepts = |item: &WorkItem| match &item.kind {
-            WorkKind::Expert => capabilities.can_collect_expert,
-            WorkKind::Training { min_policy_version } => held_version >= *min_policy_version,
-            WorkKind::Evaluate { controller, .. } => {
-                capabilities.controllers.iter().any(|c| c == controller)
+        let accepts = |item: &WorkItem| match &item.work {
+            task::Work::CollectExpert(_) => capabilities.can_collect_expert,
+            task::Work::CollectTraining(training) => held_version >= training.min_policy_version,
+            task::Work::Evaluate(evaluate) => {
+                capabilities.controllers.contains(&evaluate.controller)
             }
         };
-        let mut board = self.state.board();
-        let mut leased = board.lease_next(request.actor_id, now, accepts);
+        let lease = || -> Option<LeasedTask> {
+            self.state
+                .board()
+                .lease_next(request.actor_id, Instant::now(), accepts)
+        };
+        let mut leased = lease();
         if leased.is_none() {
-            if let Some(item) = self.state.generate_training_work(accepts) {
-                board.push(item);
-                leased = board.lease_next(request.actor_id, now, accepts);
+            // Nothing queued for this actor: ask the orchestrator, and give it a moment to answer.
+            let added = self.state.work_added().notified();
+            tokio::pin!(added);
+            added.as_mut().enable();
+            self.state.send_event(RunEvent::WorkWanted {
+                actor_id: request.actor_id,
+                policy_version: held_version,
+            });
+            if tokio::time::timeout(ASK_WAIT, added).await.is_ok() {
+                leased = lease();
             }
         }
-        drop(board);
         match leased {
-            Some(task) => reply(next_task_reply::Reply::Task(to_task(
-                task.task_id,
-                &task.item,
-                task.lease.as_secs_f64(),
-            ))),
-            None => reply(next_task_reply::Reply::Wait(Wait {
-                retry_after_s: WAIT_RETRY_S,
-                reason: "no work for this actor now".into(),
-            })),
+            Some(task) => reply(next_task_reply::Reply::Task(task.to_wire())),
+            None => Ok(Response::new(wait_reply("no work for this actor now"))),
         }
     }
 
@@ -243,49 +235,7 @@ impl Learner for LearnerService {
     ) -> Result<Response<EpisodeAck>, Status> {
         let report = request.into_inner();
         self.known_actor(report.actor_id)?;
-        if self.state.board().is_completed(report.task_id) {
-            // A retried report after a lost reply: idempotent, nothing is committed twice.
-            return Ok(Response::new(EpisodeAck {
-                transitions_committed: 0,
-            }));
-        }
-        let completed =
-            self.state
-                .board()
-                .complete(report.actor_id, report.task_id, report.batches_sent);
-        let completed = completed.map_err(task_error)?;
-        let committed = completed.transitions.len() as u64;
-        let collects = matches!(
-            completed.item.kind,
-            WorkKind::Expert | WorkKind::Training { .. }
-        );
-        if collects && committed != u64::from(report.steps) {
-            tracing::warn!(
-                task_id = report.task_id,
-                steps = report.steps,
-                committed,
-                "episode report's step count differs from its transitions"
-            );
-        }
-        let counters = &self.state.counters;
-        counters.episodes_completed.fetch_add(1, Ordering::Relaxed);
-        counters
-            .transitions_received
-            .fetch_add(committed, Ordering::Relaxed);
-        if matches!(completed.item.kind, WorkKind::Training { .. }) {
-            // Counted here, at commit, not when the orchestrator gets to it: the rate limiter and
-            // the step budget must see every committed step at once, or fast actors overshoot.
-            self.state.limiter.record_inserts(committed);
-            let learner_version = self.state.weights.version();
-            for (version, count) in &completed.batch_versions {
-                counters
-                    .record_staleness(learner_version.saturating_sub(*version), u64::from(*count));
-            }
-        }
-        self.state.deliver(CompletedEpisode {
-            task: completed,
-            report,
-        });
+        let committed = self.state.commit(report).map_err(task_error)?;
         Ok(Response::new(EpisodeAck {
             transitions_committed: committed,
         }))

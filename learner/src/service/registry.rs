@@ -64,6 +64,11 @@ impl Registry {
         silent
     }
 
+    /// When the first actor will count as silent under `timeout`, unless heard from before.
+    pub fn next_silence(&self, timeout: Duration) -> Option<Instant> {
+        self.actors.values().map(|a| a.last_seen + timeout).min()
+    }
+
     /// Number of registered actors.
     pub fn len(&self) -> usize {
         self.actors.len()

@@ -1,18 +1,20 @@
 //! The state the service shares with the orchestrator: run description, actors, task board,
-//! rate limiter, weights and the channel of completed episodes.
+//! rate limiter, weights, and the sending end of the orchestrator's events
+//! ([`crate::service::events`]).
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use common::env_config::EnvConfig;
-use common::proto::EpisodeReport;
-use tokio::sync::mpsc;
+use common::proto::{task, Capabilities, EpisodeReport};
+use tokio::sync::Notify;
 
 use crate::service::counters::RunCounters;
+use crate::service::events::{EventInbox, RunEvent};
 use crate::service::rate_limiter::RateLimiter;
 use crate::service::registry::Registry;
-use crate::service::task_board::{CompletedTask, TaskBoard, WorkItem, WorkKind};
+use crate::service::task_board::{CompletedTask, TaskBoard, TaskError, WorkItem};
 use crate::service::validation::Dimensions;
 use crate::service::weights::WeightsBroadcast;
 
@@ -59,38 +61,6 @@ pub struct CompletedEpisode {
     pub report: EpisodeReport,
 }
 
-/// Training work is generated on demand while this is open.
-#[derive(Debug, Default)]
-pub struct TrainingGate {
-    open: AtomicBool,
-    min_policy_version: AtomicU64,
-    next_episode: AtomicU64,
-    budget_transitions: AtomicU64,
-}
-
-impl TrainingGate {
-    /// Opens the gate: training episodes need policy `min_policy_version`; collection stops once
-    /// `budget_transitions` training transitions are committed (episodes in flight still finish).
-    pub fn open(&self, min_policy_version: u64, budget_transitions: u64, first_episode: u64) {
-        self.min_policy_version
-            .store(min_policy_version, Ordering::Relaxed);
-        self.budget_transitions
-            .store(budget_transitions, Ordering::Relaxed);
-        self.next_episode.store(first_episode, Ordering::Relaxed);
-        self.open.store(true, Ordering::Release);
-    }
-
-    /// Stops generating training work.
-    pub fn close(&self) {
-        self.open.store(false, Ordering::Release);
-    }
-
-    /// Training episodes generated so far (the next episode's index).
-    pub fn episodes_generated(&self) -> u64 {
-        self.next_episode.load(Ordering::Relaxed)
-    }
-}
-
 /// Everything the gRPC handlers and the orchestrator share.
 pub struct SharedState {
     /// The run as actors see it.
@@ -101,34 +71,34 @@ pub struct SharedState {
     pub limiter: Arc<RateLimiter>,
     /// Newest policy weights.
     pub weights: WeightsBroadcast,
-    /// On-demand training work.
-    pub training: TrainingGate,
     board: Mutex<TaskBoard>,
     registry: Mutex<Registry>,
     finished: AtomicBool,
-    completed: mpsc::UnboundedSender<CompletedEpisode>,
+    events: mpsc::Sender<RunEvent>,
+    work_added: Notify,
 }
 
 impl SharedState {
-    /// New state; completed episodes go to the returned receiver (the orchestrator's inbox).
+    /// New state; its events go to the returned inbox (the orchestrator's).
     pub fn new(
         run: RunDescription,
         counters: Arc<RunCounters>,
         limiter: Arc<RateLimiter>,
-    ) -> (Arc<Self>, mpsc::UnboundedReceiver<CompletedEpisode>) {
-        let (completed, inbox) = mpsc::unbounded_channel();
-        let state = Self {
+    ) -> (Arc<Self>, EventInbox) {
+        let (events, receiver) = mpsc::channel();
+        let state = Arc::new(Self {
             board: Mutex::new(TaskBoard::new(run.lease)),
             run,
             counters,
             limiter,
             weights: WeightsBroadcast::new(),
-            training: TrainingGate::default(),
             registry: Mutex::new(Registry::default()),
             finished: AtomicBool::new(false),
-            completed,
-        };
-        (Arc::new(state), inbox)
+            events,
+            work_added: Notify::new(),
+        });
+        let inbox = EventInbox::new(receiver, state.clone());
+        (state, inbox)
     }
 
     /// The task board (short critical sections only).
@@ -141,24 +111,56 @@ impl SharedState {
         self.registry.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// Queues work for actors.
-    pub fn enqueue(&self, item: WorkItem) {
-        self.board().push(item);
+    /// Tells the orchestrator something happened.
+    pub fn send_event(&self, event: RunEvent) {
+        // The inbox lives as long as the run; after it is gone no one is left to tell.
+        let _ = self.events.send(event);
+    }
+
+    /// Queues work for actors and wakes the handlers waiting for some.
+    pub fn enqueue(&self, items: impl IntoIterator<Item = WorkItem>) {
+        let mut board = self.board();
+        for item in items {
+            board.push(item);
+        }
+        drop(board);
+        self.work_added.notify_waiters();
+    }
+
+    /// Signalled whenever work is queued (handlers wait on it after asking for work).
+    pub fn work_added(&self) -> &Notify {
+        &self.work_added
+    }
+
+    /// Registers an actor; returns its id.
+    pub fn register(&self, name: String, capabilities: Capabilities) -> u64 {
+        let actor_id = {
+            let mut registry = self.registry();
+            let id = registry.register(name, capabilities, Instant::now());
+            self.counters
+                .actors_registered
+                .store(registry.len() as u64, Ordering::Relaxed);
+            id
+        };
+        self.send_event(RunEvent::ActorRegistered { actor_id });
+        actor_id
     }
 
     /// Marks the run as over: actors are told to shut down.
     pub fn finish(&self) {
-        self.training.close();
         self.finished.store(true, Ordering::Release);
     }
 
     /// Forgets an actor that was told to shut down.
     pub fn deregister(&self, actor_id: u64) {
-        let mut registry = self.registry();
-        registry.remove(actor_id);
-        self.counters
-            .actors_registered
-            .store(registry.len() as u64, Ordering::Relaxed);
+        {
+            let mut registry = self.registry();
+            registry.remove(actor_id);
+            self.counters
+                .actors_registered
+                .store(registry.len() as u64, Ordering::Relaxed);
+        }
+        self.send_event(RunEvent::ActorLeft { actor_id });
     }
 
     /// Whether the run is over.
@@ -166,10 +168,57 @@ impl SharedState {
         self.finished.load(Ordering::Acquire)
     }
 
-    /// Hands a completed episode to the orchestrator.
-    pub fn deliver(&self, episode: CompletedEpisode) {
-        // The receiver lives as long as the run; a send after it is gone has no one to tell.
-        let _ = self.completed.send(episode);
+    /// Commits a reported episode: closes its task, counts it and hands it to the orchestrator,
+    /// all under the board's lock, so that once the board is closed every commit ever acknowledged
+    /// is already in the orchestrator's inbox. Returns the transitions committed (0 for a repeated
+    /// report).
+    pub fn commit(&self, report: EpisodeReport) -> Result<u64, TaskError> {
+        let mut board = self.board();
+        if board.is_completed(report.task_id) {
+            // A retried report after a lost reply: idempotent, nothing is committed twice.
+            return Ok(0);
+        }
+        let completed = board.complete(report.actor_id, report.task_id, report.batches_sent)?;
+        let committed = completed.transitions.len() as u64;
+        let collects = !matches!(completed.item.work, task::Work::Evaluate(_));
+        if collects && committed != u64::from(report.steps) {
+            tracing::warn!(
+                task_id = report.task_id,
+                steps = report.steps,
+                committed,
+                "episode report's step count differs from its transitions"
+            );
+        }
+        let counters = &self.counters;
+        counters.episodes_completed.fetch_add(1, Ordering::Relaxed);
+        counters
+            .transitions_received
+            .fetch_add(committed, Ordering::Relaxed);
+        if completed.item.is_training() {
+            // Counted here, at commit, not when the orchestrator gets to it: the rate limiter and
+            // the step budget must see every committed step at once, or fast actors overshoot.
+            self.limiter.record_inserts(committed);
+            let learner_version = self.weights.version();
+            for (version, count) in &completed.batch_versions {
+                counters
+                    .record_staleness(learner_version.saturating_sub(*version), u64::from(*count));
+            }
+        }
+        self.send_event(RunEvent::EpisodeCommitted(Box::new(CompletedEpisode {
+            task: completed,
+            report,
+        })));
+        Ok(committed)
+    }
+
+    /// When the first lease or actor runs out unless heard from: the orchestrator's next wake-up.
+    pub fn next_deadline(&self) -> Option<Instant> {
+        let silence = self.registry().next_silence(self.run.lease);
+        let lease = self.board().next_expiry();
+        match (silence, lease) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
     }
 
     /// Abandons expired leases and forgets silent actors; returns how many tasks were re-issued.
@@ -191,34 +240,10 @@ impl SharedState {
         self.counters
             .tasks_reissued
             .store(board.reissued(), Ordering::Relaxed);
+        drop(board);
+        if reissued > 0 {
+            self.work_added.notify_waiters();
+        }
         reissued
-    }
-
-    /// A new training work item for an actor that `accepts` it, if the gate is open, the budget
-    /// not spent and the learner not too far behind; `None` otherwise. Nothing is generated for an
-    /// actor that could not take it (e.g. one still waiting for its first weights), so no work piles
-    /// up in the queue behind the gate.
-    pub fn generate_training_work(&self, accepts: impl Fn(&WorkItem) -> bool) -> Option<WorkItem> {
-        let gate = &self.training;
-        if !gate.open.load(Ordering::Acquire) || !self.limiter.may_collect() {
-            return None;
-        }
-        let budget = gate.budget_transitions.load(Ordering::Relaxed);
-        if self.limiter.inserted() >= budget {
-            return None;
-        }
-        let mut item = WorkItem {
-            kind: WorkKind::Training {
-                min_policy_version: gate.min_policy_version.load(Ordering::Relaxed),
-            },
-            episode_seed: 0,
-        };
-        if !accepts(&item) {
-            return None;
-        }
-        let episode = gate.next_episode.fetch_add(1, Ordering::Relaxed);
-        item.episode_seed =
-            crate::trainer::seeds::training_episode_seed(self.run.run_seed, episode);
-        Some(item)
     }
 }

@@ -12,40 +12,44 @@
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::{Duration, Instant};
 
-use common::proto::TransitionBatch;
+use common::proto::{task, CollectExpert, CollectTraining, Task, TransitionBatch};
 
 use crate::trainer::replay::Transitions;
 
-/// What an episode is for.
-#[derive(Debug, Clone, PartialEq)]
-pub enum WorkKind {
-    /// A demonstration episode with the steady-state expert.
-    Expert,
-    /// A training episode with a policy of at least this version.
-    Training {
-        /// Minimum policy version the actor must hold.
-        min_policy_version: u64,
-    },
-    /// An evaluation episode of one controller on one case of the evaluation grid.
-    Evaluate {
-        /// Controller name ("greedy", "lut", "expert", "policy").
-        controller: String,
-        /// Case index in the evaluation grid.
-        case_index: u32,
-        /// Policy version under evaluation (controller "policy").
-        policy_version: u64,
-        /// Learner step of the snapshot.
-        snapshot_step: u64,
-    },
-}
-
 /// One episode of work, independent of who runs it.
+///
+/// What the episode is for is the wire message's own payload (`Task.work`: collect expert, collect
+/// training, evaluate): the learner keeps no second form of it, so [`LeasedTask::to_wire`] is the one
+/// conversion between the board and the protocol.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorkItem {
     /// What the episode is for.
-    pub kind: WorkKind,
+    pub work: task::Work,
     /// Seed of the episode's random streams; kept when the work is re-issued.
     pub episode_seed: u64,
+}
+
+impl WorkItem {
+    /// A demonstration episode with the steady-state expert.
+    pub fn expert(episode_seed: u64) -> Self {
+        Self {
+            work: task::Work::CollectExpert(CollectExpert {}),
+            episode_seed,
+        }
+    }
+
+    /// A training episode with a policy of at least `min_policy_version`.
+    pub fn training(min_policy_version: u64, episode_seed: u64) -> Self {
+        Self {
+            work: task::Work::CollectTraining(CollectTraining { min_policy_version }),
+            episode_seed,
+        }
+    }
+
+    /// Whether this is a training (online collection) episode.
+    pub fn is_training(&self) -> bool {
+        matches!(self.work, task::Work::CollectTraining(_))
+    }
 }
 
 /// A task handed to an actor.
@@ -57,6 +61,18 @@ pub struct LeasedTask {
     pub item: WorkItem,
     /// Lease length.
     pub lease: Duration,
+}
+
+impl LeasedTask {
+    /// The task as the actor receives it.
+    pub fn to_wire(&self) -> Task {
+        Task {
+            task_id: self.task_id,
+            episode_seed: self.item.episode_seed,
+            lease_s: self.lease.as_secs_f64(),
+            work: Some(self.item.work.clone()),
+        }
+    }
 }
 
 /// A task that completed: its work and every transition it sent, in sequence order.
@@ -95,6 +111,12 @@ pub enum TaskError {
         /// Batches the learner holds.
         received: u32,
     },
+    /// The board is closed: the learner is stopping and commits nothing more.
+    #[error("the learner is stopping; task {task_id} is not committed (it is re-issued after a restart)")]
+    Closed {
+        /// Task quoted.
+        task_id: u64,
+    },
 }
 
 struct Lease {
@@ -113,6 +135,7 @@ pub struct TaskBoard {
     next_task_id: u64,
     lease: Duration,
     reissued: u64,
+    closed: bool,
 }
 
 /// What happened to a staged batch.
@@ -134,7 +157,31 @@ impl TaskBoard {
             next_task_id: 1,
             lease,
             reissued: 0,
+            closed: false,
         }
+    }
+
+    /// Closes the board for good: nothing more is leased or committed. Whoever holds the lock
+    /// when this returns has seen every commit the board will ever make.
+    pub fn close(&mut self) {
+        self.closed = true;
+    }
+
+    /// Whether [`TaskBoard::close`] was called.
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+
+    /// Removes the queued (not leased) work matching `pred`; returns how many items.
+    pub fn withdraw(&mut self, pred: impl Fn(&WorkItem) -> bool) -> usize {
+        let before = self.queue.len();
+        self.queue.retain(|item| !pred(item));
+        before - self.queue.len()
+    }
+
+    /// When the first lease runs out, unless renewed before.
+    pub fn next_expiry(&self) -> Option<Instant> {
+        self.leases.values().map(|l| l.expires).min()
     }
 
     /// Adds work at the back of the queue.
@@ -170,6 +217,9 @@ impl TaskBoard {
         now: Instant,
         accept: impl Fn(&WorkItem) -> bool,
     ) -> Option<LeasedTask> {
+        if self.closed {
+            return None;
+        }
         let position = self.queue.iter().position(accept)?;
         let item = self.queue.remove(position)?;
         let task_id = self.next_task_id;
@@ -271,6 +321,9 @@ impl TaskBoard {
         task_id: u64,
         batches_sent: u32,
     ) -> Result<CompletedTask, TaskError> {
+        if self.closed {
+            return Err(TaskError::Closed { task_id });
+        }
         let lease = self
             .leases
             .get(&task_id)
@@ -341,10 +394,7 @@ mod tests {
     }
 
     fn expert(seed: u64) -> WorkItem {
-        WorkItem {
-            kind: WorkKind::Expert,
-            episode_seed: seed,
-        }
+        WorkItem::expert(seed)
     }
 
     #[test]
@@ -437,19 +487,37 @@ mod tests {
     fn lease_next_skips_work_the_actor_cannot_take() {
         let mut board = TaskBoard::new(Duration::from_secs(5));
         board.push(expert(1));
-        board.push(WorkItem {
-            kind: WorkKind::Training {
-                min_policy_version: 1,
-            },
-            episode_seed: 2,
-        });
+        board.push(WorkItem::training(1, 2));
         let task = board
-            .lease_next(1, Instant::now(), |i| {
-                matches!(i.kind, WorkKind::Training { .. })
-            })
+            .lease_next(1, Instant::now(), WorkItem::is_training)
             .unwrap();
         assert_eq!(task.item.episode_seed, 2);
         assert_eq!(board.queued(), 1);
-        assert_eq!(board.outstanding(|i| i.kind == WorkKind::Expert), 1);
+        assert_eq!(board.outstanding(|i| !i.is_training()), 1);
+        let wire = task.to_wire();
+        assert_eq!((wire.task_id, wire.episode_seed), (task.task_id, 2));
+        assert_eq!(wire.work, Some(task.item.work));
+    }
+
+    #[test]
+    fn a_closed_board_leases_and_commits_nothing_more() {
+        let mut board = TaskBoard::new(Duration::from_secs(5));
+        let now = Instant::now();
+        board.push(expert(1));
+        board.push(expert(2));
+        board.push(WorkItem::training(1, 3));
+        let task = board.lease_next(1, now, |_| true).unwrap();
+        board.stage(batch(1, task.task_id, 0, 2), now).unwrap();
+        assert_eq!(board.withdraw(WorkItem::is_training), 1);
+        assert_eq!(board.queued(), 1);
+        assert_eq!(board.next_expiry(), Some(now + Duration::from_secs(5)));
+        board.close();
+        assert!(board.lease_next(2, now, |_| true).is_none());
+        assert_eq!(
+            board.complete(1, task.task_id, 1).unwrap_err(),
+            TaskError::Closed {
+                task_id: task.task_id
+            }
+        );
     }
 }

@@ -63,11 +63,13 @@ pub struct ActorBcReport {
 }
 
 /// Trains `actor` to imitate the demonstrations; the best epoch's parameters are left in `actor`.
+/// `keep_going` is asked before every epoch; once it answers false the fit ends there.
 pub fn pretrain_actor(
     actor: &mut Actor,
     demos: &DemoSet,
     config: &ActorBcConfig,
     device: Device,
+    keep_going: &dyn Fn() -> bool,
 ) -> Result<ActorBcReport> {
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
@@ -98,6 +100,7 @@ pub fn pretrain_actor(
         handle,
         schedule,
         "bc/actor",
+        keep_going,
         || {
             let mut actor = actor_cell.borrow_mut();
             let batches = split.minibatches(config.batch_size, &mut rng, device);

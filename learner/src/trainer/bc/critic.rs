@@ -92,13 +92,14 @@ pub fn discounted_returns(demos: &DemoSet, lambda: f64) -> Vec<f32> {
 }
 
 /// Fits both critics to the expert returns, folds the normalisation into them and copies them into
-/// `target`.
+/// `target`. `keep_going` is asked before every epoch; once it answers false the fit ends there.
 pub fn pretrain_critics(
     critic: &mut TwinCritic,
     target: &mut TwinCritic,
     demos: &DemoSet,
     config: &CriticBcConfig,
     device: Device,
+    keep_going: &dyn Fn() -> bool,
 ) -> Result<CriticBcReport> {
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
@@ -140,6 +141,7 @@ pub fn pretrain_critics(
         handle,
         schedule,
         "bc/critic",
+        keep_going,
         || {
             let mut critic = critic_cell.borrow_mut();
             let batches = split.minibatches(config.batch_size, &mut rng, device);

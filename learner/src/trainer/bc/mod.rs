@@ -43,8 +43,15 @@ pub struct PretrainReport {
     pub critic: CriticBcReport,
 }
 
-/// Pretrains the agent's actor, then its critics (copied into the target critics).
-pub fn pretrain(sac: &mut Sac, demos: &DemoSet, config: &PretrainConfig) -> Result<PretrainReport> {
+/// Pretrains the agent's actor, then its critics (copied into the target critics). Each phase
+/// stops early, with its best epoch so far restored, once `keep_going` answers false (it is asked
+/// before every epoch); the critics are then not trained at all.
+pub fn pretrain(
+    sac: &mut Sac,
+    demos: &DemoSet,
+    config: &PretrainConfig,
+    keep_going: &dyn Fn() -> bool,
+) -> Result<PretrainReport> {
     ensure!(
         demos.obs_dim == sac.obs_dim && demos.act_dim == sac.act_dim,
         "demonstrations have obs/act dims {}/{}, the agent {}/{}",
@@ -53,13 +60,14 @@ pub fn pretrain(sac: &mut Sac, demos: &DemoSet, config: &PretrainConfig) -> Resu
         sac.obs_dim,
         sac.act_dim
     );
-    let actor = pretrain_actor(&mut sac.actor, demos, &config.actor, sac.device)?;
+    let actor = pretrain_actor(&mut sac.actor, demos, &config.actor, sac.device, keep_going)?;
     let critic = pretrain_critics(
         &mut sac.critic,
         &mut sac.critic_target,
         demos,
         &config.critic,
         sac.device,
+        keep_going,
     )?;
     Ok(PretrainReport { actor, critic })
 }
@@ -154,12 +162,14 @@ pub(crate) fn phase_rng(seed: u64) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(seed)
 }
 
-/// Algorithm 1's loop: train epochs until the validation loss stops improving, then restore the best
-/// parameters into `params` (a handle sharing storage with the network's flat parameters).
+/// Algorithm 1's loop: train epochs until the validation loss stops improving (or `keep_going`
+/// answers false), then restore the best parameters into `params` (a handle sharing storage with
+/// the network's flat parameters).
 pub(crate) fn fit(
     mut params: Tensor,
     schedule: Schedule,
     phase: &str,
+    keep_going: &dyn Fn() -> bool,
     mut train_epoch: impl FnMut() -> f64,
     mut validate: impl FnMut() -> f64,
 ) -> LossCurve {
@@ -167,6 +177,10 @@ pub(crate) fn fit(
     let mut best = (f64::INFINITY, params.detach().copy());
     let mut patience_used = 0;
     for epoch in 1..=schedule.max_epochs {
+        if !keep_going() {
+            tracing::info!(phase, epoch, "pretraining cut short");
+            break;
+        }
         let train = train_epoch();
         let validation = validate();
         curve.train.push(train);

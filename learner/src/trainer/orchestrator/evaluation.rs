@@ -3,13 +3,16 @@
 //! A case's gain is the paper's metric for one episode: the mean over its agent steps of
 //! `100 (P_farm / P_baseline − 1)`, with the baseline farm simulated in the identical inflow; steps
 //! where the baseline produces nothing are left out. The round's figure is the mean over its cases.
+//!
+//! A round's rows are written when its last case is in: a round cut short by a stop leaves no rows,
+//! and the resumed run evaluates that snapshot again from the start, so every case appears once.
 
 use std::collections::BTreeMap;
 
-use common::proto::EpisodeReport;
+use common::proto::{task, EpisodeReport, Evaluate};
 
 use crate::run::dir::CsvLog;
-use crate::service::task_board::{WorkItem, WorkKind};
+use crate::service::task_board::WorkItem;
 
 /// Header of `eval.csv`.
 pub const EVAL_HEADER: [&str; 11] = [
@@ -54,12 +57,14 @@ pub fn round_items(
     for (controller, policy_version) in controllers {
         for case_index in 0..cases {
             items.push(WorkItem {
-                kind: WorkKind::Evaluate {
+                work: task::Work::Evaluate(Evaluate {
                     controller: controller.clone(),
                     case_index,
                     policy_version: *policy_version,
                     snapshot_step,
-                },
+                    // As in the paper: the policy samples its actions during evaluation too.
+                    stochastic: true,
+                }),
                 episode_seed: crate::trainer::seeds::evaluation_episode_seed(
                     run_seed,
                     case_index.into(),
@@ -70,11 +75,11 @@ pub fn round_items(
     items
 }
 
-/// Collects one round's results and writes them to `eval.csv`.
+/// Collects one round's results, then writes them to `eval.csv`.
 pub struct EvalRound {
     expected: usize,
     gains: BTreeMap<String, Vec<f64>>,
-    received: usize,
+    rows: Vec<Vec<String>>,
 }
 
 impl EvalRound {
@@ -83,33 +88,29 @@ impl EvalRound {
         Self {
             expected,
             gains: BTreeMap::new(),
-            received: 0,
+            rows: Vec::new(),
         }
     }
 
     /// Whether every episode has come back.
     pub fn is_complete(&self) -> bool {
-        self.received >= self.expected
+        self.rows.len() >= self.expected
     }
 
     /// Records one evaluation episode.
-    pub fn record(
-        &mut self,
-        item: &WorkItem,
-        report: &EpisodeReport,
-        log: &mut CsvLog,
-    ) -> anyhow::Result<()> {
-        let WorkKind::Evaluate {
+    pub fn record(&mut self, item: &WorkItem, report: &EpisodeReport) -> anyhow::Result<()> {
+        let task::Work::Evaluate(Evaluate {
             controller,
             case_index,
             policy_version,
             snapshot_step,
-        } = &item.kind
+            ..
+        }) = &item.work
         else {
             anyhow::bail!("not an evaluation episode: {item:?}");
         };
         let gain = episode_gain_pct(report);
-        log.row(&[
+        self.rows.push(vec![
             snapshot_step.to_string(),
             controller.clone(),
             policy_version.to_string(),
@@ -121,10 +122,14 @@ impl EvalRound {
             format!("{gain:.4}"),
             format!("{:.1}", report.mean_farm_power_w),
             format!("{:.1}", report.mean_baseline_power_w),
-        ])?;
+        ]);
         self.gains.entry(controller.clone()).or_default().push(gain);
-        self.received += 1;
         Ok(())
+    }
+
+    /// Writes the round's rows, in the order they came in.
+    pub fn write(&self, log: &mut CsvLog) -> anyhow::Result<()> {
+        self.rows.iter().try_for_each(|row| log.row(row))
     }
 
     /// Mean gain per controller.

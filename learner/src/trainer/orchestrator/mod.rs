@@ -1,4 +1,4 @@
-//! The run's phases, in order (paper §2.4–2.5; architecture.md "Data flow of a training run"):
+//! The run's phases, in order (paper §2.4–2.5; `docs/runtime.md`):
 //!
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
 //!    transitions become `runs/<name>/demos/demos.bin`.
@@ -6,52 +6,100 @@
 //!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
 //!    is broadcast as version 1.
 //! 3. **Evaluation** of the initial policy and, once, of the reference controllers (LUT).
-//! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows;
-//!    each committed episode goes into the replay buffer and the learner runs the updates the
-//!    schedule allows, broadcasting weights every `broadcast_interval_updates`.
+//! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows
+//!    ([`collection`]); each committed episode goes into the replay buffer and the learner runs the
+//!    updates the schedule allows, broadcasting weights every `broadcast_interval_updates`.
 //! 5. **Snapshots** every `snapshot_interval_steps` and at the end: collection pauses, in-flight
 //!    training episodes finish, the learner catches up, saves a checkpoint and runs an evaluation
 //!    round (a barrier: no weights change while the round runs, so every case sees the snapshot's
 //!    policy).
 //!
-//! Everything runs on one blocking thread that owns the networks; the gRPC handlers only stage and
-//! deliver episodes through [`SharedState`].
+//! Everything runs on one blocking thread that owns the networks and all work generation. It
+//! sleeps only on its event inbox ([`crate::service::events`]): the handlers report what happened,
+//! the inbox wakes it at the next lease deadline, and a stop request arrives as an event too.
+//!
+//! **Stopping** ([`stop`]): a requested stop is noticed between two updates, between two events or
+//! between two pretraining epochs; the orchestrator then closes the task board, takes in the
+//! episodes committed up to that moment, writes a stop checkpoint and returns
+//! [`RunOutcome::Stopped`].
 
+pub mod collection;
 pub mod evaluation;
 pub mod progress;
+mod stop;
 mod training;
 
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::Context;
 use common::demos::{DemoSet, Episode};
-use common::proto::Phase;
-use tokio::sync::mpsc::UnboundedReceiver;
+use common::proto::{task, Phase};
+use common::shutdown::Shutdown;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
+use crate::service::events::{EventInbox, RunEvent};
 use crate::service::state::{CompletedEpisode, SharedState};
-use crate::service::task_board::{WorkItem, WorkKind};
+use crate::service::task_board::WorkItem;
 use crate::trainer::replay::{ReplayBuffer, Transitions};
 use crate::trainer::sac::Sac;
+use collection::Collection;
 use evaluation::{EvalRound, EVAL_HEADER};
 use progress::RunProgress;
 
-/// How long the orchestrator blocks on its inbox when there is nothing else to do.
-const IDLE_WAIT: Duration = Duration::from_millis(20);
-/// Seconds between progress lines.
-const PROGRESS_EVERY: Duration = Duration::from_secs(5);
+/// Where a run starts.
+pub enum Start {
+    /// A new run: demonstrations are collected first.
+    Fresh,
+    /// A run stopped before pretraining finished: its demonstrations are used again.
+    FromDemos(DemoSet),
+    /// A run continuing from a checkpoint.
+    Checkpoint(Box<(Sac, ReplayBuffer, RunProgress)>),
+}
 
-/// The owner of the networks, the replay buffer and the run's artefacts.
+/// How [`Orchestrator::run`] ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunOutcome {
+    /// Every phase is done and actors are told the run is over.
+    Finished(RunProgress),
+    /// A stop was requested; what could be kept is on disk (see [`stop`]).
+    Stopped(RunProgress),
+}
+
+/// Why a phase did not run to its end.
+#[derive(Debug)]
+enum Halt {
+    /// A stop was requested.
+    Stopped,
+    /// Something failed.
+    Failed(anyhow::Error),
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Halt {
+    fn from(error: E) -> Self {
+        Halt::Failed(error.into())
+    }
+}
+
+/// A phase's result: its value, or why it stopped.
+type Phased<T> = Result<T, Halt>;
+
+/// The owner of the networks, the replay buffer, the run's artefacts and all work generation.
 pub struct Orchestrator {
     config: RunConfig,
     run: RunDir,
     state: Arc<SharedState>,
-    inbox: UnboundedReceiver<CompletedEpisode>,
+    inbox: EventInbox,
+    shutdown: Shutdown,
     sac: Sac,
     replay: ReplayBuffer,
     progress: RunProgress,
+    /// Demonstrations kept from a run stopped before its pretraining finished.
+    reused_demos: Option<DemoSet>,
+    collection: Collection,
+    /// `(env_steps, updates)` of the newest checkpoint on disk.
+    saved: Option<(u64, u64)>,
     eval_log: CsvLog,
     metrics_log: CsvLog,
     last_progress_line: Instant,
@@ -62,18 +110,18 @@ pub struct Orchestrator {
 const RECENT_EPISODES: usize = 20;
 
 impl Orchestrator {
-    /// An orchestrator for a new run or, with `resumed`, one continuing from a checkpoint.
+    /// An orchestrator for the run in `run`, fed by `inbox`, stopping when `shutdown` is raised.
     pub fn new(
         config: RunConfig,
         run: RunDir,
         state: Arc<SharedState>,
-        inbox: UnboundedReceiver<CompletedEpisode>,
-        resumed: Option<(Sac, ReplayBuffer, RunProgress)>,
+        inbox: EventInbox,
+        start: Start,
+        shutdown: Shutdown,
     ) -> anyhow::Result<Self> {
         let dims = state.run.dims;
-        let (sac, replay, progress) = match resumed {
-            Some(parts) => parts,
-            None => (
+        let fresh = || {
+            (
                 Sac::new(
                     config.sac.clone(),
                     dims.observation_dim,
@@ -82,7 +130,15 @@ impl Orchestrator {
                 ),
                 ReplayBuffer::new(config.replay.clone(), dims.observation_dim, dims.action_dim),
                 RunProgress::default(),
-            ),
+            )
+        };
+        let (reused_demos, saved, (sac, replay, progress)) = match start {
+            Start::Fresh => (None, None, fresh()),
+            Start::FromDemos(demos) => (Some(demos), None, fresh()),
+            Start::Checkpoint(parts) => {
+                let saved = (parts.2.env_steps, parts.0.updates_done);
+                (None, Some(saved), *parts)
+            }
         };
         let eval_log = CsvLog::append(&run.csv("eval.csv"), &EVAL_HEADER)?;
         let metrics_log = CsvLog::append(&run.csv("metrics.csv"), &training::METRICS_HEADER)?;
@@ -91,9 +147,13 @@ impl Orchestrator {
             run,
             state,
             inbox,
+            shutdown,
             sac,
             replay,
             progress,
+            reused_demos,
+            collection: Collection::default(),
+            saved,
             eval_log,
             metrics_log,
             last_progress_line: Instant::now(),
@@ -101,20 +161,37 @@ impl Orchestrator {
         })
     }
 
-    /// Runs every remaining phase; on return the run is finished and actors are told to stop.
-    pub fn run(mut self) -> anyhow::Result<RunProgress> {
+    /// Runs every remaining phase, or until a stop is requested.
+    pub fn run(mut self) -> anyhow::Result<RunOutcome> {
+        match self.phases() {
+            Ok(()) => Ok(RunOutcome::Finished(self.progress)),
+            Err(Halt::Stopped) => self.stop(),
+            Err(Halt::Failed(error)) => Err(error),
+        }
+    }
+
+    fn phases(&mut self) -> Phased<()> {
         if !self.progress.pretrained {
-            let demos = self.collect_demonstrations()?;
+            let demos = match self.reused_demos.take() {
+                Some(demos) => demos,
+                None => self.collect_demonstrations()?,
+            };
             self.pretrain(&demos)?;
             self.progress.pretrained = true;
         }
         // Version 1 after pretraining; on resume, the restored policy under the next version
         // (the new process has broadcast nothing yet).
-        self.publish_policy()?;
+        self.publish_policy();
         if self.progress.evaluated_snapshot.is_none()
             && self.config.schedule.evaluate_initial_policy
         {
             self.evaluation_round()?;
+        }
+        if self.progress.round_owed() {
+            // Resumed from a snapshot whose round was cut short: evaluate it before going on.
+            self.evaluation_round()?;
+            self.progress
+                .save(&self.run.checkpoint(self.progress.env_steps))?;
         }
         let online = (
             Instant::now(),
@@ -144,11 +221,12 @@ impl Orchestrator {
             status.tasks_reissued,
             status.batches_rejected
         );
-        Ok(self.progress)
+        self.drain_actors();
+        Ok(())
     }
 
     /// Phase 1: expert episodes from the actors, written as the demonstration set.
-    fn collect_demonstrations(&mut self) -> anyhow::Result<DemoSet> {
+    fn collect_demonstrations(&mut self) -> Phased<DemoSet> {
         let dims = self.state.run.dims;
         let wanted = self.config.schedule.demo_episodes;
         let mut demos = DemoSet {
@@ -161,28 +239,30 @@ impl Orchestrator {
         }
         self.state.counters.set_phase(Phase::Demonstrations);
         tracing::info!(episodes = wanted, "phase: expert demonstrations");
-        for index in 0..wanted {
-            self.state.enqueue(WorkItem {
-                kind: WorkKind::Expert,
-                episode_seed: crate::trainer::seeds::expert_episode_seed(self.config.seed, index),
-            });
-        }
+        self.state.enqueue((0..wanted).map(|index| {
+            WorkItem::expert(crate::trainer::seeds::expert_episode_seed(
+                self.config.seed,
+                index,
+            ))
+        }));
         let started = Instant::now();
         while (demos.episodes.len() as u64) < wanted {
-            let Some(episode) = self.next_episode(IDLE_WAIT * 10) else {
+            let Some(episode) = self.next_episode()? else {
                 continue;
             };
-            if matches!(episode.task.item.kind, WorkKind::Expert) {
-                demos
-                    .episodes
-                    .push(to_demo_episode(&episode.task.transitions));
-                let done = demos.episodes.len();
-                tracing::info!(
-                    "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
-                    demos.steps(),
-                    done as f64 / started.elapsed().as_secs_f64() * 60.0
-                );
+            if !matches!(episode.task.item.work, task::Work::CollectExpert(_)) {
+                tracing::warn!(work = ?episode.task.item.work, "unexpected episode while collecting demonstrations; ignored");
+                continue;
             }
+            demos
+                .episodes
+                .push(to_demo_episode(&episode.task.transitions));
+            let done = demos.episodes.len();
+            tracing::info!(
+                "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
+                demos.steps(),
+                done as f64 / started.elapsed().as_secs_f64() * 60.0
+            );
         }
         demos
             .write(&self.run.demos())
@@ -191,7 +271,7 @@ impl Orchestrator {
     }
 
     /// Phase 2: BC of the actor and the critics on the demonstrations.
-    fn pretrain(&mut self, demos: &DemoSet) -> anyhow::Result<()> {
+    fn pretrain(&mut self, demos: &DemoSet) -> Phased<()> {
         if demos.episodes.is_empty() {
             tracing::info!("no demonstrations: pretraining skipped");
             return Ok(());
@@ -201,7 +281,12 @@ impl Orchestrator {
             steps = demos.steps(),
             "phase: behaviour-cloning pretraining"
         );
-        let report = crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain)?;
+        let shutdown = self.shutdown.clone();
+        let keep_going = move || !shutdown.is_requested();
+        let report =
+            crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain, &keep_going)?;
+        // Cut short: nothing of it is kept (the resumed run pretrains again from the demos).
+        self.check_stop()?;
         for (name, curve) in [
             ("pretrain_actor.csv", &report.actor.curve),
             ("pretrain_critic.csv", &report.critic.curve),
@@ -230,30 +315,42 @@ impl Orchestrator {
     }
 
     /// Exports the actor and broadcasts it as the next policy version.
-    fn publish_policy(&mut self) -> anyhow::Result<()> {
+    fn publish_policy(&mut self) {
         self.progress.policy_version += 1;
         let bytes = common::policy::encode_weights(&self.sac.actor.export());
         self.state
             .weights
             .publish(self.progress.policy_version, self.sac.updates_done, bytes);
-        Ok(())
     }
 
-    /// Checkpoint, then an evaluation round.
-    fn snapshot(&mut self) -> anyhow::Result<()> {
+    /// Writes a checkpoint of the current state into `checkpoints/step_<env_steps>/` and marks it
+    /// as the newest.
+    fn save_checkpoint(&mut self) -> anyhow::Result<std::path::PathBuf> {
         let dir = self.run.checkpoint(self.progress.env_steps);
         std::fs::create_dir_all(&dir)?;
         crate::trainer::checkpoint::save(&dir, &self.sac, Some(&self.replay))?;
         self.progress.save(&dir)?;
         self.run.mark_latest(&dir)?;
-        tracing::info!(dir = %dir.display(), "checkpoint saved");
+        self.saved = Some((self.progress.env_steps, self.sac.updates_done));
+        tracing::info!(dir = %dir.display(), interrupted = self.progress.interrupted, "checkpoint saved");
+        Ok(dir)
+    }
+
+    /// Checkpoint, then an evaluation round.
+    fn snapshot(&mut self) -> Phased<()> {
+        self.progress.interrupted = false;
+        self.progress.next_snapshot_step = Some(RunProgress::snapshot_after(
+            self.progress.env_steps,
+            self.config.schedule.snapshot_interval_steps,
+        ));
+        let dir = self.save_checkpoint()?;
         self.evaluation_round()?;
         // Record the round in the checkpoint too, so a resumed run does not evaluate it again.
-        self.progress.save(&dir)
+        Ok(self.progress.save(&dir)?)
     }
 
     /// One evaluation round of the current policy (and the reference controllers, once).
-    fn evaluation_round(&mut self) -> anyhow::Result<()> {
+    fn evaluation_round(&mut self) -> Phased<()> {
         self.state.counters.set_phase(Phase::Evaluation);
         let schedule = &self.config.schedule;
         let grid = self.config.env.evaluation.wd_deg.len()
@@ -286,20 +383,18 @@ impl Orchestrator {
             self.progress.env_steps
         );
         let mut round = EvalRound::new(items.len());
-        for item in items {
-            self.state.enqueue(item);
-        }
+        self.state.enqueue(items);
         while !round.is_complete() {
-            let Some(episode) = self.next_episode(IDLE_WAIT * 10) else {
+            let Some(episode) = self.next_episode()? else {
                 continue;
             };
-            match episode.task.item.kind {
-                WorkKind::Evaluate { .. } => {
-                    round.record(&episode.task.item, &episode.report, &mut self.eval_log)?
-                }
-                _ => self.accept_training(episode),
+            if matches!(episode.task.item.work, task::Work::Evaluate(_)) {
+                round.record(&episode.task.item, &episode.report)?;
+            } else {
+                tracing::warn!(work = ?episode.task.item.work, "unexpected episode during an evaluation round; ignored");
             }
         }
+        round.write(&mut self.eval_log)?;
         for (controller, gain) in round.mean_gains() {
             tracing::info!(
                 controller,
@@ -312,24 +407,76 @@ impl Orchestrator {
         Ok(())
     }
 
-    /// The next completed episode, waiting at most `wait`; also expires dead actors' leases.
-    fn next_episode(&mut self, wait: Duration) -> Option<CompletedEpisode> {
-        self.state.expire(Instant::now());
-        match self.inbox.try_recv() {
-            Ok(episode) => Some(episode),
-            Err(_) => {
-                std::thread::sleep(wait);
-                self.inbox.try_recv().ok()
+    /// Fails with [`Halt::Stopped`] once a stop is requested.
+    fn check_stop(&self) -> Phased<()> {
+        if self.shutdown.is_requested() {
+            Err(Halt::Stopped)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Waits for events and handles them until one brings an episode other than a training one,
+    /// which is returned; `None` when a lease deadline passed first.
+    fn next_episode(&mut self) -> Phased<Option<CompletedEpisode>> {
+        self.check_stop()?;
+        let mut event = self.inbox.wait(None);
+        while let Some(current) = event {
+            if let Some(episode) = self.handle(current)? {
+                return Ok(Some(episode));
             }
+            event = self.inbox.try_next();
+        }
+        Ok(None)
+    }
+
+    /// Handles every event already waiting, without blocking; episodes other than training ones
+    /// have no place outside their phase and are dropped.
+    fn handle_waiting_events(&mut self) -> Phased<()> {
+        self.check_stop()?;
+        while let Some(event) = self.inbox.try_next() {
+            if let Some(episode) = self.handle(event)? {
+                tracing::warn!(work = ?episode.task.item.work, "unexpected episode outside its phase; ignored");
+            }
+        }
+        Ok(())
+    }
+
+    /// Reacts to one event; a committed episode that is not a training one is handed back.
+    fn handle(&mut self, event: RunEvent) -> Phased<Option<CompletedEpisode>> {
+        match event {
+            RunEvent::EpisodeCommitted(episode) if episode.task.item.is_training() => {
+                self.accept_training(&episode);
+            }
+            RunEvent::EpisodeCommitted(episode) => return Ok(Some(*episode)),
+            RunEvent::WorkWanted {
+                actor_id,
+                policy_version,
+            } => {
+                self.collection.asked(actor_id, policy_version);
+                self.serve_askers();
+            }
+            RunEvent::ActorRegistered { actor_id } => tracing::debug!(actor_id, "actor joined"),
+            RunEvent::ActorLeft { actor_id } => self.collection.forget(actor_id),
+            RunEvent::ShutdownRequested => return Err(Halt::Stopped),
+        }
+        Ok(None)
+    }
+
+    /// Queues the training episodes the waiting actors may collect now.
+    fn serve_askers(&mut self) {
+        let items = self.collection.generate(
+            &self.state.limiter,
+            self.config.seed,
+            &mut self.progress.training_episodes,
+        );
+        if !items.is_empty() {
+            self.state.enqueue(items);
         }
     }
 
     /// Inserts a committed training episode into the replay buffer.
-    fn accept_training(&mut self, episode: CompletedEpisode) {
-        if !matches!(episode.task.item.kind, WorkKind::Training { .. }) {
-            tracing::warn!(kind = ?episode.task.item.kind, "unexpected episode outside its phase; ignored");
-            return;
-        }
+    fn accept_training(&mut self, episode: &CompletedEpisode) {
         let transitions = &episode.task.transitions;
         if let Err(error) = self.replay.insert(transitions) {
             tracing::error!(%error, "replay insert failed; episode dropped");
@@ -342,6 +489,24 @@ impl Orchestrator {
         let steps = f64::from(episode.report.steps.max(1));
         self.recent_rewards
             .push_back(episode.report.episode_return / steps);
+    }
+
+    /// After the run, waits until every actor has been told to shut down (they learn it at their
+    /// next `NextTask`) or has gone silent, for at most two lease lengths.
+    fn drain_actors(&mut self) {
+        let deadline = Instant::now() + 2 * self.state.run.lease;
+        while !self.state.registry().is_empty() {
+            if Instant::now() >= deadline || self.shutdown.is_requested() {
+                tracing::warn!(
+                    actors = self.state.registry().len(),
+                    "actors still registered after the run; stopping anyway"
+                );
+                return;
+            }
+            if let Some(RunEvent::ShutdownRequested) = self.inbox.wait(Some(deadline)) {
+                return;
+            }
+        }
     }
 }
 

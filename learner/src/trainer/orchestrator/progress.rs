@@ -1,5 +1,11 @@
 //! The orchestrator's counters, saved with every checkpoint (`run_state.toml`) so that a resumed run
 //! continues its step count, episode numbering and snapshot schedule.
+//!
+//! Two kinds of checkpoint carry them. A *snapshot* checkpoint falls on the schedule and is followed
+//! by an evaluation round; if the round did not finish (`evaluated_snapshot` is not its step), the
+//! resumed run evaluates it first. A *stop* checkpoint (`interrupted = true`) is written when the
+//! learner is told to stop between snapshots: no round is owed for it, and the snapshot that was due
+//! next (`next_snapshot_step`) is still due, even if the step count already reached it.
 
 use std::path::Path;
 
@@ -22,6 +28,13 @@ pub struct RunProgress {
     pub evaluated_snapshot: Option<u64>,
     /// Whether the reference controllers were evaluated.
     pub references_evaluated: bool,
+    /// Written on a stop signal, between snapshots: not a snapshot, so no evaluation round is owed.
+    #[serde(default)]
+    pub interrupted: bool,
+    /// Env-step count at which the next snapshot falls due (`None`: the next multiple of the
+    /// interval, as for a run that has not reached its first snapshot).
+    #[serde(default)]
+    pub next_snapshot_step: Option<u64>,
 }
 
 impl RunProgress {
@@ -42,7 +55,18 @@ impl RunProgress {
 
     /// The env-step count at which the next snapshot falls due.
     pub fn next_snapshot(&self, interval: u64) -> u64 {
-        (self.env_steps / interval + 1) * interval
+        self.next_snapshot_step
+            .unwrap_or_else(|| Self::snapshot_after(self.env_steps, interval))
+    }
+
+    /// The first snapshot step after `env_steps`: the next multiple of `interval`.
+    pub fn snapshot_after(env_steps: u64, interval: u64) -> u64 {
+        (env_steps / interval + 1) * interval
+    }
+
+    /// Whether this is a snapshot checkpoint whose evaluation round never finished.
+    pub fn round_owed(&self) -> bool {
+        !self.interrupted && self.env_steps > 0 && self.evaluated_snapshot != Some(self.env_steps)
     }
 }
 
@@ -61,10 +85,35 @@ mod tests {
             pretrained: true,
             evaluated_snapshot: Some(1000),
             references_evaluated: true,
+            interrupted: false,
+            next_snapshot_step: None,
         };
         progress.save(&dir).unwrap();
         assert_eq!(RunProgress::load(&dir).unwrap(), progress);
         assert_eq!(progress.next_snapshot(1000), 2000);
+        assert!(
+            progress.round_owed(),
+            "the round of step 1234 never finished"
+        );
+        // A stop checkpoint past a due snapshot owes no round of its own and keeps the due one.
+        let stopped = RunProgress {
+            interrupted: true,
+            next_snapshot_step: Some(1000),
+            ..progress
+        };
+        stopped.save(&dir).unwrap();
+        let loaded = RunProgress::load(&dir).unwrap();
+        assert_eq!(loaded, stopped);
+        assert!(!loaded.round_owed());
+        assert_eq!(loaded.next_snapshot(1000), 1000);
+        // Files written before these fields existed still load.
+        std::fs::write(
+            dir.join("run_state.toml"),
+            "env_steps = 10\npolicy_version = 1\ntraining_episodes = 1\npretrained = true\nreferences_evaluated = false\n",
+        )
+        .unwrap();
+        let old = RunProgress::load(&dir).unwrap();
+        assert!(!old.interrupted && old.next_snapshot_step.is_none());
         std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -3,13 +3,13 @@
 //! collection at their step counts.
 
 use std::sync::atomic::Ordering;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use common::proto::Phase;
 
-use super::{Orchestrator, IDLE_WAIT, PROGRESS_EVERY};
+use super::{Orchestrator, Phased};
 use crate::run::dir::RunDir;
-use crate::service::task_board::WorkKind;
+use crate::service::task_board::WorkItem;
 use crate::trainer::sac::UpdateMetrics;
 
 /// Header of `metrics.csv` (names follow CleanRL's `losses/…`, `charts/…`).
@@ -26,11 +26,14 @@ pub const METRICS_HEADER: [&str; 10] = [
     "env_steps_per_s",
 ];
 
-/// Updates run between two looks at the inbox.
+/// Updates run between two looks at the snapshot schedule.
 const UPDATE_CHUNK: u64 = 32;
 
+/// Time between progress lines.
+const PROGRESS_EVERY: Duration = Duration::from_secs(5);
+
 /// Throughput since the last metrics row.
-struct Rates {
+pub(super) struct Rates {
     since: Instant,
     updates: u64,
     env_steps: u64,
@@ -39,14 +42,13 @@ struct Rates {
 impl Orchestrator {
     /// Runs online SAC until `schedule.total_env_steps` transitions are committed, with a snapshot
     /// at every `schedule.snapshot_interval_steps`.
-    pub(super) fn train_online(&mut self) -> anyhow::Result<()> {
+    pub(super) fn train_online(&mut self) -> Phased<()> {
         let total = self.config.schedule.total_env_steps;
         let interval = self.config.schedule.snapshot_interval_steps;
         if self.progress.env_steps >= total {
             return Ok(());
         }
         tracing::info!(total_env_steps = total, "phase: online SAC");
-        let mut next_snapshot = self.progress.next_snapshot(interval);
         let mut rates = Rates {
             since: Instant::now(),
             updates: self.sac.updates_done,
@@ -55,20 +57,20 @@ impl Orchestrator {
         let started = (Instant::now(), self.progress.env_steps);
         self.open_collection(total);
         loop {
-            let received = self.take_committed();
             let updated = self.run_due_updates(UPDATE_CHUNK, &mut rates)?;
-            let done = self.progress.env_steps >= total;
-            if done || self.progress.env_steps >= next_snapshot {
+            let steps = self.progress.env_steps;
+            if steps >= total || steps >= self.progress.next_snapshot(interval) {
                 self.finish_in_flight(&mut rates)?;
                 if self.progress.env_steps >= total {
                     return Ok(());
                 }
                 self.snapshot()?;
-                next_snapshot = self.progress.next_snapshot(interval);
                 self.open_collection(total);
-            }
-            if received == 0 && updated == 0 {
-                std::thread::sleep(IDLE_WAIT);
+            } else if updated == 0 {
+                // Nothing to compute: sleep until the service reports something.
+                if let Some(episode) = self.next_episode()? {
+                    tracing::warn!(work = ?episode.task.item.work, "unexpected episode during online training; ignored");
+                }
             }
             self.progress_line(total, started);
         }
@@ -76,42 +78,34 @@ impl Orchestrator {
 
     fn open_collection(&mut self, total: u64) {
         self.state.counters.set_phase(Phase::Training);
-        self.state
-            .training
-            .open(1, total, self.progress.training_episodes);
+        self.collection.open(1, total);
+        self.serve_askers();
     }
 
     /// Stops new training work, waits for the episodes in flight and catches up on updates.
-    fn finish_in_flight(&mut self, rates: &mut Rates) -> anyhow::Result<()> {
-        self.state.training.close();
-        self.progress.training_episodes = self.state.training.episodes_generated();
-        let is_training = |kind: &WorkKind| matches!(kind, WorkKind::Training { .. });
-        while self.state.board().outstanding(|i| is_training(&i.kind)) > 0 {
-            if let Some(episode) = self.next_episode(IDLE_WAIT) {
-                self.accept_training(episode);
+    fn finish_in_flight(&mut self, rates: &mut Rates) -> Phased<()> {
+        self.collection.close();
+        // Queued episodes no actor has started yet are dropped: collection is over for now.
+        self.state.board().withdraw(WorkItem::is_training);
+        while self.state.board().outstanding(WorkItem::is_training) > 0 {
+            if let Some(episode) = self.next_episode()? {
+                tracing::warn!(work = ?episode.task.item.work, "unexpected episode while waiting for training episodes; ignored");
             }
         }
-        self.take_committed();
+        self.handle_waiting_events()?;
         while self.run_due_updates(u64::MAX, rates)? > 0 {}
         Ok(())
     }
 
-    /// Moves every committed episode from the inbox into the replay buffer; returns how many.
-    fn take_committed(&mut self) -> usize {
-        let mut n = 0;
-        while let Ok(episode) = self.inbox.try_recv() {
-            self.accept_training(episode);
-            n += 1;
-        }
-        n
-    }
-
-    /// Runs up to `limit` of the updates the rate limiter allows; returns how many ran.
-    fn run_due_updates(&mut self, limit: u64, rates: &mut Rates) -> anyhow::Result<u64> {
+    /// Runs up to `limit` of the updates the rate limiter allows; returns how many ran. Between
+    /// two updates it looks for a stop request and handles waiting events, so that neither a stop
+    /// nor an actor asking for work waits for a long burst of updates.
+    fn run_due_updates(&mut self, limit: u64, rates: &mut Rates) -> Phased<u64> {
         let batch_size = self.config.sac.batch_size;
         let due = self.state.limiter.updates_due().min(limit);
         let mut ran = 0;
         for _ in 0..due {
+            self.handle_waiting_events()?;
             let Some(batch) = self.replay.sample(batch_size) else {
                 break;
             };
@@ -124,12 +118,15 @@ impl Orchestrator {
                 .updates_done
                 .store(updates, Ordering::Relaxed);
             if updates.is_multiple_of(self.config.schedule.broadcast_interval_updates) {
-                self.publish_policy()?;
+                self.publish_policy();
             }
             if updates.is_multiple_of(self.config.schedule.metrics_interval_updates) {
                 self.metrics_row(&metrics, rates)?;
             }
+            // The learner caught up a little: actors held back by the limiter may collect again.
+            self.serve_askers();
         }
+        self.handle_waiting_events()?;
         Ok(ran)
     }
 

@@ -1,0 +1,63 @@
+//! What a requested stop keeps.
+//!
+//! The task board is closed first: from then on nothing is leased and no episode is committed, so
+//! the episodes acknowledged before the close, all of which are in the inbox, are exactly the ones
+//! the learner owes. The training ones go into the replay buffer; then, by phase:
+//!
+//! | stopped during | kept | `learner train --resume` |
+//! |---|---|---|
+//! | demonstrations | nothing (`demos.bin` is written only when the set is complete) | refuses: start the run again |
+//! | pretraining | `demos/demos.bin` | pretrains again from those demonstrations |
+//! | evaluation, online SAC | a stop checkpoint `checkpoints/step_<N>/` (networks, optimiser, replay, `run_state.toml` with `interrupted = true`), unless the newest checkpoint already holds this state | continues from it |
+//!
+//! Episodes in flight are abandoned; their leases die with the process, and a resumed run starts
+//! them again under new tasks. An evaluation round cut short leaves no rows in `eval.csv` and is run
+//! again in full.
+
+use super::{Orchestrator, RunOutcome};
+use crate::service::events::RunEvent;
+
+impl Orchestrator {
+    /// Closes the board, keeps what can be kept and reports it.
+    pub(super) fn stop(mut self) -> anyhow::Result<RunOutcome> {
+        self.state.board().close();
+        self.collection.close();
+        while let Some(event) = self.inbox.try_next() {
+            if let RunEvent::EpisodeCommitted(episode) = event {
+                if episode.task.item.is_training() {
+                    self.accept_training(&episode);
+                }
+            }
+        }
+        let checkpoint = if !self.progress.pretrained {
+            if self.run.demos().is_file() {
+                tracing::info!("stopped before pretraining finished; --resume pretrains again from the demonstrations");
+            } else {
+                tracing::info!("stopped while collecting demonstrations; nothing to resume, start the run again");
+            }
+            None
+        } else if self.saved == Some((self.progress.env_steps, self.sac.updates_done)) {
+            tracing::info!("the newest checkpoint holds the current state; nothing more to save");
+            self.run.latest_checkpoint()?
+        } else {
+            self.progress.interrupted = true;
+            let interval = self.config.schedule.snapshot_interval_steps;
+            self.progress.next_snapshot_step = Some(self.progress.next_snapshot(interval));
+            Some(self.save_checkpoint()?)
+        };
+        let status = self.state.counters.status();
+        let name = checkpoint
+            .as_ref()
+            .and_then(|dir| dir.file_name())
+            .map_or("none".into(), |n| n.to_string_lossy().into_owned());
+        // One parseable line for scripts and tests, like "run finished:".
+        println!(
+            "run stopped: env_steps={} updates={} episodes={} transitions={} checkpoint={name}",
+            self.progress.env_steps,
+            self.sac.updates_done,
+            status.episodes_completed,
+            status.transitions_received,
+        );
+        Ok(RunOutcome::Stopped(self.progress))
+    }
+}
