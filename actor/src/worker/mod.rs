@@ -7,9 +7,10 @@
 //!   expire.
 //! * SIGTERM / Ctrl-C raise the process's [`Shutdown`]: every environment abandons its episode
 //!   before its next step (an unfinished task is simply not reported; the learner re-issues it
-//!   when its lease runs out), registration stops retrying, and the process exits 0, within a
-//!   second or so: a step, or a reply on its way. Work that is not an episode step (generating a
-//!   turbulence box, building the LUT for an evaluation) finishes first.
+//!   when its lease runs out), registration stops retrying, and the process exits 0, usually
+//!   within a step. Work that cannot be cut short (generating a turbulence box, building the LUT
+//!   for an evaluation) is abandoned by exiting 0 anyway [`EXIT_DEADLINE`] after the signal; the
+//!   box cache is written to a temporary folder and renamed, so nothing half-written remains.
 //! * Every environment of one actor shares the process's Mann boxes and LUT.
 
 pub mod connection;
@@ -56,6 +57,9 @@ fn box_cache_dir(flag: Option<PathBuf>) -> Option<PathBuf> {
         })
 }
 
+/// How long after a stop request the process exits even if an environment is still busy.
+pub const EXIT_DEADLINE: Duration = Duration::from_secs(4);
+
 /// How one environment loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum LoopEnd {
@@ -77,6 +81,7 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
     let stop = Shutdown::new();
     let signals = runtime.block_on(async { StopSignals::install() })?;
     runtime.spawn(signals.forward_to(stop.clone()));
+    runtime.spawn(exit_after_deadline(stop.clone()));
     let name = args
         .name
         .clone()
@@ -210,6 +215,18 @@ fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Resu
             None => anyhow::bail!("NextTask reply without content"),
         }
     }
+}
+
+/// Ends the process with status 0 [`EXIT_DEADLINE`] after a stop request, in case an environment
+/// is inside work that does not look at the request (it returns normally long before, as a rule).
+async fn exit_after_deadline(stop: Shutdown) {
+    stop.requested().await;
+    tokio::time::sleep(EXIT_DEADLINE).await;
+    tracing::warn!(
+        deadline_s = EXIT_DEADLINE.as_secs_f64(),
+        "an environment is still busy after the stop request; exiting without it"
+    );
+    std::process::exit(0);
 }
 
 fn hostname() -> String {
