@@ -419,3 +419,41 @@ async fn an_actor_stopped_mid_episode_exits_in_time_and_its_task_goes_to_another
     drop(learner);
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stop_during_a_long_burst_of_updates_is_not_held_up_by_it() {
+    let dir = scratch_dir("stop-burst");
+    // 200 updates per committed step on wide networks: the first episode alone makes thousands
+    // of updates due at once, tens of seconds of work.
+    let config = tiny_with(&dir, "burst", |c| {
+        let sac = table(c, &["sac"]);
+        sac.insert("hidden_sizes".into(), vec![256, 256].into());
+        sac.insert("learning_starts".into(), 1.into());
+        sac.insert("gradient_steps_per_insert".into(), 200.0.into());
+        table(c, &["schedule"]).insert("evaluate_initial_policy".into(), false.into());
+    });
+    let learner = LearnerProcess::start_with(
+        &[
+            "train",
+            "--config",
+            config.to_str().unwrap(),
+            "--listen",
+            "127.0.0.1:0",
+            "--local-actors",
+            "2",
+        ],
+        Some(&dir),
+    );
+    wait_for_status(&learner.endpoint(), "the updates never started", |s| {
+        s.phase == Phase::Training as i32 && s.updates_done >= 50
+    })
+    .await;
+    let (line, stopped) = stop_learner(learner, Signal::Terminate);
+    // Stopped in the middle of the burst, and its state saved as it was.
+    let due = stopped["env_steps"] * 200;
+    assert!(stopped["updates"] < due, "{line}");
+    let checkpoint = checkpoint_dir(&dir.join("runs").join("tiny")).expect("a stop checkpoint");
+    let manifest = read_toml(&checkpoint.join("manifest.toml"));
+    assert_eq!(int(&manifest, "updates_done"), stopped["updates"]);
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -55,6 +55,8 @@ impl Orchestrator {
             env_steps: self.progress.env_steps,
         };
         let started = (Instant::now(), self.progress.env_steps);
+        // Fixed here, not re-derived from the growing step count; each snapshot sets the next.
+        self.progress.next_snapshot_step = Some(self.progress.next_snapshot(interval));
         self.open_collection(total);
         loop {
             let updated = self.run_due_updates(UPDATE_CHUNK, &mut rates)?;
