@@ -80,20 +80,25 @@ impl Signal {
 /// Sends `signal` to process `pid`. The caller must still own `pid` (a child it has not reaped), or
 /// the number may name an unrelated process.
 pub fn send_signal(pid: u32, signal: Signal) -> std::io::Result<()> {
-    let pid = libc::pid_t::try_from(pid).map_err(|_| std::io::ErrorKind::InvalidInput)?;
+    let pid = to_pid(pid)?;
     // SAFETY: kill(2) takes plain integers and touches no memory of this process.
-    if unsafe { libc::kill(pid, signal.number()) } == 0 {
-        Ok(())
-    } else {
-        Err(std::io::Error::last_os_error())
-    }
+    os_result(unsafe { libc::kill(pid, signal.number()) })
 }
 
 /// Sends `signal` to every process of process group `pgid`.
 pub fn send_signal_to_group(pgid: u32, signal: Signal) -> std::io::Result<()> {
-    let pgid = libc::pid_t::try_from(pgid).map_err(|_| std::io::ErrorKind::InvalidInput)?;
+    let pgid = to_pid(pgid)?;
     // SAFETY: killpg(2) takes plain integers and touches no memory of this process.
-    if unsafe { libc::killpg(pgid, signal.number()) } == 0 {
+    os_result(unsafe { libc::killpg(pgid, signal.number()) })
+}
+
+fn to_pid(id: u32) -> std::io::Result<libc::pid_t> {
+    libc::pid_t::try_from(id).map_err(|_| std::io::ErrorKind::InvalidInput.into())
+}
+
+/// A libc return code as a result (`-1` and `errno` on failure).
+fn os_result(code: libc::c_int) -> std::io::Result<()> {
+    if code == 0 {
         Ok(())
     } else {
         Err(std::io::Error::last_os_error())
@@ -102,7 +107,7 @@ pub fn send_signal_to_group(pgid: u32, signal: Signal) -> std::io::Result<()> {
 
 /// Whether any process of group `pgid` still exists (zombies not yet reaped included).
 pub fn group_alive(pgid: u32) -> bool {
-    let Ok(pgid) = libc::pid_t::try_from(pgid) else {
+    let Ok(pgid) = to_pid(pgid) else {
         return false;
     };
     // SAFETY: signal 0 only checks that the group exists; nothing is delivered.

@@ -130,6 +130,18 @@ impl LearnerProcess {
         wait_child(&mut self.child, limit)
     }
 
+    /// [`LearnerProcess::wait_for_line`] from async code (it blocks a thread of its own); hands the
+    /// process back with the line.
+    pub async fn wait_for_line_async(
+        mut self,
+        prefix: &'static str,
+        limit: Duration,
+    ) -> (Option<String>, Self) {
+        tokio::task::spawn_blocking(move || (self.wait_for_line(prefix, limit), self))
+            .await
+            .expect("waiting thread")
+    }
+
     /// Sends SIGTERM and waits up to `limit` for the process to exit; returns its exit status.
     pub fn terminate(mut self, limit: Duration) -> Option<ExitStatus> {
         self.signal(Signal::Terminate);

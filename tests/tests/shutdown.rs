@@ -21,6 +21,13 @@ const LEARNER_STOP: Duration = Duration::from_secs(10);
 const ACTOR_STOP: Duration = Duration::from_secs(5);
 const RUN_LIMIT: Duration = Duration::from_secs(300);
 
+/// `learner train` with `args` in `dir`, on a free loopback port, with two local actors.
+fn with_local_actors(dir: &Path, args: &[&str]) -> LearnerProcess {
+    let mut all = args.to_vec();
+    all.extend(["--listen", "127.0.0.1:0", "--local-actors", "2"]);
+    LearnerProcess::start_with(&all, Some(dir))
+}
+
 /// `tests/configs/tiny.toml` with `edit` applied, written into `dir`.
 fn tiny_with(dir: &Path, name: &str, edit: impl FnOnce(&mut toml::Table)) -> PathBuf {
     let text = std::fs::read_to_string(test_config("tiny")).unwrap();
@@ -126,18 +133,7 @@ async fn stop_mid_training_and_resume(name: &str, signal: Signal, total: u64) {
         table(c, &["schedule"]).insert("total_env_steps".into(), (total as i64).into());
         table(c, &["schedule"]).insert("snapshot_interval_steps".into(), 500.into());
     });
-    let learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-            "--local-actors",
-            "2",
-        ],
-        Some(&dir),
-    );
+    let learner = with_local_actors(&dir, &["train", "--config", config.to_str().unwrap()]);
     let endpoint = learner.endpoint();
     wait_for_status(&endpoint, "online training never got going", |s| {
         s.phase == Phase::Training as i32 && s.transitions_received >= 250
@@ -172,25 +168,10 @@ async fn stop_mid_training_and_resume(name: &str, signal: Signal, total: u64) {
     assert_eq!(int(manifest["replay"].as_table().unwrap(), "len"), steps);
     assert_eq!(int(&manifest, "updates_done"), stopped["updates"]);
 
-    let mut resumed = LearnerProcess::start_with(
-        &[
-            "train",
-            "--resume",
-            run.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-            "--local-actors",
-            "2",
-        ],
-        Some(&dir),
-    );
-    let line = tokio::task::spawn_blocking(move || {
-        let line = resumed.wait_for_line("run finished:", RUN_LIMIT);
-        (line, resumed)
-    })
-    .await
-    .unwrap();
-    let (line, mut resumed) = line;
+    let resumed = with_local_actors(&dir, &["train", "--resume", run.to_str().unwrap()]);
+    let (line, mut resumed) = resumed
+        .wait_for_line_async("run finished:", RUN_LIMIT)
+        .await;
     let finished = finished_fields(&line.expect("the resumed run did not finish"));
     assert!(finished["env_steps"] >= total, "{finished:?}");
     // Nothing lost, nothing twice: the resumed process committed exactly the steps it added.
@@ -235,11 +216,7 @@ async fn stops_in_pretraining_and_in_an_evaluation_round_end_quickly_and_resume(
         actor.insert("patience".into(), 1_000_000.into());
         table(c, &["env", "timing"]).insert("evaluation_duration_s".into(), 2000.0.into());
     });
-    let start = |args: &[&str]| {
-        let mut all = args.to_vec();
-        all.extend(["--listen", "127.0.0.1:0", "--local-actors", "2"]);
-        LearnerProcess::start_with(&all, Some(&dir))
-    };
+    let start = |args: &[&str]| with_local_actors(&dir, args);
     let run = dir.join("runs").join("tiny");
     let resume = ["train", "--resume", run.to_str().unwrap()];
 
@@ -295,14 +272,10 @@ async fn stops_in_pretraining_and_in_an_evaluation_round_end_quickly_and_resume(
     );
 
     // 3. Resumed again: the initial round in full, then the run to its end.
-    let mut learner = start(&resume);
-    let line = tokio::task::spawn_blocking(move || {
-        let line = learner.wait_for_line("run finished:", RUN_LIMIT);
-        (line, learner)
-    })
-    .await
-    .unwrap();
-    let (line, mut learner) = line;
+    let learner = start(&resume);
+    let (line, mut learner) = learner
+        .wait_for_line_async("run finished:", RUN_LIMIT)
+        .await;
     let finished = finished_fields(&line.expect("the resumed run did not finish"));
     assert!(finished["env_steps"] >= 150, "{finished:?}");
     assert_eq!(finished["transitions"], finished["env_steps"]);
@@ -432,18 +405,7 @@ async fn a_stop_during_a_long_burst_of_updates_is_not_held_up_by_it() {
         sac.insert("gradient_steps_per_insert".into(), 200.0.into());
         table(c, &["schedule"]).insert("evaluate_initial_policy".into(), false.into());
     });
-    let learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-            "--local-actors",
-            "2",
-        ],
-        Some(&dir),
-    );
+    let learner = with_local_actors(&dir, &["train", "--config", config.to_str().unwrap()]);
     wait_for_status(&learner.endpoint(), "the updates never started", |s| {
         s.phase == Phase::Training as i32 && s.updates_done >= 50
     })

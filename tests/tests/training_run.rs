@@ -117,7 +117,7 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
     let dir = scratch_dir("pipeline");
     let config = test_config("tiny");
     let config = config.to_str().unwrap();
-    let mut learner = LearnerProcess::start_with(
+    let learner = LearnerProcess::start_with(
         &["train", "--config", config, "--listen", "127.0.0.1:0"],
         Some(&dir),
     );
@@ -140,13 +140,9 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         ]
     );
 
-    let line = tokio::task::spawn_blocking(move || {
-        let line = learner.wait_for_line("run finished:", RUN_LIMIT);
-        (line, learner)
-    })
-    .await
-    .unwrap();
-    let (line, mut learner) = line;
+    let (line, mut learner) = learner
+        .wait_for_line_async("run finished:", RUN_LIMIT)
+        .await;
     let fields = finished_fields(&line.expect("the run did not finish"));
     assert!(fields["env_steps"] >= 150, "{fields:?}");
     assert_eq!(fields["batches_rejected"], 3, "{fields:?}");
