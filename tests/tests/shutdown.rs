@@ -305,10 +305,10 @@ async fn stops_in_pretraining_and_in_an_evaluation_round_end_quickly_and_resume(
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_actor_stopped_mid_episode_exits_in_time_and_its_task_goes_to_another() {
     let dir = scratch_dir("actor-sigterm");
-    // One demonstration episode, long enough that finishing it would take well over 5 s.
+    // One demonstration episode of about 2,600 steps (1–10 ms each, by the machine's load).
     let config = tiny_with(&dir, "long-episode", |c| {
         table(c, &["schedule"]).insert("demo_episodes".into(), 1.into());
-        table(c, &["env", "timing"]).insert("episode_flow_passes".into(), 12.0.into());
+        table(c, &["env", "timing"]).insert("episode_flow_passes".into(), 200.0.into());
     });
     let learner = LearnerProcess::start_with(
         &[
@@ -332,7 +332,8 @@ async fn an_actor_stopped_mid_episode_exits_in_time_and_its_task_goes_to_another
         s.actors_registered == 1 && s.phase == Phase::Demonstrations as i32
     })
     .await;
-    // It leases the only task at once, generates its box, then steps the episode.
+    // It leases the only task at once, generates its box, then steps the episode: stopped a moment
+    // after the box is there, it is in the middle of the episode, far from its end.
     eventually(RUN_LIMIT, "the first actor's box never appeared", || {
         let ready = std::fs::read_dir(&boxes).is_ok_and(|entries| {
             entries
@@ -342,7 +343,7 @@ async fn an_actor_stopped_mid_episode_exits_in_time_and_its_task_goes_to_another
         async move { ready }
     })
     .await;
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
     let sent = Instant::now();
     first.terminate();
     let exit = first
@@ -360,7 +361,11 @@ async fn an_actor_stopped_mid_episode_exits_in_time_and_its_task_goes_to_another
     );
     assert_eq!(after_stop.transitions_received, 0);
 
-    let _second = ActorProcess::start(&endpoint, "takes-over");
+    let _second = ActorProcess::start_with_env(
+        &endpoint,
+        "takes-over",
+        &[("WINDFARM_BOX_CACHE", boxes.to_str().unwrap())],
+    );
     let demos_path = dir
         .join("runs")
         .join("tiny")
@@ -378,7 +383,7 @@ async fn an_actor_stopped_mid_episode_exits_in_time_and_its_task_goes_to_another
     let demos = DemoSet::read(&demos_path).unwrap();
     assert_eq!(demos.episodes.len(), 1);
     assert!(
-        demos.steps() > 50,
+        demos.steps() > 2000,
         "a long episode: {} steps",
         demos.steps()
     );

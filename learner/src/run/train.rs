@@ -207,7 +207,7 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
     }
     .context("orchestrator thread panicked")?;
     if let Some(mut actors) = actors {
-        if matches!(outcome, Ok(RunOutcome::Finished(_))) {
+        if matches!(outcome, Ok(RunOutcome::Finished)) {
             // They leave by themselves once told the run is over.
             actors.wait(Duration::from_secs(10)).await;
         }
@@ -215,7 +215,7 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
     }
     let _ = stop_server.send(());
     server.await.context("server task")??;
-    if let RunOutcome::Stopped(_) = outcome? {
+    if outcome? == RunOutcome::Stopped {
         tracing::info!(
             "stopped; continue with: learner train --resume {}",
             folder.display()

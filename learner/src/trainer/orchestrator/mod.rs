@@ -59,12 +59,12 @@ pub enum Start {
 }
 
 /// How [`Orchestrator::run`] ended.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RunOutcome {
     /// Every phase is done and actors are told the run is over.
-    Finished(RunProgress),
+    Finished,
     /// A stop was requested; what could be kept is on disk (see [`stop`]).
-    Stopped(RunProgress),
+    Stopped,
 }
 
 /// Why a phase did not run to its end.
@@ -164,7 +164,7 @@ impl Orchestrator {
     /// Runs every remaining phase, or until a stop is requested.
     pub fn run(mut self) -> anyhow::Result<RunOutcome> {
         match self.phases() {
-            Ok(()) => Ok(RunOutcome::Finished(self.progress)),
+            Ok(()) => Ok(RunOutcome::Finished),
             Err(Halt::Stopped) => self.stop(),
             Err(Halt::Failed(error)) => Err(error),
         }

@@ -58,6 +58,6 @@ impl Orchestrator {
             status.episodes_completed,
             status.transitions_received,
         );
-        Ok(RunOutcome::Stopped(self.progress))
+        Ok(RunOutcome::Stopped)
     }
 }
