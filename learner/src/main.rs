@@ -37,6 +37,12 @@ enum Command {
     },
     /// Run a training run: demonstrations, pretraining, online SAC, snapshots and evaluation.
     Train(learner::run::train::TrainArgs),
+    /// Run a study (every pretraining level × seed of the config's `[study]`), then its report.
+    Study(learner::study::StudyArgs),
+    /// Write the summary, report and figures of a study folder or a run folder.
+    Report(learner::report::ReportArgs),
+    /// Write a checkpoint's actor as a policy file for `actor episode --controller policy`.
+    ExportPolicy(learner::run::export::ExportArgs),
     /// Measure throughput (e.g. `learner bench sac --batch 256 --threads 1 --json`).
     Bench {
         #[command(subcommand)]
@@ -58,6 +64,11 @@ async fn main() -> anyhow::Result<()> {
     tokio::spawn(StopSignals::install()?.forward_to(shutdown.clone()));
     match command {
         Command::Train(args) => learner::run::train::train(args, shutdown).await?,
+        Command::Study(args) => {
+            learner::study::study(args, async move { shutdown.requested().await }).await?
+        }
+        Command::Report(args) => learner::report::run(&args)?,
+        Command::ExportPolicy(args) => learner::run::export::run(&args)?,
         Command::Serve { listen } => {
             let (listener, bound) = server::bind(listen).await?;
             // The exact line tests and scripts parse to find the port.
@@ -71,7 +82,7 @@ async fn main() -> anyhow::Result<()> {
             );
             let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
             let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
-            let auth = common::auth::RequireToken::from_env().map_err(anyhow::Error::msg)?;
+            let auth = common::auth::RequireToken::from_env()?;
             tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
             let leases = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());
             let stop = shutdown.clone();

@@ -1,7 +1,8 @@
-//! Behaviour cloning learns: the actor imitates a known deterministic expert, the critics fit
+//! Behaviour cloning learns: the policy imitates a known deterministic expert, the critics fit
 //! returns, and the pretrained agent reads its demonstrations from the `common::demos` file format.
 
-use common::demos::{DemoSet, Episode};
+use common::demos::DemoSet;
+use common::transitions::{StepEnd, Transitions};
 use learner::bench::synthetic_demos;
 use learner::trainer::bc::{self, discounted_returns, PretrainConfig};
 use learner::trainer::sac::{Sac, SacConfig};
@@ -19,7 +20,7 @@ fn level_episodes(episodes: usize, steps: usize, seed: u64) -> DemoSet {
     };
     for _ in 0..episodes {
         let c: f32 = rng.gen_range(-1.0..1.0);
-        let mut episode = Episode::default();
+        let mut episode = Transitions::new(3, 1);
         let obs_at = |t: usize, rng: &mut rand_chacha::ChaCha8Rng| {
             [
                 c,
@@ -31,7 +32,13 @@ fn level_episodes(episodes: usize, steps: usize, seed: u64) -> DemoSet {
         for t in 0..steps {
             let a = (0.8 * c).tanh();
             let next = obs_at(t + 1, &mut rng);
-            episode.push(&s, &[a], c + 0.1 * a, &next, t + 1 == steps);
+            episode.push(
+                &s,
+                &[a],
+                c + 0.1 * a,
+                &next,
+                StepEnd::time_limit(t + 1 == steps),
+            );
             s = next;
         }
         set.episodes.push(episode);
@@ -41,12 +48,12 @@ fn level_episodes(episodes: usize, steps: usize, seed: u64) -> DemoSet {
 
 #[test]
 fn returns_are_discounted_backwards_within_each_episode() {
-    let mut a = Episode::default();
+    let mut a = Transitions::new(1, 1);
     for r in [1.0, 2.0, 4.0] {
-        a.push(&[0.0], &[0.0], r, &[0.0], false);
+        a.push(&[0.0], &[0.0], r, &[0.0], StepEnd::Continues);
     }
-    let mut b = Episode::default();
-    b.push(&[0.0], &[0.0], 5.0, &[0.0], true);
+    let mut b = Transitions::new(1, 1);
+    b.push(&[0.0], &[0.0], 5.0, &[0.0], StepEnd::Truncated);
     let set = DemoSet {
         obs_dim: 1,
         act_dim: 1,
@@ -57,7 +64,7 @@ fn returns_are_discounted_backwards_within_each_episode() {
 }
 
 #[test]
-fn actor_cloning_recovers_a_deterministic_expert() {
+fn policy_cloning_recovers_a_deterministic_expert() {
     learner::trainer::torch_setup::set_threads(1);
     // The file the environment will write, read back as behaviour cloning reads it.
     let path = std::env::temp_dir().join(format!("bc-demos-{}.bin", std::process::id()));
@@ -75,11 +82,17 @@ fn actor_cloning_recovers_a_deterministic_expert() {
         Device::Cpu,
     );
     let config = PretrainConfig::default();
-    let report =
-        bc::pretrain_actor(&mut sac.actor, &demos, &config.actor, Device::Cpu, &|| true).unwrap();
+    let report = bc::pretrain_policy(
+        &mut sac.policy,
+        &demos,
+        &config.policy,
+        Device::Cpu,
+        &|| true,
+    )
+    .unwrap();
     let curve = &report.curve;
     println!(
-        "actor BC: {} epochs, best {} (val NLL {:.3} from {:.3}), action error {:.4}",
+        "policy BC: {} epochs, best {} (val NLL {:.3} from {:.3}), action error {:.4}",
         curve.validation.len(),
         curve.best_epoch,
         curve.best_validation(),
@@ -102,7 +115,7 @@ fn actor_cloning_recovers_a_deterministic_expert() {
     // Early stopping: either the epoch budget ran out, or exactly `patience` epochs followed the best.
     let epochs = curve.validation.len();
     assert!(
-        epochs == config.actor.max_epochs || epochs == curve.best_epoch + config.actor.patience,
+        epochs == config.policy.max_epochs || epochs == curve.best_epoch + config.policy.patience,
         "{epochs} epochs, best {}",
         curve.best_epoch
     );
@@ -217,7 +230,7 @@ fn pretraining_stops_before_the_first_epoch_the_caller_refuses() {
         Device::Cpu,
     );
     let mut config = PretrainConfig::default();
-    config.actor.patience = usize::MAX;
+    config.policy.patience = usize::MAX;
     config.critic.patience = usize::MAX;
     // Three epochs allowed, then a stop is requested (as on SIGTERM between two epochs).
     let asked = std::cell::Cell::new(0);
@@ -226,8 +239,8 @@ fn pretraining_stops_before_the_first_epoch_the_caller_refuses() {
         asked.get() <= 3
     };
     let report = bc::pretrain(&mut sac, &demos, &config, &keep_going).unwrap();
-    assert_eq!(report.actor.curve.train.len(), 3);
-    assert!((1..=3).contains(&report.actor.curve.best_epoch));
+    assert_eq!(report.policy.curve.train.len(), 3);
+    assert!((1..=3).contains(&report.policy.curve.best_epoch));
     assert!(
         report.critic.curve.train.is_empty(),
         "the critics never start"

@@ -1,12 +1,16 @@
 //! Replay ring: wrap-around, uniform seeded sampling, batch validation, demonstration pre-loading.
 
-use common::demos::{DemoSet, Episode};
-use learner::trainer::replay::{ReplayBuffer, ReplayConfig, Transitions};
+use common::demos::DemoSet;
+use common::transitions::{StepEnd, Transitions};
+use learner::bench::synthetic_replay;
+use learner::trainer::replay::{ReplayBuffer, ReplayConfig};
 
 /// `n` transitions on obs 2 / act 1 whose every value encodes the transition id `first + i`.
 fn numbered(first: usize, n: usize) -> Transitions {
     let ids: Vec<f32> = (first..first + n).map(|i| i as f32).collect();
     Transitions {
+        obs_dim: 2,
+        act_dim: 1,
         obs: ids.iter().flat_map(|&i| [i, -i]).collect(),
         actions: ids.clone(),
         rewards: ids.iter().map(|i| i * 10.0).collect(),
@@ -21,14 +25,9 @@ fn numbered(first: usize, n: usize) -> Transitions {
 
 /// Concatenates sampled batches (a batch never exceeds the stored rows).
 fn concat(batches: impl Iterator<Item = Transitions>) -> Transitions {
-    let mut all = Transitions::default();
+    let mut all = Transitions::new(2, 1);
     for b in batches {
-        all.obs.extend(b.obs);
-        all.actions.extend(b.actions);
-        all.rewards.extend(b.rewards);
-        all.next_obs.extend(b.next_obs);
-        all.terminal.extend(b.terminal);
-        all.truncated.extend(b.truncated);
+        all.append(&b).unwrap();
     }
     all
 }
@@ -104,7 +103,7 @@ fn bad_batches_are_rejected_without_changing_the_buffer() {
     let mut replay = buffer(4, 0);
     let mut short = numbered(0, 2);
     short.next_obs.pop();
-    let err = replay.insert(&short).unwrap_err();
+    let err = replay.insert(&short).unwrap_err().to_string();
     assert!(
         err.contains("next_obs has 3 values, expected 4 for 2 rows"),
         "{err}"
@@ -114,6 +113,7 @@ fn bad_batches_are_rejected_without_changing_the_buffer() {
     assert!(replay
         .insert(&nan)
         .unwrap_err()
+        .to_string()
         .contains("rewards row 1 is not finite"));
     assert_eq!(replay.len(), 0);
     // 4 rows × (2 + 1 + 1 + 2 + 1 + 1) f32.
@@ -125,11 +125,13 @@ fn bad_batches_are_rejected_without_changing_the_buffer() {
 
 #[test]
 fn preloaded_demonstrations_mark_terminal_and_truncated_ends() {
-    let mut ended = Episode::default();
-    ended.push(&[1.0, 1.0], &[0.1], 1.0, &[2.0, 2.0], false);
-    ended.push(&[2.0, 2.0], &[0.2], 2.0, &[3.0, 3.0], false);
-    let mut timed_out = Episode::default();
-    timed_out.push(&[5.0, 5.0], &[0.5], 5.0, &[6.0, 6.0], true);
+    let mut ended = Transitions::new(2, 1);
+    ended.push(&[1.0, 1.0], &[0.1], 1.0, &[2.0, 2.0], StepEnd::Continues);
+    ended.push(&[2.0, 2.0], &[0.2], 2.0, &[3.0, 3.0], StepEnd::Continues);
+    ended.close_episode();
+    let mut timed_out = Transitions::new(2, 1);
+    timed_out.push(&[5.0, 5.0], &[0.5], 5.0, &[6.0, 6.0], StepEnd::Truncated);
+    timed_out.close_episode();
     let demos = DemoSet {
         obs_dim: 2,
         act_dim: 1,
@@ -153,4 +155,26 @@ fn preloaded_demonstrations_mark_terminal_and_truncated_ends() {
         };
         assert_eq!((terminal, truncated), expected, "reward {reward}");
     }
+}
+
+/// FNV-1a over the bits of every value of every column of 20 batches of 256 from a seeded buffer.
+fn sampled_digest() -> u64 {
+    let mut replay = synthetic_replay(24, 4, 500, 3);
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    for _ in 0..20 {
+        let batch = replay.sample(256).expect("500 rows stored");
+        for column in batch.columns() {
+            for byte in column.iter().flat_map(|v| v.to_bits().to_le_bytes()) {
+                hash = (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    hash
+}
+
+#[test]
+fn sampled_rows_are_pinned_bit_for_bit() {
+    // The digest the replay buffer gave before its columns became `common::transitions`; a change
+    // to filling, storing or sampling the ring that alters any sampled bit changes it.
+    assert_eq!(sampled_digest(), 0x5b8b_b425_7251_4c62);
 }

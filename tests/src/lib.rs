@@ -3,6 +3,11 @@
 //!
 //! The binaries are built by `scripts/test.sh` (`cargo build --release --bins`) before the tests run,
 //! with the same profile as the tests.
+//!
+//! [`import_graph`] reads the workspace's own sources for the check that no two files import each
+//! other, directly or around a loop (`tests/import_cycles.rs`).
+
+pub mod import_graph;
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
@@ -70,6 +75,20 @@ impl LearnerProcess {
 
     /// Like [`LearnerProcess::start_with`], with extra environment variables.
     pub fn start_with_env(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
+        let mut learner = Self::spawn(args, cwd, envs);
+        let line = learner
+            .wait_for_line("listening on ", Duration::from_secs(60))
+            .expect("learner did not start listening");
+        learner.addr = line["listening on ".len()..]
+            .trim()
+            .parse()
+            .expect("bound address");
+        learner
+    }
+
+    /// Starts the learner with `args` in `cwd` without waiting for anything (e.g. `learner
+    /// study`, which serves nothing itself); `addr` stays a placeholder.
+    pub fn spawn(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
         let mut command = Command::new(workspace_binary("learner"));
         command
             .args(args)
@@ -92,19 +111,11 @@ impl LearnerProcess {
                 }
             }
         });
-        let mut learner = Self {
+        Self {
             child,
             addr: "127.0.0.1:0".parse().expect("placeholder"),
             lines,
-        };
-        let line = learner
-            .wait_for_line("listening on ", Duration::from_secs(60))
-            .expect("learner did not start listening");
-        learner.addr = line["listening on ".len()..]
-            .trim()
-            .parse()
-            .expect("bound address");
-        learner
+        }
     }
 
     /// The endpoint URL for a tonic client.
@@ -262,5 +273,14 @@ pub fn finished_fields(line: &str) -> std::collections::HashMap<String, u64> {
         .split_whitespace()
         .filter_map(|kv| kv.split_once('='))
         .filter_map(|(k, v)| Some((k.to_string(), v.parse().ok()?)))
+        .collect()
+}
+
+/// The data rows of a CSV file written by the binaries (no quoted fields), split at commas.
+pub fn csv_rows(path: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
         .collect()
 }

@@ -8,7 +8,9 @@
 //! | evaluate C on case k | case k of the evaluation grid | C (greedy, lut, expert, policy) | no |
 //!
 //! Evaluation episodes send no transitions (they are not training data); their report carries the
-//! per-step farm power of the agent and the baseline farm.
+//! per-step farm power of the agent and the baseline farm and the agent's per-step yaws. Their
+//! baseline farm is the zero-yaw (Greedy) farm whatever the training baseline, and a stochastic
+//! policy samples with the run seed mixed in (the episode seed is the same for every run).
 //!
 //! A stop request (SIGTERM) is looked at before every environment step: the episode is abandoned
 //! where it is, nothing is reported, and the learner re-issues the task once its lease runs out.
@@ -19,17 +21,22 @@ use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use anyhow::{bail, Context};
+use common::controller::evaluated_controller;
+use common::env_config::BaselineController;
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
 use common::shutdown::Shutdown;
+use common::transitions::wire::BatchHeader;
+use common::transitions::Transitions;
 use tokio::runtime::Handle;
 use tokio_stream::wrappers::ReceiverStream;
 
 use super::connection::{Session, SharedPolicy};
 use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::controllers::{
-    Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
+    SerialRefineSetpoints,
 };
-use crate::env::runner::run_episode_until;
+use crate::env::runner::{record_step, run_episode_until};
 use crate::env::{Conditions, WindFarmEnv};
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
@@ -61,66 +68,6 @@ pub enum TaskOutcome {
     Abandoned,
 }
 
-/// Builds an accumulating batch of transitions for one task.
-struct BatchBuilder {
-    batch: TransitionBatch,
-}
-
-impl BatchBuilder {
-    fn new(
-        actor_id: u64,
-        task_id: u64,
-        policy_version: u64,
-        obs_dim: usize,
-        act_dim: usize,
-    ) -> Self {
-        Self {
-            batch: TransitionBatch {
-                actor_id,
-                task_id,
-                policy_version,
-                observation_dim: obs_dim as u32,
-                action_dim: act_dim as u32,
-                ..Default::default()
-            },
-        }
-    }
-
-    fn push(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        truncated: bool,
-    ) {
-        let b = &mut self.batch;
-        b.observations.extend_from_slice(obs);
-        b.actions.extend(action.iter().map(|a| a.clamp(-1.0, 1.0)));
-        b.rewards.push(reward);
-        b.next_observations.extend_from_slice(next_obs);
-        b.truncated.push(truncated);
-        b.terminal.push(false);
-        b.count += 1;
-    }
-
-    /// Takes the batch so far (with its sequence number) and starts the next one.
-    fn take(&mut self) -> TransitionBatch {
-        let next = TransitionBatch {
-            sequence: self.batch.sequence + 1,
-            observations: Vec::new(),
-            actions: Vec::new(),
-            rewards: Vec::new(),
-            next_observations: Vec::new(),
-            truncated: Vec::new(),
-            terminal: Vec::new(),
-            count: 0,
-            ..self.batch.clone()
-        };
-        std::mem::replace(&mut self.batch, next)
-    }
-}
-
 /// The Serial-Refine look-up table of the paper's LUT controller, over every speed from 4 to 25 m/s
 /// and the evaluation directions ±20° (clamped beyond): inside that range it equals the full
 /// 0–359° table, at a fraction of the build time.
@@ -141,14 +88,14 @@ fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
         grid,
         env.layout(),
         env.turbine(),
-        &optimize::Expert::default(),
+        &optimize::SteadyExpert::default(),
         false,
     )
 }
 
 fn expert_controller(env: &WindFarmEnv) -> Box<dyn Controller> {
-    Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-        expert: optimize::Expert::default(),
+    Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+        expert: optimize::SteadyExpert::default(),
         layout: env.layout().clone(),
         turbine: env.turbine().clone(),
     })))
@@ -213,46 +160,48 @@ pub fn run_task(
             let case = grid.get(evaluate.case_index as usize).with_context(|| {
                 format!("evaluation case {} of {}", evaluate.case_index, grid.len())
             })?;
-            let (controller, version): (Box<dyn Controller>, u64) =
-                match evaluate.controller.as_str() {
-                    "greedy" => (Box::new(Greedy), 0),
-                    "expert" => (expert_controller(env), 0),
-                    "lut" => {
-                        let table = ctx
-                            .lut
-                            .get_or_init(|| Arc::new(evaluation_lut(env)))
-                            .clone();
-                        let ti = table.grid.ti;
-                        (
-                            Box::new(LutController::new(
-                                table,
-                                crate::env::controllers::lut::DEFAULT_RHO,
-                                ti,
-                            )),
-                            0,
-                        )
-                    }
-                    "policy" => {
-                        let Some((version, network)) =
-                            policy_at_least(ctx, evaluate.policy_version)
-                        else {
-                            return Ok(TaskOutcome::Abandoned);
-                        };
-                        (
-                            Box::new(PolicyController::new(
-                                network,
-                                evaluate.stochastic,
-                                &config,
-                            )?),
-                            version,
-                        )
-                    }
-                    other => bail!("unknown controller `{other}`"),
-                };
+            let (controller, version): (Box<dyn Controller>, u64) = match evaluated_controller(
+                evaluate,
+            )? {
+                ControllerKind::Greedy => (Box::new(Greedy), 0),
+                ControllerKind::Expert => (expert_controller(env), 0),
+                ControllerKind::Lut => {
+                    let table = ctx
+                        .lut
+                        .get_or_init(|| Arc::new(evaluation_lut(env)))
+                        .clone();
+                    let ti = table.grid.ti;
+                    (
+                        Box::new(LutController::new(
+                            table,
+                            crate::env::controllers::lut::DEFAULT_RHO,
+                            ti,
+                        )),
+                        0,
+                    )
+                }
+                ControllerKind::Policy => {
+                    let Some((version, network)) = policy_at_least(ctx, evaluate.policy_version)
+                    else {
+                        return Ok(TaskOutcome::Abandoned);
+                    };
+                    let controller = PolicyController::new(network, evaluate.stochastic, &config)?
+                        .with_sampling_salt(ctx.session.run_seed);
+                    (Box::new(controller), version)
+                }
+                kind @ (ControllerKind::Constant | ControllerKind::Replay) => {
+                    bail!("controller {kind} cannot run an evaluation task (it has no yaw targets)")
+                }
+            };
             (controller, case.conditions(&config), version, false)
         }
     };
 
+    env.set_baseline(if sends_transitions {
+        ctx.session.env_config.baseline
+    } else {
+        BaselineController::Zero
+    });
     let session = ctx.session;
     let (obs_dim, act_dim) = (config.observation_dim(), config.action_dim());
     let (sender, receiver) = tokio::sync::mpsc::channel::<TransitionBatch>(8);
@@ -260,15 +209,10 @@ pub fn run_task(
     let push = ctx
         .runtime
         .spawn(async move { client.push_transitions(ReceiverStream::new(receiver)).await });
-    let mut builder = BatchBuilder::new(
-        session.actor_id,
-        task.task_id,
-        policy_version,
-        obs_dim,
-        act_dim,
-    );
+    let mut pending = Transitions::with_capacity(obs_dim, act_dim, BATCH_STEPS);
     let (mut batches_sent, mut episode_return) = (0u32, 0.0f64);
-    let (mut farm_power_w, mut baseline_power_w) = (Vec::new(), Vec::new());
+    let (mut farm_power_w, mut baseline_power_w, mut yaw_deg) =
+        (Vec::new(), Vec::new(), Vec::new());
     let mut stream_open = true;
     let summary = run_episode_until(
         env,
@@ -276,22 +220,27 @@ pub fn run_task(
         task.episode_seed,
         &conditions,
         || ctx.stop.is_requested(),
-        |t| {
-            episode_return += t.step.reward;
-            farm_power_w.push(t.step.info.agent_farm_power_w);
-            baseline_power_w.push(t.step.info.baseline_farm_power_w);
-            if !sends_transitions || !stream_open {
+        |obs, action, step| {
+            episode_return += step.reward;
+            if !sends_transitions {
+                farm_power_w.push(step.info.agent_farm_power_w);
+                baseline_power_w.push(step.info.baseline_farm_power_w);
+                yaw_deg.extend(step.info.yaw_deg.iter().map(|y| *y as f32));
                 return;
             }
-            builder.push(
-                t.obs,
-                t.action,
-                t.step.reward as f32,
-                &t.step.obs,
-                t.step.truncated,
-            );
-            if builder.batch.count as usize == BATCH_STEPS || t.step.truncated {
-                stream_open = sender.blocking_send(builder.take()).is_ok();
+            if !stream_open {
+                return;
+            }
+            record_step(&mut pending, obs, action, step);
+            if pending.len() == BATCH_STEPS || step.truncated {
+                let header = BatchHeader {
+                    actor_id: session.actor_id,
+                    task_id: task.task_id,
+                    policy_version,
+                    sequence: batches_sent,
+                };
+                let batch = pending.take().into_wire(header);
+                stream_open = sender.blocking_send(batch).is_ok();
                 batches_sent += 1;
             }
         },
@@ -323,16 +272,9 @@ pub fn run_task(
         wd_deg: conditions.wd_deg,
         ti: conditions.ti,
         box_id: conditions.box_ref.to_string(),
-        farm_power_w: if sends_transitions {
-            Vec::new()
-        } else {
-            farm_power_w
-        },
-        baseline_power_w: if sends_transitions {
-            Vec::new()
-        } else {
-            baseline_power_w
-        },
+        farm_power_w,
+        baseline_power_w,
+        yaw_deg,
     };
     let mut client = session.client.clone();
     if let Err(status) = ctx.runtime.block_on(client.report_episode(report)) {

@@ -5,17 +5,19 @@
 //! seed = 1                # every random stream derives from it
 //! [env]                   # common::env_config::EnvConfig (farm, timing, observation, ...)
 //! [sac]                   # learner::trainer::sac::SacConfig
-//! [pretrain]              # learner::trainer::bc::PretrainConfig (actor and critic BC)
+//! [pretrain]              # learner::trainer::bc::PretrainConfig (policy and critic BC)
 //! [replay]                # learner::trainer::replay::ReplayConfig
 //! [rate_limiter]          # learner::service::rate_limiter::RateLimiterConfig
 //! [schedule]              # phases: demonstrations, step budget, snapshots, evaluation
 //! [service]               # where the learner listens, task leases
+//! [study]                 # only for `learner study`: levels × seeds, report settings
 //! ```
 //! Unknown keys are errors, and every error names the file and the field.
 
 use std::path::Path;
 
 use anyhow::Context;
+use common::controller::ControllerKind;
 use common::env_config::EnvConfig;
 use serde::{Deserialize, Serialize};
 
@@ -33,7 +35,9 @@ pub const QUICK_CONFIG_TOML: &str = include_str!("../../../configs/quick.toml");
 pub struct RunConfig {
     /// Run name; artefacts go to `runs/<name>/`.
     pub name: String,
-    /// Run seed. Default 1.
+    /// Run seed. Default 1. Every agent stream (network initialisation, update noise, replay
+    /// sampling, BC splits and shuffles) and every training and demonstration episode derives from
+    /// it; the turbulence boxes and the evaluation conditions do not (`env.boxes.seed`).
     #[serde(default = "default_seed")]
     pub seed: u64,
     /// The environment every actor simulates.
@@ -42,7 +46,7 @@ pub struct RunConfig {
     /// SAC hyper-parameters.
     #[serde(default)]
     pub sac: SacConfig,
-    /// Behaviour-cloning pretraining of actor and critic.
+    /// Behaviour-cloning pretraining of policy and critics.
     #[serde(default)]
     pub pretrain: PretrainConfig,
     /// Replay buffer.
@@ -57,6 +61,9 @@ pub struct RunConfig {
     /// The gRPC service.
     #[serde(default)]
     pub service: ServiceConfig,
+    /// The study this config describes (`learner study`); ignored by `learner train`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study: Option<crate::study::config::StudyConfig>,
 }
 
 fn default_seed() -> u64 {
@@ -80,9 +87,9 @@ pub struct ScheduleConfig {
     pub metrics_interval_updates: u64,
     /// Evaluate the policy on the grid before online training (after pretraining). Default true.
     pub evaluate_initial_policy: bool,
-    /// Reference controllers evaluated once on the same grid (the paper's PyWake LUT). Default
-    /// `["lut"]`.
-    pub reference_controllers: Vec<String>,
+    /// Reference controllers evaluated once on the same grid: the paper's Greedy (zero yaw, gain 0
+    /// by definition: a check of the metric) and its PyWake LUT. Default `["greedy", "lut"]`.
+    pub reference_controllers: Vec<ControllerKind>,
     /// Only the first `n` cases of the evaluation grid (for quick runs); `None` = all 168; `0` = no
     /// evaluation rounds at all (e.g. a run fed only by external simulators). Default `None`.
     pub evaluation_cases: Option<usize>,
@@ -100,7 +107,7 @@ impl Default for ScheduleConfig {
             broadcast_interval_updates: 100,
             metrics_interval_updates: 1000,
             evaluate_initial_policy: true,
-            reference_controllers: vec!["lut".into()],
+            reference_controllers: vec![ControllerKind::Greedy, ControllerKind::Lut],
             evaluation_cases: None,
             stochastic_evaluation: true,
         }
@@ -154,6 +161,20 @@ impl RunConfig {
         toml::to_string(self).expect("a run config always serialises")
     }
 
+    /// The config with the agent's stream seeds derived from the run seed
+    /// ([`crate::trainer::seeds::agent_stream_seed`]): the per-stream `seed` fields of `[sac]`,
+    /// `[replay]` and `[pretrain.*]` become the seeds the streams really use.
+    pub fn with_agent_seeds(mut self) -> Self {
+        use crate::trainer::seeds::{agent_stream_seed, AgentStream};
+        let run = self.seed;
+        self.sac.seed = agent_stream_seed(run, AgentStream::Networks, self.sac.seed);
+        self.replay.seed = agent_stream_seed(run, AgentStream::Replay, self.replay.seed);
+        let p = &mut self.pretrain;
+        p.policy.seed = agent_stream_seed(run, AgentStream::PolicyBc, p.policy.seed);
+        p.critic.seed = agent_stream_seed(run, AgentStream::CriticBc, p.critic.seed);
+        self
+    }
+
     /// Checks values that parse but make no sense; the error names the field.
     pub fn validate(&self) -> anyhow::Result<()> {
         let field = |name: &str, reason: &str| anyhow::anyhow!("field `{name}`: {reason}");
@@ -162,7 +183,7 @@ impl RunConfig {
         }
         self.env
             .validate()
-            .map_err(|(f, reason)| field(&format!("env.{f}"), &reason))?;
+            .map_err(|e| field(&format!("env.{}", e.field), &e.reason))?;
         let s = &self.schedule;
         if s.snapshot_interval_steps == 0 {
             return Err(field(
@@ -185,7 +206,7 @@ impl RunConfig {
         if let Some(bad) = s
             .reference_controllers
             .iter()
-            .find(|c| !["greedy", "lut", "expert"].contains(&c.as_str()))
+            .find(|c| !ControllerKind::REFERENCES.contains(c))
         {
             return Err(field(
                 "schedule.reference_controllers",
@@ -200,6 +221,11 @@ impl RunConfig {
         }
         if self.sac.batch_size == 0 {
             return Err(field("sac.batch_size", "must be at least 1"));
+        }
+        if let Some(study) = &self.study {
+            study
+                .validate()
+                .map_err(|(name, reason)| field(&name, &reason))?;
         }
         Ok(())
     }
@@ -242,5 +268,21 @@ mod tests {
         let wrong_type =
             RunConfig::from_toml_str("name = \"x\"\nseed = \"one\"", "h.toml").unwrap_err();
         assert!(format!("{wrong_type:#}").contains("seed"), "{wrong_type:#}");
+        let controllers = [
+            (
+                "lutt",
+                "unknown controller `lutt` (valid: greedy, lut, expert, policy, constant)",
+            ),
+            ("policy", "`policy` is not one of greedy, lut, expert"),
+        ];
+        for (name, message) in controllers {
+            let text = format!("name = \"x\"\n[schedule]\nreference_controllers = [\"{name}\"]");
+            let err = RunConfig::from_toml_str(&text, "i.toml").unwrap_err();
+            let err = format!("{err:#}");
+            assert!(
+                err.contains("reference_controllers") && err.contains(message),
+                "{err}"
+            );
+        }
     }
 }

@@ -12,7 +12,6 @@ use std::time::Duration;
 
 use anyhow::Context;
 use common::auth::RequireToken;
-use common::demos::DemoSet;
 use common::shutdown::Shutdown;
 
 use crate::run::config::RunConfig;
@@ -65,22 +64,18 @@ fn prepare(args: &TrainArgs) -> anyhow::Result<Prepared> {
         let run = RunDir::open(folder)?;
         let config = RunConfig::from_file(&run.config())?;
         let Some(latest) = run.latest_checkpoint()? else {
-            // Stopped before pretraining finished: the demonstrations are all there is to keep.
+            // Stopped before pretraining finished: the demonstrations are all there is to keep,
+            // and phase 1 uses them again.
             anyhow::ensure!(
                 run.demos().is_file(),
                 "{} has no checkpoint and no demonstrations yet; start it again without --resume",
                 folder.display()
             );
-            let demos = DemoSet::read(&run.demos())
-                .with_context(|| format!("reading {}", run.demos().display()))?;
-            tracing::info!(
-                episodes = demos.episodes.len(),
-                "resuming from the demonstrations"
-            );
+            tracing::info!("no checkpoint yet: starting again from the stored demonstrations");
             return Ok(Prepared {
                 config,
                 run,
-                start: Start::FromDemos(demos),
+                start: Start::Fresh,
             });
         };
         let (sac, replay) = crate::trainer::checkpoint::load(&latest, tch::Device::Cpu)?;
@@ -131,7 +126,7 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
     let Prepared { config, run, start } = prepared;
     let (env_steps, updates) = match &start {
         Start::Checkpoint(parts) => (parts.2.env_steps, parts.0.updates_done),
-        Start::Fresh | Start::FromDemos(_) => (0, 0),
+        Start::Fresh => (0, 0),
     };
     let limiter = Arc::new(RateLimiter::resumed(
         &config.sac,
@@ -161,7 +156,7 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
             )
         })?,
     };
-    let auth = RequireToken::from_env().map_err(anyhow::Error::msg)?;
+    let auth = RequireToken::from_env()?;
     let (listener, bound) = crate::service::server::bind(listen).await?;
     println!("listening on {bound}");
     tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), "learner serving");
@@ -181,7 +176,7 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
         },
     ));
     let actors = if args.local_actors > 0 {
-        // Boxes depend on the run seed and grid only, so runs in one folder share them.
+        // Boxes depend on `env.boxes` only, so the runs in one folder (a study) share them.
         let box_cache = run.root().parent().unwrap_or(run.root()).join("box-cache");
         Some(LocalActors::spawn(
             args.local_actors,

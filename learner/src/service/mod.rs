@@ -32,12 +32,14 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use common::controller::{capable_controllers, evaluated_controller};
 use common::proto::learner_server::Learner;
 use common::proto::{
     next_task_reply, task, ActReply, ActRequest, EpisodeAck, EpisodeReport, NextTaskReply,
     NextTaskRequest, PolicyWeights, PushSummary, RegisterReply, RegisterRequest, Shutdown,
     StatusReply, StatusRequest, TransitionBatch, Wait, WatchWeightsRequest,
 };
+use common::transitions::Transitions;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
@@ -173,9 +175,8 @@ impl Learner for LearnerService {
         let accepts = |item: &WorkItem| match &item.work {
             task::Work::CollectExpert(_) => capabilities.can_collect_expert,
             task::Work::CollectTraining(training) => held_version >= training.min_policy_version,
-            task::Work::Evaluate(evaluate) => {
-                capabilities.controllers.contains(&evaluate.controller)
-            }
+            task::Work::Evaluate(evaluate) => evaluated_controller(evaluate)
+                .is_ok_and(|c| capable_controllers(&capabilities).contains(&c)),
         };
         let lease = || -> Option<LeasedTask> {
             self.state
@@ -217,7 +218,15 @@ impl Learner for LearnerService {
                 return self.reject(status);
             }
             let count = u64::from(batch.count);
-            match self.state.board().stage(batch, Instant::now()) {
+            let (header, transitions) = match Transitions::from_wire(batch) {
+                Ok(converted) => converted,
+                Err(error) => return self.reject(Status::invalid_argument(error.to_string())),
+            };
+            match self
+                .state
+                .board()
+                .stage(header, transitions, Instant::now())
+            {
                 Ok(StageOutcome::Accepted) => {
                     summary.batches_accepted += 1;
                     summary.transitions_accepted += count;
@@ -235,6 +244,7 @@ impl Learner for LearnerService {
     ) -> Result<Response<EpisodeAck>, Status> {
         let report = request.into_inner();
         self.known_actor(report.actor_id)?;
+        validation::check_report(&report, self.state.run.dims)?;
         let committed = self.state.commit(report).map_err(task_error)?;
         Ok(Response::new(EpisodeAck {
             transitions_committed: committed,
@@ -280,6 +290,7 @@ impl Learner for LearnerService {
         }
         let mut reply = self.state.counters.status();
         reply.policy_version = self.state.weights.version();
+        reply.env_steps = self.state.limiter.inserted();
         Ok(Response::new(reply))
     }
 }

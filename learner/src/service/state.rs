@@ -87,7 +87,7 @@ impl SharedState {
     ) -> (Arc<Self>, EventInbox) {
         let (events, receiver) = mpsc::channel();
         let state = Arc::new(Self {
-            board: Mutex::new(TaskBoard::new(run.lease)),
+            board: Mutex::new(TaskBoard::new(run.lease, run.dims)),
             run,
             counters,
             limiter,

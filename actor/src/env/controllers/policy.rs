@@ -1,58 +1,84 @@
-//! The learned policy as a controller: the SAC actor MLP of [`common::policy`], deterministic
+//! The learned policy as a controller: the SAC policy MLP of [`common::policy`], deterministic
 //! (`a = tanh μ(s)`) or stochastic (`a = tanh(μ + σ ε)`, ε from a per-episode seeded generator).
+//!
+//! The generator is seeded from the episode seed, mixed with a sampling salt when one is set: an
+//! evaluation episode's seed is the same for every run of a study (identical conditions), and
+//! the salt (the run seed) keeps each run's sampled actions its own.
 
 use std::path::Path;
 
-use anyhow::bail;
 use common::env_config::EnvConfig;
 use common::policy::MlpPolicy;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Controller, EpisodeStart};
-use crate::env::Measurements;
+use super::{Controller, ControllerError, ControllerKind, EpisodeStart};
+use crate::env::environment::Measurements;
 
 /// A policy network driving the yaws.
 #[derive(Debug, Clone)]
 pub struct PolicyController {
     policy: MlpPolicy,
     stochastic: bool,
+    sampling_salt: Option<u64>,
     rng: ChaCha8Rng,
 }
 
 impl PolicyController {
     /// Wraps `policy`; refuses one whose dimensions do not match `config`'s observation and action.
-    pub fn new(policy: MlpPolicy, stochastic: bool, config: &EnvConfig) -> anyhow::Result<Self> {
+    pub fn new(
+        policy: MlpPolicy,
+        stochastic: bool,
+        config: &EnvConfig,
+    ) -> Result<Self, ControllerError> {
         let (obs, act) = (config.observation_dim(), config.action_dim());
         if policy.obs_dim() != obs || policy.act_dim() != act {
-            bail!(
-                "policy has observation dim {} and action dim {}, the environment needs {obs} and {act}",
-                policy.obs_dim(),
-                policy.act_dim()
-            );
+            return Err(ControllerError::PolicyDims {
+                policy_obs: policy.obs_dim(),
+                policy_act: policy.act_dim(),
+                env_obs: obs,
+                env_act: act,
+            });
         }
         Ok(Self {
             policy,
             stochastic,
+            sampling_salt: None,
             rng: ChaCha8Rng::seed_from_u64(0),
         })
     }
 
+    /// Mixes `salt` into the seed of every episode's sampling generator.
+    pub fn with_sampling_salt(mut self, salt: u64) -> Self {
+        self.sampling_salt = Some(salt);
+        self
+    }
+
     /// Loads the weight file at `path` (see [`common::policy`]) and checks its dimensions.
-    pub fn load(path: &Path, stochastic: bool, config: &EnvConfig) -> anyhow::Result<Self> {
+    pub fn load(
+        path: &Path,
+        stochastic: bool,
+        config: &EnvConfig,
+    ) -> Result<Self, ControllerError> {
         let policy = MlpPolicy::load(path)?;
-        Self::new(policy, stochastic, config)
-            .map_err(|e| anyhow::anyhow!("policy file {}: {e}", path.display()))
+        Self::new(policy, stochastic, config).map_err(|e| ControllerError::PolicyFile {
+            path: path.to_path_buf(),
+            error: Box::new(e),
+        })
     }
 }
 
 impl Controller for PolicyController {
-    fn name(&self) -> &str {
-        "policy"
+    fn kind(&self) -> ControllerKind {
+        ControllerKind::Policy
     }
 
-    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> anyhow::Result<()> {
-        self.rng = ChaCha8Rng::seed_from_u64(start.seed);
+    fn begin_episode(&mut self, start: &EpisodeStart<'_>) -> Result<(), ControllerError> {
+        let seed = match self.sampling_salt {
+            Some(salt) => common::seeds::mix64(start.seed ^ common::seeds::splitmix64(salt)),
+            None => start.seed,
+        };
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
         Ok(())
     }
 

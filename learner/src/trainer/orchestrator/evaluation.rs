@@ -1,17 +1,21 @@
-//! Evaluation rounds: the grid's cases as tasks, and their results as rows of `eval.csv`.
+//! Evaluation rounds: the grid's cases as tasks, and their results as rows of `eval.csv` and a
+//! series file (`crate::run::series`).
 //!
 //! A case's gain is the paper's metric for one episode: the mean over its agent steps of
-//! `100 (P_farm / P_baseline − 1)`, with the baseline farm simulated in the identical inflow; steps
-//! where the baseline produces nothing are left out. The round's figure is the mean over its cases.
-//!
-//! A round's rows are written when its last case is in: a round cut short by a stop leaves no rows,
-//! and the resumed run evaluates that snapshot again from the start, so every case appears once.
+//! `100 (P_farm / P_baseline − 1)`, with the baseline farm (zero yaw, the paper's Greedy) simulated
+//! in the identical inflow; steps where the baseline produces nothing are left out. The round's
+//! figure is the mean over its cases. A round's results are written only once every episode is in,
+//! so a run killed mid-round leaves no partial round behind and evaluates it again on resume.
 
 use std::collections::BTreeMap;
 
+use std::path::Path;
+
+use common::controller::{evaluate_task, evaluated_controller, ControllerKind};
 use common::proto::{task, EpisodeReport, Evaluate};
 
 use crate::run::dir::CsvLog;
+use crate::run::series::{EpisodeMeta, EpisodeSeries, RoundSeries};
 use crate::service::task_board::WorkItem;
 
 /// Header of `eval.csv`.
@@ -46,27 +50,29 @@ pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
     }
 }
 
-/// The work items of one round: every case for every controller.
+/// The work items of one round: every case for every controller; case `k` has the same episode
+/// seed for every controller, snapshot and run seed (it derives from `env_seed`). `stochastic`:
+/// the policy samples its actions (`schedule.stochastic_evaluation`).
 pub fn round_items(
-    controllers: &[(String, u64)],
+    controllers: &[(ControllerKind, u64)],
     cases: u32,
     snapshot_step: u64,
-    run_seed: u64,
+    env_seed: u64,
+    stochastic: bool,
 ) -> Vec<WorkItem> {
     let mut items = Vec::new();
     for (controller, policy_version) in controllers {
         for case_index in 0..cases {
             items.push(WorkItem {
-                work: task::Work::Evaluate(Evaluate {
-                    controller: controller.clone(),
+                work: task::Work::Evaluate(evaluate_task(
+                    *controller,
                     case_index,
-                    policy_version: *policy_version,
+                    *policy_version,
                     snapshot_step,
-                    // As in the paper: the policy samples its actions during evaluation too.
-                    stochastic: true,
-                }),
+                    stochastic,
+                )),
                 episode_seed: crate::trainer::seeds::evaluation_episode_seed(
-                    run_seed,
+                    env_seed,
                     case_index.into(),
                 ),
             });
@@ -75,20 +81,30 @@ pub fn round_items(
     items
 }
 
-/// Collects one round's results, then writes them to `eval.csv`.
+/// Collects one round's results; [`EvalRound::write`] stores them once the round is complete.
 pub struct EvalRound {
     expected: usize,
-    gains: BTreeMap<String, Vec<f64>>,
+    snapshot_step: u64,
+    gains: BTreeMap<ControllerKind, Vec<f64>>,
     rows: Vec<Vec<String>>,
+    series: RoundSeries,
 }
 
 impl EvalRound {
-    /// A round waiting for `expected` episodes.
-    pub fn new(expected: usize) -> Self {
+    /// A round of the snapshot at `snapshot_step` waiting for `expected` episodes of a farm of
+    /// `turbines` turbines stepping every `dt_env_s`.
+    pub fn new(expected: usize, snapshot_step: u64, turbines: usize, dt_env_s: f64) -> Self {
         Self {
             expected,
+            snapshot_step,
             gains: BTreeMap::new(),
-            rows: Vec::new(),
+            rows: Vec::with_capacity(expected),
+            series: RoundSeries {
+                snapshot_step,
+                turbines,
+                dt_env_s,
+                episodes: Vec::with_capacity(expected),
+            },
         }
     }
 
@@ -97,22 +113,27 @@ impl EvalRound {
         self.rows.len() >= self.expected
     }
 
-    /// Records one evaluation episode.
+    /// Records one evaluation episode (kept in memory until [`Self::write`]).
     pub fn record(&mut self, item: &WorkItem, report: &EpisodeReport) -> anyhow::Result<()> {
-        let task::Work::Evaluate(Evaluate {
-            controller,
+        let task::Work::Evaluate(evaluate) = &item.work else {
+            anyhow::bail!("not an evaluation episode: {item:?}");
+        };
+        let controller = &evaluated_controller(evaluate)?;
+        let Evaluate {
             case_index,
             policy_version,
             snapshot_step,
             ..
-        }) = &item.work
-        else {
-            anyhow::bail!("not an evaluation episode: {item:?}");
-        };
+        } = evaluate;
         let gain = episode_gain_pct(report);
+        anyhow::ensure!(
+            *snapshot_step == self.snapshot_step,
+            "an episode of snapshot {snapshot_step} in the round of {}",
+            self.snapshot_step
+        );
         self.rows.push(vec![
             snapshot_step.to_string(),
-            controller.clone(),
+            controller.to_string(),
             policy_version.to_string(),
             case_index.to_string(),
             format!("{:.3}", report.ws_ms),
@@ -123,20 +144,63 @@ impl EvalRound {
             format!("{:.1}", report.mean_farm_power_w),
             format!("{:.1}", report.mean_baseline_power_w),
         ]);
-        self.gains.entry(controller.clone()).or_default().push(gain);
+        self.gains.entry(*controller).or_default().push(gain);
+        // Episodes from simulators that send no per-step series are stored with none.
+        let turbines = self.series.turbines;
+        let complete = report.farm_power_w.len() == report.steps as usize
+            && report.baseline_power_w.len() == report.steps as usize
+            && report.yaw_deg.len() == report.steps as usize * turbines;
+        let narrow = |v: &[f64]| v.iter().map(|p| *p as f32).collect::<Vec<f32>>();
+        self.series.episodes.push(EpisodeSeries {
+            meta: EpisodeMeta {
+                controller: controller.to_string(),
+                case_index: *case_index,
+                policy_version: *policy_version,
+                ws_ms: report.ws_ms,
+                wd_deg: report.wd_deg,
+                box_id: report.box_id.clone(),
+                steps: if complete { report.steps as usize } else { 0 },
+            },
+            farm_power_w: if complete {
+                narrow(&report.farm_power_w)
+            } else {
+                Vec::new()
+            },
+            baseline_power_w: if complete {
+                narrow(&report.baseline_power_w)
+            } else {
+                Vec::new()
+            },
+            yaw_deg: if complete {
+                report.yaw_deg.clone()
+            } else {
+                Vec::new()
+            },
+        });
         Ok(())
     }
 
-    /// Writes the round's rows, in the order they came in.
-    pub fn write(&self, log: &mut CsvLog) -> anyhow::Result<()> {
-        self.rows.iter().try_for_each(|row| log.row(row))
+    /// Writes the complete round: its rows to `eval.csv` (sorted by controller and case) and its
+    /// series to `series_path`.
+    pub fn write(mut self, log: &mut CsvLog, series_path: &Path) -> anyhow::Result<()> {
+        anyhow::ensure!(self.is_complete(), "writing an incomplete evaluation round");
+        self.series.episodes.sort_by(|a, b| {
+            (&a.meta.controller, a.meta.case_index).cmp(&(&b.meta.controller, b.meta.case_index))
+        });
+        self.series.write(series_path)?;
+        self.rows
+            .sort_by(|a, b| (&a[1], a[3].parse::<u32>().ok()).cmp(&(&b[1], b[3].parse().ok())));
+        for row in &self.rows {
+            log.row(row)?;
+        }
+        Ok(())
     }
 
     /// Mean gain per controller.
-    pub fn mean_gains(&self) -> BTreeMap<String, f64> {
+    pub fn mean_gains(&self) -> BTreeMap<ControllerKind, f64> {
         self.gains
             .iter()
-            .map(|(c, g)| (c.clone(), g.iter().sum::<f64>() / g.len().max(1) as f64))
+            .map(|(c, g)| (*c, g.iter().sum::<f64>() / g.len().max(1) as f64))
             .collect()
     }
 }
@@ -162,8 +226,28 @@ mod tests {
     }
 
     #[test]
+    fn evaluation_tasks_carry_the_stochastic_setting_both_ways() {
+        for stochastic in [true, false] {
+            let items = round_items(&[(ControllerKind::Policy, 2)], 4, 100, 9, stochastic);
+            match &items[3].work {
+                task::Work::Evaluate(e) => {
+                    assert_eq!((e.stochastic, e.case_index), (stochastic, 3));
+                    assert_eq!(evaluated_controller(e), Ok(ControllerKind::Policy));
+                }
+                other => panic!("not an evaluation task: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
     fn a_round_covers_every_case_for_every_controller_with_shared_seeds() {
-        let items = round_items(&[("policy".into(), 3), ("lut".into(), 0)], 4, 1000, 9);
+        let items = round_items(
+            &[(ControllerKind::Policy, 3), (ControllerKind::Lut, 0)],
+            4,
+            1000,
+            9,
+            true,
+        );
         assert_eq!(items.len(), 8);
         assert_eq!(
             items[0].episode_seed, items[4].episode_seed,

@@ -5,7 +5,8 @@
 //! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
 //!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
 //!    is broadcast as version 1.
-//! 3. **Evaluation** of the initial policy and, once, of the reference controllers (LUT).
+//! 3. **Snapshot at step 0**: a checkpoint of the pretrained agent and the evaluation of the
+//!    initial policy and, once, of the reference controllers (Greedy and LUT by default).
 //! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows
 //!    ([`collection`]); each committed episode goes into the replay buffer and the learner runs the
 //!    updates the schedule allows, broadcasting weights every `broadcast_interval_updates`.
@@ -33,7 +34,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
-use common::demos::{DemoSet, Episode};
+use common::controller::ControllerKind;
+use common::demos::DemoSet;
 use common::proto::{task, Phase};
 use common::shutdown::Shutdown;
 
@@ -42,7 +44,7 @@ use crate::run::dir::{CsvLog, RunDir};
 use crate::service::events::{EventInbox, RunEvent};
 use crate::service::state::{CompletedEpisode, SharedState};
 use crate::service::task_board::WorkItem;
-use crate::trainer::replay::{ReplayBuffer, Transitions};
+use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
 use collection::Collection;
 use evaluation::{EvalRound, EVAL_HEADER};
@@ -50,10 +52,9 @@ use progress::RunProgress;
 
 /// Where a run starts.
 pub enum Start {
-    /// A new run: demonstrations are collected first.
+    /// From the beginning: demonstrations first (those an earlier attempt of the run stored are
+    /// used again).
     Fresh,
-    /// A run stopped before pretraining finished: its demonstrations are used again.
-    FromDemos(DemoSet),
     /// A run continuing from a checkpoint.
     Checkpoint(Box<(Sac, ReplayBuffer, RunProgress)>),
 }
@@ -95,8 +96,6 @@ pub struct Orchestrator {
     sac: Sac,
     replay: ReplayBuffer,
     progress: RunProgress,
-    /// Demonstrations kept from a run stopped before its pretraining finished.
-    reused_demos: Option<DemoSet>,
     collection: Collection,
     /// `(env_steps, updates)` of the newest checkpoint on disk.
     saved: Option<(u64, u64)>,
@@ -120,6 +119,7 @@ impl Orchestrator {
         shutdown: Shutdown,
     ) -> anyhow::Result<Self> {
         let dims = state.run.dims;
+        let config = config.with_agent_seeds();
         let fresh = || {
             (
                 Sac::new(
@@ -132,12 +132,11 @@ impl Orchestrator {
                 RunProgress::default(),
             )
         };
-        let (reused_demos, saved, (sac, replay, progress)) = match start {
-            Start::Fresh => (None, None, fresh()),
-            Start::FromDemos(demos) => (Some(demos), None, fresh()),
+        let (saved, (sac, replay, progress)) = match start {
+            Start::Fresh => (None, fresh()),
             Start::Checkpoint(parts) => {
                 let saved = (parts.2.env_steps, parts.0.updates_done);
-                (None, Some(saved), *parts)
+                (Some(saved), *parts)
             }
         };
         let eval_log = CsvLog::append(&run.csv("eval.csv"), &EVAL_HEADER)?;
@@ -151,7 +150,6 @@ impl Orchestrator {
             sac,
             replay,
             progress,
-            reused_demos,
             collection: Collection::default(),
             saved,
             eval_log,
@@ -172,26 +170,23 @@ impl Orchestrator {
 
     fn phases(&mut self) -> Phased<()> {
         if !self.progress.pretrained {
-            let demos = match self.reused_demos.take() {
-                Some(demos) => demos,
-                None => self.collect_demonstrations()?,
-            };
+            let demos = self.collect_demonstrations()?;
             self.pretrain(&demos)?;
             self.progress.pretrained = true;
         }
         // Version 1 after pretraining; on resume, the restored policy under the next version
         // (the new process has broadcast nothing yet).
         self.publish_policy();
-        if self.progress.evaluated_snapshot.is_none()
-            && self.config.schedule.evaluate_initial_policy
-        {
-            self.evaluation_round()?;
-        }
-        if self.progress.round_owed() {
-            // Resumed from a snapshot whose round was cut short: evaluate it before going on.
-            self.evaluation_round()?;
-            self.progress
-                .save(&self.run.checkpoint(self.progress.env_steps))?;
+        let step = self.progress.env_steps;
+        if self.progress.evaluated_snapshot != Some(step) {
+            let at_latest = self.run.latest_checkpoint()? == Some(self.run.checkpoint(step));
+            if at_latest && !self.progress.interrupted {
+                // Resumed from a snapshot whose evaluation round did not complete.
+                self.evaluation_round()?;
+                self.progress.save(&self.run.checkpoint(step))?;
+            } else if step == 0 && self.config.schedule.evaluate_initial_policy {
+                self.snapshot()?;
+            }
         }
         let online = (
             Instant::now(),
@@ -225,10 +220,23 @@ impl Orchestrator {
         Ok(())
     }
 
-    /// Phase 1: expert episodes from the actors, written as the demonstration set.
+    /// Phase 1: expert episodes from the actors, written as the demonstration set (or the set an
+    /// earlier attempt of this run wrote, if it holds enough episodes of the right dimensions).
     fn collect_demonstrations(&mut self) -> Phased<DemoSet> {
         let dims = self.state.run.dims;
         let wanted = self.config.schedule.demo_episodes;
+        if wanted > 0 && self.run.demos().is_file() {
+            let stored = DemoSet::read(&self.run.demos())?;
+            if stored.obs_dim == dims.observation_dim
+                && stored.act_dim == dims.action_dim
+                && stored.episodes.len() as u64 >= wanted
+            {
+                tracing::info!(episodes = wanted, "reusing the stored demonstrations");
+                let mut demos = stored;
+                demos.episodes.truncate(wanted as usize);
+                return Ok(demos);
+            }
+        }
         let mut demos = DemoSet {
             obs_dim: dims.observation_dim,
             act_dim: dims.action_dim,
@@ -254,9 +262,10 @@ impl Orchestrator {
                 tracing::warn!(work = ?episode.task.item.work, "unexpected episode while collecting demonstrations; ignored");
                 continue;
             }
-            demos
-                .episodes
-                .push(to_demo_episode(&episode.task.transitions));
+            // One whole episode: its end is terminal unless truncated, as the file keeps it.
+            let mut transitions = episode.task.transitions;
+            transitions.close_episode();
+            demos.episodes.push(transitions);
             let done = demos.episodes.len();
             tracing::info!(
                 "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
@@ -270,7 +279,7 @@ impl Orchestrator {
         Ok(demos)
     }
 
-    /// Phase 2: BC of the actor and the critics on the demonstrations.
+    /// Phase 2: BC of the policy and the critics on the demonstrations.
     fn pretrain(&mut self, demos: &DemoSet) -> Phased<()> {
         if demos.episodes.is_empty() {
             tracing::info!("no demonstrations: pretraining skipped");
@@ -288,7 +297,7 @@ impl Orchestrator {
         // Cut short: nothing of it is kept (the resumed run pretrains again from the demos).
         self.check_stop()?;
         for (name, curve) in [
-            ("pretrain_actor.csv", &report.actor.curve),
+            ("pretrain_policy.csv", &report.policy.curve),
             ("pretrain_critic.csv", &report.critic.curve),
         ] {
             let mut log = CsvLog::append(
@@ -306,18 +315,18 @@ impl Orchestrator {
             }
         }
         tracing::info!(
-            actor_best_epoch = report.actor.curve.best_epoch,
-            actor_action_error = report.actor.validation_action_error,
+            policy_best_epoch = report.policy.curve.best_epoch,
+            policy_action_error = report.policy.validation_action_error,
             critic_r2 = report.critic.validation_r2,
             "pretraining done"
         );
         Ok(())
     }
 
-    /// Exports the actor and broadcasts it as the next policy version.
+    /// Exports the policy network and broadcasts it as the next policy version.
     fn publish_policy(&mut self) {
         self.progress.policy_version += 1;
-        let bytes = common::policy::encode_weights(&self.sac.actor.export());
+        let bytes = common::policy::encode_weights(&self.sac.policy.export());
         self.state
             .weights
             .publish(self.progress.policy_version, self.sac.updates_done, bytes);
@@ -336,8 +345,13 @@ impl Orchestrator {
         Ok(dir)
     }
 
-    /// Checkpoint, then an evaluation round.
+    /// Checkpoint, then an evaluation round of the checkpointed policy (published first if the
+    /// catch-up updates after the last broadcast changed it).
     fn snapshot(&mut self) -> Phased<()> {
+        let published = self.state.weights.current().map(|w| w.learner_step);
+        if published != Some(self.sac.updates_done) {
+            self.publish_policy();
+        }
         self.progress.interrupted = false;
         self.progress.next_snapshot_step = Some(RunProgress::snapshot_after(
             self.progress.env_steps,
@@ -361,20 +375,16 @@ impl Orchestrator {
             self.progress.evaluated_snapshot = Some(self.progress.env_steps);
             return Ok(());
         }
-        let mut controllers = vec![("policy".to_string(), self.progress.policy_version)];
+        let mut controllers = vec![(ControllerKind::Policy, self.progress.policy_version)];
         if !self.progress.references_evaluated {
-            controllers.extend(
-                schedule
-                    .reference_controllers
-                    .iter()
-                    .map(|c| (c.clone(), 0)),
-            );
+            controllers.extend(schedule.reference_controllers.iter().map(|&c| (c, 0)));
         }
         let items = evaluation::round_items(
             &controllers,
             cases,
             self.progress.env_steps,
-            self.config.seed,
+            self.config.env.boxes.seed,
+            schedule.stochastic_evaluation,
         );
         tracing::info!(
             cases,
@@ -382,7 +392,12 @@ impl Orchestrator {
             "evaluation round at step {}",
             self.progress.env_steps
         );
-        let mut round = EvalRound::new(items.len());
+        let mut round = EvalRound::new(
+            items.len(),
+            self.progress.env_steps,
+            self.config.env.n_turbines(),
+            self.config.env.timing.dt_env_s,
+        );
         self.state.enqueue(items);
         while !round.is_complete() {
             let Some(episode) = self.next_episode()? else {
@@ -394,14 +409,17 @@ impl Orchestrator {
                 tracing::warn!(work = ?episode.task.item.work, "unexpected episode during an evaluation round; ignored");
             }
         }
-        round.write(&mut self.eval_log)?;
         for (controller, gain) in round.mean_gains() {
             tracing::info!(
-                controller,
+                %controller,
                 step = self.progress.env_steps,
                 "mean evaluation gain {gain:+.2} %"
             );
         }
+        round.write(
+            &mut self.eval_log,
+            &self.run.series(self.progress.env_steps),
+        )?;
         self.progress.references_evaluated = true;
         self.progress.evaluated_snapshot = Some(self.progress.env_steps);
         Ok(())
@@ -507,16 +525,5 @@ impl Orchestrator {
                 return;
             }
         }
-    }
-}
-
-/// A committed expert task as a demonstration episode.
-fn to_demo_episode(t: &Transitions) -> Episode {
-    Episode {
-        obs: t.obs.clone(),
-        actions: t.actions.clone(),
-        rewards: t.rewards.clone(),
-        next_obs: t.next_obs.clone(),
-        truncated: t.truncated.iter().map(|f| *f > 0.5).collect(),
     }
 }
