@@ -238,7 +238,8 @@ async fn stops_in_pretraining_and_in_an_evaluation_round_end_quickly_and_resume(
     let demos_written = std::fs::metadata(&demos_path).unwrap().modified().unwrap();
 
     // 2. Resumed from the demonstrations (with a pretraining that ends), stopped in the initial
-    // evaluation round: a stop checkpoint at step 0, no rows of the unfinished round.
+    // evaluation round: the step-0 snapshot stays the newest checkpoint, its round owed, and the
+    // unfinished round left no rows.
     let run_config = run.join("config.toml");
     let mut saved = read_toml(&run_config);
     table(&mut saved, &["pretrain", "actor"]).insert("max_epochs".into(), 5.into());
@@ -257,10 +258,13 @@ async fn stops_in_pretraining_and_in_an_evaluation_round_end_quickly_and_resume(
         "no demonstrations collected again"
     );
     assert_eq!(stopped["env_steps"], 0);
-    let checkpoint = checkpoint_dir(&run).expect("a stop checkpoint");
+    let checkpoint = checkpoint_dir(&run).expect("the step-0 snapshot");
     assert!(checkpoint.ends_with("step_0"), "{}", checkpoint.display());
     let state = read_toml(&checkpoint.join("run_state.toml"));
-    assert_eq!(state["interrupted"].as_bool(), Some(true));
+    assert_ne!(
+        state.get("interrupted").and_then(|v| v.as_bool()),
+        Some(true)
+    );
     assert!(
         state.get("evaluated_snapshot").is_none(),
         "the round did not finish"
