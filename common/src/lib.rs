@@ -10,6 +10,7 @@
 //! * [`transitions`]: transition columns `(s, a, r, s', terminal, truncated)`, the one form of
 //!   transitions everywhere, and their conversion to and from the wire's `TransitionBatch`.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
+//! * [`shutdown`]: the stop flag every long-running part listens to, stop signals, child signals.
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
 
@@ -21,6 +22,7 @@ pub mod env_config;
 pub mod observation;
 pub mod policy;
 pub mod seeds;
+pub mod shutdown;
 pub mod transitions;
 
 /// Generated messages and service stubs of the `windfarm.v1` package.

@@ -11,8 +11,12 @@
 //! per-step farm power of the agent and the baseline farm and the agent's per-step yaws. Their
 //! baseline farm is the zero-yaw (Greedy) farm whatever the training baseline, and a stochastic
 //! policy samples with the run seed mixed in (the episode seed is the same for every run).
+//!
+//! A stop request (SIGTERM) is looked at before every environment step: the episode is abandoned
+//! where it is, nothing is reported, and the learner re-issues the task once its lease runs out.
+//! A report the learner refuses (the lease expired, the learner is stopping or gone) abandons the
+//! task the same way instead of ending the worker.
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
@@ -20,6 +24,7 @@ use anyhow::{bail, Context};
 use common::controller::evaluated_controller;
 use common::env_config::BaselineController;
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
+use common::shutdown::Shutdown;
 use common::transitions::wire::BatchHeader;
 use common::transitions::Transitions;
 use tokio::runtime::Handle;
@@ -31,7 +36,7 @@ use crate::env::controllers::{
     Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
     SerialRefineSetpoints,
 };
-use crate::env::runner::{record_step, run_episode};
+use crate::env::runner::{record_step, run_episode_until};
 use crate::env::{Conditions, WindFarmEnv};
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
@@ -47,8 +52,8 @@ pub struct TaskContext<'a> {
     pub policy: &'a SharedPolicy,
     /// Built on the first LUT evaluation, then shared by the actor's environments.
     pub lut: &'a OnceLock<Arc<YawLut>>,
-    /// Raised on SIGTERM: stop waiting.
-    pub stop: &'a AtomicBool,
+    /// Raised on SIGTERM: stop waiting, abandon the episode.
+    pub stop: &'a Shutdown,
     /// The tokio runtime for the RPCs.
     pub runtime: &'a Handle,
 }
@@ -58,7 +63,8 @@ pub struct TaskContext<'a> {
 pub enum TaskOutcome {
     /// Reported to the learner.
     Reported,
-    /// Abandoned (stop requested, or the stream was refused); the lease will expire.
+    /// Abandoned (stop requested, or the learner refused the stream or the report); the lease
+    /// will expire.
     Abandoned,
 }
 
@@ -111,7 +117,7 @@ fn policy_at_least(
                 return Some((*version, network.clone()));
             }
         }
-        if ctx.stop.load(Ordering::Relaxed) {
+        if ctx.stop.is_requested() {
             return None;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -208,11 +214,12 @@ pub fn run_task(
     let (mut farm_power_w, mut baseline_power_w, mut yaw_deg) =
         (Vec::new(), Vec::new(), Vec::new());
     let mut stream_open = true;
-    let summary = run_episode(
+    let summary = run_episode_until(
         env,
         controller.as_mut(),
         task.episode_seed,
         &conditions,
+        || ctx.stop.is_requested(),
         |obs, action, step| {
             episode_return += step.reward;
             if !sends_transitions {
@@ -239,6 +246,14 @@ pub fn run_task(
         },
     )?;
     drop(sender);
+    let Some(summary) = summary else {
+        push.abort();
+        tracing::info!(
+            task_id = task.task_id,
+            "stop requested; episode abandoned (the learner re-issues it)"
+        );
+        return Ok(TaskOutcome::Abandoned);
+    };
     let pushed = ctx.runtime.block_on(push).context("push task")?;
     if let Err(status) = pushed {
         tracing::warn!(task_id = task.task_id, code = ?status.code(), message = status.message(), "transitions refused; task abandoned");
@@ -262,8 +277,9 @@ pub fn run_task(
         yaw_deg,
     };
     let mut client = session.client.clone();
-    ctx.runtime
-        .block_on(client.report_episode(report))
-        .map_err(|status| anyhow::anyhow!("ReportEpisode refused: {}", status.message()))?;
+    if let Err(status) = ctx.runtime.block_on(client.report_episode(report)) {
+        tracing::warn!(task_id = task.task_id, code = ?status.code(), message = status.message(), "report refused; task abandoned");
+        return Ok(TaskOutcome::Abandoned);
+    }
     Ok(TaskOutcome::Reported)
 }

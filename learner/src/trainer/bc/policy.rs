@@ -64,11 +64,13 @@ pub struct PolicyBcReport {
 }
 
 /// Trains `policy` to imitate the demonstrations; the best epoch's parameters are left in `policy`.
+/// `keep_going` is asked before every epoch; once it answers false the fit ends there.
 pub fn pretrain_policy(
     policy: &mut PolicyNetwork,
     demos: &DemoSet,
     config: &PolicyBcConfig,
     device: Device,
+    keep_going: &dyn Fn() -> bool,
 ) -> Result<PolicyBcReport, BcError> {
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
@@ -104,6 +106,7 @@ pub fn pretrain_policy(
         handle,
         schedule,
         "bc/policy",
+        keep_going,
         || {
             let mut policy = policy_cell.borrow_mut();
             let batches = split.minibatches(config.batch_size, &mut rng, device);

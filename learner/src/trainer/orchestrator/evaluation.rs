@@ -11,12 +11,12 @@ use std::collections::BTreeMap;
 
 use std::path::Path;
 
-use common::controller::ControllerKind;
-use common::proto::EpisodeReport;
+use common::controller::{evaluate_task, evaluated_controller, ControllerKind};
+use common::proto::{task, EpisodeReport, Evaluate};
 
 use crate::run::dir::CsvLog;
 use crate::run::series::{EpisodeMeta, EpisodeSeries, RoundSeries};
-use crate::service::task_board::{WorkItem, WorkKind};
+use crate::service::task_board::WorkItem;
 
 /// Header of `eval.csv`.
 pub const EVAL_HEADER: [&str; 11] = [
@@ -51,23 +51,26 @@ pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
 }
 
 /// The work items of one round: every case for every controller; case `k` has the same episode
-/// seed for every controller, snapshot and run seed (it derives from `env_seed`).
+/// seed for every controller, snapshot and run seed (it derives from `env_seed`). `stochastic`:
+/// the policy samples its actions (`schedule.stochastic_evaluation`).
 pub fn round_items(
     controllers: &[(ControllerKind, u64)],
     cases: u32,
     snapshot_step: u64,
     env_seed: u64,
+    stochastic: bool,
 ) -> Vec<WorkItem> {
     let mut items = Vec::new();
     for (controller, policy_version) in controllers {
         for case_index in 0..cases {
             items.push(WorkItem {
-                kind: WorkKind::Evaluate {
-                    controller: *controller,
+                work: task::Work::Evaluate(evaluate_task(
+                    *controller,
                     case_index,
-                    policy_version: *policy_version,
+                    *policy_version,
                     snapshot_step,
-                },
+                    stochastic,
+                )),
                 episode_seed: crate::trainer::seeds::evaluation_episode_seed(
                     env_seed,
                     case_index.into(),
@@ -112,15 +115,16 @@ impl EvalRound {
 
     /// Records one evaluation episode (kept in memory until [`Self::write`]).
     pub fn record(&mut self, item: &WorkItem, report: &EpisodeReport) -> anyhow::Result<()> {
-        let WorkKind::Evaluate {
-            controller,
+        let task::Work::Evaluate(evaluate) = &item.work else {
+            anyhow::bail!("not an evaluation episode: {item:?}");
+        };
+        let controller = &evaluated_controller(evaluate)?;
+        let Evaluate {
             case_index,
             policy_version,
             snapshot_step,
-        } = &item.kind
-        else {
-            anyhow::bail!("not an evaluation episode: {item:?}");
-        };
+            ..
+        } = evaluate;
         let gain = episode_gain_pct(report);
         anyhow::ensure!(
             *snapshot_step == self.snapshot_step,
@@ -222,12 +226,27 @@ mod tests {
     }
 
     #[test]
+    fn evaluation_tasks_carry_the_stochastic_setting_both_ways() {
+        for stochastic in [true, false] {
+            let items = round_items(&[(ControllerKind::Policy, 2)], 4, 100, 9, stochastic);
+            match &items[3].work {
+                task::Work::Evaluate(e) => {
+                    assert_eq!((e.stochastic, e.case_index), (stochastic, 3));
+                    assert_eq!(evaluated_controller(e), Ok(ControllerKind::Policy));
+                }
+                other => panic!("not an evaluation task: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
     fn a_round_covers_every_case_for_every_controller_with_shared_seeds() {
         let items = round_items(
             &[(ControllerKind::Policy, 3), (ControllerKind::Lut, 0)],
             4,
             1000,
             9,
+            true,
         );
         assert_eq!(items.len(), 8);
         assert_eq!(

@@ -1,60 +1,104 @@
 //! The run's phases, in order (paper §2.4–2.5; docs/runtime.md, "Phases"):
 //!
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
-//!    transitions become `runs/<name>/demos/demos.bin`. A set already there with enough episodes
-//!    (an interrupted attempt's) is reused, not collected again.
-//! 2. **Pretraining**: behaviour cloning of the policy and return regression of the critics
+//!    transitions become `runs/<name>/demos/demos.bin`.
+//! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
 //!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
 //!    is broadcast as version 1.
 //! 3. **Snapshot at step 0**: a checkpoint of the pretrained agent and the evaluation of the
 //!    initial policy and, once, of the reference controllers (Greedy and LUT by default).
-//! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows;
-//!    each committed episode goes into the replay buffer and the learner runs the updates the
-//!    schedule allows, broadcasting weights every `broadcast_interval_updates`.
+//! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows
+//!    ([`collection`]); each committed episode goes into the replay buffer and the learner runs the
+//!    updates the schedule allows, broadcasting weights every `broadcast_interval_updates`.
 //! 5. **Snapshots** every `snapshot_interval_steps` and at the end: collection pauses, in-flight
 //!    training episodes finish, the learner catches up, saves a checkpoint and runs an evaluation
 //!    round (a barrier: no weights change while the round runs, so every case sees the snapshot's
-//!    policy). A run resumed from a checkpoint whose round did not complete runs that round first.
+//!    policy).
 //!
-//! Everything runs on one blocking thread that owns the networks; the gRPC handlers only stage and
-//! deliver episodes through [`SharedState`].
+//! Everything runs on one blocking thread that owns the networks and all work generation. It
+//! sleeps only on its event inbox ([`crate::service::events`]): the handlers report what happened,
+//! the inbox wakes it at the next lease deadline, and a stop request arrives as an event too.
+//!
+//! **Stopping** ([`stop`]): a requested stop is noticed between two updates, between two events or
+//! between two pretraining epochs; the orchestrator then closes the task board, takes in the
+//! episodes committed up to that moment, writes a stop checkpoint and returns
+//! [`RunOutcome::Stopped`].
 
+pub mod collection;
 pub mod evaluation;
 pub mod progress;
+mod stop;
 mod training;
 
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::Context;
 use common::controller::ControllerKind;
 use common::demos::DemoSet;
-use common::proto::Phase;
-use tokio::sync::mpsc::UnboundedReceiver;
+use common::proto::{task, Phase};
+use common::shutdown::Shutdown;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
+use crate::service::events::{EventInbox, RunEvent};
 use crate::service::state::{CompletedEpisode, SharedState};
-use crate::service::task_board::{WorkItem, WorkKind};
+use crate::service::task_board::WorkItem;
 use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
+use collection::Collection;
 use evaluation::{EvalRound, EVAL_HEADER};
 use progress::RunProgress;
 
-/// How long the orchestrator blocks on its inbox when there is nothing else to do.
-const IDLE_WAIT: Duration = Duration::from_millis(20);
-/// Seconds between progress lines.
-const PROGRESS_EVERY: Duration = Duration::from_secs(5);
+/// Where a run starts.
+pub enum Start {
+    /// From the beginning: demonstrations first (those an earlier attempt of the run stored are
+    /// used again).
+    Fresh,
+    /// A run continuing from a checkpoint.
+    Checkpoint(Box<(Sac, ReplayBuffer, RunProgress)>),
+}
 
-/// The owner of the networks, the replay buffer and the run's artefacts.
+/// How [`Orchestrator::run`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunOutcome {
+    /// Every phase is done and actors are told the run is over.
+    Finished,
+    /// A stop was requested; what could be kept is on disk (see [`stop`]).
+    Stopped,
+}
+
+/// Why a phase did not run to its end.
+#[derive(Debug)]
+enum Halt {
+    /// A stop was requested.
+    Stopped,
+    /// Something failed.
+    Failed(anyhow::Error),
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Halt {
+    fn from(error: E) -> Self {
+        Halt::Failed(error.into())
+    }
+}
+
+/// A phase's result: its value, or why it stopped.
+type Phased<T> = Result<T, Halt>;
+
+/// The owner of the networks, the replay buffer, the run's artefacts and all work generation.
 pub struct Orchestrator {
     config: RunConfig,
     run: RunDir,
     state: Arc<SharedState>,
-    inbox: UnboundedReceiver<CompletedEpisode>,
+    inbox: EventInbox,
+    shutdown: Shutdown,
     sac: Sac,
     replay: ReplayBuffer,
     progress: RunProgress,
+    collection: Collection,
+    /// `(env_steps, updates)` of the newest checkpoint on disk.
+    saved: Option<(u64, u64)>,
     eval_log: CsvLog,
     metrics_log: CsvLog,
     last_progress_line: Instant,
@@ -65,19 +109,19 @@ pub struct Orchestrator {
 const RECENT_EPISODES: usize = 20;
 
 impl Orchestrator {
-    /// An orchestrator for a new run or, with `resumed`, one continuing from a checkpoint.
+    /// An orchestrator for the run in `run`, fed by `inbox`, stopping when `shutdown` is raised.
     pub fn new(
         config: RunConfig,
         run: RunDir,
         state: Arc<SharedState>,
-        inbox: UnboundedReceiver<CompletedEpisode>,
-        resumed: Option<(Sac, ReplayBuffer, RunProgress)>,
+        inbox: EventInbox,
+        start: Start,
+        shutdown: Shutdown,
     ) -> anyhow::Result<Self> {
         let dims = state.run.dims;
         let config = config.with_agent_seeds();
-        let (sac, replay, progress) = match resumed {
-            Some(parts) => parts,
-            None => (
+        let fresh = || {
+            (
                 Sac::new(
                     config.sac.clone(),
                     dims.observation_dim,
@@ -86,7 +130,14 @@ impl Orchestrator {
                 ),
                 ReplayBuffer::new(config.replay.clone(), dims.observation_dim, dims.action_dim),
                 RunProgress::default(),
-            ),
+            )
+        };
+        let (saved, (sac, replay, progress)) = match start {
+            Start::Fresh => (None, fresh()),
+            Start::Checkpoint(parts) => {
+                let saved = (parts.2.env_steps, parts.0.updates_done);
+                (Some(saved), *parts)
+            }
         };
         let eval_log = CsvLog::append(&run.csv("eval.csv"), &EVAL_HEADER)?;
         let metrics_log = CsvLog::append(&run.csv("metrics.csv"), &training::METRICS_HEADER)?;
@@ -95,9 +146,12 @@ impl Orchestrator {
             run,
             state,
             inbox,
+            shutdown,
             sac,
             replay,
             progress,
+            collection: Collection::default(),
+            saved,
             eval_log,
             metrics_log,
             last_progress_line: Instant::now(),
@@ -105,8 +159,16 @@ impl Orchestrator {
         })
     }
 
-    /// Runs every remaining phase; on return the run is finished and actors are told to stop.
-    pub fn run(mut self) -> anyhow::Result<RunProgress> {
+    /// Runs every remaining phase, or until a stop is requested.
+    pub fn run(mut self) -> anyhow::Result<RunOutcome> {
+        match self.phases() {
+            Ok(()) => Ok(RunOutcome::Finished),
+            Err(Halt::Stopped) => self.stop(),
+            Err(Halt::Failed(error)) => Err(error),
+        }
+    }
+
+    fn phases(&mut self) -> Phased<()> {
         if !self.progress.pretrained {
             let demos = self.collect_demonstrations()?;
             self.pretrain(&demos)?;
@@ -114,11 +176,12 @@ impl Orchestrator {
         }
         // Version 1 after pretraining; on resume, the restored policy under the next version
         // (the new process has broadcast nothing yet).
-        self.publish_policy()?;
+        self.publish_policy();
         let step = self.progress.env_steps;
         if self.progress.evaluated_snapshot != Some(step) {
-            if self.run.latest_checkpoint()? == Some(self.run.checkpoint(step)) {
-                // Resumed from a checkpoint whose evaluation round did not complete.
+            let at_latest = self.run.latest_checkpoint()? == Some(self.run.checkpoint(step));
+            if at_latest && !self.progress.interrupted {
+                // Resumed from a snapshot whose evaluation round did not complete.
                 self.evaluation_round()?;
                 self.progress.save(&self.run.checkpoint(step))?;
             } else if step == 0 && self.config.schedule.evaluate_initial_policy {
@@ -153,12 +216,13 @@ impl Orchestrator {
             status.tasks_reissued,
             status.batches_rejected
         );
-        Ok(self.progress)
+        self.drain_actors();
+        Ok(())
     }
 
     /// Phase 1: expert episodes from the actors, written as the demonstration set (or the set an
     /// earlier attempt of this run wrote, if it holds enough episodes of the right dimensions).
-    fn collect_demonstrations(&mut self) -> anyhow::Result<DemoSet> {
+    fn collect_demonstrations(&mut self) -> Phased<DemoSet> {
         let dims = self.state.run.dims;
         let wanted = self.config.schedule.demo_episodes;
         if wanted > 0 && self.run.demos().is_file() {
@@ -183,29 +247,31 @@ impl Orchestrator {
         }
         self.state.counters.set_phase(Phase::Demonstrations);
         tracing::info!(episodes = wanted, "phase: expert demonstrations");
-        for index in 0..wanted {
-            self.state.enqueue(WorkItem {
-                kind: WorkKind::Expert,
-                episode_seed: crate::trainer::seeds::expert_episode_seed(self.config.seed, index),
-            });
-        }
+        self.state.enqueue((0..wanted).map(|index| {
+            WorkItem::expert(crate::trainer::seeds::expert_episode_seed(
+                self.config.seed,
+                index,
+            ))
+        }));
         let started = Instant::now();
         while (demos.episodes.len() as u64) < wanted {
-            let Some(episode) = self.next_episode(IDLE_WAIT * 10) else {
+            let Some(episode) = self.next_episode()? else {
                 continue;
             };
-            if matches!(episode.task.item.kind, WorkKind::Expert) {
-                // One whole episode: its end is terminal unless truncated, as the file keeps it.
-                let mut transitions = episode.task.transitions;
-                transitions.close_episode();
-                demos.episodes.push(transitions);
-                let done = demos.episodes.len();
-                tracing::info!(
-                    "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
-                    demos.steps(),
-                    done as f64 / started.elapsed().as_secs_f64() * 60.0
-                );
+            if !matches!(episode.task.item.work, task::Work::CollectExpert(_)) {
+                tracing::warn!(work = ?episode.task.item.work, "unexpected episode while collecting demonstrations; ignored");
+                continue;
             }
+            // One whole episode: its end is terminal unless truncated, as the file keeps it.
+            let mut transitions = episode.task.transitions;
+            transitions.close_episode();
+            demos.episodes.push(transitions);
+            let done = demos.episodes.len();
+            tracing::info!(
+                "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
+                demos.steps(),
+                done as f64 / started.elapsed().as_secs_f64() * 60.0
+            );
         }
         demos
             .write(&self.run.demos())
@@ -214,7 +280,7 @@ impl Orchestrator {
     }
 
     /// Phase 2: BC of the policy and the critics on the demonstrations.
-    fn pretrain(&mut self, demos: &DemoSet) -> anyhow::Result<()> {
+    fn pretrain(&mut self, demos: &DemoSet) -> Phased<()> {
         if demos.episodes.is_empty() {
             tracing::info!("no demonstrations: pretraining skipped");
             return Ok(());
@@ -224,7 +290,12 @@ impl Orchestrator {
             steps = demos.steps(),
             "phase: behaviour-cloning pretraining"
         );
-        let report = crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain)?;
+        let shutdown = self.shutdown.clone();
+        let keep_going = move || !shutdown.is_requested();
+        let report =
+            crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain, &keep_going)?;
+        // Cut short: nothing of it is kept (the resumed run pretrains again from the demos).
+        self.check_stop()?;
         for (name, curve) in [
             ("pretrain_policy.csv", &report.policy.curve),
             ("pretrain_critic.csv", &report.critic.curve),
@@ -253,35 +324,47 @@ impl Orchestrator {
     }
 
     /// Exports the policy network and broadcasts it as the next policy version.
-    fn publish_policy(&mut self) -> anyhow::Result<()> {
+    fn publish_policy(&mut self) {
         self.progress.policy_version += 1;
         let bytes = common::policy::encode_weights(&self.sac.policy.export());
         self.state
             .weights
             .publish(self.progress.policy_version, self.sac.updates_done, bytes);
-        Ok(())
     }
 
-    /// Checkpoint, then an evaluation round of the checkpointed policy (published first if the
-    /// catch-up updates after the last broadcast changed it).
-    fn snapshot(&mut self) -> anyhow::Result<()> {
-        let published = self.state.weights.current().map(|w| w.learner_step);
-        if published != Some(self.sac.updates_done) {
-            self.publish_policy()?;
-        }
+    /// Writes a checkpoint of the current state into `checkpoints/step_<env_steps>/` and marks it
+    /// as the newest.
+    fn save_checkpoint(&mut self) -> anyhow::Result<std::path::PathBuf> {
         let dir = self.run.checkpoint(self.progress.env_steps);
         std::fs::create_dir_all(&dir)?;
         crate::trainer::checkpoint::save(&dir, &self.sac, Some(&self.replay))?;
         self.progress.save(&dir)?;
         self.run.mark_latest(&dir)?;
-        tracing::info!(dir = %dir.display(), "checkpoint saved");
+        self.saved = Some((self.progress.env_steps, self.sac.updates_done));
+        tracing::info!(dir = %dir.display(), interrupted = self.progress.interrupted, "checkpoint saved");
+        Ok(dir)
+    }
+
+    /// Checkpoint, then an evaluation round of the checkpointed policy (published first if the
+    /// catch-up updates after the last broadcast changed it).
+    fn snapshot(&mut self) -> Phased<()> {
+        let published = self.state.weights.current().map(|w| w.learner_step);
+        if published != Some(self.sac.updates_done) {
+            self.publish_policy();
+        }
+        self.progress.interrupted = false;
+        self.progress.next_snapshot_step = Some(RunProgress::snapshot_after(
+            self.progress.env_steps,
+            self.config.schedule.snapshot_interval_steps,
+        ));
+        let dir = self.save_checkpoint()?;
         self.evaluation_round()?;
         // Record the round in the checkpoint too, so a resumed run does not evaluate it again.
-        self.progress.save(&dir)
+        Ok(self.progress.save(&dir)?)
     }
 
     /// One evaluation round of the current policy (and the reference controllers, once).
-    fn evaluation_round(&mut self) -> anyhow::Result<()> {
+    fn evaluation_round(&mut self) -> Phased<()> {
         self.state.counters.set_phase(Phase::Evaluation);
         let schedule = &self.config.schedule;
         let grid = self.config.env.evaluation.wd_deg.len()
@@ -301,6 +384,7 @@ impl Orchestrator {
             cases,
             self.progress.env_steps,
             self.config.env.boxes.seed,
+            schedule.stochastic_evaluation,
         );
         tracing::info!(
             cases,
@@ -314,16 +398,15 @@ impl Orchestrator {
             self.config.env.n_turbines(),
             self.config.env.timing.dt_env_s,
         );
-        for item in items {
-            self.state.enqueue(item);
-        }
+        self.state.enqueue(items);
         while !round.is_complete() {
-            let Some(episode) = self.next_episode(IDLE_WAIT * 10) else {
+            let Some(episode) = self.next_episode()? else {
                 continue;
             };
-            match episode.task.item.kind {
-                WorkKind::Evaluate { .. } => round.record(&episode.task.item, &episode.report)?,
-                _ => self.accept_training(episode),
+            if matches!(episode.task.item.work, task::Work::Evaluate(_)) {
+                round.record(&episode.task.item, &episode.report)?;
+            } else {
+                tracing::warn!(work = ?episode.task.item.work, "unexpected episode during an evaluation round; ignored");
             }
         }
         for (controller, gain) in round.mean_gains() {
@@ -342,24 +425,76 @@ impl Orchestrator {
         Ok(())
     }
 
-    /// The next completed episode, waiting at most `wait`; also expires dead actors' leases.
-    fn next_episode(&mut self, wait: Duration) -> Option<CompletedEpisode> {
-        self.state.expire(Instant::now());
-        match self.inbox.try_recv() {
-            Ok(episode) => Some(episode),
-            Err(_) => {
-                std::thread::sleep(wait);
-                self.inbox.try_recv().ok()
+    /// Fails with [`Halt::Stopped`] once a stop is requested.
+    fn check_stop(&self) -> Phased<()> {
+        if self.shutdown.is_requested() {
+            Err(Halt::Stopped)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Waits for events and handles them until one brings an episode other than a training one,
+    /// which is returned; `None` when a lease deadline passed first.
+    fn next_episode(&mut self) -> Phased<Option<CompletedEpisode>> {
+        self.check_stop()?;
+        let mut event = self.inbox.wait(None);
+        while let Some(current) = event {
+            if let Some(episode) = self.handle(current)? {
+                return Ok(Some(episode));
             }
+            event = self.inbox.try_next();
+        }
+        Ok(None)
+    }
+
+    /// Handles every event already waiting, without blocking; episodes other than training ones
+    /// have no place outside their phase and are dropped.
+    fn handle_waiting_events(&mut self) -> Phased<()> {
+        self.check_stop()?;
+        while let Some(event) = self.inbox.try_next() {
+            if let Some(episode) = self.handle(event)? {
+                tracing::warn!(work = ?episode.task.item.work, "unexpected episode outside its phase; ignored");
+            }
+        }
+        Ok(())
+    }
+
+    /// Reacts to one event; a committed episode that is not a training one is handed back.
+    fn handle(&mut self, event: RunEvent) -> Phased<Option<CompletedEpisode>> {
+        match event {
+            RunEvent::EpisodeCommitted(episode) if episode.task.item.is_training() => {
+                self.accept_training(&episode);
+            }
+            RunEvent::EpisodeCommitted(episode) => return Ok(Some(*episode)),
+            RunEvent::WorkWanted {
+                actor_id,
+                policy_version,
+            } => {
+                self.collection.asked(actor_id, policy_version);
+                self.serve_askers();
+            }
+            RunEvent::ActorRegistered { actor_id } => tracing::debug!(actor_id, "actor joined"),
+            RunEvent::ActorLeft { actor_id } => self.collection.forget(actor_id),
+            RunEvent::ShutdownRequested => return Err(Halt::Stopped),
+        }
+        Ok(None)
+    }
+
+    /// Queues the training episodes the waiting actors may collect now.
+    fn serve_askers(&mut self) {
+        let items = self.collection.generate(
+            &self.state.limiter,
+            self.config.seed,
+            &mut self.progress.training_episodes,
+        );
+        if !items.is_empty() {
+            self.state.enqueue(items);
         }
     }
 
     /// Inserts a committed training episode into the replay buffer.
-    fn accept_training(&mut self, episode: CompletedEpisode) {
-        if !matches!(episode.task.item.kind, WorkKind::Training { .. }) {
-            tracing::warn!(kind = ?episode.task.item.kind, "unexpected episode outside its phase; ignored");
-            return;
-        }
+    fn accept_training(&mut self, episode: &CompletedEpisode) {
         let transitions = &episode.task.transitions;
         if let Err(error) = self.replay.insert(transitions) {
             tracing::error!(%error, "replay insert failed; episode dropped");
@@ -372,5 +507,23 @@ impl Orchestrator {
         let steps = f64::from(episode.report.steps.max(1));
         self.recent_rewards
             .push_back(episode.report.episode_return / steps);
+    }
+
+    /// After the run, waits until every actor has been told to shut down (they learn it at their
+    /// next `NextTask`) or has gone silent, for at most two lease lengths.
+    fn drain_actors(&mut self) {
+        let deadline = Instant::now() + 2 * self.state.run.lease;
+        while !self.state.registry().is_empty() {
+            if Instant::now() >= deadline || self.shutdown.is_requested() {
+                tracing::warn!(
+                    actors = self.state.registry().len(),
+                    "actors still registered after the run; stopping anyway"
+                );
+                return;
+            }
+            if let Some(RunEvent::ShutdownRequested) = self.inbox.wait(Some(deadline)) {
+                return;
+            }
+        }
     }
 }
