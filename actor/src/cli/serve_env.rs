@@ -16,6 +16,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use common::auth::RequireToken;
+use common::shutdown::{Shutdown, StopSignals};
 
 use crate::env_service::registry::{BoxLibraries, Limits, Registry};
 use crate::env_service::{server, EnvService};
@@ -72,18 +73,11 @@ pub fn run(args: ServeEnvArgs) -> anyhow::Result<()> {
         println!("listening on {bound}");
         std::io::stdout().flush()?;
         tracing::info!(%bound, max_envs = args.envs, token = auth.is_enabled(), "environment service up");
-        server::serve(listener, EnvService::new(registry), auth, shutdown_signal()).await?;
+        let shutdown = Shutdown::new();
+        tokio::spawn(StopSignals::install()?.forward_to(shutdown.clone()));
+        let stopped = async move { shutdown.requested().await };
+        server::serve(listener, EnvService::new(registry), auth, stopped).await?;
         tracing::info!("environment service stopped");
         anyhow::Ok(())
     })
-}
-
-/// Resolves on SIGTERM or Ctrl-C.
-async fn shutdown_signal() {
-    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        .expect("install SIGTERM handler");
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => {},
-        _ = term.recv() => {},
-    }
 }
