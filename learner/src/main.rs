@@ -8,10 +8,10 @@ use clap::{Parser, Subcommand};
 use common::env_config::EnvConfig;
 use common::shutdown::{Shutdown, StopSignals};
 use learner::service::counters::RunCounters;
-use learner::service::events::relay_shutdown;
+use learner::service::inbox::{relay_shutdown, EventInbox};
 use learner::service::rate_limiter::RateLimiter;
 use learner::service::server;
-use learner::service::state::{RunDescription, SharedState};
+use learner::service::state::RunDescription;
 use learner::service::LearnerService;
 
 /// Command line of the `learner` binary.
@@ -81,7 +81,7 @@ async fn main() -> anyhow::Result<()> {
                 Duration::from_secs(30),
             );
             let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-            let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+            let (state, inbox) = EventInbox::open(run, RunCounters::new(), limiter);
             let auth = common::auth::RequireToken::from_env()?;
             tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
             let leases = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());

@@ -14,10 +14,11 @@ use common::proto::{
     RegisterRequest, StatusRequest, TransitionBatch, WatchWeightsRequest,
 };
 use learner::service::counters::RunCounters;
-use learner::service::events::{EventInbox, RunEvent};
+use learner::service::events::{CompletedEpisode, RunEvent};
+use learner::service::inbox::EventInbox;
 use learner::service::rate_limiter::RateLimiter;
 use learner::service::server;
-use learner::service::state::{CompletedEpisode, RunDescription, SharedState};
+use learner::service::state::{RunDescription, SharedState};
 use learner::service::task_board::WorkItem;
 use learner::service::{LearnerService, PROTOCOL_VERSION};
 use tokio_stream::StreamExt;
@@ -62,7 +63,7 @@ async fn start(lease: Duration) -> Harness {
     let env = EnvConfig::default();
     let run = RunDescription::new(&env, "test".into(), 7, lease);
     let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-    let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+    let (state, inbox) = EventInbox::open(run, RunCounters::new(), limiter);
     let events = relay_events(inbox);
     let (listener, addr) = server::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();

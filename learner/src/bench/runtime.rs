@@ -23,6 +23,7 @@ use tokio_stream::StreamExt;
 
 use crate::service::counters::RunCounters;
 use crate::service::events::RunEvent;
+use crate::service::inbox::EventInbox;
 use crate::service::rate_limiter::RateLimiter;
 use crate::service::state::{RunDescription, SharedState};
 use crate::service::task_board::WorkItem;
@@ -75,7 +76,7 @@ impl BenchServer {
         let env = EnvConfig::default();
         let run = RunDescription::new(&env, "bench".into(), 0, Duration::from_secs(600));
         let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-        let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+        let (state, inbox) = EventInbox::open(run, RunCounters::new(), limiter);
         let (listener, addr) = crate::service::server::bind("127.0.0.1:0".parse()?).await?;
         tokio::spawn(crate::service::server::serve(
             listener,

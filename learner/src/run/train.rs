@@ -18,9 +18,9 @@ use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
 use crate::run::local_actors::LocalActors;
 use crate::service::counters::RunCounters;
-use crate::service::events::relay_shutdown;
+use crate::service::inbox::{relay_shutdown, EventInbox};
 use crate::service::rate_limiter::RateLimiter;
-use crate::service::state::{RunDescription, SharedState};
+use crate::service::state::RunDescription;
 use crate::service::LearnerService;
 use crate::trainer::orchestrator::progress::RunProgress;
 use crate::trainer::orchestrator::{Orchestrator, RunOutcome, Start};
@@ -144,7 +144,7 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
         config.seed,
         Duration::from_secs_f64(config.service.lease_s),
     );
-    let (state, inbox) = SharedState::new(description, counters, limiter);
+    let (state, inbox) = EventInbox::open(description, counters, limiter);
     tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
 
     let listen = match args.listen {

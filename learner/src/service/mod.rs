@@ -2,7 +2,8 @@
 //!
 //! * this module: [`LearnerService`], the handlers;
 //! * [`state`]: the state handlers and the orchestrator share; [`validation`]: input checks;
-//! * [`events`]: what handlers tell the orchestrator, over one channel;
+//! * [`events`]: what handlers tell the orchestrator, over one channel; [`inbox`]: the
+//!   orchestrator's end of it, which also drives lease expiry;
 //! * [`task_board`]: work items, leases and staged transitions; [`registry`]: the actors;
 //! * [`weights`]: the policy broadcast; [`inference`]: remote `Act`;
 //! * [`rate_limiter`]: updates per inserted transition; [`counters`]: progress counters (`Status`);
@@ -18,6 +19,7 @@
 
 pub mod counters;
 pub mod events;
+pub mod inbox;
 pub mod inference;
 pub mod rate_limiter;
 pub mod registry;

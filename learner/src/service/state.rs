@@ -1,6 +1,6 @@
 //! The state the service shares with the orchestrator: run description, actors, task board,
 //! rate limiter, weights, and the sending end of the orchestrator's events
-//! ([`crate::service::events`]).
+//! ([`crate::service::events`]; the orchestrator's end is [`crate::service::inbox`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex, MutexGuard};
@@ -11,10 +11,10 @@ use common::proto::{task, Capabilities, EpisodeReport};
 use tokio::sync::Notify;
 
 use crate::service::counters::RunCounters;
-use crate::service::events::{EventInbox, RunEvent};
+use crate::service::events::{CompletedEpisode, RunEvent};
 use crate::service::rate_limiter::RateLimiter;
 use crate::service::registry::Registry;
-use crate::service::task_board::{CompletedTask, TaskBoard, TaskError, WorkItem};
+use crate::service::task_board::{TaskBoard, TaskError, WorkItem};
 use crate::service::validation::Dimensions;
 use crate::service::weights::WeightsBroadcast;
 
@@ -52,15 +52,6 @@ impl RunDescription {
     }
 }
 
-/// A finished episode handed to the orchestrator: the task with its transitions and the report.
-#[derive(Debug)]
-pub struct CompletedEpisode {
-    /// The task and its transitions.
-    pub task: CompletedTask,
-    /// The actor's summary.
-    pub report: EpisodeReport,
-}
-
 /// Everything the gRPC handlers and the orchestrator share.
 pub struct SharedState {
     /// The run as actors see it.
@@ -79,12 +70,12 @@ pub struct SharedState {
 }
 
 impl SharedState {
-    /// New state; its events go to the returned inbox (the orchestrator's).
-    pub fn new(
+    /// New state and the receiving end of its events (see [`crate::service::inbox::EventInbox::open`]).
+    pub(crate) fn new(
         run: RunDescription,
         counters: Arc<RunCounters>,
         limiter: Arc<RateLimiter>,
-    ) -> (Arc<Self>, EventInbox) {
+    ) -> (Arc<Self>, mpsc::Receiver<RunEvent>) {
         let (events, receiver) = mpsc::channel();
         let state = Arc::new(Self {
             board: Mutex::new(TaskBoard::new(run.lease, run.dims)),
@@ -97,8 +88,7 @@ impl SharedState {
             events,
             work_added: Notify::new(),
         });
-        let inbox = EventInbox::new(receiver, state.clone());
-        (state, inbox)
+        (state, receiver)
     }
 
     /// The task board (short critical sections only).

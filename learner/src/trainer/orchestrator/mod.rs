@@ -16,7 +16,7 @@
 //!    policy).
 //!
 //! Everything runs on one blocking thread that owns the networks and all work generation. It
-//! sleeps only on its event inbox ([`crate::service::events`]): the handlers report what happened,
+//! sleeps only on its event inbox ([`crate::service::inbox`]): the handlers report what happened,
 //! the inbox wakes it at the next lease deadline, and a stop request arrives as an event too.
 //!
 //! **Stopping** ([`stop`]): a requested stop is noticed between two updates, between two events or
@@ -25,6 +25,7 @@
 //! [`RunOutcome::Stopped`].
 
 pub mod collection;
+mod dispatch;
 pub mod evaluation;
 pub mod progress;
 mod stop;
@@ -41,8 +42,8 @@ use common::shutdown::Shutdown;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
-use crate::service::events::{EventInbox, RunEvent};
-use crate::service::state::{CompletedEpisode, SharedState};
+use crate::service::inbox::EventInbox;
+use crate::service::state::SharedState;
 use crate::service::task_board::WorkItem;
 use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
@@ -423,107 +424,5 @@ impl Orchestrator {
         self.progress.references_evaluated = true;
         self.progress.evaluated_snapshot = Some(self.progress.env_steps);
         Ok(())
-    }
-
-    /// Fails with [`Halt::Stopped`] once a stop is requested.
-    fn check_stop(&self) -> Phased<()> {
-        if self.shutdown.is_requested() {
-            Err(Halt::Stopped)
-        } else {
-            Ok(())
-        }
-    }
-
-    /// Waits for events and handles them until one brings an episode other than a training one,
-    /// which is returned; `None` when a lease deadline passed first.
-    fn next_episode(&mut self) -> Phased<Option<CompletedEpisode>> {
-        self.check_stop()?;
-        let mut event = self.inbox.wait(None);
-        while let Some(current) = event {
-            if let Some(episode) = self.handle(current)? {
-                return Ok(Some(episode));
-            }
-            event = self.inbox.try_next();
-        }
-        Ok(None)
-    }
-
-    /// Handles every event already waiting, without blocking; episodes other than training ones
-    /// have no place outside their phase and are dropped.
-    fn handle_waiting_events(&mut self) -> Phased<()> {
-        self.check_stop()?;
-        while let Some(event) = self.inbox.try_next() {
-            if let Some(episode) = self.handle(event)? {
-                tracing::warn!(work = ?episode.task.item.work, "unexpected episode outside its phase; ignored");
-            }
-        }
-        Ok(())
-    }
-
-    /// Reacts to one event; a committed episode that is not a training one is handed back.
-    fn handle(&mut self, event: RunEvent) -> Phased<Option<CompletedEpisode>> {
-        match event {
-            RunEvent::EpisodeCommitted(episode) if episode.task.item.is_training() => {
-                self.accept_training(&episode);
-            }
-            RunEvent::EpisodeCommitted(episode) => return Ok(Some(*episode)),
-            RunEvent::WorkWanted {
-                actor_id,
-                policy_version,
-            } => {
-                self.collection.asked(actor_id, policy_version);
-                self.serve_askers();
-            }
-            RunEvent::ActorRegistered { actor_id } => tracing::debug!(actor_id, "actor joined"),
-            RunEvent::ActorLeft { actor_id } => self.collection.forget(actor_id),
-            RunEvent::ShutdownRequested => return Err(Halt::Stopped),
-        }
-        Ok(None)
-    }
-
-    /// Queues the training episodes the waiting actors may collect now.
-    fn serve_askers(&mut self) {
-        let items = self.collection.generate(
-            &self.state.limiter,
-            self.config.seed,
-            &mut self.progress.training_episodes,
-        );
-        if !items.is_empty() {
-            self.state.enqueue(items);
-        }
-    }
-
-    /// Inserts a committed training episode into the replay buffer.
-    fn accept_training(&mut self, episode: &CompletedEpisode) {
-        let transitions = &episode.task.transitions;
-        if let Err(error) = self.replay.insert(transitions) {
-            tracing::error!(%error, "replay insert failed; episode dropped");
-            return;
-        }
-        self.progress.env_steps += transitions.len() as u64;
-        if self.recent_rewards.len() == RECENT_EPISODES {
-            self.recent_rewards.pop_front();
-        }
-        let steps = f64::from(episode.report.steps.max(1));
-        self.recent_rewards
-            .push_back(episode.report.episode_return / steps);
-    }
-
-    /// After the run, waits until every actor has been told to shut down (they learn it at their
-    /// next `NextTask`) or has gone silent, for at most two lease lengths.
-    fn drain_actors(&mut self) {
-        let deadline = Instant::now() + 2 * self.state.run.lease;
-        while !self.state.registry().is_empty() {
-            if Instant::now() >= deadline || self.shutdown.is_requested() {
-                tracing::warn!(
-                    actors = self.state.registry().len(),
-                    "actors still registered after the run; stopping anyway"
-                );
-                return;
-            }
-            if let Some(RunEvent::ShutdownRequested) = self.inbox.wait(Some(deadline)) {
-                return;
-            }
-        }
     }
 }

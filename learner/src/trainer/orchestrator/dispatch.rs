@@ -1,0 +1,113 @@
+//! How the orchestrator takes in what the service reports: it sleeps on its inbox until an event
+//! or a lease deadline, queues training work for actors that ask ([`super::collection`]), takes
+//! committed training episodes into the replay buffer whatever the phase, and hands every other
+//! committed episode to the phase that waits for it. A stop request ends the phase in progress.
+
+use std::time::Instant;
+
+use super::{Halt, Orchestrator, Phased, RECENT_EPISODES};
+use crate::service::events::{CompletedEpisode, RunEvent};
+
+impl Orchestrator {
+    /// Fails with [`Halt::Stopped`] once a stop is requested.
+    pub(super) fn check_stop(&self) -> Phased<()> {
+        if self.shutdown.is_requested() {
+            Err(Halt::Stopped)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Waits for events and handles them until one brings an episode other than a training one,
+    /// which is returned; `None` when a lease deadline passed first.
+    pub(super) fn next_episode(&mut self) -> Phased<Option<CompletedEpisode>> {
+        self.check_stop()?;
+        let mut event = self.inbox.wait(None);
+        while let Some(current) = event {
+            if let Some(episode) = self.handle(current)? {
+                return Ok(Some(episode));
+            }
+            event = self.inbox.try_next();
+        }
+        Ok(None)
+    }
+
+    /// Handles every event already waiting, without blocking; episodes other than training ones
+    /// have no place outside their phase and are dropped.
+    pub(super) fn handle_waiting_events(&mut self) -> Phased<()> {
+        self.check_stop()?;
+        while let Some(event) = self.inbox.try_next() {
+            if let Some(episode) = self.handle(event)? {
+                tracing::warn!(work = ?episode.task.item.work, "unexpected episode outside its phase; ignored");
+            }
+        }
+        Ok(())
+    }
+
+    /// Reacts to one event; a committed episode that is not a training one is handed back.
+    fn handle(&mut self, event: RunEvent) -> Phased<Option<CompletedEpisode>> {
+        match event {
+            RunEvent::EpisodeCommitted(episode) if episode.task.item.is_training() => {
+                self.accept_training(&episode);
+            }
+            RunEvent::EpisodeCommitted(episode) => return Ok(Some(*episode)),
+            RunEvent::WorkWanted {
+                actor_id,
+                policy_version,
+            } => {
+                self.collection.asked(actor_id, policy_version);
+                self.serve_askers();
+            }
+            RunEvent::ActorRegistered { actor_id } => tracing::debug!(actor_id, "actor joined"),
+            RunEvent::ActorLeft { actor_id } => self.collection.forget(actor_id),
+            RunEvent::ShutdownRequested => return Err(Halt::Stopped),
+        }
+        Ok(None)
+    }
+
+    /// Queues the training episodes the waiting actors may collect now.
+    pub(super) fn serve_askers(&mut self) {
+        let items = self.collection.generate(
+            &self.state.limiter,
+            self.config.seed,
+            &mut self.progress.training_episodes,
+        );
+        if !items.is_empty() {
+            self.state.enqueue(items);
+        }
+    }
+
+    /// Inserts a committed training episode into the replay buffer.
+    pub(super) fn accept_training(&mut self, episode: &CompletedEpisode) {
+        let transitions = &episode.task.transitions;
+        if let Err(error) = self.replay.insert(transitions) {
+            tracing::error!(%error, "replay insert failed; episode dropped");
+            return;
+        }
+        self.progress.env_steps += transitions.len() as u64;
+        if self.recent_rewards.len() == RECENT_EPISODES {
+            self.recent_rewards.pop_front();
+        }
+        let steps = f64::from(episode.report.steps.max(1));
+        self.recent_rewards
+            .push_back(episode.report.episode_return / steps);
+    }
+
+    /// After the run, waits until every actor has been told to shut down (they learn it at their
+    /// next `NextTask`) or has gone silent, for at most two lease lengths.
+    pub(super) fn drain_actors(&mut self) {
+        let deadline = Instant::now() + 2 * self.state.run.lease;
+        while !self.state.registry().is_empty() {
+            if Instant::now() >= deadline || self.shutdown.is_requested() {
+                tracing::warn!(
+                    actors = self.state.registry().len(),
+                    "actors still registered after the run; stopping anyway"
+                );
+                return;
+            }
+            if let Some(RunEvent::ShutdownRequested) = self.inbox.wait(Some(deadline)) {
+                return;
+            }
+        }
+    }
+}
