@@ -4,7 +4,9 @@
 //! Every environment sits behind its own mutex, so clients working on different environments never
 //! wait for each other. A batch call locks its environments in id order (two overlapping batches
 //! cannot deadlock), runs every check before touching any of them (a refused call changes nothing),
-//! then does the work on all of them in parallel on rayon's pool.
+//! then does the work on all of them in parallel, on scoped threads (one per core, each taking a
+//! contiguous share). Not on rayon's pool: work stealing could run a second environment's reset on
+//! a thread that holds the box source's lock inside a nested parallel box load, and deadlock.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -12,7 +14,6 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
 use common::env_config::EnvConfig;
-use rayon::prelude::*;
 
 use super::error::EnvServiceError;
 use super::hosted::HostedEnv;
@@ -153,13 +154,40 @@ impl Registry {
             .zip(checked)
             .collect();
         jobs.iter_mut().for_each(|(env, _)| env.touch());
-        if jobs.len() == 1 {
-            let (env, checked) = jobs.pop().expect("one job");
-            return Ok(vec![work(env, checked)?]);
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(jobs.len());
+        if threads <= 1 {
+            return jobs
+                .into_iter()
+                .map(|(env, checked)| work(env, checked))
+                .collect();
         }
-        jobs.into_par_iter()
-            .map(|(env, checked)| work(env, checked))
-            .collect()
+        let share = jobs.len().div_ceil(threads);
+        let mut shares = Vec::with_capacity(threads);
+        while !jobs.is_empty() {
+            let rest = jobs.split_off(share.min(jobs.len()));
+            shares.push(std::mem::replace(&mut jobs, rest));
+        }
+        let work = &work;
+        let results: Vec<Vec<Result<T, EnvServiceError>>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = shares
+                .into_iter()
+                .map(|share| {
+                    scope.spawn(move || {
+                        share
+                            .into_iter()
+                            .map(|(env, checked)| work(env, checked))
+                            .collect()
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("an environment thread panicked"))
+                .collect()
+        });
+        results.into_iter().flatten().collect()
     }
 
     /// The environments of `ids`; NOT_FOUND names the first that is not open.
