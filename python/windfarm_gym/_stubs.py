@@ -18,8 +18,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import NamedTuple
 
-# The top-level name the generated modules live under (kept apart from any `windfarm` package).
-STUB_ROOT = "windfarm_gym_stubs"
+# The generated modules are `windfarm.v1.*_pb2`, as the .proto files' own import paths require
+# (env.proto imports windfarm/v1/learner.proto).
 PROTO_FILES = ("windfarm/v1/learner.proto", "windfarm/v1/env.proto")
 
 
@@ -66,17 +66,17 @@ def _compile(root: Path) -> Stubs:
     status = protoc.main(
         [
             "grpc_tools.protoc",
-            f"-I{STUB_ROOT}={root}",
+            f"-I{root}",
             f"-I{well_known}",
             f"--python_out={out_dir}",
             f"--grpc_python_out={out_dir}",
-            *(f"{STUB_ROOT}/{name}" for name in PROTO_FILES),
+            *(str(root / name) for name in PROTO_FILES),
         ]
     )
     if status != 0:
         raise ImportError(f"windfarm_gym: protoc could not compile the contract in {root}")
     sys.path.insert(0, out_dir)
-    package = f"{STUB_ROOT}.windfarm.v1"
+    package = "windfarm.v1"
     return Stubs(
         env_pb2=importlib.import_module(f"{package}.env_pb2"),
         env_grpc=importlib.import_module(f"{package}.env_pb2_grpc"),

@@ -57,9 +57,14 @@ fn run_with_two_clients(
         &[&["--first-reset-delay-s", SLOW_RESET_S], slow_flags].concat(),
     );
     let fast = start_client(&addr, &[]);
-    let line = learner
-        .wait_for_line("run finished:", RUN_LIMIT)
-        .expect("the run fed by the Python clients did not finish");
+    let Some(line) = learner.wait_for_line("run finished:", RUN_LIMIT) else {
+        // Waiting briefly on a client that is still running panics with its output.
+        let exit = slow.wait(Duration::from_secs(5));
+        panic!(
+            "the run fed by the Python clients did not finish; the slow client left: {}\n{}",
+            exit.status, exit.stderr
+        );
+    };
     let fast = fast.wait(Duration::from_secs(30));
     let slow = slow.wait(Duration::from_secs(30));
     for (name, exit) in [("fast", &fast), ("slow", &slow)] {
