@@ -6,11 +6,13 @@
 //! * [`env_config`]: the environment configuration (TOML, defaults = the paper).
 //! * [`observation`]: the observation layout, names and `[-1, 1]` scaling.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
+//! * [`csv_rows`]: CSV files as rows of serde structs (headers from the row type, `#` metadata).
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
 
 pub mod auth;
 pub mod conventions;
+pub mod csv_rows;
 pub mod demos;
 pub mod env_config;
 pub mod observation;
