@@ -21,6 +21,7 @@ use actor::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
 use actor::physics::dwm::DwmConfig;
 use actor::physics::lut::{Axis, LutGrid, YawLut};
 use actor::physics::optimize;
+use actor::physics::progress::Silent;
 use common::env_config::EnvConfig;
 use common::policy::{MlpPolicy, NamedTensor};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -94,7 +95,7 @@ fn print_gain_table(env: &mut WindFarmEnv) {
             ti: 0.05,
         };
         let expert = optimize::Expert::default();
-        let table = YawLut::build(grid, env.layout(), env.turbine(), &expert, false);
+        let table = YawLut::build(grid, env.layout(), env.turbine(), &expert, &Silent);
         let mut lut = LutController::new(Arc::new(table), 0.05, 0.05);
         let mut exp = Expert::new(Arc::new(SerialRefineSetpoints {
             expert,

@@ -17,6 +17,7 @@ use std::time::Duration;
 use actor::physics::layout::Layout;
 use actor::physics::lut::{LutGrid, YawLut};
 use actor::physics::optimize::{optimal_yaws_deg, Expert};
+use actor::physics::progress::Silent;
 use actor::physics::steady::{BlondelCathelain2020, Inflow, SteadyFarm};
 use actor::physics::turbine::Turbine;
 
@@ -84,7 +85,7 @@ fn lut_build(c: &mut Criterion) {
                 &layout,
                 &turbine,
                 &Expert::default(),
-                false,
+                &Silent,
             )
         })
     });

@@ -9,6 +9,7 @@ use actor::env::{BoxRef, Conditions, EpisodeLength, UniformSource, WindFarmEnv};
 use actor::physics::dwm::DwmConfig;
 use actor::physics::lut::{Axis, LutGrid, YawLut};
 use actor::physics::optimize;
+use actor::physics::progress::Silent;
 use common::env_config::EnvConfig;
 use common::policy::{write_weights, NamedTensor};
 
@@ -93,7 +94,7 @@ fn lut_controller_converges_to_the_lut_yaws_under_steady_inflow() {
         env.layout(),
         env.turbine(),
         &optimize::Expert::default(),
-        false,
+        &Silent,
     );
     let expected = table.yaw_deg(10.4, 273.0);
     assert!(

@@ -3,8 +3,7 @@
 
 use actor::physics::turbulence::library::{box_id, box_seed, load_or_generate};
 use actor::physics::turbulence::{hawc2, BoxLibrary, BoxSpec, MismatchPolicy, Role, TurbulenceBox};
-use indicatif::ProgressBar;
-use std::path::PathBuf;
+use actor::physics::progress::Silent;
 
 fn tiny(seed: u64) -> BoxSpec {
     BoxSpec {
@@ -14,10 +13,9 @@ fn tiny(seed: u64) -> BoxSpec {
     }
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("actor-turbulence-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    dir
+/// A folder path inside a fresh temporary folder (created by the code under test).
+fn scratch(tmp: &tempfile::TempDir) -> std::path::PathBuf {
+    tmp.path().join("box")
 }
 
 fn bits(b: &TurbulenceBox) -> Vec<Vec<u32>> {
@@ -28,7 +26,8 @@ fn bits(b: &TurbulenceBox) -> Vec<Vec<u32>> {
 
 #[test]
 fn hawc2_round_trip_is_exact() {
-    let dir = scratch("roundtrip");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = scratch(&tmp);
     let original = TurbulenceBox::generate(&tiny(1)).unwrap();
     hawc2::write(&original, &dir).unwrap();
     for (c, name) in hawc2::COMPONENT_FILES.iter().enumerate() {
@@ -44,14 +43,14 @@ fn hawc2_round_trip_is_exact() {
     assert_eq!(bits(&back), bits(&original));
     assert_eq!(back.meta().spec, original.meta().spec);
     assert_eq!(back.meta().scale, original.meta().scale);
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn bad_box_files_give_clear_errors() {
-    let dir = scratch("bad");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = scratch(&tmp);
     hawc2::write(&TurbulenceBox::generate(&tiny(2)).unwrap(), &dir).unwrap();
-    let err = |dir: &PathBuf| format!("{:#}", hawc2::read(dir, false).unwrap_err());
+    let err = |dir: &std::path::Path| format!("{:#}", hawc2::read(dir, false).unwrap_err());
     let u = dir.join("u.turb");
     let good = std::fs::read(&u).unwrap();
 
@@ -85,12 +84,12 @@ fn bad_box_files_give_clear_errors() {
     .unwrap();
     let e = err(&dir);
     assert!(e.contains("box.json") && e.contains("line 3"), "{e}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn foreign_boxes_need_only_grid_and_scale() {
-    let dir = scratch("foreign");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = scratch(&tmp);
     std::fs::create_dir_all(&dir).unwrap();
     let n = 4 * 2 * 2;
     for (c, name) in hawc2::COMPONENT_FILES.iter().enumerate() {
@@ -111,7 +110,6 @@ fn foreign_boxes_need_only_grid_and_scale() {
         hawc2::read(&dir, true).is_err(),
         "checksum verification needs recorded checksums"
     );
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -137,9 +135,10 @@ fn library_seeds_are_distinct_and_stable() {
 
 #[test]
 fn library_caches_maps_and_verifies_boxes() {
-    let cache = scratch("library");
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = scratch(&tmp);
     let template = tiny(0);
-    let lib = BoxLibrary::open_sized(&cache, 7, &template, MismatchPolicy::Error, [2, 1]).unwrap();
+    let lib = BoxLibrary::open_sized(&cache, 7, &template, MismatchPolicy::Error, [2, 1], &Silent).unwrap();
     assert_eq!((lib.training().len(), lib.evaluation().len()), (2, 1));
     assert!(lib.training().iter().all(|b| b.is_mapped()));
     let first = bits(&lib.training()[0]);
@@ -162,7 +161,7 @@ fn library_caches_maps_and_verifies_boxes() {
         &cache,
         &spec0,
         MismatchPolicy::Error,
-        &ProgressBar::hidden(),
+        &Silent,
     )
     .unwrap();
     assert_eq!(bits(&again), first);
@@ -185,7 +184,7 @@ fn library_caches_maps_and_verifies_boxes() {
             &cache,
             &spec0,
             MismatchPolicy::Error,
-            &ProgressBar::hidden()
+            &Silent
         )
         .unwrap_err()
     );
@@ -197,7 +196,7 @@ fn library_caches_maps_and_verifies_boxes() {
         &cache,
         &spec0,
         MismatchPolicy::Regenerate,
-        &ProgressBar::hidden(),
+        &Silent,
     )
     .unwrap();
     assert_eq!(bits(&fixed), first);
@@ -214,10 +213,9 @@ fn library_caches_maps_and_verifies_boxes() {
             &cache,
             &spec0,
             MismatchPolicy::Error,
-            &ProgressBar::hidden()
+            &Silent
         )
         .unwrap_err()
     );
     assert!(e.contains("parameters") && e.contains("differ"), "{e}");
-    std::fs::remove_dir_all(&cache).ok();
 }

@@ -194,7 +194,7 @@ fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         ti: 0.05,
     };
     let expert = optimize::Expert::default();
-    YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
+    super::lut::build_with_bar(grid, env.layout(), env.turbine(), &expert)
 }
 
 /// The controller `args` asks for.

@@ -10,7 +10,11 @@ use std::time::Instant;
 use anyhow::bail;
 
 use super::steady::{check_direction_deg, FarmArgs, OptimizerArgs};
+use crate::env::progress_bar;
+use crate::physics::layout::Layout;
 use crate::physics::lut::{Axis, LutGrid, YawLut};
+use crate::physics::optimize::Expert;
+use crate::physics::turbine::Turbine;
 
 /// Arguments of `actor lut`.
 #[derive(Debug, clap::Args)]
@@ -112,12 +116,25 @@ pub fn run(args: LutArgs) -> anyhow::Result<()> {
     }
 }
 
+/// Builds a table, showing a progress bar on the terminal.
+pub(crate) fn build_with_bar(
+    grid: LutGrid,
+    layout: &Layout,
+    turbine: &Turbine,
+    expert: &Expert,
+) -> YawLut {
+    let bar = progress_bar::bar("{msg} [{bar:40}] {pos}/{len} cases, {elapsed} (eta {eta})");
+    let lut = YawLut::build(grid, layout, turbine, expert, &bar);
+    bar.finish_and_clear();
+    lut
+}
+
 fn build(args: BuildArgs) -> anyhow::Result<()> {
     let grid = args.grid()?;
     let (turbine, layout) = args.farm.load()?;
     let expert = args.optimizer.expert(args.farm.deficit)?;
     let started = Instant::now();
-    let lut = YawLut::build(grid, &layout, &turbine, &expert, true);
+    let lut = build_with_bar(grid, &layout, &turbine, &expert);
     let build_s = started.elapsed().as_secs_f64();
     lut.write_csv(&args.out)?;
     println!(

@@ -8,9 +8,9 @@
 //! ```
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
+use crate::env::progress_bar;
 use crate::physics::turbulence::params::ROTOR_DIAMETER_M;
 use crate::physics::turbulence::stats::BoxStats;
 use crate::physics::turbulence::{generator, hawc2, BoxSpec, MannParams, ScalingMethod};
@@ -124,11 +124,7 @@ fn generate(a: GenerateArgs) -> anyhow::Result<()> {
         low_wavenumber_correction: !a.no_correction,
     };
     spec.validate()?;
-    let bar = ProgressBar::new(0).with_style(
-        ProgressStyle::with_template("[{bar:30}] {pos}/{len} {msg} ({elapsed})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
+    let bar = progress_bar::bar("[{bar:30}] {pos}/{len} {msg} ({elapsed})");
     let started = std::time::Instant::now();
     let tbox = generator::generate(&spec, &bar)?;
     bar.finish_and_clear();

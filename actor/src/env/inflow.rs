@@ -13,9 +13,9 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use anyhow::{bail, Context};
-use indicatif::ProgressBar;
 
 use super::conditions::{BoxRef, Conditions};
+use super::progress_bar;
 use crate::physics::dwm::inflow::FluctuationField;
 use crate::physics::dwm::{Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
 use crate::physics::turbulence::library::{self, BoxLibrary, MismatchPolicy, Role};
@@ -127,8 +127,11 @@ impl MannSource {
         };
         let tbox = Arc::new(match &self.cache_dir {
             Some(dir) => {
-                let bar = ProgressBar::new(0).with_message(format!("box {box_ref}"));
-                library::load_or_generate(dir, &spec, MismatchPolicy::Regenerate, &bar)?
+                let bar = progress_bar::bar("box {prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+                    .with_prefix(box_ref.to_string());
+                let tbox = library::load_or_generate(dir, &spec, MismatchPolicy::Regenerate, &bar)?;
+                bar.finish_and_clear();
+                tbox
             }
             None => TurbulenceBox::generate(&spec)?,
         });
@@ -204,6 +207,7 @@ impl InflowSource for LibrarySource {
 mod tests {
     use super::*;
     use crate::env::EpisodeLength;
+    use crate::physics::progress::Silent;
 
     fn conditions(box_ref: BoxRef, ws_ms: f64, ti: f64) -> Conditions {
         Conditions {
@@ -218,13 +222,14 @@ mod tests {
 
     #[test]
     fn lazy_boxes_are_the_library_boxes_rescaled_per_episode() {
-        let dir = std::env::temp_dir().join(format!("env_inflow_{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
         let n = [64, 16, 8];
         let template = BoxSpec {
             n,
             ..BoxSpec::default()
         };
-        let library = BoxLibrary::open_sized(&dir, 9, &template, MismatchPolicy::Error, [2, 1])
+        let library = BoxLibrary::open_sized(dir, 9, &template, MismatchPolicy::Error, [2, 1], &Silent)
             .expect("small library");
         let lazy = MannSource::new(9, n, None);
         let mapped = LibrarySource {
@@ -263,6 +268,5 @@ mod tests {
             err.to_string().contains("evaluation library has 1 boxes"),
             "{err}"
         );
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -9,6 +9,7 @@
 //! * [`controllers`]: the controllers that act in the environment (greedy, constant, expert, LUT,
 //!   policy).
 //! * [`plot`]: the episode figure (farm power gain and yaws over time).
+//! * [`progress_bar`]: the physics' progress reports shown as terminal progress bars.
 //!
 //! ```no_run
 //! use std::sync::Arc;
@@ -30,6 +31,7 @@ pub mod environment;
 pub mod history;
 pub mod inflow;
 pub mod plot;
+pub mod progress_bar;
 pub mod runner;
 
 pub use conditions::{BoxRef, Conditions, EpisodeLength, EvalCase};

@@ -6,14 +6,14 @@
 //! so `x` points downstream and `y` to the left looking downstream; at 270° the frame is (east, north).
 //!
 //! Layouts come from [`Layout::grid`] (the paper's farm is [`Layout::paper_2x2`]: `e = [0, 5D, 0, 5D]`,
-//! `n = [0, 0, 5D, 5D]`) or from a CSV file with the columns `east_m` and `north_m`
+//! `n = [0, 0, 5D, 5D]`) or from a CSV file of [`LayoutRow`]s: the columns `east_m` and `north_m`
 //! ([`Layout::from_csv_file`]).
 
 use std::path::Path;
 
 use common::conventions::flow_frame_rotation_rad;
-
-use crate::physics::numeric_csv::{CsvError, NumericCsv};
+use common::csv_rows::{self, finite, CsvError};
+use serde::{Deserialize, Serialize};
 
 /// Why a layout is invalid.
 #[derive(Debug, thiserror::Error)]
@@ -24,6 +24,17 @@ pub enum LayoutError {
     /// The coordinates do not describe a farm.
     #[error("layout: {0}")]
     Invalid(String),
+}
+
+/// One turbine of a layout file.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LayoutRow {
+    /// East coordinate, m.
+    #[serde(deserialize_with = "finite")]
+    pub east_m: f64,
+    /// North coordinate, m.
+    #[serde(deserialize_with = "finite")]
+    pub north_m: f64,
 }
 
 /// Turbine positions of a farm, in metres east and north of an arbitrary origin.
@@ -91,9 +102,9 @@ impl Layout {
 
     /// Reads a layout from a CSV file with the columns `east_m` and `north_m` (one turbine a row).
     pub fn from_csv_file(path: &Path) -> Result<Self, LayoutError> {
-        let csv = NumericCsv::read(path, &["east_m", "north_m"])?;
-        let east_m = csv.rows.iter().map(|r| r.values[0]).collect();
-        let north_m = csv.rows.iter().map(|r| r.values[1]).collect();
+        let rows = csv_rows::read_named::<LayoutRow>(path)?.rows;
+        let east_m = rows.iter().map(|r| r.value.east_m).collect();
+        let north_m = rows.iter().map(|r| r.value.north_m).collect();
         Self::new(east_m, north_m).map_err(|e| match e {
             LayoutError::Invalid(reason) => {
                 LayoutError::Invalid(format!("{}: {reason}", path.display()))
@@ -177,7 +188,8 @@ mod tests {
         assert_eq!((g.east_m[3], g.north_m[3]), (0.0, 400.0));
         assert!(Layout::grid(0, 2, 5.0, 5.0, D).is_err());
 
-        let path = std::env::temp_dir().join(format!("layout-{}.csv", std::process::id()));
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("layout.csv");
         std::fs::write(&path, "east_m,north_m\n0,0\n800,10\n").unwrap();
         let l = Layout::from_csv_file(&path).unwrap();
         assert_eq!(l.east_m, vec![0.0, 800.0]);

@@ -8,12 +8,12 @@
 //!
 //! The table's CSV format is described in [`file`].
 
-use indicatif::{ProgressBar, ProgressStyle};
+use common::csv_rows::CsvError;
 use rayon::prelude::*;
 
 use crate::physics::layout::Layout;
-use crate::physics::numeric_csv::CsvError;
 use crate::physics::optimize::Expert;
+use crate::physics::progress::Progress;
 use crate::physics::turbine::Turbine;
 
 pub mod file;
@@ -160,27 +160,16 @@ pub struct YawLut {
 }
 
 impl YawLut {
-    /// Builds the table with `expert` on all cores, showing a progress bar on the terminal when
-    /// `progress` is set.
+    /// Builds the table with `expert` on all cores, reporting one unit of `progress` per grid point.
     pub fn build(
         grid: LutGrid,
         layout: &Layout,
         turbine: &Turbine,
         expert: &Expert,
-        progress: bool,
+        progress: &dyn Progress,
     ) -> Self {
-        let bar = if progress {
-            ProgressBar::new(grid.points() as u64)
-        } else {
-            ProgressBar::hidden()
-        };
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{msg} [{bar:40}] {pos}/{len} cases, {elapsed} (eta {eta})",
-            )
-            .expect("valid progress template"),
-        );
-        bar.set_message("building yaw look-up table");
+        progress.begin(grid.points() as u64);
+        progress.describe("building yaw look-up table");
         let n_wd = grid.wd_deg.count;
         let rows: Vec<Vec<f64>> = (0..grid.points())
             .into_par_iter()
@@ -188,11 +177,10 @@ impl YawLut {
                 let ws_ms = grid.ws_ms.value(index / n_wd);
                 let wd_deg = grid.wd_deg.value(index % n_wd);
                 let yaw = expert.optimal_yaws_deg(layout, turbine, ws_ms, wd_deg, grid.ti);
-                bar.inc(1);
+                progress.advance(1);
                 yaw
             })
             .collect();
-        bar.finish_and_clear();
         Self {
             grid,
             layout: layout.clone(),
@@ -254,6 +242,7 @@ impl YawLut {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::progress::Silent;
 
     /// A small table (3 speeds × 72 directions) for the tests of this module and [`super::file`].
     pub(super) fn small_lut() -> YawLut {
@@ -272,7 +261,7 @@ mod tests {
             },
             ti: 0.05,
         };
-        YawLut::build(grid, &layout, &turbine, &Expert::default(), false)
+        YawLut::build(grid, &layout, &turbine, &Expert::default(), &Silent)
     }
 
     #[test]

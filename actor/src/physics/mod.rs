@@ -7,7 +7,7 @@
 //! * [`lut`]: the yaw look-up table built from the optimiser.
 //! * [`turbulence`]: Mann turbulence boxes (generation, library, files).
 //! * [`dwm`]: the dynamic wake meandering farm simulation.
-//! * [`numeric_csv`]: the numeric CSV tables the models read and write.
+//! * [`progress`]: the observer that long computations report their progress to.
 //!
 //! Nothing here depends on tokio, tonic or a progress-bar crate (a test checks it); long work
 //! reports progress through a callback.
@@ -15,8 +15,8 @@
 pub mod dwm;
 pub mod layout;
 pub mod lut;
-pub mod numeric_csv;
 pub mod optimize;
+pub mod progress;
 pub mod steady;
 pub mod turbine;
 pub mod turbulence;

@@ -136,7 +136,7 @@ fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
         env.layout(),
         env.turbine(),
         &optimize::Expert::default(),
-        false,
+        &crate::physics::progress::Silent,
     )
 }
 

@@ -14,27 +14,60 @@
 //! ...
 //! ```
 //!
-//! The rows run speed-major (all directions of the first speed, then the next speed) and must hit
+//! A row is a [`GridPoint`] and one [`TurbineYaw`] per turbine. The rows run speed-major (all directions of the first speed, then the next speed) and must hit
 //! the grid points in that order; anything else is reported with its line and field.
 //! Grid axes are `start, step, count`; `east_m`/`north_m` record the layout the table was built
 //! for, which [`YawLut::check_layout`] compares with the farm that uses it.
 
-use std::fmt::Write as _;
 use std::path::Path;
+
+use common::csv_rows::{self, display, finite, CsvError, RowWriter};
+use serde::{Deserialize, Serialize};
 
 use super::{Axis, LutError, LutGrid, YawLut};
 use crate::physics::layout::Layout;
-use crate::physics::numeric_csv::{CsvError, NumericCsv};
 
 const FORMAT_LINE: &str = "windfarm-rl yaw look-up table, format 1";
+
+/// The grid point that a row of the table holds the yaws of.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct GridPoint {
+    /// Wind speed, m/s.
+    #[serde(serialize_with = "display", deserialize_with = "finite")]
+    pub ws_ms: f64,
+    /// Wind direction, degrees.
+    #[serde(serialize_with = "display", deserialize_with = "finite")]
+    pub wd_deg: f64,
+}
+
+/// The yaw of one turbine at a grid point (column `yaw_<turbine>_deg`).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct TurbineYaw {
+    /// Yaw offset, degrees.
+    #[serde(
+        rename = "yaw_{}_deg",
+        serialize_with = "display",
+        deserialize_with = "finite"
+    )]
+    pub yaw_deg: f64,
+}
+
+/// One row of the table file: a grid point and the yaw of every turbine.
+pub type LutRow = (GridPoint, Vec<TurbineYaw>);
+
+/// The header of a table for `turbines` turbines.
+fn columns(turbines: usize) -> Vec<String> {
+    let row: LutRow = (GridPoint::default(), vec![TurbineYaw::default(); turbines]);
+    csv_rows::columns(&row).expect("a grid point and per-turbine structs have a header")
+}
 
 impl YawLut {
     /// The table in the CSV format of this module.
     pub fn to_csv(&self) -> String {
         let list = |v: &[f64]| v.iter().map(f64::to_string).collect::<Vec<_>>().join(", ");
         let axis = |a: &Axis| format!("{}, {}, {}", a.start, a.step, a.count);
-        let mut text = format!(
-            "# {FORMAT_LINE}\n# turbines = {}\n# ti = {}\n# ws_ms = {}\n# wd_deg = {}\n# east_m = {}\n# north_m = {}\nws_ms,wd_deg",
+        let comments = format!(
+            "# {FORMAT_LINE}\n# turbines = {}\n# ti = {}\n# ws_ms = {}\n# wd_deg = {}\n# east_m = {}\n# north_m = {}\n",
             self.turbines(),
             self.grid.ti,
             axis(&self.grid.ws_ms),
@@ -42,25 +75,22 @@ impl YawLut {
             list(&self.layout.east_m),
             list(&self.layout.north_m),
         );
-        for t in 0..self.turbines() {
-            let _ = write!(text, ",yaw_{t}_deg");
-        }
-        text.push('\n');
+        let mut writer = RowWriter::new(comments.into_bytes(), "look-up table", &columns(self.turbines()))
+            .expect("writing to memory");
         for i_ws in 0..self.grid.ws_ms.count {
             for i_wd in 0..self.grid.wd_deg.count {
-                let _ = write!(
-                    text,
-                    "{},{}",
-                    self.grid.ws_ms.value(i_ws),
-                    self.grid.wd_deg.value(i_wd)
-                );
-                for yaw in self.at_grid(i_ws, i_wd) {
-                    let _ = write!(text, ",{yaw}");
-                }
-                text.push('\n');
+                let point = GridPoint {
+                    ws_ms: self.grid.ws_ms.value(i_ws),
+                    wd_deg: self.grid.wd_deg.value(i_wd),
+                };
+                let yaws = self.at_grid(i_ws, i_wd).iter().map(|&yaw_deg| TurbineYaw { yaw_deg });
+                writer
+                    .row(&(point, yaws.collect::<Vec<_>>()))
+                    .expect("rows of the header's width, written to memory");
             }
         }
-        text
+        let bytes = writer.into_inner().expect("writing to memory");
+        String::from_utf8(bytes).expect("the table is UTF-8")
     }
 
     /// Writes the table to `path`.
@@ -74,11 +104,7 @@ impl YawLut {
     /// Reads a table written by [`YawLut::write_csv`].
     pub fn read_csv(path: &Path) -> Result<Self, LutError> {
         let source_name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|error| CsvError::Read {
-            source_name: source_name.clone(),
-            error,
-        })?;
-        Self::parse_csv(&source_name, &text)
+        Self::parse_csv(&source_name, &csv_rows::read_text(path)?)
     }
 
     /// Parses the CSV text of a table; `source_name` labels errors.
@@ -157,11 +183,8 @@ impl YawLut {
                 layout.len()
             )));
         }
-        let yaw_columns: Vec<String> = (0..turbines).map(|t| format!("yaw_{t}_deg")).collect();
-        let mut columns = vec!["ws_ms", "wd_deg"];
-        columns.extend(yaw_columns.iter().map(String::as_str));
-        let csv = NumericCsv::parse(source_name, text, &columns)?;
-        let row_error = |line: usize, field: &str, reason: String| {
+        let table = csv_rows::parse_exact::<LutRow>(source_name, text, &columns(turbines))?;
+        let row_error = |line: u64, field: &str, reason: String| {
             LutError::Csv(CsvError::Field {
                 source_name: source_name.to_string(),
                 line,
@@ -169,34 +192,36 @@ impl YawLut {
                 reason,
             })
         };
-        if csv.rows.len() != grid.points() {
-            let line = csv.rows.last().map_or(comments.len() + 1, |r| r.line);
+        if table.rows.len() != grid.points() {
+            let line = table.rows.last().map_or(comments.len() as u64 + 1, |r| r.line);
             return Err(row_error(
                 line,
                 "row",
                 format!(
                     "{} rows where the grid has {}",
-                    csv.rows.len(),
+                    table.rows.len(),
                     grid.points()
                 ),
             ));
         }
         let mut yaw_deg = Vec::with_capacity(grid.points() * turbines);
-        for (index, row) in csv.rows.iter().enumerate() {
+        for (index, row) in table.rows.iter().enumerate() {
+            let (point, yaws) = &row.value;
             let expected = [
                 grid.ws_ms.value(index / grid.wd_deg.count),
                 grid.wd_deg.value(index % grid.wd_deg.count),
             ];
+            let values = [point.ws_ms, point.wd_deg];
             for (k, name) in ["ws_ms", "wd_deg"].iter().enumerate() {
-                if (row.values[k] - expected[k]).abs() > 1e-9 * expected[k].abs().max(1.0) {
+                if (values[k] - expected[k]).abs() > 1e-9 * expected[k].abs().max(1.0) {
                     return Err(row_error(
                         row.line,
                         name,
-                        format!("{} where the grid expects {}", row.values[k], expected[k]),
+                        format!("{} where the grid expects {}", values[k], expected[k]),
                     ));
                 }
             }
-            yaw_deg.extend_from_slice(&row.values[2..]);
+            yaw_deg.extend(yaws.iter().map(|y| y.yaw_deg));
         }
         Ok(Self {
             grid,

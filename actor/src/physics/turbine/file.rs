@@ -10,16 +10,16 @@
 //! table = "dtu10mw.csv"    # power/thrust table, relative to this file
 //! ```
 //!
-//! The table is a numeric CSV (see [`crate::physics::numeric_csv`]) with the columns `ws_ms` (m/s, strictly
+//! The table is a CSV file ([`TableRow`], read as [`common::csv_rows`] describes) with the columns `ws_ms` (m/s, strictly
 //! increasing), `power_kW` (≥ 0) and `ct` (≥ 0); other columns are ignored. It may hold only the
 //! operating range (it is then augmented as physics.md §1 describes) or the augmented table itself.
 
 use std::path::Path;
 
-use serde::Deserialize;
+use common::csv_rows::{self, finite, CsvError, Rows};
+use serde::{Deserialize, Serialize};
 
 use super::{TablePoint, Turbine};
-use crate::physics::numeric_csv::{CsvError, NumericCsv};
 
 /// Why turbine data could not be loaded or used.
 #[derive(Debug, thiserror::Error)]
@@ -80,8 +80,8 @@ impl Turbine {
             .parent()
             .unwrap_or(Path::new("."))
             .join(&description.table);
-        let csv = NumericCsv::read(&table_path, &TABLE_COLUMNS)?;
-        let points = points_from_csv(&table_path.display().to_string(), &csv)?;
+        let rows = csv_rows::read_named(&table_path)?;
+        let points = points_from_rows(&table_path.display().to_string(), &rows)?;
         Self::new(
             &description.name,
             description.diameter_m,
@@ -93,26 +93,41 @@ impl Turbine {
     }
 }
 
-const TABLE_COLUMNS: [&str; 3] = ["ws_ms", "power_kW", "ct"];
+/// One row of a power/thrust table file (other columns of the file are ignored).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TableRow {
+    /// Wind speed at hub height, m/s.
+    #[serde(deserialize_with = "finite")]
+    pub ws_ms: f64,
+    /// Electrical power, kW.
+    #[serde(rename = "power_kW", deserialize_with = "finite")]
+    pub power_kw: f64,
+    /// Thrust coefficient.
+    #[serde(deserialize_with = "finite")]
+    pub ct: f64,
+}
 
 /// Parses a power/thrust table from CSV text; `source_name` labels errors.
 pub fn parse_table(source_name: &str, text: &str) -> Result<Vec<TablePoint>, TurbineError> {
-    let csv = NumericCsv::parse(source_name, text, &TABLE_COLUMNS)?;
-    points_from_csv(source_name, &csv)
+    let rows = csv_rows::parse_named(source_name, text)?;
+    points_from_rows(source_name, &rows)
 }
 
-fn points_from_csv(source_name: &str, csv: &NumericCsv) -> Result<Vec<TablePoint>, TurbineError> {
-    let points: Vec<TablePoint> = csv
+fn points_from_rows(
+    source_name: &str,
+    rows: &Rows<TableRow>,
+) -> Result<Vec<TablePoint>, TurbineError> {
+    let points: Vec<TablePoint> = rows
         .rows
         .iter()
         .map(|row| TablePoint {
-            ws_ms: row.values[0],
-            power_w: row.values[1] * 1e3,
-            ct: row.values[2],
+            ws_ms: row.value.ws_ms,
+            power_w: row.value.power_kw * 1e3,
+            ct: row.value.ct,
         })
         .collect();
     check_points(&points).map_err(|bad| {
-        let line = csv.rows.get(bad.index).map_or(0, |row| row.line);
+        let line = rows.rows.get(bad.index).map_or(0, |row| row.line);
         TurbineError::Table(CsvError::Field {
             source_name: source_name.to_string(),
             line,
@@ -206,15 +221,10 @@ pub(super) fn validate(
 mod tests {
     use super::*;
 
-    fn temp_dir(name: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("turbine-file-{name}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
-    }
-
     #[test]
     fn loads_a_description_and_its_table() {
-        let dir = temp_dir("ok");
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
         std::fs::write(
             dir.join("t.csv"),
             "ws_ms,power_kW,ct\n3,0,0.9\n10,1000,0.8\n20,2000,0.2\n",
@@ -232,7 +242,8 @@ mod tests {
 
     #[test]
     fn malformed_files_name_line_and_field() {
-        let dir = temp_dir("bad");
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
         std::fs::write(
             dir.join("t.csv"),
             "ws_ms,power_kW,ct\n3,0,0.9\n2,1000,0.8\n",

@@ -78,9 +78,9 @@ impl TurbulenceBox {
         })
     }
 
-    /// Generates the box that `spec` describes (physics.md §2.3–§2.4), without a progress bar.
+    /// Generates the box that `spec` describes (physics.md §2.3–§2.4), reporting no progress.
     pub fn generate(spec: &BoxSpec) -> anyhow::Result<Self> {
-        super::generator::generate(spec, &indicatif::ProgressBar::hidden())
+        super::generator::generate(spec, &crate::physics::progress::Silent)
     }
 
     /// Metadata: grid, scale, ae, target TI and, for generated boxes, the spec and checksums.

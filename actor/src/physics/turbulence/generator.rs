@@ -12,7 +12,6 @@
 //!    peak memory is about three f32 fields (`12 N1 N2 N3` bytes).
 //! 6. Sample-std scaling, if chosen, multiplies all components by `TI·U / std(u')`.
 
-use indicatif::ProgressBar;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -28,15 +27,15 @@ use super::params::{BoxSpec, ScalingMethod};
 use super::samples::Samples;
 use super::scaling::spectral_ae;
 use super::stats::mean_std;
+use crate::physics::progress::Progress;
 
-/// Generates the box of `spec`, reporting progress on `bar` (one tick per `m1` slab and per FFT).
-pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceBox> {
+/// Generates the box of `spec`, reporting to `progress` (one unit per `m1` slab and per FFT).
+pub fn generate(spec: &BoxSpec, progress: &dyn Progress) -> anyhow::Result<TurbulenceBox> {
     spec.validate()?;
     let [n1, n2, n3] = spec.n;
     let (h, p) = (n1 / 2 + 1, n2 * n3);
-    bar.set_length((h + 3) as u64);
-    bar.set_position(0);
-    bar.set_message(format!("seed {}: tensor", spec.seed));
+    progress.begin((h + 3) as u64);
+    progress.describe(&format!("seed {}: tensor", spec.seed));
 
     let ae_gen = match spec.scaling {
         ScalingMethod::Spectral => spectral_ae(spec),
@@ -77,14 +76,14 @@ pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceB
                     make_plane_hermitian(c, n2, n3);
                 }
             }
-            bar.inc(1);
+            progress.advance(1);
         });
 
     let mut fields = Vec::with_capacity(3);
     for (name, s) in ["u", "v", "w"].iter().zip(spectra) {
-        bar.set_message(format!("seed {}: FFT {name}", spec.seed));
+        progress.describe(&format!("seed {}: FFT {name}", spec.seed));
         fields.push(inverse_real_3d(s, spec.n));
-        bar.inc(1);
+        progress.advance(1);
     }
     let mut fields: [Vec<f32>; 3] = fields.try_into().expect("three components");
 
@@ -115,7 +114,7 @@ pub fn generate(spec: &BoxSpec, bar: &ProgressBar) -> anyhow::Result<TurbulenceB
         spec: Some(*spec),
         checksums: Some(checksums),
     };
-    bar.set_message(format!("seed {}: done", spec.seed));
+    progress.describe(&format!("seed {}: done", spec.seed));
     TurbulenceBox::from_parts(meta, fields.map(Samples::Owned))
 }
 

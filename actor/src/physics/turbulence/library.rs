@@ -12,13 +12,13 @@
 
 use anyhow::Context;
 use common::seeds::splitmix64;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::field::TurbulenceBox;
 use super::params::BoxSpec;
 use super::{generator, hawc2};
+use crate::physics::progress::{Prefixed, Progress};
 
 /// Number of training boxes (sampled uniformly per episode).
 pub const TRAINING_BOXES: usize = 10;
@@ -64,12 +64,12 @@ pub fn box_id(spec: &BoxSpec) -> String {
 
 /// The box of `spec` from the cache under `cache_dir`, generated and stored first if absent (or
 /// if the entry does not verify and `policy` is [`MismatchPolicy::Regenerate`]). The returned
-/// box is memory-mapped from the cache. `bar` shows the generation.
+/// box is memory-mapped from the cache. A generation reports to `progress`.
 pub fn load_or_generate(
     cache_dir: &Path,
     spec: &BoxSpec,
     policy: MismatchPolicy,
-    bar: &ProgressBar,
+    progress: &dyn Progress,
 ) -> anyhow::Result<TurbulenceBox> {
     let dir = cache_dir.join(box_id(spec));
     if dir.exists() {
@@ -88,7 +88,7 @@ pub fn load_or_generate(
             }
         }
     }
-    let tbox = generator::generate(spec, bar)?;
+    let tbox = generator::generate(spec, progress)?;
     let tmp = cache_dir.join(format!(".{}.tmp-{}", box_id(spec), std::process::id()));
     hawc2::write(&tbox, &tmp)?;
     drop(tbox);
@@ -124,13 +124,14 @@ pub struct BoxLibrary {
 
 impl BoxLibrary {
     /// Loads (generating where needed) the [`TRAINING_BOXES`] + [`EVALUATION_BOXES`] boxes of the
-    /// run `run_seed`, each with the parameters of `template` and its own seed, with a progress
-    /// bar on stderr.
+    /// run `run_seed`, each with the parameters of `template` and its own seed; generations report
+    /// to `progress`, described as `turbulence box i/n: …`.
     pub fn open(
         cache_dir: &Path,
         run_seed: u64,
         template: &BoxSpec,
         policy: MismatchPolicy,
+        progress: &dyn Progress,
     ) -> anyhow::Result<Self> {
         Self::open_sized(
             cache_dir,
@@ -138,6 +139,7 @@ impl BoxLibrary {
             template,
             policy,
             [TRAINING_BOXES, EVALUATION_BOXES],
+            progress,
         )
     }
 
@@ -148,28 +150,26 @@ impl BoxLibrary {
         template: &BoxSpec,
         policy: MismatchPolicy,
         counts: [usize; 2],
+        progress: &dyn Progress,
     ) -> anyhow::Result<Self> {
         template.validate()?;
         std::fs::create_dir_all(cache_dir)
             .with_context(|| format!("{}: cannot create cache", cache_dir.display()))?;
-        let bar = ProgressBar::new(0).with_style(
-            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
         let total = counts[0] + counts[1];
         let mut boxes = Vec::with_capacity(total);
         for (role, count) in [(Role::Training, counts[0]), (Role::Evaluation, counts[1])] {
             for i in 0..count {
-                bar.set_prefix(format!("turbulence box {}/{total}", boxes.len() + 1));
+                let progress = Prefixed {
+                    inner: progress,
+                    prefix: format!("turbulence box {}/{total}", boxes.len() + 1),
+                };
                 let spec = BoxSpec {
                     seed: box_seed(run_seed, role, i),
                     ..*template
                 };
-                boxes.push(Arc::new(load_or_generate(cache_dir, &spec, policy, &bar)?));
+                boxes.push(Arc::new(load_or_generate(cache_dir, &spec, policy, &progress)?));
             }
         }
-        bar.finish_and_clear();
         let evaluation = boxes.split_off(counts[0]);
         Ok(Self {
             training: boxes,
