@@ -7,13 +7,14 @@
 //! `OUT/episodes.csv` the conditions and the gain of every episode. A progress bar shows episodes and
 //! steps per second on a terminal; otherwise one line per finished episode goes to stderr.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::Context;
+use common::csv_rows::{columns_of, display, RowWriter};
 use common::demos::{DemoWriter, Episode};
 use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
 
 use super::episode::EnvArgs;
 use crate::env::conditions::{episode_seed, sample_training};
@@ -36,6 +37,21 @@ pub struct DemosArgs {
     /// Environment settings.
     #[command(flatten)]
     pub env: EnvArgs,
+}
+
+/// One row of `episodes.csv`: an episode's conditions and the expert's gain.
+#[derive(Debug, Clone, Default, Serialize)]
+struct EpisodeRow {
+    episode: u64,
+    #[serde(serialize_with = "display")]
+    ws_ms: f64,
+    #[serde(serialize_with = "display")]
+    wd_deg: f64,
+    #[serde(rename = "box")]
+    box_ref: String,
+    steps: usize,
+    #[serde(serialize_with = "display")]
+    gain_pct: f64,
 }
 
 /// Runs `actor demos`.
@@ -65,7 +81,8 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
         )
         .expect("valid template"),
     );
-    let mut table = String::from("episode,ws_ms,wd_deg,box,steps,gain_pct\n");
+    let table_path = args.out.join("episodes.csv");
+    let mut table = RowWriter::new(Vec::new(), &table_path.display().to_string(), &columns_of::<EpisodeRow>())?;
     for (k, (id, conditions)) in ids.iter().zip(&cases).enumerate() {
         bar.set_message(format!("episode {}/{}", k + 1, ids.len()));
         let mut episode = Episode::default();
@@ -97,20 +114,19 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
                 bar.position() as f64 / bar.elapsed().as_secs_f64()
             );
         }
-        writeln!(
-            table,
-            "{id},{},{},{},{},{}",
-            conditions.ws_ms,
-            conditions.wd_deg,
-            conditions.box_ref,
-            summary.steps,
-            summary.gain_pct
-        )?;
+        table.row(&EpisodeRow {
+            episode: *id,
+            ws_ms: conditions.ws_ms,
+            wd_deg: conditions.wd_deg,
+            box_ref: conditions.box_ref.to_string(),
+            steps: summary.steps,
+            gain_pct: summary.gain_pct,
+        })?;
     }
     writer.finish()?;
     bar.finish_and_clear();
-    std::fs::write(args.out.join("episodes.csv"), &table)
-        .with_context(|| format!("writing {}", args.out.join("episodes.csv").display()))?;
+    std::fs::write(&table_path, table.into_inner()?)
+        .with_context(|| format!("writing {}", table_path.display()))?;
     println!(
         "wrote {} episodes, {total} steps to {}",
         ids.len(),

@@ -8,10 +8,11 @@
 //! ```
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{bail, Context};
+use common::csv_rows::{self, display, RowWriter};
 use common::env_config::{BaselineController, EnvConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -269,12 +270,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         ProgressStyle::with_template("episode [{bar:40}] {pos}/{len} steps, {per_sec}, eta {eta}")
             .expect("valid template"),
     );
-    let mut csv =
-        String::from("step,time_s,reward,gain_pct,agent_farm_power_w,baseline_farm_power_w");
-    for kind in ["yaw_t{}_deg", "baseline_yaw_t{}_deg", "power_t{}_w"] {
-        (0..n).for_each(|i| csv.push_str(&format!(",{}", kind.replace("{}", &i.to_string()))));
-    }
-    csv.push('\n');
+    let mut rows: Vec<SeriesRow> = Vec::new();
     let mut series = EpisodeSeries {
         yaw_deg: vec![Vec::new(); n],
         ..EpisodeSeries::default()
@@ -289,19 +285,20 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         |t| {
             let info = &t.step.info;
             let gain = 100.0 * (info.agent_farm_power_w / info.baseline_farm_power_w - 1.0);
-            csv.push_str(&format!(
-                "{k},{},{},{gain},{},{}",
-                info.time_s, t.step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
+            let step = SeriesStep {
+                step: k,
+                time_s: info.time_s,
+                reward: t.step.reward,
+                gain_pct: gain,
+                agent_farm_power_w: info.agent_farm_power_w,
+                baseline_farm_power_w: info.baseline_farm_power_w,
+            };
+            rows.push((
+                step,
+                info.yaw_deg.iter().map(|&yaw_deg| AgentYaw { yaw_deg }).collect(),
+                info.baseline_yaw_deg.iter().map(|&yaw_deg| BaselineYaw { yaw_deg }).collect(),
+                info.power_w.iter().map(|&power_w| TurbinePower { power_w }).collect(),
             ));
-            for v in info
-                .yaw_deg
-                .iter()
-                .chain(&info.baseline_yaw_deg)
-                .chain(&info.power_w)
-            {
-                csv.push_str(&format!(",{v}"));
-            }
-            csv.push('\n');
             let start_s = *start_s.get_or_insert(info.time_s - env_dt_s);
             series.time_s.push(info.time_s - start_s);
             series.gain_pct.push(gain);
@@ -314,7 +311,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     )?;
     bar.finish_and_clear();
     if let Some(path) = &args.out {
-        std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
+        write_series(path, n, &rows)?;
     }
     let report = Report {
         controller: controller.name().to_string(),
@@ -354,5 +351,63 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
             report.mean_baseline_power_w / 1e3
         )?;
     }
+    Ok(())
+}
+
+/// The scalar columns of a row of the episode time series (`--out`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct SeriesStep {
+    step: usize,
+    #[serde(serialize_with = "display")]
+    time_s: f64,
+    #[serde(serialize_with = "display")]
+    reward: f64,
+    #[serde(serialize_with = "display")]
+    gain_pct: f64,
+    #[serde(serialize_with = "display")]
+    agent_farm_power_w: f64,
+    #[serde(serialize_with = "display")]
+    baseline_farm_power_w: f64,
+}
+
+/// The agent farm's yaw of one turbine (`yaw_t<i>_deg`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct AgentYaw {
+    #[serde(rename = "yaw_t{}_deg", serialize_with = "display")]
+    yaw_deg: f64,
+}
+
+/// The baseline farm's yaw of one turbine (`baseline_yaw_t<i>_deg`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct BaselineYaw {
+    #[serde(rename = "baseline_yaw_t{}_deg", serialize_with = "display")]
+    yaw_deg: f64,
+}
+
+/// The agent farm's power of one turbine (`power_t<i>_w`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct TurbinePower {
+    #[serde(rename = "power_t{}_w", serialize_with = "display")]
+    power_w: f64,
+}
+
+/// One row of the time series: the scalars, then each per-turbine group for every turbine.
+type SeriesRow = (SeriesStep, Vec<AgentYaw>, Vec<BaselineYaw>, Vec<TurbinePower>);
+
+/// Writes the time series of a farm of `turbines` turbines to `path`.
+fn write_series(path: &Path, turbines: usize, rows: &[SeriesRow]) -> anyhow::Result<()> {
+    let shape: SeriesRow = (
+        SeriesStep::default(),
+        vec![AgentYaw::default(); turbines],
+        vec![BaselineYaw::default(); turbines],
+        vec![TurbinePower::default(); turbines],
+    );
+    let file = std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
+    let target = path.display().to_string();
+    let mut writer = RowWriter::new(std::io::BufWriter::new(file), &target, &csv_rows::columns(&shape)?)?;
+    for row in rows {
+        writer.row(row)?;
+    }
+    writer.flush()?;
     Ok(())
 }

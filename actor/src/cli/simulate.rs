@@ -3,11 +3,13 @@
 //! The farm spins up at zero yaw for `--spin-up` seconds (not averaged), then the actuators move
 //! to the `--yaw` targets at the yaw rate while the averages over `--duration` seconds are taken.
 
-use std::io::Write;
+use std::io::BufWriter;
 use std::path::PathBuf;
 
 use anyhow::{ensure, Context};
+use common::csv_rows::{self, display, Decimals, RowWriter};
 use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
 
 use crate::physics::dwm::setup::{build_inflow, InflowKind};
 use crate::physics::dwm::{DwmConfig, DwmFarm};
@@ -104,6 +106,29 @@ pub struct SimulateArgs {
     pub out: Option<PathBuf>,
 }
 
+/// The farm columns of a row of the time series (`--out`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct FarmSample {
+    #[serde(serialize_with = "display")]
+    t_s: f64,
+    #[serde(serialize_with = "Decimals::<1>::serialize")]
+    farm_power_w: f64,
+}
+
+/// The columns of turbine `i` in a row of the time series.
+#[derive(Debug, Clone, Default, Serialize)]
+struct TurbineSample {
+    #[serde(rename = "power_{}_w", serialize_with = "Decimals::<1>::serialize")]
+    power_w: f64,
+    #[serde(rename = "rotor_u_{}_ms", serialize_with = "Decimals::<4>::serialize")]
+    rotor_u_ms: f64,
+    #[serde(rename = "yaw_{}_deg", serialize_with = "Decimals::<3>::serialize")]
+    yaw_deg: f64,
+}
+
+/// One row of the time series: the farm, then every turbine.
+type SampleRow = (FarmSample, Vec<TurbineSample>);
+
 /// Runs the simulation and prints the summary.
 pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     ensure!(
@@ -130,16 +155,12 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     }
     let mut csv = match &args.out {
         Some(path) => {
-            let mut file = std::io::BufWriter::new(
-                std::fs::File::create(path)
-                    .with_context(|| format!("cannot create {}", path.display()))?,
-            );
-            let mut header = String::from("t_s,farm_power_w");
-            for i in 0..n {
-                header += &format!(",power_{i}_w,rotor_u_{i}_ms,yaw_{i}_deg");
-            }
-            writeln!(file, "{header}")?;
-            Some(file)
+            let file = std::fs::File::create(path)
+                .with_context(|| format!("cannot create {}", path.display()))?;
+            let shape: SampleRow = (FarmSample::default(), vec![TurbineSample::default(); n]);
+            let header = csv_rows::columns(&shape)?;
+            let target = path.display().to_string();
+            Some(RowWriter::new(BufWriter::new(file), &target, &header)?)
         }
         None => None,
     };
@@ -151,23 +172,22 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             power_sum[i] += farm.power_w(i);
             ws_sum[i] += farm.rotor_wind_ms(i)[0];
         }
-        if let Some(file) = &mut csv {
-            write!(file, "{},{:.1}", farm.time_s(), farm.farm_power_w())?;
-            for i in 0..n {
-                write!(
-                    file,
-                    ",{:.1},{:.4},{:.3}",
-                    farm.power_w(i),
-                    farm.rotor_wind_ms(i)[0],
-                    farm.yaw_deg(i)
-                )?;
-            }
-            writeln!(file)?;
+        if let Some(writer) = &mut csv {
+            let farm_sample = FarmSample {
+                t_s: farm.time_s(),
+                farm_power_w: farm.farm_power_w(),
+            };
+            let turbines = (0..n).map(|i| TurbineSample {
+                power_w: farm.power_w(i),
+                rotor_u_ms: farm.rotor_wind_ms(i)[0],
+                yaw_deg: farm.yaw_deg(i),
+            });
+            writer.row(&(farm_sample, turbines.collect::<Vec<_>>()))?;
         }
     }
     bar.finish_and_clear();
-    if let Some(mut file) = csv {
-        file.flush()?;
+    if let Some(mut writer) = csv {
+        writer.flush()?;
     }
     let mean_power: Vec<f64> = power_sum.iter().map(|p| p / steps as f64).collect();
     let mean_ws: Vec<f64> = ws_sum.iter().map(|u| u / steps as f64).collect();
