@@ -11,7 +11,8 @@ fn actor(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn simulate_reports_mean_powers_as_json_and_writes_the_time_series() {
-    let csv = std::env::temp_dir().join(format!("dwm_ts_{}.csv", std::process::id()));
+    let csv_dir = tempfile::tempdir().unwrap();
+    let csv = csv_dir.path().join("dwm_ts.csv");
     let out = actor(&[
         "simulate",
         "--inflow",
@@ -47,7 +48,6 @@ fn simulate_reports_mean_powers_as_json_and_writes_the_time_series() {
     let total: f64 = (0..4).map(power).sum();
     assert!((summary["mean_farm_power_w"].as_f64().unwrap() - total).abs() < 1.0);
     let series = std::fs::read_to_string(&csv).unwrap();
-    std::fs::remove_file(&csv).unwrap();
     assert!(series.starts_with("t_s,farm_power_w,power_0_w"));
     assert_eq!(series.lines().count(), 1 + 120);
 }
@@ -65,7 +65,8 @@ fn bad_yaw_lists_are_refused_with_exit_code_2() {
 
 #[test]
 fn flow_writes_a_png_snapshot() {
-    let png = std::env::temp_dir().join(format!("dwm_flow_cli_{}.png", std::process::id()));
+    let png_dir = tempfile::tempdir().unwrap();
+    let png = png_dir.path().join("dwm_flow_cli.png");
     let out = actor(&[
         "flow",
         "--inflow",
@@ -90,6 +91,5 @@ fn flow_writes_a_png_snapshot() {
         String::from_utf8_lossy(&out.stderr)
     );
     let bytes = std::fs::read(&png).unwrap();
-    std::fs::remove_file(&png).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
 }

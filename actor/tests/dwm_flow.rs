@@ -58,10 +58,10 @@ fn snapshot_shows_the_wakes_and_writes_a_png() {
         "slow wake"
     );
 
-    let path = std::env::temp_dir().join(format!("dwm_flow_{}.png", std::process::id()));
+    let path_dir = tempfile::tempdir().unwrap();
+    let path = path_dir.path().join("dwm_flow.png");
     map.draw_png(&farm, 2, &path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    std::fs::remove_file(&path).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
 }
 

@@ -1,6 +1,6 @@
 //! The `actor episode` and `actor demos` commands, run as real processes.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use common::demos::DemoSet;
@@ -13,19 +13,14 @@ fn actor(args: &[&str]) -> std::process::Output {
         .expect("actor runs")
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("env_cli_{name}_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn path(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
 #[test]
 fn episode_reports_json_csv_and_plot() {
-    let dir = scratch("episode");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     let (csv, png) = (dir.join("run.csv"), dir.join("run.png"));
     let out = actor(&[
         "episode",
@@ -69,7 +64,6 @@ fn episode_reports_json_csv_and_plot() {
     assert_eq!(lines[1].split(',').count(), 6 + 3 * 4);
     let png_bytes = std::fs::read(&png).unwrap();
     assert_eq!(&png_bytes[1..4], b"PNG");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -78,7 +72,8 @@ fn bad_episode_arguments_fail_with_exit_code_2() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--policy"), "{err}");
-    let dir = scratch("badcfg");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     let cfg = dir.join("env.toml");
     std::fs::write(&cfg, "[yaw]\nmax_step_deg = -1.0\n").unwrap();
     let out = actor(&["episode", "--box", "uniform", "--config", path(&cfg)]);
@@ -89,12 +84,12 @@ fn bad_episode_arguments_fail_with_exit_code_2() {
         "{err}"
     );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn demos_are_written_in_the_common_format_with_episode_boundaries() {
-    let dir = scratch("demos");
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     let out = actor(&[
         "demos",
         "--episodes",
@@ -136,5 +131,4 @@ fn demos_are_written_in_the_common_format_with_episode_boundaries() {
     }
     let table = std::fs::read_to_string(dir.join("episodes.csv")).unwrap();
     assert_eq!(table.lines().count(), 3);
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -149,8 +149,8 @@ fn policy_file(dir: &std::path::Path, obs: usize, act: usize) -> std::path::Path
 
 #[test]
 fn a_policy_file_with_wrong_dimensions_is_refused() {
-    let dir = std::env::temp_dir().join(format!("env_policy_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path();
     let config = EnvConfig::default();
     for (obs, act) in [(20, 4), (24, 3)] {
         let path = policy_file(&dir, obs, act);
@@ -180,5 +180,4 @@ fn a_policy_file_with_wrong_dimensions_is_refused() {
         assert!(a.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
         assert!(a.iter().flatten().any(|v| v.abs() > 1e-3));
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }

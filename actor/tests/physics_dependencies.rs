@@ -46,7 +46,10 @@ fn offending_lines(source: &str) -> Vec<(usize, String)> {
 #[test]
 fn the_checker_sees_uses_and_paths_but_not_comments() {
     let source = "use rayon::prelude::*;\nuse indicatif::ProgressBar;\n// tokio:: is fine in a comment\nlet s = tonic::Status::ok(\"\");\npub use tokio;\n";
-    let lines: Vec<usize> = offending_lines(source).into_iter().map(|(n, _)| n).collect();
+    let lines: Vec<usize> = offending_lines(source)
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
     assert_eq!(lines, [2, 4, 5]);
 }
 
@@ -54,7 +57,12 @@ fn the_checker_sees_uses_and_paths_but_not_comments() {
 fn physics_names_no_runtime_rpc_or_progress_bar_crate() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/physics");
     let files = rust_files(&root);
-    assert!(files.len() > 20, "found only {} files under {}", files.len(), root.display());
+    assert!(
+        files.len() > 20,
+        "found only {} files under {}",
+        files.len(),
+        root.display()
+    );
     let mut offences = Vec::new();
     for file in files {
         let source = std::fs::read_to_string(&file).unwrap();
@@ -62,5 +70,9 @@ fn physics_names_no_runtime_rpc_or_progress_bar_crate() {
             offences.push(format!("{}:{line}: {}", file.display(), text.trim()));
         }
     }
-    assert!(offences.is_empty(), "physics names forbidden crates:\n{}", offences.join("\n"));
+    assert!(
+        offences.is_empty(),
+        "physics names forbidden crates:\n{}",
+        offences.join("\n")
+    );
 }

@@ -93,8 +93,8 @@ fn bad_input_is_a_one_line_error_with_exit_code_2() {
 
 #[test]
 fn lut_build_then_query() {
-    let dir = std::env::temp_dir().join(format!("steady-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path();
     let path = dir.join("lut.csv");
     let path_str = path.to_str().unwrap();
     let built = actor(&[
@@ -154,8 +154,8 @@ fn lut_build_then_query() {
 
 #[test]
 fn turbine_and_layout_files() {
-    let dir = std::env::temp_dir().join(format!("steady-cli-files-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path();
     let spec_table = concat!(env!("CARGO_MANIFEST_DIR"), "/data/dtu10mw.csv");
     std::fs::copy(spec_table, dir.join("table.csv")).unwrap();
     let description =

@@ -11,8 +11,8 @@ fn actor(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn generate_then_stats_as_json() {
-    let dir = std::env::temp_dir().join(format!("actor-box-cli-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path();
     let out = dir.to_str().unwrap();
     let gen = actor(&[
         "box",
@@ -54,7 +54,6 @@ fn generate_then_stats_as_json() {
         assert!(v["mean_ms"][c].as_f64().unwrap().abs() < 1e-5);
         assert!(v["std_ms"][c].as_f64().unwrap() > 0.0);
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

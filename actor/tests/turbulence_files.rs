@@ -1,9 +1,9 @@
 //! HAWC2 box files and the box library cache: exact round trip, clear errors on bad files, and a
 //! cache that is verified on every hit.
 
+use actor::physics::progress::Silent;
 use actor::physics::turbulence::library::{box_id, box_seed, load_or_generate};
 use actor::physics::turbulence::{hawc2, BoxLibrary, BoxSpec, MismatchPolicy, Role, TurbulenceBox};
-use actor::physics::progress::Silent;
 
 fn tiny(seed: u64) -> BoxSpec {
     BoxSpec {
@@ -138,7 +138,8 @@ fn library_caches_maps_and_verifies_boxes() {
     let tmp = tempfile::tempdir().unwrap();
     let cache = scratch(&tmp);
     let template = tiny(0);
-    let lib = BoxLibrary::open_sized(&cache, 7, &template, MismatchPolicy::Error, [2, 1], &Silent).unwrap();
+    let lib = BoxLibrary::open_sized(&cache, 7, &template, MismatchPolicy::Error, [2, 1], &Silent)
+        .unwrap();
     assert_eq!((lib.training().len(), lib.evaluation().len()), (2, 1));
     assert!(lib.training().iter().all(|b| b.is_mapped()));
     let first = bits(&lib.training()[0]);
@@ -157,13 +158,7 @@ fn library_caches_maps_and_verifies_boxes() {
         .unwrap()
         .modified()
         .unwrap();
-    let again = load_or_generate(
-        &cache,
-        &spec0,
-        MismatchPolicy::Error,
-        &Silent,
-    )
-    .unwrap();
+    let again = load_or_generate(&cache, &spec0, MismatchPolicy::Error, &Silent).unwrap();
     assert_eq!(bits(&again), first);
     assert_eq!(
         std::fs::metadata(entry.join("u.turb"))
@@ -180,25 +175,13 @@ fn library_caches_maps_and_verifies_boxes() {
     std::fs::write(entry.join("v.turb"), &bytes).unwrap();
     let e = format!(
         "{:#}",
-        load_or_generate(
-            &cache,
-            &spec0,
-            MismatchPolicy::Error,
-            &Silent
-        )
-        .unwrap_err()
+        load_or_generate(&cache, &spec0, MismatchPolicy::Error, &Silent).unwrap_err()
     );
     assert!(
         e.contains("v.turb") && e.contains("checksum") && e.contains(&box_id(&spec0)),
         "{e}"
     );
-    let fixed = load_or_generate(
-        &cache,
-        &spec0,
-        MismatchPolicy::Regenerate,
-        &Silent,
-    )
-    .unwrap();
+    let fixed = load_or_generate(&cache, &spec0, MismatchPolicy::Regenerate, &Silent).unwrap();
     assert_eq!(bits(&fixed), first);
 
     // Recorded parameters that differ from the request are a mismatch too.
@@ -209,13 +192,7 @@ fn library_caches_maps_and_verifies_boxes() {
     std::fs::write(&meta_path, text).unwrap();
     let e = format!(
         "{:#}",
-        load_or_generate(
-            &cache,
-            &spec0,
-            MismatchPolicy::Error,
-            &Silent
-        )
-        .unwrap_err()
+        load_or_generate(&cache, &spec0, MismatchPolicy::Error, &Silent).unwrap_err()
     );
     assert!(e.contains("parameters") && e.contains("differ"), "{e}");
 }

@@ -178,7 +178,11 @@ fn parse<R: DeserializeOwned>(
             }
             byte += first.len() + 1;
         }
-        text.as_bytes()[..byte].iter().filter(|b| **b == b'\n').count() as u64 + 1
+        text.as_bytes()[..byte]
+            .iter()
+            .filter(|b| **b == b'\n')
+            .count() as u64
+            + 1
     };
     let wrap = |e: csv::Error| worded(source_name, line_of(e.position()), e);
     let header = reader.headers().map_err(wrap)?.clone();
@@ -216,7 +220,9 @@ fn parse<R: DeserializeOwned>(
                 // one that is not finite is the first expected column holding such a number.
                 let index = err.field().map(|i| i as usize).or_else(|| {
                     (0..record.len()).find(|&i| {
-                        let named = header.get(i).is_some_and(|h| expected.iter().any(|c| c == h));
+                        let named = header
+                            .get(i)
+                            .is_some_and(|h| expected.iter().any(|c| c == h));
                         let value = record[i].parse::<f64>();
                         named && value.is_ok_and(|v| !v.is_finite())
                     })
@@ -273,14 +279,19 @@ impl<W: Write> RowWriter<W> {
     /// Writes `header` to `out`; `target` names the destination in errors.
     pub fn new(out: W, target: &str, header: &[String]) -> Result<Self, CsvError> {
         let mut writer = Self::headerless(out, target);
-        writer.out.write_record(header).map_err(|e| writer.fail(e))?;
+        writer
+            .out
+            .write_record(header)
+            .map_err(|e| writer.fail(e))?;
         Ok(writer)
     }
 
     /// A writer that adds to rows already under a header (an appended file).
     pub fn headerless(out: W, target: &str) -> Self {
         Self {
-            out: csv::WriterBuilder::new().has_headers(false).from_writer(out),
+            out: csv::WriterBuilder::new()
+                .has_headers(false)
+                .from_writer(out),
             target: target.to_string(),
         }
     }
@@ -346,7 +357,10 @@ mod tests {
     struct Pair {
         #[serde(deserialize_with = "finite", serialize_with = "display")]
         a: f64,
-        #[serde(deserialize_with = "finite", serialize_with = "Decimals::<2>::serialize")]
+        #[serde(
+            deserialize_with = "finite",
+            serialize_with = "Decimals::<2>::serialize"
+        )]
         b: f64,
     }
 
@@ -381,20 +395,35 @@ mod tests {
         );
         assert!(message("a,b\n1\n").contains("line 2, field `row`"));
         let nan = message("a,b\nNaN,1\n");
-        assert!(nan.contains("field `a`: `NaN` is not a finite number"), "{nan}");
+        assert!(
+            nan.contains("field `a`: `NaN` is not a finite number"),
+            "{nan}"
+        );
         assert!(message("# only a comment\n").contains("no header line"));
     }
 
     #[test]
     fn headers_come_from_the_row_and_number_repeated_groups() {
         assert_eq!(columns_of::<Pair>(), ["a", "b"]);
-        let row = (Pair { a: 10.0, b: 1.0 / 3.0 }, vec![Turbine::default(); 2]);
+        let row = (
+            Pair {
+                a: 10.0,
+                b: 1.0 / 3.0,
+            },
+            vec![Turbine::default(); 2],
+        );
         let header = columns(&row).unwrap();
-        assert_eq!(header, ["a", "b", "power_0_w", "yaw_0_deg", "power_1_w", "yaw_1_deg"]);
+        assert_eq!(
+            header,
+            ["a", "b", "power_0_w", "yaw_0_deg", "power_1_w", "yaw_1_deg"]
+        );
         let mut writer = RowWriter::new(Vec::new(), "memory", &header).unwrap();
         writer.row(&row).unwrap();
         let text = String::from_utf8(writer.into_inner().unwrap()).unwrap();
-        assert_eq!(text, "a,b,power_0_w,yaw_0_deg,power_1_w,yaw_1_deg\n10,0.33,0,0,0,0\n");
+        assert_eq!(
+            text,
+            "a,b,power_0_w,yaw_0_deg,power_1_w,yaw_1_deg\n10,0.33,0,0,0,0\n"
+        );
         let back: Rows<(Pair, Vec<Turbine>)> = parse_exact("t.csv", &text, &header).unwrap();
         assert_eq!(back.rows[0].value.1.len(), 2);
         assert_eq!(back.rows[0].value.0.b, 0.33);

@@ -330,7 +330,8 @@ mod tests {
 
     #[test]
     fn round_trip_keeps_episode_boundaries() {
-        let path = std::env::temp_dir().join(format!("demos-rt-{}.bin", std::process::id()));
+        let path_dir = tempfile::tempdir().unwrap();
+        let path = path_dir.path().join("demos-rt.bin");
         sample_set().write(&path).unwrap();
         let back = DemoSet::read(&path).unwrap();
         assert_eq!(back, sample_set());
@@ -339,12 +340,12 @@ mod tests {
             [4, 5, 6]
         );
         assert_eq!(back.steps(), 15);
-        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]
     fn bad_files_give_clear_errors() {
-        let path = std::env::temp_dir().join(format!("demos-bad-{}.bin", std::process::id()));
+        let path_dir = tempfile::tempdir().unwrap();
+        let path = path_dir.path().join("demos-bad.bin");
         sample_set().write(&path).unwrap();
         let good = std::fs::read(&path).unwrap();
         let read_err = |bytes: &[u8]| {
@@ -371,6 +372,5 @@ mod tests {
         bad.actions.pop();
         let err = writer.append(&bad).unwrap_err().to_string();
         assert!(err.contains("actions has 7 values, expected 8"), "{err}");
-        std::fs::remove_file(&path).unwrap();
     }
 }

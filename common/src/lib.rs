@@ -6,6 +6,7 @@
 //! * [`env_config`]: the environment configuration (TOML, defaults = the paper).
 //! * [`observation`]: the observation layout, names and `[-1, 1]` scaling.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
+//! * [`fonts`]: the font shipped for figures (DejaVu Sans).
 //! * [`csv_rows`]: CSV files as rows of serde structs (headers from the row type, `#` metadata).
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
@@ -15,6 +16,7 @@ pub mod conventions;
 pub mod csv_rows;
 pub mod demos;
 pub mod env_config;
+pub mod fonts;
 pub mod observation;
 pub mod policy;
 pub mod seeds;

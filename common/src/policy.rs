@@ -11,13 +11,13 @@
 //! The action is tanh-squashed into `[-1, 1]`: deterministically `a = tanh(μ)`, stochastically
 //! `a = tanh(μ + σ ε)` with `ε ~ N(0, I)` drawn from a caller-given RNG.
 //!
-//! The weights come from the file format of [`weights`] (tensor names and shapes listed there).
+//! The weights come from the safetensors file of [`weights`] (tensor names and shapes listed there).
 
 pub mod weights;
 
 pub use weights::{
     decode_weights, encode_weights, read_weights, write_weights, NamedTensor, PolicyError,
-    POLICY_FORMAT_VERSION, POLICY_MAGIC,
+    POLICY_FORMAT, POLICY_FORMAT_VERSION,
 };
 
 use std::path::Path;
@@ -299,12 +299,18 @@ mod tests {
 
     #[test]
     fn weight_file_round_trips_and_bad_files_name_the_fault() {
-        let dir = std::env::temp_dir().join(format!("policy-test-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("p.bin");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.safetensors");
         write_weights(&path, &tiny()).unwrap();
-        assert_eq!(read_weights(&path).unwrap(), tiny());
+        let mut expected = tiny();
+        expected.sort_by(|a, b| a.name.cmp(&b.name));
+        assert_eq!(read_weights(&path).unwrap(), expected);
         MlpPolicy::load(&path).unwrap();
+        let header = safetensors::SafeTensors::read_metadata(&std::fs::read(&path).unwrap())
+            .unwrap()
+            .1;
+        let info = header.info("hidden.0.weight").unwrap();
+        assert_eq!(info.shape, vec![3, 2], "a plain safetensors file");
 
         let mut missing = tiny();
         missing.retain(|t| t.name != "mean.bias");
@@ -326,14 +332,28 @@ mod tests {
         std::fs::write(&path, &bytes[..bytes.len() - 3]).unwrap();
         let err = read_weights(&path).unwrap_err().to_string();
         assert!(
-            err.contains("log_std_bounds") && err.contains("truncated"),
+            err.contains("p.safetensors") && err.contains("not a safetensors file"),
             "{err}"
         );
-        std::fs::write(&path, b"NOTAPOLICY").unwrap();
-        assert!(read_weights(&path)
+        std::fs::write(&path, b"WFPOLICY\x01\x00\x00\x00").unwrap();
+        let err = read_weights(&path).unwrap_err().to_string();
+        assert!(err.contains("format-1") && err.contains("export"), "{err}");
+
+        let other = safetensors::serialize(
+            [(
+                "mean.bias",
+                safetensors::tensor::TensorView::new(safetensors::Dtype::F64, vec![1], &[0; 8])
+                    .unwrap(),
+            )],
+            None,
+        )
+        .unwrap();
+        let err = decode_weights(&other, "broadcast weights")
             .unwrap_err()
-            .to_string()
-            .contains("magic"));
-        std::fs::remove_dir_all(&dir).unwrap();
+            .to_string();
+        assert!(
+            err.contains("broadcast weights") && err.contains("format"),
+            "{err}"
+        );
     }
 }

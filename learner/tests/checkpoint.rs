@@ -42,7 +42,8 @@ fn resumed_learner_continues_bit_identically() {
     let mut straight_replay = synthetic_replay(24, 4, 500, 3);
     run(&mut straight, &mut straight_replay, N);
 
-    let dir = std::env::temp_dir().join(format!("learner-ckpt-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path();
     checkpoint::save(&dir, &straight, Some(&straight_replay)).unwrap();
     let tail_straight = run(&mut straight, &mut straight_replay, N);
 
@@ -71,5 +72,4 @@ fn resumed_learner_continues_bit_identically() {
     .unwrap();
     let err = format!("{:#}", checkpoint::load(&dir, Device::Cpu).unwrap_err());
     assert!(err.contains("format_version 9"), "{err}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -27,10 +27,10 @@ fn exported_policy_matches_the_tch_actor_on_1000_observations() {
     for _ in 0..5 {
         sac.update(&replay.sample(32).unwrap());
     }
-    let path = std::env::temp_dir().join(format!("parity-{}.policy", std::process::id()));
+    let path_dir = tempfile::tempdir().unwrap();
+    let path = path_dir.path().join("parity.policy");
     sac.export_policy(&path).unwrap();
     let mut policy = MlpPolicy::load(&path).unwrap();
-    std::fs::remove_file(&path).unwrap();
     assert_eq!((policy.obs_dim(), policy.act_dim()), (24, 4));
 
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);

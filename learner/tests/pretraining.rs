@@ -60,10 +60,10 @@ fn returns_are_discounted_backwards_within_each_episode() {
 fn actor_cloning_recovers_a_deterministic_expert() {
     learner::trainer::torch_setup::set_threads(1);
     // The file the environment will write, read back as behaviour cloning reads it.
-    let path = std::env::temp_dir().join(format!("bc-demos-{}.bin", std::process::id()));
+    let path_dir = tempfile::tempdir().unwrap();
+    let path = path_dir.path().join("bc-demos.bin");
     synthetic_demos(20, 100, 8, 2, 4).write(&path).unwrap();
     let demos = DemoSet::read(&path).unwrap();
-    std::fs::remove_file(&path).unwrap();
 
     let mut sac = Sac::new(
         SacConfig {

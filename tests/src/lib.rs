@@ -36,12 +36,35 @@ pub fn test_config(name: &str) -> PathBuf {
         .join(format!("{name}.toml"))
 }
 
-/// A fresh scratch folder for one test.
-pub fn scratch_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("windfarm-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch folder");
-    dir
+/// The data rows of a CSV file the learner wrote (the header checked and left out).
+pub fn read_csv(path: &Path) -> Vec<csv::StringRecord> {
+    let mut reader =
+        csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    reader
+        .records()
+        .map(|r| r.unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .collect()
+}
+
+/// A fresh scratch folder for one test, removed (with what the test left in it) when dropped.
+/// It dereferences to its path.
+pub struct ScratchDir(tempfile::TempDir);
+
+impl std::ops::Deref for ScratchDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+/// A fresh scratch folder for one test, named after it.
+pub fn scratch_dir(test: &str) -> ScratchDir {
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("windfarm-{test}-"))
+        .tempdir()
+        .expect("create scratch folder");
+    ScratchDir(dir)
 }
 
 /// A learner child process (in its own process group, with any actors it spawns) on a free

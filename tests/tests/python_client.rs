@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use integration_tests::{finished_fields, scratch_dir, test_config, LearnerProcess};
+use integration_tests::{finished_fields, read_csv, scratch_dir, test_config, LearnerProcess};
 
 const PYTHON: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/python");
 const CLIENT: &str = concat!(
@@ -100,11 +100,8 @@ fn the_python_example_client_feeds_a_whole_run_through_act_and_push_transitions(
         .success());
 
     let run = dir.join("runs").join("external");
-    let metrics = std::fs::read_to_string(run.join("metrics.csv")).expect("metrics.csv");
-    assert!(
-        metrics.lines().count() >= 2,
-        "metrics.csv has no rows:\n{metrics}"
-    );
+    let metrics = read_csv(&run.join("metrics.csv"));
+    assert!(!metrics.is_empty(), "metrics.csv has no rows");
     let latest = std::fs::read_to_string(run.join("checkpoints").join("latest"))
         .expect("a checkpoint marker");
     let checkpoint = run.join("checkpoints").join(latest.trim());
@@ -113,5 +110,4 @@ fn the_python_example_client_feeds_a_whole_run_through_act_and_push_transitions(
         "no checkpoint in {}",
         checkpoint.display()
     );
-    std::fs::remove_dir_all(dir).unwrap();
 }

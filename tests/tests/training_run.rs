@@ -9,17 +9,11 @@ use common::proto::learner_client::LearnerClient;
 use common::proto::{
     next_task_reply, Capabilities, NextTaskRequest, RegisterRequest, TransitionBatch,
 };
-use integration_tests::{finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess};
+use integration_tests::{
+    finished_fields, read_csv, scratch_dir, test_config, ActorProcess, LearnerProcess,
+};
 
 const RUN_LIMIT: Duration = Duration::from_secs(240);
-
-fn read_csv(path: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect()
-}
 
 fn rogue_batch(actor_id: u64, task_id: u64, obs: u32) -> TransitionBatch {
     TransitionBatch {
@@ -173,13 +167,13 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         "config.toml",
         "pretrain_actor.csv",
         "pretrain_critic.csv",
-        "learning_curve.svg",
+        "learning_curve.png",
     ] {
         assert!(run.join(artefact).is_file(), "missing {artefact}");
     }
     assert!(read_csv(&run.join("metrics.csv")).len() >= 2);
     let eval = read_csv(&run.join("eval.csv"));
-    let initial: Vec<_> = eval.iter().filter(|r| r[0] == "0").collect();
+    let initial: Vec<_> = eval.iter().filter(|r| &r[0] == "0").collect();
     assert_eq!(
         initial.len(),
         2,
@@ -187,9 +181,9 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
     );
     let mut snapshots: Vec<u64> = eval
         .iter()
-        .filter(|r| r[0] != "0")
+        .filter(|r| &r[0] != "0")
         .map(|r| {
-            assert_eq!(r[1], "policy");
+            assert_eq!(&r[1], "policy");
             r[0].parse().unwrap()
         })
         .collect();
@@ -217,7 +211,6 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
             .unwrap_or_else(|| panic!("actor {i} did not leave after the run"));
         assert!(status.success(), "actor {i}: {status}");
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
@@ -318,5 +311,4 @@ fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
         .wait_exit(Duration::from_secs(30))
         .expect("learner exits")
         .success());
-    std::fs::remove_dir_all(dir).unwrap();
 }

@@ -82,7 +82,11 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
         .expect("valid template"),
     );
     let table_path = args.out.join("episodes.csv");
-    let mut table = RowWriter::new(Vec::new(), &table_path.display().to_string(), &columns_of::<EpisodeRow>())?;
+    let mut table = RowWriter::new(
+        Vec::new(),
+        &table_path.display().to_string(),
+        &columns_of::<EpisodeRow>(),
+    )?;
     for (k, (id, conditions)) in ids.iter().zip(&cases).enumerate() {
         bar.set_message(format!("episode {}/{}", k + 1, ids.len()));
         let mut episode = Episode::default();

@@ -295,9 +295,18 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
             };
             rows.push((
                 step,
-                info.yaw_deg.iter().map(|&yaw_deg| AgentYaw { yaw_deg }).collect(),
-                info.baseline_yaw_deg.iter().map(|&yaw_deg| BaselineYaw { yaw_deg }).collect(),
-                info.power_w.iter().map(|&power_w| TurbinePower { power_w }).collect(),
+                info.yaw_deg
+                    .iter()
+                    .map(|&yaw_deg| AgentYaw { yaw_deg })
+                    .collect(),
+                info.baseline_yaw_deg
+                    .iter()
+                    .map(|&yaw_deg| BaselineYaw { yaw_deg })
+                    .collect(),
+                info.power_w
+                    .iter()
+                    .map(|&power_w| TurbinePower { power_w })
+                    .collect(),
             ));
             let start_s = *start_s.get_or_insert(info.time_s - env_dt_s);
             series.time_s.push(info.time_s - start_s);
@@ -392,7 +401,12 @@ struct TurbinePower {
 }
 
 /// One row of the time series: the scalars, then each per-turbine group for every turbine.
-type SeriesRow = (SeriesStep, Vec<AgentYaw>, Vec<BaselineYaw>, Vec<TurbinePower>);
+type SeriesRow = (
+    SeriesStep,
+    Vec<AgentYaw>,
+    Vec<BaselineYaw>,
+    Vec<TurbinePower>,
+);
 
 /// Writes the time series of a farm of `turbines` turbines to `path`.
 fn write_series(path: &Path, turbines: usize, rows: &[SeriesRow]) -> anyhow::Result<()> {
@@ -402,9 +416,14 @@ fn write_series(path: &Path, turbines: usize, rows: &[SeriesRow]) -> anyhow::Res
         vec![BaselineYaw::default(); turbines],
         vec![TurbinePower::default(); turbines],
     );
-    let file = std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
     let target = path.display().to_string();
-    let mut writer = RowWriter::new(std::io::BufWriter::new(file), &target, &csv_rows::columns(&shape)?)?;
+    let mut writer = RowWriter::new(
+        std::io::BufWriter::new(file),
+        &target,
+        &csv_rows::columns(&shape)?,
+    )?;
     for row in rows {
         writer.row(row)?;
     }

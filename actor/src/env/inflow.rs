@@ -127,8 +127,9 @@ impl MannSource {
         };
         let tbox = Arc::new(match &self.cache_dir {
             Some(dir) => {
-                let bar = progress_bar::bar("box {prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-                    .with_prefix(box_ref.to_string());
+                let bar =
+                    progress_bar::bar("box {prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+                        .with_prefix(box_ref.to_string());
                 let tbox = library::load_or_generate(dir, &spec, MismatchPolicy::Regenerate, &bar)?;
                 bar.finish_and_clear();
                 tbox
@@ -229,8 +230,9 @@ mod tests {
             n,
             ..BoxSpec::default()
         };
-        let library = BoxLibrary::open_sized(dir, 9, &template, MismatchPolicy::Error, [2, 1], &Silent)
-            .expect("small library");
+        let library =
+            BoxLibrary::open_sized(dir, 9, &template, MismatchPolicy::Error, [2, 1], &Silent)
+                .expect("small library");
         let lazy = MannSource::new(9, n, None);
         let mapped = LibrarySource {
             library: Arc::new(library),

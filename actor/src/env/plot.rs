@@ -1,22 +1,15 @@
 //! The single-case figure of an episode, like the paper's: the % farm power gain versus the baseline
 //! farm over time on top (per step and its running mean), the yaw of every turbine below.
 //!
-//! Text needs a TrueType font: the first of [`FONT_PATHS`] that exists (or the file named by the
-//! `ACTOR_PLOT_FONT` environment variable) is used; without one the figure is drawn without text.
+//! Text is drawn with the font shipped in [`common::fonts`], so it renders on any machine.
 
 use std::path::Path;
-use std::sync::OnceLock;
+use std::sync::Once;
 
 use anyhow::{anyhow, Context};
+use common::fonts::{DEJAVU_SANS_TTF, SANS_SERIF};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
-
-/// Where a sans-serif TrueType font is looked for.
-pub const FONT_PATHS: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-];
 
 /// The time series the figure shows.
 #[derive(Debug, Clone, Default)]
@@ -29,23 +22,17 @@ pub struct EpisodeSeries {
     pub yaw_deg: Vec<Vec<f64>>,
 }
 
-/// Registers a font once; whether text can be drawn.
-fn font_available() -> bool {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    *REGISTERED.get_or_init(|| {
-        let from_env = std::env::var("ACTOR_PLOT_FONT").ok();
-        let candidates = from_env.iter().map(String::as_str).chain(FONT_PATHS);
-        for path in candidates {
-            if let Ok(bytes) = std::fs::read(path) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
-                    return true;
-                }
-            }
-        }
-        tracing::warn!("no TrueType font found (set ACTOR_PLOT_FONT); the plot has no text");
-        false
-    })
+/// Registers the shipped font with plotters (once per process).
+fn register_font() {
+    static REGISTERED: Once = Once::new();
+    REGISTERED.call_once(|| {
+        let registered =
+            plotters::style::register_font(SANS_SERIF, FontStyle::Normal, DEJAVU_SANS_TTF);
+        assert!(
+            registered.is_ok(),
+            "the shipped font is a valid TrueType file"
+        );
+    });
 }
 
 /// `[lo, hi]` of `values` widened by 5 % (and to at least `min_span`).
@@ -65,16 +52,13 @@ fn padded_range<'a>(values: impl Iterator<Item = &'a f64>, min_span: f64) -> (f6
 
 /// Draws `series` into a PNG at `path` with the caption `title`.
 pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> anyhow::Result<()> {
-    let text = font_available();
+    register_font();
     let err = |e: String| anyhow!("plot {}: {e}", path.display());
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let root = if text {
-        root.titled(title, ("sans-serif", 24))
-            .map_err(|e| err(e.to_string()))?
-    } else {
-        root
-    };
+    let root = root
+        .titled(title, (SANS_SERIF, 24))
+        .map_err(|e| err(e.to_string()))?;
     let (top, bottom) = root.split_vertically(400);
     let t_end = series.time_s.last().copied().unwrap_or(1.0).max(1.0);
     let t0 = series
@@ -91,20 +75,16 @@ pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> anyhow:
     }
 
     let (g_lo, g_hi) = padded_range(series.gain_pct.iter(), 2.0);
-    let mut chart = ChartBuilder::on(&top);
-    chart.margin(12);
-    if text {
-        chart.x_label_area_size(36).y_label_area_size(60);
-    }
-    let mut gain = chart
+    let mut gain = ChartBuilder::on(&top)
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(60)
         .build_cartesian_2d(t0..t_end, g_lo..g_hi)
         .map_err(|e| err(e.to_string()))?;
-    if text {
-        gain.configure_mesh()
-            .y_desc("farm power gain vs baseline [%]")
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-    }
+    gain.configure_mesh()
+        .y_desc("farm power gain vs baseline [%]")
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
     let points = |ys: &[f64]| -> Vec<(f64, f64)> {
         series
             .time_s
@@ -126,30 +106,24 @@ pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> anyhow:
         RGBColor(150, 150, 150),
     ))
     .map_err(|e| err(e.to_string()))?;
-    if text {
-        gain.configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-    }
+    gain.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
 
     let (y_lo, y_hi) = padded_range(series.yaw_deg.iter().flatten(), 10.0);
-    let mut chart = ChartBuilder::on(&bottom);
-    chart.margin(12);
-    if text {
-        chart.x_label_area_size(40).y_label_area_size(60);
-    }
-    let mut yaw = chart
+    let mut yaw = ChartBuilder::on(&bottom)
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
         .build_cartesian_2d(t0..t_end, y_lo..y_hi)
         .map_err(|e| err(e.to_string()))?;
-    if text {
-        yaw.configure_mesh()
-            .x_desc("time [s]")
-            .y_desc("yaw [deg]")
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-    }
+    yaw.configure_mesh()
+        .x_desc("time [s]")
+        .y_desc("yaw [deg]")
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
     for (i, turbine) in series.yaw_deg.iter().enumerate() {
         let colour = Palette99::pick(i).to_rgba();
         yaw.draw_series(LineSeries::new(points(turbine), colour.stroke_width(2)))
@@ -157,13 +131,11 @@ pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> anyhow:
             .label(format!("turbine {i}"))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
     }
-    if text {
-        yaw.configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-    }
+    yaw.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
     root.present()
         .with_context(|| format!("writing plot {}", path.display()))
 }

@@ -1,27 +1,28 @@
-//! The policy weight file: versioned, named, little-endian f32 tensors.
+//! The policy weight file: a [safetensors](https://huggingface.co/docs/safetensors) file of named
+//! f32 tensors, the same bytes that the learner broadcasts as `PolicyWeights.weights`.
 //!
-//! # Format version 1 (all integers and floats little-endian)
-//! ```text
-//! magic           8 bytes   "WFPOLICY"
-//! format_version  u32       1
-//! tensor_count    u32
-//! tensor_count times:
-//!   name_len      u32       then name_len bytes of UTF-8 name
-//!   ndim          u32       then ndim × u64 dimensions
-//!   data          f32       product(dimensions) values, row-major
-//! ```
-//! Tensors: `hidden.{k}.weight` `[out, in]` and `hidden.{k}.bias` `[out]` for k = 0, 1, …;
-//! `mean.weight` `[act, h]`, `mean.bias` `[act]`, `log_std.weight` `[act, h]`, `log_std.bias` `[act]`,
-//! and `log_std_bounds` `[2]` = (min, max). A missing tensor, a wrong shape or a truncated file is an
-//! error that names the file and the tensor.
+//! # Tensors
+//! `hidden.{k}.weight` `[out, in]` and `hidden.{k}.bias` `[out]` for k = 0, 1, …;
+//! `mean.weight` `[act, h]`, `mean.bias` `[act]`, `log_std.weight` `[act, h]`, `log_std.bias`
+//! `[act]`, and `log_std_bounds` `[2]` = (min, max). All are `F32`, row-major.
+//!
+//! The header's metadata holds `format = "windfarm-rl policy"` and `format_version = "2"`
+//! (version 1 was a home-made layout starting with `WFPOLICY`; such files are refused with a
+//! message saying so). Any safetensors reader (Python's `safetensors`, tch's `VarStore`) opens the
+//! file. A missing tensor, a wrong shape or dtype, or a damaged file is an error that names the
+//! file and, where one is at fault, the tensor.
 
-use std::io::{Read, Write};
+use std::collections::HashMap;
 use std::path::Path;
 
-/// First bytes of every policy weight file.
-pub const POLICY_MAGIC: &[u8; 8] = b"WFPOLICY";
-/// The weight-file format version this crate writes and reads.
-pub const POLICY_FORMAT_VERSION: u32 = 1;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+/// The value of the metadata key `format` in every policy file.
+pub const POLICY_FORMAT: &str = "windfarm-rl policy";
+/// The weight-file format version this crate writes and reads (metadata key `format_version`).
+pub const POLICY_FORMAT_VERSION: u32 = 2;
+/// First bytes of the retired version-1 files, recognised only to explain the refusal.
+const RETIRED_MAGIC: &[u8; 8] = b"WFPOLICY";
 
 /// Why a weight file or tensor set could not become a policy.
 #[derive(Debug, thiserror::Error)]
@@ -37,7 +38,7 @@ pub enum PolicyError {
     /// The content is not a valid weight file or not a valid policy.
     #[error("policy file {path}: {reason}")]
     Format {
-        /// The file (or `<memory>`).
+        /// The file (or another label of the bytes' origin).
         path: String,
         /// What is wrong, naming the tensor where one is at fault.
         reason: String,
@@ -55,128 +56,105 @@ pub struct NamedTensor {
     pub data: Vec<f32>,
 }
 
-/// Writes `tensors` as a version-1 weight file.
+/// Writes `tensors` as a weight file.
 pub fn write_weights(path: &Path, tensors: &[NamedTensor]) -> Result<(), PolicyError> {
-    std::fs::File::create(path)
-        .and_then(|mut f| f.write_all(&encode_weights(tensors)))
-        .map_err(|source| PolicyError::Io {
-            path: path.display().to_string(),
-            source,
-        })
+    std::fs::write(path, encode_weights(tensors)).map_err(|source| PolicyError::Io {
+        path: path.display().to_string(),
+        source,
+    })
 }
 
-/// Encodes `tensors` in the version-1 weight format: the bytes of a weight file, also sent as
-/// `PolicyWeights.weights` on the wire.
+/// Encodes `tensors` as the bytes of a weight file (also sent as `PolicyWeights.weights`).
+///
+/// # Panics
+/// If a tensor's data does not have the length its shape says, or two tensors share a name.
 pub fn encode_weights(tensors: &[NamedTensor]) -> Vec<u8> {
-    let mut out = Vec::new();
-    out.extend_from_slice(POLICY_MAGIC);
-    out.extend_from_slice(&POLICY_FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(&(tensors.len() as u32).to_le_bytes());
-    for t in tensors {
-        assert_eq!(
-            t.data.len(),
-            t.shape.iter().product::<usize>(),
-            "tensor {}",
-            t.name
-        );
-        out.extend_from_slice(&(t.name.len() as u32).to_le_bytes());
-        out.extend_from_slice(t.name.as_bytes());
-        out.extend_from_slice(&(t.shape.len() as u32).to_le_bytes());
-        for &d in &t.shape {
-            out.extend_from_slice(&(d as u64).to_le_bytes());
-        }
-        for v in &t.data {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    out
+    let bytes: Vec<Vec<u8>> = tensors
+        .iter()
+        .map(|t| t.data.iter().flat_map(|v| v.to_le_bytes()).collect())
+        .collect();
+    let views = tensors.iter().zip(&bytes).map(|(t, data)| {
+        let view = TensorView::new(Dtype::F32, t.shape.clone(), data)
+            .unwrap_or_else(|e| panic!("tensor {}: {e}", t.name));
+        (t.name.as_str(), view)
+    });
+    let metadata = HashMap::from([
+        ("format".to_string(), POLICY_FORMAT.to_string()),
+        (
+            "format_version".to_string(),
+            POLICY_FORMAT_VERSION.to_string(),
+        ),
+    ]);
+    safetensors::serialize(views, Some(metadata)).expect("distinct tensor names")
 }
 
 /// Reads a weight file written by [`write_weights`].
 pub fn read_weights(path: &Path) -> Result<Vec<NamedTensor>, PolicyError> {
     let name = path.display().to_string();
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_to_end(&mut bytes))
-        .map_err(|source| PolicyError::Io {
-            path: name.clone(),
-            source,
-        })?;
+    let bytes = std::fs::read(path).map_err(|source| PolicyError::Io {
+        path: name.clone(),
+        source,
+    })?;
     decode_weights(&bytes, &name)
 }
 
-/// Decodes the bytes of a version-1 weight file; `origin` names them in errors (a path, or e.g.
-/// "broadcast weights").
+/// Decodes the bytes of a weight file, its tensors sorted by name; `origin` names them in errors
+/// (a path, or e.g. "broadcast weights").
 pub fn decode_weights(bytes: &[u8], origin: &str) -> Result<Vec<NamedTensor>, PolicyError> {
     let fail = |reason: String| PolicyError::Format {
         path: origin.to_string(),
         reason,
     };
-    let mut rd = ByteReader { bytes, pos: 0 };
-    if rd.take(8, "magic").ok() != Some(POLICY_MAGIC.as_slice()) {
+    if bytes.starts_with(RETIRED_MAGIC) {
         return Err(fail(
-            "not a policy weight file (magic \"WFPOLICY\" missing)".into(),
+            "a format-1 (WFPOLICY) file; this build reads safetensors policy files (format 2): \
+             export the policy again"
+                .into(),
         ));
     }
-    let version = rd.u32("format version").map_err(&fail)?;
-    if version != POLICY_FORMAT_VERSION {
+    let (_, metadata) = SafeTensors::read_metadata(bytes)
+        .map_err(|e| fail(format!("not a safetensors file: {e}")))?;
+    let entry = |key: &str| {
+        metadata
+            .metadata()
+            .as_ref()
+            .and_then(|m| m.get(key))
+            .cloned()
+    };
+    if entry("format").as_deref() != Some(POLICY_FORMAT) {
         return Err(fail(format!(
-            "format version {version}, this build reads {POLICY_FORMAT_VERSION}"
+            "metadata `format` is {:?}, expected \"{POLICY_FORMAT}\"",
+            entry("format")
         )));
     }
-    let count = rd.u32("tensor count").map_err(&fail)?;
-    let mut tensors = Vec::with_capacity(count as usize);
-    for index in 0..count {
-        let what = format!("tensor #{index}");
-        let len = rd.u32(&what).map_err(&fail)? as usize;
-        let raw = rd.take(len, &what).map_err(&fail)?;
-        let tname = String::from_utf8(raw.to_vec())
-            .map_err(|_| fail(format!("{what}: name is not UTF-8")))?;
-        let ndim = rd.u32(&tname).map_err(&fail)?;
-        let mut shape = Vec::with_capacity(ndim as usize);
-        for _ in 0..ndim {
-            let raw = rd.take(8, &tname).map_err(&fail)?;
-            shape.push(u64::from_le_bytes(raw.try_into().expect("8 bytes")) as usize);
-        }
-        let numel: usize = shape.iter().product();
-        let raw = rd.take(numel * 4, &tname).map_err(&fail)?;
-        let data = raw
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
-            .collect();
-        tensors.push(NamedTensor {
-            name: tname,
-            shape,
-            data,
-        });
-    }
-    if rd.pos != bytes.len() {
+    let version = entry("format_version").unwrap_or_default();
+    if version != POLICY_FORMAT_VERSION.to_string() {
         return Err(fail(format!(
-            "{} trailing bytes after the last tensor",
-            bytes.len() - rd.pos
+            "format version {version:?}, this build reads {POLICY_FORMAT_VERSION}"
         )));
     }
+    let file = SafeTensors::deserialize(bytes)
+        .map_err(|e| fail(format!("not a safetensors file: {e}")))?;
+    let mut tensors = file
+        .iter()
+        .map(|(name, view)| {
+            if view.dtype() != Dtype::F32 {
+                return Err(fail(format!(
+                    "tensor {name} has dtype {:?}, expected F32",
+                    view.dtype()
+                )));
+            }
+            Ok(NamedTensor {
+                name: name.to_string(),
+                shape: view.shape().to_vec(),
+                data: view
+                    .data()
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+                    .collect(),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    tensors.sort_by(|a, b| a.name.cmp(&b.name));
     Ok(tensors)
-}
-
-/// A little-endian cursor whose errors say which item ran past the end.
-struct ByteReader<'a> {
-    bytes: &'a [u8],
-    pos: usize,
-}
-
-impl<'a> ByteReader<'a> {
-    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
-        let end = self.pos.checked_add(n).filter(|&e| e <= self.bytes.len());
-        let end = end.ok_or_else(|| format!("{what}: file ends early (truncated)"))?;
-        let slice = &self.bytes[self.pos..end];
-        self.pos = end;
-        Ok(slice)
-    }
-
-    fn u32(&mut self, what: &str) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(
-            self.take(4, what)?.try_into().expect("4 bytes"),
-        ))
-    }
 }

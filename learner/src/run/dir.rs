@@ -7,14 +7,17 @@
 //! | `pretrain_actor.csv`, `pretrain_critic.csv` | BC loss curves: epoch, train, validation |
 //! | `metrics.csv` | online training: updates, env steps, losses, α, staleness, rates |
 //! | `eval.csv` | one row per evaluation episode: snapshot, controller, case, gain % |
-//! | `learning_curve.svg` | mean evaluation gain per snapshot, with the reference controllers |
+//! | `learning_curve.png` | mean evaluation gain per snapshot, with the reference controllers |
 //! | `checkpoints/step_<N>/` | learner checkpoint + `run_state.toml`; `checkpoints/latest` names the newest |
 
 use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
+use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use common::csv_rows::{self, RowWriter};
+use serde::Serialize;
 
 /// Paths of one run's artefacts.
 #[derive(Debug, Clone)]
@@ -63,9 +66,9 @@ impl RunDir {
         self.root.join(name)
     }
 
-    /// `learning_curve.svg`.
+    /// `learning_curve.png`.
     pub fn learning_curve(&self) -> PathBuf {
-        self.root.join("learning_curve.svg")
+        self.root.join("learning_curve.png")
     }
 
     /// The checkpoint folder of step `env_steps`.
@@ -97,43 +100,53 @@ impl RunDir {
     }
 }
 
-/// An append-only CSV file; the header is written when the file is new.
+/// An append-only CSV file of rows `R`; the header (from `R`) is written when the file is new and
+/// checked when it is not, so a resumed run never mixes formats in one file.
 #[derive(Debug)]
-pub struct CsvLog {
-    out: BufWriter<File>,
-    columns: usize,
+pub struct CsvLog<R> {
+    out: RowWriter<BufWriter<File>>,
+    row: PhantomData<R>,
 }
 
-impl CsvLog {
+impl<R: Serialize + Default> CsvLog<R> {
     /// Opens `path` for appending (a resumed run continues its files).
-    pub fn append(path: &Path, header: &[&str]) -> anyhow::Result<Self> {
+    pub fn append(path: &Path) -> anyhow::Result<Self> {
+        let header = csv_rows::columns_of::<R>();
         let exists = path.is_file() && std::fs::metadata(path)?.len() > 0;
+        if exists {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            let found = text.lines().next().unwrap_or_default();
+            anyhow::ensure!(
+                found == header.join(","),
+                "{}: the columns are `{found}`, this build writes `{}`",
+                path.display(),
+                header.join(",")
+            );
+        }
         let file = OpenOptions::new()
             .create(true)
             .append(true)
             .open(path)
             .with_context(|| format!("cannot open {}", path.display()))?;
-        let mut out = BufWriter::new(file);
-        if !exists {
+        let target = path.display().to_string();
+        let out = if exists {
+            RowWriter::headerless(BufWriter::new(file), &target)
+        } else {
             // Flushed at once: a run without rows (no evaluation rounds) still has its header.
-            writeln!(out, "{}", header.join(","))?;
+            let mut out = RowWriter::new(BufWriter::new(file), &target, &header)?;
             out.flush()?;
-        }
+            out
+        };
         Ok(Self {
             out,
-            columns: header.len(),
+            row: PhantomData,
         })
     }
 
-    /// Writes one row (already formatted fields) and flushes it.
-    pub fn row(&mut self, fields: &[String]) -> anyhow::Result<()> {
-        anyhow::ensure!(
-            fields.len() == self.columns,
-            "CSV row has {} fields, header {}",
-            fields.len(),
-            self.columns
-        );
-        writeln!(self.out, "{}", fields.join(","))?;
+    /// Writes one row and flushes it.
+    pub fn row(&mut self, row: &R) -> anyhow::Result<()> {
+        self.out.row(row)?;
         self.out.flush()?;
         Ok(())
     }
@@ -142,24 +155,47 @@ impl CsvLog {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::run::pretrain_csv::PretrainRow;
 
     #[test]
     fn latest_checkpoint_follows_the_marker() {
-        let root = std::env::temp_dir().join(format!("run-dir-test-{}", std::process::id()));
-        let run = RunDir::create(&root).unwrap();
+        let root = tempfile::tempdir().unwrap();
+        let run = RunDir::create(root.path()).unwrap();
         assert!(run.latest_checkpoint().unwrap().is_none());
         let dir = run.checkpoint(500);
         std::fs::create_dir_all(&dir).unwrap();
         run.mark_latest(&dir).unwrap();
         assert_eq!(run.latest_checkpoint().unwrap(), Some(dir));
-        let mut log = CsvLog::append(&run.csv("m.csv"), &["a", "b"]).unwrap();
-        log.row(&["1".into(), "2".into()]).unwrap();
+    }
+
+    #[test]
+    fn csv_logs_write_the_header_once_and_refuse_other_formats() {
+        let root = tempfile::tempdir().unwrap();
+        let run = RunDir::create(root.path()).unwrap();
+        let row = |epoch, train_loss| PretrainRow {
+            epoch,
+            train_loss,
+            validation_loss: 0.5,
+        };
+        let mut log = CsvLog::append(&run.csv("m.csv")).unwrap();
+        log.row(&row(1, 2.0)).unwrap();
         drop(log);
-        let mut again = CsvLog::append(&run.csv("m.csv"), &["a", "b"]).unwrap();
-        again.row(&["3".into(), "4".into()]).unwrap();
-        assert!(again.row(&["5".into()]).is_err());
+        let mut again = CsvLog::append(&run.csv("m.csv")).unwrap();
+        again.row(&row(2, 1.0 / 3.0)).unwrap();
         let text = std::fs::read_to_string(run.csv("m.csv")).unwrap();
-        assert_eq!(text, "a,b\n1,2\n3,4\n");
-        std::fs::remove_dir_all(root).unwrap();
+        assert_eq!(
+            text,
+            "epoch,train_loss,validation_loss\n1,2.000000,0.500000\n2,0.333333,0.500000\n"
+        );
+        std::fs::write(run.csv("old.csv"), "epoch,loss\n1,2\n").unwrap();
+        let err = CsvLog::<PretrainRow>::append(&run.csv("old.csv")).unwrap_err();
+        assert!(
+            err.to_string().contains("the columns are `epoch,loss`"),
+            "{err}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(run.csv("old.csv")).unwrap(),
+            "epoch,loss\n1,2\n"
+        );
     }
 }

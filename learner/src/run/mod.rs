@@ -6,9 +6,13 @@
 //! * [`train`]: `learner train`: serve, orchestrate, shut down.
 //! * [`local_actors`]: actor processes started by `--local-actors N`.
 //! * [`plots`]: the learning-curve figure.
+//! * [`eval_csv`], [`metrics_csv`], [`pretrain_csv`]: the row structs of the run's CSV files.
 
 pub mod config;
 pub mod dir;
+pub mod eval_csv;
 pub mod local_actors;
+pub mod metrics_csv;
 pub mod plots;
+pub mod pretrain_csv;
 pub mod train;

@@ -75,15 +75,22 @@ impl YawLut {
             list(&self.layout.east_m),
             list(&self.layout.north_m),
         );
-        let mut writer = RowWriter::new(comments.into_bytes(), "look-up table", &columns(self.turbines()))
-            .expect("writing to memory");
+        let mut writer = RowWriter::new(
+            comments.into_bytes(),
+            "look-up table",
+            &columns(self.turbines()),
+        )
+        .expect("writing to memory");
         for i_ws in 0..self.grid.ws_ms.count {
             for i_wd in 0..self.grid.wd_deg.count {
                 let point = GridPoint {
                     ws_ms: self.grid.ws_ms.value(i_ws),
                     wd_deg: self.grid.wd_deg.value(i_wd),
                 };
-                let yaws = self.at_grid(i_ws, i_wd).iter().map(|&yaw_deg| TurbineYaw { yaw_deg });
+                let yaws = self
+                    .at_grid(i_ws, i_wd)
+                    .iter()
+                    .map(|&yaw_deg| TurbineYaw { yaw_deg });
                 writer
                     .row(&(point, yaws.collect::<Vec<_>>()))
                     .expect("rows of the header's width, written to memory");
@@ -193,7 +200,10 @@ impl YawLut {
             })
         };
         if table.rows.len() != grid.points() {
-            let line = table.rows.last().map_or(comments.len() as u64 + 1, |r| r.line);
+            let line = table
+                .rows
+                .last()
+                .map_or(comments.len() as u64 + 1, |r| r.line);
             return Err(row_error(
                 line,
                 "row",

@@ -167,7 +167,9 @@ impl BoxLibrary {
                     seed: box_seed(run_seed, role, i),
                     ..*template
                 };
-                boxes.push(Arc::new(load_or_generate(cache_dir, &spec, policy, &progress)?));
+                boxes.push(Arc::new(load_or_generate(
+                    cache_dir, &spec, policy, &progress,
+                )?));
             }
         }
         let evaluation = boxes.split_off(counts[0]);

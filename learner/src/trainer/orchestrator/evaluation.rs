@@ -9,22 +9,8 @@ use std::collections::BTreeMap;
 use common::proto::EpisodeReport;
 
 use crate::run::dir::CsvLog;
+use crate::run::eval_csv::EvalRow;
 use crate::service::task_board::{WorkItem, WorkKind};
-
-/// Header of `eval.csv`.
-pub const EVAL_HEADER: [&str; 11] = [
-    "snapshot_step",
-    "controller",
-    "policy_version",
-    "case_index",
-    "ws_ms",
-    "wd_deg",
-    "box_id",
-    "steps",
-    "gain_pct",
-    "mean_farm_power_w",
-    "mean_baseline_power_w",
-];
 
 /// Mean % gain over the steps of one evaluation episode.
 pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
@@ -97,7 +83,7 @@ impl EvalRound {
         &mut self,
         item: &WorkItem,
         report: &EpisodeReport,
-        log: &mut CsvLog,
+        log: &mut CsvLog<EvalRow>,
     ) -> anyhow::Result<()> {
         let WorkKind::Evaluate {
             controller,
@@ -109,19 +95,19 @@ impl EvalRound {
             anyhow::bail!("not an evaluation episode: {item:?}");
         };
         let gain = episode_gain_pct(report);
-        log.row(&[
-            snapshot_step.to_string(),
-            controller.clone(),
-            policy_version.to_string(),
-            case_index.to_string(),
-            format!("{:.3}", report.ws_ms),
-            format!("{:.3}", report.wd_deg),
-            report.box_id.clone(),
-            report.steps.to_string(),
-            format!("{gain:.4}"),
-            format!("{:.1}", report.mean_farm_power_w),
-            format!("{:.1}", report.mean_baseline_power_w),
-        ])?;
+        log.row(&EvalRow {
+            snapshot_step: *snapshot_step,
+            controller: controller.clone(),
+            policy_version: *policy_version,
+            case_index: *case_index,
+            ws_ms: report.ws_ms,
+            wd_deg: report.wd_deg,
+            box_id: report.box_id.clone(),
+            steps: report.steps,
+            gain_pct: gain,
+            mean_farm_power_w: report.mean_farm_power_w,
+            mean_baseline_power_w: report.mean_baseline_power_w,
+        })?;
         self.gains.entry(controller.clone()).or_default().push(gain);
         self.received += 1;
         Ok(())

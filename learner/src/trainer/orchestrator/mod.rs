@@ -31,11 +31,14 @@ use tokio::sync::mpsc::UnboundedReceiver;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
+use crate::run::eval_csv::EvalRow;
+use crate::run::metrics_csv::MetricsRow;
+use crate::run::pretrain_csv::PretrainRow;
 use crate::service::state::{CompletedEpisode, SharedState};
 use crate::service::task_board::{WorkItem, WorkKind};
 use crate::trainer::replay::{ReplayBuffer, Transitions};
 use crate::trainer::sac::Sac;
-use evaluation::{EvalRound, EVAL_HEADER};
+use evaluation::EvalRound;
 use progress::RunProgress;
 
 /// How long the orchestrator blocks on its inbox when there is nothing else to do.
@@ -52,8 +55,8 @@ pub struct Orchestrator {
     sac: Sac,
     replay: ReplayBuffer,
     progress: RunProgress,
-    eval_log: CsvLog,
-    metrics_log: CsvLog,
+    eval_log: CsvLog<EvalRow>,
+    metrics_log: CsvLog<MetricsRow>,
     last_progress_line: Instant,
     recent_rewards: std::collections::VecDeque<f64>,
 }
@@ -84,8 +87,8 @@ impl Orchestrator {
                 RunProgress::default(),
             ),
         };
-        let eval_log = CsvLog::append(&run.csv("eval.csv"), &EVAL_HEADER)?;
-        let metrics_log = CsvLog::append(&run.csv("metrics.csv"), &training::METRICS_HEADER)?;
+        let eval_log = CsvLog::append(&run.csv("eval.csv"))?;
+        let metrics_log = CsvLog::append(&run.csv("metrics.csv"))?;
         Ok(Self {
             config,
             run,
@@ -206,18 +209,15 @@ impl Orchestrator {
             ("pretrain_actor.csv", &report.actor.curve),
             ("pretrain_critic.csv", &report.critic.curve),
         ] {
-            let mut log = CsvLog::append(
-                &self.run.csv(name),
-                &["epoch", "train_loss", "validation_loss"],
-            )?;
+            let mut log = CsvLog::append(&self.run.csv(name))?;
             for (epoch, (train, validation)) in
                 curve.train.iter().zip(&curve.validation).enumerate()
             {
-                log.row(&[
-                    (epoch + 1).to_string(),
-                    format!("{train:.6}"),
-                    format!("{validation:.6}"),
-                ])?;
+                log.row(&PretrainRow {
+                    epoch: epoch + 1,
+                    train_loss: *train,
+                    validation_loss: *validation,
+                })?;
             }
         }
         tracing::info!(

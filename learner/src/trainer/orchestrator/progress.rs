@@ -52,8 +52,8 @@ mod tests {
 
     #[test]
     fn progress_round_trips_and_schedules_snapshots() {
-        let dir = std::env::temp_dir().join(format!("progress-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir_tmp = tempfile::tempdir().unwrap();
+        let dir = dir_tmp.path();
         let progress = RunProgress {
             env_steps: 1234,
             policy_version: 5,
@@ -65,6 +65,5 @@ mod tests {
         progress.save(&dir).unwrap();
         assert_eq!(RunProgress::load(&dir).unwrap(), progress);
         assert_eq!(progress.next_snapshot(1000), 2000);
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -9,22 +9,9 @@ use common::proto::Phase;
 
 use super::{Orchestrator, IDLE_WAIT, PROGRESS_EVERY};
 use crate::run::dir::RunDir;
+use crate::run::metrics_csv::MetricsRow;
 use crate::service::task_board::WorkKind;
 use crate::trainer::sac::UpdateMetrics;
-
-/// Header of `metrics.csv` (names follow CleanRL's `losses/…`, `charts/…`).
-pub const METRICS_HEADER: [&str; 10] = [
-    "updates",
-    "env_steps",
-    "losses_critic",
-    "losses_actor",
-    "charts_alpha",
-    "charts_q_mean",
-    "charts_mean_episode_reward",
-    "charts_mean_staleness",
-    "updates_per_s",
-    "env_steps_per_s",
-];
 
 /// Updates run between two looks at the inbox.
 const UPDATE_CHUNK: u64 = 32;
@@ -142,18 +129,18 @@ impl Orchestrator {
         } else {
             self.recent_rewards.iter().sum::<f64>() / self.recent_rewards.len() as f64
         };
-        self.metrics_log.row(&[
-            updates.to_string(),
-            env_steps.to_string(),
-            format!("{:.6}", m.critic_loss),
-            format!("{:.6}", m.actor_loss),
-            format!("{:.6}", m.alpha),
-            format!("{:.6}", m.q_mean),
-            format!("{mean_reward:.6}"),
-            format!("{:.3}", self.state.counters.mean_staleness()),
-            format!("{:.1}", (updates - rates.updates) as f64 / elapsed),
-            format!("{:.1}", (env_steps - rates.env_steps) as f64 / elapsed),
-        ])?;
+        self.metrics_log.row(&MetricsRow {
+            updates,
+            env_steps,
+            losses_critic: m.critic_loss,
+            losses_actor: m.actor_loss,
+            charts_alpha: m.alpha,
+            charts_q_mean: m.q_mean,
+            charts_mean_episode_reward: mean_reward,
+            charts_mean_staleness: self.state.counters.mean_staleness(),
+            updates_per_s: (updates - rates.updates) as f64 / elapsed,
+            env_steps_per_s: (env_steps - rates.env_steps) as f64 / elapsed,
+        })?;
         *rates = Rates {
             since: Instant::now(),
             updates,
@@ -184,7 +171,7 @@ impl Orchestrator {
     }
 }
 
-/// Draws `learning_curve.svg`: mean evaluation gain of the policy per snapshot, with each
+/// Draws `learning_curve.png`: mean evaluation gain of the policy per snapshot, with each
 /// reference controller's mean as a horizontal line.
 pub fn plot_learning_curve(run: &RunDir) -> anyhow::Result<()> {
     crate::run::plots::learning_curve(&run.csv("eval.csv"), &run.learning_curve())
