@@ -9,7 +9,7 @@
 //! Taylor's frozen-turbulence hypothesis (§2.5, [`TurbulenceBox::swept_velocity_at`]).
 //!
 //! ```no_run
-//! use actor::turbulence::{BoxSpec, TurbulenceBox};
+//! use actor::physics::turbulence::{BoxSpec, TurbulenceBox};
 //! let spec = BoxSpec { seed: 1, ..BoxSpec::default() };
 //! let tbox = TurbulenceBox::generate(&spec).unwrap();
 //! let [u, v, w] = tbox.velocity_at(120.0, 40.0, 119.0);
