@@ -12,6 +12,7 @@ use std::sync::Once;
 use anyhow::{anyhow, Context};
 use common::csv_rows;
 use common::fonts::{DEJAVU_SANS_TTF, SANS_SERIF};
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -46,6 +47,8 @@ pub fn mean_gains(eval_csv: &Path) -> anyhow::Result<BTreeMap<String, BTreeMap<u
 
 /// Figure size, pixels.
 const SIZE_PX: (u32, u32) = (1000, 600);
+/// Width of the legend column at the right, pixels.
+const LEGEND_WIDTH_PX: u32 = 220;
 /// Colour of the policy's curve.
 const POLICY_COLOUR: RGBColor = RGBColor(31, 119, 180);
 /// Colours of the reference controllers' lines.
@@ -89,7 +92,9 @@ pub fn learning_curve(eval_csv: &Path, out: &Path) -> anyhow::Result<()> {
     let fail = |e: String| anyhow!("plot {}: {e}", out.display());
     let root = BitMapBackend::new(out, SIZE_PX).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
-    let mut chart = ChartBuilder::on(&root)
+    let (plot_area, legend_area) = root.split_horizontally(SIZE_PX.0 - LEGEND_WIDTH_PX);
+    let x_end = max_step * 1.02;
+    let mut chart = ChartBuilder::on(&plot_area)
         .caption(
             "Mean farm power gain vs the baseline farm",
             (SANS_SERIF, 24),
@@ -97,7 +102,7 @@ pub fn learning_curve(eval_csv: &Path, out: &Path) -> anyhow::Result<()> {
         .margin(16)
         .x_label_area_size(50)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..max_step * 1.02, (lo - pad)..(hi + pad))
+        .build_cartesian_2d(0.0..x_end, (lo - pad)..(hi + pad))
         .map_err(|e| fail(e.to_string()))?;
     chart
         .configure_mesh()
@@ -111,18 +116,14 @@ pub fn learning_curve(eval_csv: &Path, out: &Path) -> anyhow::Result<()> {
         .map_err(|e| fail(e.to_string()))?;
     let zero = RGBColor(136, 136, 136);
     chart
-        .draw_series(LineSeries::new([(0.0, 0.0), (max_step, 0.0)], zero))
+        .draw_series(LineSeries::new([(0.0, 0.0), (x_end, 0.0)], zero))
         .map_err(|e| fail(e.to_string()))?;
 
+    let policy_style = POLICY_COLOUR.stroke_width(2);
     let curve: Vec<(f64, f64)> = policy.iter().map(|(s, g)| (*s as f64, *g)).collect();
     chart
-        .draw_series(LineSeries::new(
-            curve.iter().copied(),
-            POLICY_COLOUR.stroke_width(2),
-        ))
-        .map_err(|e| fail(e.to_string()))?
-        .label("SAC policy")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 24, y)], POLICY_COLOUR.stroke_width(2)));
+        .draw_series(LineSeries::new(curve.iter().copied(), policy_style))
+        .map_err(|e| fail(e.to_string()))?;
     chart
         .draw_series(
             curve
@@ -130,27 +131,33 @@ pub fn learning_curve(eval_csv: &Path, out: &Path) -> anyhow::Result<()> {
                 .map(|&p| Circle::new(p, 4, POLICY_COLOUR.filled())),
         )
         .map_err(|e| fail(e.to_string()))?;
+    let mut legend = vec![("SAC policy".to_string(), policy_style, false)];
     for ((name, gain), colour) in references.iter().zip(REFERENCE_COLOURS.iter().cycle()) {
         let style = colour.stroke_width(2);
         chart
             .draw_series(DashedLineSeries::new(
-                [(0.0, *gain), (max_step, *gain)],
+                [(0.0, *gain), (x_end, *gain)],
                 10,
                 6,
                 style,
             ))
-            .map_err(|e| fail(e.to_string()))?
-            .label(format!("{name} ({gain:+.2} %)"))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], style));
+            .map_err(|e| fail(e.to_string()))?;
+        legend.push((format!("{name} ({gain:+.2} %)"), style, true));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .label_font((SANS_SERIF, 15))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| fail(e.to_string()))?;
+
+    // The legend stands in its own column, clear of the curves.
+    for (k, (label, style, dashed)) in legend.into_iter().enumerate() {
+        let y = 70 + 28 * k as i32;
+        let line = [(8, y), (40, y)];
+        let drawn = if dashed {
+            legend_area.draw(&DashedPathElement::new(line, 8, 5, style))
+        } else {
+            legend_area.draw(&PathElement::new(line, style))
+        };
+        drawn
+            .and_then(|()| legend_area.draw(&Text::new(label, (48, y - 9), (SANS_SERIF, 16))))
+            .map_err(|e| fail(e.to_string()))?;
+    }
     root.present()
         .with_context(|| format!("writing {}", out.display()))
 }
