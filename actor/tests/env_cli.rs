@@ -95,7 +95,7 @@ fn demos_are_written_in_the_common_format_with_episode_boundaries() {
         "--episodes",
         "2",
         "--out",
-        path(&dir),
+        path(dir),
         "--box-n",
         "256,32,16",
         "--no-added-turbulence",

@@ -153,7 +153,7 @@ fn a_policy_file_with_wrong_dimensions_is_refused() {
     let dir = dir_tmp.path();
     let config = EnvConfig::default();
     for (obs, act) in [(20, 4), (24, 3)] {
-        let path = policy_file(&dir, obs, act);
+        let path = policy_file(dir, obs, act);
         let err = PolicyController::load(&path, false, &config)
             .unwrap_err()
             .to_string();
@@ -165,7 +165,7 @@ fn a_policy_file_with_wrong_dimensions_is_refused() {
         assert!(err.contains("needs 24 and 4"), "{err}");
     }
     // The right dimensions drive an episode, deterministically or not.
-    let path = policy_file(&dir, 24, 4);
+    let path = policy_file(dir, 24, 4);
     let mut env = uniform_env();
     let cond = steady(9.0, 280.0, [0.0; 4], 1.0);
     for stochastic in [false, true] {

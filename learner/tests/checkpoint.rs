@@ -44,10 +44,10 @@ fn resumed_learner_continues_bit_identically() {
 
     let dir_tmp = tempfile::tempdir().unwrap();
     let dir = dir_tmp.path();
-    checkpoint::save(&dir, &straight, Some(&straight_replay)).unwrap();
+    checkpoint::save(dir, &straight, Some(&straight_replay)).unwrap();
     let tail_straight = run(&mut straight, &mut straight_replay, N);
 
-    let (mut resumed, replay) = checkpoint::load(&dir, Device::Cpu).unwrap();
+    let (mut resumed, replay) = checkpoint::load(dir, Device::Cpu).unwrap();
     let mut resumed_replay = replay.expect("replay buffer was saved");
     assert_eq!(resumed.updates_done, N as u64);
     let tail_resumed = run(&mut resumed, &mut resumed_replay, N);
@@ -70,6 +70,6 @@ fn resumed_learner_continues_bit_identically() {
         text.replace("format_version = 1", "format_version = 9"),
     )
     .unwrap();
-    let err = format!("{:#}", checkpoint::load(&dir, Device::Cpu).unwrap_err());
+    let err = format!("{:#}", checkpoint::load(dir, Device::Cpu).unwrap_err());
     assert!(err.contains("format_version 9"), "{err}");
 }

@@ -62,8 +62,8 @@ mod tests {
             evaluated_snapshot: Some(1000),
             references_evaluated: true,
         };
-        progress.save(&dir).unwrap();
-        assert_eq!(RunProgress::load(&dir).unwrap(), progress);
+        progress.save(dir).unwrap();
+        assert_eq!(RunProgress::load(dir).unwrap(), progress);
         assert_eq!(progress.next_snapshot(1000), 2000);
     }
 }
