@@ -3,7 +3,9 @@
 
 use std::sync::Arc;
 
-use actor::env::controllers::{Controller, Expert, LutController, PolicyController, YawSetpoints};
+use actor::env::controllers::{
+    Controller, ExpertController, LutController, PolicyController, YawSetpoints,
+};
 use actor::env::runner::run_episode;
 use actor::env::{BoxRef, Conditions, EpisodeLength, UniformSource, WindFarmEnv};
 use actor::physics::dwm::DwmConfig;
@@ -36,9 +38,9 @@ fn steady(ws_ms: f64, wd_deg: f64, yaw: [f64; 4], passes: f64) -> Conditions {
 struct Fixed(Vec<f64>, std::sync::Mutex<Vec<(f64, f64, f64)>>);
 
 impl YawSetpoints for Fixed {
-    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> anyhow::Result<Vec<f64>> {
+    fn yaws_deg(&self, ws_ms: f64, wd_deg: f64, ti: f64) -> Vec<f64> {
         self.1.lock().unwrap().push((ws_ms, wd_deg, ti));
-        Ok(self.0.clone())
+        self.0.clone()
     }
 }
 
@@ -47,13 +49,13 @@ fn expert_maps_the_yaw_error_to_clipped_actions_and_reaches_its_targets() {
     let mut env = uniform_env();
     let targets = vec![12.0, -7.0, 0.0, 3.3];
     let setpoints = Arc::new(Fixed(targets.clone(), Default::default()));
-    let mut expert = Expert::new(setpoints.clone());
+    let mut expert = ExpertController::new(setpoints.clone());
     let cond = steady(11.0, 268.0, [0.0, 0.0, 10.0, 2.3], 2.0);
     let mut actions = Vec::new();
     let mut last_yaw = Vec::new();
-    run_episode(&mut env, &mut expert, 0, &cond, |t| {
-        actions.push(t.action.to_vec());
-        last_yaw = t.step.info.yaw_deg.clone();
+    run_episode(&mut env, &mut expert, 0, &cond, |_, action, step| {
+        actions.push(action.to_vec());
+        last_yaw = step.info.yaw_deg.clone();
     })
     .unwrap();
     // The true inflow, asked for once per episode.
@@ -93,7 +95,7 @@ fn lut_controller_converges_to_the_lut_yaws_under_steady_inflow() {
         grid,
         env.layout(),
         env.turbine(),
-        &optimize::Expert::default(),
+        &optimize::SteadyExpert::default(),
         &Silent,
     );
     let expected = table.yaw_deg(10.4, 273.0);
@@ -104,8 +106,8 @@ fn lut_controller_converges_to_the_lut_yaws_under_steady_inflow() {
     let mut lut = LutController::new(Arc::new(table), 0.05, 0.05);
     let cond = steady(10.4, 273.0, [-4.0, 6.0, 0.0, 0.0], 3.0);
     let mut yaw = Vec::new();
-    run_episode(&mut env, &mut lut, 0, &cond, |t| {
-        yaw = t.step.info.yaw_deg.clone();
+    run_episode(&mut env, &mut lut, 0, &cond, |_, _, step| {
+        yaw = step.info.yaw_deg.clone();
     })
     .unwrap();
     let (ws_hat, wd_hat) = lut.estimate().unwrap();
@@ -172,7 +174,10 @@ fn a_policy_file_with_wrong_dimensions_is_refused() {
         let mut policy = PolicyController::load(&path, stochastic, &config).unwrap();
         let run = |policy: &mut dyn Controller, env: &mut WindFarmEnv| {
             let mut actions = Vec::new();
-            run_episode(env, policy, 5, &cond, |t| actions.push(t.action.to_vec())).unwrap();
+            run_episode(env, policy, 5, &cond, |_, action, _| {
+                actions.push(action.to_vec())
+            })
+            .unwrap();
             actions
         };
         let (a, b) = (run(&mut policy, &mut env), run(&mut policy, &mut env));

@@ -1,5 +1,6 @@
-//! The environment invariants of physics.md §8.8, plus action clipping, episode length and
-//! reproducibility. Short episodes (few flow passes) and white-noise turbulence keep them fast.
+//! The environment invariants of docs/environment.md ("Reference figures"), plus action clipping,
+//! episode length and reproducibility. Short episodes (few flow passes) and white-noise turbulence
+//! keep them fast.
 
 use std::sync::Arc;
 
@@ -48,7 +49,7 @@ fn collect(
     cond: &Conditions,
 ) -> Vec<StepResult> {
     let mut steps = Vec::new();
-    run_episode(env, c, seed, cond, |t| steps.push(t.step.clone())).unwrap();
+    run_episode(env, c, seed, cond, |_, _, step| steps.push(step.clone())).unwrap();
     steps
 }
 

@@ -10,6 +10,7 @@
 //! ([`parse_named`]) ignores columns the row struct does not have; [`parse_exact`] wants the header
 //! as given and fills the row by position. Every error names the source, the line and the field.
 
+use std::collections::HashMap;
 use std::fmt::Display;
 use std::io::Write;
 use std::path::Path;
@@ -85,7 +86,7 @@ pub fn columns<R: Serialize>(row: &R) -> Result<Vec<String>, csv::Error> {
         .next()
         .transpose()?
         .unwrap_or_default();
-    let mut seen: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    let mut seen: HashMap<&str, usize> = HashMap::new();
     Ok(header
         .iter()
         .map(|name| {
@@ -130,6 +131,51 @@ where
 {
     let source_name = path.display().to_string();
     parse_named(&source_name, &read_text(path)?)
+}
+
+/// Reads the columns `names` of `text` as finite numbers, one vector per row in the order of
+/// `names`, ignoring other columns: for formats whose column names are numbered (one per turbine).
+/// `source_name` labels errors.
+pub fn parse_numbers(
+    source_name: &str,
+    text: &str,
+    names: &[String],
+) -> Result<Rows<Vec<f64>>, CsvError> {
+    let table = parse::<HashMap<String, String>>(source_name, text, names, Match::ByName)?;
+    let rows = table
+        .rows
+        .into_iter()
+        .map(|row| {
+            let value = names
+                .iter()
+                .map(|name| {
+                    let raw = row.value.get(name).map_or("", String::as_str);
+                    raw.parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite())
+                        .ok_or_else(|| CsvError::Field {
+                            source_name: source_name.to_string(),
+                            line: row.line,
+                            field: name.clone(),
+                            reason: format!("`{raw}` is {NOT_FINITE}"),
+                        })
+                })
+                .collect::<Result<Vec<f64>, _>>()?;
+            Ok(Row {
+                line: row.line,
+                value,
+            })
+        })
+        .collect::<Result<Vec<_>, CsvError>>()?;
+    Ok(Rows {
+        comments: table.comments,
+        rows,
+    })
+}
+
+/// Reads a file and parses it with [`parse_numbers`].
+pub fn read_numbers(path: &Path, names: &[String]) -> Result<Rows<Vec<f64>>, CsvError> {
+    parse_numbers(&path.display().to_string(), &read_text(path)?, names)
 }
 
 /// The text of `path`, with an error naming it.
@@ -427,6 +473,11 @@ mod tests {
         let back: Rows<(Pair, Vec<Turbine>)> = parse_exact("t.csv", &text, &header).unwrap();
         assert_eq!(back.rows[0].value.1.len(), 2);
         assert_eq!(back.rows[0].value.0.b, 0.33);
+        let yaws = ["yaw_1_deg".to_string(), "a".to_string()];
+        let numbers = parse_numbers("t.csv", &text, &yaws).unwrap();
+        assert_eq!(numbers.rows[0].value, [0.0, 10.0]);
+        let bad = parse_numbers("t.csv", "a,yaw_1_deg\n1,x\n", &yaws).unwrap_err();
+        assert!(bad.to_string().contains("line 2, field `yaw_1_deg`: `x` is not"), "{bad}");
         let err = parse_exact::<(Pair, Vec<Turbine>)>("t.csv", &text, &header[..4]).unwrap_err();
         assert!(err.to_string().contains("line 1, field `header`"), "{err}");
     }

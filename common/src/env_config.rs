@@ -1,5 +1,5 @@
-//! The environment configuration (physics.md §6): one serde struct tree whose defaults reproduce the
-//! paper, read from and written to TOML.
+//! The environment configuration (docs/environment.md): one serde struct tree whose defaults
+//! reproduce the paper, read from and written to TOML.
 //!
 //! Every table rejects unknown keys, and [`EnvConfig::validate`] checks the values, so a bad file fails
 //! with one line that names the file, the field and the reason. The learner sends this config to its
@@ -17,9 +17,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::observation::{Feature, ObservationLayout};
+use crate::observation::{ObservationConfig, ObservationLayout};
 
 mod validate;
+
+pub use validate::InvalidField;
 
 /// Why a configuration could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -64,19 +66,20 @@ pub struct EnvConfig {
     pub yaw: YawConfig,
     /// Which controller steers the baseline farm (default `local`).
     pub baseline: BaselineController,
-    /// Observation features, windows and scaling ranges.
+    /// Observation features, windows and scaling ranges (the table belongs to
+    /// [`crate::observation`], which reads it).
     pub observation: ObservationConfig,
     /// Reward definition.
     pub reward: RewardConfig,
     /// Training condition sampling.
     pub sampling: SamplingConfig,
-    /// Sizes of the turbulence box libraries.
+    /// Seed and sizes of the turbulence box libraries.
     pub boxes: BoxLibraryConfig,
     /// The evaluation grid.
     pub evaluation: EvaluationConfig,
 }
 
-/// Farm layout: a regular grid of one turbine type (physics.md §6 "Layout").
+/// Farm layout: a regular grid of one turbine type (docs/environment.md, "Layout").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FarmConfig {
@@ -92,7 +95,7 @@ pub struct FarmConfig {
     pub spacing_north_d: f64,
 }
 
-/// Time steps and episode lengths (physics.md §6 "Timing", "Reset", "Episode length").
+/// Time steps and episode lengths (docs/environment.md, "Timing", "Reset", "Episode length").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimingConfig {
@@ -111,7 +114,7 @@ pub struct TimingConfig {
     pub evaluation_duration_s: f64,
 }
 
-/// Yaw limits (physics.md §1 "Yaw actuator", §6 "Step").
+/// Yaw limits (docs/physics/turbine.md, "Yaw actuator"; docs/environment.md, "Step").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct YawConfig {
@@ -125,7 +128,7 @@ pub struct YawConfig {
     pub baseline_rate_deg_per_s: f64,
 }
 
-/// The controller of the baseline farm (physics.md §6 "Step" 2).
+/// The controller of the baseline farm (docs/environment.md, "Baseline farm").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum BaselineController {
@@ -137,35 +140,25 @@ pub enum BaselineController {
     Zero,
 }
 
-/// What the agent observes (physics.md §6 "Observation").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ObservationConfig {
-    /// Per-turbine features, in order. Default `["ws", "wd", "yaw"]`; `"ti"` and `"power"` are optional.
-    pub features: Vec<Feature>,
-    /// Include the latest env-step value of each feature. Default true.
-    pub include_now: bool,
-    /// Include the mean over the last `history_window` env-step values. Default true.
-    pub include_average: bool,
-    /// Length of the averaging window, env steps. Default 25.
-    pub history_window: usize,
-    /// Append farm-level means of every feature after the per-turbine values. Default false.
-    pub farm_means: bool,
-    /// Wind speed scaling range, m/s. Default [2, 25].
-    pub ws_range_ms: [f64; 2],
-    /// Wind direction scaling range, degrees. Default [250, 290]: the sampling range ± 5° (keep the
-    /// two in step when changing either).
-    pub wd_range_deg: [f64; 2],
-    /// Turbulence intensity scaling range. Default [0, 0.5].
-    pub ti_range: [f64; 2],
-    /// Power scaling range, W. Default [0, 10 042 680] (P_max of the DTU 10 MW table, physics.md §1).
-    pub power_range_w: [f64; 2],
-    /// Standard deviation of Gaussian noise added to measured wind direction, degrees. Default 0
-    /// (off); the reference option is 2.
-    pub wd_noise_std_deg: f64,
+/// A baseline controller name that is not `local`, `zero` or `global`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{0}`: expected local, zero or global")]
+pub struct UnknownBaseline(pub String);
+
+impl std::str::FromStr for BaselineController {
+    type Err = UnknownBaseline;
+
+    /// `local`, or `zero` (alias `global`), as in the config file.
+    fn from_str(text: &str) -> Result<Self, UnknownBaseline> {
+        match text {
+            "local" => Ok(Self::Local),
+            "zero" | "global" => Ok(Self::Zero),
+            _ => Err(UnknownBaseline(text.to_string())),
+        }
+    }
 }
 
-/// Reward `r = mean_K P_agent / mean_K P_base − 1` (physics.md §6 "Step" 4).
+/// Reward `r = mean_K P_agent / mean_K P_base − 1` (docs/environment.md, "Reward").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardConfig {
@@ -173,7 +166,7 @@ pub struct RewardConfig {
     pub window: usize,
 }
 
-/// Training condition sampling (physics.md §6 "Episode sampling").
+/// Training condition sampling (docs/environment.md, "Training sampling").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SamplingConfig {
@@ -187,20 +180,28 @@ pub struct SamplingConfig {
     pub initial_yaw_range_deg: [f64; 2],
 }
 
-/// Sizes of the turbulence box libraries drawn from the run seed.
+/// The turbulence box libraries: their own seed and their sizes.
+///
+/// The boxes are part of the environment, not of the agent: every run of a study keeps the default
+/// seed, so all runs (whatever their run seed) train on the same training boxes and are evaluated
+/// in the same evaluation inflows, which makes their gains and the reference controllers' directly
+/// comparable.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BoxLibraryConfig {
+    /// Seed of both libraries (box `i` of a library is derived from it and `i`). Default 1.
+    pub seed: u64,
     /// Boxes available to training episodes. Default 10.
     pub training: usize,
     /// Unseen boxes of the evaluation grid. Default 6.
     pub evaluation: usize,
-    /// Grid points `(N1, N2, N3)` of every box, at the spacing `(D/20, D/10, D/10)` (physics.md
-    /// §2.2). Default `[4096, 128, 32]`, the recommended size for the 2×2 farm.
+    /// Grid points `(N1, N2, N3)` of every box, at the spacing `(D/20, D/10, D/10)`
+    /// (docs/physics/mann-boxes.md, "Parameters"). Default `[4096, 128, 32]`, the recommended size
+    /// for the 2×2 farm.
     pub grid_points: [usize; 3],
 }
 
-/// The paper's evaluation grid (physics.md §6 "Evaluation grid").
+/// The paper's evaluation grid (docs/environment.md, "Evaluation grid").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvaluationConfig {
@@ -248,23 +249,6 @@ impl Default for YawConfig {
     }
 }
 
-impl Default for ObservationConfig {
-    fn default() -> Self {
-        Self {
-            features: vec![Feature::Ws, Feature::Wd, Feature::Yaw],
-            include_now: true,
-            include_average: true,
-            history_window: 25,
-            farm_means: false,
-            ws_range_ms: [2.0, 25.0],
-            wd_range_deg: [250.0, 290.0],
-            ti_range: [0.0, 0.5],
-            power_range_w: [0.0, 10_042_680.0],
-            wd_noise_std_deg: 0.0,
-        }
-    }
-}
-
 impl Default for RewardConfig {
     fn default() -> Self {
         Self { window: 1 }
@@ -285,6 +269,7 @@ impl Default for SamplingConfig {
 impl Default for BoxLibraryConfig {
     fn default() -> Self {
         Self {
+            seed: 1,
             training: 10,
             evaluation: 6,
             grid_points: [4096, 128, 32],
@@ -311,7 +296,7 @@ impl EnvConfig {
         })?;
         config
             .validate()
-            .map_err(|(field, reason)| ConfigError::Invalid {
+            .map_err(|InvalidField { field, reason }| ConfigError::Invalid {
                 source_name: source_name.into(),
                 field,
                 reason,
@@ -386,6 +371,7 @@ fn parse_message(text: &str, error: &toml::de::Error) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observation::Feature;
 
     #[test]
     fn defaults_are_the_paper() {
@@ -420,6 +406,15 @@ mod tests {
     fn global_is_an_alias_of_zero() {
         let c = EnvConfig::from_toml_str("baseline = \"global\"\n", "inline").unwrap();
         assert_eq!(c.baseline, BaselineController::Zero);
+        assert_eq!("global".parse(), Ok(BaselineController::Zero));
+        assert_eq!("local".parse(), Ok(BaselineController::Local));
+        assert_eq!(
+            "greedy"
+                .parse::<BaselineController>()
+                .unwrap_err()
+                .to_string(),
+            "`greedy`: expected local, zero or global"
+        );
     }
 
     #[test]

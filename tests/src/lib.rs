@@ -3,6 +3,11 @@
 //!
 //! The binaries are built by `scripts/test.sh` (`cargo build --release --bins`) before the tests run,
 //! with the same profile as the tests.
+//!
+//! [`import_graph`] reads the workspace's own sources for the check that no two files import each
+//! other, directly or around a loop (`tests/import_cycles.rs`).
+
+pub mod import_graph;
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
@@ -34,16 +39,6 @@ pub fn test_config(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("configs")
         .join(format!("{name}.toml"))
-}
-
-/// The data rows of a CSV file the learner wrote (the header checked and left out).
-pub fn read_csv(path: &Path) -> Vec<csv::StringRecord> {
-    let mut reader =
-        csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    reader
-        .records()
-        .map(|r| r.unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .collect()
 }
 
 /// A fresh scratch folder for one test, removed (with what the test left in it) when dropped.
@@ -90,6 +85,20 @@ impl LearnerProcess {
 
     /// Like [`LearnerProcess::start_with`], with extra environment variables.
     pub fn start_with_env(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
+        let mut learner = Self::spawn(args, cwd, envs);
+        let line = learner
+            .wait_for_line("listening on ", Duration::from_secs(60))
+            .expect("learner did not start listening");
+        learner.addr = line["listening on ".len()..]
+            .trim()
+            .parse()
+            .expect("bound address");
+        learner
+    }
+
+    /// Starts the learner with `args` in `cwd` without waiting for anything (e.g. `learner
+    /// study`, which serves nothing itself); `addr` stays a placeholder.
+    pub fn spawn(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
         let mut command = Command::new(workspace_binary("learner"));
         command
             .args(args)
@@ -112,19 +121,11 @@ impl LearnerProcess {
                 }
             }
         });
-        let mut learner = Self {
+        Self {
             child,
             addr: "127.0.0.1:0".parse().expect("placeholder"),
             lines,
-        };
-        let line = learner
-            .wait_for_line("listening on ", Duration::from_secs(60))
-            .expect("learner did not start listening");
-        learner.addr = line["listening on ".len()..]
-            .trim()
-            .parse()
-            .expect("bound address");
-        learner
+        }
     }
 
     /// The endpoint URL for a tonic client.
@@ -264,5 +265,19 @@ pub fn finished_fields(line: &str) -> std::collections::HashMap<String, u64> {
         .split_whitespace()
         .filter_map(|kv| kv.split_once('='))
         .filter_map(|(k, v)| Some((k.to_string(), v.parse().ok()?)))
+        .collect()
+}
+
+/// The data rows of a CSV file written by the binaries (read with the csv crate; the header is
+/// left out), each as its fields.
+pub fn csv_rows(path: &Path) -> Vec<Vec<String>> {
+    let mut reader =
+        csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    reader
+        .records()
+        .map(|r| {
+            let record = r.unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            record.iter().map(String::from).collect()
+        })
         .collect()
 }

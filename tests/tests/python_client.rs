@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use integration_tests::{finished_fields, read_csv, scratch_dir, test_config, LearnerProcess};
+use integration_tests::{csv_rows, finished_fields, scratch_dir, test_config, LearnerProcess};
 
 const PYTHON: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/python");
 const CLIENT: &str = concat!(
@@ -100,7 +100,7 @@ fn the_python_example_client_feeds_a_whole_run_through_act_and_push_transitions(
         .success());
 
     let run = dir.join("runs").join("external");
-    let metrics = read_csv(&run.join("metrics.csv"));
+    let metrics = csv_rows(&run.join("metrics.csv"));
     assert!(!metrics.is_empty(), "metrics.csv has no rows");
     let latest = std::fs::read_to_string(run.join("checkpoints").join("latest"))
         .expect("a checkpoint marker");

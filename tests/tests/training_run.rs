@@ -10,7 +10,7 @@ use common::proto::{
     next_task_reply, Capabilities, NextTaskRequest, RegisterRequest, TransitionBatch,
 };
 use integration_tests::{
-    finished_fields, read_csv, scratch_dir, test_config, ActorProcess, LearnerProcess,
+    csv_rows, finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess,
 };
 
 const RUN_LIMIT: Duration = Duration::from_secs(240);
@@ -165,15 +165,15 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
 
     for artefact in [
         "config.toml",
-        "pretrain_actor.csv",
+        "pretrain_policy.csv",
         "pretrain_critic.csv",
         "learning_curve.png",
     ] {
         assert!(run.join(artefact).is_file(), "missing {artefact}");
     }
-    assert!(read_csv(&run.join("metrics.csv")).len() >= 2);
-    let eval = read_csv(&run.join("eval.csv"));
-    let initial: Vec<_> = eval.iter().filter(|r| &r[0] == "0").collect();
+    assert!(csv_rows(&run.join("metrics.csv")).len() >= 2);
+    let eval = csv_rows(&run.join("eval.csv"));
+    let initial: Vec<_> = eval.iter().filter(|r| r[0] == "0").collect();
     assert_eq!(
         initial.len(),
         2,
@@ -199,7 +199,11 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         .unwrap()
         .filter(|e| e.as_ref().unwrap().path().is_dir())
         .count();
-    assert_eq!(checkpoints, snapshots.len(), "a checkpoint per snapshot");
+    assert_eq!(
+        checkpoints,
+        snapshots.len() + 1,
+        "a checkpoint per snapshot, and one at step 0 after pretraining"
+    );
 
     assert!(learner
         .wait_exit(Duration::from_secs(30))

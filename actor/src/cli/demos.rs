@@ -1,25 +1,27 @@
 //! `actor demos`: expert demonstrations on sampled training conditions, for behaviour cloning.
 //!
-//! Episode `k` draws its conditions from the run seed and `k` (physics.md §6 "Episode sampling"),
-//! the expert (Serial-Refine on the true inflow, once per episode) steers the agent farm, and every
-//! step `(s, a, r, s', truncated)` is appended to `OUT/demos.bin` in the [`common::demos`] format.
-//! `OUT/env.toml` records the environment config the observations belong to, and
-//! `OUT/episodes.csv` the conditions and the gain of every episode. A progress bar shows episodes and
-//! steps per second on a terminal; otherwise one line per finished episode goes to stderr.
+//! Episode `k` draws its conditions from the run seed and `k` (docs/environment.md,
+//! "Training sampling"), the expert (Serial-Refine on the true inflow, once per episode) steers the
+//! agent farm, and every step `(s, a, r, s', truncated)` is appended to `OUT/demos.bin` in the
+//! [`common::demos`] format. `OUT/env.toml` records the environment config the observations belong
+//! to, and `OUT/episodes.csv` the conditions and the gain of every episode. A progress bar shows
+//! episodes and steps per second on a terminal; otherwise one line per finished episode goes to
+//! stderr.
 
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::Context;
 use common::csv_rows::{columns_of, display, RowWriter};
-use common::demos::{DemoWriter, Episode};
+use common::demos::DemoWriter;
+use common::transitions::Transitions;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use super::episode::EnvArgs;
 use crate::env::conditions::{episode_seed, sample_training};
-use crate::env::controllers::{Expert, SerialRefineSetpoints};
-use crate::env::runner::run_episode;
+use crate::env::controllers::{ExpertController, SerialRefineSetpoints};
+use crate::env::runner::{record_step, run_episode};
 use crate::physics::optimize;
 
 /// Arguments of `actor demos`.
@@ -62,8 +64,8 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
     std::fs::write(args.out.join("env.toml"), config.to_toml_string())
         .with_context(|| format!("writing {}", args.out.join("env.toml").display()))?;
     let mut env = args.env.build(config.clone())?;
-    let mut expert = Expert::new(Arc::new(SerialRefineSetpoints {
-        expert: optimize::Expert::default(),
+    let mut expert = ExpertController::new(Arc::new(SerialRefineSetpoints {
+        expert: optimize::SteadyExpert::default(),
         layout: env.layout().clone(),
         turbine: env.turbine().clone(),
     }));
@@ -89,20 +91,18 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
     )?;
     for (k, (id, conditions)) in ids.iter().zip(&cases).enumerate() {
         bar.set_message(format!("episode {}/{}", k + 1, ids.len()));
-        let mut episode = Episode::default();
+        let mut episode = Transitions::new(config.observation_dim(), config.action_dim());
         let seed = episode_seed(args.env.seed, *id);
-        let summary = run_episode(&mut env, &mut expert, seed, conditions, |t| {
-            let step = t.step;
-            let action: Vec<f32> = t.action.iter().map(|a| a.clamp(-1.0, 1.0)).collect();
-            episode.push(
-                t.obs,
-                &action,
-                step.reward as f32,
-                &step.obs,
-                step.truncated,
-            );
-            bar.inc(1);
-        })
+        let summary = run_episode(
+            &mut env,
+            &mut expert,
+            seed,
+            conditions,
+            |obs, action, step| {
+                record_step(&mut episode, obs, action, step);
+                bar.inc(1);
+            },
+        )
         .with_context(|| format!("episode {id}"))?;
         writer.append(&episode)?;
         if bar.is_hidden() {

@@ -1,11 +1,16 @@
 //! `actor episode`: runs one episode with a chosen controller and reports the mean % farm power gain
-//! versus the baseline farm (physics.md §6), optionally with the time series (CSV) and the paper's
-//! single-case figure (PNG).
+//! versus the baseline farm (docs/environment.md), optionally with the time series (CSV), the
+//! paper's single-case figure (PNG) and the flow field at the episode's end (PNG).
 //!
 //! ```text
 //! actor episode --controller lut --ws 12 --wd 275 --box eval:0 --duration 3600 --baseline zero \
 //!     --json --out run.csv --plot run.png
+//! actor episode --controller replay --replay run.csv --ws 12 --wd 275 --duration 3000 --flow flow.png
 //! ```
+//!
+//! The replay controller tracks the `yaw_t<i>_deg` columns of a time-series CSV (the `--out` file,
+//! or one written by `learner report` from a stored evaluation episode), so an episode's flow field
+//! can be drawn at any time without its controller.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -18,11 +23,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::env::controllers::{
-    ConstantYaw, Controller, Expert, Greedy, LutController, PolicyController, SerialRefineSetpoints,
+    ConstantYaw, Controller, ControllerKind, ExpertController, Greedy, LutController,
+    PolicyController, SerialRefineSetpoints, YawReplay,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
 use crate::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
+use crate::physics::dwm::flow_map::FlowMap;
 use crate::physics::dwm::DwmConfig;
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
@@ -34,11 +41,15 @@ pub struct EnvArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Baseline farm controller, overriding the config: local, zero (alias global).
-    #[arg(long, value_parser = parse_baseline)]
+    #[arg(long)]
     pub baseline: Option<BaselineController>,
-    /// Run seed: derives the turbulence boxes of both libraries (and the training draws).
+    /// Run seed: the training draws and the episode's own seed (measurement noise, policy
+    /// sampling). The turbulence boxes come from `boxes.seed` of the config (or `--box-seed`).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Seed of the turbulence box libraries, overriding the config's `boxes.seed`.
+    #[arg(long)]
+    pub box_seed: Option<u64>,
     /// Mann box grid points `N1,N2,N3`, overriding the config's `boxes.grid_points`.
     #[arg(long, value_delimiter = ',')]
     pub box_n: Option<Vec<usize>>,
@@ -48,14 +59,6 @@ pub struct EnvArgs {
     /// Switch off the wake-added turbulence of the DWM solver.
     #[arg(long)]
     pub no_added_turbulence: bool,
-}
-
-fn parse_baseline(text: &str) -> Result<BaselineController, String> {
-    match text {
-        "local" => Ok(BaselineController::Local),
-        "zero" | "global" => Ok(BaselineController::Zero),
-        _ => Err(format!("`{text}`: expected local, zero or global")),
-    }
 }
 
 impl EnvArgs {
@@ -68,13 +71,16 @@ impl EnvArgs {
         if let Some(baseline) = self.baseline {
             config.baseline = baseline;
         }
+        if let Some(seed) = self.box_seed {
+            config.boxes.seed = seed;
+        }
         if let Some(n) = &self.box_n {
             config.boxes.grid_points = n.as_slice().try_into().map_err(|_| {
                 anyhow::anyhow!("--box-n: expected N1,N2,N3, got {} values", n.len())
             })?;
             config
                 .validate()
-                .map_err(|(field, reason)| anyhow::anyhow!("--box-n: `{field}`: {reason}"))?;
+                .map_err(|e| anyhow::anyhow!("--box-n: `{}`: {}", e.field, e.reason))?;
         }
         Ok(config)
     }
@@ -85,25 +91,17 @@ impl EnvArgs {
             added_turbulence: !self.no_added_turbulence,
             ..DwmConfig::default()
         };
-        let source = MannSource::new(self.seed, config.boxes.grid_points, self.box_cache.clone());
-        WindFarmEnv::new(config, dwm, Arc::new(source))
+        let source = MannSource::new(
+            config.boxes.seed,
+            config.boxes.grid_points,
+            self.box_cache.clone(),
+        );
+        Ok(WindFarmEnv::new(config, dwm, Arc::new(source))?)
     }
 }
 
-/// The controllers `actor episode` can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ControllerKind {
-    /// Hold the yaws (action 0).
-    Greedy,
-    /// Look-up table with a Polyak-averaged inflow estimate.
-    Lut,
-    /// Serial-Refine yaws for the true inflow.
-    Expert,
-    /// A policy weight file.
-    Policy,
-    /// Fixed yaw targets (`--yaw`).
-    Constant,
-}
+/// Grid cell of the `--flow` map, m (as `actor flow`'s default).
+const FLOW_CELL_M: f64 = 5.0;
 
 /// Arguments of `actor episode`.
 #[derive(Debug, clap::Args)]
@@ -146,6 +144,9 @@ pub struct EpisodeArgs {
     /// Sample policy actions instead of taking the deterministic tanh(mean).
     #[arg(long)]
     pub stochastic: bool,
+    /// Time-series CSV whose `yaw_t<i>_deg` columns the replay controller tracks, one row per step.
+    #[arg(long)]
+    pub replay: Option<PathBuf>,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -155,6 +156,10 @@ pub struct EpisodeArgs {
     /// Draw the single-case figure (PNG) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Draw the agent farm's hub-height flow field at the end of the episode (PNG) here; choose
+    /// the time with `--duration`.
+    #[arg(long)]
+    pub flow: Option<PathBuf>,
     /// Environment settings.
     #[command(flatten)]
     pub env: EnvArgs,
@@ -163,7 +168,7 @@ pub struct EpisodeArgs {
 /// The JSON summary.
 #[derive(Debug, Serialize)]
 struct Report {
-    controller: String,
+    controller: ControllerKind,
     ws_ms: f64,
     wd_deg: f64,
     ti: f64,
@@ -194,7 +199,7 @@ fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         },
         ti: 0.05,
     };
-    let expert = optimize::Expert::default();
+    let expert = optimize::SteadyExpert::default();
     super::lut::build_with_bar(grid, env.layout(), env.turbine(), &expert)
 }
 
@@ -209,11 +214,13 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller constant needs --yaw")?;
             Box::new(ConstantYaw::new(yaw))
         }
-        ControllerKind::Expert => Box::new(Expert::new(Arc::new(SerialRefineSetpoints {
-            expert: optimize::Expert::default(),
-            layout: env.layout().clone(),
-            turbine: env.turbine().clone(),
-        }))),
+        ControllerKind::Expert => {
+            Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+                expert: optimize::SteadyExpert::default(),
+                layout: env.layout().clone(),
+                turbine: env.turbine().clone(),
+            })))
+        }
         ControllerKind::Lut => {
             let table = match &args.lut {
                 Some(path) => {
@@ -239,7 +246,21 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller policy needs --policy FILE")?;
             Box::new(PolicyController::load(path, args.stochastic, env.config())?)
         }
+        ControllerKind::Replay => {
+            let path = args
+                .replay
+                .as_ref()
+                .context("--controller replay needs --replay FILE")?;
+            Box::new(YawReplay::new(recorded_yaws(path, env.layout().len())?))
+        }
     })
+}
+
+/// The `yaw_t<i>_deg` columns of a time-series CSV, one vector per row.
+fn recorded_yaws(path: &std::path::Path, turbines: usize) -> anyhow::Result<Vec<Vec<f64>>> {
+    let names: Vec<String> = (0..turbines).map(|i| format!("yaw_t{i}_deg")).collect();
+    let table = csv_rows::read_numbers(path, &names)?;
+    Ok(table.rows.into_iter().map(|row| row.value).collect())
 }
 
 /// Runs `actor episode`.
@@ -282,19 +303,19 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         controller.as_mut(),
         args.env.seed,
         &conditions,
-        |t| {
-            let info = &t.step.info;
+        |_, _, step| {
+            let info = &step.info;
             let gain = 100.0 * (info.agent_farm_power_w / info.baseline_farm_power_w - 1.0);
-            let step = SeriesStep {
+            let scalars = SeriesStep {
                 step: k,
                 time_s: info.time_s,
-                reward: t.step.reward,
+                reward: step.reward,
                 gain_pct: gain,
                 agent_farm_power_w: info.agent_farm_power_w,
                 baseline_farm_power_w: info.baseline_farm_power_w,
             };
             rows.push((
-                step,
+                scalars,
                 info.yaw_deg
                     .iter()
                     .map(|&yaw_deg| AgentYaw { yaw_deg })
@@ -319,11 +340,15 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         },
     )?;
     bar.finish_and_clear();
+    if let Some(path) = &args.flow {
+        let (agent, _) = env.farms().context("the episode's farms")?;
+        FlowMap::sample(agent, FLOW_CELL_M).draw_png(agent, 1, path)?;
+    }
     if let Some(path) = &args.out {
         write_series(path, n, &rows)?;
     }
     let report = Report {
-        controller: controller.name().to_string(),
+        controller: controller.kind(),
         ws_ms: args.ws,
         wd_deg: args.wd,
         ti: args.ti,

@@ -6,10 +6,11 @@
 use std::path::Path;
 use std::sync::Once;
 
-use anyhow::{anyhow, Context};
 use common::fonts::{DEJAVU_SANS_TTF, SANS_SERIF};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
+
+use super::error::EnvError;
 
 /// The time series the figure shows.
 #[derive(Debug, Clone, Default)]
@@ -51,9 +52,12 @@ fn padded_range<'a>(values: impl Iterator<Item = &'a f64>, min_span: f64) -> (f6
 }
 
 /// Draws `series` into a PNG at `path` with the caption `title`.
-pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> anyhow::Result<()> {
+pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> Result<(), EnvError> {
     register_font();
-    let err = |e: String| anyhow!("plot {}: {e}", path.display());
+    let err = |reason: String| EnvError::Plot {
+        path: path.to_path_buf(),
+        reason,
+    };
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let root = root
@@ -137,5 +141,5 @@ pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> anyhow:
         .draw()
         .map_err(|e| err(e.to_string()))?;
     root.present()
-        .with_context(|| format!("writing plot {}", path.display()))
+        .map_err(|e| err(format!("cannot write: {e}")))
 }

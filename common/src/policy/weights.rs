@@ -28,12 +28,12 @@ const RETIRED_MAGIC: &[u8; 8] = b"WFPOLICY";
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
     /// The file could not be opened, read or written.
-    #[error("policy file {path}: {source}")]
+    #[error("policy file {path}: {error}")]
     Io {
         /// The file.
         path: String,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The content is not a valid weight file or not a valid policy.
     #[error("policy file {path}: {reason}")]
@@ -43,6 +43,9 @@ pub enum PolicyError {
         /// What is wrong, naming the tensor where one is at fault.
         reason: String,
     },
+    /// Named tensors that do not form a policy network (a missing or misshapen tensor).
+    #[error("{0}")]
+    Network(String),
 }
 
 /// One named row-major f32 tensor of a weight file.
@@ -58,9 +61,9 @@ pub struct NamedTensor {
 
 /// Writes `tensors` as a weight file.
 pub fn write_weights(path: &Path, tensors: &[NamedTensor]) -> Result<(), PolicyError> {
-    std::fs::write(path, encode_weights(tensors)).map_err(|source| PolicyError::Io {
+    std::fs::write(path, encode_weights(tensors)).map_err(|error| PolicyError::Io {
         path: path.display().to_string(),
-        source,
+        error,
     })
 }
 
@@ -91,9 +94,9 @@ pub fn encode_weights(tensors: &[NamedTensor]) -> Vec<u8> {
 /// Reads a weight file written by [`write_weights`].
 pub fn read_weights(path: &Path) -> Result<Vec<NamedTensor>, PolicyError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| PolicyError::Io {
+    let bytes = std::fs::read(path).map_err(|error| PolicyError::Io {
         path: name.clone(),
-        source,
+        error,
     })?;
     decode_weights(&bytes, &name)
 }

@@ -16,7 +16,7 @@ pub struct MetricsRow {
     pub losses_critic: f64,
     /// Policy loss of the last update.
     #[serde(serialize_with = "Decimals::<6>::serialize")]
-    pub losses_actor: f64,
+    pub losses_policy: f64,
     /// Entropy coefficient α.
     #[serde(serialize_with = "Decimals::<6>::serialize")]
     pub charts_alpha: f64,

@@ -7,12 +7,16 @@
 //! * [`local_actors`]: actor processes started by `--local-actors N`.
 //! * [`plots`]: the learning-curve figure.
 //! * [`eval_csv`], [`metrics_csv`], [`pretrain_csv`]: the row structs of the run's CSV files.
+//! * [`series`]: the per-step series of every evaluation round.
+//! * [`export`]: `learner export-policy`, a checkpoint's actor as a policy file.
 
 pub mod config;
 pub mod dir;
 pub mod eval_csv;
+pub mod export;
 pub mod local_actors;
 pub mod metrics_csv;
 pub mod plots;
 pub mod pretrain_csv;
+pub mod series;
 pub mod train;

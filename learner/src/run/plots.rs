@@ -1,5 +1,5 @@
 //! Figures of a run, drawn with plotters into PNG files; text uses the font shipped in
-//! [`common::fonts`], so it renders on any machine.
+//! [`common::fonts`] (registered by `crate::report::figures::ensure_font`).
 //!
 //! * the learning curve: mean evaluation gain (%) of the policy over the evaluation grid at each
 //!   snapshot (the paper's heat-map row for one pretraining level), with every reference
@@ -7,14 +7,12 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::Once;
 
 use anyhow::{anyhow, Context};
 use common::csv_rows;
-use common::fonts::{DEJAVU_SANS_TTF, SANS_SERIF};
+use common::fonts::SANS_SERIF;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 use crate::run::eval_csv::EvalRow;
 
@@ -59,18 +57,6 @@ const REFERENCE_COLOURS: [RGBColor; 4] = [
     RGBColor(0, 0, 0),
 ];
 
-/// Registers the shipped font with plotters (once per process).
-fn register_font() {
-    static REGISTERED: Once = Once::new();
-    REGISTERED.call_once(|| {
-        let font = plotters::style::register_font(SANS_SERIF, FontStyle::Normal, DEJAVU_SANS_TTF);
-        assert!(
-            font.is_ok(),
-            "the shipped font must be a valid TrueType file"
-        );
-    });
-}
-
 /// Draws the learning curve of `eval_csv` into the PNG `out`.
 pub fn learning_curve(eval_csv: &Path, out: &Path) -> anyhow::Result<()> {
     let gains = mean_gains(eval_csv)?;
@@ -88,7 +74,7 @@ pub fn learning_curve(eval_csv: &Path, out: &Path) -> anyhow::Result<()> {
     let pad = ((hi - lo) * 0.1).max(0.5);
     let max_step = policy.keys().copied().max().unwrap_or(0).max(1) as f64;
 
-    register_font();
+    crate::report::figures::ensure_font()?;
     let fail = |e: String| anyhow!("plot {}: {e}", out.display());
     let root = BitMapBackend::new(out, SIZE_PX).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;

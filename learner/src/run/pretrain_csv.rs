@@ -1,4 +1,4 @@
-//! `pretrain_actor.csv` and `pretrain_critic.csv`: the behaviour-cloning loss curves, one row per
+//! `pretrain_policy.csv` and `pretrain_critic.csv`: the behaviour-cloning loss curves, one row per
 //! epoch.
 
 use common::csv_rows::Decimals;

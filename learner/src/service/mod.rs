@@ -26,13 +26,15 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Instant;
 
+use common::controller::{capable_controllers, evaluate_task};
 use common::proto::learner_server::Learner;
 use common::proto::{
     next_task_reply, task, ActReply, ActRequest, CollectExpert, CollectTraining, EpisodeAck,
-    EpisodeReport, Evaluate, NextTaskReply, NextTaskRequest, PolicyWeights, PushSummary,
-    RegisterReply, RegisterRequest, Shutdown, StatusReply, StatusRequest, Task, TransitionBatch,
-    Wait, WatchWeightsRequest,
+    EpisodeReport, NextTaskReply, NextTaskRequest, PolicyWeights, PushSummary, RegisterReply,
+    RegisterRequest, Shutdown, StatusReply, StatusRequest, Task, TransitionBatch, Wait,
+    WatchWeightsRequest,
 };
+use common::transitions::Transitions;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
@@ -87,7 +89,8 @@ fn task_error(error: TaskError) -> Status {
     Status::failed_precondition(error.to_string())
 }
 
-fn to_task(task_id: u64, item: &WorkItem, lease_s: f64) -> Task {
+/// The task message of `item`; evaluation tasks sample the policy when `stochastic_evaluation`.
+fn to_task(task_id: u64, item: &WorkItem, lease_s: f64, stochastic_evaluation: bool) -> Task {
     let work = match &item.kind {
         WorkKind::Expert => task::Work::CollectExpert(CollectExpert {}),
         WorkKind::Training { min_policy_version } => task::Work::CollectTraining(CollectTraining {
@@ -98,13 +101,13 @@ fn to_task(task_id: u64, item: &WorkItem, lease_s: f64) -> Task {
             case_index,
             policy_version,
             snapshot_step,
-        } => task::Work::Evaluate(Evaluate {
-            controller: controller.clone(),
-            case_index: *case_index,
-            policy_version: *policy_version,
-            snapshot_step: *snapshot_step,
-            stochastic: true,
-        }),
+        } => task::Work::Evaluate(evaluate_task(
+            *controller,
+            *case_index,
+            *policy_version,
+            *snapshot_step,
+            stochastic_evaluation,
+        )),
     };
     Task {
         task_id,
@@ -185,7 +188,7 @@ impl Learner for LearnerService {
             WorkKind::Expert => capabilities.can_collect_expert,
             WorkKind::Training { min_policy_version } => held_version >= *min_policy_version,
             WorkKind::Evaluate { controller, .. } => {
-                capabilities.controllers.iter().any(|c| c == controller)
+                capable_controllers(&capabilities).contains(controller)
             }
         };
         let mut board = self.state.board();
@@ -202,6 +205,7 @@ impl Learner for LearnerService {
                 task.task_id,
                 &task.item,
                 task.lease.as_secs_f64(),
+                self.state.run.stochastic_evaluation,
             ))),
             None => reply(next_task_reply::Reply::Wait(Wait {
                 retry_after_s: WAIT_RETRY_S,
@@ -225,7 +229,15 @@ impl Learner for LearnerService {
                 return self.reject(status);
             }
             let count = u64::from(batch.count);
-            match self.state.board().stage(batch, Instant::now()) {
+            let (header, transitions) = match Transitions::from_wire(batch) {
+                Ok(converted) => converted,
+                Err(error) => return self.reject(Status::invalid_argument(error.to_string())),
+            };
+            match self
+                .state
+                .board()
+                .stage(header, transitions, Instant::now())
+            {
                 Ok(StageOutcome::Accepted) => {
                     summary.batches_accepted += 1;
                     summary.transitions_accepted += count;
@@ -243,6 +255,7 @@ impl Learner for LearnerService {
     ) -> Result<Response<EpisodeAck>, Status> {
         let report = request.into_inner();
         self.known_actor(report.actor_id)?;
+        validation::check_report(&report, self.state.run.dims)?;
         if self.state.board().is_completed(report.task_id) {
             // A retried report after a lost reply: idempotent, nothing is committed twice.
             return Ok(Response::new(EpisodeAck {
@@ -330,6 +343,34 @@ impl Learner for LearnerService {
         }
         let mut reply = self.state.counters.status();
         reply.policy_version = self.state.weights.version();
+        reply.env_steps = self.state.limiter.inserted();
         Ok(Response::new(reply))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn evaluation_tasks_carry_the_stochastic_setting_both_ways() {
+        let item = WorkItem {
+            kind: WorkKind::Evaluate {
+                controller: "policy".into(),
+                case_index: 3,
+                policy_version: 2,
+                snapshot_step: 100,
+            },
+            episode_seed: 9,
+        };
+        for stochastic in [true, false] {
+            let task = to_task(1, &item, 5.0, stochastic);
+            match task.work {
+                Some(task::Work::Evaluate(e)) => {
+                    assert_eq!((e.stochastic, e.case_index), (stochastic, 3));
+                }
+                other => panic!("not an evaluation task: {other:?}"),
+            }
+        }
     }
 }

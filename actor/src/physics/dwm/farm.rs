@@ -1,4 +1,5 @@
-//! The DWM farm simulation (physics.md §3.1, §3.2, §7).
+//! The DWM farm simulation (docs/physics/dwm.md, "Particles", "Time step" and
+//! "Reference behaviours").
 //!
 //! One step of `dt` (default 5 s):
 //! 1. `t ← t + dt`; yaw actuators move towards their targets by at most `rate · dt`.
@@ -10,7 +11,7 @@
 //! 3. **Motion** of the emitted particles: filtered ambient `v, w` plus the Hill-vortex drift
 //!    (see [`super::meandering`]), one explicit Euler step.
 //! 4. Profiles are marched to the particles' new travel distances, and rotor winds, power and `Ct`
-//!    are refreshed (§3.7).
+//!    are refreshed (docs/physics/dwm.md, "Sensors").
 //!
 //! Yaw changes reach a wake only through particles emitted after the change, hence the ~5D/U delay
 //! before a downstream rotor responds. The step allocates nothing.
@@ -20,7 +21,8 @@ use std::sync::Arc;
 use super::added_turbulence::AddedTurbulence;
 use super::ainslie::Ainslie;
 use super::config::DwmConfig;
-use super::inflow::Inflow;
+use super::error::DwmError;
+use super::inflow::InflowField;
 use super::marching::MarchLanes;
 use super::meandering::{self, MIN_TRANSPORT_MS};
 use super::particles::{particle_count, Particle, ParticleRing, SPACING_D};
@@ -40,7 +42,7 @@ pub struct DwmFarm {
     config: DwmConfig,
     wd_deg: f64,
     ws_ms: f64,
-    inflow: Arc<dyn Inflow>,
+    inflow: Arc<dyn InflowField>,
     added: Option<AddedTurbulence>,
     ainslie: Ainslie,
     alpha: f64,
@@ -56,27 +58,28 @@ pub struct DwmFarm {
 impl DwmFarm {
     /// A farm at rest at `t = 0` with zero yaw: turbines of `layout` rotated into the flow frame of
     /// `wd_deg`, mean wind `ws_ms` (must equal the inflow's), ambient `ti` for the eddy viscosity.
-    /// With `config.added_turbulence` the default unit field of §3.6 is generated (once per
-    /// process) unless [`Self::with_added_turbulence`] supplies another.
+    /// With `config.added_turbulence` the default unit field of docs/physics/dwm.md, "Added
+    /// turbulence", is generated (once per process) unless [`Self::with_added_turbulence`] supplies
+    /// another.
     pub fn new(
         layout: &Layout,
         turbine: Turbine,
         wd_deg: f64,
         ws_ms: f64,
         ti: f64,
-        inflow: Arc<dyn Inflow>,
+        inflow: Arc<dyn InflowField>,
         config: DwmConfig,
-    ) -> anyhow::Result<Self> {
-        config.validate().map_err(anyhow::Error::msg)?;
-        anyhow::ensure!(
-            ws_ms.is_finite() && ws_ms > 0.0 && (inflow.mean_speed_ms() - ws_ms).abs() < 1e-9,
-            "dwm farm: ws_ms = {ws_ms} must be positive and equal the inflow's mean speed {}",
-            inflow.mean_speed_ms()
-        );
-        anyhow::ensure!(
-            ti.is_finite() && ti >= 0.0,
-            "dwm farm: ti must be non-negative, got {ti}"
-        );
+    ) -> Result<Self, DwmError> {
+        config.validate()?;
+        if !(ws_ms.is_finite() && ws_ms > 0.0 && (inflow.mean_speed_ms() - ws_ms).abs() < 1e-9) {
+            return Err(DwmError::Farm(format!(
+                "ws_ms = {ws_ms} must be positive and equal the inflow's mean speed {}",
+                inflow.mean_speed_ms()
+            )));
+        }
+        if !(ti.is_finite() && ti >= 0.0) {
+            return Err(DwmError::Farm(format!("ti must be non-negative, got {ti}")));
+        }
         let added = if config.added_turbulence {
             Some(default_added_turbulence(
                 layout.len(),
@@ -87,7 +90,7 @@ impl DwmFarm {
             None
         };
         let cutoff_hz = config.cutoff.frequency_hz(ws_ms, turbine.diameter_m);
-        let alpha = meandering::filter_alpha(cutoff_hz, config.dt_s).map_err(anyhow::Error::msg)?;
+        let alpha = meandering::filter_alpha(cutoff_hz, config.dt_s)?;
         let (xs, ys) = layout.flow_frame_m(wd_deg);
         let hubs_m: Vec<[f64; 3]> = xs
             .iter()
@@ -348,12 +351,12 @@ impl DwmFarm {
         self.readings[i].wind_ms
     }
 
-    /// Measured wind speed of turbine `i` (§3.7), m/s.
+    /// Measured wind speed of turbine `i` (docs/physics/dwm.md, "Sensors"), m/s.
     pub fn measured_ws_ms(&self, i: usize) -> f64 {
         self.readings[i].measured_speed_ms()
     }
 
-    /// Measured wind direction of turbine `i` (§3.7), degrees.
+    /// Measured wind direction of turbine `i` (docs/physics/dwm.md, "Sensors"), degrees.
     pub fn measured_wd_deg(&self, i: usize) -> f64 {
         self.readings[i].measured_direction_deg(self.wd_deg)
     }

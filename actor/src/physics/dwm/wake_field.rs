@@ -1,4 +1,4 @@
-//! One turbine's wake deficit at a point (physics.md §3.5).
+//! One turbine's wake deficit at a point (docs/physics/dwm.md, "Wind at a point").
 //!
 //! For a query point `P = (x, y, z)` and a source turbine:
 //! 1. its sensing chain (active particles from the boundary on, x strictly increasing) must bracket
@@ -45,7 +45,8 @@ pub struct WakeSlice<'a> {
 pub struct WakeContribution {
     /// Deficit vector `d` (subtracted from the ambient wind), m/s.
     pub deficit_ms: [f64; 3],
-    /// Amplitude that multiplies the wake-added turbulence field, m/s (§3.6).
+    /// Amplitude that multiplies the wake-added turbulence field, m/s (docs/physics/dwm.md,
+    /// "Added turbulence").
     pub turbulence_scale_ms: [f64; 3],
 }
 

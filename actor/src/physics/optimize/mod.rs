@@ -1,24 +1,28 @@
-//! Yaw optimisation on the steady-state model (physics.md §5) and the expert built on it.
+//! Yaw optimisation on the steady-state model (docs/physics/serial-refine.md) and the expert built
+//! on it.
 //!
-//! * [`serial_refine`]: the project's Serial-Refine (§5.1), the default;
-//! * [`floris`]: the FLORIS `YawOptimizationSR` variant (§5.2), as an option;
+//! * [`serial_refine`]: the project's Serial-Refine ("Project Serial-Refine (default)"), the
+//!   default;
+//! * [`floris`]: the FLORIS `YawOptimizationSR` variant ("FLORIS variant"), as an option;
 //! * [`expert`]: optimal yaws for a known inflow, with the exact-alignment tie-break, and the
 //!   resulting gain over zero yaw.
 
+pub mod error;
 pub mod expert;
 pub mod floris;
 pub mod serial_refine;
 
-pub use expert::{optimal_yaws_deg, Expert, ExpertSolution};
+pub use error::OptimizeError;
+pub use expert::{optimal_yaws_deg, ExpertSolution, SteadyExpert};
 pub use floris::FlorisSerialRefine;
 pub use serial_refine::SerialRefine;
 
 /// The choice of yaw optimiser.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Optimizer {
-    /// Serial-Refine of §5.1.
+    /// Serial-Refine of docs/physics/serial-refine.md, "Project Serial-Refine (default)".
     SerialRefine(SerialRefine),
-    /// FLORIS Serial-Refine of §5.2.
+    /// FLORIS Serial-Refine of docs/physics/serial-refine.md, "FLORIS variant".
     Floris(FlorisSerialRefine),
 }
 
@@ -39,15 +43,13 @@ impl Optimizer {
 }
 
 impl std::str::FromStr for Optimizer {
-    type Err = String;
+    type Err = OptimizeError;
     /// `serial-refine` or `floris`, each with its default settings.
-    fn from_str(name: &str) -> Result<Self, String> {
+    fn from_str(name: &str) -> Result<Self, OptimizeError> {
         match name {
             "serial-refine" => Ok(Self::default()),
             "floris" => Ok(Self::Floris(FlorisSerialRefine::default())),
-            other => Err(format!(
-                "unknown optimiser `{other}` (serial-refine, floris)"
-            )),
+            other => Err(OptimizeError::UnknownOptimizer(other.to_string())),
         }
     }
 }

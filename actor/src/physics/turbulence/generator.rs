@@ -1,4 +1,5 @@
-//! The Mann box generator (physics.md §2.3, scaled as §2.4).
+//! The Mann box generator (docs/physics/mann-boxes.md, "Generation", scaled as in
+//! "Scaling to the target TI").
 //!
 //! 1. Wavenumbers `k1 = 2π m1/L1` (`m1 = 0…N1/2`), `k2 = 2π m2/L2`, `k3 = 2π m3/L3` in FFT order.
 //! 2. Amplitudes `A(k) √(8π³/(L1 L2 L3)) √ae` ([`super::amplitudes`]), replaced near the origin
@@ -11,6 +12,9 @@
 //! 5. The three half spectra are transformed one after the other in place ([`super::fft3`]):
 //!    peak memory is about three f32 fields (`12 N1 N2 N3` bytes).
 //! 6. Sample-std scaling, if chosen, multiplies all components by `TI·U / std(u')`.
+//!
+//! [`TurbulenceBox::generate`] (reporting no progress) is defined here too, so that the field type does
+//! not depend on its generator.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -21,16 +25,25 @@ use std::f64::consts::FRAC_1_SQRT_2;
 
 use super::amplitudes::BoxAmplitudes;
 use super::checksum::checksum_hex;
+use super::error::TurbulenceError;
 use super::fft3::inverse_real_3d;
 use super::field::{BoxMeta, TurbulenceBox};
 use super::params::{BoxSpec, ScalingMethod};
 use super::samples::Samples;
 use super::scaling::spectral_ae;
 use super::stats::mean_std;
-use crate::physics::progress::Progress;
+use crate::physics::progress::{Progress, Silent};
+
+impl TurbulenceBox {
+    /// Generates the box that `spec` describes (docs/physics/mann-boxes.md, "Generation" and
+    /// "Scaling to the target TI"), reporting no progress.
+    pub fn generate(spec: &BoxSpec) -> Result<Self, TurbulenceError> {
+        generate(spec, &Silent)
+    }
+}
 
 /// Generates the box of `spec`, reporting to `progress` (one unit per `m1` slab and per FFT).
-pub fn generate(spec: &BoxSpec, progress: &dyn Progress) -> anyhow::Result<TurbulenceBox> {
+pub fn generate(spec: &BoxSpec, progress: &dyn Progress) -> Result<TurbulenceBox, TurbulenceError> {
     spec.validate()?;
     let [n1, n2, n3] = spec.n;
     let (h, p) = (n1 / 2 + 1, n2 * n3);
@@ -91,10 +104,9 @@ pub fn generate(spec: &BoxSpec, progress: &dyn Progress) -> anyhow::Result<Turbu
         ScalingMethod::Spectral => ((ae_gen / spec.mann.ae_initial).sqrt(), ae_gen),
         ScalingMethod::SampleStd => {
             let (_, std_u) = mean_std(&fields[0]);
-            anyhow::ensure!(
-                std_u > 0.0,
-                "generated box has zero u variance; cannot scale to TI"
-            );
+            if std_u <= 0.0 {
+                return Err(TurbulenceError::ZeroVariance);
+            }
             let s = spec.target_sigma_ms() / std_u;
             for f in &mut fields {
                 f.par_iter_mut()

@@ -1,8 +1,9 @@
-//! The box library: 10 training and 6 evaluation boxes per run, generated once, cached on disk
-//! in the HAWC2 layout of [`super::hawc2`] and memory-mapped (physics.md §2.2; architecture:
-//! "every random stream is seeded from the run seed and a stable id").
+//! The box library: 10 training and 6 evaluation boxes, generated once, cached on disk in the
+//! HAWC2 layout of [`super::hawc2`] and memory-mapped (docs/physics/mann-boxes.md, "Box library
+//! and cache"; docs/conventions.md, "Seeds and reproducibility"). The libraries have their own seed
+//! (`env.boxes.seed`), not the run seed, so every run of a study meets the same inflows.
 //!
-//! Box `i` of a role gets the seed `splitmix64(run_seed ⊕ tag(role) ⊕ i)`, so training and
+//! Box `i` of a role gets the seed `splitmix64(splitmix64(library_seed) ⊕ tag(role) ⊕ i)`, so training and
 //! evaluation seeds never coincide and a box can be regenerated anywhere from its id. The cache
 //! entry of a spec is the directory `mann-<seed>-<params>` (hex; `params` hashes the JSON of the
 //! rest of the spec). A hit is used only if its `box.json` records the same spec and every
@@ -10,11 +11,11 @@
 //! as the [`MismatchPolicy`] says — never used silently. New entries are written to a temporary
 //! directory and renamed into place, so a crash or a concurrent writer leaves no half box.
 
-use anyhow::Context;
 use common::seeds::splitmix64;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use super::error::TurbulenceError;
 use super::field::TurbulenceBox;
 use super::params::BoxSpec;
 use super::{generator, hawc2};
@@ -44,13 +45,13 @@ pub enum MismatchPolicy {
     Error,
 }
 
-/// Seed of box `index` of `role` in the run seeded by `run_seed`.
-pub fn box_seed(run_seed: u64, role: Role, index: usize) -> u64 {
+/// Seed of box `index` of `role` in the libraries seeded by `library_seed`.
+pub fn box_seed(library_seed: u64, role: Role, index: usize) -> u64 {
     let tag: u64 = match role {
         Role::Training => 0x7452_4149_4e00_0000,
         Role::Evaluation => 0x4556_414c_0000_0000,
     };
-    splitmix64(splitmix64(run_seed) ^ tag ^ index as u64)
+    splitmix64(splitmix64(library_seed) ^ tag ^ index as u64)
 }
 
 /// Cache directory name of the box of `spec`: `mann-<seed>-<hash of the other parameters>`.
@@ -70,21 +71,21 @@ pub fn load_or_generate(
     spec: &BoxSpec,
     policy: MismatchPolicy,
     progress: &dyn Progress,
-) -> anyhow::Result<TurbulenceBox> {
+) -> Result<TurbulenceBox, TurbulenceError> {
     let dir = cache_dir.join(box_id(spec));
     if dir.exists() {
         match verified(&dir, spec) {
             Ok(b) => return Ok(b),
             Err(e) if policy == MismatchPolicy::Error => {
-                anyhow::bail!(
-                    "cache entry {} does not verify: {e:#} (delete it to regenerate)",
-                    dir.display()
-                )
+                return Err(TurbulenceError::CacheMismatch {
+                    dir,
+                    reason: Box::new(e),
+                });
             }
             Err(e) => {
-                tracing::warn!(entry = %dir.display(), reason = %format!("{e:#}"), "regenerating turbulence box");
+                tracing::warn!(entry = %dir.display(), reason = %e, "regenerating turbulence box");
                 std::fs::remove_dir_all(&dir)
-                    .with_context(|| format!("{}: cannot remove", dir.display()))?;
+                    .map_err(TurbulenceError::io(&dir, "cannot remove"))?;
             }
         }
     }
@@ -96,25 +97,28 @@ pub fn load_or_generate(
         // Another process may have stored the same box meanwhile; use theirs if it verifies.
         std::fs::remove_dir_all(&tmp).ok();
         if !dir.exists() {
-            return Err(e)
-                .with_context(|| format!("{}: cannot move the new box into place", dir.display()));
+            return Err(TurbulenceError::io(
+                &dir,
+                "cannot move the new box into place",
+            )(e));
         }
     }
     verified(&dir, spec)
 }
 
 /// Opens a cache entry, requiring the recorded spec to equal `spec` and the checksums to match.
-fn verified(dir: &Path, spec: &BoxSpec) -> anyhow::Result<TurbulenceBox> {
+fn verified(dir: &Path, spec: &BoxSpec) -> Result<TurbulenceBox, TurbulenceError> {
     let meta = hawc2::read_meta(dir)?;
-    anyhow::ensure!(
-        meta.spec.as_ref() == Some(spec),
-        "recorded parameters {:?} differ from {spec:?}",
-        meta.spec
-    );
+    if meta.spec.as_ref() != Some(spec) {
+        return Err(TurbulenceError::SpecMismatch {
+            recorded: format!("{:?}", meta.spec),
+            expected: format!("{spec:?}"),
+        });
+    }
     hawc2::read(dir, true)
 }
 
-/// The training and evaluation boxes of one run, shared (`Arc`) by the farms that sweep them.
+/// The training and evaluation boxes of one library seed, shared (`Arc`) by the farms that sweep them.
 #[derive(Debug)]
 pub struct BoxLibrary {
     training: Vec<Arc<TurbulenceBox>>,
@@ -124,18 +128,18 @@ pub struct BoxLibrary {
 
 impl BoxLibrary {
     /// Loads (generating where needed) the [`TRAINING_BOXES`] + [`EVALUATION_BOXES`] boxes of the
-    /// run `run_seed`, each with the parameters of `template` and its own seed; generations report
-    /// to `progress`, described as `turbulence box i/n: …`.
+    /// libraries seeded `library_seed`, each with the parameters of `template` and its own seed;
+    /// generations report to `progress`, described as `turbulence box i/n: …`.
     pub fn open(
         cache_dir: &Path,
-        run_seed: u64,
+        library_seed: u64,
         template: &BoxSpec,
         policy: MismatchPolicy,
         progress: &dyn Progress,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, TurbulenceError> {
         Self::open_sized(
             cache_dir,
-            run_seed,
+            library_seed,
             template,
             policy,
             [TRAINING_BOXES, EVALUATION_BOXES],
@@ -146,15 +150,15 @@ impl BoxLibrary {
     /// As [`Self::open`] with `counts = [training, evaluation]` boxes (smaller libraries for tests).
     pub fn open_sized(
         cache_dir: &Path,
-        run_seed: u64,
+        library_seed: u64,
         template: &BoxSpec,
         policy: MismatchPolicy,
         counts: [usize; 2],
         progress: &dyn Progress,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, TurbulenceError> {
         template.validate()?;
         std::fs::create_dir_all(cache_dir)
-            .with_context(|| format!("{}: cannot create cache", cache_dir.display()))?;
+            .map_err(TurbulenceError::io(cache_dir, "cannot create cache"))?;
         let total = counts[0] + counts[1];
         let mut boxes = Vec::with_capacity(total);
         for (role, count) in [(Role::Training, counts[0]), (Role::Evaluation, counts[1])] {
@@ -164,7 +168,7 @@ impl BoxLibrary {
                     prefix: format!("turbulence box {}/{total}", boxes.len() + 1),
                 };
                 let spec = BoxSpec {
-                    seed: box_seed(run_seed, role, i),
+                    seed: box_seed(library_seed, role, i),
                     ..*template
                 };
                 boxes.push(Arc::new(load_or_generate(

@@ -1,4 +1,5 @@
-//! Scaling a box to the target turbulence intensity (physics.md §2.4).
+//! Scaling a box to the target turbulence intensity (docs/physics/mann-boxes.md,
+//! "Scaling to the target TI").
 //!
 //! Spectral method (default): the one-point spectrum `F11(k1) = ∬ Φ11(k1, k2, k3) dk2 dk3` is
 //! integrated by the trapezoidal rule on the symmetric log grid `±10^{−6…2}` rad/m with
@@ -157,7 +158,8 @@ mod tests {
 
     #[test]
     fn f11_has_the_inertial_range_slope() {
-        // d ln F11 / d ln k1 → −5/3 above k1 ≈ 1/L (§8.6).
+        // d ln F11 / d ln k1 → −5/3 above k1 ≈ 1/L (the von Kármán spectrum of
+        // docs/physics/mann-boxes.md, "Spectral tensor").
         let t = MannTensor::new(33.6, 3.9);
         let l = 33.6;
         for (a, b) in [

@@ -1,15 +1,22 @@
-//! Evaluation rounds: the grid's cases as tasks, and their results as rows of `eval.csv`.
+//! Evaluation rounds: the grid's cases as tasks, and their results as rows of `eval.csv` and a
+//! series file (`crate::run::series`).
 //!
 //! A case's gain is the paper's metric for one episode: the mean over its agent steps of
-//! `100 (P_farm / P_baseline − 1)`, with the baseline farm simulated in the identical inflow; steps
-//! where the baseline produces nothing are left out. The round's figure is the mean over its cases.
+//! `100 (P_farm / P_baseline − 1)`, with the baseline farm (zero yaw, the paper's Greedy) simulated
+//! in the identical inflow; steps where the baseline produces nothing are left out. The round's
+//! figure is the mean over its cases. A round's results are written only once every episode is in,
+//! so a run killed mid-round leaves no partial round behind and evaluates it again on resume.
 
 use std::collections::BTreeMap;
 
+use std::path::Path;
+
+use common::controller::ControllerKind;
 use common::proto::EpisodeReport;
 
 use crate::run::dir::CsvLog;
 use crate::run::eval_csv::EvalRow;
+use crate::run::series::{EpisodeMeta, EpisodeSeries, RoundSeries};
 use crate::service::task_board::{WorkItem, WorkKind};
 
 /// Mean % gain over the steps of one evaluation episode.
@@ -29,25 +36,26 @@ pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
     }
 }
 
-/// The work items of one round: every case for every controller.
+/// The work items of one round: every case for every controller; case `k` has the same episode
+/// seed for every controller, snapshot and run seed (it derives from `env_seed`).
 pub fn round_items(
-    controllers: &[(String, u64)],
+    controllers: &[(ControllerKind, u64)],
     cases: u32,
     snapshot_step: u64,
-    run_seed: u64,
+    env_seed: u64,
 ) -> Vec<WorkItem> {
     let mut items = Vec::new();
     for (controller, policy_version) in controllers {
         for case_index in 0..cases {
             items.push(WorkItem {
                 kind: WorkKind::Evaluate {
-                    controller: controller.clone(),
+                    controller: *controller,
                     case_index,
                     policy_version: *policy_version,
                     snapshot_step,
                 },
                 episode_seed: crate::trainer::seeds::evaluation_episode_seed(
-                    run_seed,
+                    env_seed,
                     case_index.into(),
                 ),
             });
@@ -56,35 +64,40 @@ pub fn round_items(
     items
 }
 
-/// Collects one round's results and writes them to `eval.csv`.
+/// Collects one round's results; [`EvalRound::write`] stores them once the round is complete.
 pub struct EvalRound {
     expected: usize,
-    gains: BTreeMap<String, Vec<f64>>,
-    received: usize,
+    snapshot_step: u64,
+    gains: BTreeMap<ControllerKind, Vec<f64>>,
+    rows: Vec<EvalRow>,
+    series: RoundSeries,
 }
 
 impl EvalRound {
-    /// A round waiting for `expected` episodes.
-    pub fn new(expected: usize) -> Self {
+    /// A round of the snapshot at `snapshot_step` waiting for `expected` episodes of a farm of
+    /// `turbines` turbines stepping every `dt_env_s`.
+    pub fn new(expected: usize, snapshot_step: u64, turbines: usize, dt_env_s: f64) -> Self {
         Self {
             expected,
+            snapshot_step,
             gains: BTreeMap::new(),
-            received: 0,
+            rows: Vec::with_capacity(expected),
+            series: RoundSeries {
+                snapshot_step,
+                turbines,
+                dt_env_s,
+                episodes: Vec::with_capacity(expected),
+            },
         }
     }
 
     /// Whether every episode has come back.
     pub fn is_complete(&self) -> bool {
-        self.received >= self.expected
+        self.rows.len() >= self.expected
     }
 
-    /// Records one evaluation episode.
-    pub fn record(
-        &mut self,
-        item: &WorkItem,
-        report: &EpisodeReport,
-        log: &mut CsvLog<EvalRow>,
-    ) -> anyhow::Result<()> {
+    /// Records one evaluation episode (kept in memory until [`Self::write`]).
+    pub fn record(&mut self, item: &WorkItem, report: &EpisodeReport) -> anyhow::Result<()> {
         let WorkKind::Evaluate {
             controller,
             case_index,
@@ -95,9 +108,14 @@ impl EvalRound {
             anyhow::bail!("not an evaluation episode: {item:?}");
         };
         let gain = episode_gain_pct(report);
-        log.row(&EvalRow {
+        anyhow::ensure!(
+            *snapshot_step == self.snapshot_step,
+            "an episode of snapshot {snapshot_step} in the round of {}",
+            self.snapshot_step
+        );
+        self.rows.push(EvalRow {
             snapshot_step: *snapshot_step,
-            controller: controller.clone(),
+            controller: controller.to_string(),
             policy_version: *policy_version,
             case_index: *case_index,
             ws_ms: report.ws_ms,
@@ -107,17 +125,64 @@ impl EvalRound {
             gain_pct: gain,
             mean_farm_power_w: report.mean_farm_power_w,
             mean_baseline_power_w: report.mean_baseline_power_w,
-        })?;
-        self.gains.entry(controller.clone()).or_default().push(gain);
-        self.received += 1;
+        });
+        self.gains.entry(*controller).or_default().push(gain);
+        // Episodes from simulators that send no per-step series are stored with none.
+        let turbines = self.series.turbines;
+        let complete = report.farm_power_w.len() == report.steps as usize
+            && report.baseline_power_w.len() == report.steps as usize
+            && report.yaw_deg.len() == report.steps as usize * turbines;
+        let narrow = |v: &[f64]| v.iter().map(|p| *p as f32).collect::<Vec<f32>>();
+        self.series.episodes.push(EpisodeSeries {
+            meta: EpisodeMeta {
+                controller: controller.to_string(),
+                case_index: *case_index,
+                policy_version: *policy_version,
+                ws_ms: report.ws_ms,
+                wd_deg: report.wd_deg,
+                box_id: report.box_id.clone(),
+                steps: if complete { report.steps as usize } else { 0 },
+            },
+            farm_power_w: if complete {
+                narrow(&report.farm_power_w)
+            } else {
+                Vec::new()
+            },
+            baseline_power_w: if complete {
+                narrow(&report.baseline_power_w)
+            } else {
+                Vec::new()
+            },
+            yaw_deg: if complete {
+                report.yaw_deg.clone()
+            } else {
+                Vec::new()
+            },
+        });
+        Ok(())
+    }
+
+    /// Writes the complete round: its rows to `eval.csv` (sorted by controller and case) and its
+    /// series to `series_path`.
+    pub fn write(mut self, log: &mut CsvLog<EvalRow>, series_path: &Path) -> anyhow::Result<()> {
+        anyhow::ensure!(self.is_complete(), "writing an incomplete evaluation round");
+        self.series.episodes.sort_by(|a, b| {
+            (&a.meta.controller, a.meta.case_index).cmp(&(&b.meta.controller, b.meta.case_index))
+        });
+        self.series.write(series_path)?;
+        self.rows
+            .sort_by(|a, b| (&a.controller, a.case_index).cmp(&(&b.controller, b.case_index)));
+        for row in &self.rows {
+            log.row(row)?;
+        }
         Ok(())
     }
 
     /// Mean gain per controller.
-    pub fn mean_gains(&self) -> BTreeMap<String, f64> {
+    pub fn mean_gains(&self) -> BTreeMap<ControllerKind, f64> {
         self.gains
             .iter()
-            .map(|(c, g)| (c.clone(), g.iter().sum::<f64>() / g.len().max(1) as f64))
+            .map(|(c, g)| (*c, g.iter().sum::<f64>() / g.len().max(1) as f64))
             .collect()
     }
 }
@@ -144,7 +209,12 @@ mod tests {
 
     #[test]
     fn a_round_covers_every_case_for_every_controller_with_shared_seeds() {
-        let items = round_items(&[("policy".into(), 3), ("lut".into(), 0)], 4, 1000, 9);
+        let items = round_items(
+            &[(ControllerKind::Policy, 3), (ControllerKind::Lut, 0)],
+            4,
+            1000,
+            9,
+        );
         assert_eq!(items.len(), 8);
         assert_eq!(
             items[0].episode_seed, items[4].episode_seed,

@@ -1,18 +1,20 @@
-//! The run's phases, in order (paper §2.4–2.5; architecture.md "Data flow of a training run"):
+//! The run's phases, in order (paper §2.4–2.5; docs/runtime.md, "Phases"):
 //!
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
-//!    transitions become `runs/<name>/demos/demos.bin`.
-//! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
+//!    transitions become `runs/<name>/demos/demos.bin`. A set already there with enough episodes
+//!    (an interrupted attempt's) is reused, not collected again.
+//! 2. **Pretraining**: behaviour cloning of the policy and return regression of the critics
 //!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
 //!    is broadcast as version 1.
-//! 3. **Evaluation** of the initial policy and, once, of the reference controllers (LUT).
+//! 3. **Snapshot at step 0**: a checkpoint of the pretrained agent and the evaluation of the
+//!    initial policy and, once, of the reference controllers (Greedy and LUT by default).
 //! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows;
 //!    each committed episode goes into the replay buffer and the learner runs the updates the
 //!    schedule allows, broadcasting weights every `broadcast_interval_updates`.
 //! 5. **Snapshots** every `snapshot_interval_steps` and at the end: collection pauses, in-flight
 //!    training episodes finish, the learner catches up, saves a checkpoint and runs an evaluation
 //!    round (a barrier: no weights change while the round runs, so every case sees the snapshot's
-//!    policy).
+//!    policy). A run resumed from a checkpoint whose round did not complete runs that round first.
 //!
 //! Everything runs on one blocking thread that owns the networks; the gRPC handlers only stage and
 //! deliver episodes through [`SharedState`].
@@ -25,7 +27,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use common::demos::{DemoSet, Episode};
+use common::controller::ControllerKind;
+use common::demos::DemoSet;
 use common::proto::Phase;
 use tokio::sync::mpsc::UnboundedReceiver;
 
@@ -36,7 +39,7 @@ use crate::run::metrics_csv::MetricsRow;
 use crate::run::pretrain_csv::PretrainRow;
 use crate::service::state::{CompletedEpisode, SharedState};
 use crate::service::task_board::{WorkItem, WorkKind};
-use crate::trainer::replay::{ReplayBuffer, Transitions};
+use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
 use evaluation::EvalRound;
 use progress::RunProgress;
@@ -74,6 +77,7 @@ impl Orchestrator {
         resumed: Option<(Sac, ReplayBuffer, RunProgress)>,
     ) -> anyhow::Result<Self> {
         let dims = state.run.dims;
+        let config = config.with_agent_seeds();
         let (sac, replay, progress) = match resumed {
             Some(parts) => parts,
             None => (
@@ -114,10 +118,15 @@ impl Orchestrator {
         // Version 1 after pretraining; on resume, the restored policy under the next version
         // (the new process has broadcast nothing yet).
         self.publish_policy()?;
-        if self.progress.evaluated_snapshot.is_none()
-            && self.config.schedule.evaluate_initial_policy
-        {
-            self.evaluation_round()?;
+        let step = self.progress.env_steps;
+        if self.progress.evaluated_snapshot != Some(step) {
+            if self.run.latest_checkpoint()? == Some(self.run.checkpoint(step)) {
+                // Resumed from a checkpoint whose evaluation round did not complete.
+                self.evaluation_round()?;
+                self.progress.save(&self.run.checkpoint(step))?;
+            } else if step == 0 && self.config.schedule.evaluate_initial_policy {
+                self.snapshot()?;
+            }
         }
         let online = (
             Instant::now(),
@@ -150,10 +159,23 @@ impl Orchestrator {
         Ok(self.progress)
     }
 
-    /// Phase 1: expert episodes from the actors, written as the demonstration set.
+    /// Phase 1: expert episodes from the actors, written as the demonstration set (or the set an
+    /// earlier attempt of this run wrote, if it holds enough episodes of the right dimensions).
     fn collect_demonstrations(&mut self) -> anyhow::Result<DemoSet> {
         let dims = self.state.run.dims;
         let wanted = self.config.schedule.demo_episodes;
+        if wanted > 0 && self.run.demos().is_file() {
+            let stored = DemoSet::read(&self.run.demos())?;
+            if stored.obs_dim == dims.observation_dim
+                && stored.act_dim == dims.action_dim
+                && stored.episodes.len() as u64 >= wanted
+            {
+                tracing::info!(episodes = wanted, "reusing the stored demonstrations");
+                let mut demos = stored;
+                demos.episodes.truncate(wanted as usize);
+                return Ok(demos);
+            }
+        }
         let mut demos = DemoSet {
             obs_dim: dims.observation_dim,
             act_dim: dims.action_dim,
@@ -176,9 +198,10 @@ impl Orchestrator {
                 continue;
             };
             if matches!(episode.task.item.kind, WorkKind::Expert) {
-                demos
-                    .episodes
-                    .push(to_demo_episode(&episode.task.transitions));
+                // One whole episode: its end is terminal unless truncated, as the file keeps it.
+                let mut transitions = episode.task.transitions;
+                transitions.close_episode();
+                demos.episodes.push(transitions);
                 let done = demos.episodes.len();
                 tracing::info!(
                     "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
@@ -193,7 +216,7 @@ impl Orchestrator {
         Ok(demos)
     }
 
-    /// Phase 2: BC of the actor and the critics on the demonstrations.
+    /// Phase 2: BC of the policy and the critics on the demonstrations.
     fn pretrain(&mut self, demos: &DemoSet) -> anyhow::Result<()> {
         if demos.episodes.is_empty() {
             tracing::info!("no demonstrations: pretraining skipped");
@@ -206,7 +229,7 @@ impl Orchestrator {
         );
         let report = crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain)?;
         for (name, curve) in [
-            ("pretrain_actor.csv", &report.actor.curve),
+            ("pretrain_policy.csv", &report.policy.curve),
             ("pretrain_critic.csv", &report.critic.curve),
         ] {
             let mut log = CsvLog::append(&self.run.csv(name))?;
@@ -221,26 +244,31 @@ impl Orchestrator {
             }
         }
         tracing::info!(
-            actor_best_epoch = report.actor.curve.best_epoch,
-            actor_action_error = report.actor.validation_action_error,
+            policy_best_epoch = report.policy.curve.best_epoch,
+            policy_action_error = report.policy.validation_action_error,
             critic_r2 = report.critic.validation_r2,
             "pretraining done"
         );
         Ok(())
     }
 
-    /// Exports the actor and broadcasts it as the next policy version.
+    /// Exports the policy network and broadcasts it as the next policy version.
     fn publish_policy(&mut self) -> anyhow::Result<()> {
         self.progress.policy_version += 1;
-        let bytes = common::policy::encode_weights(&self.sac.actor.export());
+        let bytes = common::policy::encode_weights(&self.sac.policy.export());
         self.state
             .weights
             .publish(self.progress.policy_version, self.sac.updates_done, bytes);
         Ok(())
     }
 
-    /// Checkpoint, then an evaluation round.
+    /// Checkpoint, then an evaluation round of the checkpointed policy (published first if the
+    /// catch-up updates after the last broadcast changed it).
     fn snapshot(&mut self) -> anyhow::Result<()> {
+        let published = self.state.weights.current().map(|w| w.learner_step);
+        if published != Some(self.sac.updates_done) {
+            self.publish_policy()?;
+        }
         let dir = self.run.checkpoint(self.progress.env_steps);
         std::fs::create_dir_all(&dir)?;
         crate::trainer::checkpoint::save(&dir, &self.sac, Some(&self.replay))?;
@@ -264,20 +292,15 @@ impl Orchestrator {
             self.progress.evaluated_snapshot = Some(self.progress.env_steps);
             return Ok(());
         }
-        let mut controllers = vec![("policy".to_string(), self.progress.policy_version)];
+        let mut controllers = vec![(ControllerKind::Policy, self.progress.policy_version)];
         if !self.progress.references_evaluated {
-            controllers.extend(
-                schedule
-                    .reference_controllers
-                    .iter()
-                    .map(|c| (c.clone(), 0)),
-            );
+            controllers.extend(schedule.reference_controllers.iter().map(|&c| (c, 0)));
         }
         let items = evaluation::round_items(
             &controllers,
             cases,
             self.progress.env_steps,
-            self.config.seed,
+            self.config.env.boxes.seed,
         );
         tracing::info!(
             cases,
@@ -285,7 +308,12 @@ impl Orchestrator {
             "evaluation round at step {}",
             self.progress.env_steps
         );
-        let mut round = EvalRound::new(items.len());
+        let mut round = EvalRound::new(
+            items.len(),
+            self.progress.env_steps,
+            self.config.env.n_turbines(),
+            self.config.env.timing.dt_env_s,
+        );
         for item in items {
             self.state.enqueue(item);
         }
@@ -294,19 +322,21 @@ impl Orchestrator {
                 continue;
             };
             match episode.task.item.kind {
-                WorkKind::Evaluate { .. } => {
-                    round.record(&episode.task.item, &episode.report, &mut self.eval_log)?
-                }
+                WorkKind::Evaluate { .. } => round.record(&episode.task.item, &episode.report)?,
                 _ => self.accept_training(episode),
             }
         }
         for (controller, gain) in round.mean_gains() {
             tracing::info!(
-                controller,
+                %controller,
                 step = self.progress.env_steps,
                 "mean evaluation gain {gain:+.2} %"
             );
         }
+        round.write(
+            &mut self.eval_log,
+            &self.run.series(self.progress.env_steps),
+        )?;
         self.progress.references_evaluated = true;
         self.progress.evaluated_snapshot = Some(self.progress.env_steps);
         Ok(())
@@ -342,16 +372,5 @@ impl Orchestrator {
         let steps = f64::from(episode.report.steps.max(1));
         self.recent_rewards
             .push_back(episode.report.episode_return / steps);
-    }
-}
-
-/// A committed expert task as a demonstration episode.
-fn to_demo_episode(t: &Transitions) -> Episode {
-    Episode {
-        obs: t.obs.clone(),
-        actions: t.actions.clone(),
-        rewards: t.rewards.clone(),
-        next_obs: t.next_obs.clone(),
-        truncated: t.truncated.iter().map(|f| *f > 0.5).collect(),
     }
 }

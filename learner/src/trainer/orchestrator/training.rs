@@ -133,7 +133,7 @@ impl Orchestrator {
             updates,
             env_steps,
             losses_critic: m.critic_loss,
-            losses_actor: m.actor_loss,
+            losses_policy: m.policy_loss,
             charts_alpha: m.alpha,
             charts_q_mean: m.q_mean,
             charts_mean_episode_reward: mean_reward,

@@ -1,23 +1,25 @@
-//! Where an episode's ambient wind comes from (physics.md §2.5, §6 "Reset" 1).
+//! Where an episode's ambient wind comes from (docs/physics/mann-boxes.md,
+//! "Sweeping through the farm"; docs/environment.md, "Reset" 1).
 //!
 //! An [`InflowSource`] turns an episode's [`Conditions`] (speed, TI, box reference) into one
-//! [`Inflow`] instance; the environment hands the same `Arc` to the agent and the baseline farm, so
-//! both see bit-identical ambient wind.
+//! [`InflowField`] instance; the environment hands the same `Arc` to the agent and the baseline
+//! farm, so both see bit-identical ambient wind.
 //!
 //! [`MannSource`] (lazily, one box at a time) and [`LibrarySource`] (an opened [`BoxLibrary`]) give
-//! the Mann boxes of the run's training and evaluation libraries, generated at the spec's reference
-//! `U = 10 m/s`, `TI = 0.05`; each episode rescales the fluctuations by `TI·U / (TI_box·U_box)` (§2.4).
+//! the Mann boxes of the run's training and evaluation libraries, generated at the reference
+//! `U = 10 m/s`, `TI = 0.05` (docs/physics/mann-boxes.md, "Parameters"); each episode rescales the
+//! fluctuations by `TI·U / (TI_box·U_box)` (docs/physics/mann-boxes.md, "Scaling to the target
+//! TI").
 
 use std::fmt::Debug;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use anyhow::{bail, Context};
-
 use super::conditions::{BoxRef, Conditions};
+use super::error::EnvError;
 use super::progress_bar;
 use crate::physics::dwm::inflow::FluctuationField;
-use crate::physics::dwm::{Inflow, SweptInflow, UniformInflow, WhiteNoiseField};
+use crate::physics::dwm::{InflowField, SweptInflow, UniformInflow, WhiteNoiseField};
 use crate::physics::turbulence::library::{self, BoxLibrary, MismatchPolicy, Role};
 use crate::physics::turbulence::{BoxSpec, TurbulenceBox};
 
@@ -25,13 +27,13 @@ use crate::physics::turbulence::{BoxSpec, TurbulenceBox};
 #[derive(Debug, Clone)]
 pub struct EpisodeInflow {
     /// Ambient wind for both farms.
-    pub inflow: Arc<dyn Inflow>,
+    pub inflow: Arc<dyn InflowField>,
 }
 
 /// Builds the inflow of an episode from its conditions.
 pub trait InflowSource: Send + Sync + Debug {
     /// The inflow for `conditions`; an error names the box that cannot be provided.
-    fn episode_inflow(&self, conditions: &Conditions) -> anyhow::Result<EpisodeInflow>;
+    fn episode_inflow(&self, conditions: &Conditions) -> Result<EpisodeInflow, EnvError>;
 }
 
 /// Steady uniform wind `(U, 0, 0)`; only for [`BoxRef::Uniform`].
@@ -39,12 +41,9 @@ pub trait InflowSource: Send + Sync + Debug {
 pub struct UniformSource;
 
 impl InflowSource for UniformSource {
-    fn episode_inflow(&self, conditions: &Conditions) -> anyhow::Result<EpisodeInflow> {
+    fn episode_inflow(&self, conditions: &Conditions) -> Result<EpisodeInflow, EnvError> {
         if conditions.box_ref != BoxRef::Uniform {
-            bail!(
-                "box {}: this environment has no turbulence library (uniform inflow only)",
-                conditions.box_ref
-            );
+            return Err(EnvError::NoLibrary(conditions.box_ref));
         }
         Ok(EpisodeInflow {
             inflow: Arc::new(UniformInflow {
@@ -66,7 +65,7 @@ pub struct WhiteNoiseSource {
 }
 
 impl InflowSource for WhiteNoiseSource {
-    fn episode_inflow(&self, c: &Conditions) -> anyhow::Result<EpisodeInflow> {
+    fn episode_inflow(&self, c: &Conditions) -> Result<EpisodeInflow, EnvError> {
         let box_seed = match c.box_ref {
             BoxRef::Uniform => return UniformSource.episode_inflow(c),
             BoxRef::Training(i) => 2 * i as u64,
@@ -83,34 +82,37 @@ impl InflowSource for WhiteNoiseSource {
     }
 }
 
-/// Mann boxes of the run's training and evaluation libraries, generated on first use with the
-/// library's seeds ([`library::box_seed`]) and the default spec of §2.2 on `n` grid points, so box
-/// `eval:i` here is box `i` of the run's [`BoxLibrary`]. With a cache folder the boxes are stored
-/// there and memory-mapped (shared with the library's cache); without one only the most recently
-/// used box stays in memory (a full-size box holds 200 MB).
+/// Mann boxes of the training and evaluation libraries, generated on first use with the library's
+/// seeds ([`library::box_seed`], from `env.boxes.seed`) and the default spec
+/// (docs/physics/mann-boxes.md, "Parameters") on `n` grid points, so box `eval:i` here is box `i`
+/// of the [`BoxLibrary`] of that seed. With a cache folder the boxes are stored there and
+/// memory-mapped (shared with the library's cache); without one only the most recently used box
+/// stays in memory (a full-size box holds 200 MB).
 #[derive(Debug)]
 pub struct MannSource {
-    run_seed: u64,
+    library_seed: u64,
     n: [usize; 3],
     cache_dir: Option<PathBuf>,
     recent: Mutex<Option<(BoxRef, Arc<TurbulenceBox>)>>,
 }
 
 impl MannSource {
-    /// Boxes of the run seeded `run_seed` with `n` grid points, cached under `cache_dir` if given.
-    pub fn new(run_seed: u64, n: [usize; 3], cache_dir: Option<PathBuf>) -> Self {
+    /// Boxes of the libraries seeded `library_seed` (`env.boxes.seed`) with `n` grid points,
+    /// cached under `cache_dir` if given.
+    pub fn new(library_seed: u64, n: [usize; 3], cache_dir: Option<PathBuf>) -> Self {
         Self {
-            run_seed,
+            library_seed,
             n,
             cache_dir,
             recent: Mutex::new(None),
         }
     }
 
-    /// The box of `box_ref` (at the spec's reference speed and TI).
-    pub fn reference_box(&self, box_ref: BoxRef) -> anyhow::Result<Arc<TurbulenceBox>> {
+    /// The box of `box_ref` (at the reference speed and TI of docs/physics/mann-boxes.md,
+    /// "Parameters").
+    pub fn reference_box(&self, box_ref: BoxRef) -> Result<Arc<TurbulenceBox>, EnvError> {
         let (role, index) = match box_ref {
-            BoxRef::Uniform => bail!("the uniform inflow has no box"),
+            BoxRef::Uniform => return Err(EnvError::UniformHasNoBox),
             BoxRef::Training(i) => (Role::Training, i),
             BoxRef::Evaluation(i) => (Role::Evaluation, i),
         };
@@ -121,7 +123,7 @@ impl MannSource {
             }
         }
         let spec = BoxSpec {
-            seed: library::box_seed(self.run_seed, role, index),
+            seed: library::box_seed(self.library_seed, role, index),
             n: self.n,
             ..BoxSpec::default()
         };
@@ -149,17 +151,16 @@ pub struct LibrarySource {
 }
 
 impl LibrarySource {
-    fn reference_box(&self, box_ref: BoxRef) -> anyhow::Result<Arc<TurbulenceBox>> {
+    fn reference_box(&self, box_ref: BoxRef) -> Result<Arc<TurbulenceBox>, EnvError> {
         let (boxes, index, name) = match box_ref {
-            BoxRef::Uniform => bail!("the uniform inflow has no box"),
+            BoxRef::Uniform => return Err(EnvError::UniformHasNoBox),
             BoxRef::Training(i) => (self.library.training(), i, "training"),
             BoxRef::Evaluation(i) => (self.library.evaluation(), i, "evaluation"),
         };
-        boxes.get(index).cloned().with_context(|| {
-            format!(
-                "box {box_ref}: the {name} library has {} boxes",
-                boxes.len()
-            )
+        boxes.get(index).cloned().ok_or(EnvError::MissingBox {
+            box_ref,
+            library: name,
+            count: boxes.len(),
         })
     }
 }
@@ -177,8 +178,9 @@ impl FluctuationField for ScaledField {
     }
 }
 
-/// The inflow of `c` over `tbox` rescaled to the episode's `TI · U` (§2.4).
-fn swept_box(c: &Conditions, tbox: Arc<TurbulenceBox>) -> anyhow::Result<EpisodeInflow> {
+/// The inflow of `c` over `tbox` rescaled to the episode's `TI · U` (docs/physics/mann-boxes.md,
+/// "Scaling to the target TI").
+fn swept_box(c: &Conditions, tbox: Arc<TurbulenceBox>) -> Result<EpisodeInflow, EnvError> {
     let factor = tbox.amplitude_factor(c.ws_ms, c.ti)?;
     let field = Arc::new(ScaledField { tbox, factor });
     Ok(EpisodeInflow {
@@ -187,7 +189,7 @@ fn swept_box(c: &Conditions, tbox: Arc<TurbulenceBox>) -> anyhow::Result<Episode
 }
 
 impl InflowSource for MannSource {
-    fn episode_inflow(&self, c: &Conditions) -> anyhow::Result<EpisodeInflow> {
+    fn episode_inflow(&self, c: &Conditions) -> Result<EpisodeInflow, EnvError> {
         if c.box_ref == BoxRef::Uniform {
             return UniformSource.episode_inflow(c);
         }
@@ -196,7 +198,7 @@ impl InflowSource for MannSource {
 }
 
 impl InflowSource for LibrarySource {
-    fn episode_inflow(&self, c: &Conditions) -> anyhow::Result<EpisodeInflow> {
+    fn episode_inflow(&self, c: &Conditions) -> Result<EpisodeInflow, EnvError> {
         if c.box_ref == BoxRef::Uniform {
             return UniformSource.episode_inflow(c);
         }
