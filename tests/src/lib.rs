@@ -45,6 +45,12 @@ pub fn test_config(name: &str) -> PathBuf {
 /// It dereferences to its path.
 pub struct ScratchDir(tempfile::TempDir);
 
+impl AsRef<Path> for ScratchDir {
+    fn as_ref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
 impl std::ops::Deref for ScratchDir {
     type Target = Path;
 

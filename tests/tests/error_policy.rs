@@ -151,5 +151,4 @@ fn the_scan_finds_anyhow_and_string_errors() {
             "lib/nested/glue.rs:6: fn h() -> Result<(u8, u8), String> {}",
         ]
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -131,5 +131,4 @@ fn seeds_change_the_agent_not_the_inflow_and_an_exported_policy_replays_its_eval
         (replayed - learner_gain).abs() < 1e-3,
         "actor episode gives {replayed} %, the learner's evaluation {learner_gain} %"
     );
-    std::fs::remove_dir_all(dir).unwrap();
 }

@@ -198,7 +198,6 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         .unwrap();
     assert!(status.success());
     assert!(FIGURES.iter().all(|f| out.join(f).is_file()));
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -256,7 +255,6 @@ fn a_killed_study_resumes_and_does_not_redo_finished_runs() {
         assert_eq!(keys.len(), rows.len(), "{run}: duplicated evaluation rows");
     }
     assert!(FIGURES.iter().all(|f| root.join(f).is_file()));
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -339,5 +337,4 @@ fn emitted_slurm_and_kubernetes_jobs_parse() {
         assert_eq!(kinds.get("Service").copied().unwrap_or(0), services);
         assert_eq!(kinds.get("Deployment").copied().unwrap_or(0), services);
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }

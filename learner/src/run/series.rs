@@ -276,7 +276,8 @@ mod tests {
 
     #[test]
     fn a_round_round_trips_and_a_damaged_file_is_refused() {
-        let dir = std::env::temp_dir().join(format!("series-{}", std::process::id()));
+        let dir_tmp = tempfile::tempdir().unwrap();
+        let dir = dir_tmp.path().to_path_buf();
         let path = dir.join("evaluation").join("step_0.series");
         let round = RoundSeries {
             snapshot_step: 0,
@@ -307,6 +308,5 @@ mod tests {
         let mut short = round.clone();
         short.episodes[0].yaw_deg.pop();
         assert!(short.write(&path).is_err());
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }

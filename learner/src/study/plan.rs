@@ -192,7 +192,8 @@ mod tests {
 
     #[test]
     fn a_run_without_checkpoint_is_fresh_and_keeps_its_demonstrations() {
-        let dir = std::env::temp_dir().join(format!("plan-{}", std::process::id()));
+        let dir_tmp = tempfile::tempdir().unwrap();
+        let dir = dir_tmp.path().to_path_buf();
         let run = &plan(&RunConfig::quick())[0];
         assert_eq!(run_state(&dir, 10).unwrap(), RunState::Fresh);
         std::fs::create_dir_all(dir.join("demos")).unwrap();
@@ -217,6 +218,5 @@ mod tests {
         progress.evaluated_snapshot = Some(10);
         progress.save(&latest).unwrap();
         assert_eq!(run_state(&dir, 10).unwrap(), RunState::Finished);
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }

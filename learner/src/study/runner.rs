@@ -326,7 +326,8 @@ mod tests {
 
     #[test]
     fn attempts_append_and_read_back() {
-        let dir = std::env::temp_dir().join(format!("attempts-{}", std::process::id()));
+        let dir_tmp = tempfile::tempdir().unwrap();
+        let dir = dir_tmp.path().to_path_buf();
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("study_runs.csv");
         let first = Attempt {
@@ -342,6 +343,5 @@ mod tests {
         };
         record_attempts(&path, std::slice::from_ref(&second)).unwrap();
         assert_eq!(read_attempts(&path).unwrap(), vec![first, second]);
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }
