@@ -477,7 +477,11 @@ mod tests {
         let numbers = parse_numbers("t.csv", &text, &yaws).unwrap();
         assert_eq!(numbers.rows[0].value, [0.0, 10.0]);
         let bad = parse_numbers("t.csv", "a,yaw_1_deg\n1,x\n", &yaws).unwrap_err();
-        assert!(bad.to_string().contains("line 2, field `yaw_1_deg`: `x` is not"), "{bad}");
+        assert!(
+            bad.to_string()
+                .contains("line 2, field `yaw_1_deg`: `x` is not"),
+            "{bad}"
+        );
         let err = parse_exact::<(Pair, Vec<Turbine>)>("t.csv", &text, &header[..4]).unwrap_err();
         assert!(err.to_string().contains("line 1, field `header`"), "{err}");
     }

@@ -1,6 +1,7 @@
 //! Shared ground between the `learner`, the `actor`s and external simulators.
 //!
-//! * [`proto`]: the generated gRPC code of the `windfarm.v1` contract (`proto/windfarm/v1/`).
+//! * [`proto`]: the generated gRPC code of the `windfarm.v1` contract (`proto/windfarm/v1/`): the
+//!   learner's service and the environment service of `actor serve-env`.
 //! * [`conventions`]: the angle and unit conventions every crate uses.
 //! * [`controller`]: the yaw controllers by name ([`controller::ControllerKind`]), here and on the wire.
 //! * [`policy`]: the SAC policy network's forward pass (nalgebra) and its weight file format.
@@ -11,6 +12,7 @@
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
 //! * [`fonts`]: the font shipped for figures (DejaVu Sans).
 //! * [`csv_rows`]: CSV files as rows of serde structs (headers from the row type, `#` metadata).
+//! * [`shutdown`]: the stop flag every long-running part listens to, stop signals, child signals.
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
 
@@ -24,6 +26,7 @@ pub mod fonts;
 pub mod observation;
 pub mod policy;
 pub mod seeds;
+pub mod shutdown;
 pub mod transitions;
 
 /// Generated messages and service stubs of the `windfarm.v1` package.

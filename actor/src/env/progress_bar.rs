@@ -3,7 +3,11 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::physics::layout::Layout;
+use crate::physics::lut::{LutGrid, YawLut};
+use crate::physics::optimize::SteadyExpert;
 use crate::physics::progress::Progress;
+use crate::physics::turbine::Turbine;
 
 impl Progress for ProgressBar {
     fn begin(&self, total: u64) {
@@ -27,4 +31,17 @@ pub fn bar(template: &str) -> ProgressBar {
             .expect("valid progress template")
             .progress_chars("=> "),
     )
+}
+
+/// Builds a yaw look-up table, showing a progress bar on the terminal.
+pub fn build_lut(
+    grid: LutGrid,
+    layout: &Layout,
+    turbine: &Turbine,
+    expert: &SteadyExpert,
+) -> YawLut {
+    let progress = bar("{msg} [{bar:40}] {pos}/{len} cases, {elapsed} (eta {eta})");
+    let lut = YawLut::build(grid, layout, turbine, expert, &progress);
+    progress.finish_and_clear();
+    lut
 }

@@ -12,6 +12,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::Context;
+use common::shutdown::{send_signal, Signal};
 use serde::{Deserialize, Serialize};
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
@@ -241,8 +242,8 @@ pub async fn run_all(
                 let interrupted = running.len();
                 for mut r in running {
                     if let Some(pid) = r.child.id() {
-                        // SAFETY: sending a signal to our own child process.
-                        unsafe { libc::kill(pid as i32, libc::SIGTERM) };
+                        // Not reaped yet (`id()` is `None` after that), so the id is still its.
+                        let _ = send_signal(pid, Signal::Terminate);
                     }
                     let _ = tokio::time::timeout(Duration::from_secs(30), r.child.wait()).await;
                     attempts.push(r.attempt("interrupted".into()));

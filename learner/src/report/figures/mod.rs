@@ -47,7 +47,10 @@ pub fn ensure_font() -> anyhow::Result<()> {
     let registered = REGISTERED.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU_SANS_TTF).is_ok()
     });
-    anyhow::ensure!(*registered, "the shipped font common/fonts/DejaVuSans.ttf does not load");
+    anyhow::ensure!(
+        *registered,
+        "the shipped font common/fonts/DejaVuSans.ttf does not load"
+    );
     Ok(())
 }
 
