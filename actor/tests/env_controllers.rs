@@ -11,6 +11,7 @@ use actor::env::{BoxRef, Conditions, EpisodeLength, UniformSource, WindFarmEnv};
 use actor::physics::dwm::DwmConfig;
 use actor::physics::lut::{Axis, LutGrid, YawLut};
 use actor::physics::optimize;
+use actor::physics::progress::Silent;
 use common::env_config::EnvConfig;
 use common::policy::{write_weights, NamedTensor};
 
@@ -95,7 +96,7 @@ fn lut_controller_converges_to_the_lut_yaws_under_steady_inflow() {
         env.layout(),
         env.turbine(),
         &optimize::SteadyExpert::default(),
-        false,
+        &Silent,
     );
     let expected = table.yaw_deg(10.4, 273.0);
     assert!(
@@ -150,11 +151,11 @@ fn policy_file(dir: &std::path::Path, obs: usize, act: usize) -> std::path::Path
 
 #[test]
 fn a_policy_file_with_wrong_dimensions_is_refused() {
-    let dir = std::env::temp_dir().join(format!("env_policy_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path();
     let config = EnvConfig::default();
     for (obs, act) in [(20, 4), (24, 3)] {
-        let path = policy_file(&dir, obs, act);
+        let path = policy_file(dir, obs, act);
         let err = PolicyController::load(&path, false, &config)
             .unwrap_err()
             .to_string();
@@ -166,7 +167,7 @@ fn a_policy_file_with_wrong_dimensions_is_refused() {
         assert!(err.contains("needs 24 and 4"), "{err}");
     }
     // The right dimensions drive an episode, deterministically or not.
-    let path = policy_file(&dir, 24, 4);
+    let path = policy_file(dir, 24, 4);
     let mut env = uniform_env();
     let cond = steady(9.0, 280.0, [0.0; 4], 1.0);
     for stochastic in [false, true] {
@@ -184,5 +185,4 @@ fn a_policy_file_with_wrong_dimensions_is_refused() {
         assert!(a.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
         assert!(a.iter().flatten().any(|v| v.abs() > 1e-3));
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,7 +1,7 @@
 //! The yaw controllers the project knows, as one enum for configs, command lines, files and the wire.
 //!
 //! A controller is named by [`ControllerKind`] everywhere: its [`Display`](std::fmt::Display) and
-//! [`FromStr`] forms are the lower-case names (`greedy`, `lut`, `expert`, `policy`, `constant`)
+//! [`FromStr`] forms are the lower-case names (`greedy`, `lut`, `expert`, `policy`, `constant`, `replay`)
 //! used in TOML, CSV columns and `--controller`; on the wire it is the `windfarm.v1.Controller`
 //! enum. The protocol also keeps the older name fields (`Evaluate.controller`,
 //! `Capabilities.controllers`) filled for peers that predate the enum; [`evaluated_controller`] and
@@ -29,13 +29,15 @@ pub enum ControllerKind {
     Policy,
     /// Fixed yaw targets (local runs only: a task carries no targets).
     Constant,
+    /// The yaws recorded in a time-series file (local runs only, like `Constant`).
+    Replay,
 }
 
 /// A controller name or wire value that names no controller.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ControllerError {
     /// A name that is not one of [`ControllerKind::ALL`].
-    #[error("unknown controller `{0}` (valid: greedy, lut, expert, policy, constant)")]
+    #[error("unknown controller `{0}` (valid: greedy, lut, expert, policy, constant, replay)")]
     UnknownName(String),
     /// A wire value outside the `Controller` enum, or unspecified without a name beside it.
     #[error("controller value {0} is not a known windfarm.v1.Controller")]
@@ -44,12 +46,13 @@ pub enum ControllerError {
 
 impl ControllerKind {
     /// Every controller, in the order of the wire enum.
-    pub const ALL: [ControllerKind; 5] = [
+    pub const ALL: [ControllerKind; 6] = [
         ControllerKind::Greedy,
         ControllerKind::Lut,
         ControllerKind::Expert,
         ControllerKind::Policy,
         ControllerKind::Constant,
+        ControllerKind::Replay,
     ];
 
     /// The controllers that need nothing from the learner: valid reference controllers of a run.
@@ -67,6 +70,7 @@ impl ControllerKind {
             ControllerKind::Expert => "expert",
             ControllerKind::Policy => "policy",
             ControllerKind::Constant => "constant",
+            ControllerKind::Replay => "replay",
         }
     }
 
@@ -78,6 +82,7 @@ impl ControllerKind {
             ControllerKind::Expert => proto::Controller::Expert,
             ControllerKind::Policy => proto::Controller::Policy,
             ControllerKind::Constant => proto::Controller::Constant,
+            ControllerKind::Replay => proto::Controller::Replay,
         }
     }
 
@@ -193,7 +198,7 @@ mod tests {
         let err = "lookup".parse::<ControllerKind>().unwrap_err().to_string();
         assert_eq!(
             err,
-            "unknown controller `lookup` (valid: greedy, lut, expert, policy, constant)"
+            "unknown controller `lookup` (valid: greedy, lut, expert, policy, constant, replay)"
         );
         assert_eq!(ControllerKind::from_proto(0), Ok(None));
         assert_eq!(

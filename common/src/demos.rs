@@ -310,7 +310,8 @@ mod tests {
 
     #[test]
     fn round_trip_keeps_episode_boundaries() {
-        let path = std::env::temp_dir().join(format!("demos-rt-{}.bin", std::process::id()));
+        let path_dir = tempfile::tempdir().unwrap();
+        let path = path_dir.path().join("demos-rt.bin");
         sample_set().write(&path).unwrap();
         let back = DemoSet::read(&path).unwrap();
         assert_eq!(back, sample_set());
@@ -322,12 +323,12 @@ mod tests {
             [4, 5, 6]
         );
         assert_eq!(back.steps(), 15);
-        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]
     fn bad_files_give_clear_errors() {
-        let path = std::env::temp_dir().join(format!("demos-bad-{}.bin", std::process::id()));
+        let path_dir = tempfile::tempdir().unwrap();
+        let path = path_dir.path().join("demos-bad.bin");
         sample_set().write(&path).unwrap();
         let good = std::fs::read(&path).unwrap();
         let read_err = |bytes: &[u8]| {
@@ -357,12 +358,12 @@ mod tests {
         let wider = Transitions::new(4, 2);
         let err = writer.append(&wider).unwrap_err().to_string();
         assert!(err.contains("obs/act dims 4/2, the file 3/2"), "{err}");
-        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]
     fn an_untruncated_end_reads_back_terminal_and_other_terminal_flags_are_refused() {
-        let path = std::env::temp_dir().join(format!("demos-end-{}.bin", std::process::id()));
+        let path_dir = tempfile::tempdir().unwrap();
+        let path = path_dir.path().join("demos-end.bin");
         let mut ended = Transitions::new(1, 1);
         ended.push(&[0.0], &[0.1], 1.0, &[1.0], StepEnd::Continues);
         ended.push(&[1.0], &[0.2], 2.0, &[2.0], StepEnd::Terminal);
@@ -385,6 +386,5 @@ mod tests {
         early.terminal[0] = 1.0;
         let err = writer.append(&early).unwrap_err().to_string();
         assert!(err.contains("terminal flag of step 0 is 1"), "{err}");
-        std::fs::remove_file(&path).unwrap();
     }
 }

@@ -10,17 +10,23 @@
 //! * [`transitions`]: transition columns `(s, a, r, s', terminal, truncated)`, the one form of
 //!   transitions everywhere, and their conversion to and from the wire's `TransitionBatch`.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
+//! * [`fonts`]: the font shipped for figures (DejaVu Sans).
+//! * [`csv_rows`]: CSV files as rows of serde structs (headers from the row type, `#` metadata).
+//! * [`shutdown`]: the stop flag every long-running part listens to, stop signals, child signals.
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
 
 pub mod auth;
 pub mod controller;
 pub mod conventions;
+pub mod csv_rows;
 pub mod demos;
 pub mod env_config;
+pub mod fonts;
 pub mod observation;
 pub mod policy;
 pub mod seeds;
+pub mod shutdown;
 pub mod transitions;
 
 /// Generated messages and service stubs of the `windfarm.v1` package.

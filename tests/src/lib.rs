@@ -18,6 +18,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{self, Receiver};
 use std::time::{Duration, Instant};
 
+pub use common::shutdown::Signal;
+use common::shutdown::{group_alive, send_signal, send_signal_to_group};
+
 /// Path of a workspace binary built with the same profile as the running test.
 pub fn workspace_binary(name: &str) -> PathBuf {
     // A test executable lives in target/<profile>/deps/; binaries in target/<profile>/.
@@ -48,12 +51,31 @@ pub fn test_box_cache() -> PathBuf {
     std::env::temp_dir().join("windfarm-test-boxes")
 }
 
-/// A fresh scratch folder for one test.
-pub fn scratch_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("windfarm-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch folder");
-    dir
+/// A fresh scratch folder for one test, removed (with what the test left in it) when dropped.
+/// It dereferences to its path.
+pub struct ScratchDir(tempfile::TempDir);
+
+impl AsRef<Path> for ScratchDir {
+    fn as_ref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl std::ops::Deref for ScratchDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+/// A fresh scratch folder for one test, named after it.
+pub fn scratch_dir(test: &str) -> ScratchDir {
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("windfarm-{test}-"))
+        .tempdir()
+        .expect("create scratch folder");
+    ScratchDir(dir)
 }
 
 /// A child process serving gRPC (the learner, or `actor serve-env`) in its own process group, with
@@ -85,6 +107,12 @@ impl ServiceProcess {
         Self::start_binary("learner", args, cwd, envs)
     }
 
+    /// Starts the learner with `args` in `cwd` without waiting for anything (e.g. `learner
+    /// study`, which serves nothing itself); `addr` stays a placeholder.
+    pub fn spawn(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
+        Self::spawn_binary("learner", args, cwd, envs)
+    }
+
     /// Starts `actor serve-env` on 127.0.0.1 port 0 with extra `args` and environment variables;
     /// its turbulence boxes are cached in the temp folder, not the user's cache.
     pub fn start_env_service(args: &[&str], envs: &[(&str, &str)]) -> Self {
@@ -97,6 +125,25 @@ impl ServiceProcess {
 
     /// Starts workspace binary `binary` with `args` in `cwd` and waits for its "listening on" line.
     pub fn start_binary(
+        binary: &str,
+        args: &[&str],
+        cwd: Option<&Path>,
+        envs: &[(&str, &str)],
+    ) -> Self {
+        let mut service = Self::spawn_binary(binary, args, cwd, envs);
+        let line = service
+            .wait_for_line("listening on ", Duration::from_secs(60))
+            .unwrap_or_else(|| panic!("{binary} did not start listening"));
+        service.addr = line["listening on ".len()..]
+            .trim()
+            .parse()
+            .expect("bound address");
+        service
+    }
+
+    /// Starts workspace binary `binary` with `args` in `cwd` without waiting for anything; `addr`
+    /// stays a placeholder.
+    pub fn spawn_binary(
         binary: &str,
         args: &[&str],
         cwd: Option<&Path>,
@@ -127,19 +174,11 @@ impl ServiceProcess {
                 }
             }
         });
-        let mut service = Self {
+        Self {
             child,
             addr: "127.0.0.1:0".parse().expect("placeholder"),
             lines,
-        };
-        let line = service
-            .wait_for_line("listening on ", Duration::from_secs(60))
-            .unwrap_or_else(|| panic!("{binary} did not start listening"));
-        service.addr = line["listening on ".len()..]
-            .trim()
-            .parse()
-            .expect("bound address");
-        service
+        }
     }
 
     /// The endpoint URL for a tonic client.
@@ -165,22 +204,48 @@ impl ServiceProcess {
         wait_child(&mut self.child, limit)
     }
 
+    /// [`LearnerProcess::wait_for_line`] from async code (it blocks a thread of its own); hands the
+    /// process back with the line.
+    pub async fn wait_for_line_async(
+        mut self,
+        prefix: &'static str,
+        limit: Duration,
+    ) -> (Option<String>, Self) {
+        tokio::task::spawn_blocking(move || (self.wait_for_line(prefix, limit), self))
+            .await
+            .expect("waiting thread")
+    }
+
     /// Sends SIGTERM and waits up to `limit` for the process to exit; returns its exit status.
     pub fn terminate(mut self, limit: Duration) -> Option<ExitStatus> {
-        signal(self.child.id(), "-TERM");
+        self.signal(Signal::Terminate);
         wait_child(&mut self.child, limit)
     }
 
-    /// Kills the service and everything in its process group (SIGKILL), at once.
+    /// Sends `signal` to the learner process alone (not to the actors it started), if it is
+    /// still running.
+    pub fn signal(&mut self, signal: Signal) {
+        // Not yet reaped, so the id is still this child's.
+        if self.child.try_wait().ok().flatten().is_none() {
+            send_signal(self.child.id(), signal).expect("signal the learner");
+        }
+    }
+
+    /// Whether any process of the learner's group (the learner and the actors it started) is left.
+    pub fn group_alive(&self) -> bool {
+        group_alive(self.child.id())
+    }
+
+    /// Kills the learner and everything in its process group (SIGKILL), at once.
     pub fn kill_group(&mut self) {
-        signal_group(self.child.id(), "-KILL");
+        let _ = send_signal_to_group(self.child.id(), Signal::Kill);
         let _ = self.child.wait();
     }
 }
 
 impl Drop for ServiceProcess {
     fn drop(&mut self) {
-        signal_group(self.child.id(), "-KILL");
+        let _ = send_signal_to_group(self.child.id(), Signal::Kill);
         let _ = self.child.wait();
     }
 }
@@ -213,7 +278,10 @@ impl ActorProcess {
 
     /// Asks it to stop (SIGTERM).
     pub fn terminate(&mut self) {
-        signal(self.child.id(), "-TERM");
+        // Not yet reaped (only `wait_exit` and `kill` reap it), so the id is still this child's.
+        if self.child.try_wait().ok().flatten().is_none() {
+            send_signal(self.child.id(), Signal::Terminate).expect("signal the actor");
+        }
     }
 
     /// Kills it at once (SIGKILL), as a crash would.
@@ -246,17 +314,6 @@ fn wait_child(child: &mut Child, limit: Duration) -> Option<ExitStatus> {
     None
 }
 
-fn signal(pid: u32, sig: &str) {
-    let _ = Command::new("kill").args([sig, &pid.to_string()]).status();
-}
-
-fn signal_group(pid: u32, sig: &str) {
-    let _ = Command::new("kill")
-        .args([sig, "--", &format!("-{pid}")])
-        .stderr(Stdio::null())
-        .status();
-}
-
 /// Polls `probe` every 100 ms until it answers true; panics with `failure` after `limit`.
 pub async fn eventually<F, Fut>(limit: Duration, failure: &str, mut probe: F)
 where
@@ -276,5 +333,19 @@ pub fn finished_fields(line: &str) -> std::collections::HashMap<String, u64> {
         .split_whitespace()
         .filter_map(|kv| kv.split_once('='))
         .filter_map(|(k, v)| Some((k.to_string(), v.parse().ok()?)))
+        .collect()
+}
+
+/// The data rows of a CSV file written by the binaries (read with the csv crate; the header is
+/// left out), each as its fields.
+pub fn csv_rows(path: &Path) -> Vec<Vec<String>> {
+    let mut reader =
+        csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    reader
+        .records()
+        .map(|r| {
+            let record = r.unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            record.iter().map(String::from).collect()
+        })
         .collect()
 }

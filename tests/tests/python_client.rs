@@ -80,11 +80,8 @@ fn run_with_two_clients(
         .expect("learner exits")
         .success());
     let run = dir.join("runs").join("external");
-    let metrics = std::fs::read_to_string(run.join("metrics.csv")).expect("metrics.csv");
-    assert!(
-        metrics.lines().count() >= 2,
-        "metrics.csv has no rows:\n{metrics}"
-    );
+    let metrics = csv_rows(&run.join("metrics.csv"));
+    assert!(!metrics.is_empty(), "metrics.csv has no rows");
     let latest = std::fs::read_to_string(run.join("checkpoints").join("latest"))
         .expect("a checkpoint marker");
     assert!(
@@ -94,7 +91,6 @@ fn run_with_two_clients(
             .is_file(),
         "no checkpoint"
     );
-    std::fs::remove_dir_all(dir).unwrap();
     (finished_fields(&line), fast, slow)
 }
 

@@ -9,17 +9,11 @@ use common::proto::learner_client::LearnerClient;
 use common::proto::{
     next_task_reply, Capabilities, NextTaskRequest, RegisterRequest, TransitionBatch,
 };
-use integration_tests::{finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess};
+use integration_tests::{
+    csv_rows, finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess,
+};
 
 const RUN_LIMIT: Duration = Duration::from_secs(240);
-
-fn read_csv(path: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect()
-}
 
 fn rogue_batch(actor_id: u64, task_id: u64, obs: u32) -> TransitionBatch {
     TransitionBatch {
@@ -117,7 +111,7 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
     let dir = scratch_dir("pipeline");
     let config = test_config("tiny");
     let config = config.to_str().unwrap();
-    let mut learner = LearnerProcess::start_with(
+    let learner = LearnerProcess::start_with(
         &["train", "--config", config, "--listen", "127.0.0.1:0"],
         Some(&dir),
     );
@@ -140,13 +134,9 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         ]
     );
 
-    let line = tokio::task::spawn_blocking(move || {
-        let line = learner.wait_for_line("run finished:", RUN_LIMIT);
-        (line, learner)
-    })
-    .await
-    .unwrap();
-    let (line, mut learner) = line;
+    let (line, mut learner) = learner
+        .wait_for_line_async("run finished:", RUN_LIMIT)
+        .await;
     let fields = finished_fields(&line.expect("the run did not finish"));
     assert!(fields["env_steps"] >= 150, "{fields:?}");
     assert_eq!(fields["batches_rejected"], 3, "{fields:?}");
@@ -173,12 +163,12 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         "config.toml",
         "pretrain_policy.csv",
         "pretrain_critic.csv",
-        "learning_curve.svg",
+        "learning_curve.png",
     ] {
         assert!(run.join(artefact).is_file(), "missing {artefact}");
     }
-    assert!(read_csv(&run.join("metrics.csv")).len() >= 2);
-    let eval = read_csv(&run.join("eval.csv"));
+    assert!(csv_rows(&run.join("metrics.csv")).len() >= 2);
+    let eval = csv_rows(&run.join("eval.csv"));
     let initial: Vec<_> = eval.iter().filter(|r| r[0] == "0").collect();
     assert_eq!(
         initial.len(),
@@ -187,9 +177,9 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
     );
     let mut snapshots: Vec<u64> = eval
         .iter()
-        .filter(|r| r[0] != "0")
+        .filter(|r| &r[0] != "0")
         .map(|r| {
-            assert_eq!(r[1], "policy");
+            assert_eq!(&r[1], "policy");
             r[0].parse().unwrap()
         })
         .collect();
@@ -205,7 +195,11 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         .unwrap()
         .filter(|e| e.as_ref().unwrap().path().is_dir())
         .count();
-    assert_eq!(checkpoints, snapshots.len(), "a checkpoint per snapshot");
+    assert_eq!(
+        checkpoints,
+        snapshots.len() + 1,
+        "a checkpoint per snapshot, and one at step 0 after pretraining"
+    );
 
     assert!(learner
         .wait_exit(Duration::from_secs(30))
@@ -217,7 +211,6 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
             .unwrap_or_else(|| panic!("actor {i} did not leave after the run"));
         assert!(status.success(), "actor {i}: {status}");
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
@@ -318,5 +311,4 @@ fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
         .wait_exit(Duration::from_secs(30))
         .expect("learner exits")
         .success());
-    std::fs::remove_dir_all(dir).unwrap();
 }

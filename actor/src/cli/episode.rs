@@ -1,17 +1,23 @@
 //! `actor episode`: runs one episode with a chosen controller and reports the mean % farm power gain
-//! versus the baseline farm (docs/environment.md), optionally with the time series (CSV) and the
-//! paper's single-case figure (PNG).
+//! versus the baseline farm (docs/environment.md), optionally with the time series (CSV), the
+//! paper's single-case figure (PNG) and the flow field at the episode's end (PNG).
 //!
 //! ```text
 //! actor episode --controller lut --ws 12 --wd 275 --box eval:0 --duration 3600 --baseline zero \
 //!     --json --out run.csv --plot run.png
+//! actor episode --controller replay --replay run.csv --ws 12 --wd 275 --duration 3000 --flow flow.png
 //! ```
+//!
+//! The replay controller tracks the `yaw_t<i>_deg` columns of a time-series CSV (the `--out` file,
+//! or one written by `learner report` from a stored evaluation episode), so an episode's flow field
+//! can be drawn at any time without its controller.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{bail, Context};
+use common::csv_rows::{self, display, RowWriter};
 use common::env_config::{BaselineController, EnvConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -19,11 +25,12 @@ use serde::Serialize;
 use crate::env::controllers::lut::DEFAULT_RHO;
 use crate::env::controllers::reference::reference_controller;
 use crate::env::controllers::{
-    ConstantYaw, Controller, ControllerKind, LutController, PolicyController,
+    ConstantYaw, Controller, ControllerKind, LutController, PolicyController, YawReplay,
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
 use crate::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
+use crate::physics::dwm::flow_map::FlowMap;
 use crate::physics::dwm::DwmConfig;
 use crate::physics::lut::YawLut;
 
@@ -36,9 +43,13 @@ pub struct EnvArgs {
     /// Baseline farm controller, overriding the config: local, zero (alias global).
     #[arg(long)]
     pub baseline: Option<BaselineController>,
-    /// Run seed: derives the turbulence boxes of both libraries (and the training draws).
+    /// Run seed: the training draws and the episode's own seed (measurement noise, policy
+    /// sampling). The turbulence boxes come from `boxes.seed` of the config (or `--box-seed`).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Seed of the turbulence box libraries, overriding the config's `boxes.seed`.
+    #[arg(long)]
+    pub box_seed: Option<u64>,
     /// Mann box grid points `N1,N2,N3`, overriding the config's `boxes.grid_points`.
     #[arg(long, value_delimiter = ',')]
     pub box_n: Option<Vec<usize>>,
@@ -60,6 +71,9 @@ impl EnvArgs {
         if let Some(baseline) = self.baseline {
             config.baseline = baseline;
         }
+        if let Some(seed) = self.box_seed {
+            config.boxes.seed = seed;
+        }
         if let Some(n) = &self.box_n {
             config.boxes.grid_points = n.as_slice().try_into().map_err(|_| {
                 anyhow::anyhow!("--box-n: expected N1,N2,N3, got {} values", n.len())
@@ -77,10 +91,17 @@ impl EnvArgs {
             added_turbulence: !self.no_added_turbulence,
             ..DwmConfig::default()
         };
-        let source = MannSource::new(self.seed, config.boxes.grid_points, self.box_cache.clone());
+        let source = MannSource::new(
+            config.boxes.seed,
+            config.boxes.grid_points,
+            self.box_cache.clone(),
+        );
         Ok(WindFarmEnv::new(config, dwm, Arc::new(source))?)
     }
 }
+
+/// Grid cell of the `--flow` map, m (as `actor flow`'s default).
+const FLOW_CELL_M: f64 = 5.0;
 
 /// Arguments of `actor episode`.
 #[derive(Debug, clap::Args)]
@@ -123,6 +144,9 @@ pub struct EpisodeArgs {
     /// Sample policy actions instead of taking the deterministic tanh(mean).
     #[arg(long)]
     pub stochastic: bool,
+    /// Time-series CSV whose `yaw_t<i>_deg` columns the replay controller tracks, one row per step.
+    #[arg(long)]
+    pub replay: Option<PathBuf>,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -132,6 +156,10 @@ pub struct EpisodeArgs {
     /// Draw the single-case figure (PNG) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Draw the agent farm's hub-height flow field at the end of the episode (PNG) here; choose
+    /// the time with `--duration`.
+    #[arg(long)]
+    pub flow: Option<PathBuf>,
     /// Environment settings.
     #[command(flatten)]
     pub env: EnvArgs,
@@ -188,7 +216,21 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 .context("--controller policy needs --policy FILE")?;
             Box::new(PolicyController::load(path, args.stochastic, env.config())?)
         }
+        ControllerKind::Replay => {
+            let path = args
+                .replay
+                .as_ref()
+                .context("--controller replay needs --replay FILE")?;
+            Box::new(YawReplay::new(recorded_yaws(path, env.layout().len())?))
+        }
     })
+}
+
+/// The `yaw_t<i>_deg` columns of a time-series CSV, one vector per row.
+fn recorded_yaws(path: &std::path::Path, turbines: usize) -> anyhow::Result<Vec<Vec<f64>>> {
+    let names: Vec<String> = (0..turbines).map(|i| format!("yaw_t{i}_deg")).collect();
+    let table = csv_rows::read_numbers(path, &names)?;
+    Ok(table.rows.into_iter().map(|row| row.value).collect())
 }
 
 /// Runs `actor episode`.
@@ -219,12 +261,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         ProgressStyle::with_template("episode [{bar:40}] {pos}/{len} steps, {per_sec}, eta {eta}")
             .expect("valid template"),
     );
-    let mut csv =
-        String::from("step,time_s,reward,gain_pct,agent_farm_power_w,baseline_farm_power_w");
-    for kind in ["yaw_t{}_deg", "baseline_yaw_t{}_deg", "power_t{}_w"] {
-        (0..n).for_each(|i| csv.push_str(&format!(",{}", kind.replace("{}", &i.to_string()))));
-    }
-    csv.push('\n');
+    let mut rows: Vec<SeriesRow> = Vec::new();
     let mut series = EpisodeSeries {
         yaw_deg: vec![Vec::new(); n],
         ..EpisodeSeries::default()
@@ -239,19 +276,29 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         |_, _, step| {
             let info = &step.info;
             let gain = 100.0 * (info.agent_farm_power_w / info.baseline_farm_power_w - 1.0);
-            csv.push_str(&format!(
-                "{k},{},{},{gain},{},{}",
-                info.time_s, step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
+            let scalars = SeriesStep {
+                step: k,
+                time_s: info.time_s,
+                reward: step.reward,
+                gain_pct: gain,
+                agent_farm_power_w: info.agent_farm_power_w,
+                baseline_farm_power_w: info.baseline_farm_power_w,
+            };
+            rows.push((
+                scalars,
+                info.yaw_deg
+                    .iter()
+                    .map(|&yaw_deg| AgentYaw { yaw_deg })
+                    .collect(),
+                info.baseline_yaw_deg
+                    .iter()
+                    .map(|&yaw_deg| BaselineYaw { yaw_deg })
+                    .collect(),
+                info.power_w
+                    .iter()
+                    .map(|&power_w| TurbinePower { power_w })
+                    .collect(),
             ));
-            for v in info
-                .yaw_deg
-                .iter()
-                .chain(&info.baseline_yaw_deg)
-                .chain(&info.power_w)
-            {
-                csv.push_str(&format!(",{v}"));
-            }
-            csv.push('\n');
             let start_s = *start_s.get_or_insert(info.time_s - env_dt_s);
             series.time_s.push(info.time_s - start_s);
             series.gain_pct.push(gain);
@@ -263,8 +310,12 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         },
     )?;
     bar.finish_and_clear();
+    if let Some(path) = &args.flow {
+        let (agent, _) = env.farms().context("the episode's farms")?;
+        FlowMap::sample(agent, FLOW_CELL_M).draw_png(agent, 1, path)?;
+    }
     if let Some(path) = &args.out {
-        std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
+        write_series(path, n, &rows)?;
     }
     let report = Report {
         controller: controller.kind(),
@@ -304,5 +355,73 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
             report.mean_baseline_power_w / 1e3
         )?;
     }
+    Ok(())
+}
+
+/// The scalar columns of a row of the episode time series (`--out`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct SeriesStep {
+    step: usize,
+    #[serde(serialize_with = "display")]
+    time_s: f64,
+    #[serde(serialize_with = "display")]
+    reward: f64,
+    #[serde(serialize_with = "display")]
+    gain_pct: f64,
+    #[serde(serialize_with = "display")]
+    agent_farm_power_w: f64,
+    #[serde(serialize_with = "display")]
+    baseline_farm_power_w: f64,
+}
+
+/// The agent farm's yaw of one turbine (`yaw_t<i>_deg`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct AgentYaw {
+    #[serde(rename = "yaw_t{}_deg", serialize_with = "display")]
+    yaw_deg: f64,
+}
+
+/// The baseline farm's yaw of one turbine (`baseline_yaw_t<i>_deg`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct BaselineYaw {
+    #[serde(rename = "baseline_yaw_t{}_deg", serialize_with = "display")]
+    yaw_deg: f64,
+}
+
+/// The agent farm's power of one turbine (`power_t<i>_w`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct TurbinePower {
+    #[serde(rename = "power_t{}_w", serialize_with = "display")]
+    power_w: f64,
+}
+
+/// One row of the time series: the scalars, then each per-turbine group for every turbine.
+type SeriesRow = (
+    SeriesStep,
+    Vec<AgentYaw>,
+    Vec<BaselineYaw>,
+    Vec<TurbinePower>,
+);
+
+/// Writes the time series of a farm of `turbines` turbines to `path`.
+fn write_series(path: &Path, turbines: usize, rows: &[SeriesRow]) -> anyhow::Result<()> {
+    let shape: SeriesRow = (
+        SeriesStep::default(),
+        vec![AgentYaw::default(); turbines],
+        vec![BaselineYaw::default(); turbines],
+        vec![TurbinePower::default(); turbines],
+    );
+    let file =
+        std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
+    let target = path.display().to_string();
+    let mut writer = RowWriter::new(
+        std::io::BufWriter::new(file),
+        &target,
+        &csv_rows::columns(&shape)?,
+    )?;
+    for row in rows {
+        writer.row(row)?;
+    }
+    writer.flush()?;
     Ok(())
 }

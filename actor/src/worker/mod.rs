@@ -5,8 +5,12 @@
 //! * Unreachable learner: reconnect with exponential backoff (0.1 s doubling to 5 s), then register
 //!   again under a new id; the tasks of the old id are re-issued by the learner when their leases
 //!   expire.
-//! * SIGTERM / Ctrl-C: every environment stops after its current step loop and the process exits 0;
-//!   an unfinished task is simply not reported (the learner re-issues it).
+//! * SIGTERM / Ctrl-C raise the process's [`Shutdown`]: every environment abandons its episode
+//!   before its next step (an unfinished task is simply not reported; the learner re-issues it
+//!   when its lease runs out), registration stops retrying, and the process exits 0, usually
+//!   within a step. Work that cannot be cut short (generating a turbulence box, building the LUT
+//!   for an evaluation) is abandoned by exiting 0 anyway [`EXIT_DEADLINE`] after the signal; the
+//!   box cache is written to a temporary folder and renamed, so nothing half-written remains.
 //! * Every environment of one actor shares the process's Mann boxes and LUT.
 
 pub mod connection;
@@ -19,6 +23,7 @@ use std::time::Duration;
 
 use common::controller::{set_capable_controllers, ControllerKind};
 use common::proto::{next_task_reply, Capabilities, NextTaskRequest};
+use common::shutdown::{Shutdown, StopSignals};
 
 use crate::env::{MannSource, WindFarmEnv};
 use crate::physics::dwm::DwmConfig;
@@ -53,6 +58,9 @@ pub fn box_cache_dir(flag: Option<PathBuf>) -> Option<PathBuf> {
         })
 }
 
+/// How long after a stop request the process exits even if an environment is still busy.
+pub const EXIT_DEADLINE: Duration = Duration::from_secs(4);
+
 /// How one environment loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum LoopEnd {
@@ -71,8 +79,10 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
         .worker_threads(1)
         .enable_all()
         .build()?;
-    let stop = Arc::new(AtomicBool::new(false));
-    runtime.spawn(raise_on_signal(stop.clone()));
+    let stop = Shutdown::new();
+    let signals = runtime.block_on(async { StopSignals::install() })?;
+    runtime.spawn(signals.forward_to(stop.clone()));
+    runtime.spawn(exit_after_deadline(stop.clone()));
     let name = args
         .name
         .clone()
@@ -119,7 +129,7 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
             session_stop.clone(),
         ));
         let source = Arc::new(MannSource::new(
-            session.run_seed,
+            session.env_config.boxes.seed,
             session.env_config.boxes.grid_points,
             box_cache.clone(),
         ));
@@ -162,18 +172,18 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
                 LoopEnd::Reconnect => reconnect = true,
             }
         }
-        if !reconnect || stop.load(Ordering::Relaxed) {
+        if !reconnect || stop.is_requested() {
             tracing::info!("worker stopped");
             return Ok(());
         }
-        std::thread::sleep(backoff.next_delay());
+        runtime.block_on(connection::pause(backoff.next_delay(), &stop));
     }
 }
 
 /// Pulls and runs tasks in one environment until the run ends, a stop, or a lost connection.
 fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Result<LoopEnd> {
     loop {
-        if ctx.stop.load(Ordering::Relaxed) {
+        if ctx.stop.is_requested() {
             return Ok(LoopEnd::Stopped);
         }
         let held = ctx
@@ -197,13 +207,14 @@ fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Resu
         match reply.reply {
             Some(next_task_reply::Reply::Task(task)) => {
                 if task_runner::run_task(ctx, &mut env, &task)? == TaskOutcome::Abandoned
-                    && ctx.stop.load(Ordering::Relaxed)
+                    && ctx.stop.is_requested()
                 {
                     return Ok(LoopEnd::Stopped);
                 }
             }
             Some(next_task_reply::Reply::Wait(wait)) => {
-                std::thread::sleep(Duration::from_secs_f64(wait.retry_after_s.clamp(0.01, 5.0)));
+                let pause = Duration::from_secs_f64(wait.retry_after_s.clamp(0.01, 5.0));
+                ctx.runtime.block_on(connection::pause(pause, ctx.stop));
             }
             Some(next_task_reply::Reply::Shutdown(shutdown)) => {
                 tracing::info!(reason = %shutdown.reason, "learner says shut down");
@@ -214,25 +225,16 @@ fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Resu
     }
 }
 
-/// Raises `stop` on SIGTERM or Ctrl-C.
-async fn raise_on_signal(stop: Arc<AtomicBool>) {
-    let ctrl_c = tokio::signal::ctrl_c();
-    #[cfg(unix)]
-    {
-        let Ok(mut term) =
-            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        else {
-            return;
-        };
-        tokio::select! {
-            _ = ctrl_c => {},
-            _ = term.recv() => {},
-        }
-    }
-    #[cfg(not(unix))]
-    let _ = ctrl_c.await;
-    tracing::info!("stop requested; finishing the current step loop");
-    stop.store(true, Ordering::Relaxed);
+/// Ends the process with status 0 [`EXIT_DEADLINE`] after a stop request, in case an environment
+/// is inside work that does not look at the request (it returns normally long before, as a rule).
+async fn exit_after_deadline(stop: Shutdown) {
+    stop.requested().await;
+    tokio::time::sleep(EXIT_DEADLINE).await;
+    tracing::warn!(
+        deadline_s = EXIT_DEADLINE.as_secs_f64(),
+        "an environment is still busy after the stop request; exiting without it"
+    );
+    std::process::exit(0);
 }
 
 fn hostname() -> String {

@@ -8,15 +8,23 @@
 //! | evaluate C on case k | case k of the evaluation grid | C (greedy, lut, expert, policy) | no |
 //!
 //! Evaluation episodes send no transitions (they are not training data); their report carries the
-//! per-step farm power of the agent and the baseline farm.
+//! per-step farm power of the agent and the baseline farm and the agent's per-step yaws. Their
+//! baseline farm is the zero-yaw (Greedy) farm whatever the training baseline, and a stochastic
+//! policy samples with the run seed mixed in (the episode seed is the same for every run).
+//!
+//! A stop request (SIGTERM) is looked at before every environment step: the episode is abandoned
+//! where it is, nothing is reported, and the learner re-issues the task once its lease runs out.
+//! A report the learner refuses (the lease expired, the learner is stopping or gone) abandons the
+//! task the same way instead of ending the worker.
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 use anyhow::{bail, Context};
 use common::controller::evaluated_controller;
+use common::env_config::BaselineController;
 use common::proto::{task, EpisodeReport, Task, TransitionBatch};
+use common::shutdown::Shutdown;
 use common::transitions::wire::BatchHeader;
 use common::transitions::Transitions;
 use tokio::runtime::Handle;
@@ -28,7 +36,7 @@ use crate::env::controllers::{
     Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
     SerialRefineSetpoints,
 };
-use crate::env::runner::{record_step, run_episode};
+use crate::env::runner::{record_step, run_episode_until};
 use crate::env::{Conditions, WindFarmEnv};
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
@@ -44,8 +52,8 @@ pub struct TaskContext<'a> {
     pub policy: &'a SharedPolicy,
     /// Built on the first LUT evaluation, then shared by the actor's environments.
     pub lut: &'a OnceLock<Arc<YawLut>>,
-    /// Raised on SIGTERM: stop waiting.
-    pub stop: &'a AtomicBool,
+    /// Raised on SIGTERM: stop waiting, abandon the episode.
+    pub stop: &'a Shutdown,
     /// The tokio runtime for the RPCs.
     pub runtime: &'a Handle,
 }
@@ -55,7 +63,8 @@ pub struct TaskContext<'a> {
 pub enum TaskOutcome {
     /// Reported to the learner.
     Reported,
-    /// Abandoned (stop requested, or the stream was refused); the lease will expire.
+    /// Abandoned (stop requested, or the learner refused the stream or the report); the lease
+    /// will expire.
     Abandoned,
 }
 
@@ -80,7 +89,7 @@ fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
         env.layout(),
         env.turbine(),
         &optimize::SteadyExpert::default(),
-        false,
+        &crate::physics::progress::Silent,
     )
 }
 
@@ -108,7 +117,7 @@ fn policy_at_least(
                 return Some((*version, network.clone()));
             }
         }
-        if ctx.stop.load(Ordering::Relaxed) {
+        if ctx.stop.is_requested() {
             return None;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -151,50 +160,48 @@ pub fn run_task(
             let case = grid.get(evaluate.case_index as usize).with_context(|| {
                 format!("evaluation case {} of {}", evaluate.case_index, grid.len())
             })?;
-            let (controller, version): (Box<dyn Controller>, u64) =
-                match evaluated_controller(evaluate)? {
-                    ControllerKind::Greedy => (Box::new(Greedy), 0),
-                    ControllerKind::Expert => (expert_controller(env), 0),
-                    ControllerKind::Lut => {
-                        let table = ctx
-                            .lut
-                            .get_or_init(|| Arc::new(evaluation_lut(env)))
-                            .clone();
-                        let ti = table.grid.ti;
-                        (
-                            Box::new(LutController::new(
-                                table,
-                                crate::env::controllers::lut::DEFAULT_RHO,
-                                ti,
-                            )),
-                            0,
-                        )
-                    }
-                    ControllerKind::Policy => {
-                        let Some((version, network)) =
-                            policy_at_least(ctx, evaluate.policy_version)
-                        else {
-                            return Ok(TaskOutcome::Abandoned);
-                        };
-                        (
-                            Box::new(PolicyController::new(
-                                network,
-                                evaluate.stochastic,
-                                &config,
-                            )?),
-                            version,
-                        )
-                    }
-                    ControllerKind::Constant => {
-                        bail!(
-                        "controller constant cannot run an evaluation task (it has no yaw targets)"
+            let (controller, version): (Box<dyn Controller>, u64) = match evaluated_controller(
+                evaluate,
+            )? {
+                ControllerKind::Greedy => (Box::new(Greedy), 0),
+                ControllerKind::Expert => (expert_controller(env), 0),
+                ControllerKind::Lut => {
+                    let table = ctx
+                        .lut
+                        .get_or_init(|| Arc::new(evaluation_lut(env)))
+                        .clone();
+                    let ti = table.grid.ti;
+                    (
+                        Box::new(LutController::new(
+                            table,
+                            crate::env::controllers::lut::DEFAULT_RHO,
+                            ti,
+                        )),
+                        0,
                     )
-                    }
-                };
+                }
+                ControllerKind::Policy => {
+                    let Some((version, network)) = policy_at_least(ctx, evaluate.policy_version)
+                    else {
+                        return Ok(TaskOutcome::Abandoned);
+                    };
+                    let controller = PolicyController::new(network, evaluate.stochastic, &config)?
+                        .with_sampling_salt(ctx.session.run_seed);
+                    (Box::new(controller), version)
+                }
+                kind @ (ControllerKind::Constant | ControllerKind::Replay) => {
+                    bail!("controller {kind} cannot run an evaluation task (it has no yaw targets)")
+                }
+            };
             (controller, case.conditions(&config), version, false)
         }
     };
 
+    env.set_baseline(if sends_transitions {
+        ctx.session.env_config.baseline
+    } else {
+        BaselineController::Zero
+    });
     let session = ctx.session;
     let (obs_dim, act_dim) = (config.observation_dim(), config.action_dim());
     let (sender, receiver) = tokio::sync::mpsc::channel::<TransitionBatch>(8);
@@ -204,18 +211,24 @@ pub fn run_task(
         .spawn(async move { client.push_transitions(ReceiverStream::new(receiver)).await });
     let mut pending = Transitions::with_capacity(obs_dim, act_dim, BATCH_STEPS);
     let (mut batches_sent, mut episode_return) = (0u32, 0.0f64);
-    let (mut farm_power_w, mut baseline_power_w) = (Vec::new(), Vec::new());
+    let (mut farm_power_w, mut baseline_power_w, mut yaw_deg) =
+        (Vec::new(), Vec::new(), Vec::new());
     let mut stream_open = true;
-    let summary = run_episode(
+    let summary = run_episode_until(
         env,
         controller.as_mut(),
         task.episode_seed,
         &conditions,
+        || ctx.stop.is_requested(),
         |obs, action, step| {
             episode_return += step.reward;
-            farm_power_w.push(step.info.agent_farm_power_w);
-            baseline_power_w.push(step.info.baseline_farm_power_w);
-            if !sends_transitions || !stream_open {
+            if !sends_transitions {
+                farm_power_w.push(step.info.agent_farm_power_w);
+                baseline_power_w.push(step.info.baseline_farm_power_w);
+                yaw_deg.extend(step.info.yaw_deg.iter().map(|y| *y as f32));
+                return;
+            }
+            if !stream_open {
                 return;
             }
             record_step(&mut pending, obs, action, step);
@@ -233,6 +246,14 @@ pub fn run_task(
         },
     )?;
     drop(sender);
+    let Some(summary) = summary else {
+        push.abort();
+        tracing::info!(
+            task_id = task.task_id,
+            "stop requested; episode abandoned (the learner re-issues it)"
+        );
+        return Ok(TaskOutcome::Abandoned);
+    };
     let pushed = ctx.runtime.block_on(push).context("push task")?;
     if let Err(status) = pushed {
         tracing::warn!(task_id = task.task_id, code = ?status.code(), message = status.message(), "transitions refused; task abandoned");
@@ -251,20 +272,14 @@ pub fn run_task(
         wd_deg: conditions.wd_deg,
         ti: conditions.ti,
         box_id: conditions.box_ref.to_string(),
-        farm_power_w: if sends_transitions {
-            Vec::new()
-        } else {
-            farm_power_w
-        },
-        baseline_power_w: if sends_transitions {
-            Vec::new()
-        } else {
-            baseline_power_w
-        },
+        farm_power_w,
+        baseline_power_w,
+        yaw_deg,
     };
     let mut client = session.client.clone();
-    ctx.runtime
-        .block_on(client.report_episode(report))
-        .map_err(|status| anyhow::anyhow!("ReportEpisode refused: {}", status.message()))?;
+    if let Err(status) = ctx.runtime.block_on(client.report_episode(report)) {
+        tracing::warn!(task_id = task.task_id, code = ?status.code(), message = status.message(), "report refused; task abandoned");
+        return Ok(TaskOutcome::Abandoned);
+    }
     Ok(TaskOutcome::Reported)
 }

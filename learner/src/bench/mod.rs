@@ -182,7 +182,7 @@ pub fn bc_epochs_per_s(args: &BcBench) -> Result<f64> {
         ..PolicyBcConfig::default()
     };
     let start = Instant::now();
-    let report = pretrain_policy(&mut sac.policy, &demos, &config, tch::Device::Cpu)?;
+    let report = pretrain_policy(&mut sac.policy, &demos, &config, tch::Device::Cpu, &|| true)?;
     Ok(report.curve.train.len() as f64 / start.elapsed().as_secs_f64())
 }
 

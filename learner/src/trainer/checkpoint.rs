@@ -264,6 +264,20 @@ pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<(), 
 
 /// Loads a checkpoint written by [`save`]; the replay buffer comes back when one was saved.
 pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>), CheckpointError> {
+    let (sac, manifest) = load_networks(dir, device)?;
+    let replay = match manifest.replay {
+        Some(r) => Some(load_replay(dir, &sac, r)?),
+        None => None,
+    };
+    Ok((sac, replay))
+}
+
+/// Loads only the agent (networks, α, optimiser state) of a checkpoint, not its replay buffer.
+pub fn load_agent(dir: &Path, device: Device) -> Result<Sac, CheckpointError> {
+    Ok(load_networks(dir, device)?.0)
+}
+
+fn load_networks(dir: &Path, device: Device) -> Result<(Sac, Manifest), CheckpointError> {
     let path = dir.join("manifest.toml");
     let text = match std::fs::read_to_string(&path) {
         Ok(text) => text,
@@ -285,7 +299,12 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>), C
             found: manifest.format_version,
         });
     }
-    let mut sac = Sac::new(manifest.sac, manifest.obs_dim, manifest.act_dim, device);
+    let mut sac = Sac::new(
+        manifest.sac.clone(),
+        manifest.obs_dim,
+        manifest.act_dim,
+        device,
+    );
     let mut stored = read_tensors(&dir.join("learner.safetensors"))?;
     let mut take = |name: &str, into: &mut Tensor| -> Result<(), CheckpointError> {
         let src = stored
@@ -328,43 +347,40 @@ pub fn load(dir: &Path, device: Device) -> Result<(Sac, Option<ReplayBuffer>), C
     ] = manifest.adam_steps;
     sac.updates_done = manifest.updates_done;
     sac.rng = manifest.rng.restore()?;
+    Ok((sac, manifest))
+}
 
-    let replay = match manifest.replay {
-        Some(r) => {
-            let replay_path = dir.join("replay.safetensors");
-            let mut cols = read_tensors(&replay_path)?;
-            let mut column = |name: &str| -> Result<Vec<f32>, CheckpointError> {
-                let t = cols
-                    .remove(name)
-                    .ok_or_else(|| CheckpointError::MissingColumn {
-                        dir: dir.to_path_buf(),
-                        name: name.to_string(),
-                    })?;
-                Vec::<f32>::try_from(&t.view([-1])).map_err(|error| CheckpointError::Tensors {
-                    path: replay_path.clone(),
-                    action: "reading column of",
-                    error,
-                })
-            };
-            let mut data = Transitions::new(sac.obs_dim, sac.act_dim);
-            for (name, stored) in Transitions::COLUMN_NAMES.iter().zip(data.columns_mut()) {
-                *stored = column(name)?;
-            }
-            let buffer = ReplayBuffer::restore(
-                r.config,
-                sac.obs_dim,
-                sac.act_dim,
-                data,
-                (r.len, r.head, r.inserted, r.rng.restore()?),
-            );
-            Some(buffer.map_err(|error| CheckpointError::Replay {
+fn load_replay(dir: &Path, sac: &Sac, r: ReplayManifest) -> Result<ReplayBuffer, CheckpointError> {
+    let replay_path = dir.join("replay.safetensors");
+    let mut cols = read_tensors(&replay_path)?;
+    let mut column = |name: &str| -> Result<Vec<f32>, CheckpointError> {
+        let t = cols
+            .remove(name)
+            .ok_or_else(|| CheckpointError::MissingColumn {
                 dir: dir.to_path_buf(),
-                error,
-            })?)
-        }
-        None => None,
+                name: name.to_string(),
+            })?;
+        Vec::<f32>::try_from(&t.view([-1])).map_err(|error| CheckpointError::Tensors {
+            path: replay_path.clone(),
+            action: "reading column of",
+            error,
+        })
     };
-    Ok((sac, replay))
+    let mut data = Transitions::new(sac.obs_dim, sac.act_dim);
+    for (name, stored) in Transitions::COLUMN_NAMES.iter().zip(data.columns_mut()) {
+        *stored = column(name)?;
+    }
+    let buffer = ReplayBuffer::restore(
+        r.config,
+        sac.obs_dim,
+        sac.act_dim,
+        data,
+        (r.len, r.head, r.inserted, r.rng.restore()?),
+    );
+    buffer.map_err(|error| CheckpointError::Replay {
+        dir: dir.to_path_buf(),
+        error,
+    })
 }
 
 fn load_params(

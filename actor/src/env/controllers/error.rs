@@ -15,6 +15,19 @@ pub enum ControllerError {
         /// Turbines in the farm.
         turbines: usize,
     },
+    /// A yaw recording with a step that does not fit the farm.
+    #[error("yaw replay: step {step} records {got} yaws for {turbines} turbines")]
+    ReplayYawCount {
+        /// The step (0-based row of the recording).
+        step: usize,
+        /// Yaws recorded at that step.
+        got: usize,
+        /// Turbines in the farm.
+        turbines: usize,
+    },
+    /// A yaw recording without a single step.
+    #[error("yaw replay: the recording has no steps")]
+    ReplayEmpty,
     /// The expert's optimiser answered with the wrong number of yaws.
     #[error("expert: the optimiser returned {got} yaws for {turbines} turbines")]
     ExpertYawCount {

@@ -14,7 +14,8 @@ use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
 
 /// The reference controller `kind` for `env`, the LUT built around `(ws_ms, wd_deg)` (tens of
-/// milliseconds); `None` for a controller that needs more than the environment (policy, constant).
+/// milliseconds); `None` for a controller that needs more than the environment (policy, constant,
+/// replay).
 pub fn reference_controller(
     kind: ControllerKind,
     env: &WindFarmEnv,
@@ -35,7 +36,7 @@ pub fn reference_controller(
             let ti = table.grid.ti;
             Box::new(LutController::new(Arc::new(table), lut::DEFAULT_RHO, ti))
         }
-        ControllerKind::Policy | ControllerKind::Constant => return None,
+        ControllerKind::Policy | ControllerKind::Constant | ControllerKind::Replay => return None,
     })
 }
 
@@ -57,7 +58,7 @@ pub fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         ti: 0.05,
     };
     let expert = optimize::SteadyExpert::default();
-    YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
+    crate::env::progress_bar::build_lut(grid, env.layout(), env.turbine(), &expert)
 }
 
 #[cfg(test)]

@@ -1,8 +1,9 @@
-//! The box library: 10 training and 6 evaluation boxes per run, generated once, cached on disk
-//! in the HAWC2 layout of [`super::hawc2`] and memory-mapped (docs/physics/mann-boxes.md,
-//! "Box library and cache"; docs/conventions.md, "Seeds and reproducibility").
+//! The box library: 10 training and 6 evaluation boxes, generated once, cached on disk in the
+//! HAWC2 layout of [`super::hawc2`] and memory-mapped (docs/physics/mann-boxes.md, "Box library
+//! and cache"; docs/conventions.md, "Seeds and reproducibility"). The libraries have their own seed
+//! (`env.boxes.seed`), not the run seed, so every run of a study meets the same inflows.
 //!
-//! Box `i` of a role gets the seed `splitmix64(run_seed ⊕ tag(role) ⊕ i)`, so training and
+//! Box `i` of a role gets the seed `splitmix64(splitmix64(library_seed) ⊕ tag(role) ⊕ i)`, so training and
 //! evaluation seeds never coincide and a box can be regenerated anywhere from its id. The cache
 //! entry of a spec is the directory `mann-<seed>-<params>` (hex; `params` hashes the JSON of the
 //! rest of the spec). A hit is used only if its `box.json` records the same spec and every
@@ -11,7 +12,6 @@
 //! directory and renamed into place, so a crash or a concurrent writer leaves no half box.
 
 use common::seeds::splitmix64;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -19,6 +19,7 @@ use super::error::TurbulenceError;
 use super::field::TurbulenceBox;
 use super::params::BoxSpec;
 use super::{generator, hawc2};
+use crate::physics::progress::{Prefixed, Progress};
 
 /// Number of training boxes (sampled uniformly per episode).
 pub const TRAINING_BOXES: usize = 10;
@@ -44,13 +45,13 @@ pub enum MismatchPolicy {
     Error,
 }
 
-/// Seed of box `index` of `role` in the run seeded by `run_seed`.
-pub fn box_seed(run_seed: u64, role: Role, index: usize) -> u64 {
+/// Seed of box `index` of `role` in the libraries seeded by `library_seed`.
+pub fn box_seed(library_seed: u64, role: Role, index: usize) -> u64 {
     let tag: u64 = match role {
         Role::Training => 0x7452_4149_4e00_0000,
         Role::Evaluation => 0x4556_414c_0000_0000,
     };
-    splitmix64(splitmix64(run_seed) ^ tag ^ index as u64)
+    splitmix64(splitmix64(library_seed) ^ tag ^ index as u64)
 }
 
 /// Cache directory name of the box of `spec`: `mann-<seed>-<hash of the other parameters>`.
@@ -64,12 +65,12 @@ pub fn box_id(spec: &BoxSpec) -> String {
 
 /// The box of `spec` from the cache under `cache_dir`, generated and stored first if absent (or
 /// if the entry does not verify and `policy` is [`MismatchPolicy::Regenerate`]). The returned
-/// box is memory-mapped from the cache. `bar` shows the generation.
+/// box is memory-mapped from the cache. A generation reports to `progress`.
 pub fn load_or_generate(
     cache_dir: &Path,
     spec: &BoxSpec,
     policy: MismatchPolicy,
-    bar: &ProgressBar,
+    progress: &dyn Progress,
 ) -> Result<TurbulenceBox, TurbulenceError> {
     let dir = cache_dir.join(box_id(spec));
     if dir.exists() {
@@ -88,7 +89,7 @@ pub fn load_or_generate(
             }
         }
     }
-    let tbox = generator::generate(spec, bar)?;
+    let tbox = generator::generate(spec, progress)?;
     let tmp = cache_dir.join(format!(".{}.tmp-{}", box_id(spec), std::process::id()));
     hawc2::write(&tbox, &tmp)?;
     drop(tbox);
@@ -117,7 +118,7 @@ fn verified(dir: &Path, spec: &BoxSpec) -> Result<TurbulenceBox, TurbulenceError
     hawc2::read(dir, true)
 }
 
-/// The training and evaluation boxes of one run, shared (`Arc`) by the farms that sweep them.
+/// The training and evaluation boxes of one library seed, shared (`Arc`) by the farms that sweep them.
 #[derive(Debug)]
 pub struct BoxLibrary {
     training: Vec<Arc<TurbulenceBox>>,
@@ -127,52 +128,54 @@ pub struct BoxLibrary {
 
 impl BoxLibrary {
     /// Loads (generating where needed) the [`TRAINING_BOXES`] + [`EVALUATION_BOXES`] boxes of the
-    /// run `run_seed`, each with the parameters of `template` and its own seed, with a progress
-    /// bar on stderr.
+    /// libraries seeded `library_seed`, each with the parameters of `template` and its own seed;
+    /// generations report to `progress`, described as `turbulence box i/n: …`.
     pub fn open(
         cache_dir: &Path,
-        run_seed: u64,
+        library_seed: u64,
         template: &BoxSpec,
         policy: MismatchPolicy,
+        progress: &dyn Progress,
     ) -> Result<Self, TurbulenceError> {
         Self::open_sized(
             cache_dir,
-            run_seed,
+            library_seed,
             template,
             policy,
             [TRAINING_BOXES, EVALUATION_BOXES],
+            progress,
         )
     }
 
     /// As [`Self::open`] with `counts = [training, evaluation]` boxes (smaller libraries for tests).
     pub fn open_sized(
         cache_dir: &Path,
-        run_seed: u64,
+        library_seed: u64,
         template: &BoxSpec,
         policy: MismatchPolicy,
         counts: [usize; 2],
+        progress: &dyn Progress,
     ) -> Result<Self, TurbulenceError> {
         template.validate()?;
         std::fs::create_dir_all(cache_dir)
             .map_err(TurbulenceError::io(cache_dir, "cannot create cache"))?;
-        let bar = ProgressBar::new(0).with_style(
-            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
         let total = counts[0] + counts[1];
         let mut boxes = Vec::with_capacity(total);
         for (role, count) in [(Role::Training, counts[0]), (Role::Evaluation, counts[1])] {
             for i in 0..count {
-                bar.set_prefix(format!("turbulence box {}/{total}", boxes.len() + 1));
+                let progress = Prefixed {
+                    inner: progress,
+                    prefix: format!("turbulence box {}/{total}", boxes.len() + 1),
+                };
                 let spec = BoxSpec {
-                    seed: box_seed(run_seed, role, i),
+                    seed: box_seed(library_seed, role, i),
                     ..*template
                 };
-                boxes.push(Arc::new(load_or_generate(cache_dir, &spec, policy, &bar)?));
+                boxes.push(Arc::new(load_or_generate(
+                    cache_dir, &spec, policy, &progress,
+                )?));
             }
         }
-        bar.finish_and_clear();
         let evaluation = boxes.split_off(counts[0]);
         Ok(Self {
             training: boxes,

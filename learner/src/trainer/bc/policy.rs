@@ -34,7 +34,8 @@ pub struct PolicyBcConfig {
     pub validation_fraction: f64,
     /// Expert actions are clipped into `[−1 + ε, 1 − ε]` before `atanh`.
     pub action_clip_eps: f64,
-    /// Seed of the split and of the shuffling.
+    /// Seed of the split and of the shuffling. In a run this is the per-stream seed, mixed with the run
+    /// seed (`RunConfig::with_agent_seeds`); default 0.
     pub seed: u64,
 }
 
@@ -63,11 +64,13 @@ pub struct PolicyBcReport {
 }
 
 /// Trains `policy` to imitate the demonstrations; the best epoch's parameters are left in `policy`.
+/// `keep_going` is asked before every epoch; once it answers false the fit ends there.
 pub fn pretrain_policy(
     policy: &mut PolicyNetwork,
     demos: &DemoSet,
     config: &PolicyBcConfig,
     device: Device,
+    keep_going: &dyn Fn() -> bool,
 ) -> Result<PolicyBcReport, BcError> {
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
@@ -103,6 +106,7 @@ pub fn pretrain_policy(
         handle,
         schedule,
         "bc/policy",
+        keep_going,
         || {
             let mut policy = policy_cell.borrow_mut();
             let batches = split.minibatches(config.batch_size, &mut rng, device);
