@@ -215,7 +215,9 @@ fn a_killed_study_resumes_and_does_not_redo_finished_runs() {
     };
     while !(recorded("0-s1") && root.join("3-s1").join("train.log").is_file()) {
         assert!(Instant::now() < deadline, "the first run did not finish");
-        std::thread::sleep(Duration::from_millis(100));
+        if let Some(status) = first.wait_exit(Duration::from_millis(100)) {
+            panic!("the study ended before it could be killed: {status}");
+        }
     }
     first.kill_group();
     let finished_eval = std::fs::read(root.join("0-s1").join("eval.csv")).unwrap();

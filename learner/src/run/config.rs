@@ -271,7 +271,7 @@ mod tests {
         let controllers = [
             (
                 "lutt",
-                "unknown controller `lutt` (valid: greedy, lut, expert, policy, constant)",
+                "unknown controller `lutt` (valid: greedy, lut, expert, policy, constant, replay)",
             ),
             ("policy", "`policy` is not one of greedy, lut, expert"),
         ];

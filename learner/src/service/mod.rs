@@ -356,7 +356,7 @@ mod tests {
     fn evaluation_tasks_carry_the_stochastic_setting_both_ways() {
         let item = WorkItem {
             kind: WorkKind::Evaluate {
-                controller: "policy".into(),
+                controller: common::controller::ControllerKind::Policy,
                 case_index: 3,
                 policy_version: 2,
                 snapshot_step: 100,
