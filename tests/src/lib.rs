@@ -2,12 +2,13 @@
 //! processes on loopback, stopping them when the test ends.
 //!
 //! The binaries are built by `scripts/test.sh` (`cargo build --release --bins`) before the tests run,
-//! with the same profile as the tests.
+//! with the same profile as the tests. [`python`] runs the Python package and example client.
 //!
 //! [`import_graph`] reads the workspace's own sources for the check that no two files import each
 //! other, directly or around a loop (`tests/import_cycles.rs`).
 
 pub mod import_graph;
+pub mod python;
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
@@ -16,6 +17,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{self, Receiver};
 use std::time::{Duration, Instant};
+
+pub use common::shutdown::Signal;
+use common::shutdown::{group_alive, send_signal, send_signal_to_group};
 
 /// Path of a workspace binary built with the same profile as the running test.
 pub fn workspace_binary(name: &str) -> PathBuf {
@@ -41,6 +45,12 @@ pub fn test_config(name: &str) -> PathBuf {
         .join(format!("{name}.toml"))
 }
 
+/// The folder where test processes cache their turbulence boxes (shared by the tests, kept
+/// between runs, outside the user's cache).
+pub fn test_box_cache() -> PathBuf {
+    std::env::temp_dir().join("windfarm-test-boxes")
+}
+
 /// A fresh scratch folder for one test.
 pub fn scratch_dir(test: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("windfarm-{test}-{}", std::process::id()));
@@ -49,16 +59,19 @@ pub fn scratch_dir(test: &str) -> PathBuf {
     dir
 }
 
-/// A learner child process (in its own process group, with any actors it spawns) on a free
-/// loopback port; the whole group is killed when dropped.
-pub struct LearnerProcess {
+/// A child process serving gRPC (the learner, or `actor serve-env`) in its own process group, with
+/// any processes it spawns, on a free loopback port; the whole group is killed when dropped.
+pub struct ServiceProcess {
     child: Child,
     /// The address it listens on.
     pub addr: SocketAddr,
     lines: Receiver<String>,
 }
 
-impl LearnerProcess {
+/// The learner as a child process.
+pub type LearnerProcess = ServiceProcess;
+
+impl ServiceProcess {
     /// Starts `learner serve` on 127.0.0.1 port 0.
     pub fn start() -> Self {
         Self::start_with(&["serve", "--listen", "127.0.0.1:0"], None)
@@ -70,37 +83,71 @@ impl LearnerProcess {
         Self::start_with_env(args, cwd, &[])
     }
 
-    /// Like [`LearnerProcess::start_with`], with extra environment variables.
+    /// Like [`ServiceProcess::start_with`], with extra environment variables.
     pub fn start_with_env(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
-        let mut learner = Self::spawn(args, cwd, envs);
-        let line = learner
-            .wait_for_line("listening on ", Duration::from_secs(60))
-            .expect("learner did not start listening");
-        learner.addr = line["listening on ".len()..]
-            .trim()
-            .parse()
-            .expect("bound address");
-        learner
+        Self::start_binary("learner", args, cwd, envs)
     }
 
     /// Starts the learner with `args` in `cwd` without waiting for anything (e.g. `learner
     /// study`, which serves nothing itself); `addr` stays a placeholder.
     pub fn spawn(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
-        let mut command = Command::new(workspace_binary("learner"));
+        Self::spawn_binary("learner", args, cwd, envs)
+    }
+
+    /// Starts `actor serve-env` on 127.0.0.1 port 0 with extra `args` and environment variables;
+    /// its turbulence boxes are cached in the temp folder, not the user's cache.
+    pub fn start_env_service(args: &[&str], envs: &[(&str, &str)]) -> Self {
+        let boxes = test_box_cache();
+        let mut all = vec!["serve-env", "--listen", "127.0.0.1:0", "--box-cache"];
+        all.push(boxes.to_str().expect("temp path is UTF-8"));
+        all.extend_from_slice(args);
+        Self::start_binary("actor", &all, None, envs)
+    }
+
+    /// Starts workspace binary `binary` with `args` in `cwd` and waits for its "listening on" line.
+    pub fn start_binary(
+        binary: &str,
+        args: &[&str],
+        cwd: Option<&Path>,
+        envs: &[(&str, &str)],
+    ) -> Self {
+        let mut service = Self::spawn_binary(binary, args, cwd, envs);
+        let line = service
+            .wait_for_line("listening on ", Duration::from_secs(60))
+            .unwrap_or_else(|| panic!("{binary} did not start listening"));
+        service.addr = line["listening on ".len()..]
+            .trim()
+            .parse()
+            .expect("bound address");
+        service
+    }
+
+    /// Starts workspace binary `binary` with `args` in `cwd` without waiting for anything; `addr`
+    /// stays a placeholder.
+    pub fn spawn_binary(
+        binary: &str,
+        args: &[&str],
+        cwd: Option<&Path>,
+        envs: &[(&str, &str)],
+    ) -> Self {
+        let mut command = Command::new(workspace_binary(binary));
         command
             .args(args)
             .envs(envs.iter().copied())
             .env_remove("LD_LIBRARY_PATH")
+            .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .process_group(0);
         if let Some(dir) = cwd {
             command.current_dir(dir);
         }
-        let mut child = command.spawn().expect("spawn learner");
-        let stdout = child.stdout.take().expect("learner stdout");
+        let mut child = command
+            .spawn()
+            .unwrap_or_else(|e| panic!("spawn {binary}: {e}"));
+        let stdout = child.stdout.take().expect("service stdout");
         let (sender, lines) = mpsc::channel();
-        // Keep draining stdout so that the learner never writes into a closed pipe.
+        // Keep draining stdout so that the service never writes into a closed pipe.
         std::thread::spawn(move || {
             for line in BufReader::new(stdout).lines().map_while(Result::ok) {
                 if sender.send(line).is_err() {
@@ -138,22 +185,48 @@ impl LearnerProcess {
         wait_child(&mut self.child, limit)
     }
 
+    /// [`LearnerProcess::wait_for_line`] from async code (it blocks a thread of its own); hands the
+    /// process back with the line.
+    pub async fn wait_for_line_async(
+        mut self,
+        prefix: &'static str,
+        limit: Duration,
+    ) -> (Option<String>, Self) {
+        tokio::task::spawn_blocking(move || (self.wait_for_line(prefix, limit), self))
+            .await
+            .expect("waiting thread")
+    }
+
     /// Sends SIGTERM and waits up to `limit` for the process to exit; returns its exit status.
     pub fn terminate(mut self, limit: Duration) -> Option<ExitStatus> {
-        signal(self.child.id(), "-TERM");
+        self.signal(Signal::Terminate);
         wait_child(&mut self.child, limit)
+    }
+
+    /// Sends `signal` to the learner process alone (not to the actors it started), if it is
+    /// still running.
+    pub fn signal(&mut self, signal: Signal) {
+        // Not yet reaped, so the id is still this child's.
+        if self.child.try_wait().ok().flatten().is_none() {
+            send_signal(self.child.id(), signal).expect("signal the learner");
+        }
+    }
+
+    /// Whether any process of the learner's group (the learner and the actors it started) is left.
+    pub fn group_alive(&self) -> bool {
+        group_alive(self.child.id())
     }
 
     /// Kills the learner and everything in its process group (SIGKILL), at once.
     pub fn kill_group(&mut self) {
-        signal_group(self.child.id(), "-KILL");
+        let _ = send_signal_to_group(self.child.id(), Signal::Kill);
         let _ = self.child.wait();
     }
 }
 
-impl Drop for LearnerProcess {
+impl Drop for ServiceProcess {
     fn drop(&mut self) {
-        signal_group(self.child.id(), "-KILL");
+        let _ = send_signal_to_group(self.child.id(), Signal::Kill);
         let _ = self.child.wait();
     }
 }
@@ -174,10 +247,7 @@ impl ActorProcess {
         let child = Command::new(workspace_binary("actor"))
             .args(["work", "--learner", endpoint, "--name", name])
             // Test boxes stay out of the user's cache.
-            .env(
-                "WINDFARM_BOX_CACHE",
-                std::env::temp_dir().join("windfarm-test-boxes"),
-            )
+            .env("WINDFARM_BOX_CACHE", test_box_cache())
             .envs(envs.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -189,7 +259,10 @@ impl ActorProcess {
 
     /// Asks it to stop (SIGTERM).
     pub fn terminate(&mut self) {
-        signal(self.child.id(), "-TERM");
+        // Not yet reaped (only `wait_exit` and `kill` reap it), so the id is still this child's.
+        if self.child.try_wait().ok().flatten().is_none() {
+            send_signal(self.child.id(), Signal::Terminate).expect("signal the actor");
+        }
     }
 
     /// Kills it at once (SIGKILL), as a crash would.
@@ -220,17 +293,6 @@ fn wait_child(child: &mut Child, limit: Duration) -> Option<ExitStatus> {
         std::thread::sleep(Duration::from_millis(20));
     }
     None
-}
-
-fn signal(pid: u32, sig: &str) {
-    let _ = Command::new("kill").args([sig, &pid.to_string()]).status();
-}
-
-fn signal_group(pid: u32, sig: &str) {
-    let _ = Command::new("kill")
-        .args([sig, "--", &format!("-{pid}")])
-        .stderr(Stdio::null())
-        .status();
 }
 
 /// Polls `probe` every 100 ms until it answers true; panics with `failure` after `limit`.
