@@ -12,7 +12,7 @@
 use std::time::Duration;
 
 use integration_tests::python::{installed_package, repo_root, PythonExit, PythonProcess};
-use integration_tests::{finished_fields, scratch_dir, test_config, LearnerProcess};
+use integration_tests::{csv_rows, finished_fields, scratch_dir, test_config, LearnerProcess};
 
 const RUN_LIMIT: Duration = Duration::from_secs(180);
 /// The step budget of tests/configs/external.toml.
