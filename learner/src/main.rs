@@ -8,9 +8,9 @@ use clap::{Parser, Subcommand};
 use common::env_config::EnvConfig;
 use common::shutdown::{Shutdown, StopSignals};
 use learner::service::counters::RunCounters;
-use learner::service::events::relay_shutdown;
 use learner::service::rate_limiter::RateLimiter;
 use learner::service::server;
+use learner::service::state::relay_shutdown;
 use learner::service::state::{RunDescription, SharedState};
 use learner::service::LearnerService;
 

@@ -14,10 +14,10 @@ use common::proto::{
     RegisterRequest, StatusRequest, TransitionBatch, WatchWeightsRequest,
 };
 use learner::service::counters::RunCounters;
-use learner::service::events::{EventInbox, RunEvent};
 use learner::service::rate_limiter::RateLimiter;
 use learner::service::server;
 use learner::service::state::{CompletedEpisode, RunDescription, SharedState};
+use learner::service::state::{EventInbox, RunEvent};
 use learner::service::task_board::WorkItem;
 use learner::service::{LearnerService, PROTOCOL_VERSION};
 use tokio_stream::StreamExt;

@@ -22,8 +22,8 @@ use common::proto::{
 use tokio_stream::StreamExt;
 
 use crate::service::counters::RunCounters;
-use crate::service::events::RunEvent;
 use crate::service::rate_limiter::RateLimiter;
+use crate::service::state::RunEvent;
 use crate::service::state::{RunDescription, SharedState};
 use crate::service::task_board::WorkItem;
 use crate::service::{LearnerService, PROTOCOL_VERSION};

@@ -2,14 +2,14 @@
 //!
 //! * this module: [`LearnerService`], the handlers;
 //! * [`state`]: the state handlers and the orchestrator share; [`validation`]: input checks;
-//! * [`events`]: what handlers tell the orchestrator, over one channel;
+//! * [`state::RunEvent`]: what handlers tell the orchestrator, over one channel;
 //! * [`task_board`]: work items, leases and staged transitions; [`registry`]: the actors;
 //! * [`weights`]: the policy broadcast; [`inference`]: remote `Act`;
 //! * [`rate_limiter`]: updates per inserted transition; [`counters`]: progress counters (`Status`);
 //! * [`server`]: binding, serving and graceful shutdown.
 //!
 //! Handlers are thin: they validate ([`validation`]), then act on the [`state::SharedState`] that
-//! the orchestrator also holds, and report what happened as [`events::RunEvent`]s. They never
+//! the orchestrator also holds, and report what happened as [`state::RunEvent`]s. They never
 //! decide what work exists: an actor that finds nothing queued for it is reported to the
 //! orchestrator (`WorkWanted`), which may queue an episode for it; the handler waits briefly for
 //! that before answering `Wait`. Nothing a handler refuses changes the state, and nothing is
@@ -17,7 +17,6 @@
 //! [`crate::service::task_board`]).
 
 pub mod counters;
-pub mod events;
 pub mod inference;
 pub mod rate_limiter;
 pub mod registry;
@@ -43,8 +42,8 @@ use common::transitions::Transitions;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
-use crate::service::events::RunEvent;
 use crate::service::inference::RemotePolicy;
+use crate::service::state::RunEvent;
 use crate::service::task_board::{LeasedTask, StageOutcome, TaskError, WorkItem};
 use state::SharedState;
 

@@ -16,7 +16,7 @@
 //!    policy).
 //!
 //! Everything runs on one blocking thread that owns the networks and all work generation. It
-//! sleeps only on its event inbox ([`crate::service::events`]): the handlers report what happened,
+//! sleeps only on its event inbox ([`crate::service::state::EventInbox`]): the handlers report what happened,
 //! the inbox wakes it at the next lease deadline, and a stop request arrives as an event too.
 //!
 //! **Stopping** ([`stop`]): a requested stop is noticed between two updates, between two events or
@@ -44,8 +44,8 @@ use crate::run::dir::{CsvLog, RunDir};
 use crate::run::eval_csv::EvalRow;
 use crate::run::metrics_csv::MetricsRow;
 use crate::run::pretrain_csv::PretrainRow;
-use crate::service::events::{EventInbox, RunEvent};
 use crate::service::state::{CompletedEpisode, SharedState};
+use crate::service::state::{EventInbox, RunEvent};
 use crate::service::task_board::WorkItem;
 use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;

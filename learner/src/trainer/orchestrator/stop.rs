@@ -15,7 +15,7 @@
 //! again in full.
 
 use super::{Orchestrator, RunOutcome};
-use crate::service::events::RunEvent;
+use crate::service::state::RunEvent;
 
 impl Orchestrator {
     /// Closes the board, keeps what can be kept and reports it.
