@@ -62,6 +62,7 @@ class LearnerSession:
         self._forgotten = threading.Event()
         self._threads: list[threading.Thread] = []
         self._watch: Any = None
+        self._weights_error: Exception | None = None
 
     def register(self) -> RunInfo:
         """Registers (again) and starts the heartbeat and, for a local policy, the weight watcher."""
@@ -117,6 +118,8 @@ class LearnerSession:
         with self._policy_changed:
             while self.policy is None or self.policy.version < min_version:
                 self.check()
+                if self._weights_error is not None:
+                    raise RuntimeError(f"cannot run the broadcast policy: {self._weights_error}")
                 self._policy_changed.wait(timeout=0.5)
             return self.policy
 
@@ -166,6 +169,9 @@ class LearnerSession:
                 with self._policy_changed:
                     self.policy = policy
                     self._policy_changed.notify_all()
+        except ValueError as error:
+            log.error("broadcast weights cannot be read: %s", error)
+            self._weights_error = error
         except grpc.RpcError as error:
             if error.code() != grpc.StatusCode.CANCELLED:
                 log.warning("weight stream ended: %s", error.details())

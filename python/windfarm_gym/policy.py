@@ -1,5 +1,6 @@
-"""The learner's SAC actor network run in numpy, from the project's policy weight format (the
-bytes of `PolicyWeights.weights`; the format is documented in common/src/policy/weights.rs).
+"""The learner's SAC policy network run in numpy, from the project's policy weight format: the
+safetensors bytes of `PolicyWeights.weights` (documented in common/src/policy/weights.rs), read here
+without the safetensors package.
 
 Hidden layers `h <- relu(W h + b)` from the observation, then a mean head `mu = W_mu h + b_mu` and a
 log standard deviation head clamped to `log_std_bounds`; actions are `tanh(mu)` (deterministic) or
@@ -8,40 +9,44 @@ log standard deviation head clamped to `log_std_bounds`; actions are `tanh(mu)` 
 
 from __future__ import annotations
 
+import json
 import struct
 
 import numpy as np
 
-MAGIC = b"WFPOLICY"
-FORMAT_VERSION = 1
+FORMAT = "windfarm-rl policy"
+"""The `format` metadata of every policy file."""
+FORMAT_VERSION = "2"
+"""The `format_version` metadata this package reads."""
 
 
 def read_tensors(data: bytes) -> dict[str, np.ndarray]:
-    """The named float32 tensors of a version-1 weight file.
+    """The named float32 tensors of a policy file (safetensors, format version 2).
 
     Raises:
-        ValueError: the bytes are not a version-1 weight file (the message says where it breaks).
+        ValueError: the bytes are not such a file (the message says what is wrong).
     """
-    if data[:8] != MAGIC:
-        raise ValueError("policy weights: the data does not start with WFPOLICY")
-    version, count = struct.unpack_from("<II", data, 8)
-    if version != FORMAT_VERSION:
-        raise ValueError(f"policy weights: format version {version}, this package reads {FORMAT_VERSION}")
-    offset, tensors = 16, {}
+    if data[:8] == b"WFPOLICY":
+        raise ValueError("policy weights: a retired version-1 file; this package reads format version 2")
     try:
-        for _ in range(count):
-            (name_len,) = struct.unpack_from("<I", data, offset)
-            name = data[offset + 4 : offset + 4 + name_len].decode()
-            offset += 4 + name_len
-            (ndim,) = struct.unpack_from("<I", data, offset)
-            shape = struct.unpack_from(f"<{ndim}Q", data, offset + 4)
-            offset += 4 + 8 * ndim
-            size = int(np.prod(shape)) if shape else 1
-            values = np.frombuffer(data, dtype="<f4", count=size, offset=offset)
-            tensors[name] = values.reshape(shape).astype(np.float32)
-            offset += 4 * size
+        (header_len,) = struct.unpack_from("<Q", data, 0)
+        header = json.loads(data[8 : 8 + header_len])
     except (struct.error, ValueError) as error:
-        raise ValueError(f"policy weights: truncated after {len(tensors)} of {count} tensors ({error})") from None
+        raise ValueError(f"policy weights: not a safetensors file ({error})") from None
+    metadata = header.pop("__metadata__", {}) or {}
+    if metadata.get("format") != FORMAT or metadata.get("format_version") != FORMAT_VERSION:
+        raise ValueError(
+            f"policy weights: metadata {metadata} is not {FORMAT!r} version {FORMAT_VERSION}")
+    body = memoryview(data)[8 + header_len :]
+    tensors = {}
+    for name, info in header.items():
+        if info.get("dtype") != "F32":
+            raise ValueError(f"policy weights: tensor {name} is {info.get('dtype')}, expected F32")
+        begin, end = info["data_offsets"]
+        if end > len(body):
+            raise ValueError(f"policy weights: tensor {name} runs past the end of the data")
+        values = np.frombuffer(body[begin:end], dtype="<f4")
+        tensors[name] = values.reshape(info["shape"]).astype(np.float32)
     return tensors
 
 

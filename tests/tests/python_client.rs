@@ -1,7 +1,9 @@
 //! The external-simulator example (`examples/python/windfarm_client.py`, a user of
 //! `windfarm_gym.ExternalSimulator`) against a real learner on `tests/configs/external.toml`
 //! (1 s leases): two toy-farm clients feed a whole run through `Act` or a local numpy copy of the
-//! broadcast policy, one of them with a first reset that outlasts the lease.
+//! broadcast policy; the fast one leaves after half of it, the slow one starts with a reset that
+//! outlasts the lease (the learner checks leases while other clients call and while it waits for
+//! episodes in flight at a snapshot).
 //!
 //! * With heartbeats (the default), the slow reset loses nothing: no task is re-issued.
 //! * With its heartbeats off, the learner forgets the slow client mid-episode; the client
@@ -12,11 +14,13 @@
 use std::time::Duration;
 
 use integration_tests::python::{installed_package, repo_root, PythonExit, PythonProcess};
-use integration_tests::{finished_fields, scratch_dir, test_config, LearnerProcess};
+use integration_tests::{csv_rows, finished_fields, scratch_dir, test_config, LearnerProcess};
 
 const RUN_LIMIT: Duration = Duration::from_secs(180);
 /// The step budget of tests/configs/external.toml.
 const BUDGET_STEPS: u64 = 200;
+/// Episodes the fast client runs before it leaves (half of the budget's 10).
+const FAST_EPISODES: &str = "5";
 /// The slow client's first reset: 2.5 leases.
 const SLOW_RESET_S: &str = "2.5";
 
@@ -56,7 +60,9 @@ fn run_with_two_clients(
         &addr,
         &[&["--first-reset-delay-s", SLOW_RESET_S], slow_flags].concat(),
     );
-    let fast = start_client(&addr, &[]);
+    // The fast client leaves after half the budget, so the run cannot end while the slow one is
+    // still in its first reset: the rest is the slow client's.
+    let fast = start_client(&addr, &["--max-episodes", FAST_EPISODES]);
     let Some(line) = learner.wait_for_line("run finished:", RUN_LIMIT) else {
         // Waiting briefly on a client that is still running panics with its output.
         let exit = slow.wait(Duration::from_secs(5));

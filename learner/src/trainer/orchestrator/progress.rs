@@ -101,8 +101,8 @@ mod tests {
             next_snapshot_step: Some(1000),
             ..progress
         };
-        stopped.save(&dir).unwrap();
-        let loaded = RunProgress::load(&dir).unwrap();
+        stopped.save(dir).unwrap();
+        let loaded = RunProgress::load(dir).unwrap();
         assert_eq!(loaded, stopped);
         assert!(!loaded.round_owed());
         assert_eq!(loaded.next_snapshot(1000), 1000);
@@ -112,7 +112,7 @@ mod tests {
             "env_steps = 10\npolicy_version = 1\ntraining_episodes = 1\npretrained = true\nreferences_evaluated = false\n",
         )
         .unwrap();
-        let old = RunProgress::load(&dir).unwrap();
+        let old = RunProgress::load(dir).unwrap();
         assert!(!old.interrupted && old.next_snapshot_step.is_none());
     }
 }
