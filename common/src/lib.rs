@@ -10,6 +10,8 @@
 //! * [`transitions`]: transition columns `(s, a, r, s', terminal, truncated)`, the one form of
 //!   transitions everywhere, and their conversion to and from the wire's `TransitionBatch`.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
+//! * [`fonts`]: the font shipped for figures (DejaVu Sans).
+//! * [`csv_rows`]: CSV files as rows of serde structs (headers from the row type, `#` metadata).
 //! * [`shutdown`]: the stop flag every long-running part listens to, stop signals, child signals.
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
@@ -17,8 +19,10 @@
 pub mod auth;
 pub mod controller;
 pub mod conventions;
+pub mod csv_rows;
 pub mod demos;
 pub mod env_config;
+pub mod fonts;
 pub mod observation;
 pub mod policy;
 pub mod seeds;

@@ -51,12 +51,31 @@ pub fn test_box_cache() -> PathBuf {
     std::env::temp_dir().join("windfarm-test-boxes")
 }
 
-/// A fresh scratch folder for one test.
-pub fn scratch_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("windfarm-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch folder");
-    dir
+/// A fresh scratch folder for one test, removed (with what the test left in it) when dropped.
+/// It dereferences to its path.
+pub struct ScratchDir(tempfile::TempDir);
+
+impl AsRef<Path> for ScratchDir {
+    fn as_ref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+impl std::ops::Deref for ScratchDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        self.0.path()
+    }
+}
+
+/// A fresh scratch folder for one test, named after it.
+pub fn scratch_dir(test: &str) -> ScratchDir {
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("windfarm-{test}-"))
+        .tempdir()
+        .expect("create scratch folder");
+    ScratchDir(dir)
 }
 
 /// A child process serving gRPC (the learner, or `actor serve-env`) in its own process group, with
@@ -317,11 +336,16 @@ pub fn finished_fields(line: &str) -> std::collections::HashMap<String, u64> {
         .collect()
 }
 
-/// The data rows of a CSV file written by the binaries (no quoted fields), split at commas.
+/// The data rows of a CSV file written by the binaries (read with the csv crate; the header is
+/// left out), each as its fields.
 pub fn csv_rows(path: &Path) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(String::from).collect())
+    let mut reader =
+        csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    reader
+        .records()
+        .map(|r| {
+            let record = r.unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            record.iter().map(String::from).collect()
+        })
         .collect()
 }

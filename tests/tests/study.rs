@@ -198,7 +198,6 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         .unwrap();
     assert!(status.success());
     assert!(FIGURES.iter().all(|f| out.join(f).is_file()));
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -215,7 +214,9 @@ fn a_killed_study_resumes_and_does_not_redo_finished_runs() {
     };
     while !(recorded("0-s1") && root.join("3-s1").join("train.log").is_file()) {
         assert!(Instant::now() < deadline, "the first run did not finish");
-        std::thread::sleep(Duration::from_millis(100));
+        if let Some(status) = first.wait_exit(Duration::from_millis(100)) {
+            panic!("the study ended before it could be killed: {status}");
+        }
     }
     first.kill_group();
     let finished_eval = std::fs::read(root.join("0-s1").join("eval.csv")).unwrap();
@@ -256,7 +257,6 @@ fn a_killed_study_resumes_and_does_not_redo_finished_runs() {
         assert_eq!(keys.len(), rows.len(), "{run}: duplicated evaluation rows");
     }
     assert!(FIGURES.iter().all(|f| root.join(f).is_file()));
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
@@ -339,5 +339,4 @@ fn emitted_slurm_and_kubernetes_jobs_parse() {
         assert_eq!(kinds.get("Service").copied().unwrap_or(0), services);
         assert_eq!(kinds.get("Deployment").copied().unwrap_or(0), services);
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }

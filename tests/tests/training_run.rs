@@ -163,7 +163,7 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
         "config.toml",
         "pretrain_policy.csv",
         "pretrain_critic.csv",
-        "learning_curve.svg",
+        "learning_curve.png",
     ] {
         assert!(run.join(artefact).is_file(), "missing {artefact}");
     }
@@ -177,9 +177,9 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
     );
     let mut snapshots: Vec<u64> = eval
         .iter()
-        .filter(|r| r[0] != "0")
+        .filter(|r| &r[0] != "0")
         .map(|r| {
-            assert_eq!(r[1], "policy");
+            assert_eq!(&r[1], "policy");
             r[0].parse().unwrap()
         })
         .collect();
@@ -211,7 +211,6 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
             .unwrap_or_else(|| panic!("actor {i} did not leave after the run"));
         assert!(status.success(), "actor {i}: {status}");
     }
-    std::fs::remove_dir_all(dir).unwrap();
 }
 
 fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
@@ -312,5 +311,4 @@ fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
         .wait_exit(Duration::from_secs(30))
         .expect("learner exits")
         .success());
-    std::fs::remove_dir_all(dir).unwrap();
 }

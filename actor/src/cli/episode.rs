@@ -13,10 +13,11 @@
 //! can be drawn at any time without its controller.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{bail, Context};
+use common::csv_rows::{self, display, RowWriter};
 use common::env_config::{BaselineController, EnvConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -32,7 +33,6 @@ use crate::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
 use crate::physics::dwm::flow_map::FlowMap;
 use crate::physics::dwm::DwmConfig;
 use crate::physics::lut::YawLut;
-use crate::physics::numeric_csv::NumericCsv;
 
 /// Environment settings shared by `actor episode` and `actor demos`.
 #[derive(Debug, clap::Args)]
@@ -229,9 +229,8 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
 /// The `yaw_t<i>_deg` columns of a time-series CSV, one vector per row.
 fn recorded_yaws(path: &std::path::Path, turbines: usize) -> anyhow::Result<Vec<Vec<f64>>> {
     let names: Vec<String> = (0..turbines).map(|i| format!("yaw_t{i}_deg")).collect();
-    let columns: Vec<&str> = names.iter().map(String::as_str).collect();
-    let table = NumericCsv::read(path, &columns)?;
-    Ok(table.rows.into_iter().map(|row| row.values).collect())
+    let table = csv_rows::read_numbers(path, &names)?;
+    Ok(table.rows.into_iter().map(|row| row.value).collect())
 }
 
 /// Runs `actor episode`.
@@ -262,12 +261,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         ProgressStyle::with_template("episode [{bar:40}] {pos}/{len} steps, {per_sec}, eta {eta}")
             .expect("valid template"),
     );
-    let mut csv =
-        String::from("step,time_s,reward,gain_pct,agent_farm_power_w,baseline_farm_power_w");
-    for kind in ["yaw_t{}_deg", "baseline_yaw_t{}_deg", "power_t{}_w"] {
-        (0..n).for_each(|i| csv.push_str(&format!(",{}", kind.replace("{}", &i.to_string()))));
-    }
-    csv.push('\n');
+    let mut rows: Vec<SeriesRow> = Vec::new();
     let mut series = EpisodeSeries {
         yaw_deg: vec![Vec::new(); n],
         ..EpisodeSeries::default()
@@ -282,19 +276,29 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         |_, _, step| {
             let info = &step.info;
             let gain = 100.0 * (info.agent_farm_power_w / info.baseline_farm_power_w - 1.0);
-            csv.push_str(&format!(
-                "{k},{},{},{gain},{},{}",
-                info.time_s, step.reward, info.agent_farm_power_w, info.baseline_farm_power_w
+            let scalars = SeriesStep {
+                step: k,
+                time_s: info.time_s,
+                reward: step.reward,
+                gain_pct: gain,
+                agent_farm_power_w: info.agent_farm_power_w,
+                baseline_farm_power_w: info.baseline_farm_power_w,
+            };
+            rows.push((
+                scalars,
+                info.yaw_deg
+                    .iter()
+                    .map(|&yaw_deg| AgentYaw { yaw_deg })
+                    .collect(),
+                info.baseline_yaw_deg
+                    .iter()
+                    .map(|&yaw_deg| BaselineYaw { yaw_deg })
+                    .collect(),
+                info.power_w
+                    .iter()
+                    .map(|&power_w| TurbinePower { power_w })
+                    .collect(),
             ));
-            for v in info
-                .yaw_deg
-                .iter()
-                .chain(&info.baseline_yaw_deg)
-                .chain(&info.power_w)
-            {
-                csv.push_str(&format!(",{v}"));
-            }
-            csv.push('\n');
             let start_s = *start_s.get_or_insert(info.time_s - env_dt_s);
             series.time_s.push(info.time_s - start_s);
             series.gain_pct.push(gain);
@@ -311,7 +315,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         FlowMap::sample(agent, FLOW_CELL_M).draw_png(agent, 1, path)?;
     }
     if let Some(path) = &args.out {
-        std::fs::write(path, csv).with_context(|| format!("writing {}", path.display()))?;
+        write_series(path, n, &rows)?;
     }
     let report = Report {
         controller: controller.kind(),
@@ -351,5 +355,73 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
             report.mean_baseline_power_w / 1e3
         )?;
     }
+    Ok(())
+}
+
+/// The scalar columns of a row of the episode time series (`--out`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct SeriesStep {
+    step: usize,
+    #[serde(serialize_with = "display")]
+    time_s: f64,
+    #[serde(serialize_with = "display")]
+    reward: f64,
+    #[serde(serialize_with = "display")]
+    gain_pct: f64,
+    #[serde(serialize_with = "display")]
+    agent_farm_power_w: f64,
+    #[serde(serialize_with = "display")]
+    baseline_farm_power_w: f64,
+}
+
+/// The agent farm's yaw of one turbine (`yaw_t<i>_deg`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct AgentYaw {
+    #[serde(rename = "yaw_t{}_deg", serialize_with = "display")]
+    yaw_deg: f64,
+}
+
+/// The baseline farm's yaw of one turbine (`baseline_yaw_t<i>_deg`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct BaselineYaw {
+    #[serde(rename = "baseline_yaw_t{}_deg", serialize_with = "display")]
+    yaw_deg: f64,
+}
+
+/// The agent farm's power of one turbine (`power_t<i>_w`).
+#[derive(Debug, Clone, Default, Serialize)]
+struct TurbinePower {
+    #[serde(rename = "power_t{}_w", serialize_with = "display")]
+    power_w: f64,
+}
+
+/// One row of the time series: the scalars, then each per-turbine group for every turbine.
+type SeriesRow = (
+    SeriesStep,
+    Vec<AgentYaw>,
+    Vec<BaselineYaw>,
+    Vec<TurbinePower>,
+);
+
+/// Writes the time series of a farm of `turbines` turbines to `path`.
+fn write_series(path: &Path, turbines: usize, rows: &[SeriesRow]) -> anyhow::Result<()> {
+    let shape: SeriesRow = (
+        SeriesStep::default(),
+        vec![AgentYaw::default(); turbines],
+        vec![BaselineYaw::default(); turbines],
+        vec![TurbinePower::default(); turbines],
+    );
+    let file =
+        std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;
+    let target = path.display().to_string();
+    let mut writer = RowWriter::new(
+        std::io::BufWriter::new(file),
+        &target,
+        &csv_rows::columns(&shape)?,
+    )?;
+    for row in rows {
+        writer.row(row)?;
+    }
+    writer.flush()?;
     Ok(())
 }

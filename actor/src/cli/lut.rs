@@ -10,6 +10,7 @@ use std::time::Instant;
 use anyhow::bail;
 
 use super::steady::{check_direction_deg, OptimizerArgs, SteadyFarmArgs};
+use crate::env::progress_bar;
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 
 /// Arguments of `actor lut`.
@@ -117,7 +118,7 @@ fn build(args: BuildArgs) -> anyhow::Result<()> {
     let (turbine, layout) = args.farm.load()?;
     let expert = args.optimizer.expert(args.farm.deficit)?;
     let started = Instant::now();
-    let lut = YawLut::build(grid, &layout, &turbine, &expert, true);
+    let lut = progress_bar::build_lut(grid, &layout, &turbine, &expert);
     let build_s = started.elapsed().as_secs_f64();
     lut.write_csv(&args.out)?;
     println!(

@@ -10,6 +10,7 @@
 //! * [`controllers`]: the controllers that act in the environment (greedy, constant, expert, LUT,
 //!   policy).
 //! * [`plot`]: the episode figure (farm power gain and yaws over time).
+//! * [`progress_bar`]: the physics' progress reports shown as terminal progress bars.
 //!
 //! ```no_run
 //! use std::sync::Arc;
@@ -32,6 +33,7 @@ pub mod error;
 pub mod history;
 pub mod inflow_source;
 pub mod plot;
+pub mod progress_bar;
 pub mod runner;
 
 pub use conditions::{BoxRef, Conditions, EpisodeLength, EvalCase};

@@ -89,7 +89,7 @@ fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
         env.layout(),
         env.turbine(),
         &optimize::SteadyExpert::default(),
-        false,
+        &crate::physics::progress::Silent,
     )
 }
 

@@ -58,7 +58,7 @@ pub fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         ti: 0.05,
     };
     let expert = optimize::SteadyExpert::default();
-    YawLut::build(grid, env.layout(), env.turbine(), &expert, true)
+    crate::env::progress_bar::build_lut(grid, env.layout(), env.turbine(), &expert)
 }
 
 #[cfg(test)]

@@ -6,8 +6,9 @@
 //! * [`case`]: one case over time: SAC vs LUT vs Greedy, and mean ± std over seeds × boxes.
 //! * [`flow`]: the wake field of an evaluation episode, replayed by the `actor` binary.
 //!
-//! Overlapping lines stay apart by colour, marker and dash pattern together. Text needs a
-//! TrueType font: the file named by `WINDFARM_PLOT_FONT`, else the first of [`FONT_PATHS`].
+//! Overlapping lines stay apart by colour, marker and dash pattern together. Text is drawn with
+//! the font shipped in [`common::fonts`] (registered by [`ensure_font`], which every figure of the
+//! learner calls), so it renders on any machine.
 
 pub mod boxplots;
 pub mod case;
@@ -19,18 +20,12 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use anyhow::{anyhow, bail};
+use common::fonts::{DEJAVU_SANS_TTF, SANS_SERIF};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-/// Where a sans-serif TrueType font is looked for.
-pub const FONT_PATHS: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-];
-
 /// The font family every figure uses.
-pub const FONT: &str = "sans-serif";
+pub const FONT: &str = SANS_SERIF;
 
 /// Colours of the pretraining levels, in level order (colour-blind safe, Okabe–Ito).
 pub const LEVEL_COLOURS: [RGBColor; 6] = [
@@ -46,28 +41,17 @@ pub const LUT_COLOUR: RGBColor = RGBColor(200, 30, 30);
 /// Colour of the Greedy (zero-yaw) controller.
 pub const GREEDY_COLOUR: RGBColor = RGBColor(60, 60, 60);
 
-/// Registers the font once; an error names the places looked at.
+/// Registers the shipped font with plotters, once per process.
 pub fn ensure_font() -> anyhow::Result<()> {
-    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
-    REGISTERED
-        .get_or_init(|| {
-            let from_env = std::env::var("WINDFARM_PLOT_FONT").ok();
-            let candidates: Vec<&str> = from_env.iter().map(String::as_str).chain(FONT_PATHS).collect();
-            for path in &candidates {
-                if let Ok(bytes) = std::fs::read(path) {
-                    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                    if plotters::style::register_font(FONT, FontStyle::Normal, bytes).is_ok() {
-                        return Ok(());
-                    }
-                }
-            }
-            Err(format!(
-                "no TrueType font for the figures (looked at {}); set WINDFARM_PLOT_FONT to a .ttf file",
-                candidates.join(", ")
-            ))
-        })
-        .clone()
-        .map_err(|e| anyhow!(e))
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let registered = REGISTERED.get_or_init(|| {
+        plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU_SANS_TTF).is_ok()
+    });
+    anyhow::ensure!(
+        *registered,
+        "the shipped font common/fonts/DejaVuSans.ttf does not load"
+    );
+    Ok(())
 }
 
 /// A plotters error as an error naming the figure.

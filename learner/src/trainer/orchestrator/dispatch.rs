@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use super::{Halt, Orchestrator, Phased, RECENT_EPISODES};
-use crate::service::events::{CompletedEpisode, RunEvent};
+use crate::service::state::{CompletedEpisode, RunEvent};
 
 impl Orchestrator {
     /// Fails with [`Halt::Stopped`] once a stop is requested.

@@ -15,23 +15,9 @@ use common::controller::{evaluate_task, evaluated_controller, ControllerKind};
 use common::proto::{task, EpisodeReport, Evaluate};
 
 use crate::run::dir::CsvLog;
+use crate::run::eval_csv::EvalRow;
 use crate::run::series::{EpisodeMeta, EpisodeSeries, RoundSeries};
 use crate::service::task_board::WorkItem;
-
-/// Header of `eval.csv`.
-pub const EVAL_HEADER: [&str; 11] = [
-    "snapshot_step",
-    "controller",
-    "policy_version",
-    "case_index",
-    "ws_ms",
-    "wd_deg",
-    "box_id",
-    "steps",
-    "gain_pct",
-    "mean_farm_power_w",
-    "mean_baseline_power_w",
-];
 
 /// Mean % gain over the steps of one evaluation episode.
 pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
@@ -86,7 +72,7 @@ pub struct EvalRound {
     expected: usize,
     snapshot_step: u64,
     gains: BTreeMap<ControllerKind, Vec<f64>>,
-    rows: Vec<Vec<String>>,
+    rows: Vec<EvalRow>,
     series: RoundSeries,
 }
 
@@ -131,19 +117,19 @@ impl EvalRound {
             "an episode of snapshot {snapshot_step} in the round of {}",
             self.snapshot_step
         );
-        self.rows.push(vec![
-            snapshot_step.to_string(),
-            controller.to_string(),
-            policy_version.to_string(),
-            case_index.to_string(),
-            format!("{:.3}", report.ws_ms),
-            format!("{:.3}", report.wd_deg),
-            report.box_id.clone(),
-            report.steps.to_string(),
-            format!("{gain:.4}"),
-            format!("{:.1}", report.mean_farm_power_w),
-            format!("{:.1}", report.mean_baseline_power_w),
-        ]);
+        self.rows.push(EvalRow {
+            snapshot_step: *snapshot_step,
+            controller: controller.to_string(),
+            policy_version: *policy_version,
+            case_index: *case_index,
+            ws_ms: report.ws_ms,
+            wd_deg: report.wd_deg,
+            box_id: report.box_id.clone(),
+            steps: report.steps,
+            gain_pct: gain,
+            mean_farm_power_w: report.mean_farm_power_w,
+            mean_baseline_power_w: report.mean_baseline_power_w,
+        });
         self.gains.entry(*controller).or_default().push(gain);
         // Episodes from simulators that send no per-step series are stored with none.
         let turbines = self.series.turbines;
@@ -182,14 +168,14 @@ impl EvalRound {
 
     /// Writes the complete round: its rows to `eval.csv` (sorted by controller and case) and its
     /// series to `series_path`.
-    pub fn write(mut self, log: &mut CsvLog, series_path: &Path) -> anyhow::Result<()> {
+    pub fn write(mut self, log: &mut CsvLog<EvalRow>, series_path: &Path) -> anyhow::Result<()> {
         anyhow::ensure!(self.is_complete(), "writing an incomplete evaluation round");
         self.series.episodes.sort_by(|a, b| {
             (&a.meta.controller, a.meta.case_index).cmp(&(&b.meta.controller, b.meta.case_index))
         });
         self.series.write(series_path)?;
         self.rows
-            .sort_by(|a, b| (&a[1], a[3].parse::<u32>().ok()).cmp(&(&b[1], b[3].parse().ok())));
+            .sort_by(|a, b| (&a.controller, a.case_index).cmp(&(&b.controller, b.case_index)));
         for row in &self.rows {
             log.row(row)?;
         }

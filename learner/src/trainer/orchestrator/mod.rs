@@ -16,7 +16,7 @@
 //!    policy).
 //!
 //! Everything runs on one blocking thread that owns the networks and all work generation. It
-//! sleeps only on its event inbox ([`crate::service::inbox`]): the handlers report what happened,
+//! sleeps only on its event inbox ([`crate::service::state::EventInbox`]): the handlers report what happened,
 //! the inbox wakes it at the next lease deadline, and a stop request arrives as an event too.
 //!
 //! **Stopping** ([`stop`]): a requested stop is noticed between two updates, between two events or
@@ -42,13 +42,15 @@ use common::shutdown::Shutdown;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
-use crate::service::inbox::EventInbox;
-use crate::service::state::SharedState;
+use crate::run::eval_csv::EvalRow;
+use crate::run::metrics_csv::MetricsRow;
+use crate::run::pretrain_csv::PretrainRow;
+use crate::service::state::{EventInbox, SharedState};
 use crate::service::task_board::WorkItem;
 use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
 use collection::Collection;
-use evaluation::{EvalRound, EVAL_HEADER};
+use evaluation::EvalRound;
 use progress::RunProgress;
 
 /// Where a run starts.
@@ -100,8 +102,8 @@ pub struct Orchestrator {
     collection: Collection,
     /// `(env_steps, updates)` of the newest checkpoint on disk.
     saved: Option<(u64, u64)>,
-    eval_log: CsvLog,
-    metrics_log: CsvLog,
+    eval_log: CsvLog<EvalRow>,
+    metrics_log: CsvLog<MetricsRow>,
     last_progress_line: Instant,
     recent_rewards: std::collections::VecDeque<f64>,
 }
@@ -140,8 +142,8 @@ impl Orchestrator {
                 (Some(saved), *parts)
             }
         };
-        let eval_log = CsvLog::append(&run.csv("eval.csv"), &EVAL_HEADER)?;
-        let metrics_log = CsvLog::append(&run.csv("metrics.csv"), &training::METRICS_HEADER)?;
+        let eval_log = CsvLog::append(&run.csv("eval.csv"))?;
+        let metrics_log = CsvLog::append(&run.csv("metrics.csv"))?;
         Ok(Self {
             config,
             run,
@@ -301,18 +303,15 @@ impl Orchestrator {
             ("pretrain_policy.csv", &report.policy.curve),
             ("pretrain_critic.csv", &report.critic.curve),
         ] {
-            let mut log = CsvLog::append(
-                &self.run.csv(name),
-                &["epoch", "train_loss", "validation_loss"],
-            )?;
+            let mut log = CsvLog::append(&self.run.csv(name))?;
             for (epoch, (train, validation)) in
                 curve.train.iter().zip(&curve.validation).enumerate()
             {
-                log.row(&[
-                    (epoch + 1).to_string(),
-                    format!("{train:.6}"),
-                    format!("{validation:.6}"),
-                ])?;
+                log.row(&PretrainRow {
+                    epoch: epoch + 1,
+                    train_loss: *train,
+                    validation_loss: *validation,
+                })?;
             }
         }
         tracing::info!(

@@ -76,8 +76,8 @@ mod tests {
 
     #[test]
     fn progress_round_trips_and_schedules_snapshots() {
-        let dir = std::env::temp_dir().join(format!("progress-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir_tmp = tempfile::tempdir().unwrap();
+        let dir = dir_tmp.path();
         let progress = RunProgress {
             env_steps: 1234,
             policy_version: 5,
@@ -88,8 +88,8 @@ mod tests {
             interrupted: false,
             next_snapshot_step: None,
         };
-        progress.save(&dir).unwrap();
-        assert_eq!(RunProgress::load(&dir).unwrap(), progress);
+        progress.save(dir).unwrap();
+        assert_eq!(RunProgress::load(dir).unwrap(), progress);
         assert_eq!(progress.next_snapshot(1000), 2000);
         assert!(
             progress.round_owed(),
@@ -101,8 +101,8 @@ mod tests {
             next_snapshot_step: Some(1000),
             ..progress
         };
-        stopped.save(&dir).unwrap();
-        let loaded = RunProgress::load(&dir).unwrap();
+        stopped.save(dir).unwrap();
+        let loaded = RunProgress::load(dir).unwrap();
         assert_eq!(loaded, stopped);
         assert!(!loaded.round_owed());
         assert_eq!(loaded.next_snapshot(1000), 1000);
@@ -112,8 +112,7 @@ mod tests {
             "env_steps = 10\npolicy_version = 1\ntraining_episodes = 1\npretrained = true\nreferences_evaluated = false\n",
         )
         .unwrap();
-        let old = RunProgress::load(&dir).unwrap();
+        let old = RunProgress::load(dir).unwrap();
         assert!(!old.interrupted && old.next_snapshot_step.is_none());
-        std::fs::remove_dir_all(dir).unwrap();
     }
 }
