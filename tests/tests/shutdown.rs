@@ -211,9 +211,9 @@ async fn stops_in_pretraining_and_in_an_evaluation_round_end_quickly_and_resume(
     let dir = scratch_dir("stop-phases");
     // Pretraining that would go on for ever, and evaluation episodes ten times longer than tiny's.
     let config = tiny_with(&dir, "phases", |c| {
-        let actor = table(c, &["pretrain", "actor"]);
-        actor.insert("max_epochs".into(), 1_000_000.into());
-        actor.insert("patience".into(), 1_000_000.into());
+        let policy = table(c, &["pretrain", "policy"]);
+        policy.insert("max_epochs".into(), 1_000_000.into());
+        policy.insert("patience".into(), 1_000_000.into());
         table(c, &["env", "timing"]).insert("evaluation_duration_s".into(), 2000.0.into());
     });
     let start = |args: &[&str]| with_local_actors(&dir, args);
@@ -242,7 +242,7 @@ async fn stops_in_pretraining_and_in_an_evaluation_round_end_quickly_and_resume(
     // unfinished round left no rows.
     let run_config = run.join("config.toml");
     let mut saved = read_toml(&run_config);
-    table(&mut saved, &["pretrain", "actor"]).insert("max_epochs".into(), 5.into());
+    table(&mut saved, &["pretrain", "policy"]).insert("max_epochs".into(), 5.into());
     std::fs::write(&run_config, toml::to_string(&saved).unwrap()).unwrap();
     let learner = start(&resume);
     wait_for_status(
