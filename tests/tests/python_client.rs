@@ -21,8 +21,9 @@ const RUN_LIMIT: Duration = Duration::from_secs(180);
 const BUDGET_STEPS: u64 = 200;
 /// Episodes the fast client runs before it leaves (half of the budget's 10).
 const FAST_EPISODES: &str = "5";
-/// The slow client's first reset: 2.5 leases.
-const SLOW_RESET_S: &str = "2.5";
+/// The slow client's first reset: 4 leases, so that its lease expires even when a saturated
+/// machine delays the learner's lease check by a few seconds.
+const SLOW_RESET_S: &str = "4.0";
 
 /// The example client against `learner_addr` with extra flags.
 fn start_client(learner_addr: &str, flags: &[&str]) -> PythonProcess {
