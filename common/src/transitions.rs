@@ -215,6 +215,19 @@ impl Transitions {
         self.truncated.push(flag(end == StepEnd::Truncated));
     }
 
+    /// Appends row `row` of `src`, which must have the same dimensions (a sampler's gather).
+    pub fn push_row_of(&mut self, src: &Transitions, row: usize) {
+        let widths = src.widths();
+        for ((dst, col), w) in self
+            .columns_mut()
+            .into_iter()
+            .zip(src.columns())
+            .zip(widths)
+        {
+            dst.extend_from_slice(&col[row * w..(row + 1) * w]);
+        }
+    }
+
     /// Appends every row of `other`, which must have the same dimensions.
     pub fn append(&mut self, other: &Transitions) -> Result<(), TransitionsError> {
         if (other.obs_dim, other.act_dim) != (self.obs_dim, self.act_dim) {

@@ -1,7 +1,11 @@
 //! The fine-tuning options (`learner::trainer::finetune`): each does what it says, and with all of
 //! them off the SAC update is bit for bit the paper's.
 
-use learner::bench::synthetic_replay;
+use learner::bench::{synthetic_demos, synthetic_replay};
+use learner::trainer::finetune::{
+    calibrate, AlphaStart, DemoRows, FineTuner, Finetune, FinetuneConfig, TargetEntropy,
+};
+use learner::trainer::sac::networks::ExpertActions;
 use learner::trainer::sac::{Sac, SacConfig};
 
 const OBS: usize = 24;
@@ -50,4 +54,205 @@ fn default_updates_are_pinned_bit_for_bit() {
     // The digest the update gave before the fine-tuning options existed: with every option off,
     // an update is the paper's (stable-baselines3's order) to the last bit.
     assert_eq!(default_update_digest(), 0x25c9_5507_7fb2_8b26);
+}
+
+fn demos() -> common::demos::DemoSet {
+    synthetic_demos(10, 50, OBS, ACT, 11)
+}
+
+fn tuner(settings: Finetune) -> FineTuner {
+    FineTuner::new(settings, Some(&demos()), 1e-6)
+}
+
+fn values(t: &tch::Tensor) -> Vec<f32> {
+    Vec::<f32>::try_from(&t.detach().view([-1])).expect("f32 values")
+}
+
+#[test]
+fn the_default_options_leave_the_update_bit_for_bit_the_papers() {
+    tch::set_num_threads(1);
+    let tuner = tuner(FinetuneConfig::default().resolve());
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    for _ in 0..50 {
+        let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
+        tuner.update(&mut sac, &batch);
+    }
+    let through_tuner = digest(&[
+        &sac.policy.params.flat,
+        &sac.critic.params.flat,
+        &sac.critic_target.params.flat,
+        &sac.log_alpha,
+    ]);
+    assert_eq!(through_tuner, default_update_digest());
+}
+
+#[test]
+fn the_warm_up_freezes_the_policy_and_trains_critics_and_alpha() {
+    let tuner = tuner(Finetune {
+        critic_warmup_updates: 5,
+        ..Finetune::PAPER
+    });
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    let policy0 = values(&sac.policy.params.flat);
+    let (critic0, alpha0) = (values(&sac.critic.params.flat), sac.alpha());
+    for _ in 0..5 {
+        let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
+        tuner.update(&mut sac, &batch);
+    }
+    assert_eq!(values(&sac.policy.params.flat), policy0, "the policy moved");
+    assert_ne!(values(&sac.critic.params.flat), critic0);
+    assert_ne!(sac.alpha(), alpha0);
+    let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
+    tuner.update(&mut sac, &batch);
+    assert_ne!(
+        values(&sac.policy.params.flat),
+        policy0,
+        "update 6 trains it"
+    );
+}
+
+#[test]
+fn a_demo_share_fills_that_part_of_every_batch_with_demonstration_rows() {
+    let mut marked = demos();
+    for episode in &mut marked.episodes {
+        episode.rewards.fill(99.0);
+    }
+    let settings = Finetune {
+        demo_share: 0.25,
+        ..Finetune::PAPER
+    };
+    let tuner = FineTuner::new(settings, Some(&marked), 1e-6);
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    for update in 0..20 {
+        let batch = tuner.batch(&mut replay, 256, update).unwrap();
+        assert_eq!(batch.len(), 256);
+        let from_demos = batch.rewards.iter().filter(|&&r| r == 99.0).count();
+        assert_eq!(from_demos, 64, "a quarter of the batch");
+        assert!(batch.rewards[192..].iter().all(|&r| r == 99.0));
+    }
+    // The same update draws the same rows (a resumed run repeats them).
+    let again = tuner.batch(&mut synthetic_replay(OBS, ACT, 500, 3), 256, 0);
+    assert_eq!(
+        again.unwrap().obs[192 * OBS..],
+        tuner
+            .batch(&mut synthetic_replay(OBS, ACT, 500, 3), 256, 0)
+            .unwrap()
+            .obs[192 * OBS..]
+    );
+    // Without demonstrations (the None level) the share does nothing.
+    let none = FineTuner::new(settings, None, 1e-6);
+    assert!(none
+        .batch(&mut replay, 256, 0)
+        .unwrap()
+        .rewards
+        .iter()
+        .all(|&r| r != 99.0));
+}
+
+/// `−mean log π(a|s)` of the demonstrations under the agent's policy.
+fn demo_nll(sac: &Sac) -> f64 {
+    let rows = DemoRows::new(&demos(), 0).unwrap();
+    let all = rows.all();
+    let obs = tch::Tensor::from_slice(&all.obs).view([-1, OBS as i64]);
+    let actions = tch::Tensor::from_slice(&all.actions).view([-1, ACT as i64]);
+    let expert = ExpertActions::new(&actions, 1e-6);
+    tch::no_grad(|| {
+        -sac.policy
+            .log_density(&obs, &expert.pre_squash, &expert.log_det)
+            .mean(tch::Kind::Float)
+            .double_value(&[])
+    })
+}
+
+#[test]
+fn the_cloning_term_holds_the_policy_to_the_demonstrations_while_its_weight_lasts() {
+    let run = |bc_weight: f64| {
+        let tuner = tuner(Finetune {
+            bc_weight,
+            bc_decay_updates: 1_000,
+            ..Finetune::PAPER
+        });
+        let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+        let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+        for _ in 0..200 {
+            let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
+            tuner.update(&mut sac, &batch);
+        }
+        demo_nll(&sac)
+    };
+    let (without, with) = (run(0.0), run(10.0));
+    assert!(
+        with < without - 0.3,
+        "NLL of the demonstrations: {with} with the term, {without} without"
+    );
+}
+
+#[test]
+fn the_calibration_sets_alpha_and_the_target_entropy_from_the_pretrained_policy() {
+    let rows = DemoRows::new(&demos(), 0).unwrap();
+    let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    let settings = Finetune {
+        alpha_start: AlphaStart::Matched,
+        alpha_entropy_share: 0.1,
+        target_entropy: TargetEntropy::Pretrained,
+        ..Finetune::PAPER
+    };
+    let done = calibrate(&mut sac, &rows, &settings, 64);
+    // An independent estimate of the policy's log-density on the same states.
+    let log_probs = sac.sampled_log_probs(&rows.all().obs);
+    let n = log_probs.len() as f64;
+    let mean_log_prob = log_probs.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+    let mean_abs_log_prob = log_probs.iter().map(|&v| f64::from(v.abs())).sum::<f64>() / n;
+    let reward_scale = rows
+        .all()
+        .rewards
+        .iter()
+        .map(|r| f64::from(r.abs()))
+        .sum::<f64>()
+        / n;
+    let entropy = done.target_entropy.expect("set");
+    assert!(
+        (entropy + mean_log_prob).abs() < 0.05 * mean_log_prob.abs(),
+        "{entropy} vs {mean_log_prob}"
+    );
+    assert_eq!(sac.config.target_entropy, Some(entropy));
+    let alpha = done.alpha.expect("set");
+    let expected = 0.1 * reward_scale / mean_abs_log_prob;
+    assert!(
+        (alpha / expected - 1.0).abs() < 0.05,
+        "α₀ {alpha}, expected ≈ {expected}"
+    );
+    assert!((sac.alpha() / alpha - 1.0).abs() < 1e-5);
+    assert_eq!(sac.updates_done, 0);
+}
+
+#[test]
+fn critic_td_pretraining_moves_only_the_critics_and_counts_no_update() {
+    let rows = DemoRows::new(&demos(), 0).unwrap();
+    let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    let policy0 = values(&sac.policy.params.flat);
+    let (critic0, target0, alpha0) = (
+        values(&sac.critic.params.flat),
+        values(&sac.critic_target.params.flat),
+        sac.alpha(),
+    );
+    let settings = Finetune {
+        critic_td_updates: 300,
+        ..Finetune::PAPER
+    };
+    let done = calibrate(&mut sac, &rows, &settings, 64);
+    let (first, last) = done.critic_td_loss.expect("updates ran");
+    assert!(first.is_finite() && last.is_finite());
+    assert!(last < first, "the soft Bellman loss fell: {first} → {last}");
+    assert_eq!(values(&sac.policy.params.flat), policy0);
+    assert_ne!(values(&sac.critic.params.flat), critic0);
+    assert_ne!(
+        values(&sac.critic_target.params.flat),
+        target0,
+        "Polyak steps"
+    );
+    assert_eq!((sac.alpha(), sac.updates_done), (alpha0, 0));
+    assert_eq!(done.alpha, None);
 }

@@ -6,6 +6,7 @@
 //! [env]                   # common::env_config::EnvConfig (farm, timing, observation, ...)
 //! [sac]                   # learner::trainer::sac::SacConfig
 //! [pretrain]              # learner::trainer::bc::PretrainConfig (policy and critic BC)
+//! [finetune]              # learner::trainer::finetune::FinetuneConfig (all off: the paper)
 //! [replay]                # learner::trainer::replay::ReplayConfig
 //! [rate_limiter]          # learner::service::rate_limiter::RateLimiterConfig
 //! [schedule]              # phases: demonstrations, step budget, snapshots, evaluation
@@ -23,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::service::rate_limiter::RateLimiterConfig;
 use crate::trainer::bc::PretrainConfig;
+use crate::trainer::finetune::FinetuneConfig;
 use crate::trainer::replay::ReplayConfig;
 use crate::trainer::sac::SacConfig;
 
@@ -49,6 +51,9 @@ pub struct RunConfig {
     /// Behaviour-cloning pretraining of policy and critics.
     #[serde(default)]
     pub pretrain: PretrainConfig,
+    /// Options for the move from the pretrained agent to online SAC; all off by default.
+    #[serde(default)]
+    pub finetune: FinetuneConfig,
     /// Replay buffer.
     #[serde(default)]
     pub replay: ReplayConfig,
@@ -172,6 +177,8 @@ impl RunConfig {
         let p = &mut self.pretrain;
         p.policy.seed = agent_stream_seed(run, AgentStream::PolicyBc, p.policy.seed);
         p.critic.seed = agent_stream_seed(run, AgentStream::CriticBc, p.critic.seed);
+        let f = &mut self.finetune;
+        f.seed = agent_stream_seed(run, AgentStream::Demos, f.seed);
         self
     }
 
@@ -222,6 +229,9 @@ impl RunConfig {
         if self.sac.batch_size == 0 {
             return Err(field("sac.batch_size", "must be at least 1"));
         }
+        self.finetune
+            .validate()
+            .map_err(|(name, reason)| field(&name, &reason))?;
         if let Some(study) = &self.study {
             study
                 .validate()

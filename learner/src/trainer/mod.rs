@@ -4,12 +4,14 @@
 //!   evaluation) and the work it generates for actors.
 //! * [`sac`]: Soft Actor-Critic (networks, configuration, the update).
 //! * [`bc`]: behaviour-cloning pretraining of the policy and the critics.
+//! * [`finetune`]: options for the move from the pretrained agent to online SAC (all off by default).
 //! * [`replay`]: the replay buffer.
 //! * [`checkpoint`]: saving and resuming the learner bit-identically.
 //! * [`seeds`]: the run's stable seeds; [`torch_setup`]: libtorch threading and device selection.
 
 pub mod bc;
 pub mod checkpoint;
+pub mod finetune;
 pub mod orchestrator;
 pub mod replay;
 pub mod sac;

@@ -187,17 +187,9 @@ impl ReplayBuffer {
             return None;
         }
         let mut out = Transitions::with_capacity(self.data.obs_dim, self.data.act_dim, batch_size);
-        let widths = self.data.widths();
         for _ in 0..batch_size {
             let i = self.rng.gen_range(0..self.len);
-            for ((dst, src), w) in out
-                .columns_mut()
-                .into_iter()
-                .zip(self.data.columns())
-                .zip(widths)
-            {
-                dst.extend_from_slice(&src[i * w..(i + 1) * w]);
-            }
+            out.push_row_of(&self.data, i);
         }
         Some(out)
     }

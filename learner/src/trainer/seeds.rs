@@ -26,6 +26,8 @@ pub enum AgentStream {
     PolicyBc,
     /// Train/validation split and shuffles of the critics' return regression.
     CriticBc,
+    /// Draws of demonstration rows during fine-tuning (`[finetune]`).
+    Demos,
 }
 
 impl AgentStream {
@@ -35,6 +37,7 @@ impl AgentStream {
             AgentStream::Replay => 0x52_45_50,   // "REP"
             AgentStream::PolicyBc => 0x42_43_41, // "BCA"
             AgentStream::CriticBc => 0x42_43_43, // "BCC"
+            AgentStream::Demos => 0x44_45_4d,    // "DEM"
         }
     }
 }

@@ -16,7 +16,7 @@ use tch::{Device, Kind, Tensor};
 use super::error::BcError;
 use super::{fit, phase_rng, stack, LossCurve, Schedule, Split};
 use crate::trainer::sac::adam::Adam;
-use crate::trainer::sac::networks::PolicyNetwork;
+use crate::trainer::sac::networks::{ExpertActions, PolicyNetwork};
 
 /// Settings of policy behaviour cloning.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -75,19 +75,18 @@ pub fn pretrain_policy(
     let mut rng = phase_rng(config.seed);
     let obs = stack(demos, |e| &e.obs, demos.obs_dim, device);
     let expert = stack(demos, |e| &e.actions, demos.act_dim, device);
-    let clipped = expert.clamp(-1.0 + config.action_clip_eps, 1.0 - config.action_clip_eps);
-    let pre_squash = clipped.atanh();
-    let log_det = (-clipped.square() + 1.0)
-        .log()
-        .sum_dim_intlist(-1, false, None);
+    let targets = ExpertActions::new(&expert, config.action_clip_eps);
     let mut split = Split::new(demos.steps(), config.validation_fraction, &mut rng)?;
     let val = Tensor::from_slice(&split.validation).to_device(device);
     let nll = |policy: &PolicyNetwork, rows: &Tensor| {
-        let (mean, log_std) = policy.forward(&obs.index_select(0, rows));
-        let z = (pre_squash.index_select(0, rows) - mean) / log_std.exp();
-        let gaussian = (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln())
-            .sum_dim_intlist(-1, false, None);
-        -(gaussian - log_det.index_select(0, rows)).mean(Kind::Float)
+        let picked = targets.select(rows);
+        -policy
+            .log_density(
+                &obs.index_select(0, rows),
+                &picked.pre_squash,
+                &picked.log_det,
+            )
+            .mean(Kind::Float)
     };
 
     let mut adam = Adam::new(

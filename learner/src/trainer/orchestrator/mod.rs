@@ -7,6 +7,7 @@
 //!    is broadcast as version 1.
 //! 3. **Snapshot at step 0**: a checkpoint of the pretrained agent and the evaluation of the
 //!    initial policy and, once, of the reference controllers (Greedy and LUT by default).
+//!    The fine-tuning options (`[finetune]`, [`finetuning`]) then adjust α and the critics.
 //! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows
 //!    ([`collection`]); each committed episode goes into the replay buffer and the learner runs the
 //!    updates the schedule allows, broadcasting weights every `broadcast_interval_updates`.
@@ -27,6 +28,7 @@
 pub mod collection;
 mod dispatch;
 pub mod evaluation;
+mod finetuning;
 pub mod progress;
 mod stop;
 mod training;
@@ -47,6 +49,7 @@ use crate::run::metrics_csv::MetricsRow;
 use crate::run::pretrain_csv::PretrainRow;
 use crate::service::state::{EventInbox, SharedState};
 use crate::service::task_board::WorkItem;
+use crate::trainer::finetune::FineTuner;
 use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
 use collection::Collection;
@@ -100,6 +103,8 @@ pub struct Orchestrator {
     replay: ReplayBuffer,
     progress: RunProgress,
     collection: Collection,
+    /// What the online updates train and which rows their batches hold (`[finetune]`).
+    finetuner: FineTuner,
     /// `(env_steps, updates)` of the newest checkpoint on disk.
     saved: Option<(u64, u64)>,
     eval_log: CsvLog<EvalRow>,
@@ -142,6 +147,7 @@ impl Orchestrator {
                 (Some(saved), *parts)
             }
         };
+        let finetuner = FineTuner::new(config.finetune.resolve(), None, 0.0);
         let eval_log = CsvLog::append(&run.csv("eval.csv"))?;
         let metrics_log = CsvLog::append(&run.csv("metrics.csv"))?;
         Ok(Self {
@@ -154,6 +160,7 @@ impl Orchestrator {
             replay,
             progress,
             collection: Collection::default(),
+            finetuner,
             saved,
             eval_log,
             metrics_log,
@@ -175,7 +182,12 @@ impl Orchestrator {
         if !self.progress.pretrained {
             let demos = self.collect_demonstrations()?;
             self.pretrain(&demos)?;
+            self.calibrate_for_finetuning(&demos);
+            self.finetuner = self.online_finetuner(Some(&demos));
             self.progress.pretrained = true;
+        } else {
+            let demos = self.stored_demos()?;
+            self.finetuner = self.online_finetuner(demos.as_ref());
         }
         // Version 1 after pretraining; on resume, the restored policy under the next version
         // (the new process has broadcast nothing yet).
@@ -228,17 +240,9 @@ impl Orchestrator {
     fn collect_demonstrations(&mut self) -> Phased<DemoSet> {
         let dims = self.state.run.dims;
         let wanted = self.config.schedule.demo_episodes;
-        if wanted > 0 && self.run.demos().is_file() {
-            let stored = DemoSet::read(&self.run.demos())?;
-            if stored.obs_dim == dims.observation_dim
-                && stored.act_dim == dims.action_dim
-                && stored.episodes.len() as u64 >= wanted
-            {
-                tracing::info!(episodes = wanted, "reusing the stored demonstrations");
-                let mut demos = stored;
-                demos.episodes.truncate(wanted as usize);
-                return Ok(demos);
-            }
+        if let Some(demos) = self.stored_demos()? {
+            tracing::info!(episodes = wanted, "reusing the stored demonstrations");
+            return Ok(demos);
         }
         let mut demos = DemoSet {
             obs_dim: dims.observation_dim,

@@ -95,10 +95,11 @@ impl Orchestrator {
         let mut ran = 0;
         for _ in 0..due {
             self.handle_waiting_events()?;
-            let Some(batch) = self.replay.sample(batch_size) else {
+            let updates = self.sac.updates_done;
+            let Some(batch) = self.finetuner.batch(&mut self.replay, batch_size, updates) else {
                 break;
             };
-            let metrics = self.sac.update(&batch);
+            let metrics = self.finetuner.update(&mut self.sac, &batch);
             self.state.limiter.record_update();
             ran += 1;
             let updates = self.sac.updates_done;

@@ -25,4 +25,4 @@ pub mod networks;
 pub mod update;
 
 pub use config::SacConfig;
-pub use update::{Sac, UpdateMetrics};
+pub use update::{BcTerm, Sac, UpdateMetrics, UpdatePlan};

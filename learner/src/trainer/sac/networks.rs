@@ -169,6 +169,16 @@ impl PolicyNetwork {
         }
     }
 
+    /// `log π(a|s)` of given actions, `[B]`, from their pre-squash values `â = atanh(a)` and the
+    /// change-of-variables term `Σ_d log(1 − a_d²)` ([`ExpertActions`] computes both once).
+    pub fn log_density(&self, obs: &Tensor, pre_squash: &Tensor, log_det: &Tensor) -> Tensor {
+        let (mean, log_std) = self.forward(obs);
+        let z = (pre_squash - mean) / log_std.exp();
+        let gaussian = (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln())
+            .sum_dim_intlist(-1, false, None);
+        gaussian - log_det
+    }
+
     /// The network in `common`'s policy weight format (what actors load for inference).
     pub fn export(&self) -> Vec<NamedTensor> {
         let mut out: Vec<NamedTensor> = self
@@ -184,6 +194,38 @@ impl PolicyNetwork {
             data: bounds,
         });
         out
+    }
+}
+
+/// Given actions in `[-1, 1]` (an expert's), ready for [`PolicyNetwork::log_density`]: clipped into
+/// `[−1 + ε, 1 − ε]`, inverted through the squashing and with their log-determinant term.
+#[derive(Debug)]
+pub struct ExpertActions {
+    /// `â = atanh(clip(a))`, `[B, act_dim]`.
+    pub pre_squash: Tensor,
+    /// `Σ_d log(1 − clip(a)_d²)`, `[B]` (`tanh² â = a²`, so no `tanh` is needed).
+    pub log_det: Tensor,
+}
+
+impl ExpertActions {
+    /// Prepares `actions` (`[B, act_dim]`), clipping them `clip_eps` inside the bounds.
+    pub fn new(actions: &Tensor, clip_eps: f64) -> Self {
+        let clipped = actions.clamp(-1.0 + clip_eps, 1.0 - clip_eps);
+        let log_det = (-clipped.square() + 1.0)
+            .log()
+            .sum_dim_intlist(-1, false, None);
+        Self {
+            pre_squash: clipped.atanh(),
+            log_det,
+        }
+    }
+
+    /// The rows `rows` (an index tensor) of both parts.
+    pub fn select(&self, rows: &Tensor) -> Self {
+        Self {
+            pre_squash: self.pre_squash.index_select(0, rows),
+            log_det: self.log_det.index_select(0, rows),
+        }
     }
 }
 

@@ -19,7 +19,7 @@ use tch::{Device, Kind, Tensor};
 
 use super::adam::Adam;
 use super::config::SacConfig;
-use super::networks::{PolicyNetwork, TwinCritic};
+use super::networks::{ExpertActions, PolicyNetwork, TwinCritic};
 
 /// Scalars of one update, namespaced like the metrics they become (`losses/critic`, …).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,6 +34,46 @@ pub struct UpdateMetrics {
     pub alpha: f64,
     /// `charts/q_mean`: mean of `Q_φ1(s, a)` over the batch.
     pub q_mean: f64,
+}
+
+/// What one update trains besides the critics (which always train).
+#[derive(Debug, Clone, Copy)]
+pub struct UpdatePlan<'a> {
+    /// Whether the policy network takes its step (false: frozen, as in a critic warm-up).
+    pub train_policy: bool,
+    /// Whether the entropy coefficient α takes its step.
+    pub train_alpha: bool,
+    /// A behaviour-cloning term added to the policy loss.
+    pub bc: Option<BcTerm<'a>>,
+}
+
+impl UpdatePlan<'_> {
+    /// The paper's update: policy, critics and α all train, no extra term.
+    pub const FULL: UpdatePlan<'static> = UpdatePlan {
+        train_policy: true,
+        train_alpha: true,
+        bc: None,
+    };
+}
+
+/// `weight · (−mean log π(a|s))` over demonstration rows, added to the policy loss.
+#[derive(Debug, Clone, Copy)]
+pub struct BcTerm<'a> {
+    /// Demonstration rows (only `obs` and `actions` are used).
+    pub demos: &'a Transitions,
+    /// The term's weight.
+    pub weight: f64,
+    /// Demonstrated actions are clipped this far inside `[-1, 1]` before `atanh`.
+    pub action_clip_eps: f64,
+}
+
+/// A batch's columns as tensors.
+struct BatchTensors {
+    obs: Tensor,
+    actions: Tensor,
+    rewards: Tensor,
+    next_obs: Tensor,
+    not_terminal: Tensor,
 }
 
 /// The learner's state: networks, optimisers, counters and the noise stream.
@@ -120,60 +160,64 @@ impl Sac {
         self.log_alpha.exp().double_value(&[0])
     }
 
-    /// One gradient update on a batch sampled from the replay buffer.
+    /// Sets the entropy coefficient α (its optimiser state is left as it is).
+    pub fn set_alpha(&mut self, alpha: f64) {
+        let value = Tensor::from_slice(&[alpha.ln() as f32]).to_device(self.device);
+        tch::no_grad(|| self.log_alpha.copy_(&value));
+    }
+
+    /// `log π(ã|s)` of actions the policy samples for `obs` (row-major, `obs_dim` per row), with
+    /// noise from the agent's stream; no gradients.
+    pub fn sampled_log_probs(&mut self, obs: &[f32]) -> Vec<f32> {
+        let b = (obs.len() / self.obs_dim) as i64;
+        let obs = Tensor::from_slice(obs)
+            .view([b, self.obs_dim as i64])
+            .to_device(self.device);
+        let noise = self.noise(b);
+        let log_prob = tch::no_grad(|| self.policy.sample(&obs, &noise).log_prob);
+        Vec::<f32>::try_from(&log_prob.to_device(Device::Cpu)).expect("float log-densities")
+    }
+
+    /// One gradient update on a batch sampled from the replay buffer: the paper's update, every
+    /// part trained ([`UpdatePlan::FULL`]).
     pub fn update(&mut self, batch: &Transitions) -> UpdateMetrics {
+        self.update_with(batch, &UpdatePlan::FULL)
+    }
+
+    /// One gradient update doing what `plan` says (the fine-tuning options of
+    /// `crate::trainer::finetune` freeze the policy network or add a behaviour-cloning term); the
+    /// critics always train, and the update counts in [`Sac::updates_done`].
+    pub fn update_with(&mut self, batch: &Transitions, plan: &UpdatePlan) -> UpdateMetrics {
+        let t = self.batch_tensors(batch);
         let b = batch.len() as i64;
-        let column = |v: &[f32], width: usize| {
-            Tensor::from_slice(v)
-                .view([b, width as i64])
-                .to_device(self.device)
-        };
-        let (obs, actions) = (
-            column(&batch.obs, self.obs_dim),
-            column(&batch.actions, self.act_dim),
-        );
-        let (rewards, next_obs) = (
-            column(&batch.rewards, 1).view([b]),
-            column(&batch.next_obs, self.obs_dim),
-        );
-        let not_terminal = -column(&batch.terminal, 1).view([b]) + 1.0;
         let noise_now = self.noise(b);
         let noise_next = self.noise(b);
 
         // 1. Current-policy actions, kept with their graph for the policy loss.
-        let pi = self.policy.sample(&obs, &noise_now);
+        let pi = self.policy.sample(&t.obs, &noise_now);
 
         // 2. Entropy coefficient α, tuned towards the target entropy H̄.
         let target_entropy = self.config.target_entropy_for(self.act_dim);
         let alpha_loss =
             -(&self.log_alpha * (pi.log_prob.detach() + target_entropy)).mean(Kind::Float);
         let alpha = self.log_alpha.detach().exp();
-        self.alpha_opt.minimise(&alpha_loss, &mut self.log_alpha);
+        if plan.train_alpha {
+            self.alpha_opt.minimise(&alpha_loss, &mut self.log_alpha);
+        }
 
         // 3. Critics against the clipped double-Q soft target.
-        let target = tch::no_grad(|| {
-            let next = self.policy.sample(&next_obs, &noise_next);
-            let q_next = self
-                .critic_target
-                .forward(&next_obs, &next.action)
-                .amin(0, false)
-                - &alpha * next.log_prob;
-            rewards + not_terminal * q_next * self.config.gamma
-        });
-        let q = self.critic.forward(&obs, &actions);
-        let critic_loss = (&q - target.unsqueeze(0))
-            .square()
-            .mean_dim(1, false, None)
-            .sum(Kind::Float)
-            * 0.5;
-        self.critic_opt
-            .minimise(&critic_loss, &mut self.critic.params.flat);
+        let (critic_loss, q) = self.critic_step(&t, &alpha, &noise_next);
 
         // 4. Policy: maximise the soft value of its own actions under the updated critics.
-        let q_pi = self.critic.forward(&obs, &pi.action).amin(0, false);
-        let policy_loss = (&alpha * &pi.log_prob - q_pi).mean(Kind::Float);
-        self.policy_opt
-            .minimise(&policy_loss, &mut self.policy.params.flat);
+        let q_pi = self.critic.forward(&t.obs, &pi.action).amin(0, false);
+        let mut policy_loss = (&alpha * &pi.log_prob - q_pi).mean(Kind::Float);
+        if let Some(bc) = &plan.bc {
+            policy_loss = policy_loss + self.demo_nll(bc) * bc.weight;
+        }
+        if plan.train_policy {
+            self.policy_opt
+                .minimise(&policy_loss, &mut self.policy.params.flat);
+        }
 
         // 5. Polyak averaging of the target critics.
         self.updates_done += 1;
@@ -181,12 +225,7 @@ impl Sac {
             .updates_done
             .is_multiple_of(self.config.target_update_interval)
         {
-            let _ = tch::no_grad(|| {
-                self.critic_target
-                    .params
-                    .flat
-                    .lerp_(&self.critic.params.flat, self.config.tau)
-            });
+            self.polyak_step();
         }
         UpdateMetrics {
             critic_loss: critic_loss.double_value(&[]),
@@ -195,6 +234,83 @@ impl Sac {
             alpha: alpha.double_value(&[0]),
             q_mean: q.get(0).mean(Kind::Float).double_value(&[]),
         }
+    }
+
+    /// A soft Bellman update of the critics alone (steps 3 and 5 of the update, with the current
+    /// policy and α, every update a Polyak step), not counted in [`Sac::updates_done`]: critic
+    /// pretraining on demonstrations with SAC's own targets. Returns the critic loss.
+    pub fn critic_td_update(&mut self, batch: &Transitions) -> f64 {
+        let t = self.batch_tensors(batch);
+        let noise_next = self.noise(batch.len() as i64);
+        let alpha = self.log_alpha.detach().exp();
+        let (critic_loss, _) = self.critic_step(&t, &alpha, &noise_next);
+        self.polyak_step();
+        critic_loss.double_value(&[])
+    }
+
+    /// The batch's columns as tensors on the agent's device.
+    fn batch_tensors(&self, batch: &Transitions) -> BatchTensors {
+        let b = batch.len() as i64;
+        let column = |v: &[f32], width: usize| {
+            Tensor::from_slice(v)
+                .view([b, width as i64])
+                .to_device(self.device)
+        };
+        BatchTensors {
+            obs: column(&batch.obs, self.obs_dim),
+            actions: column(&batch.actions, self.act_dim),
+            rewards: column(&batch.rewards, 1).view([b]),
+            next_obs: column(&batch.next_obs, self.obs_dim),
+            not_terminal: -column(&batch.terminal, 1).view([b]) + 1.0,
+        }
+    }
+
+    /// Step 3: one Adam step of both critics towards
+    /// `r + γ (1 − d) (min_k Q_φ'k(s', a') − α log π(a'|s'))`; returns the loss and `Q_φ(s, a)`.
+    fn critic_step(
+        &mut self,
+        t: &BatchTensors,
+        alpha: &Tensor,
+        noise_next: &Tensor,
+    ) -> (Tensor, Tensor) {
+        let target = tch::no_grad(|| {
+            let next = self.policy.sample(&t.next_obs, noise_next);
+            let q_next = self
+                .critic_target
+                .forward(&t.next_obs, &next.action)
+                .amin(0, false)
+                - alpha * next.log_prob;
+            &t.rewards + &t.not_terminal * q_next * self.config.gamma
+        });
+        let q = self.critic.forward(&t.obs, &t.actions);
+        let critic_loss = (&q - target.unsqueeze(0))
+            .square()
+            .mean_dim(1, false, None)
+            .sum(Kind::Float)
+            * 0.5;
+        self.critic_opt
+            .minimise(&critic_loss, &mut self.critic.params.flat);
+        (critic_loss, q)
+    }
+
+    /// Step 5: `φ' ← (1 − τ) φ' + τ φ`.
+    fn polyak_step(&mut self) {
+        let _ = tch::no_grad(|| {
+            self.critic_target
+                .params
+                .flat
+                .lerp_(&self.critic.params.flat, self.config.tau)
+        });
+    }
+
+    /// `−mean log π(a_demo | s_demo)` over the term's demonstration rows.
+    fn demo_nll(&self, bc: &BcTerm) -> Tensor {
+        let t = self.batch_tensors(bc.demos);
+        let expert = ExpertActions::new(&t.actions, bc.action_clip_eps);
+        -self
+            .policy
+            .log_density(&t.obs, &expert.pre_squash, &expert.log_det)
+            .mean(Kind::Float)
     }
 
     /// Standard-normal noise `[b, act_dim]` from the agent's stream.

@@ -1,0 +1,110 @@
+//! Fine-tuning options: ways to move from the pretrained agent to online SAC without losing what
+//! behaviour cloning gave (docs/training.md, "Fine-tuning options"). Every option is off by
+//! default, so a run reproduces the paper unless its config asks otherwise.
+//!
+//! Why they exist: with the paper's settings the pretrained agent falls far below its starting
+//! point in the first thousands of online updates. Two mismatches meet there. The critics were
+//! fitted to Monte-Carlo returns of the expert's actions only, so what they say about any other
+//! action is extrapolation, and the policy gradient follows it; and those targets have no entropy
+//! term, while SAC's soft targets charge `α log π` per step, which with α₀ = 1 and a sharp cloned
+//! policy is two orders of magnitude larger than the reward (a relative power change of a few
+//! percent per step). The options attack each part:
+//!
+//! | option | what it does | after |
+//! |---|---|---|
+//! | `alpha_start = "matched"` | α₀ makes the entropy term a share of the reward scale | SAC's α as a temperature (Haarnoja et al. 2018) |
+//! | `target_entropy = "pretrained"` | α tunes towards the cloned policy's entropy, not −dim(A) | |
+//! | `critic_td_updates` | critic-only soft Bellman updates on the demonstrations, same targets and truncation handling as online | |
+//! | `critic_warmup_updates` | the first online updates train critics and α only | warm-up phases of offline-to-online RL |
+//! | `demo_share` | that share of every batch comes from the demonstrations | symmetric sampling (RLPD, Ball et al. 2023) |
+//! | `bc_weight`, `bc_decay_updates` | a behaviour-cloning term in the policy loss, fading to zero | TD3+BC (Fujimoto & Gu 2021), DAPG (Rajeswaran et al. 2018) |
+//!
+//! `preset = "safe"` combines them ([`Finetune::SAFE`]).
+//!
+//! * [`config`]: the `[finetune]` table, the presets, validation.
+//! * [`demo_rows`]: the demonstrations as a table of rows with stateless seeded draws.
+//! * [`calibrate`]: the once-only part between pretraining and online training.
+
+pub mod calibrate;
+pub mod config;
+pub mod demo_rows;
+
+use common::demos::DemoSet;
+use common::transitions::Transitions;
+
+use crate::trainer::replay::ReplayBuffer;
+use crate::trainer::sac::{BcTerm, Sac, UpdateMetrics, UpdatePlan};
+pub use calibrate::{calibrate, Calibration};
+pub use config::{AlphaStart, Finetune, FinetuneConfig, Preset, TargetEntropy};
+pub use demo_rows::{DemoRows, DrawPurpose};
+
+/// The online side of the options: which rows a batch holds and what an update trains.
+#[derive(Debug, Clone)]
+pub struct FineTuner {
+    /// The resolved options.
+    pub settings: Finetune,
+    demos: Option<DemoRows>,
+    action_clip_eps: f64,
+}
+
+impl FineTuner {
+    /// The options `settings` with the run's demonstrations (`None` or empty: the options that
+    /// draw on them do nothing); `action_clip_eps` as in policy behaviour cloning.
+    pub fn new(settings: Finetune, demos: Option<&DemoSet>, action_clip_eps: f64) -> Self {
+        let demos = demos.and_then(|d| DemoRows::new(d, settings.seed));
+        Self {
+            settings,
+            demos,
+            action_clip_eps,
+        }
+    }
+
+    /// The demonstration rows, if the run has any.
+    pub fn demos(&self) -> Option<&DemoRows> {
+        self.demos.as_ref()
+    }
+
+    /// The batch of the update numbered `updates_done`: `batch_size` replay rows, or with a
+    /// demonstration share that many demonstration rows after the replay rows. `None` while the
+    /// buffer holds too few rows.
+    pub fn batch(
+        &self,
+        replay: &mut ReplayBuffer,
+        batch_size: usize,
+        updates_done: u64,
+    ) -> Option<Transitions> {
+        let Some(demos) = &self.demos else {
+            return replay.sample(batch_size);
+        };
+        let from_demos = self.settings.demo_rows(batch_size);
+        let mut batch = replay.sample(batch_size - from_demos)?;
+        let share = demos.sample(from_demos, DrawPurpose::BatchShare, updates_done);
+        batch
+            .append(&share)
+            .expect("demonstrations have the agent's dimensions");
+        Some(batch)
+    }
+
+    /// One online update on `batch`: the paper's, or with the policy frozen during the warm-up and
+    /// the behaviour-cloning term while its weight is above zero.
+    pub fn update(&self, sac: &mut Sac, batch: &Transitions) -> UpdateMetrics {
+        let u = sac.updates_done;
+        let weight = self.settings.bc_weight_at(u);
+        let cloning_rows = match &self.demos {
+            Some(demos) if weight > 0.0 => {
+                Some(demos.sample(batch.len(), DrawPurpose::CloningTerm, u))
+            }
+            _ => None,
+        };
+        let plan = UpdatePlan {
+            train_policy: self.settings.trains_policy(u),
+            train_alpha: true,
+            bc: cloning_rows.as_ref().map(|demos| BcTerm {
+                demos,
+                weight,
+                action_clip_eps: self.action_clip_eps,
+            }),
+        };
+        sac.update_with(batch, &plan)
+    }
+}
