@@ -233,14 +233,20 @@ fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
 #[test]
 fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
     let dir = scratch_dir("resume");
-    // The tiny run, ten times longer, so that the learner can be killed between snapshots.
+    // The tiny run, ten times longer, so that the learner can be killed between snapshots, with
+    // listed snapshot steps and the "safe" fine-tuning preset (scaled down), whose demonstrations
+    // the resumed run reads back from the run folder.
     let tiny = std::fs::read_to_string(test_config("tiny")).unwrap();
     let config = dir.join("resume.toml");
-    std::fs::write(
-        &config,
-        tiny.replace("total_env_steps = 150", "total_env_steps = 1500"),
-    )
-    .unwrap();
+    let longer = tiny
+        .replace("total_env_steps = 150", "total_env_steps = 1500")
+        .replace(
+            "snapshot_interval_steps = 75",
+            "snapshot_steps = [0, 100, 400]",
+        );
+    let finetune = "\n[finetune]\npreset = \"safe\"\ncritic_td_updates = 20\n\
+                    critic_warmup_updates = 20\nbc_decay_updates = 300\n";
+    std::fs::write(&config, longer + finetune).unwrap();
     let mut first = LearnerProcess::start_with(
         &[
             "train",
@@ -311,4 +317,34 @@ fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
         .wait_exit(Duration::from_secs(30))
         .expect("learner exits")
         .success());
+    // Snapshots at the listed steps and the end, each at the first episode boundary after it.
+    let eval = csv_rows(&run.join("eval.csv"));
+    let mut steps: Vec<u64> = eval.iter().map(|r| r[0].parse().unwrap()).collect();
+    steps.dedup();
+    assert_eq!(steps.len(), 4, "snapshots {steps:?}");
+    for (step, due) in steps.iter().zip([0, 100, 400, 1500]) {
+        assert!(
+            *step >= due && *step < due + 100,
+            "snapshot {step} due at {due}"
+        );
+    }
+    // The calibration set the target entropy from the pretrained policy, and it survived the
+    // resume: every checkpoint's agent carries the same value.
+    let target_entropy = |step: u64| -> f64 {
+        let manifest = run
+            .join("checkpoints")
+            .join(format!("step_{step}"))
+            .join("manifest.toml");
+        let text = std::fs::read_to_string(&manifest).unwrap();
+        let table: toml::Table = text.parse().unwrap();
+        table["sac"]["target_entropy"]
+            .as_float()
+            .expect("a calibrated target entropy")
+    };
+    let first_value = target_entropy(0);
+    assert!(
+        first_value.is_finite() && first_value != -4.0,
+        "{first_value}"
+    );
+    assert_eq!(target_entropy(*steps.last().unwrap()), first_value);
 }

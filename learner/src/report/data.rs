@@ -3,8 +3,8 @@
 //!
 //! A snapshot falls at the first episode boundary after its step count, so runs evaluate at
 //! slightly different steps (e.g. 250,140 and 250,071); the report puts each round at its
-//! nominal step (the multiple of `snapshot_interval_steps` it belongs to, or the run's
-//! `total_env_steps` for the last) so that the runs line up.
+//! nominal step (the scheduled step it belongs to, or the run's `total_env_steps` for the last;
+//! `ScheduleConfig::nominal_snapshot_step`) so that the runs line up.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -45,16 +45,6 @@ pub struct EvalRow {
     /// The snapshot's nominal step (set when loaded; not a column).
     #[serde(default)]
     pub nominal_step: u64,
-}
-
-/// The nominal step of a snapshot taken at `step`: `total` for the last one, else the multiple
-/// of `interval` it was due at.
-pub fn nominal_step(step: u64, interval: u64, total: u64) -> u64 {
-    if step >= total {
-        total
-    } else {
-        step / interval.max(1) * interval.max(1)
-    }
 }
 
 /// One run and its evaluation rows.
@@ -144,11 +134,7 @@ fn load_run(dir: &Path) -> anyhow::Result<RunData> {
         for (line, row) in reader.deserialize().enumerate() {
             let mut row: EvalRow =
                 row.with_context(|| format!("{} row {}", eval.display(), line + 1))?;
-            row.nominal_step = nominal_step(
-                row.snapshot_step,
-                s.snapshot_interval_steps,
-                s.total_env_steps,
-            );
+            row.nominal_step = s.nominal_snapshot_step(row.snapshot_step);
             rows.push(row);
         }
     }
@@ -285,15 +271,6 @@ impl StudyData {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn snapshots_line_up_at_their_nominal_steps() {
-        assert_eq!(nominal_step(0, 100, 200), 0);
-        assert_eq!(nominal_step(108, 100, 200), 100);
-        assert_eq!(nominal_step(234, 100, 200), 200);
-        assert_eq!(nominal_step(1000, 300, 1000), 1000);
-        assert_eq!(nominal_step(905, 300, 1000), 900);
-    }
 
     #[test]
     fn the_config_hash_is_stable_and_sensitive() {

@@ -75,10 +75,21 @@ pub fn render(
         seeds.len()
     );
     let _ = writeln!(md, "* seeds: {}", seeds.join(", "));
+    let snapshots = if first.schedule.snapshot_steps.is_empty() {
+        format!("every {} steps", first.schedule.snapshot_interval_steps)
+    } else {
+        let listed: Vec<String> = first
+            .schedule
+            .snapshot_steps
+            .iter()
+            .map(u64::to_string)
+            .collect();
+        format!("at steps {}", listed.join(", "))
+    };
     let _ = writeln!(
         md,
-        "* online steps per run: {}, snapshots every {} steps",
-        first.schedule.total_env_steps, first.schedule.snapshot_interval_steps
+        "* online steps per run: {}, snapshots {snapshots}",
+        first.schedule.total_env_steps
     );
     let _ = writeln!(
         md,

@@ -86,6 +86,11 @@ pub struct ScheduleConfig {
     pub total_env_steps: u64,
     /// Environment steps between snapshots (checkpoint + evaluation round). Paper: 250,000.
     pub snapshot_interval_steps: u64,
+    /// Snapshot steps as a list instead of an interval, strictly ascending, e.g. `[1000, 2000,
+    /// 5000, 10000, 20000, 50000]` to see the first thousands of steps; a `0` in it is the step-0
+    /// snapshot that `evaluate_initial_policy` governs. Default empty: every
+    /// `snapshot_interval_steps`. The run's last step is always a snapshot.
+    pub snapshot_steps: Vec<u64>,
     /// Gradient updates between weight broadcasts to the actors. Default 100.
     pub broadcast_interval_updates: u64,
     /// Gradient updates between rows of `metrics.csv`. Default 1000.
@@ -109,6 +114,7 @@ impl Default for ScheduleConfig {
             demo_episodes: 50,
             total_env_steps: 1_000_000,
             snapshot_interval_steps: 250_000,
+            snapshot_steps: Vec::new(),
             broadcast_interval_updates: 100,
             metrics_interval_updates: 1000,
             evaluate_initial_policy: true,
@@ -116,6 +122,34 @@ impl Default for ScheduleConfig {
             evaluation_cases: None,
             stochastic_evaluation: true,
         }
+    }
+}
+
+impl ScheduleConfig {
+    /// The first snapshot step after `env_steps`: the next listed step, or the next multiple of
+    /// the interval; `total_env_steps` once the list is used up.
+    pub fn snapshot_after(&self, env_steps: u64) -> u64 {
+        if self.snapshot_steps.is_empty() {
+            let interval = self.snapshot_interval_steps.max(1);
+            return (env_steps / interval + 1) * interval;
+        }
+        let next = self.snapshot_steps.iter().copied().find(|&s| s > env_steps);
+        next.unwrap_or(self.total_env_steps)
+    }
+
+    /// The step a snapshot taken at `step` was due at (snapshots land at the first episode
+    /// boundary after it): `total_env_steps` for the last, else the latest scheduled step up to
+    /// `step`.
+    pub fn nominal_snapshot_step(&self, step: u64) -> u64 {
+        if step >= self.total_env_steps {
+            return self.total_env_steps;
+        }
+        if self.snapshot_steps.is_empty() {
+            let interval = self.snapshot_interval_steps.max(1);
+            return step / interval * interval;
+        }
+        let due = self.snapshot_steps.iter().copied().filter(|&s| s <= step);
+        due.max().unwrap_or(0)
     }
 }
 
@@ -198,6 +232,12 @@ impl RunConfig {
                 "must be at least 1",
             ));
         }
+        if s.snapshot_steps.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(field(
+                "schedule.snapshot_steps",
+                "must be strictly ascending",
+            ));
+        }
         if s.broadcast_interval_updates == 0 {
             return Err(field(
                 "schedule.broadcast_interval_updates",
@@ -260,6 +300,33 @@ mod tests {
         assert_eq!(config.sac.hidden_sizes, vec![256, 256]);
         assert_eq!(config.sac.gamma, 0.99);
         assert_eq!(config.env.observation_dim(), 24);
+    }
+
+    #[test]
+    fn snapshots_follow_the_interval_or_the_list() {
+        let mut s = ScheduleConfig {
+            total_env_steps: 1000,
+            snapshot_interval_steps: 300,
+            ..Default::default()
+        };
+        assert_eq!(s.snapshot_after(0), 300);
+        assert_eq!(s.snapshot_after(905), 1200);
+        assert_eq!(s.nominal_snapshot_step(0), 0);
+        assert_eq!(s.nominal_snapshot_step(905), 900);
+        assert_eq!(s.nominal_snapshot_step(1000), 1000);
+        s.snapshot_steps = vec![0, 10, 50, 200];
+        assert_eq!(s.snapshot_after(0), 10);
+        assert_eq!(s.snapshot_after(12), 50);
+        assert_eq!(s.snapshot_after(200), 1000, "after the list: the end");
+        assert_eq!(s.nominal_snapshot_step(57), 50);
+        assert_eq!(s.nominal_snapshot_step(230), 200);
+        assert_eq!(s.nominal_snapshot_step(1004), 1000);
+        let text = "name = \"x\"\n[schedule]\nsnapshot_steps = [10, 10]";
+        let err = RunConfig::from_toml_str(text, "j.toml").unwrap_err();
+        assert!(
+            format!("{err:#}").contains("schedule.snapshot_steps"),
+            "{err:#}"
+        );
     }
 
     #[test]

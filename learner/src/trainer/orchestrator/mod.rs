@@ -11,7 +11,7 @@
 //! 4. **Online SAC**: training episodes are generated on demand while the rate limiter allows
 //!    ([`collection`]); each committed episode goes into the replay buffer and the learner runs the
 //!    updates the schedule allows, broadcasting weights every `broadcast_interval_updates`.
-//! 5. **Snapshots** every `snapshot_interval_steps` and at the end: collection pauses, in-flight
+//! 5. **Snapshots** every `snapshot_interval_steps` (or at the listed `snapshot_steps`) and at the end: collection pauses, in-flight
 //!    training episodes finish, the learner catches up, saves a checkpoint and runs an evaluation
 //!    round (a barrier: no weights change while the round runs, so every case sees the snapshot's
 //!    policy).
@@ -357,10 +357,8 @@ impl Orchestrator {
             self.publish_policy();
         }
         self.progress.interrupted = false;
-        self.progress.next_snapshot_step = Some(RunProgress::snapshot_after(
-            self.progress.env_steps,
-            self.config.schedule.snapshot_interval_steps,
-        ));
+        self.progress.next_snapshot_step =
+            Some(self.config.schedule.snapshot_after(self.progress.env_steps));
         let dir = self.save_checkpoint()?;
         self.evaluation_round()?;
         // Record the round in the checkpoint too, so a resumed run does not evaluate it again.

@@ -12,6 +12,8 @@ use std::path::Path;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
+use crate::run::config::ScheduleConfig;
+
 /// Where a run stands.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -53,15 +55,10 @@ impl RunProgress {
         toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))
     }
 
-    /// The env-step count at which the next snapshot falls due.
-    pub fn next_snapshot(&self, interval: u64) -> u64 {
+    /// The env-step count at which the next snapshot falls due under `schedule`.
+    pub fn next_snapshot(&self, schedule: &ScheduleConfig) -> u64 {
         self.next_snapshot_step
-            .unwrap_or_else(|| Self::snapshot_after(self.env_steps, interval))
-    }
-
-    /// The first snapshot step after `env_steps`: the next multiple of `interval`.
-    pub fn snapshot_after(env_steps: u64, interval: u64) -> u64 {
-        (env_steps / interval + 1) * interval
+            .unwrap_or_else(|| schedule.snapshot_after(self.env_steps))
     }
 
     /// Whether this is a snapshot checkpoint whose evaluation round never finished.
@@ -90,7 +87,11 @@ mod tests {
         };
         progress.save(dir).unwrap();
         assert_eq!(RunProgress::load(dir).unwrap(), progress);
-        assert_eq!(progress.next_snapshot(1000), 2000);
+        let schedule = ScheduleConfig {
+            snapshot_interval_steps: 1000,
+            ..Default::default()
+        };
+        assert_eq!(progress.next_snapshot(&schedule), 2000);
         assert!(
             progress.round_owed(),
             "the round of step 1234 never finished"
@@ -105,7 +106,7 @@ mod tests {
         let loaded = RunProgress::load(dir).unwrap();
         assert_eq!(loaded, stopped);
         assert!(!loaded.round_owed());
-        assert_eq!(loaded.next_snapshot(1000), 1000);
+        assert_eq!(loaded.next_snapshot(&schedule), 1000);
         // Files written before these fields existed still load.
         std::fs::write(
             dir.join("run_state.toml"),

@@ -41,8 +41,8 @@ impl Orchestrator {
             self.run.latest_checkpoint()?
         } else {
             self.progress.interrupted = true;
-            let interval = self.config.schedule.snapshot_interval_steps;
-            self.progress.next_snapshot_step = Some(self.progress.next_snapshot(interval));
+            self.progress.next_snapshot_step =
+                Some(self.progress.next_snapshot(&self.config.schedule));
             Some(self.save_checkpoint()?)
         };
         let status = self.state.counters.status();

@@ -28,10 +28,9 @@ pub(super) struct Rates {
 
 impl Orchestrator {
     /// Runs online SAC until `schedule.total_env_steps` transitions are committed, with a snapshot
-    /// at every `schedule.snapshot_interval_steps`.
+    /// at every step the schedule names.
     pub(super) fn train_online(&mut self) -> Phased<()> {
         let total = self.config.schedule.total_env_steps;
-        let interval = self.config.schedule.snapshot_interval_steps;
         if self.progress.env_steps >= total {
             return Ok(());
         }
@@ -43,12 +42,12 @@ impl Orchestrator {
         };
         let started = (Instant::now(), self.progress.env_steps);
         // Fixed here, not re-derived from the growing step count; each snapshot sets the next.
-        self.progress.next_snapshot_step = Some(self.progress.next_snapshot(interval));
+        self.progress.next_snapshot_step = Some(self.progress.next_snapshot(&self.config.schedule));
         self.open_collection(total);
         loop {
             let updated = self.run_due_updates(UPDATE_CHUNK, &mut rates)?;
             let steps = self.progress.env_steps;
-            if steps >= total || steps >= self.progress.next_snapshot(interval) {
+            if steps >= total || steps >= self.progress.next_snapshot(&self.config.schedule) {
                 self.finish_in_flight(&mut rates)?;
                 if self.progress.env_steps >= total {
                     return Ok(());
