@@ -6,9 +6,9 @@
 //! point in the first thousands of online updates. Two mismatches meet there. The critics were
 //! fitted to Monte-Carlo returns of the expert's actions only, so what they say about any other
 //! action is extrapolation, and the policy gradient follows it; and those targets have no entropy
-//! term, while SAC's soft targets charge `α log π` per step, which with α₀ = 1 and a sharp cloned
-//! policy is two orders of magnitude larger than the reward (a relative power change of a few
-//! percent per step). The options attack each part:
+//! term, while SAC's soft targets charge `α log π` per step, which with α₀ = 1 and the cloned
+//! policy's `|log π|` of order 1 is tens of times larger than the reward (a relative power change
+//! of a few percent per step). The options attack each part:
 //!
 //! | option | what it does | after |
 //! |---|---|---|
