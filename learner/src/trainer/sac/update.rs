@@ -212,7 +212,7 @@ impl Sac {
         let q_pi = self.critic.forward(&t.obs, &pi.action).amin(0, false);
         let mut policy_loss = (&alpha * &pi.log_prob - q_pi).mean(Kind::Float);
         if let Some(bc) = &plan.bc {
-            policy_loss = policy_loss + self.demo_nll(bc) * bc.weight;
+            policy_loss += self.demo_nll(bc) * bc.weight;
         }
         if plan.train_policy {
             self.policy_opt
