@@ -12,6 +12,7 @@
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
 //! * [`fonts`]: the font shipped for figures (DejaVu Sans).
 //! * [`csv_rows`]: CSV files as rows of serde structs (headers from the row type, `#` metadata).
+//! * [`auth`]: the optional bearer token; [`tls`]: TLS certificates and CAs for the gRPC API.
 //! * [`shutdown`]: the stop flag every long-running part listens to, stop signals, child signals.
 //!
 //! `common` never depends on libtorch: actors and simulators link it without pulling in tch.
@@ -27,6 +28,7 @@ pub mod observation;
 pub mod policy;
 pub mod seeds;
 pub mod shutdown;
+pub mod tls;
 pub mod transitions;
 
 /// Generated messages and service stubs of the `windfarm.v1` package.

@@ -34,6 +34,9 @@ enum Command {
         /// Address to listen on; port 0 picks a free port (the bound address is printed).
         #[arg(long, default_value = "127.0.0.1:50051")]
         listen: SocketAddr,
+        /// TLS certificate and key (plaintext without).
+        #[command(flatten)]
+        tls: server::ServerTlsArgs,
     },
     /// Run a training run: demonstrations, pretraining, online SAC, snapshots and evaluation.
     Train(learner::run::train::TrainArgs),
@@ -69,7 +72,8 @@ async fn main() -> anyhow::Result<()> {
         }
         Command::Report(args) => learner::report::run(&args)?,
         Command::ExportPolicy(args) => learner::run::export::run(&args)?,
-        Command::Serve { listen } => {
+        Command::Serve { listen, tls } => {
+            let tls = tls.config()?;
             let (listener, bound) = server::bind(listen).await?;
             // The exact line tests and scripts parse to find the port.
             println!("listening on {bound}");
@@ -86,7 +90,7 @@ async fn main() -> anyhow::Result<()> {
             tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
             let leases = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());
             let stop = shutdown.clone();
-            let served = server::serve(listener, LearnerService::new(state), auth, async move {
+            let served = server::serve(listener, LearnerService::new(state), auth, tls, async move {
                 stop.requested().await
             })
             .await;

@@ -71,6 +71,7 @@ async fn start(lease: Duration) -> Harness {
         listener,
         service,
         Default::default(),
+        None,
         async {
             let _ = stopped.await;
         },

@@ -6,9 +6,9 @@ use common::proto::{Phase, StatusRequest};
 /// Arguments of `actor status`.
 #[derive(Debug, clap::Args)]
 pub struct StatusArgs {
-    /// Address of the learner's gRPC endpoint.
-    #[arg(long, default_value = "http://127.0.0.1:50051")]
-    pub learner: String,
+    /// The learner's address, and its CA for TLS.
+    #[command(flatten)]
+    pub address: crate::worker::connection::LearnerAddress,
     /// Print JSON instead of a human-readable summary.
     #[arg(long)]
     pub json: bool,
@@ -20,10 +20,19 @@ pub fn run(args: StatusArgs) -> anyhow::Result<()> {
         .enable_all()
         .build()?;
     let reply = runtime.block_on(async {
-        let mut client = crate::worker::connection::connect(&args.learner)
+        let learner = &args.address.learner;
+        let mut client = crate::worker::connection::connect(&args.address)
             .await
-            .with_context(|| format!("cannot reach the learner at {}", args.learner))?;
-        anyhow::Ok(client.status(StatusRequest::default()).await?.into_inner())
+            .with_context(|| format!("cannot reach the learner at {learner}"))?;
+        let reply = client.status(StatusRequest::default()).await.map_err(|status| {
+            anyhow::anyhow!(
+                "the learner at {learner} answered {:?}: {}{}",
+                status.code(),
+                status.message(),
+                crate::worker::connection::plaintext_hint(&args.address, &status)
+            )
+        })?;
+        anyhow::Ok(reply.into_inner())
     })?;
     let phase = Phase::try_from(reply.phase)
         .map(|p| p.as_str_name())

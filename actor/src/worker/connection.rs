@@ -1,6 +1,7 @@
 //! The actor's link to the learner: registration with exponential backoff, and the weights
 //! follower that keeps the newest broadcast policy at hand.
 
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, RwLock};
 use std::time::Duration;
@@ -63,34 +64,81 @@ pub struct Session {
 /// A learner client that adds the `WINDFARM_TOKEN` bearer token to every call.
 pub type Client = LearnerClient<InterceptedService<Channel, BearerToken>>;
 
+/// Where the learner is and how to reach it: `--learner URL` and `--tls-ca FILE`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LearnerAddress {
+    /// The learner's gRPC endpoint.
+    #[arg(long, env = "WINDFARM_LEARNER", default_value = "http://127.0.0.1:50051")]
+    pub learner: String,
+    /// PEM file of the CA that signed the learner's TLS certificate: talk TLS to it (an
+    /// `http://` address is dialled as `https://`). Without it, plaintext.
+    #[arg(long, env = common::tls::TLS_CA_ENV)]
+    pub tls_ca: Option<PathBuf>,
+}
+
 /// Why [`connect`] failed.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum ConnectError {
-    /// `WINDFARM_TOKEN` is not a valid token.
-    Token(String),
+    /// `WINDFARM_TOKEN` is not a valid token, or the TLS set-up cannot be built.
+    #[error("{0}")]
+    Setup(String),
+    /// The TLS handshake failed in a way a retry cannot mend (a certificate the CA did not sign, a
+    /// name it does not cover).
+    #[error("TLS handshake with {endpoint} failed: {reason} (is --tls-ca the CA that signed the learner's certificate, and does the certificate name this host?)")]
+    Tls {
+        /// The address dialled.
+        endpoint: String,
+        /// rustls's reason.
+        reason: String,
+    },
     /// The learner could not be reached.
+    #[error("{0}")]
     Transport(String),
 }
 
-impl std::fmt::Display for ConnectError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ConnectError::Token(reason) | ConnectError::Transport(reason) => f.write_str(reason),
-        }
+/// Connects to the learner at `address` (over TLS when it names a CA) with the bearer token of
+/// `WINDFARM_TOKEN` (if set).
+pub async fn connect(address: &LearnerAddress) -> Result<Client, ConnectError> {
+    let setup = |e: &dyn std::fmt::Display| ConnectError::Setup(e.to_string());
+    let token = BearerToken::from_env().map_err(|e| setup(&e))?;
+    let tls = address
+        .tls_ca
+        .as_deref()
+        .map(common::tls::client_config)
+        .transpose()
+        .map_err(|e| setup(&e))?;
+    let url = common::tls::endpoint_url(&address.learner, tls.is_some()).map_err(|e| setup(&e))?;
+    let mut endpoint = Endpoint::from_shared(url.clone())
+        .map_err(|e| ConnectError::Setup(format!("{url}: {e}")))?;
+    if let Some(tls) = tls {
+        endpoint = endpoint
+            .tls_config(tls)
+            .map_err(|e| ConnectError::Setup(format!("{url}: {}", common::tls::error_chain(&e))))?;
     }
+    let channel = endpoint.connect().await.map_err(|e| {
+        match common::tls::handshake_failure(&e) {
+            Some(reason) => ConnectError::Tls {
+                endpoint: url.clone(),
+                reason: reason.to_string(),
+            },
+            None => ConnectError::Transport(format!("{url}: {}", common::tls::error_chain(&e))),
+        }
+    })?;
+    Ok(LearnerClient::with_interceptor(channel, token))
 }
 
-impl std::error::Error for ConnectError {}
-
-/// Connects to `endpoint` with the bearer token of `WINDFARM_TOKEN` (if set).
-pub async fn connect(endpoint: &str) -> Result<Client, ConnectError> {
-    let token = BearerToken::from_env().map_err(|e| ConnectError::Token(e.to_string()))?;
-    let channel = Endpoint::from_shared(endpoint.to_string())
-        .map_err(|e| ConnectError::Transport(format!("{endpoint}: {e}")))?
-        .connect()
-        .await
-        .map_err(|e| ConnectError::Transport(e.to_string()))?;
-    Ok(LearnerClient::with_interceptor(channel, token))
+/// A hint for a failed call over plaintext: a learner serving TLS drops a plaintext connection
+/// at its first bytes, which the client sees only as a broken transport.
+pub fn plaintext_hint(address: &LearnerAddress, status: &tonic::Status) -> &'static str {
+    let transport = matches!(
+        status.code(),
+        tonic::Code::Unavailable | tonic::Code::Unknown | tonic::Code::Internal
+    );
+    if transport && address.tls_ca.is_none() {
+        " (if the learner serves TLS, pass --tls-ca with its CA)"
+    } else {
+        ""
+    }
 }
 
 /// Sleeps for `duration`, or less if a stop is requested meanwhile.
@@ -104,7 +152,7 @@ pub async fn pause(duration: Duration, stop: &Shutdown) {
 /// Connects and registers, retrying with exponential backoff while the learner is unreachable.
 /// Returns `None` if `stop` is raised first.
 pub async fn register(
-    endpoint: &str,
+    endpoint: &LearnerAddress,
     name: &str,
     capabilities: &Capabilities,
     stop: &Shutdown,
@@ -119,9 +167,12 @@ pub async fn register(
             Err(RegisterError::Refused(status)) => {
                 anyhow::bail!("the learner refused registration: {}", status.message())
             }
+            Err(RegisterError::Fatal(reason)) => {
+                anyhow::bail!("cannot register with the learner: {reason}")
+            }
             Err(RegisterError::Unreachable(reason)) => {
                 let delay = backoff.next_delay();
-                tracing::warn!(endpoint, %reason, retry_in_s = delay.as_secs_f64(), "learner unreachable");
+                tracing::warn!(endpoint = %endpoint.learner, %reason, retry_in_s = delay.as_secs_f64(), "learner unreachable");
                 pause(delay, stop).await;
             }
         }
@@ -131,18 +182,18 @@ pub async fn register(
 enum RegisterError {
     Unreachable(String),
     Refused(tonic::Status),
+    /// A set-up or TLS failure that a retry cannot mend.
+    Fatal(String),
 }
 
 async fn try_register(
-    endpoint: &str,
+    endpoint: &LearnerAddress,
     name: &str,
     capabilities: &Capabilities,
 ) -> Result<Session, RegisterError> {
     let mut client = connect(endpoint).await.map_err(|e| match e {
-        ConnectError::Token(reason) => {
-            RegisterError::Refused(tonic::Status::invalid_argument(reason))
-        }
         ConnectError::Transport(reason) => RegisterError::Unreachable(reason),
+        fatal => RegisterError::Fatal(fatal.to_string()),
     })?;
     let reply = client
         .register(RegisterRequest {
@@ -152,9 +203,9 @@ async fn try_register(
         })
         .await
         .map_err(|status| match status.code() {
-            tonic::Code::Unavailable | tonic::Code::Unknown => {
-                RegisterError::Unreachable(status.message().to_string())
-            }
+            tonic::Code::Unavailable | tonic::Code::Unknown => RegisterError::Unreachable(
+                format!("{}{}", status.message(), plaintext_hint(endpoint, &status)),
+            ),
             _ => RegisterError::Refused(status),
         })?
         .into_inner();

@@ -33,9 +33,9 @@ use task_runner::{TaskContext, TaskOutcome};
 /// Arguments of `actor work`.
 #[derive(Debug, clap::Args)]
 pub struct WorkerArgs {
-    /// The learner's gRPC endpoint.
-    #[arg(long, default_value = "http://127.0.0.1:50051")]
-    pub learner: String,
+    /// The learner's address, and its CA for TLS.
+    #[command(flatten)]
+    pub address: connection::LearnerAddress,
     /// Environments stepped in parallel by this process (one thread each).
     #[arg(long, default_value_t = 1)]
     pub envs: usize,
@@ -108,7 +108,7 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
     let mut backoff = Backoff::default();
     loop {
         let Some(session) = runtime.block_on(connection::register(
-            &args.learner,
+            &args.address,
             &name,
             &capabilities,
             &stop,

@@ -81,6 +81,7 @@ impl BenchServer {
             listener,
             LearnerService::new(state.clone()),
             Default::default(),
+            None,
             std::future::pending(),
         ));
         let inbox_thread = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());

@@ -50,6 +50,12 @@ pub struct TrainArgs {
     /// libtorch intra-op threads (default: 1 when local actors share the cores, else all).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// TLS certificate and key for the gRPC API (plaintext without).
+    #[command(flatten)]
+    pub tls: crate::service::server::ServerTlsArgs,
+    /// Serve Prometheus text metrics at http://ADDR/metrics (port 0 picks a free port).
+    #[arg(long)]
+    pub metrics_listen: Option<SocketAddr>,
 }
 
 /// A run ready to start: config, folder and where it starts.
@@ -157,15 +163,27 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
         })?,
     };
     let auth = RequireToken::from_env()?;
+    let tls = args.tls.config()?;
     let (listener, bound) = crate::service::server::bind(listen).await?;
     println!("listening on {bound}");
-    tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), "learner serving");
+    tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), tls = tls.is_some(), "learner serving");
+    let metrics = match args.metrics_listen {
+        Some(addr) => {
+            let server = crate::service::metrics_server::start(addr, state.clone())
+                .await
+                .with_context(|| format!("--metrics-listen {addr}"))?;
+            println!("metrics on {}", server.addr);
+            Some(server)
+        }
+        None => None,
+    };
     let (stop_server, server_stopped) = tokio::sync::oneshot::channel::<()>();
     let server_shutdown = shutdown.clone();
     let server = tokio::spawn(crate::service::server::serve(
         listener,
         LearnerService::new(state.clone()),
         auth,
+        tls,
         async move {
             // At the end of the run, or at once on a stop request: nothing a call could still
             // commit after the orchestrator closed the board counts.
@@ -210,6 +228,7 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
     }
     let _ = stop_server.send(());
     server.await.context("server task")??;
+    drop(metrics);
     if outcome? == RunOutcome::Stopped {
         tracing::info!(
             "stopped; continue with: learner train --resume {}",

@@ -1,7 +1,7 @@
 //! Progress counters of a run, shared between the service and the orchestrator.
 
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use common::proto::{Phase, StatusReply};
@@ -27,6 +27,19 @@ pub struct RunCounters {
     staleness_sum: AtomicU64,
     /// Committed training transitions with a recorded staleness.
     staleness_count: AtomicU64,
+    /// Transitions held by the replay buffer.
+    pub replay_size: AtomicU64,
+    /// The newest complete evaluation round's mean gains (metrics).
+    latest_evaluation: Mutex<Option<LatestEvaluation>>,
+}
+
+/// The mean gain of every controller in the newest complete evaluation round.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LatestEvaluation {
+    /// The round's snapshot step.
+    pub snapshot_step: u64,
+    /// `(controller, mean gain %)`, one per controller evaluated in the round.
+    pub gains: Vec<(String, f64)>,
 }
 
 impl RunCounters {
@@ -43,6 +56,8 @@ impl RunCounters {
             batches_rejected: AtomicU64::new(0),
             staleness_sum: AtomicU64::new(0),
             staleness_count: AtomicU64::new(0),
+            replay_size: AtomicU64::new(0),
+            latest_evaluation: Mutex::new(None),
         })
     }
 
@@ -68,6 +83,22 @@ impl RunCounters {
         } else {
             self.staleness_sum.load(Ordering::Relaxed) as f64 / count as f64
         }
+    }
+
+    /// Records a complete evaluation round's mean gains.
+    pub fn record_evaluation(&self, evaluation: LatestEvaluation) {
+        *self
+            .latest_evaluation
+            .lock()
+            .unwrap_or_else(|e| e.into_inner()) = Some(evaluation);
+    }
+
+    /// The newest complete evaluation round's mean gains, if a round has completed.
+    pub fn latest_evaluation(&self) -> Option<LatestEvaluation> {
+        self.latest_evaluation
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
     }
 
     /// A consistent-enough snapshot for the `Status` RPC.

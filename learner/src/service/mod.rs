@@ -6,7 +6,8 @@
 //! * [`task_board`]: work items, leases and staged transitions; [`registry`]: the actors;
 //! * [`weights`]: the policy broadcast; [`inference`]: remote `Act`;
 //! * [`rate_limiter`]: updates per inserted transition; [`counters`]: progress counters (`Status`);
-//! * [`server`]: binding, serving and graceful shutdown.
+//! * [`server`]: binding, TLS, serving and graceful shutdown;
+//! * [`metrics`]: the Prometheus metrics; [`metrics_server`]: their HTTP endpoint.
 //!
 //! Handlers are thin: they validate ([`validation`]), then act on the [`state::SharedState`] that
 //! the orchestrator also holds, and report what happened as [`state::RunEvent`]s. They never
@@ -18,6 +19,8 @@
 
 pub mod counters;
 pub mod inference;
+pub mod metrics;
+pub mod metrics_server;
 pub mod rate_limiter;
 pub mod registry;
 pub mod server;

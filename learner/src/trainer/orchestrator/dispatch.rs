@@ -3,6 +3,7 @@
 //! committed training episodes into the replay buffer whatever the phase, and hands every other
 //! committed episode to the phase that waits for it. A stop request ends the phase in progress.
 
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use super::{Halt, Orchestrator, Phased, RECENT_EPISODES};
@@ -85,6 +86,10 @@ impl Orchestrator {
             return;
         }
         self.progress.env_steps += transitions.len() as u64;
+        self.state
+            .counters
+            .replay_size
+            .store(self.replay.len() as u64, Ordering::Relaxed);
         if self.recent_rewards.len() == RECENT_EPISODES {
             self.recent_rewards.pop_front();
         }

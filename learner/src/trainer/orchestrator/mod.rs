@@ -47,6 +47,7 @@ use crate::run::metrics_csv::MetricsRow;
 use crate::run::pretrain_csv::PretrainRow;
 use crate::service::state::{EventInbox, SharedState};
 use crate::service::task_board::WorkItem;
+use crate::service::counters::LatestEvaluation;
 use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
 use collection::Collection;
@@ -142,6 +143,10 @@ impl Orchestrator {
                 (Some(saved), *parts)
             }
         };
+        state
+            .counters
+            .replay_size
+            .store(replay.len() as u64, std::sync::atomic::Ordering::Relaxed);
         let eval_log = CsvLog::append(&run.csv("eval.csv"))?;
         let metrics_log = CsvLog::append(&run.csv("metrics.csv"))?;
         Ok(Self {
@@ -409,13 +414,18 @@ impl Orchestrator {
                 tracing::warn!(work = ?episode.task.item.work, "unexpected episode during an evaluation round; ignored");
             }
         }
-        for (controller, gain) in round.mean_gains() {
+        let gains = round.mean_gains();
+        for (controller, gain) in &gains {
             tracing::info!(
                 %controller,
                 step = self.progress.env_steps,
                 "mean evaluation gain {gain:+.2} %"
             );
         }
+        self.state.counters.record_evaluation(LatestEvaluation {
+            snapshot_step: self.progress.env_steps,
+            gains: gains.iter().map(|(c, g)| (c.to_string(), *g)).collect(),
+        });
         round.write(
             &mut self.eval_log,
             &self.run.series(self.progress.env_steps),
