@@ -3,7 +3,7 @@
 //!
 //! * [`config`]: the run configuration (one TOML tree, defaults = the paper).
 //! * [`dir`]: the run folder `runs/<name>/` and the files in it.
-//! * [`train`]: `learner train`: serve, orchestrate, shut down.
+//! * [`train`]: `learner train`: serve, orchestrate, shut down; [`existing`]: `--resume-existing`.
 //! * [`local_actors`]: actor processes started by `--local-actors N`.
 //! * [`plots`]: the learning-curve figure.
 //! * [`eval_csv`], [`metrics_csv`], [`pretrain_csv`]: the row structs of the run's CSV files.
@@ -13,6 +13,7 @@
 pub mod config;
 pub mod dir;
 pub mod eval_csv;
+pub mod existing;
 pub mod export;
 pub mod local_actors;
 pub mod metrics_csv;

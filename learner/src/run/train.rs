@@ -16,6 +16,7 @@ use common::shutdown::Shutdown;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
+use crate::run::existing::{existing_run, Existing};
 use crate::run::local_actors::LocalActors;
 use crate::service::counters::RunCounters;
 use crate::service::rate_limiter::RateLimiter;
@@ -35,6 +36,10 @@ pub struct TrainArgs {
     /// pretraining finished, from its demonstrations).
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Start the run, or continue it from its newest checkpoint if its folder already holds one
+    /// (a finished run is left as it is): the command line for containers that get restarted.
+    #[arg(long, conflicts_with = "resume")]
+    pub resume_existing: bool,
     /// Folder that holds run folders.
     #[arg(long, default_value = "runs")]
     pub runs_dir: PathBuf,
@@ -121,7 +126,21 @@ const ACTOR_GRACE: Duration = Duration::from_secs(5);
 /// Runs `learner train` to the end of the run, or until `shutdown` is raised (SIGTERM, Ctrl-C):
 /// then the orchestrator writes a stop checkpoint, local actors are stopped, the server closes and
 /// this returns `Ok`.
-pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
+pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
+    if args.resume_existing {
+        match existing_run(args.config.as_deref(), &args.runs_dir)? {
+            Existing::Start => {}
+            Existing::Resume(folder) => {
+                tracing::info!(run = %folder.display(), "the run exists: resuming it");
+                args.config = None;
+                args.resume = Some(folder);
+            }
+            Existing::Finished(folder) => {
+                println!("run already finished: {}", folder.display());
+                return Ok(());
+            }
+        }
+    }
     let prepared = prepare(&args)?;
     let threads = args.threads.unwrap_or(if args.local_actors > 0 {
         1
