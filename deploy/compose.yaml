@@ -20,7 +20,10 @@ services:
       - --tls-cert=/run/secrets/learner.pem
       - --tls-key=/run/secrets/learner.key
       - --resume-existing
-    env_file: secrets/token.env
+      # One libtorch thread: the actors share the workstation's cores, and OpenMP's spinning
+      # threads slow everything down when the cores are busy.
+      - --threads=1
+    env_file: ${WINDFARM_SECRETS:-./secrets}/token.env
     secrets: [learner.pem, learner.key]
     volumes:
       - runs:/runs
@@ -36,7 +39,7 @@ services:
     environment:
       WINDFARM_LEARNER: https://learner:50051
       WINDFARM_TLS_CA: /run/secrets/ca.pem
-    env_file: secrets/token.env
+    env_file: ${WINDFARM_SECRETS:-./secrets}/token.env
     secrets: [ca.pem]
     volumes:
       - boxes:/cache/boxes
@@ -47,11 +50,11 @@ services:
 
 secrets:
   ca.pem:
-    file: secrets/ca.pem
+    file: ${WINDFARM_SECRETS:-./secrets}/ca.pem
   learner.pem:
-    file: secrets/learner.pem
+    file: ${WINDFARM_SECRETS:-./secrets}/learner.pem
   learner.key:
-    file: secrets/learner.key
+    file: ${WINDFARM_SECRETS:-./secrets}/learner.key
 
 volumes:
   runs: {}

@@ -32,6 +32,21 @@ if [ ! -f "$windfarm_gym_stamp" ]; then
     nvidia-nvjitlink==13.5.79 nvidia-nvshmem-cu13==3.4.5
   touch "$windfarm_gym_stamp"
 fi
+# The deployment tests (tests/tests/deploy_*.rs): a Kubernetes schema validator from PyPI, pinned
+# with its dependencies (tests/tests/deploy_manifests.rs), and shellcheck from Debian for the
+# Slurm scripts, installed when missing and apt-get can.
+k8s_stamp=.venv/.kubernetes-validate-1.37.0
+if [ ! -f "$k8s_stamp" ]; then
+  .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps \
+    kubernetes-validate==1.37.0 PyYAML==6.0.5 attrs==26.1.0 importlib_resources==7.1.0 \
+    jsonschema==4.26.0 jsonschema-specifications==2025.9.1 packaging==26.4 referencing==0.37.0 \
+    rpds-py==2026.9.1 typing-extensions==4.16.0
+  touch "$k8s_stamp"
+fi
+if ! command -v shellcheck >/dev/null && command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q shellcheck >/dev/null \
+    || echo "test.sh: shellcheck could not be installed; the Slurm script test will say so" >&2
+fi
 cargo fmt --all -- --check
 cargo clippy --release --workspace --all-targets -- -D warnings
 cargo build --release --workspace --bins

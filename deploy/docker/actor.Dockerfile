@@ -9,7 +9,9 @@ FROM ${BASE}
 COPY bin/actor /usr/local/bin/actor
 RUN mkdir -p /cache/boxes && chown -R 10001:10001 /cache
 USER 10001:10001
+# NO_COLOR: plain log lines for `docker logs` and `kubectl logs`.
 ENV HOME=/tmp \
+    NO_COLOR=1 \
     WINDFARM_BOX_CACHE=/cache/boxes \
     WINDFARM_LEARNER=http://learner:50051
 # Healthy while this actor's address, CA and token reach the learner.

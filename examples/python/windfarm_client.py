@@ -130,6 +130,8 @@ def main():
                         help="run the broadcast policy here (numpy) instead of calling Act for every action")
     parser.add_argument("--first-reset-delay-s", type=float, default=0.0, metavar="S",
                         help="make the first reset S seconds slower (a simulator loading its model)")
+    parser.add_argument("--tls-ca", metavar="FILE",
+                        help="talk TLS, trusting this CA (PEM) for the learner's certificate (default $WINDFARM_TLS_CA)")
     parser.add_argument("--no-heartbeats", action="store_true",
                         help="switch the background heartbeat off (to watch the learner forget a slow simulator)")
     args = parser.parse_args()
@@ -139,7 +141,7 @@ def main():
     farm = ToyFarm(args.first_reset_delay_s)
     try:
         episodes = farm.run(args.learner, local_policy=args.local_policy, max_episodes=args.max_episodes,
-                            heartbeats=not args.no_heartbeats)
+                            heartbeats=not args.no_heartbeats, tls_ca=args.tls_ca)
     except (windfarm_gym.ServiceError, ConnectionError) as error:
         print(f"error: learner {args.learner}: {error}", file=sys.stderr)
         sys.exit(2)

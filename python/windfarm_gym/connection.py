@@ -10,6 +10,9 @@ import grpc
 TOKEN_ENV = "WINDFARM_TOKEN"
 """The environment variable holding the shared token (as for the learner and the actors)."""
 
+TLS_CA_ENV = "WINDFARM_TLS_CA"
+"""The environment variable naming the CA file (PEM) that signed the learner's TLS certificate."""
+
 T = TypeVar("T")
 
 
@@ -56,21 +59,37 @@ def resolve_token(token: str | None) -> str:
     return token if token is not None else os.environ.get(TOKEN_ENV, "")
 
 
-def open_channel(address: str, token: str | None = None, ready_timeout_s: float = 30.0) -> grpc.Channel:
-    """An insecure channel to ``address`` (``host:port``) sending the token, once it is connected.
+def resolve_tls_ca(tls_ca: str | None) -> str:
+    """The CA file to trust: ``tls_ca`` if given, else ``$WINDFARM_TLS_CA`` (empty: plaintext)."""
+    return tls_ca if tls_ca is not None else os.environ.get(TLS_CA_ENV, "")
+
+
+def open_channel(
+    address: str, token: str | None = None, ready_timeout_s: float = 30.0, tls_ca: str | None = None
+) -> grpc.Channel:
+    """A channel to ``address`` (``host:port``) sending the token, once it is connected: TLS
+    trusting the CA in the PEM file ``tls_ca`` (default ``$WINDFARM_TLS_CA``), else plaintext.
 
     Raises:
-        ConnectionError: nothing answers at ``address`` within ``ready_timeout_s``.
+        ConnectionError: nothing answers at ``address`` within ``ready_timeout_s`` (with TLS also:
+            the learner's certificate is not signed by that CA, or does not name that host).
     """
-    target = address.removeprefix("http://")
-    plain = grpc.insecure_channel(target)
+    target = address.removeprefix("http://").removeprefix("https://")
+    ca_file = resolve_tls_ca(tls_ca)
+    if ca_file:
+        with open(ca_file, "rb") as pem:
+            credentials = grpc.ssl_channel_credentials(root_certificates=pem.read())
+        plain = grpc.secure_channel(target, credentials)
+    else:
+        plain = grpc.insecure_channel(target)
     secret = resolve_token(token)
     channel = grpc.intercept_channel(plain, _BearerToken(secret)) if secret else plain
     try:
         grpc.channel_ready_future(channel).result(timeout=ready_timeout_s)
     except grpc.FutureTimeoutError as error:
         plain.close()
-        raise ConnectionError(f"no gRPC service answers at {target} (waited {ready_timeout_s} s)") from error
+        tls = f" over TLS with the CA {ca_file}" if ca_file else " (plaintext; a TLS learner needs a CA)"
+        raise ConnectionError(f"no gRPC service answers at {target}{tls} (waited {ready_timeout_s} s)") from error
     return channel
 
 

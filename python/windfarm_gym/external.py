@@ -94,15 +94,17 @@ class ExternalSimulator:
         max_episodes: int | None = None,
         token: str | None = None,
         heartbeats: bool = True,
+        tls_ca: str | None = None,
     ) -> int:
         """Serves training tasks of the learner at `learner` (``host:port``) until it says the run is
         over or `max_episodes` episodes are done; returns the number of episodes reported.
 
         `local_policy` runs the broadcast policy in numpy instead of calling `Act` for each action.
         `heartbeats=False` switches the background heartbeat off (only to watch the learner forget
-        a slow simulator and this class register again).
+        a slow simulator and this class register again). `tls_ca` (default ``$WINDFARM_TLS_CA``)
+        is the CA file that signed a TLS learner's certificate.
         """
-        session = LearnerSession(learner, self.name, local_policy, token, heartbeats)
+        session = LearnerSession(learner, self.name, local_policy, token, heartbeats, tls_ca)
         rng = np.random.default_rng()
         episodes = 0
         try:

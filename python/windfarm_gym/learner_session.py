@@ -44,13 +44,20 @@ class LearnerSession:
     """A channel to the learner and our current registration on it."""
 
     def __init__(
-        self, address: str, name: str, local_policy: bool, token: str | None = None, heartbeats: bool = True
+        self,
+        address: str,
+        name: str,
+        local_policy: bool,
+        token: str | None = None,
+        heartbeats: bool = True,
+        tls_ca: str | None = None,
     ) -> None:
-        """Connects to `address` (``host:port``); `local_policy` registers as running the policy
-        itself (weights followed from WatchWeights) instead of calling Act; `heartbeats` runs the
-        background heartbeat."""
+        """Connects to `address` (``host:port``; TLS trusting the CA file `tls_ca`, default
+        ``$WINDFARM_TLS_CA``); `local_policy` registers as running the policy itself (weights
+        followed from WatchWeights) instead of calling Act; `heartbeats` runs the background
+        heartbeat."""
         self.pb2 = _stubs.load().learner_pb2
-        self.channel = open_channel(address, token)
+        self.channel = open_channel(address, token, tls_ca=tls_ca)
         self.stub = _stubs.load().learner_grpc.LearnerStub(self.channel)
         self.name = name
         self.local_policy = local_policy

@@ -4,10 +4,15 @@
 //! The binaries are built by `scripts/test.sh` (`cargo build --release --bins`) before the tests run,
 //! with the same profile as the tests. [`python`] runs the Python package and example client.
 //!
+//! [`docker`] runs the deployment's containers (compose projects, images); [`metrics`] scrapes
+//! the learner's Prometheus endpoint.
+//!
 //! [`import_graph`] reads the workspace's own sources for the check that no two files import each
 //! other, directly or around a loop (`tests/import_cycles.rs`).
 
+pub mod docker;
 pub mod import_graph;
+pub mod metrics;
 pub mod python;
 
 use std::io::{BufRead, BufReader};
@@ -312,6 +317,24 @@ fn wait_child(child: &mut Child, limit: Duration) -> Option<ExitStatus> {
         std::thread::sleep(Duration::from_millis(20));
     }
     None
+}
+
+/// Runs `program args` (a workspace binary is named by its path) under `timeout`, so that it can
+/// never hang a test; its output, or a panic naming the command.
+pub fn run_bounded(
+    program: &str,
+    args: &[&str],
+    envs: &[(&str, &str)],
+    limit: Duration,
+) -> std::process::Output {
+    Command::new("timeout")
+        .arg(limit.as_secs().max(1).to_string())
+        .arg(program)
+        .args(args)
+        .envs(envs.iter().copied())
+        .stdin(Stdio::null())
+        .output()
+        .unwrap_or_else(|e| panic!("{program} {args:?}: {e}"))
 }
 
 /// Polls `probe` every 100 ms until it answers true; panics with `failure` after `limit`.

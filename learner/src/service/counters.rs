@@ -1,5 +1,6 @@
 //! Progress counters of a run, shared between the service and the orchestrator.
 
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -29,17 +30,18 @@ pub struct RunCounters {
     staleness_count: AtomicU64,
     /// Transitions held by the replay buffer.
     pub replay_size: AtomicU64,
-    /// The newest complete evaluation round's mean gains (metrics).
-    latest_evaluation: Mutex<Option<LatestEvaluation>>,
+    /// Every controller's mean gain in the newest complete round that evaluated it (metrics).
+    latest_gains: Mutex<BTreeMap<String, LatestGain>>,
 }
 
-/// The mean gain of every controller in the newest complete evaluation round.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LatestEvaluation {
+/// A controller's mean gain in the newest complete evaluation round that evaluated it (the
+/// reference controllers are evaluated in a run's first round only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatestGain {
     /// The round's snapshot step.
     pub snapshot_step: u64,
-    /// `(controller, mean gain %)`, one per controller evaluated in the round.
-    pub gains: Vec<(String, f64)>,
+    /// Mean gain % over the zero-yaw farm.
+    pub gain_pct: f64,
 }
 
 impl RunCounters {
@@ -57,7 +59,7 @@ impl RunCounters {
             staleness_sum: AtomicU64::new(0),
             staleness_count: AtomicU64::new(0),
             replay_size: AtomicU64::new(0),
-            latest_evaluation: Mutex::new(None),
+            latest_gains: Mutex::new(BTreeMap::new()),
         })
     }
 
@@ -85,17 +87,18 @@ impl RunCounters {
         }
     }
 
-    /// Records a complete evaluation round's mean gains.
-    pub fn record_evaluation(&self, evaluation: LatestEvaluation) {
-        *self
-            .latest_evaluation
-            .lock()
-            .unwrap_or_else(|e| e.into_inner()) = Some(evaluation);
+    /// Records the mean gains of a complete evaluation round at `snapshot_step`, one per
+    /// controller it evaluated.
+    pub fn record_evaluation(&self, snapshot_step: u64, gains: impl IntoIterator<Item = (String, f64)>) {
+        let mut latest = self.latest_gains.lock().unwrap_or_else(|e| e.into_inner());
+        for (controller, gain_pct) in gains {
+            latest.insert(controller, LatestGain { snapshot_step, gain_pct });
+        }
     }
 
-    /// The newest complete evaluation round's mean gains, if a round has completed.
-    pub fn latest_evaluation(&self) -> Option<LatestEvaluation> {
-        self.latest_evaluation
+    /// Every controller evaluated so far in this process, with its newest round's mean gain.
+    pub fn latest_gains(&self) -> BTreeMap<String, LatestGain> {
+        self.latest_gains
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .clone()

@@ -13,6 +13,7 @@ use prometheus_client::collector::Collector;
 use prometheus_client::encoding::{DescriptorEncoder, EncodeMetric};
 use prometheus_client::metrics::counter::ConstCounter;
 use prometheus_client::metrics::gauge::ConstGauge;
+use prometheus_client::metrics::MetricType;
 use prometheus_client::registry::Registry;
 
 use crate::service::state::SharedState;
@@ -123,17 +124,27 @@ impl Collector for RunMetrics {
         gauge(e, "windfarm_actors_connected", "actors registered and not silent past their lease", read(&counters.actors_registered) as f64)?;
         gauge(e, "windfarm_policy_version", "newest broadcast policy version", state.weights.version() as f64)?;
         gauge(e, "windfarm_phase", "run phase, the windfarm.v1.Phase number (1 idle, 2 demonstrations, 3 pretraining, 4 training, 5 evaluation, 6 finished)", f64::from(counters.status().phase))?;
-        if let Some(latest) = counters.latest_evaluation() {
-            gauge(e, "windfarm_evaluation_snapshot_step", "snapshot step of the newest complete evaluation round", latest.snapshot_step as f64)?;
+        let gains = counters.latest_gains();
+        if !gains.is_empty() {
             let mut family = e.encode_descriptor(
                 "windfarm_evaluation_gain_percent",
-                "mean gain % over the zero-yaw farm in the newest complete evaluation round, per controller",
+                "mean gain % over the zero-yaw farm in the newest round that evaluated the controller",
                 None,
-                prometheus_client::metrics::MetricType::Gauge,
+                MetricType::Gauge,
             )?;
-            for (controller, gain) in &latest.gains {
+            for (controller, latest) in &gains {
                 let labels = [("controller", controller.as_str())];
-                ConstGauge::new(*gain).encode(family.encode_family(&labels)?)?;
+                ConstGauge::new(latest.gain_pct).encode(family.encode_family(&labels)?)?;
+            }
+            let mut family = e.encode_descriptor(
+                "windfarm_evaluation_snapshot_step",
+                "snapshot step of the newest round that evaluated the controller",
+                None,
+                MetricType::Gauge,
+            )?;
+            for (controller, latest) in &gains {
+                let labels = [("controller", controller.as_str())];
+                ConstGauge::new(latest.snapshot_step as f64).encode(family.encode_family(&labels)?)?;
             }
         }
         Ok(())

@@ -305,9 +305,21 @@ impl EventInbox {
         Self { receiver, state }
     }
 
-    /// An event if one is waiting; never blocks.
+    /// An event if one is waiting; never blocks. Leases and actors past their deadline are
+    /// expired first.
     pub fn try_next(&mut self) -> Option<RunEvent> {
+        self.expire_if_due();
         self.receiver.try_recv().ok()
+    }
+
+    /// Expires what is due. Deadlines must not wait for a quiet moment: while other actors keep
+    /// sending events (or the orchestrator runs updates between them), the receive never times
+    /// out, and a dead actor's lease would otherwise outlive its deadline by minutes.
+    fn expire_if_due(&self) {
+        let now = Instant::now();
+        if self.state.next_deadline().is_some_and(|due| due <= now) {
+            self.state.expire(now);
+        }
     }
 
     /// The next event, blocking until it comes; `None` when a lease or actor deadline passed (what
@@ -328,7 +340,10 @@ impl EventInbox {
             }
         };
         match received {
-            Ok(event) => Some(event),
+            Ok(event) => {
+                self.expire_if_due();
+                Some(event)
+            }
             Err(RecvTimeoutError::Timeout) => {
                 self.state.expire(Instant::now());
                 None

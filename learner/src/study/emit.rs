@@ -24,8 +24,11 @@ pub struct EmitOptions {
     pub local_actors: usize,
     /// Kubernetes: actor pods per run in a Deployment instead of local actors.
     pub remote_actors: Option<usize>,
-    /// Kubernetes: the container image holding the `learner` and `actor` binaries.
+    /// Kubernetes: the learner image (`windfarm-learner`, with the `actor` binary for local
+    /// actors).
     pub image: String,
+    /// Kubernetes: the actor image (`windfarm-actor`) of the remote actor pods.
+    pub actor_image: String,
 }
 
 /// The port a run's learner listens on inside a pod.
@@ -193,7 +196,7 @@ pub fn kubernetes(
             write(
                 dir,
                 &format!("actors-{index:02}-{}.yaml", run.name),
-                &actor_deployment(&job, &study, &service, replicas, &options.image),
+                &actor_deployment(&job, &study, &service, replicas, &options.actor_image),
             )?;
         }
     }
@@ -235,7 +238,8 @@ fn pod_job(j: &PodJob<'_>) -> String {
     format!(
         "apiVersion: batch/v1\nkind: Job\nmetadata:\n  name: {name}\n  labels:\n    study: {study}\n    run: {run}\n\
          spec:\n  backoffLimit: 3\n  template:\n    metadata:\n      labels:\n        study: {study}\n        run: {run}\n\
-         \x20   spec:\n      restartPolicy: OnFailure\n      containers:\n      - name: learner\n        image: {image}\n\
+         \x20   spec:\n      restartPolicy: OnFailure\n      terminationGracePeriodSeconds: 60\n\
+         \x20     securityContext:\n        fsGroup: 10001\n      containers:\n      - name: learner\n        image: {image}\n\
          \x20       command: [{command}]\n        ports:\n        - containerPort: {POD_PORT}\n\
          \x20       resources:\n          requests:\n            cpu: \"{cpus}\"\n\
          \x20       volumeMounts:\n        - name: config\n          mountPath: /config\n        - name: runs\n          mountPath: /runs\n\

@@ -52,9 +52,13 @@ pub struct StudyArgs {
     /// Kubernetes: actor pods per run (a Deployment and a Service per run) instead of local actors.
     #[arg(long)]
     pub remote_actors: Option<usize>,
-    /// Kubernetes: the container image with the `learner` and `actor` binaries.
-    #[arg(long, default_value = "windfarm-rl:latest")]
+    /// Kubernetes: the learner image (`deploy/build-images.sh`; it holds the `actor` binary too,
+    /// for local actors).
+    #[arg(long, default_value = "windfarm-learner:latest")]
     pub image: String,
+    /// Kubernetes: the actor image, for the pods of `--remote-actors`.
+    #[arg(long, default_value = "windfarm-actor:latest")]
+    pub actor_image: String,
 }
 
 /// Runs `learner study` until every run has finished (then writes the report) or `shutdown`.
@@ -70,6 +74,7 @@ pub async fn study(
             local_actors: args.local_actors,
             remote_actors: args.remote_actors,
             image: args.image.clone(),
+            actor_image: args.actor_image.clone(),
         };
         let dir = PathBuf::from(&emit[1]);
         match emit[0].as_str() {

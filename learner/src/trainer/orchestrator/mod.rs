@@ -47,7 +47,6 @@ use crate::run::metrics_csv::MetricsRow;
 use crate::run::pretrain_csv::PretrainRow;
 use crate::service::state::{EventInbox, SharedState};
 use crate::service::task_board::WorkItem;
-use crate::service::counters::LatestEvaluation;
 use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
 use collection::Collection;
@@ -422,10 +421,10 @@ impl Orchestrator {
                 "mean evaluation gain {gain:+.2} %"
             );
         }
-        self.state.counters.record_evaluation(LatestEvaluation {
-            snapshot_step: self.progress.env_steps,
-            gains: gains.iter().map(|(c, g)| (c.to_string(), *g)).collect(),
-        });
+        self.state.counters.record_evaluation(
+            self.progress.env_steps,
+            gains.iter().map(|(c, g)| (c.to_string(), *g)),
+        );
         round.write(
             &mut self.eval_log,
             &self.run.series(self.progress.env_steps),
