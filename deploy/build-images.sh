@@ -26,7 +26,8 @@ log() { echo "build-images: $*" >&2; }
 # 1. The binaries.
 if [ ! -x target/release/actor ] || [ ! -x target/release/learner ]; then
   log "building the release binaries"
-  . scripts/bootstrap.sh
+  # shellcheck source-path=SCRIPTDIR/.. source=scripts/bootstrap.sh
+  . "$root/scripts/bootstrap.sh"
   cargo build --release --bins -p actor -p learner
 fi
 

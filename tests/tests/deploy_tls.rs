@@ -15,7 +15,7 @@ use integration_tests::{
     finished_fields, run_bounded, scratch_dir, test_config, workspace_binary,
     ActorProcess, LearnerProcess,
 };
-use rcgen::{BasicConstraints, CertificateParams, IsCa, Issuer, KeyPair};
+use rcgen::{BasicConstraints, CertificateParams, DistinguishedName, DnType, IsCa, Issuer, KeyPair};
 
 const TOKEN: &str = "tls-test-token";
 
@@ -27,21 +27,32 @@ struct Pki {
     other_ca: PathBuf,
 }
 
-fn certificate_authority() -> (String, Issuer<'static, KeyPair>) {
+/// A distinguished name of one common name (every certificate needs its own: a leaf whose
+/// issuer name equals its subject name counts as self-signed).
+fn named(common_name: &str) -> DistinguishedName {
+    let mut name = DistinguishedName::new();
+    name.push(DnType::CommonName, common_name);
+    name
+}
+
+fn certificate_authority(common_name: &str) -> (String, Issuer<'static, KeyPair>) {
     let key = KeyPair::generate().expect("CA key");
     let mut params = CertificateParams::new(Vec::<String>::new()).expect("CA params");
+    params.distinguished_name = named(common_name);
     params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
     let pem = params.self_signed(&key).expect("CA certificate").pem();
     (pem, Issuer::new(params, key))
 }
 
 fn make_pki(dir: &Path) -> Pki {
-    let (ca_pem, issuer) = certificate_authority();
+    let (ca_pem, issuer) = certificate_authority("windfarm test CA");
     let key = KeyPair::generate().expect("learner key");
-    let params = CertificateParams::new(vec!["localhost".to_string(), "127.0.0.1".to_string()])
-        .expect("learner params");
+    let mut params =
+        CertificateParams::new(vec!["localhost".to_string(), "127.0.0.1".to_string()])
+            .expect("learner params");
+    params.distinguished_name = named("learner");
     let cert = params.signed_by(&key, &issuer).expect("learner certificate");
-    let (other_pem, _) = certificate_authority();
+    let (other_pem, _) = certificate_authority("another CA");
     let pki = Pki {
         ca: dir.join("ca.pem"),
         cert: dir.join("learner.pem"),
@@ -105,7 +116,8 @@ fn path(p: &Path) -> &str {
 fn tls_and_token_admit_the_right_clients_and_refuse_the_others() {
     let scratch = scratch_dir("tls");
     let pki = make_pki(&scratch);
-    let config = test_config("tiny");
+    // Long enough (tens of seconds) for every refused client to try while the good ones train.
+    let config = test_config("compose");
     let mut learner = LearnerProcess::start_with_env(
         &[
             "train",
@@ -117,6 +129,9 @@ fn tls_and_token_admit_the_right_clients_and_refuse_the_others() {
             path(&pki.cert),
             "--tls-key",
             path(&pki.key),
+            // The actors share the two cores: one libtorch thread (OpenMP spins otherwise).
+            "--threads",
+            "1",
         ],
         Some(&scratch),
         &[("WINDFARM_TOKEN", TOKEN)],
@@ -167,7 +182,7 @@ fn tls_and_token_admit_the_right_clients_and_refuse_the_others() {
         .wait_for_line("run finished:", Duration::from_secs(240))
         .expect("the run finishes over TLS");
     let fields = finished_fields(&line);
-    let demos = DemoSet::read(&scratch.join("runs/tiny/demos/demos.bin")).expect("demonstrations");
+    let demos = DemoSet::read(&scratch.join("runs/compose/demos/demos.bin")).expect("demonstrations");
     assert_eq!(
         fields["transitions"],
         demos.steps() as u64 + fields["env_steps"],
