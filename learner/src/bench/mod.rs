@@ -4,8 +4,11 @@
 //!   (obs 24, action 4 by default: the 2×2 farm's sizes), key `updates_per_s`.
 //! * `learner bench bc --episodes 50 --threads 1 --json`: policy behaviour-cloning epochs per
 //!   second on synthetic demonstrations of ~178 steps per episode, key `epochs_per_s`.
+//! * `learner bench ingest`, `learner bench fanout` ([`runtime`]) and `learner bench soak`
+//!   ([`soak`]): the runtime over loopback gRPC.
 
 pub mod runtime;
+pub mod soak;
 
 use std::time::{Duration, Instant};
 
@@ -32,6 +35,8 @@ pub enum BenchTarget {
     Ingest(crate::bench::runtime::IngestBench),
     /// Weight broadcast latency to many subscribers.
     Fanout(crate::bench::runtime::FanoutBench),
+    /// Load and soak: many actor clients against a real learner (child process) on loopback.
+    Soak(crate::bench::soak::SoakBench),
 }
 
 /// Options of `learner bench sac`.
@@ -118,6 +123,7 @@ pub async fn run(target: &BenchTarget) -> Result<()> {
             }
         }
         BenchTarget::Ingest(args) => crate::bench::runtime::run_ingest(args).await?,
+        BenchTarget::Soak(args) => crate::bench::soak::run(args).await?,
         BenchTarget::Fanout(args) => crate::bench::runtime::run_fanout(args).await?,
     }
     Ok(())

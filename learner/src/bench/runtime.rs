@@ -99,7 +99,8 @@ impl BenchServer {
     }
 }
 
-async fn register(
+/// Connects to `endpoint` and registers one synthetic actor; the client and its id.
+pub(crate) async fn register(
     endpoint: &str,
 ) -> anyhow::Result<(LearnerClient<tonic::transport::Channel>, u64)> {
     let mut client = LearnerClient::connect(endpoint.to_string()).await?;
@@ -110,6 +111,7 @@ async fn register(
             capabilities: Some(Capabilities {
                 environments: 1,
                 can_collect_expert: true,
+                runs_policy: true,
                 ..Default::default()
             }),
         })
@@ -144,7 +146,7 @@ pub async fn ingest(args: &IngestBench) -> anyhow::Result<f64> {
                     continue;
                 };
                 let stream = tokio_stream::iter((0..batches).map(move |sequence| {
-                    bench_batch(actor_id, task.task_id, sequence as u32, batch_size)
+                    bench_batch(actor_id, task.task_id, sequence as u32, batch_size, 0)
                 }));
                 client.push_transitions(stream).await?;
                 let report = EpisodeReport {
@@ -172,11 +174,18 @@ pub async fn ingest(args: &IngestBench) -> anyhow::Result<f64> {
     Ok(rate)
 }
 
-fn bench_batch(actor_id: u64, task_id: u64, sequence: u32, count: usize) -> TransitionBatch {
+/// A valid batch of `count` synthetic transitions (obs 24, action 4) chosen by `policy_version`.
+pub(crate) fn bench_batch(
+    actor_id: u64,
+    task_id: u64,
+    sequence: u32,
+    count: usize,
+    policy_version: u64,
+) -> TransitionBatch {
     TransitionBatch {
         actor_id,
         task_id,
-        policy_version: 0,
+        policy_version,
         sequence,
         observation_dim: 24,
         action_dim: 4,
