@@ -90,9 +90,13 @@ async fn main() -> anyhow::Result<()> {
             tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
             let leases = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());
             let stop = shutdown.clone();
-            let served = server::serve(listener, LearnerService::new(state), auth, tls, async move {
-                stop.requested().await
-            })
+            let served = server::serve(
+                listener,
+                LearnerService::new(state),
+                auth,
+                tls,
+                async move { stop.requested().await },
+            )
             .await;
             // Also when serving failed: the lease thread must end for the process to exit.
             shutdown.request();

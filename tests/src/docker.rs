@@ -117,7 +117,10 @@ impl ComposeProject {
         let script = repo_root().join("deploy/make-secrets.sh");
         let made = run_bounded(
             "bash",
-            &[script.to_str().expect("UTF-8"), secrets.to_str().expect("UTF-8")],
+            &[
+                script.to_str().expect("UTF-8"),
+                secrets.to_str().expect("UTF-8"),
+            ],
             &[],
             Duration::from_secs(60),
         );
@@ -160,10 +163,7 @@ impl ComposeProject {
     /// `compose up -d` with `scale` actors.
     pub fn up(&self, actors: usize) {
         let scale = format!("actor={actors}");
-        let output = self.compose(
-            &["up", "-d", "--scale", &scale],
-            Duration::from_secs(180),
-        );
+        let output = self.compose(&["up", "-d", "--scale", &scale], Duration::from_secs(180));
         stdout_of(&output, "compose up");
     }
 

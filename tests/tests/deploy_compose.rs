@@ -101,7 +101,10 @@ fn compose_up_runs_the_quick_config_with_three_actors() {
         );
     }
     let fields = learner_line(&learner, "run finished:");
-    assert!(fields["env_steps"] >= 2000, "the quick run's budget: {fields:?}");
+    assert!(
+        fields["env_steps"] >= 2000,
+        "the quick run's budget: {fields:?}"
+    );
     assert_eq!(
         fields["transitions"],
         demo_steps(&learner, "quick", &scratch) + fields["env_steps"],
@@ -113,7 +116,10 @@ fn compose_up_runs_the_quick_config_with_three_actors() {
     let down = project.compose(&["down", "-t", "5"], Duration::from_secs(120));
     docker::stdout_of(&down, "compose down");
     let volume = format!("{}_runs", project.name);
-    docker::stdout_of(&docker::docker(&["volume", "inspect", &volume]), "the runs volume after down");
+    docker::stdout_of(
+        &docker::docker(&["volume", "inspect", &volume]),
+        "the runs volume after down",
+    );
 }
 
 #[test]
@@ -199,7 +205,10 @@ fn a_restarted_learner_container_resumes_from_its_checkpoint() {
         logs(&learner)
     );
     std::thread::sleep(Duration::from_secs(4));
-    let restart = project.compose(&["restart", "-t", "30", "learner"], Duration::from_secs(120));
+    let restart = project.compose(
+        &["restart", "-t", "30", "learner"],
+        Duration::from_secs(120),
+    );
     docker::stdout_of(&restart, "compose restart learner");
     assert_eq!(
         wait_exited(&learner, Duration::from_secs(300)),
@@ -214,7 +223,10 @@ fn a_restarted_learner_container_resumes_from_its_checkpoint() {
         "the restarted learner resumed:\n{}",
         logs(&learner)
     );
-    assert!(stopped["env_steps"] > 0, "stopped mid-training: {stopped:?}");
+    assert!(
+        stopped["env_steps"] > 0,
+        "stopped mid-training: {stopped:?}"
+    );
     assert!(finished["env_steps"] >= 8000, "{finished:?}");
     // The resumed process committed only online steps, from the stop checkpoint on.
     assert_eq!(

@@ -85,7 +85,10 @@ fn kubernetes_manifests_validate_against_the_schemas() {
     let text = |p: &PathBuf| std::fs::read_to_string(p).expect("manifest");
     for manifest in &manifests {
         let body = text(manifest);
-        for line in body.lines().filter(|l| l.trim_start().starts_with("image:")) {
+        for line in body
+            .lines()
+            .filter(|l| l.trim_start().starts_with("image:"))
+        {
             assert!(
                 line.contains("windfarm-learner:latest") || line.contains("windfarm-actor:latest"),
                 "{}: {line}",
@@ -94,7 +97,9 @@ fn kubernetes_manifests_validate_against_the_schemas() {
         }
     }
     let compose = std::fs::read_to_string(repo_root().join("deploy/compose.yaml")).unwrap();
-    assert!(compose.contains("image: windfarm-learner:") && compose.contains("image: windfarm-actor:"));
+    assert!(
+        compose.contains("image: windfarm-learner:") && compose.contains("image: windfarm-actor:")
+    );
 
     // A broken manifest is caught: the check is real.
     let broken = scratch.join("broken.yaml");

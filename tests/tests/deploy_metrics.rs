@@ -85,7 +85,11 @@ fn scraped_metrics_rise_during_the_run_and_match_its_summary() {
         .iter()
         .filter(|s| s["windfarm_phase"] == 4.0)
         .collect();
-    assert!(training.len() >= 3, "scraped {} times during training", training.len());
+    assert!(
+        training.len() >= 3,
+        "scraped {} times during training",
+        training.len()
+    );
     for counter in [
         "windfarm_env_steps_total",
         "windfarm_updates_total",
@@ -105,16 +109,22 @@ fn scraped_metrics_rise_during_the_run_and_match_its_summary() {
     assert!(
         training
             .iter()
-            .any(|s| s["windfarm_update_rate_per_second"] > 0.0 && s["windfarm_insert_rate_per_second"] > 0.0),
+            .any(|s| s["windfarm_update_rate_per_second"] > 0.0
+                && s["windfarm_insert_rate_per_second"] > 0.0),
         "the rates are positive while training"
     );
     assert!(
-        training.iter().all(|s| s["windfarm_actors_connected"] >= 2.0),
+        training
+            .iter()
+            .all(|s| s["windfarm_actors_connected"] >= 2.0),
         "the local actors are connected"
     );
 
     let last = samples.last().expect("a final scrape");
-    assert_eq!(last["windfarm_phase"], 6.0, "the last scrape saw the finished run");
+    assert_eq!(
+        last["windfarm_phase"], 6.0,
+        "the last scrape saw the finished run"
+    );
     for (metric, field) in [
         ("windfarm_env_steps_total", "env_steps"),
         ("windfarm_updates_total", "updates"),
@@ -123,17 +133,29 @@ fn scraped_metrics_rise_during_the_run_and_match_its_summary() {
         ("windfarm_tasks_reissued_total", "tasks_reissued"),
         ("windfarm_batches_rejected_total", "batches_rejected"),
     ] {
-        assert_eq!(last[metric], fields[field] as f64, "{metric} = the summary's {field}");
+        assert_eq!(
+            last[metric], fields[field] as f64,
+            "{metric} = the summary's {field}"
+        );
     }
     let replay = last["windfarm_replay_size"];
-    assert!(replay > 0.0 && replay <= fields["transitions"] as f64, "replay size {replay}");
+    assert!(
+        replay > 0.0 && replay <= fields["transitions"] as f64,
+        "replay size {replay}"
+    );
     // The policy is evaluated at every snapshot, the reference (Greedy) in the first round only.
     assert_eq!(
         last["windfarm_evaluation_snapshot_step{controller=\"policy\"}"],
         fields["env_steps"] as f64
     );
-    assert_eq!(last["windfarm_evaluation_snapshot_step{controller=\"greedy\"}"], 0.0);
-    assert_eq!(last["windfarm_evaluation_gain_percent{controller=\"greedy\"}"], 0.0);
+    assert_eq!(
+        last["windfarm_evaluation_snapshot_step{controller=\"greedy\"}"],
+        0.0
+    );
+    assert_eq!(
+        last["windfarm_evaluation_gain_percent{controller=\"greedy\"}"],
+        0.0
+    );
     assert!(last.contains_key("windfarm_evaluation_gain_percent{controller=\"policy\"}"));
     assert!(last.contains_key("windfarm_staleness_mean"));
     assert!(last["windfarm_policy_version"] >= 1.0);

@@ -12,10 +12,12 @@ use std::time::Duration;
 use common::demos::DemoSet;
 use integration_tests::python::{installed_package, PythonProcess};
 use integration_tests::{
-    finished_fields, run_bounded, scratch_dir, test_config, workspace_binary,
-    ActorProcess, LearnerProcess,
+    finished_fields, run_bounded, scratch_dir, test_config, workspace_binary, ActorProcess,
+    LearnerProcess,
 };
-use rcgen::{BasicConstraints, CertificateParams, DistinguishedName, DnType, IsCa, Issuer, KeyPair};
+use rcgen::{
+    BasicConstraints, CertificateParams, DistinguishedName, DnType, IsCa, Issuer, KeyPair,
+};
 
 const TOKEN: &str = "tls-test-token";
 
@@ -47,11 +49,12 @@ fn certificate_authority(common_name: &str) -> (String, Issuer<'static, KeyPair>
 fn make_pki(dir: &Path) -> Pki {
     let (ca_pem, issuer) = certificate_authority("windfarm test CA");
     let key = KeyPair::generate().expect("learner key");
-    let mut params =
-        CertificateParams::new(vec!["localhost".to_string(), "127.0.0.1".to_string()])
-            .expect("learner params");
+    let mut params = CertificateParams::new(vec!["localhost".to_string(), "127.0.0.1".to_string()])
+        .expect("learner params");
     params.distinguished_name = named("learner");
-    let cert = params.signed_by(&key, &issuer).expect("learner certificate");
+    let cert = params
+        .signed_by(&key, &issuer)
+        .expect("learner certificate");
     let (other_pem, _) = certificate_authority("another CA");
     let pki = Pki {
         ca: dir.join("ca.pem"),
@@ -105,8 +108,20 @@ fn python_status(endpoint: &str, ca: &Path) -> (bool, String) {
         &[("PYTHONPATH", &site), ("WINDFARM_TOKEN", TOKEN)],
     )
     .wait(Duration::from_secs(60));
-    (exit.status.success(), format!("{}{}", exit.stdout, exit.stderr))
+    (
+        exit.status.success(),
+        format!("{}{}", exit.stdout, exit.stderr),
+    )
 }
+
+/// A client that must be refused: its case (`<sub-command>, <what is wrong>`), its extra
+/// arguments, its environment, and what its error must say.
+type Refusal<'a> = (
+    &'a str,
+    &'a [&'a str],
+    &'a [(&'a str, &'a str)],
+    &'a [&'a str],
+);
 
 fn path(p: &Path) -> &str {
     p.to_str().expect("UTF-8 path")
@@ -149,31 +164,59 @@ fn tls_and_token_admit_the_right_clients_and_refuse_the_others() {
         ActorProcess::start_with_env(&by_name, "tls-b", &right),
     ];
 
-    // Meanwhile, the wrong clients are refused, each with its reason.
-    let (ok, stderr) = actor(
-        &["status", "--learner", &endpoint, "--tls-ca", path(&pki.other_ca)],
-        &[right[0]],
-    );
-    assert!(!ok && stderr.contains("TLS handshake") && stderr.contains("certificate"), "wrong CA: {stderr}");
-    let (ok, stderr) = actor(&["status", "--learner", &endpoint], &[right[0]]);
-    assert!(!ok && stderr.contains("--tls-ca"), "no TLS: {stderr}");
-    let (ok, stderr) = actor(&["status", "--learner", &endpoint], &[("WINDFARM_TOKEN", "guess"), right[1]]);
-    assert!(!ok && stderr.contains("wrong bearer token"), "wrong token: {stderr}");
-    let (ok, stderr) = actor(&["status", "--learner", &endpoint], &[right[1]]);
-    assert!(!ok && stderr.contains("requires a bearer token"), "no token: {stderr}");
-    // A worker with the wrong CA or token gives up at once instead of retrying for ever.
-    let (ok, stderr) = actor(
-        &["work", "--learner", &endpoint, "--tls-ca", path(&pki.other_ca)],
-        &[right[0]],
-    );
-    assert!(!ok && stderr.contains("TLS handshake"), "worker, wrong CA: {stderr}");
-    let (ok, stderr) = actor(&["work", "--learner", &endpoint], &[("WINDFARM_TOKEN", "guess"), right[1]]);
-    assert!(!ok && stderr.contains("refused registration: wrong bearer token"), "worker, wrong token: {stderr}");
+    // Meanwhile, the wrong clients are refused, each with its reason; a worker with the wrong CA
+    // or token gives up at once instead of retrying for ever.
+    let guess = ("WINDFARM_TOKEN", "guess");
+    let other_ca = ["--tls-ca", path(&pki.other_ca)];
+    let refused: [Refusal; 6] = [
+        (
+            "status, wrong CA",
+            &other_ca,
+            &[right[0]],
+            &["TLS handshake", "certificate"],
+        ),
+        ("status, no TLS", &[], &[right[0]], &["--tls-ca"]),
+        (
+            "status, wrong token",
+            &[],
+            &[guess, right[1]],
+            &["wrong bearer token"],
+        ),
+        (
+            "status, no token",
+            &[],
+            &[right[1]],
+            &["requires a bearer token"],
+        ),
+        ("work, wrong CA", &other_ca, &[right[0]], &["TLS handshake"]),
+        (
+            "work, wrong token",
+            &[],
+            &[guess, right[1]],
+            &["refused registration: wrong bearer token"],
+        ),
+    ];
+    for (case, extra, envs, reasons) in refused {
+        let command = case.split(',').next().expect("the sub-command");
+        let mut args = vec![command, "--learner", &endpoint];
+        args.extend_from_slice(extra);
+        let (ok, stderr) = actor(&args, envs);
+        assert!(
+            !ok && reasons.iter().all(|r| stderr.contains(r)),
+            "{case}: refused, saying {reasons:?}: {stderr}"
+        );
+    }
     // The Python package (grpc.ssl_channel_credentials): the right CA is answered, another refused.
     let (ok, out) = python_status(&endpoint, &pki.ca);
-    assert!(ok && out.contains("phase"), "Python with the right CA: {out}");
+    assert!(
+        ok && out.contains("phase"),
+        "Python with the right CA: {out}"
+    );
     let (ok, out) = python_status(&endpoint, &pki.other_ca);
-    assert!(!ok && out.contains("over TLS with the CA"), "Python with a wrong CA: {out}");
+    assert!(
+        !ok && out.contains("over TLS with the CA"),
+        "Python with a wrong CA: {out}"
+    );
     // The right client is answered all along.
     let (ok, stderr) = actor(&["status", "--learner", &endpoint], &right);
     assert!(ok, "right CA and token: {stderr}");
@@ -182,7 +225,8 @@ fn tls_and_token_admit_the_right_clients_and_refuse_the_others() {
         .wait_for_line("run finished:", Duration::from_secs(240))
         .expect("the run finishes over TLS");
     let fields = finished_fields(&line);
-    let demos = DemoSet::read(&scratch.join("runs/compose/demos/demos.bin")).expect("demonstrations");
+    let demos =
+        DemoSet::read(&scratch.join("runs/compose/demos/demos.bin")).expect("demonstrations");
     assert_eq!(
         fields["transitions"],
         demos.steps() as u64 + fields["env_steps"],
@@ -191,7 +235,9 @@ fn tls_and_token_admit_the_right_clients_and_refuse_the_others() {
     assert_eq!(fields["batches_rejected"], 0, "{fields:?}");
     for actor in &mut good {
         assert!(
-            actor.wait_exit(Duration::from_secs(30)).is_some_and(|s| s.success()),
+            actor
+                .wait_exit(Duration::from_secs(30))
+                .is_some_and(|s| s.success()),
             "the good actors leave when the run is over"
         );
     }

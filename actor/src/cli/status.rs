@@ -24,14 +24,17 @@ pub fn run(args: StatusArgs) -> anyhow::Result<()> {
         let mut client = crate::worker::connection::connect(&args.address)
             .await
             .with_context(|| format!("cannot reach the learner at {learner}"))?;
-        let reply = client.status(StatusRequest::default()).await.map_err(|status| {
-            anyhow::anyhow!(
-                "the learner at {learner} answered {:?}: {}{}",
-                status.code(),
-                status.message(),
-                crate::worker::connection::plaintext_hint(&args.address, &status)
-            )
-        })?;
+        let reply = client
+            .status(StatusRequest::default())
+            .await
+            .map_err(|status| {
+                anyhow::anyhow!(
+                    "the learner at {learner} answered {:?}: {}{}",
+                    status.code(),
+                    status.message(),
+                    crate::worker::connection::plaintext_hint(&args.address, &status)
+                )
+            })?;
         anyhow::Ok(reply.into_inner())
     })?;
     let phase = Phase::try_from(reply.phase)

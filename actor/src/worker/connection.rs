@@ -23,6 +23,10 @@ pub const PROTOCOL_VERSION: u32 = 1;
 const BACKOFF_START: Duration = Duration::from_millis(100);
 const BACKOFF_MAX: Duration = Duration::from_secs(5);
 
+/// How long a connection attempt may take, and the keep-alive ping interval and timeout.
+const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
+const KEEP_ALIVE: Duration = Duration::from_secs(5);
+
 /// Exponential backoff: 0.1 s, 0.2 s, 0.4 s, … up to 5 s.
 #[derive(Debug)]
 pub struct Backoff {
@@ -68,7 +72,11 @@ pub type Client = LearnerClient<InterceptedService<Channel, BearerToken>>;
 #[derive(Debug, Clone, clap::Args)]
 pub struct LearnerAddress {
     /// The learner's gRPC endpoint.
-    #[arg(long, env = "WINDFARM_LEARNER", default_value = "http://127.0.0.1:50051")]
+    #[arg(
+        long,
+        env = "WINDFARM_LEARNER",
+        default_value = "http://127.0.0.1:50051"
+    )]
     pub learner: String,
     /// PEM file of the CA that signed the learner's TLS certificate: talk TLS to it (an
     /// `http://` address is dialled as `https://`). Without it, plaintext.
@@ -108,22 +116,30 @@ pub async fn connect(address: &LearnerAddress) -> Result<Client, ConnectError> {
         .transpose()
         .map_err(|e| setup(&e))?;
     let url = common::tls::endpoint_url(&address.learner, tls.is_some()).map_err(|e| setup(&e))?;
+    // Keep-alive pings find a connection whose packets vanish (a cut network, a learner moved
+    // to another address) within seconds; the calls on it fail and the worker registers again.
     let mut endpoint = Endpoint::from_shared(url.clone())
-        .map_err(|e| ConnectError::Setup(format!("{url}: {e}")))?;
+        .map_err(|e| ConnectError::Setup(format!("{url}: {e}")))?
+        .connect_timeout(CONNECT_TIMEOUT)
+        .http2_keep_alive_interval(KEEP_ALIVE)
+        .keep_alive_timeout(KEEP_ALIVE)
+        .keep_alive_while_idle(true);
     if let Some(tls) = tls {
         endpoint = endpoint
             .tls_config(tls)
             .map_err(|e| ConnectError::Setup(format!("{url}: {}", common::tls::error_chain(&e))))?;
     }
-    let channel = endpoint.connect().await.map_err(|e| {
-        match common::tls::handshake_failure(&e) {
-            Some(reason) => ConnectError::Tls {
-                endpoint: url.clone(),
-                reason: reason.to_string(),
-            },
-            None => ConnectError::Transport(format!("{url}: {}", common::tls::error_chain(&e))),
-        }
-    })?;
+    let channel =
+        endpoint
+            .connect()
+            .await
+            .map_err(|e| match common::tls::handshake_failure(&e) {
+                Some(reason) => ConnectError::Tls {
+                    endpoint: url.clone(),
+                    reason: reason.to_string(),
+                },
+                None => ConnectError::Transport(format!("{url}: {}", common::tls::error_chain(&e))),
+            })?;
     Ok(LearnerClient::with_interceptor(channel, token))
 }
 
@@ -195,20 +211,21 @@ async fn try_register(
         ConnectError::Transport(reason) => RegisterError::Unreachable(reason),
         fatal => RegisterError::Fatal(fatal.to_string()),
     })?;
-    let reply = client
-        .register(RegisterRequest {
-            actor_name: name.to_string(),
-            protocol_version: PROTOCOL_VERSION,
-            capabilities: Some(capabilities.clone()),
-        })
-        .await
-        .map_err(|status| match status.code() {
-            tonic::Code::Unavailable | tonic::Code::Unknown => RegisterError::Unreachable(
-                format!("{}{}", status.message(), plaintext_hint(endpoint, &status)),
-            ),
-            _ => RegisterError::Refused(status),
-        })?
-        .into_inner();
+    let reply =
+        client
+            .register(RegisterRequest {
+                actor_name: name.to_string(),
+                protocol_version: PROTOCOL_VERSION,
+                capabilities: Some(capabilities.clone()),
+            })
+            .await
+            .map_err(|status| match status.code() {
+                tonic::Code::Unavailable | tonic::Code::Unknown => RegisterError::Unreachable(
+                    format!("{}{}", status.message(), plaintext_hint(endpoint, &status)),
+                ),
+                _ => RegisterError::Refused(status),
+            })?
+            .into_inner();
     let env_config =
         EnvConfig::from_toml_str(&reply.env_config_toml, "the learner's env config")
             .map_err(|e| RegisterError::Refused(tonic::Status::invalid_argument(e.to_string())))?;

@@ -71,17 +71,24 @@ struct ClientTally {
     next_task_s: Vec<f64>,
 }
 
-/// The run config of the soak: online SAC for ever, nothing else.
+/// The run config of the soak: online SAC for ever, nothing else. The rate limiter holds the
+/// clients back once the learner is [`TOLERANCE_UPDATES`] behind, so that after the first seconds
+/// ingestion runs at the rate the updates allow (the default tolerance, 2,000, lets a first
+/// burst dominate a short soak).
 fn soak_config(args: &SoakBench) -> String {
     format!(
         "name = \"soak\"\n\
          [schedule]\ndemo_episodes = 0\ntotal_env_steps = 1000000000000\nsnapshot_interval_steps = 1000000000000\n\
          evaluate_initial_policy = false\nreference_controllers = []\nevaluation_cases = 0\n\
          [sac]\ngradient_steps_per_insert = {}\n\
+         [rate_limiter]\ntolerance_updates = {TOLERANCE_UPDATES}\n\
          [service]\nlease_s = 30.0\n",
         args.updates_per_insert
     )
 }
+
+/// The soak's `rate_limiter.tolerance_updates`: about five episodes of updates.
+const TOLERANCE_UPDATES: u64 = 1000;
 
 /// Resident and peak resident memory of process `pid` in MiB (`/proc/<pid>/status`).
 fn memory_mib(pid: u32) -> anyhow::Result<(f64, f64)> {
@@ -197,7 +204,11 @@ async fn client(
             batches_sent: batches as u32,
             ..Default::default()
         };
-        tally.committed += client.report_episode(report).await?.into_inner().transitions_committed;
+        tally.committed += client
+            .report_episode(report)
+            .await?
+            .into_inner()
+            .transitions_committed;
     }
     Ok(tally)
 }
@@ -232,7 +243,10 @@ fn stop_fields(line: &str) -> std::collections::HashMap<String, u64> {
 
 /// Runs `learner bench soak` and prints its figures.
 pub async fn run(args: &SoakBench) -> anyhow::Result<()> {
-    anyhow::ensure!(args.actors >= 1 && args.episode_steps >= 1, "--actors and --episode-steps must be at least 1");
+    anyhow::ensure!(
+        args.actors >= 1 && args.episode_steps >= 1,
+        "--actors and --episode-steps must be at least 1"
+    );
     let dir = tempfile::tempdir()?;
     let (mut learner, endpoint, mut lines) = start_learner(dir.path(), args).await?;
     let pid = learner.id().context("learner pid")?;
@@ -253,6 +267,7 @@ pub async fn run(args: &SoakBench) -> anyhow::Result<()> {
     let span = started.elapsed().as_secs_f64();
     let after = status.status(StatusRequest::default()).await?.into_inner();
     let (rss_end, rss_peak) = memory_mib(pid)?;
+    drop(status);
     send_signal(pid, Signal::Terminate)?;
     let mut stopped = None;
     while let Some(line) = lines.next_line().await? {

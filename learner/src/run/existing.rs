@@ -29,11 +29,9 @@ pub fn existing_run(
         None => RunConfig::quick(),
     };
     let root = runs_dir.join(&config.name);
-    Ok(
-        match run_state(&root, config.schedule.total_env_steps)? {
-            RunState::Fresh => Existing::Start,
-            RunState::Interrupted { .. } => Existing::Resume(root),
-            RunState::Finished => Existing::Finished(root),
-        },
-    )
+    Ok(match run_state(&root, config.schedule.total_env_steps)? {
+        RunState::Fresh => Existing::Start,
+        RunState::Interrupted { .. } => Existing::Resume(root),
+        RunState::Finished => Existing::Finished(root),
+    })
 }

@@ -89,10 +89,20 @@ impl RunCounters {
 
     /// Records the mean gains of a complete evaluation round at `snapshot_step`, one per
     /// controller it evaluated.
-    pub fn record_evaluation(&self, snapshot_step: u64, gains: impl IntoIterator<Item = (String, f64)>) {
+    pub fn record_evaluation(
+        &self,
+        snapshot_step: u64,
+        gains: impl IntoIterator<Item = (String, f64)>,
+    ) {
         let mut latest = self.latest_gains.lock().unwrap_or_else(|e| e.into_inner());
         for (controller, gain_pct) in gains {
-            latest.insert(controller, LatestGain { snapshot_step, gain_pct });
+            latest.insert(
+                controller,
+                LatestGain {
+                    snapshot_step,
+                    gain_pct,
+                },
+            );
         }
     }
 

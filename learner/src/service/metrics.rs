@@ -78,24 +78,30 @@ impl RunMetrics {
     }
 }
 
-fn counter(
+/// The phase gauge's help: the numbers of `windfarm.v1.Phase`.
+const PHASE_HELP: &str = "run phase, the windfarm.v1.Phase number (1 idle, 2 demonstrations, 3 pretraining, 4 training, 5 evaluation, 6 finished)";
+
+/// Writes one metric without labels.
+fn encode_one(
     encoder: &mut DescriptorEncoder,
-    name: &str,
-    help: &str,
-    value: u64,
+    (name, help, metric): (&str, &str, &dyn EncodeMetric),
 ) -> Result<(), std::fmt::Error> {
-    let metric = ConstCounter::new(value);
     metric.encode(encoder.encode_descriptor(name, help, None, metric.metric_type())?)
 }
 
-fn gauge(
+/// Writes a gauge with one sample per controller (label `controller`).
+fn encode_per_controller(
     encoder: &mut DescriptorEncoder,
     name: &str,
     help: &str,
-    value: f64,
+    values: &[(&str, f64)],
 ) -> Result<(), std::fmt::Error> {
-    let metric = ConstGauge::new(value);
-    metric.encode(encoder.encode_descriptor(name, help, None, metric.metric_type())?)
+    let mut family = encoder.encode_descriptor(name, help, None, MetricType::Gauge)?;
+    for (controller, value) in values {
+        let labels = [("controller", *controller)];
+        ConstGauge::new(*value).encode(family.encode_family(&labels)?)?;
+    }
+    Ok(())
 }
 
 impl Collector for RunMetrics {
@@ -110,42 +116,94 @@ impl Collector for RunMetrics {
             env_steps,
             updates,
         });
-        let e = &mut encoder;
-        counter(e, "windfarm_env_steps", "online environment steps committed (the rate limiter's inserts)", env_steps)?;
-        counter(e, "windfarm_updates", "gradient updates done", updates)?;
-        counter(e, "windfarm_transitions", "transitions committed (demonstrations and online steps)", read(&counters.transitions_received))?;
-        counter(e, "windfarm_episodes", "episodes committed (every kind)", read(&counters.episodes_completed))?;
-        counter(e, "windfarm_tasks_reissued", "tasks re-issued after their lease expired", read(&counters.tasks_reissued))?;
-        counter(e, "windfarm_batches_rejected", "transition batches refused as malformed or out of place", read(&counters.batches_rejected))?;
-        gauge(e, "windfarm_insert_rate_per_second", "online environment steps committed per second, last minute", insert_rate)?;
-        gauge(e, "windfarm_update_rate_per_second", "gradient updates per second, last minute", update_rate)?;
-        gauge(e, "windfarm_replay_size", "transitions in the replay buffer", read(&counters.replay_size) as f64)?;
-        gauge(e, "windfarm_staleness_mean", "mean policy staleness (versions) of the committed training transitions", counters.mean_staleness())?;
-        gauge(e, "windfarm_actors_connected", "actors registered and not silent past their lease", read(&counters.actors_registered) as f64)?;
-        gauge(e, "windfarm_policy_version", "newest broadcast policy version", state.weights.version() as f64)?;
-        gauge(e, "windfarm_phase", "run phase, the windfarm.v1.Phase number (1 idle, 2 demonstrations, 3 pretraining, 4 training, 5 evaluation, 6 finished)", f64::from(counters.status().phase))?;
+        let totals = [
+            (
+                "windfarm_env_steps",
+                "online environment steps committed (the rate limiter's inserts)",
+                env_steps,
+            ),
+            ("windfarm_updates", "gradient updates done", updates),
+            (
+                "windfarm_transitions",
+                "transitions committed (demonstrations and online steps)",
+                read(&counters.transitions_received),
+            ),
+            (
+                "windfarm_episodes",
+                "episodes committed (every kind)",
+                read(&counters.episodes_completed),
+            ),
+            (
+                "windfarm_tasks_reissued",
+                "tasks re-issued after their lease expired",
+                read(&counters.tasks_reissued),
+            ),
+            (
+                "windfarm_batches_rejected",
+                "transition batches refused as malformed or out of place",
+                read(&counters.batches_rejected),
+            ),
+        ];
+        let levels = [
+            (
+                "windfarm_insert_rate_per_second",
+                "online environment steps committed per second, last minute",
+                insert_rate,
+            ),
+            (
+                "windfarm_update_rate_per_second",
+                "gradient updates per second, last minute",
+                update_rate,
+            ),
+            (
+                "windfarm_replay_size",
+                "transitions in the replay buffer",
+                read(&counters.replay_size) as f64,
+            ),
+            (
+                "windfarm_staleness_mean",
+                "mean policy staleness (versions) of the committed training transitions",
+                counters.mean_staleness(),
+            ),
+            (
+                "windfarm_actors_connected",
+                "actors registered and not silent past their lease",
+                read(&counters.actors_registered) as f64,
+            ),
+            (
+                "windfarm_policy_version",
+                "newest broadcast policy version",
+                state.weights.version() as f64,
+            ),
+            (
+                "windfarm_phase",
+                PHASE_HELP,
+                f64::from(counters.status().phase),
+            ),
+        ];
+        for (name, help, value) in totals {
+            encode_one(&mut encoder, (name, help, &ConstCounter::new(value)))?;
+        }
+        for (name, help, value) in levels {
+            encode_one(&mut encoder, (name, help, &ConstGauge::new(value)))?;
+        }
         let gains = counters.latest_gains();
         if !gains.is_empty() {
-            let mut family = e.encode_descriptor(
-                "windfarm_evaluation_gain_percent",
-                "mean gain % over the zero-yaw farm in the newest round that evaluated the controller",
-                None,
-                MetricType::Gauge,
-            )?;
-            for (controller, latest) in &gains {
-                let labels = [("controller", controller.as_str())];
-                ConstGauge::new(latest.gain_pct).encode(family.encode_family(&labels)?)?;
-            }
-            let mut family = e.encode_descriptor(
+            let gain: Vec<(&str, f64)> = gains
+                .iter()
+                .map(|(c, g)| (c.as_str(), g.gain_pct))
+                .collect();
+            let step: Vec<(&str, f64)> = gains
+                .iter()
+                .map(|(c, g)| (c.as_str(), g.snapshot_step as f64))
+                .collect();
+            encode_per_controller(&mut encoder, "windfarm_evaluation_gain_percent", "mean gain % over the zero-yaw farm in the newest round that evaluated the controller", &gain)?;
+            encode_per_controller(
+                &mut encoder,
                 "windfarm_evaluation_snapshot_step",
                 "snapshot step of the newest round that evaluated the controller",
-                None,
-                MetricType::Gauge,
+                &step,
             )?;
-            for (controller, latest) in &gains {
-                let labels = [("controller", controller.as_str())];
-                ConstGauge::new(latest.snapshot_step as f64).encode(family.encode_family(&labels)?)?;
-            }
         }
         Ok(())
     }
