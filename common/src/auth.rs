@@ -4,8 +4,8 @@
 //! The learner and `actor serve-env` require it when started with `WINDFARM_TOKEN` set; actors (and
 //! local actors, which inherit the learner's environment) and the `windfarm_gym` Python package
 //! send it when their `WINDFARM_TOKEN` is set. Off by default,
-//! which suits loopback; on a cluster set it (and put TLS in front of the learner's port). A call
-//! without the right token is answered `UNAUTHENTICATED`.
+//! which suits loopback; on a cluster set it together with TLS ([`crate::tls`]). A call without
+//! the right token is answered `UNAUTHENTICATED`.
 
 use tonic::metadata::{Ascii, MetadataValue};
 use tonic::service::Interceptor;
