@@ -9,8 +9,8 @@ wakes off the back row. Each turbine contributes six observation features scaled
 
 All the gRPC work (registration, tasks, Act or a local copy of the policy, transition batches,
 episode reports, heartbeats while a slow reset runs, registering again after the learner forgot
-us, the WINDFARM_TOKEN bearer token) is done by the ExternalSimulator base class; this file only
-says how to reset and step the farm.
+us, the WINDFARM_TOKEN bearer token, TLS with --tls-ca or WINDFARM_TLS_CA) is done by the
+ExternalSimulator base class; this file only says how to reset and step the farm.
 
 Usage (needs `pip install ./python`, or runs from the checkout; the learner started with an
 external-only config):
