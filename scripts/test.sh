@@ -33,8 +33,9 @@ if [ ! -f "$windfarm_gym_stamp" ]; then
   touch "$windfarm_gym_stamp"
 fi
 # The deployment tests (tests/tests/deploy_*.rs): a Kubernetes schema validator from PyPI, pinned
-# with its dependencies (tests/tests/deploy_manifests.rs), and shellcheck from Debian for the
-# Slurm scripts, installed when missing and apt-get can.
+# with its dependencies (tests/tests/deploy_manifests.rs), and from Debian shellcheck for the
+# scripts and slurm-wlm for a real one-node Slurm run (tests/tests/deploy_slurm.rs), installed
+# when missing and apt-get can.
 k8s_stamp=.venv/.kubernetes-validate-1.37.0
 if [ ! -f "$k8s_stamp" ]; then
   .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps \
@@ -43,9 +44,12 @@ if [ ! -f "$k8s_stamp" ]; then
     rpds-py==2026.9.1 typing-extensions==4.16.0
   touch "$k8s_stamp"
 fi
-if ! command -v shellcheck >/dev/null && command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -q shellcheck >/dev/null \
-    || echo "test.sh: shellcheck could not be installed; the Slurm script test will say so" >&2
+if command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
+  for tool in shellcheck:shellcheck sbatch:slurm-wlm; do
+    command -v "${tool%%:*}" >/dev/null && continue
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${tool#*:}" >/dev/null \
+      || echo "test.sh: ${tool#*:} could not be installed; its test will say it was skipped" >&2
+  done
 fi
 cargo fmt --all -- --check
 cargo clippy --release --workspace --all-targets -- -D warnings

@@ -1,7 +1,8 @@
 #!/bin/bash
 # One training run on a Slurm allocation: the learner on the first node, one `actor work` per
 # other node (srun), each stepping as many environments as it has CPUs. With a single node the
-# learner runs its actors itself (--local-actors). Submit from the folder that holds runs/:
+# learner runs its actors itself (--local-actors). Submit from the folder that holds runs/ (or
+# pass --chdir):
 #
 #   sbatch --nodes=5 deploy/slurm/train.sbatch                       # the embedded quick config
 #   WINDFARM_CONFIG=configs/my.toml sbatch --nodes=9 deploy/slurm/train.sbatch
@@ -22,7 +23,7 @@
 #SBATCH --signal=TERM@60
 #SBATCH --output=slurm-windfarm-train-%j.out
 set -euo pipefail
-cd "${SLURM_SUBMIT_DIR:-.}"
+# The job runs in its working folder: the submission folder, or sbatch --chdir.
 bin="${WINDFARM_BIN:-target/release}"
 port="${WINDFARM_PORT:-50051}"
 cpus="${SLURM_CPUS_PER_TASK:-1}"
