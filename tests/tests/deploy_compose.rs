@@ -176,10 +176,21 @@ fn killed_and_disconnected_actors_lose_nothing_and_add_nothing() {
         demo_steps(&learner, "compose", &scratch) + fields["env_steps"],
         "transitions = demonstration steps + online steps: nothing lost, nothing twice"
     );
+    // Cut off past its lease, the actor was forgotten (its task re-issued) and registered anew.
+    let actor_log = logs(&actors[1]);
+    let first_id = actor_log
+        .lines()
+        .find_map(|l| l.split("registered actor_id=").nth(1))
+        .and_then(|rest| rest.split_whitespace().next())
+        .unwrap_or_else(|| panic!("the disconnected actor's first id:\n{actor_log}"));
+    assert!(
+        logs(&learner).contains(&format!("forgotten actor={first_id}")),
+        "the learner forgot actor {first_id} after its lease:\n{}",
+        logs(&learner)
+    );
     assert!(
         registrations(&learner, &actors[1][..12]) >= 2,
-        "the disconnected actor registered again:\n{}",
-        logs(&actors[1])
+        "the disconnected actor registered again:\n{actor_log}"
     );
 }
 
