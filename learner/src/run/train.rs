@@ -16,6 +16,7 @@ use common::shutdown::Shutdown;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
+use crate::run::existing::{existing_run, Existing};
 use crate::run::local_actors::LocalActors;
 use crate::service::counters::RunCounters;
 use crate::service::rate_limiter::RateLimiter;
@@ -35,6 +36,10 @@ pub struct TrainArgs {
     /// pretraining finished, from its demonstrations).
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Start the run, or continue it from its newest checkpoint if its folder already holds one
+    /// (a finished run is left as it is): the command line for containers that get restarted.
+    #[arg(long, conflicts_with = "resume")]
+    pub resume_existing: bool,
     /// Folder that holds run folders.
     #[arg(long, default_value = "runs")]
     pub runs_dir: PathBuf,
@@ -50,6 +55,12 @@ pub struct TrainArgs {
     /// libtorch intra-op threads (default: 1 when local actors share the cores, else all).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// TLS certificate and key for the gRPC API (plaintext without).
+    #[command(flatten)]
+    pub tls: crate::service::server::ServerTlsArgs,
+    /// Serve Prometheus text metrics at http://ADDR/metrics (port 0 picks a free port).
+    #[arg(long)]
+    pub metrics_listen: Option<SocketAddr>,
 }
 
 /// A run ready to start: config, folder and where it starts.
@@ -115,7 +126,21 @@ const ACTOR_GRACE: Duration = Duration::from_secs(5);
 /// Runs `learner train` to the end of the run, or until `shutdown` is raised (SIGTERM, Ctrl-C):
 /// then the orchestrator writes a stop checkpoint, local actors are stopped, the server closes and
 /// this returns `Ok`.
-pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
+pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
+    if args.resume_existing {
+        match existing_run(args.config.as_deref(), &args.runs_dir)? {
+            Existing::Start => {}
+            Existing::Resume(folder) => {
+                tracing::info!(run = %folder.display(), "the run exists: resuming it");
+                args.config = None;
+                args.resume = Some(folder);
+            }
+            Existing::Finished(folder) => {
+                println!("run already finished: {}", folder.display());
+                return Ok(());
+            }
+        }
+    }
     let prepared = prepare(&args)?;
     let threads = args.threads.unwrap_or(if args.local_actors > 0 {
         1
@@ -157,15 +182,27 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
         })?,
     };
     let auth = RequireToken::from_env()?;
+    let tls = args.tls.config()?;
     let (listener, bound) = crate::service::server::bind(listen).await?;
     println!("listening on {bound}");
-    tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), "learner serving");
+    tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), tls = tls.is_some(), "learner serving");
+    let metrics = match args.metrics_listen {
+        Some(addr) => {
+            let server = crate::service::metrics_server::start(addr, state.clone())
+                .await
+                .with_context(|| format!("--metrics-listen {addr}"))?;
+            println!("metrics on {}", server.addr);
+            Some(server)
+        }
+        None => None,
+    };
     let (stop_server, server_stopped) = tokio::sync::oneshot::channel::<()>();
     let server_shutdown = shutdown.clone();
     let server = tokio::spawn(crate::service::server::serve(
         listener,
         LearnerService::new(state.clone()),
         auth,
+        tls,
         async move {
             // At the end of the run, or at once on a stop request: nothing a call could still
             // commit after the orchestrator closed the board counts.
@@ -210,6 +247,7 @@ pub async fn train(args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()> {
     }
     let _ = stop_server.send(());
     server.await.context("server task")??;
+    drop(metrics);
     if outcome? == RunOutcome::Stopped {
         tracing::info!(
             "stopped; continue with: learner train --resume {}",

@@ -1,7 +1,8 @@
 //! Progress counters of a run, shared between the service and the orchestrator.
 
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use common::proto::{Phase, StatusReply};
@@ -27,6 +28,20 @@ pub struct RunCounters {
     staleness_sum: AtomicU64,
     /// Committed training transitions with a recorded staleness.
     staleness_count: AtomicU64,
+    /// Transitions held by the replay buffer.
+    pub replay_size: AtomicU64,
+    /// Every controller's mean gain in the newest complete round that evaluated it (metrics).
+    latest_gains: Mutex<BTreeMap<String, LatestGain>>,
+}
+
+/// A controller's mean gain in the newest complete evaluation round that evaluated it (the
+/// reference controllers are evaluated in a run's first round only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatestGain {
+    /// The round's snapshot step.
+    pub snapshot_step: u64,
+    /// Mean gain % over the zero-yaw farm.
+    pub gain_pct: f64,
 }
 
 impl RunCounters {
@@ -43,6 +58,8 @@ impl RunCounters {
             batches_rejected: AtomicU64::new(0),
             staleness_sum: AtomicU64::new(0),
             staleness_count: AtomicU64::new(0),
+            replay_size: AtomicU64::new(0),
+            latest_gains: Mutex::new(BTreeMap::new()),
         })
     }
 
@@ -68,6 +85,33 @@ impl RunCounters {
         } else {
             self.staleness_sum.load(Ordering::Relaxed) as f64 / count as f64
         }
+    }
+
+    /// Records the mean gains of a complete evaluation round at `snapshot_step`, one per
+    /// controller it evaluated.
+    pub fn record_evaluation(
+        &self,
+        snapshot_step: u64,
+        gains: impl IntoIterator<Item = (String, f64)>,
+    ) {
+        let mut latest = self.latest_gains.lock().unwrap_or_else(|e| e.into_inner());
+        for (controller, gain_pct) in gains {
+            latest.insert(
+                controller,
+                LatestGain {
+                    snapshot_step,
+                    gain_pct,
+                },
+            );
+        }
+    }
+
+    /// Every controller evaluated so far in this process, with its newest round's mean gain.
+    pub fn latest_gains(&self) -> BTreeMap<String, LatestGain> {
+        self.latest_gains
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
     }
 
     /// A consistent-enough snapshot for the `Status` RPC.

@@ -147,6 +147,10 @@ impl Orchestrator {
                 (Some(saved), *parts)
             }
         };
+        state
+            .counters
+            .replay_size
+            .store(replay.len() as u64, std::sync::atomic::Ordering::Relaxed);
         let finetuner = FineTuner::new(config.finetune.resolve(), None, 0.0);
         let eval_log = CsvLog::append(&run.csv("eval.csv"))?;
         let metrics_log = CsvLog::append(&run.csv("metrics.csv"))?;
@@ -411,13 +415,18 @@ impl Orchestrator {
                 tracing::warn!(work = ?episode.task.item.work, "unexpected episode during an evaluation round; ignored");
             }
         }
-        for (controller, gain) in round.mean_gains() {
+        let gains = round.mean_gains();
+        for (controller, gain) in &gains {
             tracing::info!(
                 %controller,
                 step = self.progress.env_steps,
                 "mean evaluation gain {gain:+.2} %"
             );
         }
+        self.state.counters.record_evaluation(
+            self.progress.env_steps,
+            gains.iter().map(|(c, g)| (c.to_string(), *g)),
+        );
         round.write(
             &mut self.eval_log,
             &self.run.series(self.progress.env_steps),
