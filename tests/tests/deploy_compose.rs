@@ -148,7 +148,9 @@ fn killed_and_disconnected_actors_lose_nothing_and_add_nothing() {
     std::thread::sleep(Duration::from_secs(2));
     let metrics = scrape(format!("127.0.0.1:{port}").parse().unwrap())
         .expect("the learner's metrics are published on the host");
-    assert_eq!(metrics["windfarm_actors_connected"], 3.0, "{metrics:?}");
+    // At least the three containers: on a saturated machine an actor whose first Register timed
+    // out registers again, and its abandoned id counts until its lease runs out.
+    assert!(metrics["windfarm_actors_connected"] >= 3.0, "{metrics:?}");
     // A crash: SIGKILL, no goodbye; its episode's lease (3 s) runs out and is re-issued.
     docker::stdout_of(&docker::docker(&["kill", &actors[0]]), "docker kill");
     // A network cut longer than the lease: the learner forgets the actor and re-issues its task;

@@ -312,7 +312,12 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     if let Some(path) = &args.flow {
         let (agent, _) = env.farms().context("the episode's farms")?;
-        FlowMap::sample(agent, FLOW_CELL_M).draw_png(agent, 1, path)?;
+        let elapsed_s = series.time_s.last().copied().unwrap_or(0.0);
+        let title = format!(
+            "Hub-height wind speed, U = {} m/s, wd = {}°, t = {elapsed_s:.0} s after the first action",
+            args.ws, args.wd
+        );
+        FlowMap::sample(agent, FLOW_CELL_M).draw_png(agent, 1, &title, path)?;
     }
     if let Some(path) = &args.out {
         write_series(path, n, &rows)?;

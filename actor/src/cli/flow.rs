@@ -51,7 +51,8 @@ pub fn run(args: FlowArgs) -> anyhow::Result<()> {
     }
     bar.finish_and_clear();
     let map = FlowMap::sample(&farm, args.cell);
-    map.draw_png(&farm, 1, &args.out)?;
+    let title = format!("Hub-height wind speed, DWM farm at t = {} s", args.t);
+    map.draw_png(&farm, 1, &title, &args.out)?;
     println!(
         "wrote {} ({} × {} cells of {} m, t = {} s); colours span {:.2}–{:.2} m/s",
         args.out.display(),

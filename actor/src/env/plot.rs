@@ -4,13 +4,11 @@
 //! Text is drawn with the font shipped in [`common::fonts`], so it renders on any machine.
 
 use std::path::Path;
-use std::sync::Once;
 
-use common::fonts::{DEJAVU_SANS_TTF, SANS_SERIF};
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 use super::error::EnvError;
+use crate::figure_font::{register_font, FONT as SANS_SERIF};
 
 /// The time series the figure shows.
 #[derive(Debug, Clone, Default)]
@@ -21,19 +19,6 @@ pub struct EpisodeSeries {
     pub gain_pct: Vec<f64>,
     /// Agent yaw per step, one vector per turbine, degrees.
     pub yaw_deg: Vec<Vec<f64>>,
-}
-
-/// Registers the shipped font with plotters (once per process).
-fn register_font() {
-    static REGISTERED: Once = Once::new();
-    REGISTERED.call_once(|| {
-        let registered =
-            plotters::style::register_font(SANS_SERIF, FontStyle::Normal, DEJAVU_SANS_TTF);
-        assert!(
-            registered.is_ok(),
-            "the shipped font is a valid TrueType file"
-        );
-    });
 }
 
 /// `[lo, hi]` of `values` widened by 5 % (and to at least `min_span`).

@@ -2,10 +2,11 @@
 //! its current time (ambient inflow minus all wakes, docs/physics/dwm.md, "Wind at a point"), drawn
 //! to a PNG with the rotors as lines across their yawed axes.
 //!
-//! The picture is in the flow frame: wind from left to right, `y` (left looking downstream) up.
-//! A rotor of yaw γ faces `(−cos γ, −sin γ)` upwind, so its disc is the segment
-//! `hub ± R (−sin γ, cos γ)`. Colours run from dark blue (slow) to yellow (free stream) over
-//! `[0.3 U, 1.1 U]`; there is no text, so no font is needed.
+//! The picture is in the flow frame: wind from left to right, `y` (left looking downstream) up,
+//! both axes in rotor diameters from the first rotor. A rotor of yaw γ faces `(−cos γ, −sin γ)`
+//! upwind, so its disc is the segment `hub ± R (−sin γ, cos γ)`, labelled with its index and yaw.
+//! Colours run from dark blue (slow) to yellow (free stream) over `[0.3 U, 1.1 U]`, with a colour
+//! bar in m/s; text uses the shipped font (`crate::figure_font`).
 
 use std::path::Path;
 
@@ -61,11 +62,13 @@ impl FlowMap {
         Self { x_m, y_m, speed_ms }
     }
 
-    /// Draws the map at `pixels_per_cell` pixels per grid cell with `farm`'s rotors to `path`.
+    /// Draws the map with `farm`'s rotors to `path`, `pixels_per_cell` pixels per grid cell, with
+    /// the caption `title`, axes in rotor diameters and a colour bar.
     pub fn draw_png(
         &self,
         farm: &DwmFarm,
         pixels_per_cell: u32,
+        title: &str,
         path: &Path,
     ) -> Result<(), DwmError> {
         let (nx, ny) = (self.x_m.len(), self.y_m.len());
@@ -76,45 +79,117 @@ impl FlowMap {
             path: path.to_path_buf(),
             reason: e.to_string(),
         };
+        crate::figure_font::register_font();
+        let font = crate::figure_font::FONT;
         let scale = pixels_per_cell.max(1);
-        let (width, height) = (nx as u32 * scale, ny as u32 * scale);
-        let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+        let (map_w, map_h) = (nx as u32 * scale, ny as u32 * scale);
+        let (left, bottom, top, bar) = (70, 55, 40, 110);
+        let root = BitMapBackend::new(path, (left + map_w + bar, top + map_h + bottom))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(|e| drawing(&e))?;
+        let (plot, legend) = root.split_horizontally(left + map_w + 10);
+        let d = farm.turbine().diameter_m;
+        let origin = farm.hubs_m()[0];
+        let cell_m = self.x_m.get(1).map_or(1.0, |x1| x1 - self.x_m[0]);
+        let in_d = |x: f64, at: f64| (x - at) / d;
+        let x_range = in_d(self.x_m[0] - 0.5 * cell_m, origin[0])
+            ..in_d(self.x_m[nx - 1] + 0.5 * cell_m, origin[0]);
+        let y_range = in_d(self.y_m[ny - 1] - 0.5 * cell_m, origin[1])
+            ..in_d(self.y_m[0] + 0.5 * cell_m, origin[1]);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(title, (font, 15))
+            .margin_right(10)
+            .x_label_area_size(bottom as i32 - 10)
+            .y_label_area_size(left as i32 - 10)
+            .build_cartesian_2d(x_range, y_range)
+            .map_err(|e| drawing(&e))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x / D (downstream)")
+            .y_desc("y / D")
+            .label_style((font, 14))
+            .draw()
+            .map_err(|e| drawing(&e))?;
         let ws = farm.ws_ms();
         let (lo, hi) = (SCALE_MIN_FRACTION * ws, SCALE_MAX_FRACTION * ws);
-        for j in 0..ny {
-            for i in 0..nx {
+        let half = 0.5 * cell_m / d;
+        let cells = self
+            .y_m
+            .iter()
+            .enumerate()
+            .flat_map(|(j, &y)| self.x_m.iter().enumerate().map(move |(i, &x)| (i, j, x, y)));
+        chart
+            .draw_series(cells.map(|(i, j, x, y)| {
+                let (cx, cy) = (in_d(x, origin[0]), in_d(y, origin[1]));
                 let colour = colour_map((self.speed_ms[j * nx + i] - lo) / (hi - lo));
-                let corner =
-                    |i: usize, j: usize| ((i as u32 * scale) as i32, (j as u32 * scale) as i32);
-                root.draw(&Rectangle::new(
-                    [corner(i, j), corner(i + 1, j + 1)],
+                Rectangle::new(
+                    [(cx - half, cy - half), (cx + half, cy + half)],
                     colour.filled(),
-                ))
-                .map_err(|e| drawing(&e))?;
-            }
-        }
-        let cell_m = self.x_m.get(1).map_or(1.0, |x1| x1 - self.x_m[0]);
-        let to_px = |x: f64, y: f64| {
-            let px = (x - self.x_m[0] + 0.5 * cell_m) / cell_m * scale as f64;
-            let py = (self.y_m[0] + 0.5 * cell_m - y) / cell_m * scale as f64;
-            (px.round() as i32, py.round() as i32)
-        };
-        let radius_m = farm.turbine().radius_m();
-        for (i, hub) in farm.hubs_m().iter().enumerate() {
-            let (s, c) = farm.yaw_deg(i).to_radians().sin_cos();
-            let ends = [
-                to_px(hub[0] + radius_m * s, hub[1] - radius_m * c),
-                to_px(hub[0] - radius_m * s, hub[1] + radius_m * c),
-            ];
-            root.draw(&PathElement::new(
-                ends.to_vec(),
-                BLACK.stroke_width(3 * scale),
-            ))
+                )
+            }))
             .map_err(|e| drawing(&e))?;
+        let radius = farm.turbine().radius_m() / d;
+        for (i, hub) in farm.hubs_m().iter().enumerate() {
+            let yaw = farm.yaw_deg(i);
+            let (s, c) = yaw.to_radians().sin_cos();
+            let (hx, hy) = (in_d(hub[0], origin[0]), in_d(hub[1], origin[1]));
+            let ends = vec![
+                (hx + radius * s, hy - radius * c),
+                (hx - radius * s, hy + radius * c),
+            ];
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    ends,
+                    BLACK.stroke_width(3),
+                )))
+                .map_err(|e| drawing(&e))?;
+            let label = format!("T{i} {yaw:+.1}°");
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    label,
+                    (hx - 0.35, hy + radius + 0.25),
+                    (font, 14).into_font().color(&BLACK),
+                )))
+                .map_err(|e| drawing(&e))?;
         }
+        draw_colour_bar(&legend, (lo, hi), top, map_h).map_err(|e| drawing(&e))?;
         root.present().map_err(|e| drawing(&e))?;
         Ok(())
     }
+}
+
+/// The colour bar beside the map: the scale from `lo` to `hi` m/s, `height` pixels tall from
+/// `top`.
+fn draw_colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    (lo, hi): (f64, f64),
+    top: u32,
+    height: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let font = crate::figure_font::FONT;
+    let (x0, x1) = (5, 25);
+    let rows = height.max(1);
+    for r in 0..rows {
+        let t = 1.0 - f64::from(r) / f64::from(rows);
+        let y = (top + r) as i32;
+        area.draw(&Rectangle::new(
+            [(x0, y), (x1, y + 1)],
+            colour_map(t).filled(),
+        ))?;
+    }
+    for k in 0..=4 {
+        let t = f64::from(k) / 4.0;
+        let y = (top as f64 + (1.0 - t) * f64::from(rows)) as i32;
+        let label = format!("{:.1}", lo + t * (hi - lo));
+        area.draw(&Text::new(label, (x1 + 5, y - 7), (font, 13).into_font()))?;
+    }
+    area.draw(&Text::new(
+        "m/s",
+        (x0, top as i32 - 22),
+        (font, 13).into_font(),
+    ))?;
+    Ok(())
 }
 
 /// A perceptually ordered colour for `t` in [0, 1] (clamped): dark blue, teal, green, yellow.
