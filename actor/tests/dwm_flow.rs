@@ -61,7 +61,7 @@ fn snapshot_shows_the_wakes_and_writes_a_png() {
 
     let path_dir = tempfile::tempdir().unwrap();
     let path = path_dir.path().join("dwm_flow.png");
-    map.draw_png(&farm, 2, &path).unwrap();
+    map.draw_png(&farm, 2, "yawed wake", &path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
 }
