@@ -107,6 +107,14 @@ impl ServiceProcess {
         Self::start_with_env(args, cwd, &[])
     }
 
+    /// `learner train --config CONFIG --listen 127.0.0.1:0 EXTRA…` in `cwd` (its `runs/` goes
+    /// there), waiting for its "listening on" line.
+    pub fn train(config: &Path, cwd: &Path, extra: &[&str]) -> Self {
+        let config = config.to_str().expect("UTF-8 config path");
+        let head = ["train", "--config", config, "--listen", "127.0.0.1:0"];
+        Self::start_with(&[&head[..], extra].concat(), Some(cwd))
+    }
+
     /// Like [`ServiceProcess::start_with`], with extra environment variables.
     pub fn start_with_env(args: &[&str], cwd: Option<&Path>, envs: &[(&str, &str)]) -> Self {
         Self::start_binary("learner", args, cwd, envs)

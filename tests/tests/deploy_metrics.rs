@@ -36,19 +36,10 @@ async fn register_silent_actor(endpoint: String) {
 fn scraped_metrics_rise_during_the_run_and_match_its_summary() {
     let scratch = scratch_dir("metrics");
     let config = test_config("compose");
-    let mut learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-            "--local-actors",
-            "2",
-            "--metrics-listen",
-            "127.0.0.1:0",
-        ],
-        Some(&scratch),
+    let mut learner = LearnerProcess::train(
+        &config,
+        &scratch,
+        &["--local-actors", "2", "--metrics-listen", "127.0.0.1:0"],
     );
     let line = learner
         .wait_for_line("metrics on ", Duration::from_secs(30))

@@ -46,16 +46,7 @@ fn run_with_two_clients(
 ) {
     let dir = scratch_dir(test);
     let config = test_config("external");
-    let mut learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-        ],
-        Some(&dir),
-    );
+    let mut learner = LearnerProcess::train(&config, &dir, &[]);
     let addr = learner.addr.to_string();
     let slow = start_client(
         &addr,

@@ -24,18 +24,7 @@ fn tiny_run(dir: &Path, seed: u64) -> std::path::PathBuf {
         );
     let config = dir.join(format!("tiny-s{seed}.toml"));
     std::fs::write(&config, text).unwrap();
-    let mut learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-            "--local-actors",
-            "1",
-        ],
-        Some(dir),
-    );
+    let mut learner = LearnerProcess::train(&config, dir, &["--local-actors", "1"]);
     learner
         .wait_for_line("run finished:", Duration::from_secs(240))
         .expect("the run did not finish");

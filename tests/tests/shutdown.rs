@@ -314,16 +314,7 @@ async fn an_actor_stopped_mid_episode_exits_in_time_and_its_task_goes_to_another
         table(c, &["schedule"]).insert("demo_episodes".into(), 1.into());
         table(c, &["env", "timing"]).insert("episode_flow_passes".into(), 200.0.into());
     });
-    let learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-        ],
-        Some(&dir),
-    );
+    let learner = LearnerProcess::train(&config, &dir, &[]);
     let endpoint = learner.endpoint();
     // Its own box cache, so that the test sees when its turbulence box is ready.
     let boxes = dir.join("boxes");

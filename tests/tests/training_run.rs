@@ -247,18 +247,7 @@ fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
     let finetune = "\n[finetune]\npreset = \"safe\"\ncritic_td_updates = 20\n\
                     critic_warmup_updates = 20\nbc_decay_updates = 300\n";
     std::fs::write(&config, longer + finetune).unwrap();
-    let mut first = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-            "--local-actors",
-            "1",
-        ],
-        Some(&dir),
-    );
+    let mut first = LearnerProcess::train(&config, &dir, &["--local-actors", "1"]);
     let run = dir.join("runs").join("tiny");
     let deadline = std::time::Instant::now() + RUN_LIMIT;
     let (steps_at_kill, updates_at_kill) = loop {
