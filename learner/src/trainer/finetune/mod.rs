@@ -73,10 +73,10 @@ impl FineTuner {
         batch_size: usize,
         updates_done: u64,
     ) -> Option<Transitions> {
-        let Some(demos) = &self.demos else {
+        let from_demos = self.settings.demo_rows(batch_size);
+        let Some(demos) = self.demos.as_ref().filter(|_| from_demos > 0) else {
             return replay.sample(batch_size);
         };
-        let from_demos = self.settings.demo_rows(batch_size);
         let mut batch = replay.sample(batch_size - from_demos)?;
         let share = demos.sample(from_demos, DrawPurpose::BatchShare, updates_done);
         batch

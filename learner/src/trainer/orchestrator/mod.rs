@@ -151,7 +151,12 @@ impl Orchestrator {
             .counters
             .replay_size
             .store(replay.len() as u64, std::sync::atomic::Ordering::Relaxed);
-        let finetuner = FineTuner::new(config.finetune.resolve(), None, 0.0);
+        // Without demonstrations until the run has them (`phases` sets them once known).
+        let finetuner = FineTuner::new(
+            config.finetune.resolve(),
+            None,
+            config.pretrain.policy.action_clip_eps,
+        );
         let eval_log = CsvLog::append(&run.csv("eval.csv"))?;
         let metrics_log = CsvLog::append(&run.csv("metrics.csv"))?;
         Ok(Self {
@@ -189,7 +194,7 @@ impl Orchestrator {
             self.calibrate_for_finetuning(&demos);
             self.finetuner = self.online_finetuner(Some(&demos));
             self.progress.pretrained = true;
-        } else {
+        } else if self.config.finetune.resolve().samples_demos_online() {
             let demos = self.stored_demos()?;
             self.finetuner = self.online_finetuner(demos.as_ref());
         }
