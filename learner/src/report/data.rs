@@ -15,7 +15,7 @@ use serde::Deserialize;
 use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
 use crate::run::series::RoundSeries;
-use crate::study::config::ReportConfig;
+use crate::study::config::{ReportConfig, StudyConfig};
 
 /// One row of `eval.csv`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -60,10 +60,40 @@ pub struct RunData {
     pub rows: Vec<EvalRow>,
 }
 
+/// What the report compares: the runs of one arm and pretraining level, whose seeds are its
+/// samples. Without arms, a group is a level.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Group {
+    /// The arm (empty in a study without arms).
+    pub arm: String,
+    /// Demonstration episodes.
+    pub level: u64,
+}
+
+impl Group {
+    /// Its label in tables and legends: `Medium (50)`, or `safe · Medium (50)` in an arm.
+    pub fn label(&self) -> String {
+        let level = crate::report::figures::level_label(self.level);
+        if self.arm.is_empty() {
+            level
+        } else {
+            format!("{} · {level}", self.arm)
+        }
+    }
+}
+
 impl RunData {
     /// Demonstration episodes (the pretraining level).
     pub fn level(&self) -> u64 {
         self.config.schedule.demo_episodes
+    }
+
+    /// Its arm and level.
+    pub fn group(&self) -> Group {
+        Group {
+            arm: self.config.arm.clone(),
+            level: self.level(),
+        }
     }
 
     /// Run seed.
@@ -106,7 +136,7 @@ pub struct StudyData {
     pub dir: PathBuf,
     /// The study's name (the folder's).
     pub name: String,
-    /// The runs, by level then seed.
+    /// The runs, by arm (in the study's order), level, then seed.
     pub runs: Vec<RunData>,
     /// The report's choices.
     pub report: ReportConfig,
@@ -157,7 +187,7 @@ impl StudyData {
             .ok()
             .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
             .unwrap_or_else(|| dir.display().to_string());
-        let (runs, config_path) = if dir.join("config.toml").is_file() {
+        let (mut runs, config_path) = if dir.join("config.toml").is_file() {
             (vec![load_run(dir)?], dir.join("config.toml"))
         } else {
             let mut runs = Vec::new();
@@ -174,16 +204,32 @@ impl StudyData {
                 "{} is neither a run folder nor a study folder (no config.toml in it or its sub-folders)",
                 dir.display()
             );
-            runs.sort_by_key(|r| (r.level(), r.seed()));
             (runs, dir.join("study.toml"))
         };
-        let (report, config_hash) = match std::fs::read_to_string(&config_path) {
+        let (study, config_hash) = match std::fs::read_to_string(&config_path) {
             Ok(text) => {
                 let config = RunConfig::from_toml_str(&text, &config_path.display().to_string())?;
-                (config.study.unwrap_or_default().report, config_hash(&text))
+                (config.study.unwrap_or_default(), config_hash(&text))
             }
-            Err(_) => (ReportConfig::default(), "unknown (no study.toml)".into()),
+            Err(_) => (StudyConfig::default(), "unknown (no study.toml)".into()),
         };
+        // Arms in the study's order; one the config does not list (renamed since) goes last.
+        let arm_rank = |arm: &str| {
+            study
+                .arms
+                .iter()
+                .position(|a| a.name == arm)
+                .unwrap_or(usize::MAX)
+        };
+        runs.sort_by(|a, b| {
+            (arm_rank(&a.config.arm), &a.config.arm, a.level(), a.seed()).cmp(&(
+                arm_rank(&b.config.arm),
+                &b.config.arm,
+                b.level(),
+                b.seed(),
+            ))
+        });
+        let report = study.report;
         Ok(Self {
             dir: dir.to_path_buf(),
             name,
@@ -193,10 +239,26 @@ impl StudyData {
         })
     }
 
-    /// The pretraining levels, ascending.
-    pub fn levels(&self) -> Vec<u64> {
-        let set: BTreeSet<u64> = self.runs.iter().map(RunData::level).collect();
-        set.into_iter().collect()
+    /// The groups (arm × level), in the order of the runs.
+    pub fn groups(&self) -> Vec<Group> {
+        let mut groups: Vec<Group> = Vec::new();
+        for group in self.runs.iter().map(RunData::group) {
+            if !groups.contains(&group) {
+                groups.push(group);
+            }
+        }
+        groups
+    }
+
+    /// The arms, in the order of the runs (one empty name in a study without arms).
+    pub fn arms(&self) -> Vec<String> {
+        let mut arms: Vec<String> = Vec::new();
+        for run in &self.runs {
+            if !arms.contains(&run.config.arm) {
+                arms.push(run.config.arm.clone());
+            }
+        }
+        arms
     }
 
     /// The seeds, ascending.
@@ -217,13 +279,13 @@ impl StudyData {
         set.into_iter().collect()
     }
 
-    /// The runs of one level.
-    pub fn runs_of(&self, level: u64) -> impl Iterator<Item = &RunData> {
-        self.runs.iter().filter(move |r| r.level() == level)
+    /// The runs of one group.
+    pub fn runs_of<'a>(&'a self, group: &'a Group) -> impl Iterator<Item = &'a RunData> {
+        self.runs.iter().filter(move |r| r.group() == *group)
     }
 
     /// The reference controllers evaluated in the study, each with the run that evaluated it
-    /// (the first, in level-then-seed order) and its rows.
+    /// (the first, in run order) and its rows.
     pub fn references(&self) -> Vec<(String, &RunData, Vec<&EvalRow>)> {
         let mut names: Vec<String> = self
             .runs

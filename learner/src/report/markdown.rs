@@ -1,11 +1,13 @@
-//! `report.md`: the heatmap's table, the reference means, the study's shape (levels, seeds, steps,
-//! wall time, config hash), the paper's figures next to this study's, and the figure files.
+//! `report.md`: the heatmap's table, each group's milestones (start, dip, steps to the LUT, last
+//! gain), the reference means, the study's shape (groups, seeds, steps, wall time, config hash),
+//! the paper's figures next to this study's, and the figure files.
 
 use std::fmt::Write;
 
 use super::data::StudyData;
-use super::figures::{level_label, step_label};
-use super::summary::LevelCell;
+use super::figures::step_label;
+use super::milestones::{milestones, OverSeeds};
+use super::summary::GroupCell;
 
 /// The paper's headline figures (mean gain over Greedy on the 168-case grid), for comparison.
 const PAPER: [(&str, &str); 4] = [
@@ -18,7 +20,7 @@ const PAPER: [(&str, &str); 4] = [
 /// The markdown text of the report.
 pub fn render(
     data: &StudyData,
-    cells: &[LevelCell],
+    cells: &[GroupCell],
     wall_s: Option<f64>,
     figures: &[&str],
 ) -> String {
@@ -30,17 +32,18 @@ pub fn render(
         "Mean farm power gain (%) over the zero-yaw Greedy farm in identical inflow, averaged over the \
          evaluation grid; each cell is the mean over seeds ± their standard deviation.\n"
     );
-    let _ = write!(md, "| level |");
+    let _ = write!(md, "| group |");
     for s in &steps {
         let _ = write!(md, " {} |", step_label(*s));
     }
     let _ = write!(md, "\n|---|");
     md.push_str(&"---|".repeat(steps.len()));
     md.push('\n');
-    for level in data.levels() {
-        let _ = write!(md, "| {} |", level_label(level));
+    let groups = data.groups();
+    for group in &groups {
+        let _ = write!(md, "| {} |", group.label());
         for s in &steps {
-            match cells.iter().find(|c| c.level == level && c.step == *s) {
+            match cells.iter().find(|c| c.group == *group && c.step == *s) {
                 Some(c) => {
                     let _ = write!(md, " {:+.2} ± {:.2} |", c.mean, c.std);
                 }
@@ -49,6 +52,7 @@ pub fn render(
         }
         md.push('\n');
     }
+    milestone_table(&mut md, data, cells);
     md.push_str("\nReference controllers (evaluated once, in the inflow every run shares):\n\n");
     for (name, run, rows) in data.references() {
         let gains: Vec<f64> = rows.iter().map(|r| r.gain_pct).collect();
@@ -69,9 +73,9 @@ pub fn render(
     let _ = writeln!(md, "\n## Set-up\n");
     let _ = writeln!(
         md,
-        "* runs: {} ({} levels × {} seeds)",
+        "* runs: {} ({} groups × {} seeds)",
         data.runs.len(),
-        data.levels().len(),
+        groups.len(),
         seeds.len()
     );
     let _ = writeln!(md, "* seeds: {}", seeds.join(", "));
@@ -126,7 +130,7 @@ pub fn render(
     let at = |level_pred: &dyn Fn(u64) -> bool, step: u64| -> String {
         let values: Vec<f64> = cells
             .iter()
-            .filter(|c| level_pred(c.level) && c.step == step)
+            .filter(|c| level_pred(c.group.level) && c.step == step)
             .map(|c| c.mean)
             .collect();
         super::figures::mean_std(&values)
@@ -154,4 +158,49 @@ pub fn render(
         let _ = writeln!(md, "![{f}]({f})");
     }
     md
+}
+
+fn over_seeds(value: Option<OverSeeds>) -> String {
+    value.map_or("n/a".into(), |v| format!("{:+.2} ± {:.2}", v.mean, v.std))
+}
+
+/// Per group: the gain at step 0, the lowest gain after it, the steps to the LUT's mean and the
+/// last gain, each over seeds.
+fn milestone_table(md: &mut String, data: &StudyData, cells: &[GroupCell]) {
+    let lut = data.reference_mean("lut");
+    let _ = writeln!(
+        md,
+        "\nPer group, over seeds: the gain at step 0, the lowest gain after it (the dip), the first \
+         snapshot at or above the LUT's mean{} (each seed's, and their mean when every seed got \
+         there), and the gain at the last snapshot every seed evaluated.\n",
+        lut.map_or(" (not evaluated)".into(), |m| format!(" ({m:+.2} %)"))
+    );
+    md.push_str("| group | seeds | step 0 | dip | reaches the LUT at | last | at step |\n");
+    md.push_str("|---|---|---|---|---|---|---|\n");
+    for m in milestones(&data.groups(), cells, lut) {
+        let reached: Vec<String> = m
+            .lut_steps
+            .iter()
+            .map(|s| s.map_or("never".into(), step_label))
+            .collect();
+        let lut_cell = match (m.lut_step_mean(), reached.is_empty()) {
+            (_, true) => "n/a".to_string(),
+            (Some(mean), false) => format!(
+                "{} (mean {})",
+                reached.join(", "),
+                step_label(mean.mean.round() as u64)
+            ),
+            (None, false) => reached.join(", "),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {lut_cell} | {} | {} |",
+            m.group.label(),
+            m.seeds,
+            over_seeds(m.start),
+            over_seeds(m.dip),
+            over_seeds(m.last),
+            m.last_step.map_or("n/a".into(), step_label)
+        );
+    }
 }

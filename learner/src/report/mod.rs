@@ -1,7 +1,8 @@
 //! `learner report DIR [--out OUT]`: the report of a study folder (or of one run folder), drawn
 //! from stored results only (`eval.csv` and the rounds' series files).
 //!
-//! * [`data`]: loading the runs; [`summary`]: `summary.csv` and the level × snapshot table;
+//! * [`data`]: loading the runs; [`summary`]: `summary.csv` and the group × snapshot table;
+//! * [`milestones`]: each group's start, dip, steps to the LUT and last gain;
 //! * [`markdown`]: `report.md`; [`figures`]: the PNGs.
 //!
 //! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`,
@@ -10,6 +11,7 @@
 pub mod data;
 pub mod figures;
 pub mod markdown;
+pub mod milestones;
 pub mod summary;
 
 use std::path::{Path, PathBuf};
@@ -52,24 +54,24 @@ pub const FIGURES: [&str; 6] = [
 pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let data = StudyData::load(dir)?;
-    let cells = summary::level_cells(&data);
+    let cells = summary::group_cells(&data);
     anyhow::ensure!(
         !cells.is_empty(),
         "{}: no policy evaluation rounds to report",
         dir.display()
     );
     summary::write_summary(&out.join("summary.csv"), &summary::summary_rows(&data))?;
-    let levels = data.levels();
+    let groups = data.groups();
     let steps = data.snapshots();
     let lut = data.reference_mean("lut");
-    figures::heatmap::draw(&out.join("heatmap.png"), &levels, &steps, &cells, lut)?;
+    figures::heatmap::draw(&out.join("heatmap.png"), &groups, &steps, &cells, lut)?;
     let references: Vec<(String, f64)> = ["lut", "greedy"]
         .iter()
         .filter_map(|n| data.reference_mean(n).map(|m| (n.to_string(), m)))
         .collect();
     figures::curves::draw(
         &out.join("learning_curves.png"),
-        &levels,
+        &groups,
         &cells,
         &references,
     )?;
@@ -181,11 +183,12 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
         greedy.as_ref(),
     )?;
 
-    // Mean ± std at (ws, wd) over every box, SAC over the seeds of the chosen run's level, each
+    // Mean ± std at (ws, wd) over every box, SAC over the seeds of the chosen run's group, each
     // at its last snapshot.
     let cases: Vec<u32> = rows.iter().filter(in_case).map(|r| r.case_index).collect();
     let mut sac_all = Vec::new();
-    for other in data.runs_of(run.level()) {
+    let group = run.group();
+    for other in data.runs_of(&group) {
         let Some(last) = other.last_snapshot() else {
             continue;
         };
@@ -203,8 +206,8 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
     let mean_case = CaseChoice {
         case: format!("U = {ws} m/s, wd = {wd}°"),
         sac: format!(
-            "level {} after {} steps",
-            figures::level_label(run.level()),
+            "{} after {} steps",
+            group.label(),
             figures::step_label(step)
         ),
         ..case.clone()

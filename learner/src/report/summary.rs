@@ -1,23 +1,25 @@
 //! `summary.csv`: the mean gain over the evaluation grid of every run × snapshot × controller,
-//! plus, per level and snapshot, the mean and the standard deviation over seeds.
+//! plus, per group (arm × level) and snapshot, the mean and the standard deviation over seeds.
 //!
-//! Columns `demo_episodes, seed, snapshot_step, controller, mean_gain_pct` (`snapshot_step` is the
-//! nominal step, see [`super::data`]). Rows with
+//! Columns `arm, demo_episodes, seed, snapshot_step, controller, mean_gain_pct` (`arm` is empty in
+//! a study without arms; `snapshot_step` is the nominal step, see [`super::data`]). Rows with
 //! `seed = all` aggregate the seeds: controller `policy` holds their mean, `policy_std` their
 //! sample standard deviation. The reference controllers (evaluated once per study, in the
-//! inflow every run shares) have `demo_episodes = all` and `seed = all`.
+//! inflow every run shares) have `arm`, `demo_episodes` and `seed` = `all`.
 
 use std::path::Path;
 
 use anyhow::Context;
 use serde::Serialize;
 
-use super::data::StudyData;
+use super::data::{Group, StudyData};
 use super::figures::mean_std;
 
 /// One row of `summary.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SummaryRow {
+    /// The arm (empty without arms), or `all`.
+    pub arm: String,
     /// Demonstration episodes, or `all`.
     pub demo_episodes: String,
     /// Run seed, or `all`.
@@ -30,11 +32,11 @@ pub struct SummaryRow {
     pub mean_gain_pct: f64,
 }
 
-/// Per level and snapshot: the mean gain of each seed's policy, and their mean and std.
+/// Per group and snapshot: the mean gain of each seed's policy, and their mean and std.
 #[derive(Debug, Clone, PartialEq)]
-pub struct LevelCell {
-    /// Demonstration episodes.
-    pub level: u64,
+pub struct GroupCell {
+    /// Arm and level.
+    pub group: Group,
     /// Snapshot step.
     pub step: u64,
     /// `(seed, mean gain)` of each run that evaluated this snapshot.
@@ -45,13 +47,13 @@ pub struct LevelCell {
     pub std: f64,
 }
 
-/// The level × snapshot table of the study's policies.
-pub fn level_cells(data: &StudyData) -> Vec<LevelCell> {
+/// The group × snapshot table of the study's policies.
+pub fn group_cells(data: &StudyData) -> Vec<GroupCell> {
     let mut cells = Vec::new();
-    for level in data.levels() {
+    for group in data.groups() {
         for step in data.snapshots() {
             let per_seed: Vec<(u64, f64)> = data
-                .runs_of(level)
+                .runs_of(&group)
                 .filter_map(|run| {
                     let gains: Vec<f64> = run.policy_rows(step).map(|r| r.gain_pct).collect();
                     mean_std(&gains).map(|(m, _)| (run.seed(), m))
@@ -59,8 +61,8 @@ pub fn level_cells(data: &StudyData) -> Vec<LevelCell> {
                 .collect();
             let values: Vec<f64> = per_seed.iter().map(|p| p.1).collect();
             if let Some((mean, std)) = mean_std(&values) {
-                cells.push(LevelCell {
-                    level,
+                cells.push(GroupCell {
+                    group: group.clone(),
                     step,
                     per_seed,
                     mean,
@@ -72,12 +74,13 @@ pub fn level_cells(data: &StudyData) -> Vec<LevelCell> {
     cells
 }
 
-/// Every row of `summary.csv`, in level, snapshot, seed order; the references last.
+/// Every row of `summary.csv`, in group, snapshot, seed order; the references last.
 pub fn summary_rows(data: &StudyData) -> Vec<SummaryRow> {
     let mut rows = Vec::new();
-    for cell in level_cells(data) {
+    for cell in group_cells(data) {
         let row = |seed: String, controller: &str, value: f64| SummaryRow {
-            demo_episodes: cell.level.to_string(),
+            arm: cell.group.arm.clone(),
+            demo_episodes: cell.group.level.to_string(),
             seed,
             snapshot_step: cell.step,
             controller: controller.into(),
@@ -100,6 +103,7 @@ pub fn summary_rows(data: &StudyData) -> Vec<SummaryRow> {
                 .collect();
             if let Some((mean, _)) = mean_std(&gains) {
                 rows.push(SummaryRow {
+                    arm: "all".into(),
                     demo_episodes: "all".into(),
                     seed: "all".into(),
                     snapshot_step: step,

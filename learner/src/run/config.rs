@@ -66,6 +66,10 @@ pub struct RunConfig {
     /// The gRPC service.
     #[serde(default)]
     pub service: ServiceConfig,
+    /// The study arm this run belongs to (`learner study` sets it from `[[study.arms]]`); it only
+    /// labels the run's results. Default empty: no arm.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub arm: String,
     /// The study this config describes (`learner study`); ignored by `learner train`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub study: Option<crate::study::config::StudyConfig>,

@@ -12,6 +12,21 @@
 //! flow_time_s = 3000.0               # time of the flow-field snapshot
 //! boxplot_steps = [0, 250000, 500000]
 //! ```
+//!
+//! Arms compare variants of the run config on the same levels and seeds (e.g. fine-tuning
+//! options): each arm names the settings it lays over the study's config, as TOML tables, and
+//! may run other levels than the study's. With arms, a run is `<arm>-<level>-s<seed>`.
+//!
+//! ```toml
+//! [[study.arms]]
+//! name = "paper"                     # nothing changed
+//! [[study.arms]]
+//! name = "safe"
+//! set = { finetune = { preset = "safe" } }
+//! [[study.arms]]
+//! name = "none"
+//! demo_episodes = [0]                # this arm's levels instead of the study's
+//! ```
 
 use serde::{Deserialize, Serialize};
 
@@ -25,6 +40,9 @@ pub struct StudyConfig {
     pub seeds: Vec<u64>,
     /// What the report shows.
     pub report: ReportConfig,
+    /// Variants of the run config, each run on its levels × the seeds. Default none: one
+    /// implicit arm, the config as it is.
+    pub arms: Vec<ArmConfig>,
 }
 
 impl Default for StudyConfig {
@@ -33,6 +51,33 @@ impl Default for StudyConfig {
             demo_episodes: vec![0, 10, 50, 200],
             seeds: vec![1, 2, 3, 4, 5],
             report: ReportConfig::default(),
+            arms: Vec::new(),
+        }
+    }
+}
+
+/// One arm of a study: a named variant of the study's run config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmConfig {
+    /// Its name: the runs' folder prefix and the report's label (letters, digits, `_`).
+    pub name: String,
+    /// Its levels; empty = the study's `demo_episodes`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub demo_episodes: Vec<u64>,
+    /// Settings laid over the study's config, table by table (`{ finetune = { preset = "safe" } }`
+    /// changes that one field and keeps the rest of `[finetune]`). Default: none.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub set: toml::Table,
+}
+
+impl ArmConfig {
+    /// This arm's levels, given the study's.
+    pub fn levels<'a>(&'a self, study_levels: &'a [u64]) -> &'a [u64] {
+        if self.demo_episodes.is_empty() {
+            study_levels
+        } else {
+            &self.demo_episodes
         }
     }
 }
@@ -88,6 +133,46 @@ impl StudyConfig {
         }
         if !(self.report.flow_time_s.is_finite() && self.report.flow_time_s > 0.0) {
             return fail("report.flow_time_s", "must be a positive number of seconds");
+        }
+        let names: Vec<&str> = self.arms.iter().map(|a| a.name.as_str()).collect();
+        for (index, arm) in self.arms.iter().enumerate() {
+            let field = format!("arms[{index}]");
+            let well_formed = !arm.name.is_empty()
+                && arm
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_');
+            if !well_formed {
+                return fail(
+                    &format!("{field}.name"),
+                    "needs letters, digits or `_` only (it names run folders)",
+                );
+            }
+            if names[..index].contains(&arm.name.as_str()) {
+                return fail(&format!("{field}.name"), "arm names must differ");
+            }
+            if !unique(&arm.demo_episodes) {
+                return fail(&format!("{field}.demo_episodes"), "levels must differ");
+            }
+            let sets_level = arm
+                .set
+                .get("schedule")
+                .and_then(toml::Value::as_table)
+                .is_some_and(|t| t.contains_key("demo_episodes"));
+            if sets_level {
+                return fail(
+                    &format!("{field}.set.schedule.demo_episodes"),
+                    "levels are the arm's `demo_episodes`, not a setting",
+                );
+            }
+            for key in ["name", "seed", "study", "arm"] {
+                if arm.set.contains_key(key) {
+                    return fail(
+                        &format!("{field}.set.{key}"),
+                        "is set by the study for every run, not by an arm",
+                    );
+                }
+            }
         }
         Ok(())
     }

@@ -68,7 +68,7 @@ pub async fn study(
 ) -> anyhow::Result<()> {
     let mut config = RunConfig::from_file(&args.config)?;
     config.study.get_or_insert_with(Default::default);
-    let runs = plan::plan(&config);
+    let runs = plan::plan(&config)?;
     if let Some(emit) = &args.emit {
         let options = emit::EmitOptions {
             local_actors: args.local_actors,

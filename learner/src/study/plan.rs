@@ -1,7 +1,9 @@
-//! A study's runs: one ordinary run per (level, seed) under `runs/<name>/<level>-s<seed>/`, with
-//! its own run config, and where each stands on disk.
+//! A study's runs: one ordinary run per (level, seed) under `runs/<name>/<level>-s<seed>/` (per
+//! (arm, level, seed) under `<arm>-<level>-s<seed>/` when the study has arms), with its own run
+//! config, and where each stands on disk.
 //!
-//! Every run gets the study's config with its own `name`, `seed` and `schedule.demo_episodes`.
+//! Every run gets the study's config (with its arm's settings laid over it) with its own `name`,
+//! `seed`, `arm` and `schedule.demo_episodes`.
 //! The reference controllers (Greedy, LUT) face the same inflow in every run (the evaluation
 //! seeds derive from `env.boxes.seed`), so only the first run evaluates them; the report takes
 //! them from there for the whole study.
@@ -12,13 +14,16 @@ use anyhow::Context;
 
 use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
+use crate::study::config::ArmConfig;
 use crate::trainer::orchestrator::progress::RunProgress;
 
 /// One run of a study.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannedRun {
-    /// Folder name, `<level>-s<seed>`.
+    /// Folder name, `<level>-s<seed>` or `<arm>-<level>-s<seed>`.
     pub name: String,
+    /// Its arm (empty in a study without arms).
+    pub arm: String,
     /// Demonstration episodes.
     pub demo_episodes: u64,
     /// Run seed.
@@ -41,34 +46,79 @@ pub enum RunState {
     Finished,
 }
 
-/// The folder name of a run: `<level>-s<seed>`.
-pub fn run_name(demo_episodes: u64, seed: u64) -> String {
-    format!("{demo_episodes}-s{seed}")
+/// The folder name of a run: `<level>-s<seed>`, or `<arm>-<level>-s<seed>` in an arm.
+pub fn run_name(arm: &str, demo_episodes: u64, seed: u64) -> String {
+    if arm.is_empty() {
+        format!("{demo_episodes}-s{seed}")
+    } else {
+        format!("{arm}-{demo_episodes}-s{seed}")
+    }
 }
 
-/// The study's runs, seed-major, in the order of the config's levels and seeds.
-pub fn plan(study_config: &RunConfig) -> Vec<PlannedRun> {
-    let study = study_config.study.clone().unwrap_or_default();
-    let mut runs = Vec::new();
-    for &seed in &study.seeds {
-        for &level in &study.demo_episodes {
-            let mut config = study_config.clone();
-            config.name = run_name(level, seed);
-            config.seed = seed;
-            config.schedule.demo_episodes = level;
-            config.study = None;
-            if !runs.is_empty() {
-                config.schedule.reference_controllers.clear();
+/// Lays `set` over `base`: tables merge key by key, anything else is replaced.
+fn lay_over(base: &mut toml::Table, set: &toml::Table) {
+    for (key, value) in set {
+        match (base.get_mut(key), value) {
+            (Some(toml::Value::Table(below)), toml::Value::Table(above)) => lay_over(below, above),
+            _ => {
+                base.insert(key.clone(), value.clone());
             }
-            runs.push(PlannedRun {
-                name: config.name.clone(),
-                demo_episodes: level,
-                seed,
-                config,
-            });
         }
     }
-    runs
+}
+
+/// The study's config (without its `[study]` table) with `arm`'s settings laid over it.
+fn arm_config(base: &RunConfig, arm: &ArmConfig, index: usize) -> anyhow::Result<RunConfig> {
+    let mut table = toml::Table::try_from(base).context("the study config as TOML")?;
+    lay_over(&mut table, &arm.set);
+    let text = toml::to_string(&table).context("the arm's config as TOML")?;
+    RunConfig::from_toml_str(&text, &format!("study.arms[{index}] ({})", arm.name))
+}
+
+/// The study's runs, seed-major, then in the order of the arms and their levels. A setting of an
+/// arm that does not fit the run config is an error that names the arm.
+pub fn plan(study_config: &RunConfig) -> anyhow::Result<Vec<PlannedRun>> {
+    let study = study_config.study.clone().unwrap_or_default();
+    let mut base = study_config.clone();
+    base.study = None;
+    let implicit = [ArmConfig {
+        name: String::new(),
+        demo_episodes: Vec::new(),
+        set: toml::Table::new(),
+    }];
+    let arms = if study.arms.is_empty() {
+        &implicit[..]
+    } else {
+        &study.arms[..]
+    };
+    let arm_configs = arms
+        .iter()
+        .enumerate()
+        .map(|(index, arm)| arm_config(&base, arm, index))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut runs = Vec::new();
+    for &seed in &study.seeds {
+        for (arm, arm_base) in arms.iter().zip(&arm_configs) {
+            for &level in arm.levels(&study.demo_episodes) {
+                let mut config = arm_base.clone();
+                config.name = run_name(&arm.name, level, seed);
+                config.seed = seed;
+                config.arm.clone_from(&arm.name);
+                config.schedule.demo_episodes = level;
+                if !runs.is_empty() {
+                    config.schedule.reference_controllers.clear();
+                }
+                runs.push(PlannedRun {
+                    name: config.name.clone(),
+                    arm: arm.name.clone(),
+                    demo_episodes: level,
+                    seed,
+                    config,
+                });
+            }
+        }
+    }
+    Ok(runs)
 }
 
 /// The study's folder: `<runs_dir>/<name>`.
@@ -135,7 +185,7 @@ mod tests {
             seeds: vec![1, 2],
             ..StudyConfig::default()
         });
-        let runs = plan(&config);
+        let runs = plan(&config).unwrap();
         let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
         assert_eq!(names, ["0-s1", "10-s1", "0-s2", "10-s2"]);
         assert_eq!(runs[3].config.seed, 2);
@@ -155,13 +205,91 @@ mod tests {
     }
 
     #[test]
+    fn arms_lay_their_settings_over_the_study_and_may_run_their_own_levels() {
+        let config = RunConfig::from_toml_str(
+            r#"
+name = "arms"
+[finetune]
+demo_share = 0.5
+[study]
+demo_episodes = [50]
+seeds = [1, 2]
+[[study.arms]]
+name = "paper"
+[[study.arms]]
+name = "safe"
+set = { finetune = { preset = "safe" }, sac = { batch_size = 64 } }
+[[study.arms]]
+name = "none"
+demo_episodes = [0]
+"#,
+            "arms test",
+        )
+        .unwrap();
+        let runs = plan(&config).unwrap();
+        let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "paper-50-s1",
+                "safe-50-s1",
+                "none-0-s1",
+                "paper-50-s2",
+                "safe-50-s2",
+                "none-0-s2"
+            ]
+        );
+        let safe = &runs[4].config;
+        assert_eq!(safe.arm, "safe");
+        assert_eq!(
+            safe.finetune.preset,
+            crate::trainer::finetune::config::Preset::Safe
+        );
+        assert_eq!(
+            safe.finetune.demo_share,
+            Some(0.5),
+            "the rest of the table is the study's"
+        );
+        assert_eq!(safe.sac.batch_size, 64);
+        assert_eq!(safe.seed, 2);
+        assert_eq!(
+            runs[0].config.sac, config.sac,
+            "an arm without settings runs the study's config"
+        );
+        assert_eq!(runs[2].config.schedule.demo_episodes, 0);
+        assert!(runs[1..]
+            .iter()
+            .all(|r| r.config.schedule.reference_controllers.is_empty()));
+    }
+
+    #[test]
+    fn an_arm_setting_that_does_not_fit_names_the_arm() {
+        let config = RunConfig::from_toml_str(
+            "name = \"arms\"\n[[study.arms]]\nname = \"typo\"\nset = { sac = { batch_sise = 64 } }\n",
+            "arms test",
+        )
+        .unwrap();
+        let error = format!("{:#}", plan(&config).unwrap_err());
+        assert!(
+            error.contains("study.arms[0] (typo)") && error.contains("batch_sise"),
+            "{error}"
+        );
+        let twice = RunConfig::from_toml_str(
+            "name = \"arms\"\n[[study.arms]]\nname = \"a\"\n[[study.arms]]\nname = \"a\"\n",
+            "arms test",
+        );
+        let error = format!("{:#}", twice.unwrap_err());
+        assert!(error.contains("study.arms[1].name"), "{error}");
+    }
+
+    #[test]
     fn the_shipped_study_configs_are_the_papers_and_the_small_one() {
         let paper = RunConfig::from_toml_str(
             include_str!("../../../configs/paper-study.toml"),
             "configs/paper-study.toml",
         )
         .unwrap();
-        let runs = plan(&paper);
+        let runs = plan(&paper).unwrap();
         assert_eq!(runs.len(), 20, "4 levels x 5 seeds");
         let s = &runs[0].config.schedule;
         assert_eq!(
@@ -180,7 +308,7 @@ mod tests {
             "configs/study-small.toml",
         )
         .unwrap();
-        let runs = plan(&small);
+        let runs = plan(&small).unwrap();
         assert_eq!(runs.len(), 8, "4 levels x 2 seeds");
         assert_eq!(
             runs[0].config.env,
@@ -191,10 +319,90 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_finetune_study_runs_each_option_alone_the_preset_and_none() {
+        use crate::trainer::finetune::{AlphaStart, Finetune, TargetEntropy};
+        let config = RunConfig::from_toml_str(
+            include_str!("../../../configs/finetune-study.toml"),
+            "configs/finetune-study.toml",
+        )
+        .unwrap();
+        let runs = plan(&config).unwrap();
+        assert_eq!(runs.len(), 30, "10 arms x 3 seeds, one level each");
+        let first_seed: Vec<&str> = runs[..10].iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(first_seed[0], "paper-50-s1");
+        assert_eq!(
+            first_seed[9], "none-0-s1",
+            "seed-major: every arm's seed 1 first"
+        );
+        let arm = |name: &str| &runs.iter().find(|r| r.arm == name).unwrap().config;
+        let finetune = |name: &str| arm(name).finetune.resolve();
+        for run in &runs {
+            assert_eq!(run.config.env, EnvConfig::default(), "the full grid");
+            assert_eq!(run.config.schedule.total_env_steps, 50_000);
+            assert_eq!(
+                run.config.schedule.snapshot_steps,
+                [0, 1000, 2000, 5000, 10000, 20000, 50000]
+            );
+            let level = if run.arm == "none" { 0 } else { 50 };
+            assert_eq!(run.config.schedule.demo_episodes, level, "{}", run.name);
+        }
+        assert!(finetune("paper").is_paper() && finetune("none").is_paper());
+        assert!(finetune("actor_bc").is_paper());
+        assert_eq!(arm("actor_bc").pretrain.critic.max_epochs, 0);
+        assert_eq!(arm("paper").pretrain, arm("safe").pretrain);
+        let only = |name: &str, expected: Finetune| assert_eq!(finetune(name), expected, "{name}");
+        let paper = Finetune::PAPER;
+        only(
+            "alpha_matched",
+            Finetune {
+                alpha_start: AlphaStart::Matched,
+                ..paper
+            },
+        );
+        only(
+            "target_pretrained",
+            Finetune {
+                target_entropy: TargetEntropy::Pretrained,
+                ..paper
+            },
+        );
+        only(
+            "critic_td",
+            Finetune {
+                critic_td_updates: 2000,
+                ..paper
+            },
+        );
+        only(
+            "critic_warmup",
+            Finetune {
+                critic_warmup_updates: 2000,
+                ..paper
+            },
+        );
+        only(
+            "demo_share",
+            Finetune {
+                demo_share: 0.25,
+                ..paper
+            },
+        );
+        only(
+            "bc_term",
+            Finetune {
+                bc_weight: 1.0,
+                bc_decay_updates: 20_000,
+                ..paper
+            },
+        );
+        only("safe", Finetune::SAFE);
+    }
+
+    #[test]
     fn a_run_without_checkpoint_is_fresh_and_keeps_its_demonstrations() {
         let dir_tmp = tempfile::tempdir().unwrap();
         let dir = dir_tmp.path().to_path_buf();
-        let run = &plan(&RunConfig::quick())[0];
+        let run = &plan(&RunConfig::quick()).unwrap()[0];
         assert_eq!(run_state(&dir, 10).unwrap(), RunState::Fresh);
         std::fs::create_dir_all(dir.join("demos")).unwrap();
         std::fs::write(dir.join("demos").join("demos.bin"), b"kept").unwrap();

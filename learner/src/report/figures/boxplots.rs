@@ -1,6 +1,7 @@
 //! `boxplots.png`: the distribution of per-case gains by wind speed (left) and by wind direction
-//! (right) at chosen snapshots (one row each), the levels side by side in each category and the
-//! LUT as the last box (as the paper's box-plot figure, with the LUT added for reference).
+//! (right) at chosen snapshots (one row each), the groups (levels, or arm × level) side by side in
+//! each category and the LUT as the last box (as the paper's box-plot figure, with the LUT added
+//! for reference).
 //!
 //! A box spans the quartiles with the median as a line; whiskers reach the furthest case within
 //! 1.5 × the inter-quartile range; cases beyond are drawn as rings.
@@ -9,9 +10,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{
-    ensure_font, level_colour, level_label, padded_range, plot_error, step_label, FONT, LUT_COLOUR,
-};
+use super::{ensure_font, level_colour, padded_range, plot_error, step_label, FONT, LUT_COLOUR};
 use crate::report::data::{EvalRow, StudyData};
 
 /// Quartiles and whiskers of a sample.
@@ -92,16 +91,16 @@ fn categories(
         .collect();
     values.sort_by(f64::total_cmp);
     values.dedup();
-    let levels = data.levels();
+    let groups = data.groups();
     values
         .into_iter()
         .map(|value| {
-            let mut boxes: Vec<(RGBColor, Option<BoxStats>)> = levels
+            let mut boxes: Vec<(RGBColor, Option<BoxStats>)> = groups
                 .iter()
                 .enumerate()
-                .map(|(i, level)| {
+                .map(|(i, group)| {
                     let gains: Vec<f64> = data
-                        .runs_of(*level)
+                        .runs_of(group)
                         .flat_map(|run| run.policy_rows(step))
                         .filter(|r| key(r) == value)
                         .map(|r| r.gain_pct)
@@ -219,38 +218,50 @@ pub fn draw(path: &Path, data: &StudyData, steps: &[u64]) -> anyhow::Result<()> 
     ensure_font()?;
     let err = |e| plot_error(path, e);
     let rows = steps.len().max(1);
-    let root = BitMapBackend::new(path, (1400, 60 + 380 * rows as u32)).into_drawing_area();
+    let labels: Vec<(String, RGBColor)> = data
+        .groups()
+        .iter()
+        .enumerate()
+        .map(|(i, g)| (g.label(), level_colour(i)))
+        .chain(std::iter::once(("LUT".to_string(), LUT_COLOUR)))
+        .collect();
+    // The legend's entries left to right, wrapping onto more lines when they fill the width.
+    const WIDTH: i32 = 1400;
+    let mut places = Vec::new();
+    let (mut x, mut y) = (20, 20);
+    for (label, _) in &labels {
+        let advance = 40 + 10 * label.chars().count() as i32;
+        if x > 20 && x + advance > WIDTH {
+            (x, y) = (20, y + 28);
+        }
+        places.push((x, y));
+        x += advance;
+    }
+    let legend_h = (y + 40) as u32;
+    let root =
+        BitMapBackend::new(path, (WIDTH as u32, legend_h + 380 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let (legend, body) = root.split_vertically(60);
+    let (legend, body) = root.split_vertically(legend_h);
     let references = data.references();
     let lut_rows: Vec<&EvalRow> = references
         .iter()
         .find(|(n, _, _)| n == "lut")
         .map(|(_, _, rows)| rows.clone())
         .unwrap_or_default();
-    let mut x = 20;
-    let labels: Vec<(String, RGBColor)> = data
-        .levels()
-        .iter()
-        .enumerate()
-        .map(|(i, l)| (level_label(*l), level_colour(i)))
-        .chain(std::iter::once(("LUT".to_string(), LUT_COLOUR)))
-        .collect();
-    for (label, colour) in labels {
+    for ((label, colour), (x, y)) in labels.iter().zip(places) {
         legend
             .draw(&Rectangle::new(
-                [(x, 20), (x + 24, 40)],
+                [(x, y), (x + 24, y + 20)],
                 colour.mix(0.6).filled(),
             ))
             .map_err(err)?;
         legend
             .draw_text(
-                &label,
+                label,
                 &TextStyle::from((FONT, 16).into_font()),
-                (x + 30, 22),
+                (x + 30, y + 2),
             )
             .map_err(err)?;
-        x += 40 + 10 * label.len() as i32;
     }
     let panels = body.split_evenly((rows, 2));
     for (row, step) in steps.iter().enumerate() {

@@ -1,4 +1,4 @@
-//! `learning_curves.png`: the mean gain over seeds of every level at each snapshot, with a ± std
+//! `learning_curves.png`: the mean gain over seeds of every group (arm × level) at each snapshot, with a ± std
 //! band, and the LUT and Greedy means as horizontal lines. Levels differ in colour and marker;
 //! the references are dashed. When the snapshots crowd the start (a `snapshot_steps` list such as
 //! 0, 1k, 2k, 5k, 10k, 20k, 50k), the step axis is a square-root axis so that the early ones stay
@@ -9,16 +9,17 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{
-    draw_legend, ensure_font, level_colour, level_label, padded_range, plot_error, step_label,
-    FONT, GREEDY_COLOUR, LUT_COLOUR,
+    draw_legend, ensure_font, level_colour, padded_range, plot_error, step_label, FONT,
+    GREEDY_COLOUR, LUT_COLOUR,
 };
-use crate::report::summary::LevelCell;
+use crate::report::data::Group;
+use crate::report::summary::GroupCell;
 
 /// Draws the curves of `cells` with the references `(name, mean gain)` to `path`.
 pub fn draw(
     path: &Path,
-    levels: &[u64],
-    cells: &[LevelCell],
+    groups: &[Group],
+    cells: &[GroupCell],
     references: &[(String, f64)],
 ) -> anyhow::Result<()> {
     ensure_font()?;
@@ -51,9 +52,9 @@ pub fn draw(
         .label_style((FONT, 15))
         .draw()
         .map_err(err)?;
-    for (index, level) in levels.iter().enumerate() {
+    for (index, group) in groups.iter().enumerate() {
         let colour = level_colour(index);
-        let mut own: Vec<&LevelCell> = cells.iter().filter(|c| c.level == *level).collect();
+        let mut own: Vec<&GroupCell> = cells.iter().filter(|c| c.group == *group).collect();
         own.sort_by_key(|c| c.step);
         if own.is_empty() {
             continue;
@@ -81,7 +82,7 @@ pub fn draw(
         chart
             .draw_series(LineSeries::new(line.clone(), style))
             .map_err(err)?
-            .label(level_label(*level))
+            .label(group.label())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(3))
             });

@@ -1,4 +1,5 @@
-//! `heatmap.png`: the paper's summary figure: one row per pretraining level, one column per
+//! `heatmap.png`: the paper's summary figure: one row per pretraining level (per arm × level in a
+//! study with arms), one column per
 //! snapshot, each cell the mean gain over seeds (± their std) on the evaluation grid; the colour
 //! bar is centred on 0 % (the Greedy farm) and marks the LUT's mean.
 
@@ -7,12 +8,14 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{ensure_font, level_label, plot_error, step_label, FONT};
-use crate::report::summary::LevelCell;
+use super::{ensure_font, plot_error, step_label, FONT};
+use crate::report::data::Group;
+use crate::report::summary::GroupCell;
 
 const CELL_W: i32 = 130;
 const CELL_H: i32 = 70;
-const LEFT: i32 = 150;
+/// Width of the label column for the shortest labels, px.
+const MIN_LEFT: i32 = 150;
 const TOP: i32 = 60;
 const BAR_W: i32 = 24;
 
@@ -32,18 +35,21 @@ fn centred(size: u32) -> TextStyle<'static> {
     TextStyle::from((FONT, size).into_font()).pos(Pos::new(HPos::Center, VPos::Center))
 }
 
-/// Draws the heatmap of `cells` (levels × snapshots) with the LUT's mean `lut_mean` to `path`.
+/// Draws the heatmap of `cells` (groups × snapshots) with the LUT's mean `lut_mean` to `path`.
 pub fn draw(
     path: &Path,
-    levels: &[u64],
+    groups: &[Group],
     steps: &[u64],
-    cells: &[LevelCell],
+    cells: &[GroupCell],
     lut_mean: Option<f64>,
 ) -> anyhow::Result<()> {
     ensure_font()?;
     let err = |e| plot_error(path, e);
-    let width = ((LEFT + CELL_W * steps.len() as i32 + 220) as u32).max(760);
-    let height = (TOP + CELL_H * levels.len() as i32 + 70) as u32;
+    // About 9 px per character of the 16 px labels, plus a margin.
+    let longest = groups.iter().map(|g| g.label().chars().count()).max();
+    let left = MIN_LEFT.max(9 * longest.unwrap_or(0) as i32 + 24);
+    let width = ((left + CELL_W * steps.len() as i32 + 220) as u32).max(760);
+    let height = (TOP + CELL_H * groups.len() as i32 + 70) as u32;
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let span = cells
@@ -57,17 +63,13 @@ pub fn draw(
         (10, 15),
     )
     .map_err(err)?;
-    for (row, level) in levels.iter().enumerate() {
+    for (row, group) in groups.iter().enumerate() {
         let y = TOP + CELL_H * row as i32;
-        root.draw_text(
-            &level_label(*level),
-            &centred(16),
-            (LEFT / 2, y + CELL_H / 2),
-        )
-        .map_err(err)?;
+        root.draw_text(&group.label(), &centred(16), (left / 2, y + CELL_H / 2))
+            .map_err(err)?;
         for (col, step) in steps.iter().enumerate() {
-            let x = LEFT + CELL_W * col as i32;
-            let cell = cells.iter().find(|c| c.level == *level && c.step == *step);
+            let x = left + CELL_W * col as i32;
+            let cell = cells.iter().find(|c| c.group == *group && c.step == *step);
             let colour = cell.map_or(RGBColor(235, 235, 235), |c| diverging(c.mean, span));
             root.draw(&Rectangle::new(
                 [(x, y), (x + CELL_W, y + CELL_H)],
@@ -105,21 +107,21 @@ pub fn draw(
             }
         }
     }
-    let bottom = TOP + CELL_H * levels.len() as i32;
+    let bottom = TOP + CELL_H * groups.len() as i32;
     for (col, step) in steps.iter().enumerate() {
-        let x = LEFT + CELL_W * col as i32 + CELL_W / 2;
+        let x = left + CELL_W * col as i32 + CELL_W / 2;
         root.draw_text(&step_label(*step), &centred(16), (x, bottom + 16))
             .map_err(err)?;
     }
     root.draw_text(
         "environment steps of the snapshot",
         &centred(16),
-        (LEFT + CELL_W * steps.len() as i32 / 2, bottom + 44),
+        (left + CELL_W * steps.len() as i32 / 2, bottom + 44),
     )
     .map_err(err)?;
     colour_bar(
         &root,
-        LEFT + CELL_W * steps.len() as i32 + 30,
+        left + CELL_W * steps.len() as i32 + 30,
         bottom,
         span,
         lut_mean,

@@ -52,11 +52,14 @@ impl Orchestrator {
             .map_or("none".into(), |n| n.to_string_lossy().into_owned());
         // One parseable line for scripts and tests, like "run finished:".
         println!(
-            "run stopped: env_steps={} updates={} episodes={} transitions={} checkpoint={name}",
+            "run stopped: env_steps={} updates={} episodes={} transitions={} tasks_reissued={} \
+             batches_rejected={} checkpoint={name}",
             self.progress.env_steps,
             self.sac.updates_done,
             status.episodes_completed,
             status.transitions_received,
+            status.tasks_reissued,
+            status.batches_rejected,
         );
         Ok(RunOutcome::Stopped)
     }
