@@ -63,11 +63,11 @@ fn open_ended_configs(dir: &Path) -> std::path::PathBuf {
     configs
 }
 
-/// The learner's `windfarm_tasks_reissued` counter, read from its published metrics.
+/// The learner's `windfarm_tasks_reissued_total` counter, read from its published metrics.
 fn reissued(metrics_port: u16) -> f64 {
     let metrics = scrape(format!("127.0.0.1:{metrics_port}").parse().unwrap())
         .expect("the learner's metrics are published on the host");
-    metrics["windfarm_tasks_reissued"]
+    metrics["windfarm_tasks_reissued_total"]
 }
 
 /// Kills `actor` (SIGKILL, no goodbye) until the learner re-issues a task it held: an actor that

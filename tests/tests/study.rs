@@ -11,6 +11,15 @@ use integration_tests::{csv_rows, scratch_dir, test_config, workspace_binary, Le
 
 const STUDY_LIMIT: Duration = Duration::from_secs(400);
 const RUNS: [&str; 4] = ["0-s1", "3-s1", "0-s2", "3-s2"];
+/// The runs of the tiny study with arms ([`tiny_study_with_arms`]), in the study's order.
+const ARM_RUNS: [&str; 6] = [
+    "paper-0-s1",
+    "paper-3-s1",
+    "safe-3-s1",
+    "paper-0-s2",
+    "paper-3-s2",
+    "safe-3-s2",
+];
 const FIGURES: [&str; 6] = [
     "heatmap.png",
     "learning_curves.png",
@@ -50,8 +59,19 @@ fn run_progress(run: &Path) -> Option<(u64, bool)> {
     Some((steps, evaluated))
 }
 
-fn study(dir: &Path, extra: &[&str]) -> LearnerProcess {
-    let config = test_config("tiny-study");
+/// The tiny study with two arms: `paper` on both levels and `safe` (the fine-tuning preset, its
+/// update counts scaled to the tiny run) on 3 demonstrations only.
+fn tiny_study_with_arms(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(test_config("tiny-study")).unwrap()
+        + "\n[[study.arms]]\nname = \"paper\"\n\n[[study.arms]]\nname = \"safe\"\n\
+           demo_episodes = [3]\nset = { finetune = { preset = \"safe\", critic_td_updates = 20, \
+           critic_warmup_updates = 20, bc_decay_updates = 100 } }\n";
+    let path = dir.join("tiny-study.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn study(dir: &Path, config: &Path, extra: &[&str]) -> LearnerProcess {
     let mut args = vec![
         "study",
         "--config",
@@ -70,13 +90,13 @@ fn study_dir(dir: &Path) -> PathBuf {
 #[test]
 fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
     let dir = scratch_dir("study");
-    let mut learner = study(&dir, &["--parallel", "2"]);
+    let mut learner = study(&dir, &tiny_study_with_arms(&dir), &["--parallel", "2"]);
     let status = learner
         .wait_exit(STUDY_LIMIT)
         .expect("the study did not finish");
     assert!(status.success(), "study failed: {status}");
     let root = study_dir(&dir);
-    for run in RUNS {
+    for run in ARM_RUNS {
         let (steps, evaluated) =
             run_progress(&root.join(run)).unwrap_or_else(|| panic!("{run}: no checkpoint"));
         assert!(
@@ -85,7 +105,7 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         );
     }
     // Identical inflow for every run: the same cases and boxes; references evaluated once.
-    let eval: Vec<Vec<Vec<String>>> = RUNS
+    let eval: Vec<Vec<Vec<String>>> = ARM_RUNS
         .iter()
         .map(|r| csv_rows(&root.join(r).join("eval.csv")))
         .collect();
@@ -114,7 +134,7 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         );
     }
     // Every round stored its per-step series.
-    for run in RUNS {
+    for run in ARM_RUNS {
         let series: Vec<_> = std::fs::read_dir(root.join(run).join("evaluation"))
             .unwrap()
             .collect();
@@ -129,28 +149,39 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
     };
     assert_ne!(
         initial(&eval[1]),
-        initial(&eval[3]),
-        "3-s1 and 3-s2 start alike"
+        initial(&eval[4]),
+        "paper-3-s1 and paper-3-s2 start alike"
+    );
+    // The arms of one seed share its pretraining and its evaluation stream: the same start.
+    assert_eq!(
+        initial(&eval[1]),
+        initial(&eval[2]),
+        "paper-3-s1 and safe-3-s1 start from the same pretrained policy"
     );
 
     let summary = std::fs::read_to_string(root.join("summary.csv")).unwrap();
     let mut lines = summary.lines();
     assert_eq!(
         lines.next(),
-        Some("demo_episodes,seed,snapshot_step,controller,mean_gain_pct")
+        Some("arm,demo_episodes,seed,snapshot_step,controller,mean_gain_pct")
     );
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // Without the arm column: `demo_episodes, seed, snapshot_step, controller, mean_gain_pct`.
+    let with_arm: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let arms: BTreeSet<&str> = with_arm.iter().map(|r| r[0]).collect();
+    assert_eq!(arms, BTreeSet::from(["all", "paper", "safe"]), "{arms:?}");
+    let rows: Vec<Vec<&str>> = with_arm.iter().map(|r| r[1..].to_vec()).collect();
     let snapshots: BTreeSet<&str> = rows
         .iter()
         .filter(|r| r[3] == "policy")
         .map(|r| r[2])
         .collect();
     assert!(snapshots.len() >= 3, "{snapshots:?}");
-    for run in RUNS {
-        let (level, seed) = run.split_once("-s").unwrap();
-        let own = rows
+    for run in ARM_RUNS {
+        let (arm, level_seed) = run.split_once('-').unwrap();
+        let (level, seed) = level_seed.split_once("-s").unwrap();
+        let own = with_arm
             .iter()
-            .filter(|r| r[0] == level && r[1] == seed && r[3] == "policy")
+            .filter(|r| r[0] == arm && r[1] == level && r[2] == seed && r[4] == "policy")
             .count();
         assert!(own >= 3, "{run}: {own} summary rows");
     }
@@ -163,8 +194,8 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         .filter(|r| r[1] == "all" && r[3] == "policy_std")
         .count();
     assert!(
-        all >= 6 && all == std,
-        "mean and std over seeds per level and snapshot"
+        all >= 9 && all == std,
+        "mean and std over seeds per arm, level and snapshot"
     );
     assert!(rows.iter().any(|r| r[0] == "all" && r[3] == "lut"));
     assert!(rows
@@ -176,7 +207,9 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
     }
     let report = std::fs::read_to_string(root.join("report.md")).unwrap();
     for needle in [
-        "| level |",
+        "| group |",
+        "safe · 3",
+        "reaches the LUT at",
         "LUT",
         "config hash",
         "Against the paper",
@@ -189,7 +222,7 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
     let status = Command::new(workspace_binary("learner"))
         .args([
             "report",
-            root.join("0-s1").to_str().unwrap(),
+            root.join("paper-0-s1").to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
         ])
@@ -204,7 +237,7 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
 fn a_killed_study_resumes_and_does_not_redo_finished_runs() {
     let dir = scratch_dir("study-resume");
     let root = study_dir(&dir);
-    let mut first = study(&dir, &["--parallel", "1"]);
+    let mut first = study(&dir, &test_config("tiny-study"), &["--parallel", "1"]);
     let deadline = Instant::now() + STUDY_LIMIT;
     // Kill the whole process group once the study has recorded the first run as finished and has
     // started the second.
@@ -225,7 +258,7 @@ fn a_killed_study_resumes_and_does_not_redo_finished_runs() {
         .modified()
         .unwrap();
 
-    let mut second = study(&dir, &["--parallel", "2"]);
+    let mut second = study(&dir, &test_config("tiny-study"), &["--parallel", "2"]);
     let status = second
         .wait_exit(STUDY_LIMIT)
         .expect("the resumed study did not finish");

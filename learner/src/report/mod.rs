@@ -6,7 +6,8 @@
 //! * [`markdown`]: `report.md`; [`figures`]: the PNGs.
 //!
 //! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`,
-//! `case_timeseries.png`, `case_mean_std.png` and `flow.png`.
+//! `case_timeseries.png`, `case_mean_std.png` and `flow.png`. Text written by hand below
+//! [`KEPT_MARKER`] in an existing `report.md` survives a new report.
 
 pub mod data;
 pub mod figures;
@@ -81,13 +82,29 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         .iter()
         .map(|a| a.wall_s)
         .reduce(|a, b| a + b);
-    let md = markdown::render(&data, &cells, wall_s, &FIGURES);
     let path = out.join("report.md");
+    let previous = std::fs::read_to_string(&path).ok();
+    let md = with_kept_section(
+        markdown::render(&data, &cells, wall_s, &FIGURES),
+        previous.as_deref(),
+    );
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
     for f in FIGURES {
         figures::check_written(&out.join(f))?;
     }
     Ok(path)
+}
+
+/// The line after which a `report.md` holds text written by hand (an analysis, a comparison with
+/// the paper), which `learner report` keeps when it writes the file again.
+pub const KEPT_MARKER: &str = "<!-- written by hand: learner report keeps everything below -->";
+
+/// `generated`, followed by what `previous` (the old `report.md`) holds from [`KEPT_MARKER`] on.
+pub fn with_kept_section(generated: String, previous: Option<&str>) -> String {
+    match previous.and_then(|old| old.find(KEPT_MARKER).map(|at| &old[at..])) {
+        Some(kept) => format!("{}\n\n{kept}", generated.trim_end()),
+        None => generated,
+    }
 }
 
 /// The snapshots of the box plots: the configured ones (nearest evaluated), else the first,
@@ -230,4 +247,31 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
     );
     let _ = std::fs::remove_dir_all(&scratch);
     drawn
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_new_report_keeps_the_hand_written_section_of_the_old_one() {
+        let generated = "# Study\n\ntable v2\n".to_string();
+        assert_eq!(with_kept_section(generated.clone(), None), generated);
+        let no_marker = "# Study\n\ntable v1\n";
+        assert_eq!(
+            with_kept_section(generated.clone(), Some(no_marker)),
+            generated
+        );
+        let old = format!("# Study\n\ntable v1\n\n{KEPT_MARKER}\n\n## Analysis\n\nby hand\n");
+        let new = with_kept_section(generated.clone(), Some(&old));
+        assert_eq!(
+            new,
+            format!("# Study\n\ntable v2\n\n{KEPT_MARKER}\n\n## Analysis\n\nby hand\n")
+        );
+        assert_eq!(
+            with_kept_section(generated, Some(&new)),
+            new,
+            "the same report again"
+        );
+    }
 }
