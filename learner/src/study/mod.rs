@@ -5,6 +5,7 @@
 //! * [`plan`]: the runs, their configs and where each stands on disk.
 //! * [`runner`]: the runs as `learner train` child processes, K at a time, progress and ETA.
 //! * [`emit`]: the same study as Slurm or Kubernetes jobs.
+//! * [`shared_demos`]: runs that collect the same demonstrations (the arms of one seed) share them.
 //!
 //! The study folder holds `study.toml` (the config as used), one folder per run, `box-cache/`
 //! (the turbulence boxes every run shares), `study_runs.csv` (every attempt's wall time) and the
@@ -16,6 +17,7 @@ pub mod config;
 pub mod emit;
 pub mod plan;
 pub mod runner;
+pub mod shared_demos;
 
 use std::path::PathBuf;
 
@@ -133,6 +135,7 @@ pub async fn study(
                     run: run.clone(),
                     resume: true,
                     env_steps_done: env_steps,
+                    demo_siblings: shared_demos::siblings(run, &runs),
                 });
             }
             RunState::Fresh => {
@@ -141,6 +144,7 @@ pub async fn study(
                     run: run.clone(),
                     resume: false,
                     env_steps_done: 0,
+                    demo_siblings: shared_demos::siblings(run, &runs),
                 });
             }
         }

@@ -337,7 +337,16 @@ demo_episodes = [0]
         let arm = |name: &str| &runs.iter().find(|r| r.arm == name).unwrap().config;
         let finetune = |name: &str| arm(name).finetune.resolve();
         for run in &runs {
-            assert_eq!(run.config.env, EnvConfig::default(), "the full grid");
+            assert_eq!(
+                run.config.env,
+                EnvConfig::default(),
+                "the paper's grid and boxes"
+            );
+            assert_eq!(
+                run.config.schedule.evaluation_cases,
+                Some(56),
+                "of which evaluation boxes 0 and 1"
+            );
             assert_eq!(run.config.schedule.total_env_steps, 50_000);
             assert_eq!(
                 run.config.schedule.snapshot_steps,

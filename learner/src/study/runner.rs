@@ -18,6 +18,7 @@ use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
 
 use crate::study::plan::PlannedRun;
+use crate::study::shared_demos;
 
 /// Seconds between progress lines.
 const PROGRESS_EVERY: Duration = Duration::from_secs(10);
@@ -44,6 +45,8 @@ pub struct Launch {
     pub resume: bool,
     /// Environment steps already done (its checkpoint's).
     pub env_steps_done: u64,
+    /// Runs that collect the same demonstrations ([`crate::study::shared_demos`]).
+    pub demo_siblings: Vec<String>,
 }
 
 /// One attempt of a run, as `study_runs.csv` records it.
@@ -76,6 +79,13 @@ impl Running {
             .append(true)
             .open(&log_path)
             .with_context(|| format!("opening {}", log_path.display()))?;
+        if !launch.resume {
+            let borrowed =
+                shared_demos::borrow(&options.study_dir, &launch.run, &launch.demo_siblings)?;
+            if let Some(from) = borrowed {
+                tracing::info!(run = %launch.run.name, %from, "demonstrations copied from a run that collected the same ones");
+            }
+        }
         let mut command = Command::new(&options.learner);
         command.arg("train");
         if launch.resume {
