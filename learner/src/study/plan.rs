@@ -331,8 +331,9 @@ demo_episodes = [0]
         let first_seed: Vec<&str> = runs[..10].iter().map(|r| r.name.as_str()).collect();
         assert_eq!(first_seed[0], "paper-50-s1");
         assert_eq!(
-            first_seed[9], "none-0-s1",
-            "seed-major: every arm's seed 1 first"
+            first_seed[..4],
+            ["paper-50-s1", "actor_bc-50-s1", "safe-50-s1", "none-0-s1"],
+            "seed-major: every arm's seed 1 first, the main comparison first of all"
         );
         let arm = |name: &str| &runs.iter().find(|r| r.arm == name).unwrap().config;
         let finetune = |name: &str| arm(name).finetune.resolve();
