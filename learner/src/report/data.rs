@@ -221,13 +221,13 @@ impl StudyData {
                 .position(|a| a.name == arm)
                 .unwrap_or(usize::MAX)
         };
-        runs.sort_by(|a, b| {
-            (arm_rank(&a.config.arm), &a.config.arm, a.level(), a.seed()).cmp(&(
-                arm_rank(&b.config.arm),
-                &b.config.arm,
-                b.level(),
-                b.seed(),
-            ))
+        runs.sort_by_cached_key(|r| {
+            (
+                arm_rank(&r.config.arm),
+                r.config.arm.clone(),
+                r.level(),
+                r.seed(),
+            )
         });
         let report = study.report;
         Ok(Self {
@@ -250,15 +250,9 @@ impl StudyData {
         groups
     }
 
-    /// The arms, in the order of the runs (one empty name in a study without arms).
-    pub fn arms(&self) -> Vec<String> {
-        let mut arms: Vec<String> = Vec::new();
-        for run in &self.runs {
-            if !arms.contains(&run.config.arm) {
-                arms.push(run.config.arm.clone());
-            }
-        }
-        arms
+    /// Whether the study has arms (its runs name one).
+    pub fn has_arms(&self) -> bool {
+        self.runs.iter().any(|run| !run.config.arm.is_empty())
     }
 
     /// The seeds, ascending.

@@ -148,7 +148,7 @@ pub fn render(
     for ((what, paper), ours) in PAPER.iter().zip(ours) {
         let _ = writeln!(md, "| {what} | {paper} | {ours} |");
     }
-    if data.arms().iter().any(|arm| !arm.is_empty()) {
+    if data.has_arms() {
         md.push_str(
             "\nWith arms, each row averages every arm of the levels it names; the tables above \
              compare the arms.\n",

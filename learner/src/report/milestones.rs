@@ -82,13 +82,13 @@ pub fn milestones(groups: &[Group], cells: &[GroupCell], lut_mean: Option<f64>) 
                         .min_by(f64::total_cmp)
                 })
                 .collect();
-            let lut_steps = curves
-                .values()
-                .map(|c| {
-                    let lut = lut_mean?;
-                    c.iter().find(|p| p.1 >= lut).map(|p| p.0)
-                })
-                .collect();
+            let lut_steps = match lut_mean {
+                Some(lut) => curves
+                    .values()
+                    .map(|c| c.iter().find(|p| p.1 >= lut).map(|p| p.0))
+                    .collect(),
+                None => Vec::new(),
+            };
             let last_step = own
                 .iter()
                 .rev()
@@ -99,11 +99,7 @@ pub fn milestones(groups: &[Group], cells: &[GroupCell], lut_mean: Option<f64>) 
                 seeds: curves.len(),
                 start,
                 dip: OverSeeds::of(&dips),
-                lut_steps: if lut_mean.is_some() {
-                    lut_steps
-                } else {
-                    Vec::new()
-                },
+                lut_steps,
                 last: last_step.and_then(|s| OverSeeds::of(&gains_at(s))),
                 last_step,
             }

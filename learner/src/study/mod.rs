@@ -135,7 +135,7 @@ pub async fn study(
                     run: run.clone(),
                     resume: true,
                     env_steps_done: env_steps,
-                    demo_siblings: shared_demos::siblings(run, &runs),
+                    demo_siblings: Vec::new(),
                 });
             }
             RunState::Fresh => {

@@ -45,7 +45,8 @@ pub struct Launch {
     pub resume: bool,
     /// Environment steps already done (its checkpoint's).
     pub env_steps_done: u64,
-    /// Runs that collect the same demonstrations ([`crate::study::shared_demos`]).
+    /// For a fresh run, the runs that collect the same demonstrations
+    /// ([`crate::study::shared_demos`]); empty for a resumed one, which has its own.
     pub demo_siblings: Vec<String>,
 }
 
