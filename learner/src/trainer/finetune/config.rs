@@ -58,8 +58,10 @@ pub struct FinetuneConfig {
     pub demo_share: Option<f64>,
     /// Weight of a behaviour-cloning term in the policy loss at the first online update.
     pub bc_weight: Option<f64>,
-    /// Online updates over which that weight falls linearly to zero.
+    /// Online updates over which that weight falls linearly to `bc_floor`.
     pub bc_decay_updates: Option<u64>,
+    /// The weight the behaviour-cloning term keeps after `bc_decay_updates` (`0` = it ends).
+    pub bc_floor: Option<f64>,
     /// Seed of the demonstration sampling (mixed with the run seed like the other agent streams).
     pub seed: u64,
 }
@@ -81,8 +83,10 @@ pub struct Finetune {
     pub demo_share: f64,
     /// Behaviour-cloning weight at online update 0.
     pub bc_weight: f64,
-    /// Updates over which the behaviour-cloning weight decays to zero.
+    /// Updates over which the behaviour-cloning weight decays to [`Finetune::bc_floor`].
     pub bc_decay_updates: u64,
+    /// The behaviour-cloning weight from `bc_decay_updates` on.
+    pub bc_floor: f64,
     /// Seed of the demonstration sampling.
     pub seed: u64,
 }
@@ -98,6 +102,7 @@ impl Finetune {
         demo_share: 0.0,
         bc_weight: 0.0,
         bc_decay_updates: 0,
+        bc_floor: 0.0,
         seed: 0,
     };
 
@@ -114,6 +119,7 @@ impl Finetune {
         demo_share: 0.25,
         bc_weight: 1.0,
         bc_decay_updates: 20_000,
+        bc_floor: 0.0,
         seed: 0,
     };
 
@@ -124,7 +130,7 @@ impl Finetune {
 
     /// Whether any option draws on the demonstrations during online training.
     pub fn samples_demos_online(&self) -> bool {
-        self.demo_share > 0.0 || self.bc_weight > 0.0
+        self.demo_share > 0.0 || self.bc_weight > 0.0 || self.bc_floor > 0.0
     }
 
     /// Whether the policy network takes its step in online update number `updates_done` (0-based).
@@ -132,13 +138,14 @@ impl Finetune {
         updates_done >= self.critic_warmup_updates
     }
 
-    /// The behaviour-cloning weight of online update number `updates_done`:
-    /// `bc_weight · (1 − u / bc_decay_updates)`, zero from then on.
+    /// The behaviour-cloning weight of online update number `updates_done`: linear from
+    /// `bc_weight` at update 0 to `bc_floor` at `bc_decay_updates`, `bc_floor` from then on.
     pub fn bc_weight_at(&self, updates_done: u64) -> f64 {
         if updates_done >= self.bc_decay_updates {
-            return 0.0;
+            return self.bc_floor;
         }
-        self.bc_weight * (1.0 - updates_done as f64 / self.bc_decay_updates as f64)
+        let left = 1.0 - updates_done as f64 / self.bc_decay_updates as f64;
+        self.bc_floor + (self.bc_weight - self.bc_floor) * left
     }
 
     /// Demonstration rows in a batch of `batch_size`.
@@ -165,6 +172,7 @@ impl FinetuneConfig {
             demo_share: self.demo_share.unwrap_or(base.demo_share),
             bc_weight: self.bc_weight.unwrap_or(base.bc_weight),
             bc_decay_updates: self.bc_decay_updates.unwrap_or(base.bc_decay_updates),
+            bc_floor: self.bc_floor.unwrap_or(base.bc_floor),
             seed: self.seed,
         }
     }
@@ -181,6 +189,9 @@ impl FinetuneConfig {
         }
         if !(f.bc_weight >= 0.0 && f.bc_weight.is_finite()) {
             return bad("bc_weight", "must be a number of at least 0");
+        }
+        if !(f.bc_floor >= 0.0 && f.bc_floor.is_finite()) {
+            return bad("bc_floor", "must be a number of at least 0");
         }
         if f.bc_weight > 0.0 && f.bc_decay_updates == 0 {
             return bad(
@@ -229,6 +240,14 @@ mod tests {
         assert_eq!(f.bc_weight_at(1000), 0.0);
         assert_eq!(f.demo_rows(256), 64);
         assert_eq!(Finetune::PAPER.bc_weight_at(0), 0.0);
+        let floored = Finetune {
+            bc_floor: 0.5,
+            ..f
+        };
+        assert_eq!(floored.bc_weight_at(0), 2.0);
+        assert_eq!(floored.bc_weight_at(50), 1.25);
+        assert_eq!(floored.bc_weight_at(100), 0.5);
+        assert_eq!(floored.bc_weight_at(10_000), 0.5);
     }
 
     #[test]
@@ -237,6 +256,7 @@ mod tests {
             ("demo_share = 1.0", "finetune.demo_share"),
             ("bc_weight = 1.0", "finetune.bc_decay_updates"),
             ("bc_weight = -1.0", "finetune.bc_weight"),
+            ("bc_floor = -0.5", "finetune.bc_floor"),
             ("alpha_entropy_share = 0.0", "finetune.alpha_entropy_share"),
         ] {
             let config: FinetuneConfig = toml::from_str(text).unwrap();

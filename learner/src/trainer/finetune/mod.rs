@@ -17,7 +17,7 @@
 //! | `critic_td_updates` | critic-only soft Bellman updates on the demonstrations, same targets and truncation handling as online | |
 //! | `critic_warmup_updates` | the first online updates train critics and α only | warm-up phases of offline-to-online RL |
 //! | `demo_share` | that share of every batch comes from the demonstrations | symmetric sampling (RLPD, Ball et al. 2023) |
-//! | `bc_weight`, `bc_decay_updates` | a behaviour-cloning term in the policy loss, fading to zero | TD3+BC (Fujimoto & Gu 2021), DAPG (Rajeswaran et al. 2018) |
+//! | `bc_weight`, `bc_decay_updates`, `bc_floor` | a behaviour-cloning term in the policy loss, fading to a floor (zero by default) | DAPG (Rajeswaran et al. 2018), TD3+BC (Fujimoto & Gu 2021) |
 //!
 //! `preset = "safe"` combines them ([`Finetune::SAFE`]).
 //!
