@@ -8,6 +8,10 @@
 //! * optionally `replay.safetensors` plus a `[replay]` manifest table: the buffer's columns, cursor and
 //!   sampling stream.
 //!
+//! A checkpoint holds one agent (a population of one); format version 2 stores the policy's weights
+//! with the member axis of `crate::trainer::sac::networks` (`[1, in, out]`), version 1 stored them
+//! `[out, in]` and is not read.
+//!
 //! On the CPU a resumed learner continues bit-identically: N updates, save, load, N more updates give
 //! the same parameters as 2N updates straight (test `learner/tests/checkpoint.rs`).
 
@@ -23,7 +27,7 @@ use crate::trainer::sac::networks::FlatParams;
 use crate::trainer::sac::{Sac, SacConfig};
 
 /// Version of the checkpoint layout this build writes and reads.
-pub const CHECKPOINT_FORMAT_VERSION: u32 = 1;
+pub const CHECKPOINT_FORMAT_VERSION: u32 = 2;
 
 /// Why a checkpoint could not be written or read back.
 #[derive(Debug, thiserror::Error)]
@@ -184,7 +188,11 @@ impl RngState {
 }
 
 /// Saves the agent (and, if given, the replay buffer) into folder `dir`, creating it.
+///
+/// # Panics
+/// If `sac` is a population of more than one member.
 pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<(), CheckpointError> {
+    assert_eq!(sac.members(), 1, "a checkpoint holds one agent");
     std::fs::create_dir_all(dir).map_err(|error| CheckpointError::Io {
         path: dir.to_path_buf(),
         action: "creating checkpoint folder",
@@ -246,7 +254,7 @@ pub fn save(dir: &Path, sac: &Sac, replay: Option<&ReplayBuffer>) -> Result<(), 
             sac.critic_opt.steps,
             sac.alpha_opt.steps,
         ],
-        rng: RngState::of(&sac.rng),
+        rng: RngState::of(&sac.rngs[0]),
         sac: sac.config.clone(),
         replay: replay_manifest,
     };
@@ -346,7 +354,7 @@ fn load_networks(dir: &Path, device: Device) -> Result<(Sac, Manifest), Checkpoi
         sac.alpha_opt.steps,
     ] = manifest.adam_steps;
     sac.updates_done = manifest.updates_done;
-    sac.rng = manifest.rng.restore()?;
+    sac.rngs = vec![manifest.rng.restore()?];
     Ok((sac, manifest))
 }
 

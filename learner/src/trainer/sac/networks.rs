@@ -2,51 +2,89 @@
 //! §2.2). The policy network is what SAC calls the actor; here "actor" is only the process that
 //! simulates.
 //!
-//! Each network keeps its parameters in **one flat leaf tensor** ([`FlatParams`]); layers are views into
-//! it. One gradient call yields one flat gradient, so an Adam step or a Polyak step is a handful of
-//! tensor operations per network instead of a handful per layer.
+//! Each network holds the parameters of **P members** (independent agents of a population; P = 1 for
+//! a single run) in **one flat leaf tensor** ([`FlatParams`]); layers are views into it with a
+//! leading member axis, so one batched matrix product (`baddbmm`) evaluates every member's layer
+//! and one gradient call yields one flat gradient: an Adam step or a Polyak step is a handful of
+//! tensor operations for the whole population.
 //!
 //! * Policy `π_ψ`: `h = relu(… relu(W_0 s + b_0) …)`, mean `μ = W_μ h + b_μ`,
 //!   `log σ = clamp(W_σ h + b_σ, log σ_min, log σ_max)`; the action is `a = tanh(u)`, `u = μ + σ ε`.
 //!   Its log-density (change of variables through tanh) is
 //!   `log π(a|s) = Σ_d [log N(u_d; μ_d, σ_d) − log(1 − tanh² u_d)]`, with the exact, stable identity
-//!   `log(1 − tanh² u) = 2 (log 2 − u − softplus(−2u))`.
-//! * Twin critic `Q_φ1, Q_φ2`: both critics are evaluated as one batched network (`bmm` over a leading
-//!   axis of size 2), the input being `[s, a]`; the output has shape `[2, B]`.
+//!   `log(1 − tanh² u) = 2 (log 2 − u − softplus(−2u))`. Weights are stored `[P, in, out]`.
+//! * Twin critic `Q_φ1, Q_φ2`: the two critics of every member are one batched network over a
+//!   leading axis of size 2P (member p owns rows 2p and 2p + 1), the input being `[s, a]`.
+//!
+//! Inputs are `[P, B, width]`; a 2-D input `[B, width]` is read as the only member of a one-member
+//! network and the output then has no member axis either.
 //!
 //! Initialisation follows PyTorch's `nn.Linear` default: weights and biases uniform in `±1/√fan_in`,
-//! drawn from a seeded ChaCha stream so that a seed fixes the networks on any device.
+//! drawn from each member's seeded ChaCha stream in the order of a single agent's layers (policy
+//! weights drawn `[out, in]` like `nn.Linear`'s), so a member starts exactly where a single agent with
+//! its seed starts, on any device.
 
 use common::policy::NamedTensor;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use tch::{Device, Kind, Tensor};
 
-/// Named tensors laid out in one flat f32 leaf tensor that requires gradients.
+/// One parameter tensor of one member, as [`FlatParams::init`] draws it.
+struct ParamSpec {
+    name: String,
+    /// The member's block, `[k, …]`: `k` = 1 for the policy, 2 for the twin critics.
+    block: Vec<i64>,
+    /// Values are drawn uniformly in `±bound`.
+    bound: f64,
+    /// Drawn in the order of the block's last two axes swapped (a `[k, in, out]` block drawn as
+    /// `nn.Linear`'s `[out, in]` weight).
+    drawn_transposed: bool,
+}
+
+/// Named tensors of P members laid out in one flat f32 leaf tensor that requires gradients. Tensor
+/// `name` has shape `[k·P, …]`; member p owns its rows `k·p .. k·p + k`.
 #[derive(Debug)]
 pub struct FlatParams {
     /// All parameters, concatenated.
     pub flat: Tensor,
     layout: Vec<(String, Vec<i64>, i64)>,
+    members: usize,
 }
 
 impl FlatParams {
-    /// Initialises the named shapes uniformly in `±bound` (one bound per tensor) from `rng`.
-    fn init(shapes: Vec<(String, Vec<i64>, f64)>, rng: &mut ChaCha8Rng, device: Device) -> Self {
+    /// Draws every member's tensors from its own stream (`rngs[p]`, in spec order) and lays them out.
+    fn init(specs: Vec<ParamSpec>, rngs: &mut [ChaCha8Rng], device: Device) -> Self {
+        let members = rngs.len();
+        let drawn: Vec<Vec<Vec<f32>>> = rngs
+            .iter_mut()
+            .map(|rng| specs.iter().map(|spec| draw(spec, rng)).collect())
+            .collect();
         let mut values = Vec::new();
         let mut layout = Vec::new();
-        for (name, shape, bound) in shapes {
-            let numel: i64 = shape.iter().product();
-            layout.push((name, shape, values.len() as i64));
-            values.extend((0..numel).map(|_| rng.gen_range(-bound..bound) as f32));
+        for (t, spec) in specs.iter().enumerate() {
+            let mut shape = spec.block.clone();
+            shape[0] *= members as i64;
+            layout.push((spec.name.clone(), shape, values.len() as i64));
+            for member in &drawn {
+                values.extend_from_slice(&member[t]);
+            }
         }
         let flat = Tensor::from_slice(&values)
             .to_device(device)
             .set_requires_grad(true);
-        Self { flat, layout }
+        Self {
+            flat,
+            layout,
+            members,
+        }
     }
 
-    /// The tensor called `name`, as a view of the flat parameters.
+    /// Members whose parameters these are.
+    pub fn members(&self) -> usize {
+        self.members
+    }
+
+    /// The tensor called `name` (all members), as a view of the flat parameters.
     pub fn get(&self, name: &str) -> Tensor {
         let (_, shape, offset) = self
             .layout
@@ -56,6 +94,13 @@ impl FlatParams {
         self.flat
             .narrow(0, *offset, shape.iter().product())
             .view(shape.as_slice())
+    }
+
+    /// Member `member`'s block of the tensor called `name`, `[k, …]`, as a view.
+    pub fn member(&self, name: &str, member: usize) -> Tensor {
+        let all = self.get(name);
+        let k = all.size()[0] / self.members as i64;
+        all.narrow(0, k * member as i64, k)
     }
 
     /// All tensors in layout order, as views from a single split: its backward writes each slice's
@@ -75,7 +120,7 @@ impl FlatParams {
             .collect()
     }
 
-    /// All tensors with their names, as views (for checkpoints and export).
+    /// All tensors with their names, as views (for checkpoints).
     pub fn named(&self) -> Vec<(String, Tensor)> {
         self.layout
             .iter()
@@ -88,6 +133,7 @@ impl FlatParams {
         Self {
             flat: self.flat.detach().copy(),
             layout: self.layout.clone(),
+            members: self.members,
         }
     }
 
@@ -97,10 +143,48 @@ impl FlatParams {
     }
 }
 
-/// The squashed-Gaussian policy network.
+/// One member's values of `spec`, in storage order.
+fn draw(spec: &ParamSpec, rng: &mut ChaCha8Rng) -> Vec<f32> {
+    let numel: i64 = spec.block.iter().product();
+    let values: Vec<f32> = (0..numel)
+        .map(|_| rng.gen_range(-spec.bound..spec.bound) as f32)
+        .collect();
+    if !spec.drawn_transposed {
+        return values;
+    }
+    let n = spec.block.len();
+    let (rows, cols) = (spec.block[n - 2] as usize, spec.block[n - 1] as usize);
+    let plane = rows * cols;
+    let mut stored = vec![0.0; values.len()];
+    for (block, drawn) in values.chunks(plane).enumerate() {
+        for r in 0..rows {
+            for c in 0..cols {
+                stored[block * plane + r * cols + c] = drawn[c * rows + r];
+            }
+        }
+    }
+    stored
+}
+
+/// `bias + x · weight` for every member at once: `[P, B, in] → [P, B, out]`.
+fn affine(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Tensor {
+    bias.baddbmm(x, weight, 1.0, 1.0)
+}
+
+/// Runs `f` on `x` with a member axis: a 2-D `x` is the only member, and the outputs lose the axis.
+fn with_member_axis<const N: usize>(x: &Tensor, f: impl FnOnce(&Tensor) -> [Tensor; N]) -> [Tensor; N] {
+    if x.dim() == 2 {
+        f(&x.unsqueeze(0)).map(|t| t.squeeze_dim(0))
+    } else {
+        f(x)
+    }
+}
+
+/// The squashed-Gaussian policy networks of P members.
 #[derive(Debug)]
 pub struct PolicyNetwork {
-    /// Parameters: `hidden.{k}.weight/bias`, `mean.weight/bias`, `log_std.weight/bias` (`[out, in]`).
+    /// Parameters: `hidden.{k}.weight` `[P, in, out]`, `hidden.{k}.bias` `[P, 1, out]`, then `mean.*`
+    /// and `log_std.*` alike.
     pub params: FlatParams,
     layers: usize,
     log_std_min: f64,
@@ -110,50 +194,53 @@ pub struct PolicyNetwork {
 /// A sampled action with its log-density.
 #[derive(Debug)]
 pub struct ActionSample {
-    /// `a = tanh(μ + σ ε)`, shape `[B, act_dim]`.
+    /// `a = tanh(μ + σ ε)`, shape `[P, B, act_dim]` (`[B, act_dim]` for a 2-D input).
     pub action: Tensor,
-    /// `log π(a|s)`, shape `[B]`.
+    /// `log π(a|s)`, shape `[P, B]` (`[B]`).
     pub log_prob: Tensor,
 }
 
 impl PolicyNetwork {
-    /// A freshly initialised policy network for `obs_dim → hidden… → act_dim`.
+    /// Freshly initialised policy networks for `obs_dim → hidden… → act_dim`, member p drawn from
+    /// `rngs[p]`.
     pub fn new(
         obs_dim: usize,
         act_dim: usize,
         hidden: &[usize],
         log_std: (f64, f64),
-        rng: &mut ChaCha8Rng,
+        rngs: &mut [ChaCha8Rng],
         device: Device,
     ) -> Self {
-        let mut shapes = Vec::new();
+        let mut specs = Vec::new();
         let mut fan_in = obs_dim;
         for (k, &width) in hidden.iter().enumerate() {
-            shapes.extend(linear_shapes(&format!("hidden.{k}"), fan_in, width));
+            specs.extend(linear_specs(&format!("hidden.{k}"), fan_in, width));
             fan_in = width;
         }
-        shapes.extend(linear_shapes("mean", fan_in, act_dim));
-        shapes.extend(linear_shapes("log_std", fan_in, act_dim));
-        let params = FlatParams::init(shapes, rng, device);
+        specs.extend(linear_specs("mean", fan_in, act_dim));
+        specs.extend(linear_specs("log_std", fan_in, act_dim));
         Self {
-            params,
+            params: FlatParams::init(specs, rngs, device),
             layers: hidden.len(),
             log_std_min: log_std.0,
             log_std_max: log_std.1,
         }
     }
 
-    /// `(μ(s), log σ(s))`, each `[B, act_dim]`.
+    /// `(μ(s), log σ(s))`, each `[P, B, act_dim]` for `obs` `[P, B, obs_dim]`.
     pub fn forward(&self, obs: &Tensor) -> (Tensor, Tensor) {
-        // Layout order: hidden.{k}.weight/bias for each k, then mean, then log_std.
-        let p = self.params.views();
-        let affine = |x: &Tensor, layer: usize| p[2 * layer + 1].addmm(x, &p[2 * layer].tr());
-        let mut h = obs.shallow_clone();
-        for k in 0..self.layers {
-            h = affine(&h, k).relu();
-        }
-        let log_std = affine(&h, self.layers + 1).clamp(self.log_std_min, self.log_std_max);
-        (affine(&h, self.layers), log_std)
+        let [mean, log_std] = with_member_axis(obs, |obs| {
+            // Layout order: hidden.{k}.weight/bias for each k, then mean, then log_std.
+            let p = self.params.views();
+            let layer = |x: &Tensor, k: usize| affine(x, &p[2 * k], &p[2 * k + 1]);
+            let mut h = obs.shallow_clone();
+            for k in 0..self.layers {
+                h = layer(&h, k).relu();
+            }
+            let log_std = layer(&h, self.layers + 1).clamp(self.log_std_min, self.log_std_max);
+            [layer(&h, self.layers), log_std]
+        });
+        (mean, log_std)
     }
 
     /// Reparameterised sample `a = tanh(μ + σ ε)` with the given standard-normal noise `ε`.
@@ -169,7 +256,7 @@ impl PolicyNetwork {
         }
     }
 
-    /// `log π(a|s)` of given actions, `[B]`, from their pre-squash values `â = atanh(a)` and the
+    /// `log π(a|s)` of given actions, `[P, B]`, from their pre-squash values `â = atanh(a)` and the
     /// change-of-variables term `Σ_d log(1 − a_d²)` ([`ExpertActions`] computes both once).
     pub fn log_density(&self, obs: &Tensor, pre_squash: &Tensor, log_det: &Tensor) -> Tensor {
         let (mean, log_std) = self.forward(obs);
@@ -179,13 +266,27 @@ impl PolicyNetwork {
         gaussian - log_det
     }
 
-    /// The network in `common`'s policy weight format (what actors load for inference).
+    /// Member 0's network in `common`'s policy weight format (what actors load for inference).
     pub fn export(&self) -> Vec<NamedTensor> {
+        self.export_member(0)
+    }
+
+    /// Member `member`'s network in `common`'s policy weight format: weights `[out, in]`, biases
+    /// `[out]`, and the log-σ bounds.
+    pub fn export_member(&self, member: usize) -> Vec<NamedTensor> {
         let mut out: Vec<NamedTensor> = self
             .params
-            .named()
+            .layout
             .iter()
-            .map(|(name, t)| to_named(name, t))
+            .map(|(name, _, _)| {
+                let block = self.params.member(name, member).squeeze_dim(0);
+                let tensor = if name.ends_with(".weight") {
+                    block.tr()
+                } else {
+                    block.view([-1])
+                };
+                to_named(name, &tensor)
+            })
             .collect();
         let bounds = vec![self.log_std_min as f32, self.log_std_max as f32];
         out.push(NamedTensor {
@@ -234,38 +335,44 @@ pub fn log_one_minus_tanh_sq(u: &Tensor) -> Tensor {
     ((u * -2.0).softplus() + u - std::f64::consts::LN_2) * -2.0
 }
 
-/// The twin critics `Q_φ1, Q_φ2` as one batched MLP.
+/// The twin critics `Q_φ1, Q_φ2` of P members as one batched MLP.
 #[derive(Debug)]
 pub struct TwinCritic {
-    /// Parameters: `layer.{k}.weight` `[2, in, out]` and `layer.{k}.bias` `[2, 1, out]`; the last layer
-    /// has `out = 1`.
+    /// Parameters: `layer.{k}.weight` `[2P, in, out]` and `layer.{k}.bias` `[2P, 1, out]`; the last
+    /// layer has `out = 1`.
     pub params: FlatParams,
     layers: usize,
 }
 
 impl TwinCritic {
-    /// Freshly initialised twin critics on `[s, a]` of width `obs_dim + act_dim`.
+    /// Freshly initialised twin critics on `[s, a]` of width `obs_dim + act_dim`, member p drawn
+    /// from `rngs[p]`.
     pub fn new(
         obs_dim: usize,
         act_dim: usize,
         hidden: &[usize],
-        rng: &mut ChaCha8Rng,
+        rngs: &mut [ChaCha8Rng],
         device: Device,
     ) -> Self {
-        let mut shapes = Vec::new();
+        let mut specs = Vec::new();
         let mut fan_in = obs_dim + act_dim;
         for (k, &width) in hidden.iter().chain(std::iter::once(&1)).enumerate() {
             let bound = 1.0 / (fan_in as f64).sqrt();
-            shapes.push((
+            let spec = |name: String, block: Vec<i64>| ParamSpec {
+                name,
+                block,
+                bound,
+                drawn_transposed: false,
+            };
+            specs.push(spec(
                 format!("layer.{k}.weight"),
                 vec![2, fan_in as i64, width as i64],
-                bound,
             ));
-            shapes.push((format!("layer.{k}.bias"), vec![2, 1, width as i64], bound));
+            specs.push(spec(format!("layer.{k}.bias"), vec![2, 1, width as i64]));
             fan_in = width;
         }
         Self {
-            params: FlatParams::init(shapes, rng, device),
+            params: FlatParams::init(specs, rngs, device),
             layers: hidden.len() + 1,
         }
     }
@@ -278,22 +385,36 @@ impl TwinCritic {
         }
     }
 
-    /// `Q_k(s, a)` for k = 1, 2, shape `[2, B]`.
+    /// `Q_k(s, a)` for k = 1, 2: shape `[P, 2, B]` for inputs `[P, B, …]` (`[2, B]` for 2-D ones).
     pub fn forward(&self, obs: &Tensor, action: &Tensor) -> Tensor {
-        let x = Tensor::cat(&[obs, action], 1);
-        let batch = x.size()[0];
-        let mut h = x.unsqueeze(0).expand([2, batch, x.size()[1]], false);
-        let p = self.params.views();
-        for k in 0..self.layers {
-            h = p[2 * k + 1].baddbmm(&h, &p[2 * k], 1.0, 1.0);
-            if k + 1 < self.layers {
-                h = h.relu();
+        let [q] = with_member_axis(obs, |obs| {
+            let action = if action.dim() == 2 {
+                action.unsqueeze(0)
+            } else {
+                action.shallow_clone()
+            };
+            let x = Tensor::cat(&[obs, &action], -1);
+            let [members, batch, width] = x.size()[..] else {
+                unreachable!("a [P, B, width] input")
+            };
+            let mut h = x
+                .unsqueeze(1)
+                .expand([members, 2, batch, width], false)
+                .reshape([2 * members, batch, width]);
+            let p = self.params.views();
+            for k in 0..self.layers {
+                h = affine(&h, &p[2 * k], &p[2 * k + 1]);
+                if k + 1 < self.layers {
+                    h = h.relu();
+                }
             }
-        }
-        h.squeeze_dim(-1)
+            [h.view([members, 2, batch])]
+        });
+        q
     }
 
-    /// Folds an affine output map `Q ← σ Q + μ` into the last layer (`W ← σ W`, `b ← σ b + μ`).
+    /// Folds an affine output map `Q ← σ Q + μ` into the last layer (`W ← σ W`, `b ← σ b + μ`) of
+    /// every member.
     pub fn fold_output_affine(&mut self, scale: f64, shift: f64) {
         let last = self.layers - 1;
         tch::no_grad(|| {
@@ -305,15 +426,23 @@ impl TwinCritic {
     }
 }
 
-fn linear_shapes(name: &str, fan_in: usize, fan_out: usize) -> [(String, Vec<i64>, f64); 2] {
+/// The weight and bias specs of one `nn.Linear`-like layer of the policy (`[1, in, out]` weights
+/// drawn `[out, in]`).
+fn linear_specs(name: &str, fan_in: usize, fan_out: usize) -> [ParamSpec; 2] {
     let bound = 1.0 / (fan_in as f64).sqrt();
     [
-        (
-            format!("{name}.weight"),
-            vec![fan_out as i64, fan_in as i64],
+        ParamSpec {
+            name: format!("{name}.weight"),
+            block: vec![1, fan_in as i64, fan_out as i64],
             bound,
-        ),
-        (format!("{name}.bias"), vec![fan_out as i64], bound),
+            drawn_transposed: true,
+        },
+        ParamSpec {
+            name: format!("{name}.bias"),
+            block: vec![1, 1, fan_out as i64],
+            bound,
+            drawn_transposed: false,
+        },
     ]
 }
 
@@ -341,7 +470,14 @@ mod tests {
     #[test]
     fn log_density_matches_the_naive_formula_and_critics_fold() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let policy = PolicyNetwork::new(5, 3, &[16, 16], (-20.0, 2.0), &mut rng, Device::Cpu);
+        let policy = PolicyNetwork::new(
+            5,
+            3,
+            &[16, 16],
+            (-20.0, 2.0),
+            std::slice::from_mut(&mut rng),
+            Device::Cpu,
+        );
         let obs = Tensor::randn([7, 5], (Kind::Float, Device::Cpu));
         let noise = Tensor::randn([7, 3], (Kind::Float, Device::Cpu));
         let s = policy.sample(&obs, &noise);
@@ -355,12 +491,48 @@ mod tests {
         assert!(s.log_prob.allclose(&naive, 1e-4, 1e-4, false));
         assert!(s.action.abs().max().double_value(&[]) <= 1.0);
 
-        let mut critic = TwinCritic::new(5, 3, &[16, 16], &mut rng, Device::Cpu);
+        let mut critic =
+            TwinCritic::new(5, 3, &[16, 16], std::slice::from_mut(&mut rng), Device::Cpu);
         let act = s.action.detach();
         let before = critic.forward(&obs, &act);
         assert_eq!(before.size(), [2, 7]);
         critic.fold_output_affine(3.0, -2.0);
         let after = critic.forward(&obs, &act);
         assert!(after.allclose(&(before * 3.0 - 2.0), 1e-5, 1e-5, false));
+    }
+
+    #[test]
+    fn each_member_of_a_population_is_the_network_its_seed_builds_alone() {
+        let seeds = [5u64, 9, 11];
+        let mut rngs: Vec<ChaCha8Rng> = seeds.iter().map(|&s| ChaCha8Rng::seed_from_u64(s)).collect();
+        let policies = PolicyNetwork::new(6, 2, &[8, 8], (-20.0, 2.0), &mut rngs, Device::Cpu);
+        let critics = TwinCritic::new(6, 2, &[8, 8], &mut rngs, Device::Cpu);
+        let obs = Tensor::randn([3, 4, 6], (Kind::Float, Device::Cpu));
+        let act = Tensor::randn([3, 4, 2], (Kind::Float, Device::Cpu)).tanh();
+        let (mean, _) = policies.forward(&obs);
+        let q = critics.forward(&obs, &act);
+        assert_eq!(q.size(), [3, 2, 4]);
+        for (p, &seed) in seeds.iter().enumerate() {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let alone = PolicyNetwork::new(
+                6,
+                2,
+                &[8, 8],
+                (-20.0, 2.0),
+                std::slice::from_mut(&mut rng),
+                Device::Cpu,
+            );
+            let critic = TwinCritic::new(6, 2, &[8, 8], std::slice::from_mut(&mut rng), Device::Cpu);
+            assert_eq!(alone.export(), policies.export_member(p), "member {p}");
+            let member_obs = obs.get(p as i64);
+            assert!(alone.forward(&member_obs).0.equal(&mean.get(p as i64)));
+            assert!(critic
+                .forward(&member_obs, &act.get(p as i64))
+                .equal(&q.get(p as i64)));
+        }
+        // The exported weight is nn.Linear's [out, in]: row j holds output j's weights.
+        let exported = policies.export_member(1);
+        let w = exported.iter().find(|t| t.name == "hidden.0.weight").unwrap();
+        assert_eq!(w.shape, [8, 6]);
     }
 }

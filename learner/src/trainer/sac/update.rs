@@ -10,6 +10,12 @@
 //!
 //! All randomness (initial weights, the noise `ε`) comes from one seeded ChaCha stream owned by the
 //! agent, so a checkpoint that stores the stream's position resumes bit-identically.
+//!
+//! A [`Sac`] trains P agents at once (a *population*, P = 1 for a single run): every member has its
+//! own networks, Adam moments, α and noise stream, all stacked along a leading member axis
+//! (`super::networks`), and a batch holds P × B rows, member by member. The loss minimised is the
+//! sum of the members' losses, so each member's gradient is exactly its own loss's: a member learns
+//! what it would learn alone with its seed, at far less than P times the cost of one.
 
 use common::transitions::Transitions;
 use rand::SeedableRng;
@@ -59,7 +65,8 @@ impl UpdatePlan<'_> {
 /// `weight · (−mean log π(a|s))` over demonstration rows, added to the policy loss.
 #[derive(Debug, Clone, Copy)]
 pub struct BcTerm<'a> {
-    /// Demonstration rows (only `obs` and `actions` are used).
+    /// Demonstration rows, the same number for every member, member by member (only `obs` and
+    /// `actions` are used).
     pub demos: &'a Transitions,
     /// The term's weight.
     pub weight: f64,
@@ -67,7 +74,7 @@ pub struct BcTerm<'a> {
     pub action_clip_eps: f64,
 }
 
-/// A batch's columns as tensors.
+/// A batch's columns as tensors, `[P, B, width]` (`[P, B]` for scalars).
 struct BatchTensors {
     obs: Tensor,
     actions: Tensor,
@@ -76,7 +83,7 @@ struct BatchTensors {
     not_terminal: Tensor,
 }
 
-/// The learner's state: networks, optimisers, counters and the noise stream.
+/// The learner's state for P members: networks, optimisers, counters and the noise streams.
 #[derive(Debug)]
 pub struct Sac {
     /// Hyper-parameters.
@@ -91,7 +98,7 @@ pub struct Sac {
     pub critic: TwinCritic,
     /// Their Polyak-averaged targets `Q_φ'1, Q_φ'2`.
     pub critic_target: TwinCritic,
-    /// `log α`, shape `[1]`.
+    /// `log α` of each member, shape `[P]`.
     pub log_alpha: Tensor,
     /// Adam of the policy network.
     pub policy_opt: Adam,
@@ -101,8 +108,8 @@ pub struct Sac {
     pub alpha_opt: Adam,
     /// Updates performed.
     pub updates_done: u64,
-    /// The noise stream.
-    pub rng: ChaCha8Rng,
+    /// The members' noise streams.
+    pub rngs: Vec<ChaCha8Rng>,
     /// Where the tensors live.
     pub device: Device,
 }
@@ -110,19 +117,34 @@ pub struct Sac {
 impl Sac {
     /// A fresh agent; `config.seed` fixes the initial weights and the noise stream.
     pub fn new(config: SacConfig, obs_dim: usize, act_dim: usize, device: Device) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let seed = config.seed;
+        Self::population(config, &[seed], obs_dim, act_dim, device)
+    }
+
+    /// A fresh population of `seeds.len()` agents with one config, member p seeded `seeds[p]`
+    /// (`config.seed` is not used): member p starts exactly as `Sac::new` with that seed does.
+    pub fn population(
+        config: SacConfig,
+        seeds: &[u64],
+        obs_dim: usize,
+        act_dim: usize,
+        device: Device,
+    ) -> Self {
+        assert!(!seeds.is_empty(), "a population has at least one member");
+        let mut rngs: Vec<ChaCha8Rng> =
+            seeds.iter().map(|&s| ChaCha8Rng::seed_from_u64(s)).collect();
         let log_std = (config.log_std_min, config.log_std_max);
         let policy = PolicyNetwork::new(
             obs_dim,
             act_dim,
             &config.hidden_sizes,
             log_std,
-            &mut rng,
+            &mut rngs,
             device,
         );
-        let critic = TwinCritic::new(obs_dim, act_dim, &config.hidden_sizes, &mut rng, device);
+        let critic = TwinCritic::new(obs_dim, act_dim, &config.hidden_sizes, &mut rngs, device);
         let critic_target = critic.target_copy();
-        let log_alpha = Tensor::from_slice(&[config.initial_alpha.ln() as f32])
+        let log_alpha = Tensor::from_slice(&vec![config.initial_alpha.ln() as f32; seeds.len()])
             .to_device(device)
             .set_requires_grad(true);
         let adam = |p: &Tensor| {
@@ -150,32 +172,34 @@ impl Sac {
             critic_opt,
             alpha_opt,
             updates_done: 0,
-            rng,
+            rngs,
             device,
         }
     }
 
-    /// The current entropy coefficient α.
+    /// Members of the population (1 for a single agent).
+    pub fn members(&self) -> usize {
+        self.rngs.len()
+    }
+
+    /// The current entropy coefficient α (of the first member).
     pub fn alpha(&self) -> f64 {
         self.log_alpha.exp().double_value(&[0])
     }
 
-    /// Sets the entropy coefficient α (its optimiser state is left as it is).
+    /// Sets the entropy coefficient α of every member (the optimiser state is left as it is).
     pub fn set_alpha(&mut self, alpha: f64) {
-        let value = Tensor::from_slice(&[alpha.ln() as f32]).to_device(self.device);
+        let value = Tensor::from_slice(&vec![alpha.ln() as f32; self.members()]).to_device(self.device);
         tch::no_grad(|| self.log_alpha.copy_(&value));
     }
 
-    /// `log π(ã|s)` of actions the policy samples for `obs` (row-major, `obs_dim` per row), with
-    /// noise from the agent's stream; no gradients.
+    /// `log π(ã|s)` of actions a single agent's policy samples for `obs` (row-major, `obs_dim` per
+    /// row), with noise from the agent's stream; no gradients.
     pub fn sampled_log_probs(&mut self, obs: &[f32]) -> Vec<f32> {
-        let b = (obs.len() / self.obs_dim) as i64;
-        let obs = Tensor::from_slice(obs)
-            .view([b, self.obs_dim as i64])
-            .to_device(self.device);
+        let (obs, b) = self.single_member_obs(obs);
         let noise = self.noise(b);
         let log_prob = tch::no_grad(|| self.policy.sample(&obs, &noise).log_prob);
-        Vec::<f32>::try_from(&log_prob.to_device(Device::Cpu)).expect("float log-densities")
+        Vec::<f32>::try_from(&log_prob.to_device(Device::Cpu).view([-1])).expect("float log-densities")
     }
 
     /// One gradient update on a batch sampled from the replay buffer: the paper's update, every
@@ -184,12 +208,20 @@ impl Sac {
         self.update_with(batch, &UpdatePlan::FULL)
     }
 
-    /// One gradient update doing what `plan` says (the fine-tuning options of
+    /// One gradient update of a single agent doing what `plan` says (the fine-tuning options of
     /// `crate::trainer::finetune` freeze the policy network or add a behaviour-cloning term); the
     /// critics always train, and the update counts in [`Sac::updates_done`].
     pub fn update_with(&mut self, batch: &Transitions, plan: &UpdatePlan) -> UpdateMetrics {
+        assert_eq!(self.members(), 1, "update_members updates a population");
+        self.update_members(batch, plan)[0]
+    }
+
+    /// One gradient update of every member: `batch` holds the same number of rows for each member,
+    /// member by member (and so do the cloning term's demonstrations); returns each member's
+    /// metrics.
+    pub fn update_members(&mut self, batch: &Transitions, plan: &UpdatePlan) -> Vec<UpdateMetrics> {
         let t = self.batch_tensors(batch);
-        let b = batch.len() as i64;
+        let b = t.obs.size()[1];
         let noise_now = self.noise(b);
         let noise_next = self.noise(b);
 
@@ -198,25 +230,26 @@ impl Sac {
 
         // 2. Entropy coefficient α, tuned towards the target entropy H̄.
         let target_entropy = self.config.target_entropy_for(self.act_dim);
-        let alpha_loss =
-            -(&self.log_alpha * (pi.log_prob.detach() + target_entropy)).mean(Kind::Float);
-        let alpha = self.log_alpha.detach().exp();
+        let alpha_loss = -(self.log_alpha.unsqueeze(1) * (pi.log_prob.detach() + target_entropy))
+            .mean_dim(1, false, None);
+        let alpha = self.log_alpha.detach().exp().unsqueeze(1);
         if plan.train_alpha {
-            self.alpha_opt.minimise(&alpha_loss, &mut self.log_alpha);
+            self.alpha_opt
+                .minimise(&alpha_loss.sum(Kind::Float), &mut self.log_alpha);
         }
 
         // 3. Critics against the clipped double-Q soft target.
         let (critic_loss, q) = self.critic_step(&t, &alpha, &noise_next);
 
         // 4. Policy: maximise the soft value of its own actions under the updated critics.
-        let q_pi = self.critic.forward(&t.obs, &pi.action).amin(0, false);
-        let mut policy_loss = (&alpha * &pi.log_prob - q_pi).mean(Kind::Float);
+        let q_pi = self.critic.forward(&t.obs, &pi.action).amin(1, false);
+        let mut policy_loss = (&alpha * &pi.log_prob - q_pi).mean_dim(1, false, None);
         if let Some(bc) = &plan.bc {
             policy_loss += self.demo_nll(bc) * bc.weight;
         }
         if plan.train_policy {
             self.policy_opt
-                .minimise(&policy_loss, &mut self.policy.params.flat);
+                .minimise(&policy_loss.sum(Kind::Float), &mut self.policy.params.flat);
         }
 
         // 5. Polyak averaging of the target critics.
@@ -227,46 +260,59 @@ impl Sac {
         {
             self.polyak_step();
         }
-        UpdateMetrics {
-            critic_loss: critic_loss.double_value(&[]),
-            policy_loss: policy_loss.double_value(&[]),
-            alpha_loss: alpha_loss.double_value(&[]),
-            alpha: alpha.double_value(&[0]),
-            q_mean: q.get(0).mean(Kind::Float).double_value(&[]),
-        }
+        let q1_mean = q.select(1, 0).mean_dim(1, false, None);
+        let [critic_loss, policy_loss, alpha_loss, alpha, q_mean] =
+            [critic_loss, policy_loss, alpha_loss, alpha.view([-1]), q1_mean].map(|t| per_member(&t));
+        (0..self.members())
+            .map(|p| UpdateMetrics {
+                critic_loss: critic_loss[p],
+                policy_loss: policy_loss[p],
+                alpha_loss: alpha_loss[p],
+                alpha: alpha[p],
+                q_mean: q_mean[p],
+            })
+            .collect()
     }
 
     /// A soft Bellman update of the critics alone (steps 3 and 5 of the update, with the current
     /// policy and α, every update a Polyak step), not counted in [`Sac::updates_done`]: critic
-    /// pretraining on demonstrations with SAC's own targets. Returns the critic loss.
+    /// pretraining on demonstrations with SAC's own targets. Returns the critic loss (summed over
+    /// the members).
     pub fn critic_td_update(&mut self, batch: &Transitions) -> f64 {
         let t = self.batch_tensors(batch);
-        let noise_next = self.noise(batch.len() as i64);
-        let alpha = self.log_alpha.detach().exp();
+        let noise_next = self.noise(t.obs.size()[1]);
+        let alpha = self.log_alpha.detach().exp().unsqueeze(1);
         let (critic_loss, _) = self.critic_step(&t, &alpha, &noise_next);
         self.polyak_step();
-        critic_loss.double_value(&[])
+        critic_loss.sum(Kind::Float).double_value(&[])
     }
 
-    /// The batch's columns as tensors on the agent's device.
+    /// The batch's columns as `[P, B, width]` tensors on the agent's device.
     fn batch_tensors(&self, batch: &Transitions) -> BatchTensors {
-        let b = batch.len() as i64;
+        let p = self.members() as i64;
+        assert_eq!(
+            batch.len() as i64 % p,
+            0,
+            "a batch holds the same number of rows for every member"
+        );
+        let b = batch.len() as i64 / p;
         let column = |v: &[f32], width: usize| {
             Tensor::from_slice(v)
-                .view([b, width as i64])
+                .view([p, b, width as i64])
                 .to_device(self.device)
         };
         BatchTensors {
             obs: column(&batch.obs, self.obs_dim),
             actions: column(&batch.actions, self.act_dim),
-            rewards: column(&batch.rewards, 1).view([b]),
+            rewards: column(&batch.rewards, 1).view([p, b]),
             next_obs: column(&batch.next_obs, self.obs_dim),
-            not_terminal: -column(&batch.terminal, 1).view([b]) + 1.0,
+            not_terminal: -column(&batch.terminal, 1).view([p, b]) + 1.0,
         }
     }
 
-    /// Step 3: one Adam step of both critics towards
-    /// `r + γ (1 − d) (min_k Q_φ'k(s', a') − α log π(a'|s'))`; returns the loss and `Q_φ(s, a)`.
+    /// Step 3: one Adam step of both critics of every member towards
+    /// `r + γ (1 − d) (min_k Q_φ'k(s', a') − α log π(a'|s'))`; returns each member's loss `[P]` and
+    /// `Q_φ(s, a)` `[P, 2, B]`.
     fn critic_step(
         &mut self,
         t: &BatchTensors,
@@ -278,18 +324,18 @@ impl Sac {
             let q_next = self
                 .critic_target
                 .forward(&t.next_obs, &next.action)
-                .amin(0, false)
+                .amin(1, false)
                 - alpha * next.log_prob;
             &t.rewards + &t.not_terminal * q_next * self.config.gamma
         });
         let q = self.critic.forward(&t.obs, &t.actions);
-        let critic_loss = (&q - target.unsqueeze(0))
+        let critic_loss = (&q - target.unsqueeze(1))
             .square()
-            .mean_dim(1, false, None)
-            .sum(Kind::Float)
+            .mean_dim(2, false, None)
+            .sum_dim_intlist(1, false, None)
             * 0.5;
         self.critic_opt
-            .minimise(&critic_loss, &mut self.critic.params.flat);
+            .minimise(&critic_loss.sum(Kind::Float), &mut self.critic.params.flat);
         (critic_loss, q)
     }
 
@@ -303,32 +349,43 @@ impl Sac {
         });
     }
 
-    /// `−mean log π(a_demo | s_demo)` over the term's demonstration rows.
+    /// Each member's `−mean log π(a_demo | s_demo)` over its demonstration rows of the term, `[P]`.
     fn demo_nll(&self, bc: &BcTerm) -> Tensor {
         let t = self.batch_tensors(bc.demos);
         let expert = ExpertActions::new(&t.actions, bc.action_clip_eps);
         -self
             .policy
             .log_density(&t.obs, &expert.pre_squash, &expert.log_det)
-            .mean(Kind::Float)
+            .mean_dim(1, false, None)
     }
 
-    /// Standard-normal noise `[b, act_dim]` from the agent's stream.
+    /// Standard-normal noise `[P, b, act_dim]`, member p's rows from member p's stream.
     fn noise(&mut self, b: i64) -> Tensor {
-        let values: Vec<f32> = (0..b as usize * self.act_dim)
-            .map(|_| StandardNormal.sample(&mut self.rng))
-            .collect();
+        let per_member = b as usize * self.act_dim;
+        let mut values = Vec::with_capacity(per_member * self.members());
+        for rng in &mut self.rngs {
+            values.extend((0..per_member).map(|_| -> f32 { StandardNormal.sample(rng) }));
+        }
         Tensor::from_slice(&values)
-            .view([b, self.act_dim as i64])
+            .view([self.members() as i64, b, self.act_dim as i64])
             .to_device(self.device)
     }
 
-    /// Actions for a batch of observations: `tanh(μ)` when `deterministic`, else sampled.
-    pub fn act(&mut self, obs: &[f32], deterministic: bool) -> Vec<f32> {
+    /// A single agent's observations (row-major, `obs_dim` per row) as a `[1, B, obs_dim]` tensor,
+    /// with B.
+    fn single_member_obs(&self, obs: &[f32]) -> (Tensor, i64) {
+        assert_eq!(self.members(), 1, "a population acts through its members' exports");
         let b = (obs.len() / self.obs_dim) as i64;
         let obs = Tensor::from_slice(obs)
-            .view([b, self.obs_dim as i64])
+            .view([1, b, self.obs_dim as i64])
             .to_device(self.device);
+        (obs, b)
+    }
+
+    /// A single agent's actions for a batch of observations: `tanh(μ)` when `deterministic`, else
+    /// sampled.
+    pub fn act(&mut self, obs: &[f32], deterministic: bool) -> Vec<f32> {
+        let (obs, b) = self.single_member_obs(obs);
         let action = if deterministic {
             tch::no_grad(|| self.policy.forward(&obs).0.tanh())
         } else {
@@ -342,4 +399,10 @@ impl Sac {
     pub fn export_policy(&self, path: &std::path::Path) -> Result<(), common::policy::PolicyError> {
         common::policy::write_weights(path, &self.policy.export())
     }
+}
+
+/// The values of a `[P]` tensor.
+fn per_member(t: &Tensor) -> Vec<f64> {
+    Vec::<f64>::try_from(&t.detach().to_device(Device::Cpu).to_kind(Kind::Double))
+        .expect("a [P] float tensor")
 }

@@ -1,0 +1,102 @@
+//! A population learner trains every member as it would be trained alone: P agents updated together
+//! (stacked weights, batched matrix products) against P single agents with the same seeds and the
+//! same batches. The test allows 1e-4 of each tensor's scale after 1,000 updates; on the CPU of the
+//! development machine (AMD EPYC, MKL, one thread) the two agree bit for bit.
+
+use common::transitions::Transitions;
+use learner::bench::synthetic_replay;
+use learner::trainer::replay::ReplayBuffer;
+use learner::trainer::sac::{Sac, SacConfig, UpdateMetrics, UpdatePlan};
+use tch::{Device, Tensor};
+
+const UPDATES: usize = 1_000;
+const SEEDS: [u64; 3] = [4, 17, 23];
+
+fn small_config() -> SacConfig {
+    SacConfig {
+        batch_size: 32,
+        hidden_sizes: vec![32, 32],
+        ..SacConfig::default()
+    }
+}
+
+/// Member `p`'s block of every state tensor of a population (or the whole tensor of a single
+/// agent, p = 0), flattened.
+fn member_state(sac: &Sac, p: usize) -> Vec<Vec<f32>> {
+    let mut out = Vec::new();
+    for params in [
+        &sac.policy.params,
+        &sac.critic.params,
+        &sac.critic_target.params,
+    ] {
+        for (name, _) in params.named() {
+            out.push(values(&params.member(&name, p)));
+        }
+    }
+    out.push(values(&sac.log_alpha.get(p as i64)));
+    out
+}
+
+fn values(t: &Tensor) -> Vec<f32> {
+    Vec::<f32>::try_from(&t.detach().contiguous().view([-1])).unwrap()
+}
+
+#[test]
+fn every_member_learns_what_it_would_learn_alone() {
+    learner::trainer::torch_setup::set_threads(1);
+    let config = small_config();
+    let mut replays: Vec<ReplayBuffer> = SEEDS
+        .iter()
+        .map(|&s| synthetic_replay(24, 4, 400, s))
+        .collect();
+    let mut population = Sac::population(config.clone(), &SEEDS, 24, 4, Device::Cpu);
+    let mut alone: Vec<Sac> = SEEDS
+        .iter()
+        .map(|&seed| Sac::new(SacConfig { seed, ..config.clone() }, 24, 4, Device::Cpu))
+        .collect();
+    for p in 0..SEEDS.len() {
+        assert_eq!(member_state(&population, p), member_state(&alone[p], 0));
+    }
+
+    let mut last_population: Vec<UpdateMetrics> = Vec::new();
+    let mut last_alone: Vec<UpdateMetrics> = Vec::new();
+    for _ in 0..UPDATES {
+        let batches: Vec<Transitions> = replays
+            .iter_mut()
+            .map(|r| r.sample(config.batch_size).unwrap())
+            .collect();
+        let mut stacked = batches[0].clone();
+        for batch in &batches[1..] {
+            stacked.append(batch).unwrap();
+        }
+        last_population = population.update_members(&stacked, &UpdatePlan::FULL);
+        last_alone = alone
+            .iter_mut()
+            .zip(&batches)
+            .map(|(sac, batch)| sac.update(batch))
+            .collect();
+    }
+
+    for p in 0..SEEDS.len() {
+        let (a, b) = (member_state(&population, p), member_state(&alone[p], 0));
+        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+            let scale = y.iter().map(|v| v.abs()).fold(0.0f32, f32::max).max(1e-6);
+            let worst = x
+                .iter()
+                .zip(y)
+                .map(|(u, v)| (u - v).abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst <= 1e-4 * scale,
+                "member {p} tensor #{k}: largest difference {worst} against a scale of {scale}"
+            );
+        }
+        let (m, n) = (last_population[p], last_alone[p]);
+        assert!(
+            (m.critic_loss - n.critic_loss).abs() <= 1e-4 * n.critic_loss.abs().max(1e-6),
+            "member {p}: {m:?} against {n:?}"
+        );
+    }
+    // The members are different agents, not copies of one.
+    assert_ne!(member_state(&population, 0), member_state(&population, 1));
+}
