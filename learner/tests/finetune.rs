@@ -3,7 +3,7 @@
 
 use learner::bench::{synthetic_demos, synthetic_replay};
 use learner::trainer::finetune::{
-    calibrate, AlphaStart, DemoRows, FineTuner, Finetune, FinetuneConfig, TargetEntropy,
+    calibrate, AlphaStart, BcLoss, DemoRows, FineTuner, Finetune, FinetuneConfig, TargetEntropy,
 };
 use learner::trainer::sac::networks::ExpertActions;
 use learner::trainer::sac::{Sac, SacConfig};
@@ -185,6 +185,71 @@ fn the_cloning_term_holds_the_policy_to_the_demonstrations_while_its_weight_last
         with < without - 0.3,
         "NLL of the demonstrations: {with} with the term, {without} without"
     );
+}
+
+/// Mean squared error of the policy's mean action on the demonstrations, and its mean log σ there.
+fn demo_mean_error_and_log_std(sac: &Sac) -> (f64, f64) {
+    let rows = DemoRows::new(&demos(), 0).unwrap();
+    let all = rows.all();
+    let obs = tch::Tensor::from_slice(&all.obs).view([-1, OBS as i64]);
+    let actions = tch::Tensor::from_slice(&all.actions).view([-1, ACT as i64]);
+    tch::no_grad(|| {
+        let (mean, log_std) = sac.policy.forward(&obs);
+        let error = (mean.tanh() - actions).square().mean(tch::Kind::Float);
+        (
+            error.double_value(&[]),
+            log_std.mean(tch::Kind::Float).double_value(&[]),
+        )
+    })
+}
+
+#[test]
+fn the_mean_squared_cloning_term_pulls_the_mean_action_and_leaves_sigma_to_sac() {
+    let run = |bc_weight: f64, bc_loss: BcLoss| {
+        let tuner = tuner(Finetune {
+            bc_weight,
+            bc_decay_updates: 1_000,
+            bc_loss,
+            ..Finetune::PAPER
+        });
+        let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+        let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+        for _ in 0..200 {
+            let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
+            tuner.update(&mut sac, &batch);
+        }
+        demo_mean_error_and_log_std(&sac)
+    };
+    let (without, _) = run(0.0, BcLoss::MeanSquared);
+    let (with, log_std_squared) = run(10.0, BcLoss::MeanSquared);
+    let (_, log_std_likelihood) = run(10.0, BcLoss::LogLikelihood);
+    assert!(
+        with < 0.75 * without,
+        "mean-action error on the demonstrations: {with} with the term, {without} without"
+    );
+    assert!(
+        log_std_likelihood < log_std_squared - 0.1,
+        "the likelihood term narrows σ (mean log σ {log_std_likelihood}), the squared one does not ({log_std_squared})"
+    );
+}
+
+#[test]
+fn without_alpha_tuning_alpha_stays_where_it_starts() {
+    let tuner = tuner(Finetune {
+        tune_alpha: false,
+        ..Finetune::PAPER
+    });
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    sac.set_alpha(0.003);
+    let policy0 = values(&sac.policy.params.flat);
+    for _ in 0..20 {
+        let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
+        let metrics = tuner.update(&mut sac, &batch);
+        assert!((metrics.alpha / 0.003 - 1.0).abs() < 1e-6, "{metrics:?}");
+    }
+    assert!((sac.alpha() / 0.003 - 1.0).abs() < 1e-6);
+    assert_ne!(values(&sac.policy.params.flat), policy0, "the rest trains");
 }
 
 #[test]

@@ -1,7 +1,9 @@
 //! Throughput measurements behind `learner bench …` and the criterion benchmark `benches/sac.rs`.
 //!
 //! * `learner bench sac --batch 256 --threads 1 --json`: SAC updates per second on synthetic data
-//!   (obs 24, action 4 by default: the 2×2 farm's sizes), key `updates_per_s`.
+//!   (obs 24, action 4 by default: the 2×2 farm's sizes), key `updates_per_s`; with
+//!   `--population P` also a population of P agents updated together, key `agent_updates_per_s`
+//!   (P × its updates per second), measured in the same run as the single agent.
 //! * `learner bench bc --episodes 50 --threads 1 --json`: policy behaviour-cloning epochs per
 //!   second on synthetic demonstrations of ~178 steps per episode, key `epochs_per_s`.
 //! * `learner bench ingest`, `learner bench fanout` ([`runtime`]) and `learner bench soak`
@@ -21,7 +23,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::trainer::bc::{pretrain_policy, PolicyBcConfig};
 use crate::trainer::replay::{ReplayBuffer, ReplayConfig};
-use crate::trainer::sac::{Sac, SacConfig};
+use crate::trainer::sac::{Sac, SacConfig, UpdatePlan};
 use crate::trainer::torch_setup;
 
 /// What `learner bench` measures.
@@ -60,6 +62,10 @@ pub struct SacBench {
     /// Run on CUDA when available.
     #[arg(long)]
     pub cuda: bool,
+    /// Also measure a population of this many agents trained by one learner (1: the single agent
+    /// only).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub population: u16,
     /// Print one JSON object instead of a sentence.
     #[arg(long)]
     pub json: bool,
@@ -89,22 +95,39 @@ pub struct BcBench {
 pub async fn run(target: &BenchTarget) -> Result<()> {
     match target {
         BenchTarget::Sac(args) => {
-            let rate = sac_updates_per_s(args);
+            let rate = sac_updates_per_s(args, 1);
             let device = if args.cuda && tch::Cuda::is_available() {
                 "cuda"
             } else {
                 "cpu"
             };
-            let json = serde_json::json!({"bench": "sac", "batch": args.batch, "threads": args.threads,
+            let mut json = serde_json::json!({"bench": "sac", "batch": args.batch, "threads": args.threads,
                 "obs_dim": args.obs_dim, "act_dim": args.act_dim, "device": device, "updates_per_s": rate.updates_per_s,
                 "updates_per_cpu_s": rate.updates_per_cpu_s});
+            let sentence = format!(
+                "SAC: {:.1} updates/s, {:.1} per CPU-second (batch {}, {} thread(s), {device})",
+                rate.updates_per_s, rate.updates_per_cpu_s, args.batch, args.threads
+            );
+            let members = usize::from(args.population);
+            let population = (members > 1).then(|| sac_updates_per_s(args, members));
+            if let Some(pop) = &population {
+                json["population"] = members.into();
+                json["population_updates_per_s"] = pop.updates_per_s.into();
+                json["agent_updates_per_s"] = (pop.updates_per_s * members as f64).into();
+                json["agent_updates_per_cpu_s"] = (pop.updates_per_cpu_s * members as f64).into();
+            }
             if args.json {
                 println!("{json}");
             } else {
-                println!(
-                    "SAC: {:.1} updates/s, {:.1} per CPU-second (batch {}, {} thread(s), {device})",
-                    rate.updates_per_s, rate.updates_per_cpu_s, args.batch, args.threads
-                );
+                println!("{sentence}");
+                if let Some(pop) = population {
+                    println!(
+                        "SAC population of {members}: {:.1} agent-updates/s ({:.1} updates/s of the whole population), {:.2}x one agent alone",
+                        pop.updates_per_s * members as f64,
+                        pop.updates_per_s,
+                        pop.updates_per_s * members as f64 / rate.updates_per_s
+                    );
+                }
             }
         }
         BenchTarget::Bc(args) => {
@@ -129,24 +152,36 @@ pub async fn run(target: &BenchTarget) -> Result<()> {
     Ok(())
 }
 
-/// Measures SAC updates per second on a buffer of random transitions.
-pub fn sac_updates_per_s(args: &SacBench) -> SacRate {
+/// Measures SAC updates per second of a population of `members` agents (1: a single agent), each
+/// with its own buffer of random transitions; one update updates every member.
+pub fn sac_updates_per_s(args: &SacBench, members: usize) -> SacRate {
     torch_setup::set_threads(args.threads);
     let device = torch_setup::device(args.cuda);
-    let mut replay = synthetic_replay(args.obs_dim, args.act_dim, 10_000, 1);
+    let mut replays: Vec<ReplayBuffer> = (0..members as u64)
+        .map(|seed| synthetic_replay(args.obs_dim, args.act_dim, 10_000, 1 + seed))
+        .collect();
     let config = SacConfig {
         batch_size: args.batch,
         ..SacConfig::default()
     };
-    let mut sac = Sac::new(config, args.obs_dim, args.act_dim, device);
+    let seeds: Vec<u64> = (0..members as u64).collect();
+    let mut sac = Sac::population(config, &seeds, args.obs_dim, args.act_dim, device);
+    let mut update = |sac: &mut Sac| {
+        let mut batch = replays[0].sample(args.batch).expect("buffer is full");
+        for replay in &mut replays[1..] {
+            let rows = replay.sample(args.batch).expect("buffer is full");
+            batch.append(&rows).expect("same dimensions");
+        }
+        sac.update_members(&batch, &UpdatePlan::FULL);
+    };
     for _ in 0..10 {
-        sac.update(&replay.sample(args.batch).expect("buffer is full"));
+        update(&mut sac);
     }
     let budget = Duration::from_secs_f64(args.seconds);
     let (start, cpu_start) = (Instant::now(), process_cpu_s());
     let mut updates = 0u64;
     while start.elapsed() < budget {
-        sac.update(&replay.sample(args.batch).expect("buffer is full"));
+        update(&mut sac);
         updates += 1;
     }
     SacRate {

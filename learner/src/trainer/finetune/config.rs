@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::trainer::sac::BcLoss;
+
 /// A named combination of options; explicit options override it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -48,6 +50,8 @@ pub struct FinetuneConfig {
     pub alpha_entropy_share: Option<f64>,
     /// The target entropy of the α tuning.
     pub target_entropy: Option<TargetEntropy>,
+    /// Whether α is tuned online (`false`: it stays where it starts).
+    pub tune_alpha: Option<bool>,
     /// Soft Bellman updates of the critics alone on the demonstrations, after the return
     /// regression and before online training.
     pub critic_td_updates: Option<u64>,
@@ -62,6 +66,8 @@ pub struct FinetuneConfig {
     pub bc_decay_updates: Option<u64>,
     /// The weight the behaviour-cloning term keeps after `bc_decay_updates` (`0` = it ends).
     pub bc_floor: Option<f64>,
+    /// What the behaviour-cloning term measures.
+    pub bc_loss: Option<BcLoss>,
     /// Seed of the demonstration sampling (mixed with the run seed like the other agent streams).
     pub seed: u64,
 }
@@ -75,6 +81,8 @@ pub struct Finetune {
     pub alpha_entropy_share: f64,
     /// The target entropy of the α tuning.
     pub target_entropy: TargetEntropy,
+    /// Whether α is tuned online.
+    pub tune_alpha: bool,
     /// Critic-only soft Bellman updates on the demonstrations before online training.
     pub critic_td_updates: u64,
     /// First online updates with the policy network frozen.
@@ -87,6 +95,8 @@ pub struct Finetune {
     pub bc_decay_updates: u64,
     /// The behaviour-cloning weight from `bc_decay_updates` on.
     pub bc_floor: f64,
+    /// What the behaviour-cloning term measures.
+    pub bc_loss: BcLoss,
     /// Seed of the demonstration sampling.
     pub seed: u64,
 }
@@ -97,12 +107,14 @@ impl Finetune {
         alpha_start: AlphaStart::Config,
         alpha_entropy_share: 0.1,
         target_entropy: TargetEntropy::Config,
+        tune_alpha: true,
         critic_td_updates: 0,
         critic_warmup_updates: 0,
         demo_share: 0.0,
         bc_weight: 0.0,
         bc_decay_updates: 0,
         bc_floor: 0.0,
+        bc_loss: BcLoss::LogLikelihood,
         seed: 0,
     };
 
@@ -114,12 +126,14 @@ impl Finetune {
         alpha_start: AlphaStart::Matched,
         alpha_entropy_share: 0.1,
         target_entropy: TargetEntropy::Pretrained,
+        tune_alpha: true,
         critic_td_updates: 2_000,
         critic_warmup_updates: 2_000,
         demo_share: 0.25,
         bc_weight: 1.0,
         bc_decay_updates: 20_000,
         bc_floor: 0.0,
+        bc_loss: BcLoss::LogLikelihood,
         seed: 0,
     };
 
@@ -165,6 +179,7 @@ impl FinetuneConfig {
             alpha_start: self.alpha_start.unwrap_or(base.alpha_start),
             alpha_entropy_share: self.alpha_entropy_share.unwrap_or(base.alpha_entropy_share),
             target_entropy: self.target_entropy.unwrap_or(base.target_entropy),
+            tune_alpha: self.tune_alpha.unwrap_or(base.tune_alpha),
             critic_td_updates: self.critic_td_updates.unwrap_or(base.critic_td_updates),
             critic_warmup_updates: self
                 .critic_warmup_updates
@@ -173,6 +188,7 @@ impl FinetuneConfig {
             bc_weight: self.bc_weight.unwrap_or(base.bc_weight),
             bc_decay_updates: self.bc_decay_updates.unwrap_or(base.bc_decay_updates),
             bc_floor: self.bc_floor.unwrap_or(base.bc_floor),
+            bc_loss: self.bc_loss.unwrap_or(base.bc_loss),
             seed: self.seed,
         }
     }

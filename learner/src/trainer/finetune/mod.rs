@@ -14,10 +14,12 @@
 //! |---|---|---|
 //! | `alpha_start = "matched"` | α₀ makes the entropy term a share of the reward scale | SAC's α as a temperature (Haarnoja et al. 2018) |
 //! | `target_entropy = "pretrained"` | α tunes towards the cloned policy's entropy, not −dim(A) | |
+//! | `tune_alpha = false` | α stays where it starts | SAC with a fixed temperature (Haarnoja et al. 2018, first version) |
 //! | `critic_td_updates` | critic-only soft Bellman updates on the demonstrations, same targets and truncation handling as online | |
 //! | `critic_warmup_updates` | the first online updates train critics and α only | warm-up phases of offline-to-online RL |
 //! | `demo_share` | that share of every batch comes from the demonstrations | symmetric sampling (RLPD, Ball et al. 2023) |
 //! | `bc_weight`, `bc_decay_updates`, `bc_floor` | a behaviour-cloning term in the policy loss, fading to a floor (zero by default) | DAPG (Rajeswaran et al. 2018), TD3+BC (Fujimoto & Gu 2021) |
+//! | `bc_loss = "mean_squared"` | that term on the mean action only, leaving σ to SAC | TD3+BC's squared error |
 //!
 //! `preset = "safe"` combines them ([`Finetune::SAFE`]).
 //!
@@ -35,7 +37,7 @@ use common::transitions::Transitions;
 use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::{BcTerm, Sac, UpdateMetrics, UpdatePlan};
 pub use calibrate::{calibrate, Calibration};
-pub use config::{AlphaStart, Finetune, FinetuneConfig, Preset, TargetEntropy};
+pub use config::{AlphaStart, BcLoss, Finetune, FinetuneConfig, Preset, TargetEntropy};
 pub use demo_rows::{DemoRows, DrawPurpose};
 
 /// The online side of the options: which rows a batch holds and what an update trains.
@@ -98,10 +100,11 @@ impl FineTuner {
         };
         let plan = UpdatePlan {
             train_policy: self.settings.trains_policy(u),
-            train_alpha: true,
+            train_alpha: self.settings.tune_alpha,
             bc: cloning_rows.as_ref().map(|demos| BcTerm {
                 demos,
                 weight,
+                loss: self.settings.bc_loss,
                 action_clip_eps: self.action_clip_eps,
             }),
         };

@@ -25,4 +25,4 @@ pub mod networks;
 pub mod update;
 
 pub use config::SacConfig;
-pub use update::{BcTerm, Sac, UpdateMetrics, UpdatePlan};
+pub use update::{BcLoss, BcTerm, Sac, UpdateMetrics, UpdatePlan};

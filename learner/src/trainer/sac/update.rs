@@ -24,6 +24,8 @@ use rand_distr::{Distribution, StandardNormal};
 use tch::{Device, Kind, Tensor};
 
 use super::adam::Adam;
+use serde::{Deserialize, Serialize};
+
 use super::config::SacConfig;
 use super::networks::{ExpertActions, PolicyNetwork, TwinCritic};
 
@@ -62,7 +64,21 @@ impl UpdatePlan<'_> {
     };
 }
 
-/// `weight · (−mean log π(a|s))` over demonstration rows, added to the policy loss.
+/// What the behaviour-cloning term of the policy loss measures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BcLoss {
+    /// `−mean log π(a_demo|s_demo)`, the pretraining loss: it also narrows σ towards the
+    /// near-deterministic expert, which lowers the policy's entropy.
+    #[default]
+    LogLikelihood,
+    /// `mean Σ_d (tanh μ_d(s_demo) − a_demo,d)²`, on the mean action only (as TD3+BC's term): σ is
+    /// left to SAC's own objective.
+    MeanSquared,
+}
+
+/// `weight · ℓ` over demonstration rows, added to the policy loss: `ℓ = −mean log π(a|s)` or the
+/// mean squared error of the mean action ([`BcLoss`]).
 #[derive(Debug, Clone, Copy)]
 pub struct BcTerm<'a> {
     /// Demonstration rows, the same number for every member, member by member (only `obs` and
@@ -70,6 +86,8 @@ pub struct BcTerm<'a> {
     pub demos: &'a Transitions,
     /// The term's weight.
     pub weight: f64,
+    /// What the term measures.
+    pub loss: BcLoss,
     /// Demonstrated actions are clipped this far inside `[-1, 1]` before `atanh`.
     pub action_clip_eps: f64,
 }
@@ -245,7 +263,7 @@ impl Sac {
         let q_pi = self.critic.forward(&t.obs, &pi.action).amin(1, false);
         let mut policy_loss = (&alpha * &pi.log_prob - q_pi).mean_dim(1, false, None);
         if let Some(bc) = &plan.bc {
-            policy_loss += self.demo_nll(bc) * bc.weight;
+            policy_loss += self.cloning_loss(bc) * bc.weight;
         }
         if plan.train_policy {
             self.policy_opt
@@ -349,14 +367,23 @@ impl Sac {
         });
     }
 
-    /// Each member's `−mean log π(a_demo | s_demo)` over its demonstration rows of the term, `[P]`.
-    fn demo_nll(&self, bc: &BcTerm) -> Tensor {
+    /// Each member's cloning loss over its demonstration rows of the term, `[P]`:
+    /// `−mean log π(a_demo | s_demo)` or `mean Σ_d (tanh μ_d(s_demo) − a_demo,d)²`.
+    fn cloning_loss(&self, bc: &BcTerm) -> Tensor {
         let t = self.batch_tensors(bc.demos);
-        let expert = ExpertActions::new(&t.actions, bc.action_clip_eps);
-        -self
-            .policy
-            .log_density(&t.obs, &expert.pre_squash, &expert.log_det)
-            .mean_dim(1, false, None)
+        match bc.loss {
+            BcLoss::LogLikelihood => {
+                let expert = ExpertActions::new(&t.actions, bc.action_clip_eps);
+                -self
+                    .policy
+                    .log_density(&t.obs, &expert.pre_squash, &expert.log_det)
+                    .mean_dim(1, false, None)
+            }
+            BcLoss::MeanSquared => (self.policy.forward(&t.obs).0.tanh() - &t.actions)
+                .square()
+                .sum_dim_intlist(-1, false, None)
+                .mean_dim(1, false, None),
+        }
     }
 
     /// Standard-normal noise `[P, b, act_dim]`, member p's rows from member p's stream.
