@@ -52,10 +52,20 @@ fn every_member_learns_what_it_would_learn_alone() {
     let mut population = Sac::population(config.clone(), &SEEDS, 24, 4, Device::Cpu);
     let mut alone: Vec<Sac> = SEEDS
         .iter()
-        .map(|&seed| Sac::new(SacConfig { seed, ..config.clone() }, 24, 4, Device::Cpu))
+        .map(|&seed| {
+            Sac::new(
+                SacConfig {
+                    seed,
+                    ..config.clone()
+                },
+                24,
+                4,
+                Device::Cpu,
+            )
+        })
         .collect();
-    for p in 0..SEEDS.len() {
-        assert_eq!(member_state(&population, p), member_state(&alone[p], 0));
+    for (p, single) in alone.iter().enumerate() {
+        assert_eq!(member_state(&population, p), member_state(single, 0));
     }
 
     let mut last_population: Vec<UpdateMetrics> = Vec::new();
@@ -77,8 +87,8 @@ fn every_member_learns_what_it_would_learn_alone() {
             .collect();
     }
 
-    for p in 0..SEEDS.len() {
-        let (a, b) = (member_state(&population, p), member_state(&alone[p], 0));
+    for (p, single) in alone.iter().enumerate() {
+        let (a, b) = (member_state(&population, p), member_state(single, 0));
         for (k, (x, y)) in a.iter().zip(&b).enumerate() {
             let scale = y.iter().map(|v| v.abs()).fold(0.0f32, f32::max).max(1e-6);
             let worst = x

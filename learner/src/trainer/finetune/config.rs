@@ -256,10 +256,7 @@ mod tests {
         assert_eq!(f.bc_weight_at(1000), 0.0);
         assert_eq!(f.demo_rows(256), 64);
         assert_eq!(Finetune::PAPER.bc_weight_at(0), 0.0);
-        let floored = Finetune {
-            bc_floor: 0.5,
-            ..f
-        };
+        let floored = Finetune { bc_floor: 0.5, ..f };
         assert_eq!(floored.bc_weight_at(0), 2.0);
         assert_eq!(floored.bc_weight_at(50), 1.25);
         assert_eq!(floored.bc_weight_at(100), 0.5);

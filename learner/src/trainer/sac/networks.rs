@@ -172,7 +172,10 @@ fn affine(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Tensor {
 }
 
 /// Runs `f` on `x` with a member axis: a 2-D `x` is the only member, and the outputs lose the axis.
-fn with_member_axis<const N: usize>(x: &Tensor, f: impl FnOnce(&Tensor) -> [Tensor; N]) -> [Tensor; N] {
+fn with_member_axis<const N: usize>(
+    x: &Tensor,
+    f: impl FnOnce(&Tensor) -> [Tensor; N],
+) -> [Tensor; N] {
     if x.dim() == 2 {
         f(&x.unsqueeze(0)).map(|t| t.squeeze_dim(0))
     } else {
@@ -504,7 +507,10 @@ mod tests {
     #[test]
     fn each_member_of_a_population_is_the_network_its_seed_builds_alone() {
         let seeds = [5u64, 9, 11];
-        let mut rngs: Vec<ChaCha8Rng> = seeds.iter().map(|&s| ChaCha8Rng::seed_from_u64(s)).collect();
+        let mut rngs: Vec<ChaCha8Rng> = seeds
+            .iter()
+            .map(|&s| ChaCha8Rng::seed_from_u64(s))
+            .collect();
         let policies = PolicyNetwork::new(6, 2, &[8, 8], (-20.0, 2.0), &mut rngs, Device::Cpu);
         let critics = TwinCritic::new(6, 2, &[8, 8], &mut rngs, Device::Cpu);
         let obs = Tensor::randn([3, 4, 6], (Kind::Float, Device::Cpu));
@@ -522,7 +528,8 @@ mod tests {
                 std::slice::from_mut(&mut rng),
                 Device::Cpu,
             );
-            let critic = TwinCritic::new(6, 2, &[8, 8], std::slice::from_mut(&mut rng), Device::Cpu);
+            let critic =
+                TwinCritic::new(6, 2, &[8, 8], std::slice::from_mut(&mut rng), Device::Cpu);
             assert_eq!(alone.export(), policies.export_member(p), "member {p}");
             let member_obs = obs.get(p as i64);
             assert!(alone.forward(&member_obs).0.equal(&mean.get(p as i64)));
@@ -532,7 +539,10 @@ mod tests {
         }
         // The exported weight is nn.Linear's [out, in]: row j holds output j's weights.
         let exported = policies.export_member(1);
-        let w = exported.iter().find(|t| t.name == "hidden.0.weight").unwrap();
+        let w = exported
+            .iter()
+            .find(|t| t.name == "hidden.0.weight")
+            .unwrap();
         assert_eq!(w.shape, [8, 6]);
     }
 }

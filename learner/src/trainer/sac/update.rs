@@ -149,8 +149,10 @@ impl Sac {
         device: Device,
     ) -> Self {
         assert!(!seeds.is_empty(), "a population has at least one member");
-        let mut rngs: Vec<ChaCha8Rng> =
-            seeds.iter().map(|&s| ChaCha8Rng::seed_from_u64(s)).collect();
+        let mut rngs: Vec<ChaCha8Rng> = seeds
+            .iter()
+            .map(|&s| ChaCha8Rng::seed_from_u64(s))
+            .collect();
         let log_std = (config.log_std_min, config.log_std_max);
         let policy = PolicyNetwork::new(
             obs_dim,
@@ -207,7 +209,8 @@ impl Sac {
 
     /// Sets the entropy coefficient α of every member (the optimiser state is left as it is).
     pub fn set_alpha(&mut self, alpha: f64) {
-        let value = Tensor::from_slice(&vec![alpha.ln() as f32; self.members()]).to_device(self.device);
+        let value =
+            Tensor::from_slice(&vec![alpha.ln() as f32; self.members()]).to_device(self.device);
         tch::no_grad(|| self.log_alpha.copy_(&value));
     }
 
@@ -217,7 +220,8 @@ impl Sac {
         let (obs, b) = self.single_member_obs(obs);
         let noise = self.noise(b);
         let log_prob = tch::no_grad(|| self.policy.sample(&obs, &noise).log_prob);
-        Vec::<f32>::try_from(&log_prob.to_device(Device::Cpu).view([-1])).expect("float log-densities")
+        Vec::<f32>::try_from(&log_prob.to_device(Device::Cpu).view([-1]))
+            .expect("float log-densities")
     }
 
     /// One gradient update on a batch sampled from the replay buffer: the paper's update, every
@@ -279,8 +283,14 @@ impl Sac {
             self.polyak_step();
         }
         let q1_mean = q.select(1, 0).mean_dim(1, false, None);
-        let [critic_loss, policy_loss, alpha_loss, alpha, q_mean] =
-            [critic_loss, policy_loss, alpha_loss, alpha.view([-1]), q1_mean].map(|t| per_member(&t));
+        let [critic_loss, policy_loss, alpha_loss, alpha, q_mean] = [
+            critic_loss,
+            policy_loss,
+            alpha_loss,
+            alpha.view([-1]),
+            q1_mean,
+        ]
+        .map(|t| per_member(&t));
         (0..self.members())
             .map(|p| UpdateMetrics {
                 critic_loss: critic_loss[p],
@@ -401,7 +411,11 @@ impl Sac {
     /// A single agent's observations (row-major, `obs_dim` per row) as a `[1, B, obs_dim]` tensor,
     /// with B.
     fn single_member_obs(&self, obs: &[f32]) -> (Tensor, i64) {
-        assert_eq!(self.members(), 1, "a population acts through its members' exports");
+        assert_eq!(
+            self.members(),
+            1,
+            "a population acts through its members' exports"
+        );
         let b = (obs.len() / self.obs_dim) as i64;
         let obs = Tensor::from_slice(obs)
             .view([1, b, self.obs_dim as i64])
