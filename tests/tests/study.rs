@@ -231,6 +231,51 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         .unwrap();
     assert!(status.success());
     assert!(FIGURES.iter().all(|f| out.join(f).is_file()));
+
+    // Results kept without checkpoints (scripts/keep-results.sh), restored into a fresh folder: the
+    // study counts every run as finished and the report draws all but the case figures.
+    let kept = dir.join("kept");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/keep-results.sh");
+    let status = Command::new("bash")
+        .args([
+            script.to_str().unwrap(),
+            root.to_str().unwrap(),
+            kept.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(!kept.join("paper-0-s1").join("checkpoints").exists());
+    let restored = dir.join("restored");
+    let restored_study = restored.join("runs").join("tiny-study");
+    std::fs::create_dir_all(restored_study.parent().unwrap()).unwrap();
+    std::fs::rename(&kept, &restored_study).unwrap();
+    let output = Command::new(workspace_binary("learner"))
+        .args([
+            "study",
+            "--config",
+            tiny_study_with_arms(&dir).to_str().unwrap(),
+            "--local-actors",
+            "1",
+        ])
+        .current_dir(&restored)
+        .env_remove("LD_LIBRARY_PATH")
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{log}");
+    assert_eq!(
+        log.matches("finished already; skipped").count(),
+        ARM_RUNS.len(),
+        "{log}"
+    );
+    assert!(!log.contains("run started"), "{log}");
+    for figure in &FIGURES[..3] {
+        assert!(restored_study.join(figure).is_file(), "{figure}");
+    }
+    let summary = std::fs::read_to_string(restored_study.join("summary.csv")).unwrap();
+    let original = std::fs::read_to_string(root.join("summary.csv")).unwrap();
+    assert_eq!(summary, original, "the same summary from the kept results");
 }
 
 #[test]

@@ -111,12 +111,24 @@ impl RunData {
     /// The series of `controller`'s round at the nominal step `step`.
     pub fn series(&self, controller: &str, step: u64) -> anyhow::Result<RoundSeries> {
         let actual = self
-            .rows
+            .round_step(controller, step)
+            .with_context(|| format!("{}: no {controller} round at step {step}", self.name))?;
+        Ok(RoundSeries::read(&RunDir::open(&self.dir)?.series(actual))?)
+    }
+
+    /// Whether the run kept the series of `controller`'s round at nominal `step`.
+    pub fn has_series(&self, controller: &str, step: u64) -> bool {
+        self.round_step(controller, step).is_some_and(|actual| {
+            RunDir::open(&self.dir).is_ok_and(|run| run.series(actual).is_file())
+        })
+    }
+
+    /// The actual step of `controller`'s round at nominal `step`.
+    fn round_step(&self, controller: &str, step: u64) -> Option<u64> {
+        self.rows
             .iter()
             .find(|r| r.controller == controller && r.nominal_step == step)
             .map(|r| r.snapshot_step)
-            .with_context(|| format!("{}: no {controller} round at step {step}", self.name))?;
-        Ok(RoundSeries::read(&RunDir::open(&self.dir)?.series(actual))?)
     }
 
     /// The nominal step of the policy's last evaluated snapshot.

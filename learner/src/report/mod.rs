@@ -51,6 +51,10 @@ pub const FIGURES: [&str; 6] = [
     "flow.png",
 ];
 
+/// The figures drawn from the per-step series of evaluation episodes, which a run folder kept
+/// with its results only (`eval.csv` without `evaluation/`) does not have.
+const CASE_FIGURES: [&str; 3] = ["case_timeseries.png", "case_mean_std.png", "flow.png"];
+
 /// Writes the report of `dir` into `out`; returns the path of `report.md`.
 pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -77,7 +81,11 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         &references,
     )?;
     figures::boxplots::draw(&out.join("boxplots.png"), &data, &boxplot_steps(&data))?;
-    case_figures(&data, out)?;
+    let case_drawn = case_figures(&data, out)?;
+    let figures: Vec<&str> = FIGURES
+        .into_iter()
+        .filter(|f| case_drawn || !CASE_FIGURES.contains(f))
+        .collect();
     let wall_s = crate::study::runner::read_attempts(&dir.join("study_runs.csv"))?
         .iter()
         .map(|a| a.wall_s)
@@ -85,11 +93,11 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
     let path = out.join("report.md");
     let previous = std::fs::read_to_string(&path).ok();
     let md = with_kept_section(
-        markdown::render(&data, &cells, wall_s, &FIGURES),
+        markdown::render(&data, &cells, wall_s, &figures),
         previous.as_deref(),
     );
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
-    for f in FIGURES {
+    for f in figures {
         figures::check_written(&out.join(f))?;
     }
     Ok(path)
@@ -148,9 +156,14 @@ fn take_episode(round: &RoundSeries, controller: &str, case: u32) -> Option<Epis
         .cloned()
 }
 
-/// `case_timeseries.png`, `case_mean_std.png` and `flow.png`.
-fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
+/// `case_timeseries.png`, `case_mean_std.png` and `flow.png`; `false` (nothing drawn) when the best
+/// run kept no series of its evaluation episodes.
+fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<bool> {
     let (run, step) = best_run(data).context("no run with an evaluated policy")?;
+    if !run.has_series("policy", step) {
+        tracing::warn!(run = %run.name, step, "no evaluation series kept; the case figures are left out");
+        return Ok(false);
+    }
     let rows: Vec<_> = run.policy_rows(step).collect();
     let choice = &data.report;
     let nearest = |value: f64, key: fn(&data::EvalRow) -> f64| {
@@ -172,8 +185,10 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
     let references = data.references();
     let reference_round = |name: &str| -> anyhow::Result<Option<RoundSeries>> {
         match references.iter().find(|(n, _, _)| n == name) {
-            Some((_, r, rows)) => r.series(name, rows[0].nominal_step).map(Some),
-            None => Ok(None),
+            Some((_, r, rows)) if r.has_series(name, rows[0].nominal_step) => {
+                r.series(name, rows[0].nominal_step).map(Some)
+            }
+            _ => Ok(None),
         }
     };
     let lut_round = reference_round("lut")?;
@@ -206,7 +221,10 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
     let mut sac_all = Vec::new();
     let group = run.group();
     for other in data.runs_of(&group) {
-        let Some(last) = other.last_snapshot() else {
+        let Some(last) = other
+            .last_snapshot()
+            .filter(|&s| other.has_series("policy", s))
+        else {
             continue;
         };
         let round = other.series("policy", last)?;
@@ -246,7 +264,7 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<()> {
         &scratch,
     );
     let _ = std::fs::remove_dir_all(&scratch);
-    drawn
+    drawn.map(|()| true)
 }
 
 #[cfg(test)]

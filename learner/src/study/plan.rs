@@ -42,7 +42,8 @@ pub enum RunState {
         /// Environment steps of its newest checkpoint.
         env_steps: u64,
     },
-    /// Its last snapshot is saved and evaluated.
+    /// Its last snapshot is saved and evaluated (or, without checkpoints, its `eval.csv` holds the
+    /// last snapshot's round).
     Finished,
 }
 
@@ -132,7 +133,11 @@ pub fn run_state(dir: &Path, total_env_steps: u64) -> anyhow::Result<RunState> {
         return Ok(RunState::Fresh);
     }
     let Some(latest) = RunDir::open(dir)?.latest_checkpoint()? else {
-        return Ok(RunState::Fresh);
+        return Ok(if final_round_kept(dir, total_env_steps)? {
+            RunState::Finished
+        } else {
+            RunState::Fresh
+        });
     };
     let progress = RunProgress::load(&latest)?;
     let done = progress.env_steps >= total_env_steps
@@ -144,6 +149,30 @@ pub fn run_state(dir: &Path, total_env_steps: u64) -> anyhow::Result<RunState> {
             env_steps: progress.env_steps,
         }
     })
+}
+
+/// Whether `dir/eval.csv` holds policy rows of a snapshot at or past `total_env_steps`: a finished
+/// run kept with its results only (checkpoints removed to save space, or results restored from a
+/// repository), which only a finished run can leave, since a snapshot is checkpointed before it is
+/// evaluated.
+fn final_round_kept(dir: &Path, total_env_steps: u64) -> anyhow::Result<bool> {
+    #[derive(serde::Deserialize)]
+    struct Row {
+        snapshot_step: u64,
+        controller: String,
+    }
+    let path = dir.join("eval.csv");
+    if !path.is_file() {
+        return Ok(false);
+    }
+    let mut reader =
+        csv::Reader::from_path(&path).with_context(|| format!("reading {}", path.display()))?;
+    // A row cut short by a crash is not a finished round: unreadable rows are passed over.
+    let finished = reader
+        .deserialize::<Row>()
+        .flatten()
+        .any(|row| row.controller == "policy" && row.snapshot_step >= total_env_steps);
+    Ok(finished)
 }
 
 /// Prepares a fresh start of a run: removes what an attempt without a checkpoint left (its logs
@@ -436,5 +465,25 @@ demo_episodes = [0]
         progress.evaluated_snapshot = Some(10);
         progress.save(&latest).unwrap();
         assert_eq!(run_state(&dir, 10).unwrap(), RunState::Finished);
+    }
+
+    #[test]
+    fn a_run_kept_with_its_results_only_is_finished_once_its_last_round_is_in() {
+        let dir_tmp = tempfile::tempdir().unwrap();
+        let dir = dir_tmp.path();
+        std::fs::write(dir.join("config.toml"), "").unwrap();
+        let header = "snapshot_step,controller,case_index,gain_pct\n";
+        std::fs::write(
+            dir.join("eval.csv"),
+            format!("{header}0,lut,0,5.0\n1000,policy,0,1.0\n2000,lut,0,5.0\n"),
+        )
+        .unwrap();
+        assert_eq!(run_state(dir, 2000).unwrap(), RunState::Fresh);
+        std::fs::write(
+            dir.join("eval.csv"),
+            format!("{header}1000,policy,0,1.0\n2031,policy,0,2.0\n2031,poli"),
+        )
+        .unwrap();
+        assert_eq!(run_state(dir, 2000).unwrap(), RunState::Finished);
     }
 }

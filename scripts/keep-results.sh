@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Copies what a study's report is made from, without checkpoints, demonstrations or per-step
+# evaluation series, into a folder meant to be committed:
+#
+#   bash scripts/keep-results.sh runs/finetune-study docs/results/finetune/runs
+#
+# For every run folder: config.toml, eval.csv, metrics.csv, pretrain_policy.csv, pretrain_critic.csv;
+# for the study: study.toml, study_runs.csv. A finished run kept this way stays finished: copied back
+# (`cp -r docs/results/finetune/runs/. runs/finetune-study/`), `learner study` skips it, because its
+# eval.csv holds the last snapshot's round, and `learner report` draws everything but the case
+# figures from it. Runs that have not finished are not copied (they resume from their checkpoints,
+# which this does not keep).
+set -euo pipefail
+study="${1:?usage: keep-results.sh STUDY_DIR OUT_DIR}"
+out="${2:?usage: keep-results.sh STUDY_DIR OUT_DIR}"
+total_steps() { sed -n 's/^total_env_steps *= *\([0-9_]*\).*/\1/p' "$1" | tr -d _ | head -1; }
+mkdir -p "$out"
+for f in study.toml study_runs.csv; do
+  [ -f "$study/$f" ] && cp "$study/$f" "$out/"
+done
+kept=0
+for run in "$study"/*/; do
+  run="${run%/}"
+  [ -f "$run/config.toml" ] && [ -f "$run/eval.csv" ] || continue
+  total="$(total_steps "$run/config.toml")"
+  # Finished: a policy row at or past the run's total steps (columns snapshot_step, controller).
+  awk -F, -v total="$total" 'NR > 1 && $2 == "policy" && $1 + 0 >= total + 0 { found = 1 } END { exit !found }' \
+    "$run/eval.csv" || continue
+  name="$(basename "$run")"
+  mkdir -p "$out/$name"
+  for f in config.toml eval.csv metrics.csv pretrain_policy.csv pretrain_critic.csv; do
+    [ -f "$run/$f" ] && cp "$run/$f" "$out/$name/"
+  done
+  kept=$((kept + 1))
+done
+echo "kept $kept finished run(s) of $study in $out"
