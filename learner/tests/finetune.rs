@@ -164,22 +164,28 @@ fn demo_nll(sac: &Sac) -> f64 {
     })
 }
 
+/// An agent after 200 online updates with a cloning term of weight `bc_weight` (fading over 1,000
+/// updates) measured by `bc_loss`.
+fn trained_with_cloning_term(bc_weight: f64, bc_loss: BcLoss) -> Sac {
+    let tuner = tuner(Finetune {
+        bc_weight,
+        bc_decay_updates: 1_000,
+        bc_loss,
+        ..Finetune::PAPER
+    });
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    for _ in 0..200 {
+        let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
+        tuner.update(&mut sac, &batch);
+    }
+    sac
+}
+
 #[test]
 fn the_cloning_term_holds_the_policy_to_the_demonstrations_while_its_weight_lasts() {
-    let run = |bc_weight: f64| {
-        let tuner = tuner(Finetune {
-            bc_weight,
-            bc_decay_updates: 1_000,
-            ..Finetune::PAPER
-        });
-        let mut replay = synthetic_replay(OBS, ACT, 500, 3);
-        let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
-        for _ in 0..200 {
-            let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
-            tuner.update(&mut sac, &batch);
-        }
-        demo_nll(&sac)
-    };
+    let run =
+        |bc_weight: f64| demo_nll(&trained_with_cloning_term(bc_weight, BcLoss::LogLikelihood));
     let (without, with) = (run(0.0), run(10.0));
     assert!(
         with < without - 0.3,
@@ -206,19 +212,7 @@ fn demo_mean_error_and_log_std(sac: &Sac) -> (f64, f64) {
 #[test]
 fn the_mean_squared_cloning_term_pulls_the_mean_action_and_leaves_sigma_to_sac() {
     let run = |bc_weight: f64, bc_loss: BcLoss| {
-        let tuner = tuner(Finetune {
-            bc_weight,
-            bc_decay_updates: 1_000,
-            bc_loss,
-            ..Finetune::PAPER
-        });
-        let mut replay = synthetic_replay(OBS, ACT, 500, 3);
-        let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
-        for _ in 0..200 {
-            let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
-            tuner.update(&mut sac, &batch);
-        }
-        demo_mean_error_and_log_std(&sac)
+        demo_mean_error_and_log_std(&trained_with_cloning_term(bc_weight, bc_loss))
     };
     let (without, _) = run(0.0, BcLoss::MeanSquared);
     let (with, log_std_squared) = run(10.0, BcLoss::MeanSquared);
