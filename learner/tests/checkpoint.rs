@@ -67,7 +67,10 @@ fn resumed_learner_continues_bit_identically() {
     let text = std::fs::read_to_string(&manifest).unwrap();
     std::fs::write(
         &manifest,
-        text.replace("format_version = 1", "format_version = 9"),
+        text.replace(
+            &format!("format_version = {}", checkpoint::CHECKPOINT_FORMAT_VERSION),
+            "format_version = 9",
+        ),
     )
     .unwrap();
     let err = format!("{:#}", checkpoint::load(dir, Device::Cpu).unwrap_err());

@@ -5,6 +5,7 @@
 
 use common::transitions::Transitions;
 use learner::bench::synthetic_replay;
+use learner::trainer::checkpoint;
 use learner::trainer::replay::ReplayBuffer;
 use learner::trainer::sac::{Sac, SacConfig, UpdateMetrics, UpdatePlan};
 use tch::{Device, Tensor};
@@ -35,6 +36,15 @@ fn member_state(sac: &Sac, p: usize) -> Vec<Vec<f32>> {
     }
     out.push(values(&sac.log_alpha.get(p as i64)));
     out
+}
+
+/// The members' batches as one population batch, member by member.
+fn stacked(batches: &[Transitions]) -> Transitions {
+    let mut all = batches[0].clone();
+    for batch in &batches[1..] {
+        all.append(batch).unwrap();
+    }
+    all
 }
 
 fn values(t: &Tensor) -> Vec<f32> {
@@ -75,11 +85,7 @@ fn every_member_learns_what_it_would_learn_alone() {
             .iter_mut()
             .map(|r| r.sample(config.batch_size).unwrap())
             .collect();
-        let mut stacked = batches[0].clone();
-        for batch in &batches[1..] {
-            stacked.append(batch).unwrap();
-        }
-        last_population = population.update_members(&stacked, &UpdatePlan::FULL);
+        last_population = population.update_members(&stacked(&batches), &UpdatePlan::FULL);
         last_alone = alone
             .iter_mut()
             .zip(&batches)
@@ -109,4 +115,68 @@ fn every_member_learns_what_it_would_learn_alone() {
     }
     // The members are different agents, not copies of one.
     assert_ne!(member_state(&population, 0), member_state(&population, 1));
+}
+
+/// Every tensor of an agent's state, all members, for exact comparison.
+fn full_state(sac: &Sac) -> Vec<Vec<f32>> {
+    let mut out: Vec<Vec<f32>> = [
+        &sac.policy.params.flat,
+        &sac.critic.params.flat,
+        &sac.critic_target.params.flat,
+        &sac.log_alpha,
+    ]
+    .into_iter()
+    .map(values)
+    .collect();
+    for opt in [&sac.policy_opt, &sac.critic_opt, &sac.alpha_opt] {
+        out.push(values(&opt.m));
+        out.push(values(&opt.v));
+    }
+    out
+}
+
+#[test]
+fn a_population_checkpointed_agent_by_agent_resumes_bit_for_bit() {
+    learner::trainer::torch_setup::set_threads(1);
+    let config = small_config();
+    let run = |sac: &mut Sac, replays: &mut [ReplayBuffer], updates: usize| {
+        let mut last = Vec::new();
+        for _ in 0..updates {
+            let batches: Vec<Transitions> = replays
+                .iter_mut()
+                .map(|r| r.sample(config.batch_size).unwrap())
+                .collect();
+            last = sac.update_members(&stacked(&batches), &UpdatePlan::FULL);
+        }
+        last
+    };
+    let fresh_replays = || -> Vec<ReplayBuffer> {
+        SEEDS
+            .iter()
+            .map(|&s| synthetic_replay(24, 4, 400, s))
+            .collect()
+    };
+    let mut straight = Sac::population(config.clone(), &SEEDS, 24, 4, Device::Cpu);
+    let mut replays = fresh_replays();
+    run(&mut straight, &mut replays, 20);
+
+    // Each member saved as a single agent with its own replay buffer, then loaded and stacked.
+    let dirs: Vec<tempfile::TempDir> = SEEDS.iter().map(|_| tempfile::tempdir().unwrap()).collect();
+    for (p, dir) in dirs.iter().enumerate() {
+        checkpoint::save(dir.path(), &straight.member(p), Some(&replays[p])).unwrap();
+    }
+    let tail_straight = run(&mut straight, &mut replays, 20);
+    let (agents, mut resumed_replays): (Vec<Sac>, Vec<ReplayBuffer>) = dirs
+        .iter()
+        .map(|dir| {
+            let (sac, replay) = checkpoint::load(dir.path(), Device::Cpu).unwrap();
+            (sac, replay.expect("saved with its buffer"))
+        })
+        .unzip();
+    let mut resumed = Sac::from_members(&agents);
+    let tail_resumed = run(&mut resumed, &mut resumed_replays, 20);
+
+    assert_eq!(tail_straight, tail_resumed, "metrics of the last updates");
+    assert_eq!(full_state(&straight), full_state(&resumed));
+    assert_eq!(resumed.updates_done, 40);
 }

@@ -141,6 +141,71 @@ impl FlatParams {
     pub fn copy_from(&mut self, src: &Tensor) {
         tch::no_grad(|| self.flat.copy_(src));
     }
+
+    /// Member `member`'s part of `flat`, a tensor laid out like these parameters (the parameters
+    /// themselves or an Adam moment), as a one-member flat tensor (a copy).
+    pub fn member_part(&self, flat: &Tensor, member: usize) -> Tensor {
+        let parts: Vec<Tensor> = self
+            .layout
+            .iter()
+            .map(|(_, shape, offset)| {
+                let block = shape.iter().product::<i64>() / self.members as i64;
+                flat.narrow(0, offset + block * member as i64, block)
+            })
+            .collect();
+        tch::no_grad(|| Tensor::cat(&parts, 0))
+    }
+
+    /// The parameters of member `member` alone, a one-member leaf copy.
+    pub fn member_params(&self, member: usize) -> Self {
+        let mut layout = Vec::new();
+        let mut offset = 0;
+        for (name, shape, _) in &self.layout {
+            let mut one = shape.clone();
+            one[0] /= self.members as i64;
+            layout.push((name.clone(), one.clone(), offset));
+            offset += one.iter().product::<i64>();
+        }
+        Self {
+            flat: self
+                .member_part(&self.flat.detach(), member)
+                .set_requires_grad(true),
+            layout,
+            members: 1,
+        }
+    }
+
+    /// The tensor laid out like a population whose member p's tensor is `parts[p]`, each laid out
+    /// like the one-member `one`.
+    pub fn stack_parts(one: &FlatParams, parts: &[Tensor]) -> Tensor {
+        assert_eq!(one.members, 1, "parts are laid out like one member");
+        let mut pieces = Vec::new();
+        for (_, shape, offset) in &one.layout {
+            let numel = shape.iter().product::<i64>();
+            pieces.extend(parts.iter().map(|p| p.detach().narrow(0, *offset, numel)));
+        }
+        tch::no_grad(|| Tensor::cat(&pieces, 0))
+    }
+
+    /// The parameters of a population made of one-member parameters `members` (same layout), a
+    /// leaf copy.
+    pub fn stacked(members: &[&FlatParams]) -> Self {
+        let one = members[0];
+        let flats: Vec<Tensor> = members.iter().map(|m| m.flat.shallow_clone()).collect();
+        let mut layout = Vec::new();
+        let mut offset = 0;
+        for (name, shape, _) in &one.layout {
+            let mut all = shape.clone();
+            all[0] *= members.len() as i64;
+            layout.push((name.clone(), all.clone(), offset));
+            offset += all.iter().product::<i64>();
+        }
+        Self {
+            flat: Self::stack_parts(one, &flats).set_requires_grad(true),
+            layout,
+            members: members.len(),
+        }
+    }
 }
 
 /// One member's values of `spec`, in storage order.
@@ -227,6 +292,16 @@ impl PolicyNetwork {
             layers: hidden.len(),
             log_std_min: log_std.0,
             log_std_max: log_std.1,
+        }
+    }
+
+    /// The same architecture with other parameters (one member's, or a stack of members').
+    pub fn with_params(&self, params: FlatParams) -> Self {
+        Self {
+            params,
+            layers: self.layers,
+            log_std_min: self.log_std_min,
+            log_std_max: self.log_std_max,
         }
     }
 
@@ -382,8 +457,13 @@ impl TwinCritic {
 
     /// A copy with the same values, for the target critics.
     pub fn target_copy(&self) -> Self {
+        self.with_params(self.params.detached_copy())
+    }
+
+    /// The same architecture with other parameters (one member's, or a stack of members').
+    pub fn with_params(&self, params: FlatParams) -> Self {
         Self {
-            params: self.params.detached_copy(),
+            params,
             layers: self.layers,
         }
     }

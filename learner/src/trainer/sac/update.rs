@@ -27,7 +27,7 @@ use super::adam::Adam;
 use serde::{Deserialize, Serialize};
 
 use super::config::SacConfig;
-use super::networks::{ExpertActions, PolicyNetwork, TwinCritic};
+use super::networks::{ExpertActions, FlatParams, PolicyNetwork, TwinCritic};
 
 /// Scalars of one update, namespaced like the metrics they become (`losses/critic`, …).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -175,24 +175,44 @@ impl Sac {
                 config.adam_eps,
             )
         };
-        let (policy_opt, critic_opt, alpha_opt) = (
+        let optimisers = [
             adam(&policy.params.flat),
             adam(&critic.params.flat),
             adam(&log_alpha),
-        );
-        Self {
-            config,
-            obs_dim,
-            act_dim,
+        ];
+        let learned = Learned {
             policy,
             critic,
             critic_target,
             log_alpha,
+            optimisers,
+            rngs,
+        };
+        Self::assemble(config, (obs_dim, act_dim), device, 0, learned)
+    }
+
+    /// An agent of `config` with state `learned` after `updates_done` updates.
+    fn assemble(
+        config: SacConfig,
+        (obs_dim, act_dim): (usize, usize),
+        device: Device,
+        updates_done: u64,
+        learned: Learned,
+    ) -> Self {
+        let [policy_opt, critic_opt, alpha_opt] = learned.optimisers;
+        Self {
+            config,
+            obs_dim,
+            act_dim,
+            policy: learned.policy,
+            critic: learned.critic,
+            critic_target: learned.critic_target,
+            log_alpha: learned.log_alpha,
             policy_opt,
             critic_opt,
             alpha_opt,
-            updates_done: 0,
-            rngs,
+            updates_done,
+            rngs: learned.rngs,
             device,
         }
     }
@@ -200,6 +220,133 @@ impl Sac {
     /// Members of the population (1 for a single agent).
     pub fn members(&self) -> usize {
         self.rngs.len()
+    }
+
+    /// Member `member` as a single agent (a copy): its networks, α, Adam moments and noise stream,
+    /// with the population's config and counters. What it learns from here on is what the member
+    /// would have learnt in the population; this is how a population is checkpointed agent by agent.
+    pub fn member(&self, member: usize) -> Sac {
+        let policy = self
+            .policy
+            .with_params(self.policy.params.member_params(member));
+        let critic = self
+            .critic
+            .with_params(self.critic.params.member_params(member));
+        let critic_target = self.critic_target.with_params(
+            self.critic_target
+                .params
+                .member_params(member)
+                .detached_copy(),
+        );
+        let log_alpha = self
+            .log_alpha
+            .detach()
+            .narrow(0, member as i64, 1)
+            .copy()
+            .set_requires_grad(true);
+        let pick = |opt: &Adam, part: &dyn Fn(&Tensor) -> Tensor| {
+            let m = part(&opt.m);
+            let mut one = self.adam_like(&m);
+            (one.m, one.v, one.steps) = (m, part(&opt.v), opt.steps);
+            one
+        };
+        let policy_opt = pick(&self.policy_opt, &|t| {
+            self.policy.params.member_part(t, member)
+        });
+        let critic_opt = pick(&self.critic_opt, &|t| {
+            self.critic.params.member_part(t, member)
+        });
+        let alpha_opt = pick(&self.alpha_opt, &|t| t.narrow(0, member as i64, 1).copy());
+        let learned = Learned {
+            optimisers: [policy_opt, critic_opt, alpha_opt],
+            rngs: vec![self.rngs[member].clone()],
+            ..Learned::networks(policy, critic, critic_target, log_alpha)
+        };
+        let dims = (self.obs_dim, self.act_dim);
+        Self::assemble(
+            self.config.clone(),
+            dims,
+            self.device,
+            self.updates_done,
+            learned,
+        )
+    }
+
+    /// The population whose member p is the single agent `members[p]`; all of them share the
+    /// config, dimensions and update counts (as the members of one population do).
+    ///
+    /// # Panics
+    /// If `members` is empty or its agents disagree on dimensions or counts.
+    pub fn from_members(members: &[Sac]) -> Sac {
+        let first = &members[0];
+        for m in members {
+            assert_eq!(m.members(), 1, "members are single agents");
+            assert_eq!(
+                (m.obs_dim, m.act_dim, m.updates_done, m.policy_opt.steps),
+                (
+                    first.obs_dim,
+                    first.act_dim,
+                    first.updates_done,
+                    first.policy_opt.steps
+                ),
+                "members of one population share dimensions and counts"
+            );
+        }
+        let stack = |net: fn(&Sac) -> &FlatParams| {
+            FlatParams::stacked(&members.iter().map(net).collect::<Vec<_>>())
+        };
+        let policy = first.policy.with_params(stack(|m| &m.policy.params));
+        let critic = first.critic.with_params(stack(|m| &m.critic.params));
+        let critic_target = first
+            .critic_target
+            .with_params(stack(|m| &m.critic_target.params).detached_copy());
+        let cat = |t: fn(&Sac) -> &Tensor| {
+            let parts: Vec<Tensor> = members.iter().map(|m| t(m).detach()).collect();
+            Tensor::cat(&parts, 0)
+        };
+        let log_alpha = cat(|m| &m.log_alpha).set_requires_grad(true);
+        let moments = |opt: fn(&Sac) -> &Adam, one: &FlatParams| {
+            let part = |moment: fn(&Adam) -> &Tensor| {
+                let parts: Vec<Tensor> = members
+                    .iter()
+                    .map(|m| moment(opt(m)).shallow_clone())
+                    .collect();
+                FlatParams::stack_parts(one, &parts)
+            };
+            (part(|a| &a.m), part(|a| &a.v))
+        };
+        let mut policy_opt = first.adam_like(&policy.params.flat);
+        (policy_opt.m, policy_opt.v) = moments(|m| &m.policy_opt, &first.policy.params);
+        let mut critic_opt = first.adam_like(&critic.params.flat);
+        (critic_opt.m, critic_opt.v) = moments(|m| &m.critic_opt, &first.critic.params);
+        let mut alpha_opt = first.adam_like(&log_alpha);
+        (alpha_opt.m, alpha_opt.v) = (cat(|m| &m.alpha_opt.m), cat(|m| &m.alpha_opt.v));
+        policy_opt.steps = first.policy_opt.steps;
+        critic_opt.steps = first.critic_opt.steps;
+        alpha_opt.steps = first.alpha_opt.steps;
+        let learned = Learned {
+            optimisers: [policy_opt, critic_opt, alpha_opt],
+            rngs: members.iter().map(|m| m.rngs[0].clone()).collect(),
+            ..Learned::networks(policy, critic, critic_target, log_alpha)
+        };
+        let dims = (first.obs_dim, first.act_dim);
+        Self::assemble(
+            first.config.clone(),
+            dims,
+            first.device,
+            first.updates_done,
+            learned,
+        )
+    }
+
+    /// A zero Adam state with this agent's hyper-parameters for parameters shaped like `params`.
+    fn adam_like(&self, params: &Tensor) -> Adam {
+        Adam::new(
+            params,
+            self.config.learning_rate,
+            (self.config.adam_beta1, self.config.adam_beta2),
+            self.config.adam_eps,
+        )
     }
 
     /// The current entropy coefficient α (of the first member).
@@ -439,6 +586,43 @@ impl Sac {
     /// Writes the policy network in `common`'s policy weight format.
     pub fn export_policy(&self, path: &std::path::Path) -> Result<(), common::policy::PolicyError> {
         common::policy::write_weights(path, &self.policy.export())
+    }
+}
+
+/// What an agent has learnt: networks, α, optimiser states (policy, critics, α) and noise streams.
+struct Learned {
+    policy: PolicyNetwork,
+    critic: TwinCritic,
+    critic_target: TwinCritic,
+    log_alpha: Tensor,
+    optimisers: [Adam; 3],
+    rngs: Vec<ChaCha8Rng>,
+}
+
+impl Learned {
+    /// The networks and α, with placeholder optimisers and no streams, for a struct update.
+    fn networks(
+        policy: PolicyNetwork,
+        critic: TwinCritic,
+        critic_target: TwinCritic,
+        log_alpha: Tensor,
+    ) -> Self {
+        let empty = || {
+            Adam::new(
+                &Tensor::zeros([0], (Kind::Float, Device::Cpu)),
+                0.0,
+                (0.0, 0.0),
+                0.0,
+            )
+        };
+        Self {
+            policy,
+            critic,
+            critic_target,
+            log_alpha,
+            optimisers: [empty(), empty(), empty()],
+            rngs: Vec::new(),
+        }
     }
 }
 
