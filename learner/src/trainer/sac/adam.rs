@@ -38,6 +38,12 @@ impl Adam {
         }
     }
 
+    /// The same hyper-parameters and step count with other moments (one member's part of a
+    /// population's, or a stack of members').
+    pub fn with_moments(&self, m: Tensor, v: Tensor) -> Self {
+        Self { m, v, ..*self }
+    }
+
     /// One step on `params` with gradient `grad`, outside autograd.
     pub fn step(&mut self, params: &mut Tensor, grad: &Tensor) {
         tch::no_grad(|| {

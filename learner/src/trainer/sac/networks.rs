@@ -79,11 +79,6 @@ impl FlatParams {
         }
     }
 
-    /// Members whose parameters these are.
-    pub fn members(&self) -> usize {
-        self.members
-    }
-
     /// The tensor called `name` (all members), as a view of the flat parameters.
     pub fn get(&self, name: &str) -> Tensor {
         let (_, shape, offset) = self
@@ -156,21 +151,27 @@ impl FlatParams {
         tch::no_grad(|| Tensor::cat(&parts, 0))
     }
 
-    /// The parameters of member `member` alone, a one-member leaf copy.
-    pub fn member_params(&self, member: usize) -> Self {
+    /// The layout of the same tensors for `members` members.
+    fn layout_for(&self, members: usize) -> Vec<(String, Vec<i64>, i64)> {
         let mut layout = Vec::new();
         let mut offset = 0;
         for (name, shape, _) in &self.layout {
-            let mut one = shape.clone();
-            one[0] /= self.members as i64;
-            layout.push((name.clone(), one.clone(), offset));
-            offset += one.iter().product::<i64>();
+            let mut resized = shape.clone();
+            resized[0] = resized[0] / self.members as i64 * members as i64;
+            let numel = resized.iter().product::<i64>();
+            layout.push((name.clone(), resized, offset));
+            offset += numel;
         }
+        layout
+    }
+
+    /// The parameters of member `member` alone, a one-member leaf copy.
+    pub fn member_params(&self, member: usize) -> Self {
         Self {
             flat: self
                 .member_part(&self.flat.detach(), member)
                 .set_requires_grad(true),
-            layout,
+            layout: self.layout_for(1),
             members: 1,
         }
     }
@@ -192,17 +193,9 @@ impl FlatParams {
     pub fn stacked(members: &[&FlatParams]) -> Self {
         let one = members[0];
         let flats: Vec<Tensor> = members.iter().map(|m| m.flat.shallow_clone()).collect();
-        let mut layout = Vec::new();
-        let mut offset = 0;
-        for (name, shape, _) in &one.layout {
-            let mut all = shape.clone();
-            all[0] *= members.len() as i64;
-            layout.push((name.clone(), all.clone(), offset));
-            offset += all.iter().product::<i64>();
-        }
         Self {
             flat: Self::stack_parts(one, &flats).set_requires_grad(true),
-            layout,
+            layout: one.layout_for(members.len()),
             members: members.len(),
         }
     }

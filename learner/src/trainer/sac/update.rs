@@ -226,50 +226,32 @@ impl Sac {
     /// with the population's config and counters. What it learns from here on is what the member
     /// would have learnt in the population; this is how a population is checkpointed agent by agent.
     pub fn member(&self, member: usize) -> Sac {
-        let policy = self
-            .policy
-            .with_params(self.policy.params.member_params(member));
-        let critic = self
-            .critic
-            .with_params(self.critic.params.member_params(member));
-        let critic_target = self.critic_target.with_params(
-            self.critic_target
-                .params
-                .member_params(member)
-                .detached_copy(),
-        );
-        let log_alpha = self
-            .log_alpha
-            .detach()
-            .narrow(0, member as i64, 1)
-            .copy()
-            .set_requires_grad(true);
-        let pick = |opt: &Adam, part: &dyn Fn(&Tensor) -> Tensor| {
-            let m = part(&opt.m);
-            let mut one = self.adam_like(&m);
-            (one.m, one.v, one.steps) = (m, part(&opt.v), opt.steps);
-            one
+        let own = |params: &FlatParams, opt: &Adam| {
+            opt.with_moments(
+                params.member_part(&opt.m, member),
+                params.member_part(&opt.v, member),
+            )
         };
-        let policy_opt = pick(&self.policy_opt, &|t| {
-            self.policy.params.member_part(t, member)
-        });
-        let critic_opt = pick(&self.critic_opt, &|t| {
-            self.critic.params.member_part(t, member)
-        });
-        let alpha_opt = pick(&self.alpha_opt, &|t| t.narrow(0, member as i64, 1).copy());
+        let own_alpha = |t: &Tensor| t.detach().narrow(0, member as i64, 1).copy();
+        let target = self.critic_target.params.member_params(member);
         let learned = Learned {
-            optimisers: [policy_opt, critic_opt, alpha_opt],
+            policy: self
+                .policy
+                .with_params(self.policy.params.member_params(member)),
+            critic: self
+                .critic
+                .with_params(self.critic.params.member_params(member)),
+            critic_target: self.critic_target.with_params(target.detached_copy()),
+            log_alpha: own_alpha(&self.log_alpha).set_requires_grad(true),
+            optimisers: [
+                own(&self.policy.params, &self.policy_opt),
+                own(&self.critic.params, &self.critic_opt),
+                self.alpha_opt
+                    .with_moments(own_alpha(&self.alpha_opt.m), own_alpha(&self.alpha_opt.v)),
+            ],
             rngs: vec![self.rngs[member].clone()],
-            ..Learned::networks(policy, critic, critic_target, log_alpha)
         };
-        let dims = (self.obs_dim, self.act_dim);
-        Self::assemble(
-            self.config.clone(),
-            dims,
-            self.device,
-            self.updates_done,
-            learned,
-        )
+        self.assemble_like(learned)
     }
 
     /// The population whose member p is the single agent `members[p]`; all of them share the
@@ -295,57 +277,48 @@ impl Sac {
         let stack = |net: fn(&Sac) -> &FlatParams| {
             FlatParams::stacked(&members.iter().map(net).collect::<Vec<_>>())
         };
-        let policy = first.policy.with_params(stack(|m| &m.policy.params));
-        let critic = first.critic.with_params(stack(|m| &m.critic.params));
-        let critic_target = first
-            .critic_target
-            .with_params(stack(|m| &m.critic_target.params).detached_copy());
         let cat = |t: fn(&Sac) -> &Tensor| {
             let parts: Vec<Tensor> = members.iter().map(|m| t(m).detach()).collect();
             Tensor::cat(&parts, 0)
         };
-        let log_alpha = cat(|m| &m.log_alpha).set_requires_grad(true);
-        let moments = |opt: fn(&Sac) -> &Adam, one: &FlatParams| {
-            let part = |moment: fn(&Adam) -> &Tensor| {
+        let stacked_moments = |one: &FlatParams, opt: fn(&Sac) -> &Adam| {
+            let moment = |which: fn(&Adam) -> &Tensor| {
                 let parts: Vec<Tensor> = members
                     .iter()
-                    .map(|m| moment(opt(m)).shallow_clone())
+                    .map(|m| which(opt(m)).shallow_clone())
                     .collect();
                 FlatParams::stack_parts(one, &parts)
             };
-            (part(|a| &a.m), part(|a| &a.v))
+            opt(first).with_moments(moment(|a| &a.m), moment(|a| &a.v))
         };
-        let mut policy_opt = first.adam_like(&policy.params.flat);
-        (policy_opt.m, policy_opt.v) = moments(|m| &m.policy_opt, &first.policy.params);
-        let mut critic_opt = first.adam_like(&critic.params.flat);
-        (critic_opt.m, critic_opt.v) = moments(|m| &m.critic_opt, &first.critic.params);
-        let mut alpha_opt = first.adam_like(&log_alpha);
-        (alpha_opt.m, alpha_opt.v) = (cat(|m| &m.alpha_opt.m), cat(|m| &m.alpha_opt.v));
-        policy_opt.steps = first.policy_opt.steps;
-        critic_opt.steps = first.critic_opt.steps;
-        alpha_opt.steps = first.alpha_opt.steps;
         let learned = Learned {
-            optimisers: [policy_opt, critic_opt, alpha_opt],
+            policy: first.policy.with_params(stack(|m| &m.policy.params)),
+            critic: first.critic.with_params(stack(|m| &m.critic.params)),
+            critic_target: first
+                .critic_target
+                .with_params(stack(|m| &m.critic_target.params).detached_copy()),
+            log_alpha: cat(|m| &m.log_alpha).set_requires_grad(true),
+            optimisers: [
+                stacked_moments(&first.policy.params, |m| &m.policy_opt),
+                stacked_moments(&first.critic.params, |m| &m.critic_opt),
+                first
+                    .alpha_opt
+                    .with_moments(cat(|m| &m.alpha_opt.m), cat(|m| &m.alpha_opt.v)),
+            ],
             rngs: members.iter().map(|m| m.rngs[0].clone()).collect(),
-            ..Learned::networks(policy, critic, critic_target, log_alpha)
         };
-        let dims = (first.obs_dim, first.act_dim);
-        Self::assemble(
-            first.config.clone(),
-            dims,
-            first.device,
-            first.updates_done,
-            learned,
-        )
+        first.assemble_like(learned)
     }
 
-    /// A zero Adam state with this agent's hyper-parameters for parameters shaped like `params`.
-    fn adam_like(&self, params: &Tensor) -> Adam {
-        Adam::new(
-            params,
-            self.config.learning_rate,
-            (self.config.adam_beta1, self.config.adam_beta2),
-            self.config.adam_eps,
+    /// An agent with this one's config, dimensions, device and update count, and state `learned`.
+    fn assemble_like(&self, learned: Learned) -> Sac {
+        let dims = (self.obs_dim, self.act_dim);
+        Self::assemble(
+            self.config.clone(),
+            dims,
+            self.device,
+            self.updates_done,
+            learned,
         )
     }
 
@@ -597,33 +570,6 @@ struct Learned {
     log_alpha: Tensor,
     optimisers: [Adam; 3],
     rngs: Vec<ChaCha8Rng>,
-}
-
-impl Learned {
-    /// The networks and α, with placeholder optimisers and no streams, for a struct update.
-    fn networks(
-        policy: PolicyNetwork,
-        critic: TwinCritic,
-        critic_target: TwinCritic,
-        log_alpha: Tensor,
-    ) -> Self {
-        let empty = || {
-            Adam::new(
-                &Tensor::zeros([0], (Kind::Float, Device::Cpu)),
-                0.0,
-                (0.0, 0.0),
-                0.0,
-            )
-        };
-        Self {
-            policy,
-            critic,
-            critic_target,
-            log_alpha,
-            optimisers: [empty(), empty(), empty()],
-            rngs: Vec::new(),
-        }
-    }
 }
 
 /// The values of a `[P]` tensor.
