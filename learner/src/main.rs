@@ -85,7 +85,7 @@ async fn main() -> anyhow::Result<()> {
                 Duration::from_secs(30),
             );
             let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-            let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+            let (state, inbox) = SharedState::new(run, RunCounters::new(), vec![limiter]);
             let auth = common::auth::RequireToken::from_env()?;
             tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
             let leases = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());

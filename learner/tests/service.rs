@@ -18,7 +18,7 @@ use learner::service::rate_limiter::RateLimiter;
 use learner::service::server;
 use learner::service::state::{CompletedEpisode, RunDescription, SharedState};
 use learner::service::state::{EventInbox, RunEvent};
-use learner::service::task_board::WorkItem;
+use learner::service::task_board::{AgentTag, WorkItem};
 use learner::service::{LearnerService, PROTOCOL_VERSION};
 use tokio_stream::StreamExt;
 use tonic::transport::Channel;
@@ -59,10 +59,17 @@ fn next_committed(events: &Receiver<RunEvent>, limit: Duration) -> Option<Comple
 }
 
 async fn start(lease: Duration) -> Harness {
+    start_population(lease, 1).await
+}
+
+/// A service for a population of `agents` agents.
+async fn start_population(lease: Duration, agents: usize) -> Harness {
     let env = EnvConfig::default();
     let run = RunDescription::new(&env, "test".into(), 7, lease);
-    let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-    let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+    let limiters = (0..agents)
+        .map(|_| Arc::new(RateLimiter::new(&Default::default(), &Default::default())))
+        .collect();
+    let (state, inbox) = SharedState::new(run, RunCounters::new(), limiters);
     let events = relay_events(inbox);
     let (listener, addr) = server::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
@@ -142,6 +149,7 @@ fn batch(
         next_observations: vec![0.5; count * obs],
         truncated: (0..count).map(|i| i + 1 == count).collect(),
         terminal: vec![false; count],
+        agent: 0,
     }
 }
 
@@ -168,7 +176,7 @@ async fn malformed_batches_are_refused_and_good_ones_commit_exactly_once() {
     let mut h = start(Duration::from_secs(30)).await;
     let (actor, obs, act) = register(&mut h.client).await;
     assert_eq!((obs, act), (24, 4));
-    h.state.enqueue([WorkItem::expert(99)]);
+    h.state.enqueue([WorkItem::expert(AgentTag::default(), 99)]);
     let task_id = lease_task(&mut h.client, actor).await;
 
     // Good batches 0 and 1, with 1 sent twice (a retried stream).
@@ -271,7 +279,7 @@ async fn malformed_batches_are_refused_and_good_ones_commit_exactly_once() {
 async fn an_abandoned_task_is_reissued_and_its_transitions_never_commit() {
     let mut h = start(Duration::from_millis(300)).await;
     let (dead, obs, act) = register(&mut h.client).await;
-    h.state.enqueue([WorkItem::expert(5)]);
+    h.state.enqueue([WorkItem::expert(AgentTag::default(), 5)]);
     let abandoned = lease_task(&mut h.client, dead).await;
     h.client
         .push_transitions(tokio_stream::iter(vec![batch(
@@ -338,7 +346,8 @@ async fn an_actor_without_work_is_reported_and_gets_the_episode_the_orchestrator
     );
     // The orchestrator's answer: a training episode. The waiting call (or, on a slow machine, the
     // actor's next one) leases it.
-    h.state.enqueue([WorkItem::training(1, 31)]);
+    h.state
+        .enqueue([WorkItem::training(AgentTag::default(), 1, 31)]);
     let mut reply = pending.await.unwrap();
     if matches!(reply, Some(next_task_reply::Reply::Wait(_))) {
         reply = ask(h.client.clone()).await;
@@ -359,7 +368,7 @@ async fn an_actor_without_work_is_reported_and_gets_the_episode_the_orchestrator
 async fn a_closed_board_commits_nothing_and_asks_actors_to_wait() {
     let mut h = start(Duration::from_secs(30)).await;
     let (actor, obs, act) = register(&mut h.client).await;
-    h.state.enqueue([WorkItem::expert(3)]);
+    h.state.enqueue([WorkItem::expert(AgentTag::default(), 3)]);
     let task_id = lease_task(&mut h.client, actor).await;
     h.client
         .push_transitions(tokio_stream::iter(vec![batch(
@@ -439,14 +448,15 @@ async fn watchers_get_the_newest_weights_first_and_act_uses_them() {
         count: 2,
         observations: vec![0.5; 2 * obs],
         deterministic: true,
+        agent: 0,
     };
     let status = h.client.act(request.clone()).await.unwrap_err();
     assert_eq!(status.code(), tonic::Code::FailedPrecondition);
 
-    h.state
+    h.state.agents[0]
         .weights
         .publish(1, 10, tiny_policy_weights(obs, act));
-    h.state
+    h.state.agents[0]
         .weights
         .publish(2, 20, tiny_policy_weights(obs, act));
     let mut stream = h
@@ -457,7 +467,7 @@ async fn watchers_get_the_newest_weights_first_and_act_uses_them() {
         .into_inner();
     let first = stream.next().await.unwrap().unwrap();
     assert_eq!(first.version, 2, "newest version first");
-    h.state
+    h.state.agents[0]
         .weights
         .publish(3, 30, tiny_policy_weights(obs, act));
     let next = stream.next().await.unwrap().unwrap();
@@ -471,4 +481,69 @@ async fn watchers_get_the_newest_weights_first_and_act_uses_them() {
     for a in &reply.actions {
         assert!((a - expected).abs() < 1e-5, "{a} vs {expected}");
     }
+}
+
+#[tokio::test]
+async fn a_population_streams_every_agents_weights_and_acts_with_the_one_asked_for() {
+    let mut h = start_population(Duration::from_secs(30), 2).await;
+    let (actor, obs, act) = register(&mut h.client).await;
+    h.state.agents[0]
+        .weights
+        .publish(1, 10, tiny_policy_weights(obs, act));
+    h.state.agents[1]
+        .weights
+        .publish(1, 10, tiny_policy_weights(obs, act));
+    assert_eq!(h.state.policy_version(), 1);
+    let mut stream = h
+        .client
+        .watch_weights(WatchWeightsRequest { actor_id: actor })
+        .await
+        .unwrap()
+        .into_inner();
+    let mut seen = Vec::new();
+    for _ in 0..2 {
+        let w = stream.next().await.unwrap().unwrap();
+        assert_eq!(w.agents, 2);
+        seen.push((w.agent, w.version));
+    }
+    seen.sort();
+    assert_eq!(seen, vec![(0, 1), (1, 1)], "every agent's newest at once");
+    h.state.agents[1]
+        .weights
+        .publish(2, 20, tiny_policy_weights(obs, act));
+    let next = stream.next().await.unwrap().unwrap();
+    assert_eq!((next.agent, next.version), (1, 2));
+    assert_eq!(h.state.policy_version(), 1, "the lowest agent's newest");
+
+    let request = ActRequest {
+        actor_id: actor,
+        observation_dim: obs as u32,
+        count: 1,
+        observations: vec![0.5; obs],
+        deterministic: true,
+        agent: 1,
+    };
+    let reply = h.client.act(request.clone()).await.unwrap().into_inner();
+    assert_eq!(reply.policy_version, 2, "agent 1's newest");
+    let status = h
+        .client
+        .act(ActRequest {
+            agent: 2,
+            ..request
+        })
+        .await
+        .unwrap_err();
+    assert_eq!(status.code(), tonic::Code::InvalidArgument);
+    assert!(
+        status.message().contains("agent 2 does not exist"),
+        "{}",
+        status.message()
+    );
+    let reply = h
+        .client
+        .status(StatusRequest { actor_id: 0 })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!((reply.agents, reply.policy_version), (2, 1));
 }

@@ -40,6 +40,7 @@ class Task:
     episode_seed: int
     lease_s: float
     min_policy_version: int
+    agent: int = 0
 
 
 @dataclass
@@ -144,7 +145,7 @@ class ExternalSimulator:
         pb2 = session.pb2
         try:
             if session.local_policy:
-                version = session.policy.version if session.policy else 0
+                version = session.held_version()
             else:
                 version = session.call("Status", pb2.StatusRequest(actor_id=session.actor_id)).policy_version
             return session.call("NextTask", pb2.NextTaskRequest(actor_id=session.actor_id, policy_version=version))
@@ -156,7 +157,9 @@ class ExternalSimulator:
         work = task.WhichOneof("work")
         if work != "collect_training":
             raise RuntimeError(f"task {task.task_id}: an external simulator runs training tasks only, got {work}")
-        return Task(task.task_id, task.episode_seed, task.lease_s, task.collect_training.min_policy_version)
+        return Task(
+            task.task_id, task.episode_seed, task.lease_s, task.collect_training.min_policy_version, task.agent
+        )
 
     def _run_episode(self, session: LearnerSession, run: RunInfo, task: Task, rng: np.random.Generator) -> None:
         episode = _Episode(task)
@@ -183,13 +186,13 @@ class ExternalSimulator:
     ) -> tuple[np.ndarray, int]:
         """A sampled action for `obs` and the policy version that chose it."""
         if session.local_policy:
-            policy = session.wait_for_policy(task.min_policy_version)
+            policy = session.wait_for_policy(task.min_policy_version, task.agent)
             return policy.act(obs, rng).astype(np.float32), policy.version
         reply = session.call(
             "Act",
             session.pb2.ActRequest(
                 actor_id=run.actor_id, observation_dim=run.observation_dim, count=1,
-                observations=obs.tolist(), deterministic=False,
+                observations=obs.tolist(), deterministic=False, agent=task.agent,
             ),
         )
         return np.array(reply.actions, dtype=np.float32), reply.policy_version
@@ -201,6 +204,7 @@ class ExternalSimulator:
             task_id=episode.task.task_id,
             policy_version=episode.policy_version,
             sequence=episode.batches_sent,
+            agent=episode.task.agent,
             observation_dim=run.observation_dim,
             action_dim=run.action_dim,
             count=len(rows),

@@ -63,8 +63,10 @@ class LearnerSession:
         self.local_policy = local_policy
         self.heartbeats = heartbeats
         self.run: RunInfo | None = None
-        self.policy: NumpyPolicy | None = None
+        # The newest policy of each agent (one agent unless the learner trains a population).
+        self.policies: dict[int, NumpyPolicy] = {}
         self._policy_changed = threading.Condition()
+        self._agents = 1
         self._stop = threading.Event()
         self._forgotten = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -120,15 +122,28 @@ class LearnerSession:
                     raise TaskLost(error.details) from error
             raise
 
-    def wait_for_policy(self, min_version: int) -> NumpyPolicy:
-        """The local policy, once one of at least `min_version` has arrived."""
+    @property
+    def policy(self) -> NumpyPolicy | None:
+        """The local policy of agent 0 (the only one unless the learner trains a population)."""
+        return self.policies.get(0)
+
+    def held_version(self) -> int:
+        """What NextTask claims: the lowest of the agents' newest versions (0 until every agent's
+        policy has arrived)."""
         with self._policy_changed:
-            while self.policy is None or self.policy.version < min_version:
+            if not self.policies or len(self.policies) < self._agents:
+                return 0
+            return min(p.version for p in self.policies.values())
+
+    def wait_for_policy(self, min_version: int, agent: int = 0) -> NumpyPolicy:
+        """The local policy of `agent`, once one of at least `min_version` has arrived."""
+        with self._policy_changed:
+            while agent not in self.policies or self.policies[agent].version < min_version:
                 self.check()
                 if self._weights_error is not None:
                     raise RuntimeError(f"cannot run the broadcast policy: {self._weights_error}")
                 self._policy_changed.wait(timeout=0.5)
-            return self.policy
+            return self.policies[agent]
 
     def close(self) -> None:
         """Stops the background threads and closes the channel."""
@@ -174,7 +189,8 @@ class LearnerSession:
             for weights in self._watch:
                 policy = NumpyPolicy(weights.weights, weights.version)
                 with self._policy_changed:
-                    self.policy = policy
+                    self.policies[weights.agent] = policy
+                    self._agents = max(1, weights.agents)
                     self._policy_changed.notify_all()
         except ValueError as error:
             log.error("broadcast weights cannot be read: %s", error)

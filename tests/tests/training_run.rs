@@ -30,6 +30,7 @@ fn rogue_batch(actor_id: u64, task_id: u64, obs: u32) -> TransitionBatch {
         next_observations: vec![0.0; obs as usize],
         truncated: vec![true],
         terminal: vec![false],
+        agent: 0,
     }
 }
 

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, RwLock};
+use std::sync::Arc;
 use std::time::Duration;
 
 use common::auth::BearerToken;
@@ -13,6 +13,8 @@ use common::proto::learner_client::LearnerClient;
 use common::proto::{Capabilities, RegisterRequest, StatusRequest, WatchWeightsRequest};
 use common::shutdown::Shutdown;
 use tokio_stream::StreamExt;
+
+use super::policy_set::SharedPolicy;
 use tonic::codegen::InterceptedService;
 use tonic::transport::{Channel, Endpoint};
 
@@ -267,9 +269,6 @@ pub async fn heartbeat(session: Session, period: Duration, stop: Arc<AtomicBool>
     }
 }
 
-/// The newest policy the actor holds: version and network.
-pub type SharedPolicy = Arc<RwLock<Option<(u64, MlpPolicy)>>>;
-
 /// Follows `WatchWeights` until `stop` is raised, re-subscribing with backoff when the stream breaks.
 pub async fn follow_weights(session: Session, policy: SharedPolicy, stop: Arc<AtomicBool>) {
     let mut backoff = Backoff::default();
@@ -287,12 +286,14 @@ pub async fn follow_weights(session: Session, policy: SharedPolicy, stop: Arc<At
                     match decode_weights(&weights.weights, "broadcast weights")
                         .and_then(|t| MlpPolicy::from_tensors(&t))
                     {
-                        Ok(network) => {
-                            *policy.write().unwrap_or_else(|e| e.into_inner()) =
-                                Some((weights.version, network));
-                        }
+                        Ok(network) => policy.write().unwrap_or_else(|e| e.into_inner()).insert(
+                            weights.agents,
+                            weights.agent,
+                            weights.version,
+                            network,
+                        ),
                         Err(reason) => {
-                            tracing::error!(version = weights.version, %reason, "bad weights")
+                            tracing::error!(version = weights.version, agent = weights.agent, %reason, "bad weights")
                         }
                     }
                 }

@@ -14,6 +14,7 @@
 //! * Every environment of one actor shares the process's Mann boxes and LUT.
 
 pub mod connection;
+pub mod policy_set;
 pub mod task_runner;
 
 use std::path::PathBuf;
@@ -27,7 +28,8 @@ use common::shutdown::{Shutdown, StopSignals};
 
 use crate::env::{MannSource, WindFarmEnv};
 use crate::physics::dwm::DwmConfig;
-use connection::{Backoff, SharedPolicy};
+use connection::Backoff;
+use policy_set::SharedPolicy;
 use task_runner::{TaskContext, TaskOutcome};
 
 /// Arguments of `actor work`.
@@ -116,7 +118,7 @@ pub fn run(args: WorkerArgs) -> anyhow::Result<()> {
         else {
             return Ok(());
         };
-        let policy: SharedPolicy = Arc::new(RwLock::new(None));
+        let policy: SharedPolicy = Arc::new(RwLock::new(Default::default()));
         let session_stop = Arc::new(AtomicBool::new(false));
         let follower = runtime.spawn(connection::follow_weights(
             session.clone(),
@@ -190,8 +192,7 @@ fn environment_loop(ctx: &TaskContext<'_>, mut env: WindFarmEnv) -> anyhow::Resu
             .policy
             .read()
             .unwrap_or_else(|e| e.into_inner())
-            .as_ref()
-            .map_or(0, |(v, _)| *v);
+            .held_version();
         let mut client = ctx.session.client.clone();
         let request = NextTaskRequest {
             actor_id: ctx.session.actor_id,

@@ -30,7 +30,8 @@ use common::transitions::Transitions;
 use tokio::runtime::Handle;
 use tokio_stream::wrappers::ReceiverStream;
 
-use super::connection::{Session, SharedPolicy};
+use super::connection::Session;
+use super::policy_set::SharedPolicy;
 use crate::env::conditions::{evaluation_grid, sample_training};
 use crate::env::controllers::{
     Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
@@ -101,9 +102,10 @@ fn expert_controller(env: &WindFarmEnv) -> Box<dyn Controller> {
     })))
 }
 
-/// Waits until the actor holds a policy of at least `min_version`; returns it.
+/// Waits until the actor holds a policy of `agent` of at least `min_version`; returns it.
 fn policy_at_least(
     ctx: &TaskContext<'_>,
+    agent: u32,
     min_version: u64,
 ) -> Option<(u64, common::policy::MlpPolicy)> {
     loop {
@@ -111,7 +113,7 @@ fn policy_at_least(
             .policy
             .read()
             .unwrap_or_else(|e| e.into_inner())
-            .as_ref()
+            .get(agent)
         {
             if *version >= min_version {
                 return Some((*version, network.clone()));
@@ -132,6 +134,8 @@ pub fn run_task(
 ) -> anyhow::Result<TaskOutcome> {
     let work = task.work.as_ref().context("task without work")?;
     let config = env.config().clone();
+    // The agent's run seed (a population's agents each have their own), else the session's.
+    let run_seed = task.run_seed.unwrap_or(ctx.session.run_seed);
     let (mut controller, conditions, policy_version, sends_transitions): (
         Box<dyn Controller>,
         Conditions,
@@ -140,17 +144,19 @@ pub fn run_task(
     ) = match work {
         task::Work::CollectExpert(_) => (
             expert_controller(env),
-            sample_training(&config, ctx.session.run_seed, task.episode_seed),
+            sample_training(&config, run_seed, task.episode_seed),
             0,
             true,
         ),
         task::Work::CollectTraining(training) => {
-            let Some((version, network)) = policy_at_least(ctx, training.min_policy_version) else {
+            let Some((version, network)) =
+                policy_at_least(ctx, task.agent, training.min_policy_version)
+            else {
                 return Ok(TaskOutcome::Abandoned);
             };
             (
                 Box::new(PolicyController::new(network, true, &config)?),
-                sample_training(&config, ctx.session.run_seed, task.episode_seed),
+                sample_training(&config, run_seed, task.episode_seed),
                 version,
                 true,
             )
@@ -181,12 +187,13 @@ pub fn run_task(
                     )
                 }
                 ControllerKind::Policy => {
-                    let Some((version, network)) = policy_at_least(ctx, evaluate.policy_version)
+                    let Some((version, network)) =
+                        policy_at_least(ctx, task.agent, evaluate.policy_version)
                     else {
                         return Ok(TaskOutcome::Abandoned);
                     };
                     let controller = PolicyController::new(network, evaluate.stochastic, &config)?
-                        .with_sampling_salt(ctx.session.run_seed);
+                        .with_sampling_salt(run_seed);
                     (Box::new(controller), version)
                 }
                 kind @ (ControllerKind::Constant | ControllerKind::Replay) => {
@@ -238,6 +245,7 @@ pub fn run_task(
                     task_id: task.task_id,
                     policy_version,
                     sequence: batches_sent,
+                    agent: task.agent,
                 };
                 let batch = pending.take().into_wire(header);
                 stream_open = sender.blocking_send(batch).is_ok();

@@ -18,6 +18,8 @@ pub struct BatchHeader {
     pub policy_version: u64,
     /// Position of the batch within its task, from 0.
     pub sequence: u32,
+    /// The agent whose policy chose the actions (the task's; 0 in a single-agent run).
+    pub agent: u32,
 }
 
 /// Why a wire batch does not convert.
@@ -51,6 +53,7 @@ impl Transitions {
             task_id: batch.task_id,
             policy_version: batch.policy_version,
             sequence: batch.sequence,
+            agent: batch.agent,
         };
         let flags = |values: Vec<bool>| values.into_iter().map(flag).collect();
         let transitions = Self {
@@ -75,6 +78,7 @@ impl Transitions {
             task_id: header.task_id,
             policy_version: header.policy_version,
             sequence: header.sequence,
+            agent: header.agent,
             observation_dim: self.obs_dim as u32,
             action_dim: self.act_dim as u32,
             count: self.rewards.len() as u32,
@@ -98,6 +102,7 @@ mod tests {
         task_id: 17,
         policy_version: 5,
         sequence: 2,
+        agent: 1,
     };
 
     fn rows() -> Transitions {

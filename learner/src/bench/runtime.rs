@@ -25,7 +25,7 @@ use crate::service::counters::RunCounters;
 use crate::service::rate_limiter::RateLimiter;
 use crate::service::state::RunEvent;
 use crate::service::state::{RunDescription, SharedState};
-use crate::service::task_board::WorkItem;
+use crate::service::task_board::{AgentTag, WorkItem};
 use crate::service::{LearnerService, PROTOCOL_VERSION};
 
 /// Options of `learner bench ingest`.
@@ -75,7 +75,7 @@ impl BenchServer {
         let env = EnvConfig::default();
         let run = RunDescription::new(&env, "bench".into(), 0, Duration::from_secs(600));
         let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-        let (state, inbox) = SharedState::new(run, RunCounters::new(), limiter);
+        let (state, inbox) = SharedState::new(run, RunCounters::new(), vec![limiter]);
         let (listener, addr) = crate::service::server::bind("127.0.0.1:0".parse()?).await?;
         tokio::spawn(crate::service::server::serve(
             listener,
@@ -134,7 +134,7 @@ pub async fn ingest(args: &IngestBench) -> anyhow::Result<f64> {
         clients.push(tokio::spawn(async move {
             let mut committed = 0u64;
             while Instant::now() < deadline {
-                state.enqueue([WorkItem::expert(0)]);
+                state.enqueue([WorkItem::expert(AgentTag::default(), 0)]);
                 let next = client
                     .next_task(NextTaskRequest {
                         actor_id,
@@ -196,6 +196,7 @@ pub(crate) fn bench_batch(
         next_observations: vec![0.1; count * 24],
         truncated: vec![false; count],
         terminal: vec![false; count],
+        agent: 0,
     }
 }
 
@@ -224,7 +225,7 @@ pub async fn fanout(args: &FanoutBench) -> anyhow::Result<f64> {
     let server = BenchServer::start().await?;
     let (state, endpoint) = (&server.state, server.endpoint.as_str());
     let bytes = paper_policy_bytes();
-    state.weights.publish(1, 0, bytes.clone());
+    state.agents[0].weights.publish(1, 0, bytes.clone());
     let (seen_tx, mut seen_rx) = tokio::sync::mpsc::unbounded_channel::<(u64, Instant)>();
     for _ in 0..args.subscribers {
         let (mut client, actor_id) = register(endpoint).await?;
@@ -248,7 +249,7 @@ pub async fn fanout(args: &FanoutBench) -> anyhow::Result<f64> {
     let mut total = Duration::ZERO;
     for version in 2..2 + args.versions {
         let published = Instant::now();
-        state.weights.publish(version, 0, bytes.clone());
+        state.agents[0].weights.publish(version, 0, bytes.clone());
         let mut received = 0;
         let mut last = published;
         while received < args.subscribers {

@@ -6,6 +6,7 @@
 //! * [`train`]: `learner train`: serve, orchestrate, shut down; [`existing`]: `--resume-existing`.
 //! * [`local_actors`]: actor processes started by `--local-actors N`.
 //! * [`plots`]: the learning-curve figure.
+//! * [`population`]: which runs can train together as one population.
 //! * [`eval_csv`], [`metrics_csv`], [`pretrain_csv`]: the row structs of the run's CSV files.
 //! * [`series`]: the per-step series of every evaluation round.
 //! * [`export`]: `learner export-policy`, a checkpoint's actor as a policy file.
@@ -18,6 +19,7 @@ pub mod export;
 pub mod local_actors;
 pub mod metrics_csv;
 pub mod plots;
+pub mod population;
 pub mod pretrain_csv;
 pub mod series;
 pub mod train;

@@ -6,7 +6,7 @@
 //! [`ACTOR_GRACE`]). This function returns only when all of them are done.
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -24,7 +24,7 @@ use crate::service::state::relay_shutdown;
 use crate::service::state::{RunDescription, SharedState};
 use crate::service::LearnerService;
 use crate::trainer::orchestrator::progress::RunProgress;
-use crate::trainer::orchestrator::{Orchestrator, RunOutcome, Start};
+use crate::trainer::orchestrator::{AgentSetup, Orchestrator, RunOutcome, Start};
 
 /// Arguments of `learner train`.
 #[derive(Debug, clap::Args)]
@@ -40,6 +40,12 @@ pub struct TrainArgs {
     /// (a finished run is left as it is): the command line for containers that get restarted.
     #[arg(long, conflicts_with = "resume")]
     pub resume_existing: bool,
+    /// Train the runs in these folders (each holding its `config.toml`, as `learner study`
+    /// writes them) as one population: one learner, one actor pool, the agents' networks
+    /// stacked (docs/training.md, "Populations"). Each run continues from its newest checkpoint
+    /// if it has one; the runs may differ only in name, seed, arm and demonstration episodes.
+    #[arg(long, num_args = 1.., value_name = "RUN_DIR", conflicts_with_all = ["config", "resume", "resume_existing"])]
+    pub population: Vec<PathBuf>,
     /// Folder that holds run folders.
     #[arg(long, default_value = "runs")]
     pub runs_dir: PathBuf,
@@ -63,42 +69,51 @@ pub struct TrainArgs {
     pub metrics_listen: Option<SocketAddr>,
 }
 
-/// A run ready to start: config, folder and where it starts.
-struct Prepared {
-    config: RunConfig,
-    run: RunDir,
-    start: Start,
-}
-
-fn prepare(args: &TrainArgs) -> anyhow::Result<Prepared> {
-    if let Some(folder) = &args.resume {
-        let run = RunDir::open(folder)?;
-        let config = RunConfig::from_file(&run.config())?;
-        let Some(latest) = run.latest_checkpoint()? else {
-            // Stopped before pretraining finished: the demonstrations are all there is to keep,
-            // and phase 1 uses them again.
-            anyhow::ensure!(
-                run.demos().is_file(),
-                "{} has no checkpoint and no demonstrations yet; start it again without --resume",
-                folder.display()
-            );
-            tracing::info!("no checkpoint yet: starting again from the stored demonstrations");
-            return Ok(Prepared {
-                config,
-                run,
-                start: Start::Fresh,
-            });
-        };
-        let (sac, replay) = crate::trainer::checkpoint::load(&latest, tch::Device::Cpu)?;
-        let replay =
-            replay.with_context(|| format!("{}: no replay buffer saved", latest.display()))?;
-        let progress = RunProgress::load(&latest)?;
-        tracing::info!(checkpoint = %latest.display(), env_steps = progress.env_steps, updates = sac.updates_done, interrupted = progress.interrupted, "resuming");
-        return Ok(Prepared {
+/// The run in `folder` as it stands: from its newest checkpoint, from its stored demonstrations
+/// (stopped before pretraining finished) or, with `fresh_ok`, from the start.
+fn existing_agent(folder: &Path, fresh_ok: bool) -> anyhow::Result<AgentSetup> {
+    let run = RunDir::open(folder)?;
+    let config = RunConfig::from_file(&run.config())?;
+    let Some(latest) = run.latest_checkpoint()? else {
+        // Stopped before pretraining finished: the demonstrations are all there is to keep,
+        // and phase 1 uses them again.
+        anyhow::ensure!(
+            fresh_ok || run.demos().is_file(),
+            "{} has no checkpoint and no demonstrations yet; start it again without --resume",
+            folder.display()
+        );
+        tracing::info!(run = %folder.display(), "no checkpoint yet: starting from the beginning (stored demonstrations are used)");
+        return Ok(AgentSetup {
             config,
             run,
-            start: Start::Checkpoint(Box::new((sac, replay, progress))),
+            start: Start::Fresh,
         });
+    };
+    let (sac, replay) = crate::trainer::checkpoint::load(&latest, tch::Device::Cpu)?;
+    let replay = replay.with_context(|| format!("{}: no replay buffer saved", latest.display()))?;
+    let progress = RunProgress::load(&latest)?;
+    tracing::info!(checkpoint = %latest.display(), env_steps = progress.env_steps, updates = sac.updates_done, interrupted = progress.interrupted, "resuming");
+    Ok(AgentSetup {
+        config,
+        run,
+        start: Start::Checkpoint(Box::new((sac, replay, progress))),
+    })
+}
+
+/// The agents `args` asks for: one run (new or resumed) or the population of `--population`.
+fn prepare(args: &TrainArgs) -> anyhow::Result<Vec<AgentSetup>> {
+    if !args.population.is_empty() {
+        let agents = args
+            .population
+            .iter()
+            .map(|folder| existing_agent(folder, true))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let configs: Vec<RunConfig> = agents.iter().map(|a| a.config.clone()).collect();
+        crate::run::population::check(&configs)?;
+        return Ok(agents);
+    }
+    if let Some(folder) = &args.resume {
+        return Ok(vec![existing_agent(folder, false)?]);
     }
     let config = match &args.config {
         Some(path) => RunConfig::from_file(path)?,
@@ -113,11 +128,19 @@ fn prepare(args: &TrainArgs) -> anyhow::Result<Prepared> {
     }
     let run = RunDir::create(&root)?;
     std::fs::write(run.config(), config.to_toml_string())?;
-    Ok(Prepared {
+    Ok(vec![AgentSetup {
         config,
         run,
         start: Start::Fresh,
-    })
+    }])
+}
+
+/// Where agent `setup` starts: `(env_steps, updates)`.
+fn start_counts(setup: &AgentSetup) -> (u64, u64) {
+    match &setup.start {
+        Start::Checkpoint(parts) => (parts.2.env_steps, parts.0.updates_done),
+        Start::Fresh => (0, 0),
+    }
 }
 
 /// How long local actors get to exit after SIGTERM before they are killed.
@@ -141,35 +164,42 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
             }
         }
     }
-    let prepared = prepare(&args)?;
+    let agents = prepare(&args)?;
     let threads = args.threads.unwrap_or(if args.local_actors > 0 {
         1
     } else {
         num_threads()
     });
     crate::trainer::torch_setup::set_threads(threads);
-    let Prepared { config, run, start } = prepared;
-    let (env_steps, updates) = match &start {
-        Start::Checkpoint(parts) => (parts.2.env_steps, parts.0.updates_done),
-        Start::Fresh => (0, 0),
-    };
-    let limiter = Arc::new(RateLimiter::resumed(
-        &config.sac,
-        &config.rate_limiter,
-        env_steps,
-        updates,
-    ));
+    let limiters = agents
+        .iter()
+        .map(|agent| {
+            let (env_steps, updates) = start_counts(agent);
+            Arc::new(RateLimiter::resumed(
+                &agent.config.sac,
+                &agent.config.rate_limiter,
+                env_steps,
+                updates,
+            ))
+        })
+        .collect();
     let counters = RunCounters::new();
-    counters
-        .updates_done
-        .store(updates, std::sync::atomic::Ordering::Relaxed);
+    counters.updates_done.store(
+        start_counts(&agents[0]).1,
+        std::sync::atomic::Ordering::Relaxed,
+    );
+    let config = agents[0].config.clone();
+    let run_name = match agents.len() {
+        1 => config.name.clone(),
+        n => format!("{} and {} more (population)", config.name, n - 1),
+    };
     let description = RunDescription::new(
         &config.env,
-        config.name.clone(),
+        run_name,
         config.seed,
         Duration::from_secs_f64(config.service.lease_s),
     );
-    let (state, inbox) = SharedState::new(description, counters, limiter);
+    let (state, inbox) = SharedState::new(description, counters, limiters);
     tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
 
     let listen = match args.listen {
@@ -185,7 +215,8 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
     let tls = args.tls.config()?;
     let (listener, bound) = crate::service::server::bind(listen).await?;
     println!("listening on {bound}");
-    tracing::info!(%bound, run = %run.root().display(), token = auth.is_enabled(), tls = tls.is_some(), "learner serving");
+    let run_root = agents[0].run.root().to_path_buf();
+    tracing::info!(%bound, run = %run_root.display(), agents = agents.len(), token = auth.is_enabled(), tls = tls.is_some(), "learner serving");
     let metrics = match args.metrics_listen {
         Some(addr) => {
             let server = crate::service::metrics_server::start(addr, state.clone())
@@ -214,7 +245,7 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
     ));
     let actors = if args.local_actors > 0 {
         // Boxes depend on `env.boxes` only, so the runs in one folder (a study) share them.
-        let box_cache = run.root().parent().unwrap_or(run.root()).join("box-cache");
+        let box_cache = run_root.parent().unwrap_or(&run_root).join("box-cache");
         Some(LocalActors::spawn(
             args.local_actors,
             args.envs,
@@ -224,8 +255,16 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
     } else {
         None
     };
-    let folder = run.root().to_path_buf();
-    let orchestrator = Orchestrator::new(config, run, state, inbox, start, shutdown.clone())?;
+    let resume_line = if agents.len() == 1 {
+        format!("--resume {}", run_root.display())
+    } else {
+        let folders: Vec<String> = agents
+            .iter()
+            .map(|a| a.run.root().display().to_string())
+            .collect();
+        format!("--population {}", folders.join(" "))
+    };
+    let orchestrator = Orchestrator::new(agents, state, inbox, shutdown.clone())?;
     let mut work = tokio::task::spawn_blocking(move || orchestrator.run());
     let outcome = tokio::select! {
         outcome = &mut work => outcome,
@@ -249,10 +288,7 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
     server.await.context("server task")??;
     drop(metrics);
     if outcome? == RunOutcome::Stopped {
-        tracing::info!(
-            "stopped; continue with: learner train --resume {}",
-            folder.display()
-        );
+        tracing::info!("stopped; continue with: learner train {resume_line}");
     }
     Ok(())
 }

@@ -126,8 +126,10 @@ impl RunCounters {
             updates_done: read(&self.updates_done),
             // The broadcast (`WeightsBroadcast`) owns the version; the service fills it in.
             policy_version: 0,
-            // The rate limiter owns the insert count; the service fills it in.
+            // The rate limiters own the insert counts; the service fills them in.
             env_steps: 0,
+            // The service knows its agents and fills this in.
+            agents: 0,
             episodes_completed: read(&self.episodes_completed),
             tasks_reissued: read(&self.tasks_reissued),
             batches_rejected: read(&self.batches_rejected),

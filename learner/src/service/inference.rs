@@ -2,8 +2,9 @@
 //!
 //! It uses the same plain-Rust forward pass as the actors (`common::policy`), on the newest
 //! broadcast weights, so that a remote simulator and a local actor act identically for the same
-//! weights. The decoded network is cached per version.
+//! weights. The decoded network is cached per agent and version.
 
+use std::collections::HashMap;
 use std::sync::Mutex;
 
 use common::policy::{decode_weights, MlpPolicy};
@@ -12,16 +13,16 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tonic::Status;
 
-/// Decoded policy of the newest version, plus the RNG for sampled actions.
+/// Decoded policy of each agent's newest version, plus the RNG for sampled actions.
 pub struct RemotePolicy {
-    cached: Mutex<Option<(u64, MlpPolicy)>>,
+    cached: Mutex<HashMap<u32, (u64, MlpPolicy)>>,
     rng: Mutex<ChaCha8Rng>,
 }
 
 impl Default for RemotePolicy {
     fn default() -> Self {
         Self {
-            cached: Mutex::new(None),
+            cached: Mutex::new(HashMap::new()),
             rng: Mutex::new(ChaCha8Rng::seed_from_u64(0x0041_4354)),
         }
     }
@@ -36,14 +37,14 @@ impl RemotePolicy {
         request: &ActRequest,
     ) -> Result<(u64, u32, Vec<f32>), Status> {
         let mut cached = self.cached.lock().unwrap_or_else(|e| e.into_inner());
-        if cached.as_ref().map(|(v, _)| *v) != Some(weights.version) {
+        if cached.get(&weights.agent).map(|(v, _)| *v) != Some(weights.version) {
             let tensors = decode_weights(&weights.weights, "broadcast weights")
                 .map_err(|e| Status::internal(e.to_string()))?;
             let policy =
                 MlpPolicy::from_tensors(&tensors).map_err(|e| Status::internal(e.to_string()))?;
-            *cached = Some((weights.version, policy));
+            cached.insert(weights.agent, (weights.version, policy));
         }
-        let (_, policy) = cached.as_mut().expect("cached above");
+        let (_, policy) = cached.get_mut(&weights.agent).expect("cached above");
         let obs_dim = request.observation_dim as usize;
         if policy.obs_dim() != obs_dim {
             return Err(Status::failed_precondition(format!(

@@ -109,7 +109,7 @@ impl Collector for RunMetrics {
         let state = &self.state;
         let counters = &state.counters;
         let read = |c: &std::sync::atomic::AtomicU64| c.load(Ordering::Relaxed);
-        let env_steps = state.limiter.inserted();
+        let env_steps = state.env_steps();
         let updates = read(&counters.updates_done);
         let (insert_rate, update_rate) = self.rates(Sample {
             at: Instant::now(),
@@ -173,7 +173,7 @@ impl Collector for RunMetrics {
             (
                 "windfarm_policy_version",
                 "newest broadcast policy version",
-                state.weights.version() as f64,
+                state.policy_version() as f64,
             ),
             (
                 "windfarm_phase",

@@ -259,8 +259,14 @@ impl Learner for LearnerService {
         &self,
         _request: Request<WatchWeightsRequest>,
     ) -> Result<Response<Self::WatchWeightsStream>, Status> {
-        let updates = tokio_stream::wrappers::WatchStream::new(self.state.weights.subscribe())
-            .filter_map(|weights| weights.map(|w| Ok(PolicyWeights::clone(&w))));
+        // Every agent's stream, merged: each agent's newest version at once, then its later ones.
+        let mut agents = tokio_stream::StreamMap::new();
+        for (index, lane) in self.state.agents.iter().enumerate() {
+            let stream = tokio_stream::wrappers::WatchStream::new(lane.weights.subscribe());
+            agents.insert(index, stream);
+        }
+        let updates =
+            agents.filter_map(|(_, weights)| weights.map(|w| Ok(PolicyWeights::clone(&w))));
         Ok(Response::new(Box::pin(updates)))
     }
 
@@ -268,7 +274,14 @@ impl Learner for LearnerService {
         let request = request.into_inner();
         self.known_actor(request.actor_id)?;
         validation::check_act(&request, self.state.run.dims)?;
-        let weights = self.state.weights.current().ok_or_else(|| {
+        let lane = self.state.agent(request.agent).ok_or_else(|| {
+            Status::invalid_argument(format!(
+                "agent {} does not exist: the learner trains {} agent(s)",
+                request.agent,
+                self.state.agents.len()
+            ))
+        })?;
+        let weights = lane.weights.current().ok_or_else(|| {
             Status::failed_precondition(
                 "no policy has been published yet (pretraining not finished)",
             )
@@ -291,8 +304,9 @@ impl Learner for LearnerService {
             self.known_actor(actor_id)?;
         }
         let mut reply = self.state.counters.status();
-        reply.policy_version = self.state.weights.version();
-        reply.env_steps = self.state.limiter.inserted();
+        reply.policy_version = self.state.policy_version();
+        reply.env_steps = self.state.env_steps();
+        reply.agents = self.state.agents.len() as u32;
         Ok(Response::new(reply))
     }
 }

@@ -62,16 +62,24 @@ pub struct CompletedEpisode {
     pub report: EpisodeReport,
 }
 
+/// One agent's part of the service: the schedule of its updates and the broadcast of its policy.
+/// A single-agent run has one; a population run one per agent (`docs/runtime.md`, "Populations").
+#[derive(Debug)]
+pub struct AgentLane {
+    /// Insert/update schedule of this agent (its inserts, its updates).
+    pub limiter: Arc<RateLimiter>,
+    /// Newest policy weights of this agent.
+    pub weights: WeightsBroadcast,
+}
+
 /// Everything the gRPC handlers and the orchestrator share.
 pub struct SharedState {
     /// The run as actors see it.
     pub run: RunDescription,
     /// Progress counters for `Status`.
     pub counters: Arc<RunCounters>,
-    /// Insert/update schedule.
-    pub limiter: Arc<RateLimiter>,
-    /// Newest policy weights.
-    pub weights: WeightsBroadcast,
+    /// The agents the learner trains, by index (`Task.agent`): one for a single-agent run.
+    pub agents: Vec<AgentLane>,
     board: Mutex<TaskBoard>,
     registry: Mutex<Registry>,
     finished: AtomicBool,
@@ -80,19 +88,29 @@ pub struct SharedState {
 }
 
 impl SharedState {
-    /// New state; its events go to the returned inbox (the orchestrator's).
+    /// New state for one agent per limiter in `limiters` (at least one); its events go to the
+    /// returned inbox (the orchestrator's).
     pub fn new(
         run: RunDescription,
         counters: Arc<RunCounters>,
-        limiter: Arc<RateLimiter>,
+        limiters: Vec<Arc<RateLimiter>>,
     ) -> (Arc<Self>, EventInbox) {
+        assert!(!limiters.is_empty(), "a run trains at least one agent");
+        let population = limiters.len() as u32;
+        let agents = limiters
+            .into_iter()
+            .enumerate()
+            .map(|(index, limiter)| AgentLane {
+                limiter,
+                weights: WeightsBroadcast::new(index as u32, population),
+            })
+            .collect();
         let (events, receiver) = mpsc::channel();
         let state = Arc::new(Self {
             board: Mutex::new(TaskBoard::new(run.lease, run.dims)),
             run,
             counters,
-            limiter,
-            weights: WeightsBroadcast::new(),
+            agents,
             registry: Mutex::new(Registry::default()),
             finished: AtomicBool::new(false),
             events,
@@ -100,6 +118,26 @@ impl SharedState {
         });
         let inbox = EventInbox::new(receiver, state.clone());
         (state, inbox)
+    }
+
+    /// The lane of agent `index`, if the run has that agent.
+    pub fn agent(&self, index: u32) -> Option<&AgentLane> {
+        self.agents.get(index as usize)
+    }
+
+    /// The policy version every agent has reached: the lowest of the agents' newest (0 while one
+    /// has published nothing).
+    pub fn policy_version(&self) -> u64 {
+        self.agents
+            .iter()
+            .map(|a| a.weights.version())
+            .min()
+            .unwrap_or(0)
+    }
+
+    /// Online transitions committed to the agents' buffers, all agents together.
+    pub fn env_steps(&self) -> u64 {
+        self.agents.iter().map(|a| a.limiter.inserted()).sum()
     }
 
     /// The task board (short critical sections only).
@@ -198,8 +236,9 @@ impl SharedState {
         if completed.item.is_training() {
             // Counted here, at commit, not when the orchestrator gets to it: the rate limiter and
             // the step budget must see every committed step at once, or fast actors overshoot.
-            self.limiter.record_inserts(committed);
-            let learner_version = self.weights.version();
+            let lane = &self.agents[completed.item.agent.index as usize];
+            lane.limiter.record_inserts(committed);
+            let learner_version = lane.weights.version();
             for (version, count) in &completed.batch_versions {
                 counters
                     .record_staleness(learner_version.saturating_sub(*version), u64::from(*count));

@@ -29,22 +29,36 @@ pub struct WorkItem {
     pub work: task::Work,
     /// Seed of the episode's random streams; kept when the work is re-issued.
     pub episode_seed: u64,
+    /// Whom the episode serves: the agent and its run seed (`Task.agent`, `Task.run_seed`).
+    pub agent: AgentTag,
+}
+
+/// The agent a work item serves: its index in the learner's population (0 for a single agent)
+/// and the seed of its run, which the actor uses for the episode's draws.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AgentTag {
+    /// Index of the agent in the population.
+    pub index: u32,
+    /// Seed of the agent's run.
+    pub run_seed: u64,
 }
 
 impl WorkItem {
-    /// A demonstration episode with the steady-state expert.
-    pub fn expert(episode_seed: u64) -> Self {
+    /// A demonstration episode with the steady-state expert, for `agent`'s demonstrations.
+    pub fn expert(agent: AgentTag, episode_seed: u64) -> Self {
         Self {
             work: task::Work::CollectExpert(CollectExpert {}),
             episode_seed,
+            agent,
         }
     }
 
-    /// A training episode with a policy of at least `min_policy_version`.
-    pub fn training(min_policy_version: u64, episode_seed: u64) -> Self {
+    /// A training episode with `agent`'s policy, at least its version `min_policy_version`.
+    pub fn training(agent: AgentTag, min_policy_version: u64, episode_seed: u64) -> Self {
         Self {
             work: task::Work::CollectTraining(CollectTraining { min_policy_version }),
             episode_seed,
+            agent,
         }
     }
 
@@ -73,6 +87,8 @@ impl LeasedTask {
             episode_seed: self.item.episode_seed,
             lease_s: self.lease.as_secs_f64(),
             work: Some(self.item.work.clone()),
+            agent: self.item.agent.index,
+            run_seed: Some(self.item.agent.run_seed),
         }
     }
 }
@@ -120,6 +136,16 @@ pub enum TaskError {
         task_id: u64,
         /// The dimensions found and expected.
         source: TransitionsError,
+    },
+    /// A batch names another agent than its task serves.
+    #[error("task {task_id} serves agent {task_agent}, the batch says agent {batch_agent}")]
+    WrongAgent {
+        /// Task quoted.
+        task_id: u64,
+        /// The agent of the task.
+        task_agent: u32,
+        /// The agent the batch names.
+        batch_agent: u32,
     },
     /// The board is closed: the learner is stopping and commits nothing more.
     #[error("the learner is stopping; task {task_id} is not committed (it is re-issued after a restart)")]
@@ -329,6 +355,13 @@ impl TaskBoard {
                     want_obs: dims.0,
                     want_act: dims.1,
                 },
+            });
+        }
+        if header.agent != lease.item.agent.index {
+            return Err(TaskError::WrongAgent {
+                task_id: header.task_id,
+                task_agent: lease.item.agent.index,
+                batch_agent: header.agent,
             });
         }
         lease.expires = now + self.lease;

@@ -181,6 +181,7 @@ mod tests {
             next_observations: vec![0.2; count * 3],
             truncated: vec![false; count],
             terminal: vec![false; count],
+            agent: 0,
         }
     }
 
@@ -273,6 +274,7 @@ mod tests {
             count: 2,
             observations: vec![0.0; 6],
             deterministic: true,
+            agent: 0,
         };
         check_act(&request, DIMS).unwrap();
         request.observations[5] = f32::INFINITY;

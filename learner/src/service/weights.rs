@@ -1,29 +1,28 @@
-//! Policy-weight broadcast: the learner publishes each new version once; every `WatchWeights`
-//! subscriber gets the newest version at once and then each later one (a slow subscriber skips
-//! versions it was too slow to see rather than queueing them).
+//! Policy-weight broadcast of one agent: the learner publishes each new version once; every
+//! `WatchWeights` subscriber gets the newest version at once and then each later one (a slow
+//! subscriber skips versions it was too slow to see rather than queueing them). A population run
+//! has one broadcast per agent, and `WatchWeights` merges them.
 
 use std::sync::Arc;
 
 use common::proto::PolicyWeights;
 use tokio::sync::watch;
 
-/// The newest published weights, shared with every subscriber.
+/// The newest published weights of one agent, shared with every subscriber.
 #[derive(Debug)]
 pub struct WeightsBroadcast {
     sender: watch::Sender<Option<Arc<PolicyWeights>>>,
-}
-
-impl Default for WeightsBroadcast {
-    fn default() -> Self {
-        Self::new()
-    }
+    agent: u32,
+    agents: u32,
 }
 
 impl WeightsBroadcast {
-    /// Nothing published yet.
-    pub fn new() -> Self {
+    /// Nothing published yet, for agent `agent` of a population of `agents`.
+    pub fn new(agent: u32, agents: u32) -> Self {
         Self {
             sender: watch::channel(None).0,
+            agent,
+            agents,
         }
     }
 
@@ -33,6 +32,8 @@ impl WeightsBroadcast {
             version,
             learner_step,
             weights,
+            agent: self.agent,
+            agents: self.agents,
         };
         self.sender.send_replace(Some(Arc::new(message)));
     }

@@ -34,11 +34,12 @@ fn batch(actor_id: u64, task_id: u64, sequence: u32, count: u32) -> TransitionBa
         next_observations: vec![0.0; 2 * n],
         truncated: vec![false; n],
         terminal: vec![false; n],
+        agent: 0,
     }
 }
 
 fn expert(seed: u64) -> WorkItem {
-    WorkItem::expert(seed)
+    WorkItem::expert(AgentTag::default(), seed)
 }
 
 #[test]
@@ -136,6 +137,7 @@ fn a_batch_of_other_dimensions_is_refused_and_a_task_without_batches_has_the_run
         task_id: task.task_id,
         policy_version: 0,
         sequence: 0,
+        agent: 0,
     };
     let narrow = Transitions::zeros(1, 1, 1);
     let err = board.stage(header, narrow, now).unwrap_err();
@@ -153,7 +155,7 @@ fn a_batch_of_other_dimensions_is_refused_and_a_task_without_batches_has_the_run
 fn lease_next_skips_work_the_actor_cannot_take() {
     let mut board = TaskBoard::new(Duration::from_secs(5), DIMS);
     board.push(expert(1));
-    board.push(WorkItem::training(1, 2));
+    board.push(WorkItem::training(AgentTag::default(), 1, 2));
     let task = board
         .lease_next(1, Instant::now(), WorkItem::is_training)
         .unwrap();
@@ -166,12 +168,39 @@ fn lease_next_skips_work_the_actor_cannot_take() {
 }
 
 #[test]
+fn a_task_carries_its_agent_and_refuses_batches_of_another() {
+    let mut board = TaskBoard::new(Duration::from_secs(5), DIMS);
+    let now = Instant::now();
+    let agent = AgentTag {
+        index: 2,
+        run_seed: 41,
+    };
+    board.push(WorkItem::training(agent, 1, 7));
+    let task = board.lease_next(1, now, |_| true).unwrap();
+    let wire = task.to_wire();
+    assert_eq!((wire.agent, wire.run_seed), (2, Some(41)));
+    let err = stage(&mut board, batch(1, task.task_id, 0, 2), now).unwrap_err();
+    assert_eq!(
+        err,
+        TaskError::WrongAgent {
+            task_id: task.task_id,
+            task_agent: 2,
+            batch_agent: 0
+        }
+    );
+    assert!(err.to_string().contains("serves agent 2"), "{err}");
+    let mut own = batch(1, task.task_id, 0, 2);
+    own.agent = 2;
+    assert_eq!(stage(&mut board, own, now), Ok(StageOutcome::Accepted));
+}
+
+#[test]
 fn a_closed_board_leases_and_commits_nothing_more() {
     let mut board = TaskBoard::new(Duration::from_secs(5), DIMS);
     let now = Instant::now();
     board.push(expert(1));
     board.push(expert(2));
-    board.push(WorkItem::training(1, 3));
+    board.push(WorkItem::training(AgentTag::default(), 1, 3));
     let task = board.lease_next(1, now, |_| true).unwrap();
     stage(&mut board, batch(1, task.task_id, 0, 2), now).unwrap();
     assert_eq!(board.withdraw(WorkItem::is_training), 1);

@@ -32,7 +32,7 @@ pub fn calibrate(sac: &mut Sac, demos: &DemoRows, f: &Finetune, batch_size: usiz
         let mean_log_prob =
             log_probs.iter().map(|&v| f64::from(v)).sum::<f64>() / log_probs.len() as f64;
         if f.target_entropy == TargetEntropy::Pretrained {
-            sac.config.target_entropy = Some(-mean_log_prob);
+            sac.set_target_entropy(Some(-mean_log_prob));
             done.target_entropy = Some(-mean_log_prob);
         }
         let reward_scale = mean_abs(&demos.all().rewards);

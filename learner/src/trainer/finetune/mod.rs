@@ -90,24 +90,52 @@ impl FineTuner {
     /// One online update on `batch`: the paper's, or with the policy frozen during the warm-up and
     /// the behaviour-cloning term while its weight is above zero.
     pub fn update(&self, sac: &mut Sac, batch: &Transitions) -> UpdateMetrics {
+        Self::update_population(&[self], sac, batch)[0]
+    }
+
+    /// One online update of a population whose member p has the options `tuners[p]`: `batch`
+    /// holds the members' rows member by member. The members share the options' schedule (the
+    /// population is built so: `crate::run::population`), so one plan serves them all; each
+    /// member's cloning term draws on its own demonstrations.
+    ///
+    /// # Panics
+    /// If the cloning term is on and only some members have demonstrations.
+    pub fn update_population(
+        tuners: &[&FineTuner],
+        sac: &mut Sac,
+        batch: &Transitions,
+    ) -> Vec<UpdateMetrics> {
+        let settings = &tuners[0].settings;
         let u = sac.updates_done;
-        let weight = self.settings.bc_weight_at(u);
-        let cloning_rows = match &self.demos {
-            Some(demos) if weight > 0.0 => {
-                Some(demos.sample(batch.len(), DrawPurpose::CloningTerm, u))
+        let weight = settings.bc_weight_at(u);
+        let rows = batch.len() / tuners.len();
+        let with_demos = tuners.iter().filter(|t| t.demos.is_some()).count();
+        let cloning_rows = if weight > 0.0 && with_demos > 0 {
+            assert_eq!(
+                with_demos,
+                tuners.len(),
+                "a population's cloning term needs every member's demonstrations"
+            );
+            let mut all = Transitions::with_capacity(batch.obs_dim, batch.act_dim, batch.len());
+            for tuner in tuners {
+                let demos = tuner.demos.as_ref().expect("counted above");
+                all.append(&demos.sample(rows, DrawPurpose::CloningTerm, u))
+                    .expect("demonstrations have the agent's dimensions");
             }
-            _ => None,
+            Some(all)
+        } else {
+            None
         };
         let plan = UpdatePlan {
-            train_policy: self.settings.trains_policy(u),
-            train_alpha: self.settings.tune_alpha,
+            train_policy: settings.trains_policy(u),
+            train_alpha: settings.tune_alpha,
             bc: cloning_rows.as_ref().map(|demos| BcTerm {
                 demos,
                 weight,
-                loss: self.settings.bc_loss,
-                action_clip_eps: self.action_clip_eps,
+                loss: settings.bc_loss,
+                action_clip_eps: tuners[0].action_clip_eps,
             }),
         };
-        sac.update_with(batch, &plan)
+        sac.update_members(batch, &plan)
     }
 }

@@ -6,7 +6,8 @@
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use super::{Halt, Orchestrator, Phased, RECENT_EPISODES};
+use super::collection::Collector;
+use super::{Halt, Orchestrator, Phased};
 use crate::service::state::{CompletedEpisode, RunEvent};
 
 impl Orchestrator {
@@ -68,34 +69,38 @@ impl Orchestrator {
 
     /// Queues the training episodes the waiting actors may collect now.
     pub(super) fn serve_askers(&mut self) {
-        let items = self.collection.generate(
-            &self.state.limiter,
-            self.config.seed,
-            &mut self.progress.training_episodes,
-        );
+        let mut agents: Vec<Collector<'_>> = self
+            .agents
+            .iter_mut()
+            .zip(&self.state.agents)
+            .map(|(agent, lane)| Collector {
+                limiter: &lane.limiter,
+                tag: agent.tag,
+                next_episode: &mut agent.progress.training_episodes,
+            })
+            .collect();
+        let items = self.collection.generate(&mut agents);
         if !items.is_empty() {
             self.state.enqueue(items);
         }
     }
 
-    /// Inserts a committed training episode into the replay buffer.
+    /// Inserts a committed training episode into its agent's replay buffer.
     pub(super) fn accept_training(&mut self, episode: &CompletedEpisode) {
         let transitions = &episode.task.transitions;
-        if let Err(error) = self.replay.insert(transitions) {
+        let agent = &mut self.agents[episode.task.item.agent.index as usize];
+        if let Err(error) = agent.replay.insert(transitions) {
             tracing::error!(%error, "replay insert failed; episode dropped");
             return;
         }
-        self.progress.env_steps += transitions.len() as u64;
+        agent.progress.env_steps += transitions.len() as u64;
+        let steps = f64::from(episode.report.steps.max(1));
+        agent.record_episode_reward(episode.report.episode_return / steps);
+        let replayed: u64 = self.agents.iter().map(|a| a.replay.len() as u64).sum();
         self.state
             .counters
             .replay_size
-            .store(self.replay.len() as u64, Ordering::Relaxed);
-        if self.recent_rewards.len() == RECENT_EPISODES {
-            self.recent_rewards.pop_front();
-        }
-        let steps = f64::from(episode.report.steps.max(1));
-        self.recent_rewards
-            .push_back(episode.report.episode_return / steps);
+            .store(replayed, Ordering::Relaxed);
     }
 
     /// After the run, waits until every actor has been told to shut down (they learn it at their

@@ -17,7 +17,7 @@ use common::proto::{task, EpisodeReport, Evaluate};
 use crate::run::dir::CsvLog;
 use crate::run::eval_csv::EvalRow;
 use crate::run::series::{EpisodeMeta, EpisodeSeries, RoundSeries};
-use crate::service::task_board::WorkItem;
+use crate::service::task_board::{AgentTag, WorkItem};
 
 /// Mean % gain over the steps of one evaluation episode.
 pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
@@ -36,15 +36,15 @@ pub fn episode_gain_pct(report: &EpisodeReport) -> f64 {
     }
 }
 
-/// The work items of one round: every case for every controller; case `k` has the same episode
-/// seed for every controller, snapshot and run seed (it derives from `env_seed`). `stochastic`:
-/// the policy samples its actions (`schedule.stochastic_evaluation`).
+/// The work items of one round for `agent`: every case for every controller; case `k` has the
+/// same episode seed for every controller, snapshot and run seed (it derives from `env_seed`).
+/// `stochastic`: the policy samples its actions (`schedule.stochastic_evaluation`).
 pub fn round_items(
     controllers: &[(ControllerKind, u64)],
     cases: u32,
     snapshot_step: u64,
-    env_seed: u64,
-    stochastic: bool,
+    (env_seed, stochastic): (u64, bool),
+    agent: AgentTag,
 ) -> Vec<WorkItem> {
     let mut items = Vec::new();
     for (controller, policy_version) in controllers {
@@ -61,10 +61,21 @@ pub fn round_items(
                     env_seed,
                     case_index.into(),
                 ),
+                agent,
             });
         }
     }
     items
+}
+
+/// The evaluation episode `item` as if it belonged to the snapshot at `snapshot_step`: a
+/// reference controller's episode, run once, counts in the round of every agent of a population.
+pub fn at_snapshot(item: &WorkItem, snapshot_step: u64) -> WorkItem {
+    let mut item = item.clone();
+    if let task::Work::Evaluate(evaluate) = &mut item.work {
+        evaluate.snapshot_step = snapshot_step;
+    }
+    item
 }
 
 /// Collects one round's results; [`EvalRound::write`] stores them once the round is complete.
@@ -214,7 +225,13 @@ mod tests {
     #[test]
     fn evaluation_tasks_carry_the_stochastic_setting_both_ways() {
         for stochastic in [true, false] {
-            let items = round_items(&[(ControllerKind::Policy, 2)], 4, 100, 9, stochastic);
+            let items = round_items(
+                &[(ControllerKind::Policy, 2)],
+                4,
+                100,
+                (9, stochastic),
+                AgentTag::default(),
+            );
             match &items[3].work {
                 task::Work::Evaluate(e) => {
                     assert_eq!((e.stochastic, e.case_index), (stochastic, 3));
@@ -231,8 +248,8 @@ mod tests {
             &[(ControllerKind::Policy, 3), (ControllerKind::Lut, 0)],
             4,
             1000,
-            9,
-            true,
+            (9, true),
+            AgentTag::default(),
         );
         assert_eq!(items.len(), 8);
         assert_eq!(

@@ -6,17 +6,19 @@ use common::demos::DemoSet;
 
 use super::Orchestrator;
 use crate::trainer::finetune::{calibrate, DemoRows, FineTuner};
+use crate::trainer::sac::Sac;
 
 impl Orchestrator {
-    /// The demonstrations an earlier attempt of this run stored, if they hold the episodes the
-    /// schedule asks for with the run's dimensions (cut to that many).
-    pub(super) fn stored_demos(&self) -> anyhow::Result<Option<DemoSet>> {
+    /// The demonstrations an earlier attempt of agent `index`'s run stored, if they hold the
+    /// episodes its schedule asks for with the run's dimensions (cut to that many).
+    pub(super) fn stored_demos(&self, index: usize) -> anyhow::Result<Option<DemoSet>> {
         let dims = self.state.run.dims;
-        let wanted = self.config.schedule.demo_episodes;
-        if wanted == 0 || !self.run.demos().is_file() {
+        let agent = &self.agents[index];
+        let wanted = agent.config.schedule.demo_episodes;
+        if wanted == 0 || !agent.run.demos().is_file() {
             return Ok(None);
         }
-        let mut stored = DemoSet::read(&self.run.demos())?;
+        let mut stored = DemoSet::read(&agent.run.demos())?;
         let fits = stored.obs_dim == dims.observation_dim
             && stored.act_dim == dims.action_dim
             && stored.episodes.len() as u64 >= wanted;
@@ -27,10 +29,12 @@ impl Orchestrator {
         Ok(Some(stored))
     }
 
-    /// After pretraining: α, the target entropy and the critics' soft Bellman updates as
-    /// `[finetune]` asks (nothing with the paper's settings or without demonstrations).
-    pub(super) fn calibrate_for_finetuning(&mut self, demos: &DemoSet) {
-        let settings = self.config.finetune.resolve();
+    /// After agent `index`'s pretraining: α, the target entropy and the critics' soft Bellman
+    /// updates of its networks (`member`) as `[finetune]` asks (nothing with the paper's settings
+    /// or without demonstrations).
+    pub(super) fn calibrate_for_finetuning(&self, index: usize, member: &mut Sac, demos: &DemoSet) {
+        let config = &self.agents[index].config;
+        let settings = config.finetune.resolve();
         if settings.is_paper() {
             return;
         }
@@ -38,7 +42,7 @@ impl Orchestrator {
             tracing::info!("no demonstrations: the fine-tuning calibration is skipped");
             return;
         };
-        let done = calibrate(&mut self.sac, &rows, &settings, self.config.sac.batch_size);
+        let done = calibrate(member, &rows, &settings, config.sac.batch_size);
         tracing::info!(
             alpha = ?done.alpha,
             target_entropy = ?done.target_entropy,
@@ -47,12 +51,13 @@ impl Orchestrator {
         );
     }
 
-    /// The online side of `[finetune]`, holding the demonstrations only if an option draws on
-    /// them.
-    pub(super) fn online_finetuner(&self, demos: Option<&DemoSet>) -> FineTuner {
-        let settings = self.config.finetune.resolve();
+    /// The online side of agent `index`'s `[finetune]`, holding the demonstrations only if an
+    /// option draws on them.
+    pub(super) fn online_finetuner(&self, index: usize, demos: Option<&DemoSet>) -> FineTuner {
+        let config = &self.agents[index].config;
+        let settings = config.finetune.resolve();
         let demos = demos.filter(|_| settings.samples_demos_online());
-        let clip = self.config.pretrain.policy.action_clip_eps;
+        let clip = config.pretrain.policy.action_clip_eps;
         FineTuner::new(settings, demos, clip)
     }
 }

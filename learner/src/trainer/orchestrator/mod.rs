@@ -20,16 +20,26 @@
 //! sleeps only on its event inbox ([`crate::service::state::EventInbox`]): the handlers report what happened,
 //! the inbox wakes it at the next lease deadline, and a stop request arrives as an event too.
 //!
+//! **Populations** ([`agent`]): the orchestrator trains one or more agents, each with its own
+//! run folder, seed, demonstrations, replay buffer and counters, whose networks are the members
+//! of one [`Sac`] (docs/training.md, "Populations"). Phases 1–2 run agent after agent; from the
+//! step-0 snapshot on they move in lockstep: one update of the population updates every agent, as
+//! often as the agent furthest behind in its inserts allows, collection serves the agents in turn
+//! (each up to the next snapshot step, each held back by its own rate limiter), and snapshots
+//! checkpoint and evaluate every agent together. A single-agent run is a population of one.
+//!
 //! **Stopping** ([`stop`]): a requested stop is noticed between two updates, between two events or
 //! between two pretraining epochs; the orchestrator then closes the task board, takes in the
 //! episodes committed up to that moment, writes a stop checkpoint and returns
 //! [`RunOutcome::Stopped`].
 
+pub mod agent;
 pub mod collection;
 mod dispatch;
 pub mod evaluation;
 mod finetuning;
 pub mod progress;
+mod snapshots;
 mod stop;
 mod training;
 
@@ -37,33 +47,18 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
-use common::controller::ControllerKind;
 use common::demos::DemoSet;
 use common::proto::{task, Phase};
 use common::shutdown::Shutdown;
 
-use crate::run::config::RunConfig;
-use crate::run::dir::{CsvLog, RunDir};
-use crate::run::eval_csv::EvalRow;
-use crate::run::metrics_csv::MetricsRow;
+use crate::run::dir::CsvLog;
 use crate::run::pretrain_csv::PretrainRow;
 use crate::service::state::{EventInbox, SharedState};
 use crate::service::task_board::WorkItem;
-use crate::trainer::finetune::FineTuner;
-use crate::trainer::replay::ReplayBuffer;
 use crate::trainer::sac::Sac;
+use agent::{population_of, Agent};
+pub use agent::{AgentSetup, Start};
 use collection::Collection;
-use evaluation::EvalRound;
-use progress::RunProgress;
-
-/// Where a run starts.
-pub enum Start {
-    /// From the beginning: demonstrations first (those an earlier attempt of the run stored are
-    /// used again).
-    Fresh,
-    /// A run continuing from a checkpoint.
-    Checkpoint(Box<(Sac, ReplayBuffer, RunProgress)>),
-}
 
 /// How [`Orchestrator::run`] ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,89 +87,80 @@ impl<E: Into<anyhow::Error>> From<E> for Halt {
 /// A phase's result: its value, or why it stopped.
 type Phased<T> = Result<T, Halt>;
 
-/// The owner of the networks, the replay buffer, the run's artefacts and all work generation.
+/// The owner of the networks, the agents' buffers and artefacts, and all work generation.
 pub struct Orchestrator {
-    config: RunConfig,
-    run: RunDir,
     state: Arc<SharedState>,
     inbox: EventInbox,
     shutdown: Shutdown,
+    /// The agents' networks: member p is `agents[p]`'s.
     sac: Sac,
-    replay: ReplayBuffer,
-    progress: RunProgress,
+    agents: Vec<Agent>,
     collection: Collection,
-    /// What the online updates train and which rows their batches hold (`[finetune]`).
-    finetuner: FineTuner,
-    /// `(env_steps, updates)` of the newest checkpoint on disk.
-    saved: Option<(u64, u64)>,
-    eval_log: CsvLog<EvalRow>,
-    metrics_log: CsvLog<MetricsRow>,
     last_progress_line: Instant,
-    recent_rewards: std::collections::VecDeque<f64>,
 }
 
-/// Training episodes whose mean reward the metrics average.
-const RECENT_EPISODES: usize = 20;
-
 impl Orchestrator {
-    /// An orchestrator for the run in `run`, fed by `inbox`, stopping when `shutdown` is raised.
+    /// An orchestrator for the agents in `setups` (one per agent lane of `state`), fed by
+    /// `inbox`, stopping when `shutdown` is raised. The agents of a population must share every
+    /// setting but their names, seeds and demonstrations (`crate::run::population`) and start
+    /// together: all fresh, or all from checkpoints written together.
     pub fn new(
-        config: RunConfig,
-        run: RunDir,
+        setups: Vec<AgentSetup>,
         state: Arc<SharedState>,
         inbox: EventInbox,
-        start: Start,
         shutdown: Shutdown,
     ) -> anyhow::Result<Self> {
+        anyhow::ensure!(
+            setups.len() == state.agents.len(),
+            "{} agents for a service of {} agent lanes",
+            setups.len(),
+            state.agents.len()
+        );
         let dims = state.run.dims;
-        let config = config.with_agent_seeds();
-        let fresh = || {
-            (
-                Sac::new(
-                    config.sac.clone(),
-                    dims.observation_dim,
-                    dims.action_dim,
-                    tch::Device::Cpu,
-                ),
-                ReplayBuffer::new(config.replay.clone(), dims.observation_dim, dims.action_dim),
-                RunProgress::default(),
-            )
-        };
-        let (saved, (sac, replay, progress)) = match start {
-            Start::Fresh => (None, fresh()),
-            Start::Checkpoint(parts) => {
-                let saved = (parts.2.env_steps, parts.0.updates_done);
-                (Some(saved), *parts)
-            }
-        };
+        let mut agents = Vec::with_capacity(setups.len());
+        let mut members = Vec::with_capacity(setups.len());
+        for (index, setup) in setups.into_iter().enumerate() {
+            let (agent, sac) = Agent::new(index, setup, dims)?;
+            agents.push(agent);
+            members.push(sac);
+        }
+        let first = (&agents[0], &members[0]);
+        for (agent, sac) in agents.iter().zip(&members) {
+            anyhow::ensure!(
+                (agent.progress.pretrained, sac.updates_done)
+                    == (first.0.progress.pretrained, first.1.updates_done),
+                "the agents do not start together: {} is at {} updates (pretrained: {}), {} at {} \
+                 (pretrained: {}); a population resumes from checkpoints it wrote together",
+                agent.name(),
+                sac.updates_done,
+                agent.progress.pretrained,
+                first.0.name(),
+                first.1.updates_done,
+                first.0.progress.pretrained
+            );
+        }
+        for (agent, lane) in agents.iter().zip(&state.agents) {
+            anyhow::ensure!(
+                lane.limiter.inserted() == agent.progress.env_steps,
+                "agent {}: its rate limiter starts at {} inserts, its checkpoint at {} steps",
+                agent.name(),
+                lane.limiter.inserted(),
+                agent.progress.env_steps
+            );
+        }
+        let replayed: u64 = agents.iter().map(|a| a.replay.len() as u64).sum();
         state
             .counters
             .replay_size
-            .store(replay.len() as u64, std::sync::atomic::Ordering::Relaxed);
-        // Without demonstrations until the run has them (`phases` sets them once known).
-        let finetuner = FineTuner::new(
-            config.finetune.resolve(),
-            None,
-            config.pretrain.policy.action_clip_eps,
-        );
-        let eval_log = CsvLog::append(&run.csv("eval.csv"))?;
-        let metrics_log = CsvLog::append(&run.csv("metrics.csv"))?;
+            .store(replayed, std::sync::atomic::Ordering::Relaxed);
         Ok(Self {
-            config,
-            run,
             state,
             inbox,
             shutdown,
-            sac,
-            replay,
-            progress,
+            sac: population_of(members),
+            agents,
             collection: Collection::default(),
-            finetuner,
-            saved,
-            eval_log,
-            metrics_log,
             last_progress_line: Instant::now(),
-            recent_rewards: std::collections::VecDeque::new(),
         })
     }
 
@@ -188,69 +174,96 @@ impl Orchestrator {
     }
 
     fn phases(&mut self) -> Phased<()> {
-        if !self.progress.pretrained {
-            let demos = self.collect_demonstrations()?;
-            self.pretrain(&demos)?;
-            self.calibrate_for_finetuning(&demos);
-            self.finetuner = self.online_finetuner(Some(&demos));
-            self.progress.pretrained = true;
-        } else if self.config.finetune.resolve().samples_demos_online() {
-            let demos = self.stored_demos()?;
-            self.finetuner = self.online_finetuner(demos.as_ref());
+        if !self.agents[0].progress.pretrained {
+            let mut members = Vec::with_capacity(self.agents.len());
+            for index in 0..self.agents.len() {
+                let demos = self.collect_demonstrations(index)?;
+                let mut member = self.sac.member(index);
+                self.pretrain(index, &mut member, &demos)?;
+                self.calibrate_for_finetuning(index, &mut member, &demos);
+                self.agents[index].finetuner = self.online_finetuner(index, Some(&demos));
+                members.push(member);
+            }
+            self.sac = population_of(members);
+            for agent in &mut self.agents {
+                agent.progress.pretrained = true;
+            }
+        } else {
+            for index in 0..self.agents.len() {
+                if self.agents[index]
+                    .config
+                    .finetune
+                    .resolve()
+                    .samples_demos_online()
+                {
+                    let demos = self.stored_demos(index)?;
+                    self.agents[index].finetuner = self.online_finetuner(index, demos.as_ref());
+                }
+            }
         }
         // Version 1 after pretraining; on resume, the restored policy under the next version
         // (the new process has broadcast nothing yet).
-        self.publish_policy();
-        let step = self.progress.env_steps;
-        if self.progress.evaluated_snapshot != Some(step) {
-            let at_latest = self.run.latest_checkpoint()? == Some(self.run.checkpoint(step));
-            if at_latest && !self.progress.interrupted {
-                // Resumed from a snapshot whose evaluation round did not complete.
-                self.evaluation_round()?;
-                self.progress.save(&self.run.checkpoint(step))?;
-            } else if step == 0 && self.config.schedule.evaluate_initial_policy {
-                self.snapshot()?;
-            }
-        }
-        let online = (
-            Instant::now(),
-            self.progress.env_steps,
-            self.sac.updates_done,
-        );
+        self.publish_policies();
+        self.owed_snapshot()?;
+        let online = (Instant::now(), self.env_steps(), self.sac.updates_done);
         self.train_online()?;
         let online_s = online.0.elapsed().as_secs_f64().max(1e-9);
-        let env_steps_per_s = (self.progress.env_steps - online.1) as f64 / online_s;
+        let env_steps_per_s = (self.env_steps() - online.1) as f64 / online_s;
         let updates_per_s = (self.sac.updates_done - online.2) as f64 / online_s;
-        if self.progress.evaluated_snapshot != Some(self.progress.env_steps) {
+        if self
+            .agents
+            .iter()
+            .any(|a| a.progress.evaluated_snapshot != Some(a.progress.env_steps))
+        {
             self.snapshot()?;
         }
         self.state.counters.set_phase(Phase::Finished);
         self.state.finish();
-        training::plot_learning_curve(&self.run)?;
-        tracing::info!(run = %self.run.root().display(), env_steps = self.progress.env_steps, "run finished");
+        for agent in &self.agents {
+            training::plot_learning_curve(&agent.run)?;
+            tracing::info!(run = %agent.run.root().display(), env_steps = agent.progress.env_steps, "run finished");
+        }
         let status = self.state.counters.status();
-        // One parseable line for scripts and tests.
+        // One parseable line for scripts and tests (a population's steps are its agents' sum).
         println!(
             "run finished: env_steps={} updates={} episodes={} transitions={} tasks_reissued={} batches_rejected={} \
-             online_env_steps_per_s={env_steps_per_s:.1} online_updates_per_s={updates_per_s:.1}",
-            self.progress.env_steps,
+             online_env_steps_per_s={env_steps_per_s:.1} online_updates_per_s={updates_per_s:.1} agents={}",
+            self.env_steps(),
             self.sac.updates_done,
             status.episodes_completed,
             status.transitions_received,
             status.tasks_reissued,
-            status.batches_rejected
+            status.batches_rejected,
+            self.agents.len()
         );
         self.drain_actors();
         Ok(())
     }
 
-    /// Phase 1: expert episodes from the actors, written as the demonstration set (or the set an
-    /// earlier attempt of this run wrote, if it holds enough episodes of the right dimensions).
-    fn collect_demonstrations(&mut self) -> Phased<DemoSet> {
+    /// Online environment steps of all agents together.
+    fn env_steps(&self) -> u64 {
+        self.agents.iter().map(|a| a.progress.env_steps).sum()
+    }
+
+    /// A log prefix naming the agent in a population (empty for a single agent).
+    fn who(&self, index: usize) -> String {
+        if self.agents.len() == 1 {
+            String::new()
+        } else {
+            format!("{}: ", self.agents[index].name())
+        }
+    }
+
+    /// Phase 1 for agent `index`: expert episodes from the actors, written as its demonstration
+    /// set (or the set an earlier attempt of its run wrote, if it holds enough episodes of the
+    /// right dimensions).
+    fn collect_demonstrations(&mut self, index: usize) -> Phased<DemoSet> {
         let dims = self.state.run.dims;
-        let wanted = self.config.schedule.demo_episodes;
-        if let Some(demos) = self.stored_demos()? {
-            tracing::info!(episodes = wanted, "reusing the stored demonstrations");
+        let who = self.who(index);
+        let agent = &self.agents[index];
+        let wanted = agent.config.schedule.demo_episodes;
+        if let Some(demos) = self.stored_demos(index)? {
+            tracing::info!(episodes = wanted, "{who}reusing the stored demonstrations");
             return Ok(demos);
         }
         let mut demos = DemoSet {
@@ -262,12 +275,13 @@ impl Orchestrator {
             return Ok(demos);
         }
         self.state.counters.set_phase(Phase::Demonstrations);
-        tracing::info!(episodes = wanted, "phase: expert demonstrations");
-        self.state.enqueue((0..wanted).map(|index| {
-            WorkItem::expert(crate::trainer::seeds::expert_episode_seed(
-                self.config.seed,
-                index,
-            ))
+        tracing::info!(episodes = wanted, "{who}phase: expert demonstrations");
+        let (tag, seed) = (agent.tag, agent.config.seed);
+        self.state.enqueue((0..wanted).map(|episode| {
+            WorkItem::expert(
+                tag,
+                crate::trainer::seeds::expert_episode_seed(seed, episode),
+            )
         }));
         let started = Instant::now();
         while (demos.episodes.len() as u64) < wanted {
@@ -284,39 +298,41 @@ impl Orchestrator {
             demos.episodes.push(transitions);
             let done = demos.episodes.len();
             tracing::info!(
-                "demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
+                "{who}demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
                 demos.steps(),
                 done as f64 / started.elapsed().as_secs_f64() * 60.0
             );
         }
         demos
-            .write(&self.run.demos())
+            .write(&self.agents[index].run.demos())
             .context("writing the demonstrations")?;
         Ok(demos)
     }
 
-    /// Phase 2: BC of the policy and the critics on the demonstrations.
-    fn pretrain(&mut self, demos: &DemoSet) -> Phased<()> {
+    /// Phase 2 for agent `index`: BC of its policy and critics (`member`) on its demonstrations.
+    fn pretrain(&mut self, index: usize, member: &mut Sac, demos: &DemoSet) -> Phased<()> {
+        let who = self.who(index);
         if demos.episodes.is_empty() {
-            tracing::info!("no demonstrations: pretraining skipped");
+            tracing::info!("{who}no demonstrations: pretraining skipped");
             return Ok(());
         }
         self.state.counters.set_phase(Phase::Pretraining);
         tracing::info!(
             steps = demos.steps(),
-            "phase: behaviour-cloning pretraining"
+            "{who}phase: behaviour-cloning pretraining"
         );
         let shutdown = self.shutdown.clone();
         let keep_going = move || !shutdown.is_requested();
+        let agent = &self.agents[index];
         let report =
-            crate::trainer::bc::pretrain(&mut self.sac, demos, &self.config.pretrain, &keep_going)?;
+            crate::trainer::bc::pretrain(member, demos, &agent.config.pretrain, &keep_going)?;
         // Cut short: nothing of it is kept (the resumed run pretrains again from the demos).
         self.check_stop()?;
         for (name, curve) in [
             ("pretrain_policy.csv", &report.policy.curve),
             ("pretrain_critic.csv", &report.critic.curve),
         ] {
-            let mut log = CsvLog::append(&self.run.csv(name))?;
+            let mut log = CsvLog::append(&agent.run.csv(name))?;
             for (epoch, (train, validation)) in
                 curve.train.iter().zip(&curve.validation).enumerate()
             {
@@ -331,113 +347,27 @@ impl Orchestrator {
             policy_best_epoch = report.policy.curve.best_epoch,
             policy_action_error = report.policy.validation_action_error,
             critic_r2 = report.critic.validation_r2,
-            "pretraining done"
+            "{who}pretraining done"
         );
         Ok(())
     }
 
-    /// Exports the policy network and broadcasts it as the next policy version.
-    fn publish_policy(&mut self) {
-        self.progress.policy_version += 1;
-        let bytes = common::policy::encode_weights(&self.sac.policy.export());
-        self.state
-            .weights
-            .publish(self.progress.policy_version, self.sac.updates_done, bytes);
+    /// Exports every agent's policy network and broadcasts it as the agent's next version.
+    fn publish_policies(&mut self) {
+        for index in 0..self.agents.len() {
+            self.publish_policy(index);
+        }
     }
 
-    /// Writes a checkpoint of the current state into `checkpoints/step_<env_steps>/` and marks it
-    /// as the newest.
-    fn save_checkpoint(&mut self) -> anyhow::Result<std::path::PathBuf> {
-        let dir = self.run.checkpoint(self.progress.env_steps);
-        std::fs::create_dir_all(&dir)?;
-        crate::trainer::checkpoint::save(&dir, &self.sac, Some(&self.replay))?;
-        self.progress.save(&dir)?;
-        self.run.mark_latest(&dir)?;
-        self.saved = Some((self.progress.env_steps, self.sac.updates_done));
-        tracing::info!(dir = %dir.display(), interrupted = self.progress.interrupted, "checkpoint saved");
-        Ok(dir)
-    }
-
-    /// Checkpoint, then an evaluation round of the checkpointed policy (published first if the
-    /// catch-up updates after the last broadcast changed it).
-    fn snapshot(&mut self) -> Phased<()> {
-        let published = self.state.weights.current().map(|w| w.learner_step);
-        if published != Some(self.sac.updates_done) {
-            self.publish_policy();
-        }
-        self.progress.interrupted = false;
-        self.progress.next_snapshot_step =
-            Some(self.config.schedule.snapshot_after(self.progress.env_steps));
-        let dir = self.save_checkpoint()?;
-        self.evaluation_round()?;
-        // Record the round in the checkpoint too, so a resumed run does not evaluate it again.
-        Ok(self.progress.save(&dir)?)
-    }
-
-    /// One evaluation round of the current policy (and the reference controllers, once).
-    fn evaluation_round(&mut self) -> Phased<()> {
-        self.state.counters.set_phase(Phase::Evaluation);
-        let schedule = &self.config.schedule;
-        let grid = self.config.env.evaluation.wd_deg.len()
-            * self.config.env.evaluation.ws_ms.len()
-            * self.config.env.boxes.evaluation;
-        let cases = schedule.evaluation_cases.map_or(grid, |n| n.min(grid)) as u32;
-        if cases == 0 {
-            self.progress.evaluated_snapshot = Some(self.progress.env_steps);
-            return Ok(());
-        }
-        let mut controllers = vec![(ControllerKind::Policy, self.progress.policy_version)];
-        if !self.progress.references_evaluated {
-            controllers.extend(schedule.reference_controllers.iter().map(|&c| (c, 0)));
-        }
-        let items = evaluation::round_items(
-            &controllers,
-            cases,
-            self.progress.env_steps,
-            self.config.env.boxes.seed,
-            schedule.stochastic_evaluation,
+    /// Exports agent `index`'s policy network and broadcasts it as its next version.
+    fn publish_policy(&mut self, index: usize) {
+        let progress = &mut self.agents[index].progress;
+        progress.policy_version += 1;
+        let bytes = common::policy::encode_weights(&self.sac.policy.export_member(index));
+        self.state.agents[index].weights.publish(
+            progress.policy_version,
+            self.sac.updates_done,
+            bytes,
         );
-        tracing::info!(
-            cases,
-            controllers = controllers.len(),
-            "evaluation round at step {}",
-            self.progress.env_steps
-        );
-        let mut round = EvalRound::new(
-            items.len(),
-            self.progress.env_steps,
-            self.config.env.n_turbines(),
-            self.config.env.timing.dt_env_s,
-        );
-        self.state.enqueue(items);
-        while !round.is_complete() {
-            let Some(episode) = self.next_episode()? else {
-                continue;
-            };
-            if matches!(episode.task.item.work, task::Work::Evaluate(_)) {
-                round.record(&episode.task.item, &episode.report)?;
-            } else {
-                tracing::warn!(work = ?episode.task.item.work, "unexpected episode during an evaluation round; ignored");
-            }
-        }
-        let gains = round.mean_gains();
-        for (controller, gain) in &gains {
-            tracing::info!(
-                %controller,
-                step = self.progress.env_steps,
-                "mean evaluation gain {gain:+.2} %"
-            );
-        }
-        self.state.counters.record_evaluation(
-            self.progress.env_steps,
-            gains.iter().map(|(c, g)| (c.to_string(), *g)),
-        );
-        round.write(
-            &mut self.eval_log,
-            &self.run.series(self.progress.env_steps),
-        )?;
-        self.progress.references_evaluated = true;
-        self.progress.evaluated_snapshot = Some(self.progress.env_steps);
-        Ok(())
     }
 }

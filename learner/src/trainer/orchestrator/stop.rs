@@ -10,6 +10,8 @@
 //! | pretraining | `demos/demos.bin` | pretrains again from those demonstrations |
 //! | evaluation, online SAC | a stop checkpoint `checkpoints/step_<N>/` (networks, optimiser, replay, `run_state.toml` with `interrupted = true`), unless the newest checkpoint already holds this state | continues from it |
 //!
+//! A population stops the same way, every agent at once: one stop checkpoint per agent folder.
+//!
 //! Episodes in flight are abandoned; their leases die with the process, and a resumed run starts
 //! them again under new tasks. An evaluation round cut short leaves no rows in `eval.csv` and is run
 //! again in full.
@@ -29,21 +31,32 @@ impl Orchestrator {
                 }
             }
         }
-        let checkpoint = if !self.progress.pretrained {
-            if self.run.demos().is_file() {
+        let checkpoint = if !self.agents[0].progress.pretrained {
+            if self
+                .agents
+                .iter()
+                .all(|a| a.config.schedule.demo_episodes == 0 || a.run.demos().is_file())
+            {
                 tracing::info!("stopped before pretraining finished; --resume pretrains again from the demonstrations");
             } else {
                 tracing::info!("stopped while collecting demonstrations; nothing to resume, start the run again");
             }
             None
-        } else if self.saved == Some((self.progress.env_steps, self.sac.updates_done)) {
+        } else if self
+            .agents
+            .iter()
+            .all(|a| a.saved == Some((a.progress.env_steps, self.sac.updates_done)))
+        {
             tracing::info!("the newest checkpoint holds the current state; nothing more to save");
-            self.run.latest_checkpoint()?
+            self.agents[0].run.latest_checkpoint()?
         } else {
-            self.progress.interrupted = true;
-            self.progress.next_snapshot_step =
-                Some(self.progress.next_snapshot(&self.config.schedule));
-            Some(self.save_checkpoint()?)
+            for agent in &mut self.agents {
+                agent.progress.interrupted = true;
+                agent.progress.next_snapshot_step =
+                    Some(agent.progress.next_snapshot(&agent.config.schedule));
+            }
+            self.save_checkpoints()?;
+            self.agents[0].run.latest_checkpoint()?
         };
         let status = self.state.counters.status();
         let name = checkpoint
@@ -54,7 +67,7 @@ impl Orchestrator {
         println!(
             "run stopped: env_steps={} updates={} episodes={} transitions={} tasks_reissued={} \
              batches_rejected={} checkpoint={name}",
-            self.progress.env_steps,
+            self.env_steps(),
             self.sac.updates_done,
             status.episodes_completed,
             status.transitions_received,

@@ -1,6 +1,6 @@
-//! Phase 4, online SAC: committed training episodes feed the replay buffer, the learner runs the
-//! updates the rate limiter allows, broadcasts weights and logs `metrics.csv`; snapshots pause
-//! collection at their step counts.
+//! Phase 4, online SAC: committed training episodes feed their agent's replay buffer, the learner
+//! runs the updates the rate limiters allow, broadcasts weights and logs each agent's
+//! `metrics.csv`; snapshots pause collection at their step counts.
 
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -11,6 +11,9 @@ use super::{Orchestrator, Phased};
 use crate::run::dir::RunDir;
 use crate::run::metrics_csv::MetricsRow;
 use crate::service::task_board::WorkItem;
+use common::transitions::Transitions;
+
+use crate::trainer::finetune::FineTuner;
 use crate::trainer::sac::UpdateMetrics;
 
 /// Updates run between two looks at the snapshot schedule.
@@ -26,30 +29,51 @@ pub(super) struct Rates {
     env_steps: u64,
 }
 
+impl Rates {
+    fn new(updates: u64, env_steps: u64) -> Self {
+        Self {
+            since: Instant::now(),
+            updates,
+            env_steps,
+        }
+    }
+}
+
 impl Orchestrator {
-    /// Runs online SAC until `schedule.total_env_steps` transitions are committed, with a snapshot
-    /// at every step the schedule names.
+    /// Runs online SAC until every agent has `schedule.total_env_steps` transitions committed,
+    /// with a snapshot at every step the schedule names.
     pub(super) fn train_online(&mut self) -> Phased<()> {
-        let total = self.config.schedule.total_env_steps;
-        if self.progress.env_steps >= total {
+        let total = self.agents[0].config.schedule.total_env_steps;
+        if self.agents.iter().all(|a| a.progress.env_steps >= total) {
             return Ok(());
         }
-        tracing::info!(total_env_steps = total, "phase: online SAC");
-        let mut rates = Rates {
-            since: Instant::now(),
-            updates: self.sac.updates_done,
-            env_steps: self.progress.env_steps,
-        };
-        let started = (Instant::now(), self.progress.env_steps);
-        // Fixed here, not re-derived from the growing step count; each snapshot sets the next.
-        self.progress.next_snapshot_step = Some(self.progress.next_snapshot(&self.config.schedule));
+        tracing::info!(
+            total_env_steps = total,
+            agents = self.agents.len(),
+            "phase: online SAC"
+        );
+        let updates = self.sac.updates_done;
+        let mut rates: Vec<Rates> = self
+            .agents
+            .iter()
+            .map(|a| Rates::new(updates, a.progress.env_steps))
+            .collect();
+        let started = (Instant::now(), self.env_steps());
+        for agent in &mut self.agents {
+            // Fixed here, not re-derived from the growing step count; each snapshot sets the next.
+            let next = agent.progress.next_snapshot(&agent.config.schedule);
+            agent.progress.next_snapshot_step = Some(next);
+        }
         self.open_collection(total);
         loop {
             let updated = self.run_due_updates(UPDATE_CHUNK, &mut rates)?;
-            let steps = self.progress.env_steps;
-            if steps >= total || steps >= self.progress.next_snapshot(&self.config.schedule) {
+            let segment_done = self.agents.iter().all(|a| {
+                let steps = a.progress.env_steps;
+                steps >= total || steps >= a.progress.next_snapshot(&a.config.schedule)
+            });
+            if segment_done {
                 self.finish_in_flight(&mut rates)?;
-                if self.progress.env_steps >= total {
+                if self.agents.iter().all(|a| a.progress.env_steps >= total) {
                     return Ok(());
                 }
                 self.snapshot()?;
@@ -64,14 +88,20 @@ impl Orchestrator {
         }
     }
 
+    /// Opens collection, each agent up to its next snapshot (or the run's end).
     fn open_collection(&mut self, total: u64) {
         self.state.counters.set_phase(Phase::Training);
-        self.collection.open(1, total);
+        let budgets = self
+            .agents
+            .iter()
+            .map(|a| a.progress.next_snapshot(&a.config.schedule).min(total))
+            .collect();
+        self.collection.open(1, budgets);
         self.serve_askers();
     }
 
     /// Stops new training work, waits for the episodes in flight and catches up on updates.
-    fn finish_in_flight(&mut self, rates: &mut Rates) -> Phased<()> {
+    fn finish_in_flight(&mut self, rates: &mut [Rates]) -> Phased<()> {
         self.collection.close();
         // Queued episodes no actor has started yet are dropped: collection is over for now.
         self.state.board().withdraw(WorkItem::is_training);
@@ -85,32 +115,50 @@ impl Orchestrator {
         Ok(())
     }
 
-    /// Runs up to `limit` of the updates the rate limiter allows; returns how many ran. Between
-    /// two updates it looks for a stop request and handles waiting events, so that neither a stop
-    /// nor an actor asking for work waits for a long burst of updates.
-    fn run_due_updates(&mut self, limit: u64, rates: &mut Rates) -> Phased<u64> {
-        let batch_size = self.config.sac.batch_size;
-        let due = self.state.limiter.updates_due().min(limit);
+    /// Runs up to `limit` of the updates the rate limiters allow (a population updates as often
+    /// as its agent furthest behind allows); returns how many ran. Between two updates it looks
+    /// for a stop request and handles waiting events, so that neither a stop nor an actor asking
+    /// for work waits for a long burst of updates.
+    fn run_due_updates(&mut self, limit: u64, rates: &mut [Rates]) -> Phased<u64> {
+        let batch_size = self.agents[0].config.sac.batch_size;
+        let due = self
+            .state
+            .agents
+            .iter()
+            .map(|lane| lane.limiter.updates_due())
+            .min()
+            .unwrap_or(0)
+            .min(limit);
         let mut ran = 0;
         for _ in 0..due {
             self.handle_waiting_events()?;
             let updates = self.sac.updates_done;
-            let Some(batch) = self.finetuner.batch(&mut self.replay, batch_size, updates) else {
+            let Some(batch) = self.population_batch(batch_size, updates) else {
                 break;
             };
-            let metrics = self.finetuner.update(&mut self.sac, &batch);
-            self.state.limiter.record_update();
+            let tuners: Vec<&FineTuner> = self.agents.iter().map(|a| &a.finetuner).collect();
+            let metrics = FineTuner::update_population(&tuners, &mut self.sac, &batch);
+            for lane in &self.state.agents {
+                lane.limiter.record_update();
+            }
             ran += 1;
             let updates = self.sac.updates_done;
             self.state
                 .counters
                 .updates_done
                 .store(updates, Ordering::Relaxed);
-            if updates.is_multiple_of(self.config.schedule.broadcast_interval_updates) {
-                self.publish_policy();
+            let schedule = &self.agents[0].config.schedule;
+            let (broadcast, log) = (
+                updates.is_multiple_of(schedule.broadcast_interval_updates),
+                updates.is_multiple_of(schedule.metrics_interval_updates),
+            );
+            if broadcast {
+                self.publish_policies();
             }
-            if updates.is_multiple_of(self.config.schedule.metrics_interval_updates) {
-                self.metrics_row(&metrics, rates)?;
+            if log {
+                for (index, m) in metrics.iter().enumerate() {
+                    self.metrics_row(index, m, &mut rates[index])?;
+                }
             }
             // The learner caught up a little: actors held back by the limiter may collect again.
             self.serve_askers();
@@ -119,16 +167,43 @@ impl Orchestrator {
         Ok(ran)
     }
 
-    fn metrics_row(&mut self, m: &UpdateMetrics, rates: &mut Rates) -> anyhow::Result<()> {
+    /// One batch of `batch_size` rows per agent, agent by agent (`None` while a buffer holds too
+    /// few rows).
+    fn population_batch(&mut self, batch_size: usize, updates: u64) -> Option<Transitions> {
+        let mut batches = Vec::with_capacity(self.agents.len());
+        for agent in &mut self.agents {
+            batches.push(
+                agent
+                    .finetuner
+                    .batch(&mut agent.replay, batch_size, updates)?,
+            );
+        }
+        if batches.len() == 1 {
+            return batches.pop();
+        }
+        let first = &batches[0];
+        let mut all =
+            Transitions::with_capacity(first.obs_dim, first.act_dim, first.len() * batches.len());
+        for batch in &batches {
+            all.append(batch)
+                .expect("the agents share their dimensions");
+        }
+        Some(all)
+    }
+
+    fn metrics_row(
+        &mut self,
+        index: usize,
+        m: &UpdateMetrics,
+        rates: &mut Rates,
+    ) -> anyhow::Result<()> {
         let elapsed = rates.since.elapsed().as_secs_f64().max(1e-9);
         let updates = self.sac.updates_done;
-        let env_steps = self.progress.env_steps;
-        let mean_reward = if self.recent_rewards.is_empty() {
-            f64::NAN
-        } else {
-            self.recent_rewards.iter().sum::<f64>() / self.recent_rewards.len() as f64
-        };
-        self.metrics_log.row(&MetricsRow {
+        let staleness = self.state.counters.mean_staleness();
+        let agent = &mut self.agents[index];
+        let env_steps = agent.progress.env_steps;
+        let mean_reward = agent.mean_recent_reward();
+        agent.metrics_log.row(&MetricsRow {
             updates,
             env_steps,
             losses_critic: m.critic_loss,
@@ -136,15 +211,11 @@ impl Orchestrator {
             charts_alpha: m.alpha,
             charts_q_mean: m.q_mean,
             charts_mean_episode_reward: mean_reward,
-            charts_mean_staleness: self.state.counters.mean_staleness(),
+            charts_mean_staleness: staleness,
             updates_per_s: (updates - rates.updates) as f64 / elapsed,
             env_steps_per_s: (env_steps - rates.env_steps) as f64 / elapsed,
         })?;
-        *rates = Rates {
-            since: Instant::now(),
-            updates,
-            env_steps,
-        };
+        *rates = Rates::new(updates, env_steps);
         Ok(())
     }
 
@@ -153,15 +224,21 @@ impl Orchestrator {
             return;
         }
         self.last_progress_line = Instant::now();
-        let steps = self.progress.env_steps;
+        let agents = self.agents.len() as u64;
+        let (steps, total) = (self.env_steps(), total * agents);
         let rate = (steps - steps0) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
         let eta_s = if rate > 0.0 {
             (total.saturating_sub(steps)) as f64 / rate
         } else {
             f64::INFINITY
         };
+        let population = if agents > 1 {
+            format!(" ({agents} agents together)")
+        } else {
+            String::new()
+        };
         tracing::info!(
-            "training: {steps}/{total} env steps ({:.0} %), {} updates, {rate:.0} env steps/s, alpha {:.3}, staleness {:.2}, ETA {eta_s:.0} s",
+            "training: {steps}/{total} env steps{population} ({:.0} %), {} updates, {rate:.0} env steps/s, alpha {:.3}, staleness {:.2}, ETA {eta_s:.0} s",
             100.0 * steps as f64 / total as f64,
             self.sac.updates_done,
             self.sac.alpha(),

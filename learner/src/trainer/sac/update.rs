@@ -128,6 +128,9 @@ pub struct Sac {
     pub updates_done: u64,
     /// The members' noise streams.
     pub rngs: Vec<ChaCha8Rng>,
+    /// Each member's own config: `config` with the member's seed and target entropy (the rest of
+    /// the hyper-parameters are the population's).
+    member_configs: Vec<SacConfig>,
     /// Where the tensors live.
     pub device: Device,
 }
@@ -187,6 +190,13 @@ impl Sac {
             log_alpha,
             optimisers,
             rngs,
+            configs: seeds
+                .iter()
+                .map(|&seed| SacConfig {
+                    seed,
+                    ..config.clone()
+                })
+                .collect(),
         };
         Self::assemble(config, (obs_dim, act_dim), device, 0, learned)
     }
@@ -213,6 +223,7 @@ impl Sac {
             alpha_opt,
             updates_done,
             rngs: learned.rngs,
+            member_configs: learned.configs,
             device,
         }
     }
@@ -250,19 +261,33 @@ impl Sac {
                     .with_moments(own_alpha(&self.alpha_opt.m), own_alpha(&self.alpha_opt.v)),
             ],
             rngs: vec![self.rngs[member].clone()],
+            configs: vec![self.member_configs[member].clone()],
         };
-        self.assemble_like(learned)
+        let dims = (self.obs_dim, self.act_dim);
+        let config = self.member_configs[member].clone();
+        Self::assemble(config, dims, self.device, self.updates_done, learned)
     }
 
     /// The population whose member p is the single agent `members[p]`; all of them share the
-    /// config, dimensions and update counts (as the members of one population do).
+    /// hyper-parameters (all but the seed and the target entropy), dimensions and update counts,
+    /// as the members of one population do.
     ///
     /// # Panics
-    /// If `members` is empty or its agents disagree on dimensions or counts.
+    /// If `members` is empty or its agents disagree on hyper-parameters, dimensions or counts.
     pub fn from_members(members: &[Sac]) -> Sac {
         let first = &members[0];
+        let shared = |c: &SacConfig| SacConfig {
+            seed: 0,
+            target_entropy: None,
+            ..c.clone()
+        };
         for m in members {
             assert_eq!(m.members(), 1, "members are single agents");
+            assert_eq!(
+                shared(&m.config),
+                shared(&first.config),
+                "members of one population share their hyper-parameters"
+            );
             assert_eq!(
                 (m.obs_dim, m.act_dim, m.updates_done, m.policy_opt.steps),
                 (
@@ -306,6 +331,7 @@ impl Sac {
                     .with_moments(cat(|m| &m.alpha_opt.m), cat(|m| &m.alpha_opt.v)),
             ],
             rngs: members.iter().map(|m| m.rngs[0].clone()).collect(),
+            configs: members.iter().map(|m| m.config.clone()).collect(),
         };
         first.assemble_like(learned)
     }
@@ -320,6 +346,38 @@ impl Sac {
             self.updates_done,
             learned,
         )
+    }
+
+    /// Sets the target entropy of a single agent (`None`: −dim(A)).
+    ///
+    /// # Panics
+    /// For a population of more than one member (calibrate its members one by one).
+    pub fn set_target_entropy(&mut self, target_entropy: Option<f64>) {
+        assert_eq!(
+            self.members(),
+            1,
+            "set a population's target entropies member by member"
+        );
+        self.config.target_entropy = target_entropy;
+        self.member_configs[0].target_entropy = target_entropy;
+    }
+
+    /// `H̄ + log π` for the α loss: one target entropy for all members, or each member's own,
+    /// `log_prob` being `[P, B]`.
+    fn entropy_gap(&self, log_prob: &Tensor) -> Tensor {
+        let targets: Vec<f64> = self
+            .member_configs
+            .iter()
+            .map(|c| c.target_entropy_for(self.act_dim))
+            .collect();
+        if targets.iter().all(|&t| t == targets[0]) {
+            return log_prob + targets[0];
+        }
+        let column: Vec<f32> = targets.iter().map(|&t| t as f32).collect();
+        log_prob
+            + Tensor::from_slice(&column)
+                .to_device(self.device)
+                .unsqueeze(1)
     }
 
     /// The current entropy coefficient α (of the first member).
@@ -371,8 +429,7 @@ impl Sac {
         let pi = self.policy.sample(&t.obs, &noise_now);
 
         // 2. Entropy coefficient α, tuned towards the target entropy H̄.
-        let target_entropy = self.config.target_entropy_for(self.act_dim);
-        let alpha_loss = -(self.log_alpha.unsqueeze(1) * (pi.log_prob.detach() + target_entropy))
+        let alpha_loss = -(self.log_alpha.unsqueeze(1) * self.entropy_gap(&pi.log_prob.detach()))
             .mean_dim(1, false, None);
         let alpha = self.log_alpha.detach().exp().unsqueeze(1);
         if plan.train_alpha {
@@ -570,6 +627,7 @@ struct Learned {
     log_alpha: Tensor,
     optimisers: [Adam; 3],
     rngs: Vec<ChaCha8Rng>,
+    configs: Vec<SacConfig>,
 }
 
 /// The values of a `[P]` tensor.

@@ -1,0 +1,120 @@
+//! Which runs can train as one population (`learner train --population`, `learner study
+//! --population`): runs that differ only in what is their own (name, seed, study arm label and
+//! number of demonstration episodes), so that one update plan, one environment and one schedule
+//! serve them all (docs/training.md, "Populations").
+
+use crate::run::config::{RunConfig, ScheduleConfig};
+
+/// The settings a population's runs must share: `config` without its own parts.
+pub fn shared_settings(config: &RunConfig) -> RunConfig {
+    let mut shared = config.clone();
+    shared.name = String::new();
+    shared.seed = 0;
+    shared.arm = String::new();
+    shared.study = None;
+    shared.schedule = ScheduleConfig {
+        demo_episodes: u64::from(
+            needs_demos_in_every_member(config) && config.schedule.demo_episodes > 0,
+        ),
+        ..config.schedule.clone()
+    };
+    shared
+}
+
+/// Whether a cloning term in the online updates makes demonstrations a shared property: the
+/// population's one update plan adds it to every member or to none.
+fn needs_demos_in_every_member(config: &RunConfig) -> bool {
+    config.finetune.resolve().bc_weight > 0.0
+}
+
+/// Checks that `configs` can train as one population; the error names the two runs and the
+/// first table they disagree on.
+pub fn check(configs: &[RunConfig]) -> anyhow::Result<()> {
+    let Some(first) = configs.first() else {
+        anyhow::bail!("a population needs at least one run");
+    };
+    let reference = shared_settings(first);
+    for config in &configs[1..] {
+        let shared = shared_settings(config);
+        if shared == reference {
+            continue;
+        }
+        let differing = [
+            ("env", shared.env != reference.env),
+            ("sac", shared.sac != reference.sac),
+            ("pretrain", shared.pretrain != reference.pretrain),
+            ("finetune", shared.finetune != reference.finetune),
+            ("replay", shared.replay != reference.replay),
+            (
+                "rate_limiter",
+                shared.rate_limiter != reference.rate_limiter,
+            ),
+            ("schedule", shared.schedule != reference.schedule),
+            ("service", shared.service != reference.service),
+        ]
+        .into_iter()
+        .find(|(_, differs)| *differs)
+        .map_or("settings", |(table, _)| table);
+        anyhow::bail!(
+            "runs `{}` and `{}` cannot train as one population: they differ in `[{differing}]` \
+             (a population's runs share every setting but name, seed, arm and \
+             schedule.demo_episodes{})",
+            first.name,
+            config.name,
+            if differing == "schedule" && needs_demos_in_every_member(first) {
+                "; with a behaviour-cloning term all or none need demonstrations"
+            } else {
+                ""
+            }
+        );
+    }
+    let mut names: Vec<&str> = configs.iter().map(|c| c.name.as_str()).collect();
+    names.sort_unstable();
+    if let Some(pair) = names.windows(2).find(|w| w[0] == w[1]) {
+        anyhow::bail!("run `{}` appears twice in the population", pair[0]);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(name: &str, seed: u64, demos: u64) -> RunConfig {
+        let mut config = RunConfig::quick();
+        config.name = name.into();
+        config.seed = seed;
+        config.schedule.demo_episodes = demos;
+        config
+    }
+
+    #[test]
+    fn seeds_and_demonstration_levels_may_differ_but_not_settings() {
+        check(&[run("a", 1, 0), run("b", 2, 10), run("c", 3, 50)]).unwrap();
+        let mut other = run("b", 2, 10);
+        other.sac.learning_rate *= 2.0;
+        let err = check(&[run("a", 1, 0), other]).unwrap_err().to_string();
+        assert!(
+            err.contains("`a` and `b`") && err.contains("`[sac]`"),
+            "{err}"
+        );
+        let err = check(&[run("a", 1, 0), run("a", 2, 0)])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("appears twice"), "{err}");
+    }
+
+    #[test]
+    fn a_cloning_term_needs_demonstrations_in_all_members_or_none() {
+        let with_term = |name: &str, demos: u64| {
+            let mut config = run(name, 1, demos);
+            config.finetune.bc_weight = Some(1.0);
+            config
+        };
+        check(&[with_term("a", 10), with_term("b", 50)]).unwrap();
+        let err = check(&[with_term("a", 10), with_term("b", 0)])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("all or none need demonstrations"), "{err}");
+    }
+}
