@@ -279,6 +279,52 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
 }
 
 #[test]
+fn a_study_with_population_trains_its_runs_in_one_learner_and_reports_them_alike() {
+    let dir = scratch_dir("study-population");
+    let root = study_dir(&dir);
+    let mut learner = study(&dir, &test_config("tiny-study"), &["--population", "4"]);
+    let status = learner
+        .wait_exit(STUDY_LIMIT)
+        .expect("the study did not finish");
+    assert!(status.success(), "study failed: {status}");
+    for run in RUNS {
+        let (steps, evaluated) =
+            run_progress(&root.join(run)).unwrap_or_else(|| panic!("{run}: no checkpoint"));
+        assert!(steps >= 300 && evaluated, "{run}: {steps} steps");
+    }
+    // One learner process for the four runs: one attempt each, started together.
+    let attempts = csv_rows(&root.join("study_runs.csv"));
+    assert_eq!(attempts.len(), 4, "{attempts:?}");
+    assert!(attempts
+        .iter()
+        .all(|a| a[1] == attempts[0][1] && a[3] == "finished"));
+    let note = std::fs::read_to_string(root.join("3-s2").join("train.log")).unwrap();
+    assert!(note.contains("trained in a population"), "{note}");
+    // The references once, in the first run, as a study without populations has them.
+    let eval: Vec<Vec<Vec<String>>> = RUNS
+        .iter()
+        .map(|r| csv_rows(&root.join(r).join("eval.csv")))
+        .collect();
+    let references = |rows: &[Vec<String>]| rows.iter().filter(|r| r[1] != "policy").count();
+    assert_eq!(references(&eval[0]), 8, "greedy and lut on 4 cases");
+    assert!(eval[1..].iter().all(|rows| references(rows) == 0));
+    let initial = |rows: &[Vec<String>]| -> Vec<String> {
+        rows.iter()
+            .filter(|r| r[0] == "0" && r[1] == "policy")
+            .map(|r| r[8].clone())
+            .collect()
+    };
+    assert_eq!(initial(&eval[1]).len(), 4);
+    assert_ne!(
+        initial(&eval[1]),
+        initial(&eval[3]),
+        "3-s1 and 3-s2 start apart"
+    );
+    assert!(FIGURES.iter().all(|f| root.join(f).is_file()));
+    assert!(root.join("summary.csv").is_file() && root.join("report.md").is_file());
+}
+
+#[test]
 fn a_killed_study_resumes_and_does_not_redo_finished_runs() {
     let dir = scratch_dir("study-resume");
     let root = study_dir(&dir);

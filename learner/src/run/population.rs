@@ -16,6 +16,7 @@ pub fn shared_settings(config: &RunConfig) -> RunConfig {
         demo_episodes: u64::from(
             needs_demos_in_every_member(config) && config.schedule.demo_episodes > 0,
         ),
+        reference_controllers: Vec::new(),
         ..config.schedule.clone()
     };
     shared
@@ -57,8 +58,8 @@ pub fn check(configs: &[RunConfig]) -> anyhow::Result<()> {
         .map_or("settings", |(table, _)| table);
         anyhow::bail!(
             "runs `{}` and `{}` cannot train as one population: they differ in `[{differing}]` \
-             (a population's runs share every setting but name, seed, arm and \
-             schedule.demo_episodes{})",
+             (a population's runs share every setting but name, seed, arm, \
+             schedule.demo_episodes and schedule.reference_controllers{})",
             first.name,
             config.name,
             if differing == "schedule" && needs_demos_in_every_member(first) {
@@ -90,7 +91,9 @@ mod tests {
 
     #[test]
     fn seeds_and_demonstration_levels_may_differ_but_not_settings() {
-        check(&[run("a", 1, 0), run("b", 2, 10), run("c", 3, 50)]).unwrap();
+        let mut without_references = run("c", 3, 50);
+        without_references.schedule.reference_controllers.clear();
+        check(&[run("a", 1, 0), run("b", 2, 10), without_references]).unwrap();
         let mut other = run("b", 2, 10);
         other.sac.learning_rate *= 2.0;
         let err = check(&[run("a", 1, 0), other]).unwrap_err().to_string();

@@ -4,6 +4,7 @@
 //! * [`config`]: the `[study]` table (levels, seeds, report choices).
 //! * [`plan`]: the runs, their configs and where each stands on disk.
 //! * [`runner`]: the runs as `learner train` child processes, K at a time, progress and ETA.
+//! * [`groups`]: with `--population P`, the runs in groups that train as one population each.
 //! * [`emit`]: the same study as Slurm or Kubernetes jobs.
 //! * [`shared_demos`]: runs that collect the same demonstrations (the arms of one seed) share them.
 //!
@@ -15,6 +16,7 @@
 
 pub mod config;
 pub mod emit;
+pub mod groups;
 pub mod plan;
 pub mod runner;
 pub mod shared_demos;
@@ -33,9 +35,15 @@ pub struct StudyArgs {
     /// Run config with a `[study]` table (its defaults: levels 0, 10, 50, 200 × seeds 1–5).
     #[arg(long)]
     pub config: PathBuf,
-    /// Runs at a time.
+    /// Runs at a time (with `--population`: populations at a time).
     #[arg(long, default_value_t = 1)]
     pub parallel: usize,
+    /// Train up to P runs as one population each: one learner process and one pool of local
+    /// actors per group, the agents' networks stacked (docs/training.md, "Populations"). Runs
+    /// go together when they differ only in seed, arm label and demonstration level. Default 1:
+    /// every run its own learner.
+    #[arg(long, default_value_t = 1)]
+    pub population: usize,
     /// Local actor processes per run.
     #[arg(long, default_value_t = 1)]
     pub local_actors: usize,
@@ -131,10 +139,14 @@ pub async fn study(
             RunState::Interrupted { env_steps } => {
                 tracing::info!(run = %run.name, env_steps, "interrupted; resuming from its newest checkpoint");
                 work.done_before += env_steps;
+                let latest = crate::run::dir::RunDir::open(&dir)?
+                    .latest_checkpoint()?
+                    .context("an interrupted run has a checkpoint")?;
                 launches.push(Launch {
                     run: run.clone(),
                     resume: true,
                     env_steps_done: env_steps,
+                    updates_done: crate::trainer::checkpoint::saved_updates(&latest)?,
                     demo_siblings: Vec::new(),
                 });
             }
@@ -144,6 +156,7 @@ pub async fn study(
                     run: run.clone(),
                     resume: false,
                     env_steps_done: 0,
+                    updates_done: 0,
                     demo_siblings: shared_demos::siblings(run, &runs),
                 });
             }
@@ -155,10 +168,13 @@ pub async fn study(
         local_actors: args.local_actors,
         listen: args.listen.clone(),
     };
+    let to_run = launches.len();
+    let launches = groups::group(launches, args.population);
     tracing::info!(
         study = %study_dir.display(),
         runs = runs.len(),
-        to_run = launches.len(),
+        to_run,
+        learners = launches.len(),
         parallel = args.parallel,
         "study"
     );

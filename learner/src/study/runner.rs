@@ -1,5 +1,7 @@
 //! Runs a study's runs as `learner train` child processes, K at a time, each with its own local
-//! actors and one libtorch thread, and shows the study's progress and ETA.
+//! actors and one libtorch thread, and shows the study's progress and ETA. A launch is one run, or
+//! with `--population` a group of runs that one child trains as a population
+//! (`learner train --population`, [`crate::study::groups`]); its log is then the first run's.
 //!
 //! A child's stderr goes to `<run>/train.log` (appended across attempts); its stdout is read for
 //! the `listening on` line, and its `Status` RPC for its step count. Children get SIGTERM when the
@@ -45,6 +47,8 @@ pub struct Launch {
     pub resume: bool,
     /// Environment steps already done (its checkpoint's).
     pub env_steps_done: u64,
+    /// Updates its checkpoint holds (0 for a fresh run): a population resumes together.
+    pub updates_done: u64,
     /// For a fresh run, the runs that collect the same demonstrations
     /// ([`crate::study::shared_demos`]); empty for a resumed one, which has its own.
     pub demo_siblings: Vec<String>,
@@ -64,7 +68,8 @@ pub struct Attempt {
 }
 
 struct Running {
-    launch: Launch,
+    /// The runs this child trains (one, or a population).
+    group: Vec<Launch>,
     child: Child,
     address: Arc<Mutex<Option<String>>>,
     started: Instant,
@@ -72,24 +77,34 @@ struct Running {
 }
 
 impl Running {
-    fn start(launch: Launch, options: &ChildOptions) -> anyhow::Result<Self> {
-        let dir = options.study_dir.join(&launch.run.name);
+    fn start(group: Vec<Launch>, options: &ChildOptions) -> anyhow::Result<Self> {
+        let first = &group[0];
+        let dir = options.study_dir.join(&first.run.name);
         let log_path = dir.join("train.log");
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(&log_path)
             .with_context(|| format!("opening {}", log_path.display()))?;
-        if !launch.resume {
-            let borrowed =
-                shared_demos::borrow(&options.study_dir, &launch.run, &launch.demo_siblings)?;
-            if let Some(from) = borrowed {
-                tracing::info!(run = %launch.run.name, %from, "demonstrations copied from a run that collected the same ones");
+        for launch in &group {
+            if !launch.resume {
+                let borrowed =
+                    shared_demos::borrow(&options.study_dir, &launch.run, &launch.demo_siblings)?;
+                if let Some(from) = borrowed {
+                    tracing::info!(run = %launch.run.name, %from, "demonstrations copied from a run that collected the same ones");
+                }
             }
         }
         let mut command = Command::new(&options.learner);
         command.arg("train");
-        if launch.resume {
+        if group.len() > 1 {
+            command.arg("--population");
+            for launch in &group {
+                let member = options.study_dir.join(&launch.run.name);
+                note_population_log(&member, &log_path)?;
+                command.arg(member);
+            }
+        } else if first.resume {
             command.arg("--resume").arg(&dir);
         } else {
             command
@@ -118,7 +133,7 @@ impl Running {
             .with_context(|| format!("starting {}", options.learner.display()))?;
         let address = Arc::new(Mutex::new(None));
         let stdout = child.stdout.take().context("child stdout")?;
-        let (found, name) = (address.clone(), launch.run.name.clone());
+        let (found, name) = (address.clone(), group_name(&group));
         tokio::spawn(async move {
             let mut lines = BufReader::new(stdout).lines();
             while let Ok(Some(line)) = lines.next_line().await {
@@ -130,8 +145,8 @@ impl Running {
             }
         });
         tracing::info!(
-            run = %launch.run.name,
-            resume = launch.resume,
+            run = %group_name(&group),
+            resume = group[0].resume,
             log = %log_path.display(),
             "run started"
         );
@@ -139,7 +154,7 @@ impl Running {
             .duration_since(SystemTime::UNIX_EPOCH)
             .map_or(0, |d| d.as_secs());
         Ok(Self {
-            launch,
+            group,
             child,
             address,
             started: Instant::now(),
@@ -147,10 +162,23 @@ impl Running {
         })
     }
 
-    /// The run's online step count and phase from its learner's `Status` (what its checkpoint
-    /// said, and "starting", until the learner answers).
+    /// Online steps done before this attempt, all runs of the group together.
+    fn steps_before(&self) -> u64 {
+        self.group.iter().map(|l| l.env_steps_done).sum()
+    }
+
+    /// Online steps of the whole group.
+    fn total_steps(&self) -> u64 {
+        self.group
+            .iter()
+            .map(|l| l.run.config.schedule.total_env_steps)
+            .sum()
+    }
+
+    /// The group's online step count (its runs' sum) and phase from its learner's `Status` (what
+    /// its checkpoints said, and "starting", until the learner answers).
     async fn progress(&self) -> (u64, String) {
-        let starting = (self.launch.env_steps_done, "starting".to_string());
+        let starting = (self.steps_before(), "starting".to_string());
         let address = self.address.lock().expect("address lock").clone();
         let Some(address) = address else {
             return starting;
@@ -177,14 +205,44 @@ impl Running {
         }
     }
 
-    fn attempt(&self, outcome: String) -> Attempt {
-        Attempt {
-            run: self.launch.run.name.clone(),
-            started_unix_s: self.started_unix_s,
-            wall_s: self.started.elapsed().as_secs_f64(),
-            outcome,
-        }
+    /// This attempt of every run of the group (a population's runs share its wall time).
+    fn attempts(&self, outcome: &str) -> Vec<Attempt> {
+        self.group
+            .iter()
+            .map(|launch| Attempt {
+                run: launch.run.name.clone(),
+                started_unix_s: self.started_unix_s,
+                wall_s: self.started.elapsed().as_secs_f64(),
+                outcome: outcome.to_string(),
+            })
+            .collect()
     }
+}
+
+/// The runs of a group, for logs: `a`, or `a+b+c`.
+fn group_name(group: &[Launch]) -> String {
+    let names: Vec<&str> = group.iter().map(|l| l.run.name.as_str()).collect();
+    names.join("+")
+}
+
+/// Appends to a population member's `train.log` where its log is: the first member's.
+fn note_population_log(member: &Path, log: &Path) -> anyhow::Result<()> {
+    let own = member.join("train.log");
+    if own == log {
+        return Ok(());
+    }
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&own)
+        .with_context(|| format!("opening {}", own.display()))?;
+    use std::io::Write;
+    writeln!(
+        file,
+        "trained in a population; its log is {}",
+        log.display()
+    )
+    .with_context(|| format!("writing {}", own.display()))
 }
 
 /// The study's total work in environment steps and what was done before this invocation.
@@ -196,17 +254,18 @@ pub struct Work {
     pub done_before: u64,
 }
 
-/// Runs `launches`, `parallel` at a time, until all have ended or `shutdown` resolves (then every
-/// child gets SIGTERM). Every attempt is appended to `attempts_csv` as it ends, and returned.
+/// Runs `launches` (each group by one child), `parallel` at a time, until all have ended or
+/// `shutdown` resolves (then every child gets SIGTERM). Every attempt is appended to
+/// `attempts_csv` as it ends, and returned.
 pub async fn run_all(
-    launches: Vec<Launch>,
+    launches: Vec<Vec<Launch>>,
     parallel: usize,
     options: &ChildOptions,
     work: Work,
     attempts_csv: &Path,
     shutdown: impl std::future::Future<Output = ()>,
 ) -> anyhow::Result<Vec<Attempt>> {
-    let mut queue: std::collections::VecDeque<Launch> = launches.into();
+    let mut queue: std::collections::VecDeque<Vec<Launch>> = launches.into();
     let mut running: Vec<Running> = Vec::new();
     let mut attempts = Vec::new();
     let (started, mut last_line) = (Instant::now(), Instant::now());
@@ -227,18 +286,18 @@ pub async fn run_all(
             match running[index].child.try_wait()? {
                 Some(status) => {
                     let done = running.swap_remove(index);
+                    let name = group_name(&done.group);
                     let outcome = if status.success() {
-                        finished_steps += done.launch.run.config.schedule.total_env_steps
-                            - done.launch.env_steps_done;
-                        tracing::info!(run = %done.launch.run.name, wall_s = done.started.elapsed().as_secs_f64(), "run finished");
+                        finished_steps += done.total_steps() - done.steps_before();
+                        tracing::info!(run = %name, wall_s = done.started.elapsed().as_secs_f64(), "run finished");
                         "finished".to_string()
                     } else {
-                        tracing::error!(run = %done.launch.run.name, %status, "run failed; see its train.log");
+                        tracing::error!(run = %name, %status, "run failed; see its train.log");
                         format!("failed ({status})")
                     };
-                    let attempt = done.attempt(outcome);
-                    record_attempts(attempts_csv, std::slice::from_ref(&attempt))?;
-                    attempts.push(attempt);
+                    let ended = done.attempts(&outcome);
+                    record_attempts(attempts_csv, &ended)?;
+                    attempts.extend(ended);
                 }
                 None => index += 1,
             }
@@ -250,16 +309,17 @@ pub async fn run_all(
         tokio::select! {
             () = &mut shutdown => {
                 tracing::info!("study stopping on signal; run it again to resume");
-                let interrupted = running.len();
+                let mut interrupted = Vec::new();
                 for mut r in running {
                     if let Some(pid) = r.child.id() {
                         // Not reaped yet (`id()` is `None` after that), so the id is still its.
                         let _ = send_signal(pid, Signal::Terminate);
                     }
                     let _ = tokio::time::timeout(Duration::from_secs(30), r.child.wait()).await;
-                    attempts.push(r.attempt("interrupted".into()));
+                    interrupted.extend(r.attempts("interrupted"));
                 }
-                record_attempts(attempts_csv, &attempts[attempts.len() - interrupted..])?;
+                record_attempts(attempts_csv, &interrupted)?;
+                attempts.extend(interrupted);
                 return Ok(attempts);
             }
             () = tokio::time::sleep(Duration::from_millis(200)) => {}
@@ -269,7 +329,7 @@ pub async fn run_all(
 
 async fn progress_line(
     running: &[Running],
-    queue: &std::collections::VecDeque<Launch>,
+    queue: &std::collections::VecDeque<Vec<Launch>>,
     work: Work,
     finished_steps: u64,
     started: Instant,
@@ -278,10 +338,11 @@ async fn progress_line(
     let mut parts = Vec::new();
     for r in running {
         let (steps, phase) = r.progress().await;
-        done_now += steps - r.launch.env_steps_done.min(steps);
+        done_now += steps - r.steps_before().min(steps);
         parts.push(format!(
             "{} {phase} {steps}/{}",
-            r.launch.run.name, r.launch.run.config.schedule.total_env_steps
+            group_name(&r.group),
+            r.total_steps()
         ));
     }
     let this_session = done_now.saturating_sub(work.done_before) as f64;
@@ -297,7 +358,7 @@ async fn progress_line(
         100.0 * done_now as f64 / work.total_steps.max(1) as f64,
         work.total_steps,
         parts.join(", "),
-        queue.len()
+        queue.iter().map(Vec::len).sum::<usize>()
     );
 }
 

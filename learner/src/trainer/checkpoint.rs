@@ -285,7 +285,13 @@ pub fn load_agent(dir: &Path, device: Device) -> Result<Sac, CheckpointError> {
     Ok(load_networks(dir, device)?.0)
 }
 
-fn load_networks(dir: &Path, device: Device) -> Result<(Sac, Manifest), CheckpointError> {
+/// The update count the checkpoint in `dir` was written at (only its manifest is read).
+pub fn saved_updates(dir: &Path) -> Result<u64, CheckpointError> {
+    Ok(read_manifest(dir)?.updates_done)
+}
+
+/// The manifest of the checkpoint in `dir`, of this format version.
+fn read_manifest(dir: &Path) -> Result<Manifest, CheckpointError> {
     let path = dir.join("manifest.toml");
     let text = match std::fs::read_to_string(&path) {
         Ok(text) => text,
@@ -307,6 +313,11 @@ fn load_networks(dir: &Path, device: Device) -> Result<(Sac, Manifest), Checkpoi
             found: manifest.format_version,
         });
     }
+    Ok(manifest)
+}
+
+fn load_networks(dir: &Path, device: Device) -> Result<(Sac, Manifest), CheckpointError> {
+    let manifest = read_manifest(dir)?;
     let mut sac = Sac::new(
         manifest.sac.clone(),
         manifest.obs_dim,

@@ -102,44 +102,43 @@ impl Orchestrator {
         }
         let (env_seed, stochastic) = (first.env.boxes.seed, schedule.stochastic_evaluation);
         let (turbines, dt_env_s) = (first.env.n_turbines(), first.env.timing.dt_env_s);
-        let references: Vec<(ControllerKind, u64)> = schedule
-            .reference_controllers
-            .iter()
-            .map(|&c| (c, 0))
-            .collect();
-        let wants_references: Vec<bool> = self
+        // The reference controllers each agent still needs (a study's runs but the first have
+        // none), each of them run once, for the first agent that needs it.
+        let wanted: Vec<Vec<ControllerKind>> = self
             .agents
             .iter()
-            .map(|a| !a.progress.references_evaluated)
+            .map(|a| match a.progress.references_evaluated {
+                true => Vec::new(),
+                false => a.config.schedule.reference_controllers.clone(),
+            })
             .collect();
+        let setting = (env_seed, stochastic);
         let mut items = Vec::new();
         let mut rounds = Vec::with_capacity(self.agents.len());
-        for (agent, &refs) in self.agents.iter().zip(&wants_references) {
+        let mut references = Vec::new();
+        for (agent, own) in self.agents.iter().zip(&wanted) {
             let step = agent.progress.env_steps;
-            let policy = [(ControllerKind::Policy, agent.progress.policy_version)];
-            let setting = (env_seed, stochastic);
+            let mut controllers = vec![(ControllerKind::Policy, agent.progress.policy_version)];
+            for &controller in own {
+                if !references.contains(&controller) {
+                    references.push(controller);
+                    controllers.push((controller, 0));
+                }
+            }
             items.extend(evaluation::round_items(
-                &policy, cases, step, setting, agent.tag,
-            ));
-            let expected = cases as usize * (1 + if refs { references.len() } else { 0 });
-            rounds.push(EvalRound::new(expected, step, turbines, dt_env_s));
-        }
-        if let Some(index) = wants_references.iter().position(|&w| w) {
-            let agent = &self.agents[index];
-            let step = agent.progress.env_steps;
-            let setting = (env_seed, stochastic);
-            items.extend(evaluation::round_items(
-                &references,
+                &controllers,
                 cases,
                 step,
                 setting,
                 agent.tag,
             ));
+            let expected = cases as usize * (1 + own.len());
+            rounds.push(EvalRound::new(expected, step, turbines, dt_env_s));
         }
         tracing::info!(
             cases,
             agents = self.agents.len(),
-            references = references.len() * usize::from(wants_references.contains(&true)),
+            references = references.len(),
             "evaluation round at step {}",
             self.agents[0].progress.env_steps
         );
@@ -153,14 +152,21 @@ impl Orchestrator {
                 continue;
             };
             let item = &episode.task.item;
-            if common::controller::evaluated_controller(evaluate)? == ControllerKind::Policy {
+            if item.agent.index as usize >= rounds.len() {
+                tracing::warn!(
+                    agent = item.agent.index,
+                    "an evaluation episode of an unknown agent; ignored"
+                );
+                continue;
+            }
+            let controller = common::controller::evaluated_controller(evaluate)?;
+            if controller == ControllerKind::Policy {
                 rounds[item.agent.index as usize].record(item, &episode.report)?;
                 continue;
             }
-            for ((round, &refs), agent) in
-                rounds.iter_mut().zip(&wants_references).zip(&self.agents)
-            {
-                if refs {
+            let needing = rounds.iter_mut().zip(&wanted).zip(&self.agents);
+            for ((round, own), agent) in needing {
+                if own.contains(&controller) {
                     let at_step = evaluation::at_snapshot(item, agent.progress.env_steps);
                     round.record(&at_step, &episode.report)?;
                 }
