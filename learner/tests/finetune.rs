@@ -313,3 +313,54 @@ fn critic_td_pretraining_moves_only_the_critics_and_counts_no_update() {
     assert_eq!((sac.alpha(), sac.updates_done), (alpha0, 0));
     assert_eq!(done.alpha, None);
 }
+
+/// Mean over both critics and `batch` of `Q(s, ã) − Q(s, a)`, `ã` sampled from the policy: how
+/// much more the critics value the policy's actions than the batch's own.
+fn policy_advantage(sac: &mut Sac, batch: &common::transitions::Transitions) -> f64 {
+    let rows = batch.len() as i64;
+    let obs = tch::Tensor::from_slice(&batch.obs).view([rows, OBS as i64]);
+    let data = tch::Tensor::from_slice(&batch.actions).view([rows, ACT as i64]);
+    let sampled = sac.act(&batch.obs, false);
+    let policy = tch::Tensor::from_slice(&sampled).view([rows, ACT as i64]);
+    tch::no_grad(|| {
+        let gap = sac.critic.forward(&obs, &policy) - sac.critic.forward(&obs, &data);
+        gap.mean(tch::Kind::Float).double_value(&[])
+    })
+}
+
+#[test]
+fn the_conservative_penalty_lowers_the_critics_values_of_the_policys_actions() {
+    tch::set_num_threads(1);
+    let trained = |conservative_weight: f64| {
+        // The policy frozen throughout, so both runs value the same policy.
+        let tuner = tuner(Finetune {
+            critic_warmup_updates: 1_000,
+            conservative_weight,
+            ..Finetune::PAPER
+        });
+        let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+        let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+        for _ in 0..200 {
+            let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
+            tuner.update(&mut sac, &batch);
+        }
+        let batch = replay.sample(256).unwrap();
+        (
+            policy_advantage(&mut sac, &batch),
+            values(&sac.policy.params.flat),
+        )
+    };
+    let (plain, policy_plain) = trained(0.0);
+    let (conservative, policy_conservative) = trained(1.0);
+    assert_eq!(
+        policy_plain, policy_conservative,
+        "the penalty trains only the critics"
+    );
+    assert!(
+        conservative < plain - 0.01 && conservative < 0.0,
+        "the policy's actions valued {conservative:.4} above the data's with the penalty, {plain:.4} without"
+    );
+    let config: FinetuneConfig = toml::from_str("conservative_weight = 0.5").unwrap();
+    assert_eq!(config.resolve().conservative_weight, 0.5);
+    assert_eq!(FinetuneConfig::default().resolve().conservative_weight, 0.0);
+}

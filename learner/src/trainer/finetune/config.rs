@@ -68,6 +68,8 @@ pub struct FinetuneConfig {
     pub bc_floor: Option<f64>,
     /// What the behaviour-cloning term measures.
     pub bc_loss: Option<BcLoss>,
+    /// Weight of the conservative penalty in the online critic loss (`0` = none).
+    pub conservative_weight: Option<f64>,
     /// Seed of the demonstration sampling (mixed with the run seed like the other agent streams).
     pub seed: u64,
 }
@@ -97,6 +99,8 @@ pub struct Finetune {
     pub bc_floor: f64,
     /// What the behaviour-cloning term measures.
     pub bc_loss: BcLoss,
+    /// Weight of the conservative critic penalty (`UpdatePlan::conservative_weight`).
+    pub conservative_weight: f64,
     /// Seed of the demonstration sampling.
     pub seed: u64,
 }
@@ -115,6 +119,7 @@ impl Finetune {
         bc_decay_updates: 0,
         bc_floor: 0.0,
         bc_loss: BcLoss::LogLikelihood,
+        conservative_weight: 0.0,
         seed: 0,
     };
 
@@ -134,6 +139,7 @@ impl Finetune {
         bc_decay_updates: 20_000,
         bc_floor: 0.0,
         bc_loss: BcLoss::LogLikelihood,
+        conservative_weight: 0.0,
         seed: 0,
     };
 
@@ -189,6 +195,7 @@ impl FinetuneConfig {
             bc_decay_updates: self.bc_decay_updates.unwrap_or(base.bc_decay_updates),
             bc_floor: self.bc_floor.unwrap_or(base.bc_floor),
             bc_loss: self.bc_loss.unwrap_or(base.bc_loss),
+            conservative_weight: self.conservative_weight.unwrap_or(base.conservative_weight),
             seed: self.seed,
         }
     }
@@ -208,6 +215,9 @@ impl FinetuneConfig {
         }
         if !(f.bc_floor >= 0.0 && f.bc_floor.is_finite()) {
             return bad("bc_floor", "must be a number of at least 0");
+        }
+        if !(f.conservative_weight >= 0.0 && f.conservative_weight.is_finite()) {
+            return bad("conservative_weight", "must be a number of at least 0");
         }
         if f.bc_weight > 0.0 && f.bc_decay_updates == 0 {
             return bad(
@@ -270,6 +280,7 @@ mod tests {
             ("bc_weight = 1.0", "finetune.bc_decay_updates"),
             ("bc_weight = -1.0", "finetune.bc_weight"),
             ("bc_floor = -0.5", "finetune.bc_floor"),
+            ("conservative_weight = -1.0", "finetune.conservative_weight"),
             ("alpha_entropy_share = 0.0", "finetune.alpha_entropy_share"),
         ] {
             let config: FinetuneConfig = toml::from_str(text).unwrap();

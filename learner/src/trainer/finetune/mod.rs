@@ -20,6 +20,7 @@
 //! | `demo_share` | that share of every batch comes from the demonstrations | symmetric sampling (RLPD, Ball et al. 2023) |
 //! | `bc_weight`, `bc_decay_updates`, `bc_floor` | a behaviour-cloning term in the policy loss, fading to a floor (zero by default) | DAPG (Rajeswaran et al. 2018), TD3+BC (Fujimoto & Gu 2021) |
 //! | `bc_loss = "mean_squared"` | that term on the mean action only, leaving σ to SAC | TD3+BC's squared error |
+//! | `conservative_weight` | a penalty on the critics' values of the policy's own actions against the data's | CQL (Kumar et al. 2020), one policy sample as its proposal |
 //!
 //! `preset = "safe"` combines them ([`Finetune::SAFE`]).
 //!
@@ -135,6 +136,7 @@ impl FineTuner {
                 loss: settings.bc_loss,
                 action_clip_eps: tuners[0].action_clip_eps,
             }),
+            conservative_weight: settings.conservative_weight,
         };
         sac.update_members(batch, &plan)
     }

@@ -225,8 +225,14 @@ impl Orchestrator {
         }
         self.last_progress_line = Instant::now();
         let agents = self.agents.len() as u64;
-        let (steps, total) = (self.env_steps(), total * agents);
-        let rate = (steps - steps0) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
+        // An agent past the end counts as done, not as ahead of the others.
+        let steps: u64 = self
+            .agents
+            .iter()
+            .map(|a| a.progress.env_steps.min(total))
+            .sum();
+        let total = total * agents;
+        let rate = steps.saturating_sub(steps0) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
         let eta_s = if rate > 0.0 {
             (total.saturating_sub(steps)) as f64 / rate
         } else {

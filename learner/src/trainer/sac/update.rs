@@ -53,6 +53,12 @@ pub struct UpdatePlan<'a> {
     pub train_alpha: bool,
     /// A behaviour-cloning term added to the policy loss.
     pub bc: Option<BcTerm<'a>>,
+    /// Weight of a conservative penalty in the critic loss (0: none): `w · mean(Q(s, ã) − Q(s, a))`
+    /// for each critic, `ã` the current policy's sampled action for the batch state `s`, `a` the
+    /// batch's own action. It lowers the critics' values of the policy's actions against the
+    /// actions in the data, so the policy cannot climb an overestimate where there is no data
+    /// (CQL, Kumar et al. 2020, with the policy's sample as its only proposal).
+    pub conservative_weight: f64,
 }
 
 impl UpdatePlan<'_> {
@@ -61,6 +67,7 @@ impl UpdatePlan<'_> {
         train_policy: true,
         train_alpha: true,
         bc: None,
+        conservative_weight: 0.0,
     };
 }
 
@@ -438,7 +445,9 @@ impl Sac {
         }
 
         // 3. Critics against the clipped double-Q soft target.
-        let (critic_loss, q) = self.critic_step(&t, &alpha, &noise_next);
+        let conservative = (plan.conservative_weight > 0.0)
+            .then(|| (plan.conservative_weight, pi.action.detach()));
+        let (critic_loss, q) = self.critic_step(&t, &alpha, &noise_next, conservative);
 
         // 4. Policy: maximise the soft value of its own actions under the updated critics.
         let q_pi = self.critic.forward(&t.obs, &pi.action).amin(1, false);
@@ -487,7 +496,7 @@ impl Sac {
         let t = self.batch_tensors(batch);
         let noise_next = self.noise(t.obs.size()[1]);
         let alpha = self.log_alpha.detach().exp().unsqueeze(1);
-        let (critic_loss, _) = self.critic_step(&t, &alpha, &noise_next);
+        let (critic_loss, _) = self.critic_step(&t, &alpha, &noise_next, None);
         self.polyak_step();
         critic_loss.sum(Kind::Float).double_value(&[])
     }
@@ -523,6 +532,7 @@ impl Sac {
         t: &BatchTensors,
         alpha: &Tensor,
         noise_next: &Tensor,
+        conservative: Option<(f64, Tensor)>,
     ) -> (Tensor, Tensor) {
         let target = tch::no_grad(|| {
             let next = self.policy.sample(&t.next_obs, noise_next);
@@ -539,8 +549,19 @@ impl Sac {
             .mean_dim(2, false, None)
             .sum_dim_intlist(1, false, None)
             * 0.5;
+        // The loss reported stays the TD loss; the penalty only steers the step.
+        let minimised = match conservative {
+            Some((weight, policy_actions)) => {
+                let q_policy = self.critic.forward(&t.obs, &policy_actions);
+                let penalty = (q_policy - &q)
+                    .mean_dim(2, false, None)
+                    .sum_dim_intlist(1, false, None);
+                &critic_loss + penalty * weight
+            }
+            None => critic_loss.shallow_clone(),
+        };
         self.critic_opt
-            .minimise(&critic_loss.sum(Kind::Float), &mut self.critic.params.flat);
+            .minimise(&minimised.sum(Kind::Float), &mut self.critic.params.flat);
         (critic_loss, q)
     }
 
