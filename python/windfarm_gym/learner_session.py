@@ -131,9 +131,8 @@ class LearnerSession:
         """What NextTask claims: the lowest of the agents' newest versions (0 until every agent's
         policy has arrived)."""
         with self._policy_changed:
-            if not self.policies or len(self.policies) < self._agents:
-                return 0
-            return min(p.version for p in self.policies.values())
+            held = [self.policies.get(agent) for agent in range(self._agents)]
+            return min(p.version if p else 0 for p in held)
 
     def wait_for_policy(self, min_version: int, agent: int = 0) -> NumpyPolicy:
         """The local policy of `agent`, once one of at least `min_version` has arrived."""

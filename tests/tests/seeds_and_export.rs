@@ -1,6 +1,7 @@
 //! Two runs that differ only in their run seed meet the same inflow (boxes, cases) and the same
 //! Greedy and LUT results, but start from different policies; the policy exported from a
-//! checkpoint, run by `actor episode`, reproduces the learner's own evaluation of it.
+//! checkpoint, run by `actor episode`, reproduces the learner's own evaluation of it; the
+//! demonstrations are the same whatever the number of actors that collected them.
 
 use std::path::Path;
 use std::process::Command;
@@ -120,4 +121,40 @@ fn seeds_change_the_agent_not_the_inflow_and_an_exported_policy_replays_its_eval
         (replayed - learner_gain).abs() < 1e-3,
         "actor episode gives {replayed} %, the learner's evaluation {learner_gain} %"
     );
+}
+
+/// The demonstrations of a tiny run with 6 expert episodes, collected by `actors` local actors.
+fn demonstrations(dir: &Path, actors: usize) -> Vec<u8> {
+    let tiny = std::fs::read_to_string(test_config("tiny")).unwrap();
+    let name = format!("demos-{actors}");
+    let text = tiny
+        .replace("name = \"tiny\"", &format!("name = \"{name}\""))
+        .replace("demo_episodes = 3", "demo_episodes = 6")
+        .replace(
+            "total_env_steps = 150",
+            "total_env_steps = 40\nevaluation_cases = 0",
+        )
+        .replace(
+            "snapshot_interval_steps = 75",
+            "snapshot_interval_steps = 40",
+        );
+    let config = dir.join(format!("{name}.toml"));
+    std::fs::write(&config, text).unwrap();
+    let actors = actors.to_string();
+    let mut learner = LearnerProcess::train(&config, dir, &["--local-actors", &actors]);
+    learner
+        .wait_for_line("run finished:", Duration::from_secs(240))
+        .expect("the run did not finish");
+    assert!(learner
+        .wait_exit(Duration::from_secs(30))
+        .expect("learner exits")
+        .success());
+    std::fs::read(dir.join("runs").join(name).join("demos").join("demos.bin")).unwrap()
+}
+
+#[test]
+fn the_demonstrations_do_not_depend_on_which_actor_finished_first() {
+    let dir = scratch_dir("demo-order");
+    // Three actors finish the episodes (of different lengths) in another order than one does.
+    assert_eq!(demonstrations(&dir, 1), demonstrations(&dir, 3));
 }

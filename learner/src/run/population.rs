@@ -22,10 +22,12 @@ pub fn shared_settings(config: &RunConfig) -> RunConfig {
     shared
 }
 
-/// Whether a cloning term in the online updates makes demonstrations a shared property: the
-/// population's one update plan adds it to every member or to none.
+/// Whether the fine-tuning options make demonstrations a shared property: the population's one
+/// update plan adds a cloning term to every member or to none, and critic TD updates on the
+/// demonstrations step the critics' optimiser, whose step count the members share.
 fn needs_demos_in_every_member(config: &RunConfig) -> bool {
-    config.finetune.resolve().bc_weight > 0.0
+    let f = config.finetune.resolve();
+    f.bc_weight > 0.0 || f.bc_floor > 0.0 || (!f.is_paper() && f.critic_td_updates > 0)
 }
 
 /// Checks that `configs` can train as one population; the error names the two runs and the
@@ -63,7 +65,7 @@ pub fn check(configs: &[RunConfig]) -> anyhow::Result<()> {
             first.name,
             config.name,
             if differing == "schedule" && needs_demos_in_every_member(first) {
-                "; with a behaviour-cloning term all or none need demonstrations"
+                "; with a behaviour-cloning term or critic TD updates all or none need demonstrations"
             } else {
                 ""
             }
@@ -119,5 +121,17 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("all or none need demonstrations"), "{err}");
+        let floor_only = |name: &str, demos: u64| {
+            let mut config = run(name, 1, demos);
+            config.finetune.bc_floor = Some(0.1);
+            config
+        };
+        assert!(check(&[floor_only("a", 10), floor_only("b", 0)]).is_err());
+        let td_only = |name: &str, demos: u64| {
+            let mut config = run(name, 1, demos);
+            config.finetune.critic_td_updates = Some(10);
+            config
+        };
+        assert!(check(&[td_only("a", 10), td_only("b", 0)]).is_err());
     }
 }

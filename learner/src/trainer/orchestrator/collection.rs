@@ -6,7 +6,9 @@
 //! waiting for its first weights), so no work piles up behind a closed gate.
 //!
 //! In a population each agent has its own limiter and budget; the episodes go to the agents in
-//! turn, skipping those whose limiter holds them back or whose budget is spent.
+//! turn, skipping those whose limiter holds them back or whose budget is spent. The budget counts
+//! the episodes still running too (at the mean length of those committed so far), so that many
+//! actors do not carry an agent far past a snapshot step.
 
 use std::collections::BTreeMap;
 
@@ -25,6 +27,10 @@ pub struct Collection {
     askers: BTreeMap<u64, u64>,
     /// The agent that got the last episode.
     last_served: usize,
+    /// Per agent: training episodes handed out since the last opening and not yet committed.
+    in_flight: Vec<u64>,
+    /// Steps and number of the training episodes committed so far (their mean length).
+    committed: (u64, u64),
 }
 
 /// What collection needs of one agent.
@@ -43,6 +49,8 @@ impl Collection {
     pub fn open(&mut self, min_policy_version: u64, budgets: Vec<u64>) {
         self.open = true;
         self.min_policy_version = min_policy_version;
+        // Nothing runs across a closing: the orchestrator waits for every training episode.
+        self.in_flight = vec![0; budgets.len()];
         self.budgets = budgets;
     }
 
@@ -54,6 +62,15 @@ impl Collection {
     /// Records that `actor_id`, holding `policy_version`, found no work.
     pub fn asked(&mut self, actor_id: u64, policy_version: u64) {
         self.askers.insert(actor_id, policy_version);
+    }
+
+    /// Records that a training episode of `agent` with `steps` transitions committed.
+    pub fn committed(&mut self, agent: usize, steps: u64) {
+        if let Some(running) = self.in_flight.get_mut(agent) {
+            *running = running.saturating_sub(1);
+        }
+        self.committed.0 += steps;
+        self.committed.1 += 1;
     }
 
     /// Forgets an actor that left.
@@ -81,18 +98,22 @@ impl Collection {
             let seed = training_episode_seed(agent.tag.run_seed, *agent.next_episode);
             *agent.next_episode += 1;
             items.push(WorkItem::training(agent.tag, self.min_policy_version, seed));
+            self.in_flight[index] += 1;
             self.last_served = index;
         }
         items
     }
 
-    /// The first agent after the last one served whose budget is not spent and whose limiter
-    /// lets it collect.
+    /// The first agent after the last one served whose budget is not spent (counting its
+    /// running episodes) and whose limiter lets it collect.
     fn next_agent(&self, agents: &[Collector<'_>]) -> Option<usize> {
         let n = agents.len();
+        let mean_steps = self.committed.0.checked_div(self.committed.1).unwrap_or(0);
         (1..=n).map(|k| (self.last_served + k) % n).find(|&i| {
             let limiter = agents[i].limiter;
-            limiter.inserted() < self.budgets.get(i).copied().unwrap_or(0) && limiter.may_collect()
+            let running = self.in_flight.get(i).copied().unwrap_or(0) * mean_steps;
+            let budget = self.budgets.get(i).copied().unwrap_or(0);
+            limiter.inserted() + running < budget && limiter.may_collect()
         })
     }
 }
@@ -176,6 +197,35 @@ mod tests {
             "budget of 10 spent"
         );
         assert_eq!(next, 1);
+    }
+
+    #[test]
+    fn running_episodes_count_against_the_budget_once_their_length_is_known() {
+        let limiter = limiter(1000);
+        let mut collection = Collection::default();
+        let mut next = 0;
+        let mut agents = [Collector {
+            limiter: &limiter,
+            tag: tag(0, 0),
+            next_episode: &mut next,
+        }];
+        collection.open(1, vec![250]);
+        collection.committed(0, 100);
+        limiter.record_inserts(100);
+        for actor in 1..=4 {
+            collection.asked(actor, 1);
+        }
+        // 100 committed + one running episode of ≈ 100 steps: room for one more below 250.
+        assert_eq!(collection.generate(&mut agents).len(), 2);
+        collection.committed(0, 100);
+        limiter.record_inserts(100);
+        assert!(
+            collection.generate(&mut agents).is_empty(),
+            "200 + 100 running"
+        );
+        collection.committed(0, 100);
+        limiter.record_inserts(100);
+        assert!(collection.generate(&mut agents).is_empty(), "budget spent");
     }
 
     #[test]

@@ -88,7 +88,9 @@ impl Orchestrator {
     /// Inserts a committed training episode into its agent's replay buffer.
     pub(super) fn accept_training(&mut self, episode: &CompletedEpisode) {
         let transitions = &episode.task.transitions;
-        let agent = &mut self.agents[episode.task.item.agent.index as usize];
+        let index = episode.task.item.agent.index as usize;
+        self.collection.committed(index, transitions.len() as u64);
+        let agent = &mut self.agents[index];
         if let Err(error) = agent.replay.insert(transitions) {
             tracing::error!(%error, "replay insert failed; episode dropped");
             return;

@@ -277,14 +277,20 @@ impl Orchestrator {
         self.state.counters.set_phase(Phase::Demonstrations);
         tracing::info!(episodes = wanted, "{who}phase: expert demonstrations");
         let (tag, seed) = (agent.tag, agent.config.seed);
-        self.state.enqueue((0..wanted).map(|episode| {
-            WorkItem::expert(
-                tag,
-                crate::trainer::seeds::expert_episode_seed(seed, episode),
-            )
-        }));
+        let seeds: Vec<u64> = (0..wanted)
+            .map(|episode| crate::trainer::seeds::expert_episode_seed(seed, episode))
+            .collect();
+        self.state.enqueue(
+            seeds
+                .iter()
+                .map(|&episode_seed| WorkItem::expert(tag, episode_seed)),
+        );
+        // Kept by episode number, not by arrival: the set (and so the pretraining's splits and
+        // shuffles) is the same whichever actor finished which episode first.
+        let mut arrived = std::collections::BTreeMap::new();
+        let mut steps = 0;
         let started = Instant::now();
-        while (demos.episodes.len() as u64) < wanted {
+        while (arrived.len() as u64) < wanted {
             let Some(episode) = self.next_episode()? else {
                 continue;
             };
@@ -292,17 +298,28 @@ impl Orchestrator {
                 tracing::warn!(work = ?episode.task.item.work, "unexpected episode while collecting demonstrations; ignored");
                 continue;
             }
+            let Some(number) = seeds
+                .iter()
+                .position(|&s| s == episode.task.item.episode_seed)
+            else {
+                tracing::warn!(
+                    seed = episode.task.item.episode_seed,
+                    "an expert episode of another seed; ignored"
+                );
+                continue;
+            };
             // One whole episode: its end is terminal unless truncated, as the file keeps it.
             let mut transitions = episode.task.transitions;
             transitions.close_episode();
-            demos.episodes.push(transitions);
-            let done = demos.episodes.len();
+            steps += transitions.len();
+            arrived.insert(number, transitions);
+            let done = arrived.len();
             tracing::info!(
-                "{who}demonstrations: {done}/{wanted} episodes, {} steps, {:.1} episodes/min",
-                demos.steps(),
+                "{who}demonstrations: {done}/{wanted} episodes, {steps} steps, {:.1} episodes/min",
                 done as f64 / started.elapsed().as_secs_f64() * 60.0
             );
         }
+        demos.episodes = arrived.into_values().collect();
         demos
             .write(&self.agents[index].run.demos())
             .context("writing the demonstrations")?;

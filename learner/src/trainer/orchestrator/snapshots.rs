@@ -9,36 +9,55 @@ use super::evaluation::{self, EvalRound};
 use super::{Orchestrator, Phased};
 
 impl Orchestrator {
-    /// After pretraining or on resume: the step-0 snapshot, or the evaluation round a snapshot
-    /// checkpoint still owes (the agents are snapshotted together, so the first agent's state is
-    /// every agent's).
+    /// After pretraining or on resume: the step-0 snapshot, or the evaluation round that the
+    /// agents resumed from a snapshot checkpoint still owe.
     pub(super) fn owed_snapshot(&mut self) -> Phased<()> {
-        let agent = &self.agents[0];
-        let step = agent.progress.env_steps;
-        if agent.progress.evaluated_snapshot == Some(step) {
+        let owes: Vec<bool> = self
+            .agents
+            .iter()
+            .map(|a| {
+                let p = &a.progress;
+                a.saved.is_some() && !p.interrupted && p.evaluated_snapshot != Some(p.env_steps)
+            })
+            .collect();
+        if owes.contains(&true) {
+            // Resumed from a snapshot whose evaluation round did not complete (for all agents,
+            // or, after a crash between two agents' records, for some).
+            self.evaluation_round()?;
+            for (agent, _) in self.agents.iter().zip(&owes).filter(|(_, o)| **o) {
+                if let Some(dir) = agent.run.latest_checkpoint()? {
+                    agent.progress.save(&dir)?;
+                }
+            }
             return Ok(());
         }
-        let at_latest = agent.run.latest_checkpoint()? == Some(agent.run.checkpoint(step));
-        if at_latest && !agent.progress.interrupted {
-            // Resumed from a snapshot whose evaluation round did not complete.
-            self.evaluation_round()?;
-            for agent in &self.agents {
-                let dir = agent.run.checkpoint(agent.progress.env_steps);
-                agent.progress.save(&dir)?;
-            }
-        } else if step == 0 && agent.config.schedule.evaluate_initial_policy {
+        let at_start = self
+            .agents
+            .iter()
+            .all(|a| a.progress.env_steps == 0 && a.progress.evaluated_snapshot.is_none());
+        if at_start && self.agents[0].config.schedule.evaluate_initial_policy {
             self.snapshot()?;
         }
         Ok(())
     }
 
-    /// Writes a checkpoint of every agent into its `checkpoints/step_<env_steps>/`, then marks
-    /// them as the newest (all written before any is marked, so the agents' newest checkpoints
-    /// stay together).
-    pub(super) fn save_checkpoints(&mut self) -> anyhow::Result<()> {
+    /// Writes a checkpoint of every agent, then marks them as the newest (all written before any
+    /// is marked, so the agents' newest checkpoints stay together); returns the folders.
+    ///
+    /// An agent's folder is `checkpoints/step_<env_steps>/`, unless that folder already holds
+    /// another state of the agent (a population's agent that gained updates but no steps since
+    /// its last checkpoint, or a run stopped twice at one step): then
+    /// `step_<env_steps>-u<updates>/`, so that no checkpoint is ever rewritten in place.
+    pub(super) fn save_checkpoints(&mut self) -> anyhow::Result<Vec<std::path::PathBuf>> {
+        let updates = self.sac.updates_done;
         let mut dirs = Vec::with_capacity(self.agents.len());
         for (index, agent) in self.agents.iter().enumerate() {
-            let dir = agent.run.checkpoint(agent.progress.env_steps);
+            let mut dir = agent.run.checkpoint(agent.progress.env_steps);
+            let holds_other = dir.exists()
+                && crate::trainer::checkpoint::saved_updates(&dir).ok() != Some(updates);
+            if holds_other {
+                dir.set_file_name(format!("step_{}-u{updates}", agent.progress.env_steps));
+            }
             std::fs::create_dir_all(&dir)?;
             let member = self.sac.member(index);
             crate::trainer::checkpoint::save(&dir, &member, Some(&agent.replay))?;
@@ -47,16 +66,20 @@ impl Orchestrator {
         }
         for (agent, dir) in self.agents.iter_mut().zip(&dirs) {
             agent.run.mark_latest(dir)?;
-            agent.saved = Some((agent.progress.env_steps, self.sac.updates_done));
+            agent.saved = Some((agent.progress.env_steps, updates));
             tracing::info!(dir = %dir.display(), interrupted = agent.progress.interrupted, "checkpoint saved");
         }
-        Ok(())
+        Ok(dirs)
     }
 
     /// Checkpoints, then an evaluation round of the checkpointed policies (published first if the
     /// catch-up updates after the last broadcast changed them).
     pub(super) fn snapshot(&mut self) -> Phased<()> {
         let updates = self.sac.updates_done;
+        // One next snapshot step for all: the first scheduled after the agent furthest behind.
+        let behind = self.agents.iter().map(|a| a.progress.env_steps).min();
+        let schedule = &self.agents[0].config.schedule;
+        let next = schedule.snapshot_after(behind.expect("at least one agent"));
         for index in 0..self.agents.len() {
             let published = self.state.agents[index]
                 .weights
@@ -67,20 +90,13 @@ impl Orchestrator {
             }
             let agent = &mut self.agents[index];
             agent.progress.interrupted = false;
-            agent.progress.next_snapshot_step = Some(
-                agent
-                    .config
-                    .schedule
-                    .snapshot_after(agent.progress.env_steps),
-            );
+            agent.progress.next_snapshot_step = Some(next);
         }
-        self.save_checkpoints()?;
+        let dirs = self.save_checkpoints()?;
         self.evaluation_round()?;
         // Record the round in the checkpoints too, so a resumed run does not evaluate it again.
-        for agent in &self.agents {
-            agent
-                .progress
-                .save(&agent.run.checkpoint(agent.progress.env_steps))?;
+        for (agent, dir) in self.agents.iter().zip(&dirs) {
+            agent.progress.save(dir)?;
         }
         Ok(())
     }
@@ -104,10 +120,18 @@ impl Orchestrator {
         let (turbines, dt_env_s) = (first.env.n_turbines(), first.env.timing.dt_env_s);
         // The reference controllers each agent still needs (a study's runs but the first have
         // none), each of them run once, for the first agent that needs it.
+        // An agent that evaluated its current step already (it gained no steps since) sits the
+        // round out.
+        let sits_out: Vec<bool> = self
+            .agents
+            .iter()
+            .map(|a| a.progress.evaluated_snapshot == Some(a.progress.env_steps))
+            .collect();
         let wanted: Vec<Vec<ControllerKind>> = self
             .agents
             .iter()
-            .map(|a| match a.progress.references_evaluated {
+            .zip(&sits_out)
+            .map(|(a, &out)| match a.progress.references_evaluated || out {
                 true => Vec::new(),
                 false => a.config.schedule.reference_controllers.clone(),
             })
@@ -116,8 +140,12 @@ impl Orchestrator {
         let mut items = Vec::new();
         let mut rounds = Vec::with_capacity(self.agents.len());
         let mut references = Vec::new();
-        for (agent, own) in self.agents.iter().zip(&wanted) {
+        for ((agent, own), &out) in self.agents.iter().zip(&wanted).zip(&sits_out) {
             let step = agent.progress.env_steps;
+            if out {
+                rounds.push(EvalRound::new(0, step, turbines, dt_env_s));
+                continue;
+            }
             let mut controllers = vec![(ControllerKind::Policy, agent.progress.policy_version)];
             for &controller in own {
                 if !references.contains(&controller) {
@@ -173,8 +201,16 @@ impl Orchestrator {
             }
         }
         let population = self.agents.len() > 1;
-        for (agent, round) in self.agents.iter_mut().zip(rounds) {
+        for ((agent, round), &out) in self.agents.iter_mut().zip(rounds).zip(&sits_out) {
             let step = agent.progress.env_steps;
+            if out {
+                tracing::info!(
+                    run = agent.config.name,
+                    step,
+                    "evaluated at this step already"
+                );
+                continue;
+            }
             let gains = round.mean_gains();
             for (controller, gain) in &gains {
                 tracing::info!(%controller, step, run = agent.config.name, "mean evaluation gain {gain:+.2} %");

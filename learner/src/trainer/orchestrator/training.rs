@@ -59,9 +59,15 @@ impl Orchestrator {
             .map(|a| Rates::new(updates, a.progress.env_steps))
             .collect();
         let started = (Instant::now(), self.env_steps());
+        // Fixed here, not re-derived from the growing step count; each snapshot sets the next.
+        // One step for the whole population: the earliest any agent has due.
+        let next = self
+            .agents
+            .iter()
+            .map(|a| a.progress.next_snapshot(&a.config.schedule))
+            .min()
+            .expect("at least one agent");
         for agent in &mut self.agents {
-            // Fixed here, not re-derived from the growing step count; each snapshot sets the next.
-            let next = agent.progress.next_snapshot(&agent.config.schedule);
             agent.progress.next_snapshot_step = Some(next);
         }
         self.open_collection(total);

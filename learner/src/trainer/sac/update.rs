@@ -295,15 +295,14 @@ impl Sac {
                 shared(&first.config),
                 "members of one population share their hyper-parameters"
             );
+            let counts = |s: &Sac| {
+                let steps = [s.policy_opt.steps, s.critic_opt.steps, s.alpha_opt.steps];
+                (s.obs_dim, s.act_dim, s.updates_done, steps)
+            };
             assert_eq!(
-                (m.obs_dim, m.act_dim, m.updates_done, m.policy_opt.steps),
-                (
-                    first.obs_dim,
-                    first.act_dim,
-                    first.updates_done,
-                    first.policy_opt.steps
-                ),
-                "members of one population share dimensions and counts"
+                counts(m),
+                counts(first),
+                "members of one population share dimensions and counts (updates, Adam steps)"
             );
         }
         let stack = |net: fn(&Sac) -> &FlatParams| {
