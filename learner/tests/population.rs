@@ -1,6 +1,7 @@
 //! A population learner trains every member as it would be trained alone: P agents updated together
 //! (stacked weights, batched matrix products) against P single agents with the same seeds and the
-//! same batches. The test allows 1e-4 of each tensor's scale after 1,000 updates; on the CPU of the
+//! same batches, also with the fine-tuning options on (each member its own demonstrations and
+//! calibration). The test allows 1e-4 of each tensor's scale after 1,000 updates; on the CPU of the
 //! development machine (AMD EPYC, MKL, one thread) the two agree bit for bit.
 
 use common::transitions::Transitions;
@@ -179,4 +180,85 @@ fn a_population_checkpointed_agent_by_agent_resumes_bit_for_bit() {
     assert_eq!(tail_straight, tail_resumed, "metrics of the last updates");
     assert_eq!(full_state(&straight), full_state(&resumed));
     assert_eq!(resumed.updates_done, 40);
+}
+
+/// With the fine-tuning options on, the members still learn what they would alone: each with its
+/// own calibrated α and target entropy, its own demonstrations in its batches and cloning term,
+/// and the conservative critic penalty, updated through `FineTuner::update_population`.
+#[test]
+fn with_fine_tuning_options_every_member_learns_what_it_would_learn_alone() {
+    use learner::bench::synthetic_demos;
+    use learner::trainer::finetune::{calibrate, DemoRows, FineTuner, Finetune};
+    learner::trainer::torch_setup::set_threads(1);
+    let config = small_config();
+    let settings = Finetune {
+        seed: 0,
+        bc_decay_updates: 100,
+        critic_td_updates: 5,
+        critic_warmup_updates: 10,
+        conservative_weight: 0.5,
+        ..Finetune::SAFE
+    };
+    let seeds = &SEEDS[..2];
+    let mut alone = Vec::new();
+    let mut tuners = Vec::new();
+    for (p, &seed) in seeds.iter().enumerate() {
+        let own = SacConfig {
+            seed,
+            ..config.clone()
+        };
+        let mut sac = Sac::new(own, 24, 4, Device::Cpu);
+        let demos = synthetic_demos(4, 30, 24, 4, 50 + p as u64);
+        let rows = DemoRows::new(&demos, settings.seed).unwrap();
+        calibrate(&mut sac, &rows, &settings, config.batch_size);
+        alone.push(sac);
+        tuners.push(FineTuner::new(settings, Some(&demos), 1e-6));
+    }
+    let mut replays: Vec<ReplayBuffer> = seeds
+        .iter()
+        .map(|&s| synthetic_replay(24, 4, 400, s))
+        .collect();
+    let mut population_replays: Vec<ReplayBuffer> = seeds
+        .iter()
+        .map(|&s| synthetic_replay(24, 4, 400, s))
+        .collect();
+    assert_ne!(
+        alone[0].config.target_entropy, alone[1].config.target_entropy,
+        "each member calibrated on its own demonstrations"
+    );
+    let members: Vec<Sac> = alone.iter().map(|s| s.member(0)).collect();
+    let mut population = Sac::from_members(&members);
+    for _ in 0..150 {
+        let u = population.updates_done;
+        let batches: Vec<Transitions> = tuners
+            .iter()
+            .zip(&mut population_replays)
+            .map(|(t, r)| t.batch(r, config.batch_size, u).unwrap())
+            .collect();
+        let refs: Vec<&FineTuner> = tuners.iter().collect();
+        FineTuner::update_population(&refs, &mut population, &stacked(&batches));
+        for ((sac, tuner), replay) in alone.iter_mut().zip(&tuners).zip(&mut replays) {
+            let batch = tuner
+                .batch(replay, config.batch_size, sac.updates_done)
+                .unwrap();
+            tuner.update(sac, &batch);
+        }
+    }
+    for (p, single) in alone.iter().enumerate() {
+        let (a, b) = (member_state(&population, p), member_state(single, 0));
+        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+            let scale = y.iter().map(|v| v.abs()).fold(0.0f32, f32::max).max(1e-6);
+            let worst = x
+                .iter()
+                .zip(y)
+                .map(|(u, v)| (u - v).abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst <= 1e-4 * scale,
+                "member {p} tensor #{k}: largest difference {worst} against a scale of {scale}"
+            );
+        }
+        // Checkpointed as a member, each agent keeps its own target entropy and seed.
+        assert_eq!(population.member(p).config, single.config);
+    }
 }
