@@ -24,14 +24,39 @@ pub struct RunCounters {
     pub tasks_reissued: AtomicU64,
     /// Batches refused as malformed or out of place.
     pub batches_rejected: AtomicU64,
-    /// Sum of policy staleness over committed training transitions.
-    staleness_sum: AtomicU64,
-    /// Committed training transitions with a recorded staleness.
-    staleness_count: AtomicU64,
+    /// Policy staleness over committed training transitions (all agents).
+    staleness: Staleness,
     /// Transitions held by the replay buffer.
     pub replay_size: AtomicU64,
     /// Every controller's mean gain in the newest complete round that evaluated it (metrics).
     latest_gains: Mutex<BTreeMap<String, LatestGain>>,
+}
+
+/// Policy staleness (learner version at commit minus the version that acted) summed over
+/// committed training transitions, lock-free.
+#[derive(Debug, Default)]
+pub struct Staleness {
+    sum: AtomicU64,
+    count: AtomicU64,
+}
+
+impl Staleness {
+    /// Records `transitions` transitions chosen by a policy `staleness` versions old.
+    pub fn record(&self, staleness: u64, transitions: u64) {
+        self.sum
+            .fetch_add(staleness * transitions, Ordering::Relaxed);
+        self.count.fetch_add(transitions, Ordering::Relaxed);
+    }
+
+    /// The mean over the recorded transitions (0 when none).
+    pub fn mean(&self) -> f64 {
+        let count = self.count.load(Ordering::Relaxed);
+        if count == 0 {
+            0.0
+        } else {
+            self.sum.load(Ordering::Relaxed) as f64 / count as f64
+        }
+    }
 }
 
 /// A controller's mean gain in the newest complete evaluation round that evaluated it (the
@@ -56,8 +81,7 @@ impl RunCounters {
             episodes_completed: AtomicU64::new(0),
             tasks_reissued: AtomicU64::new(0),
             batches_rejected: AtomicU64::new(0),
-            staleness_sum: AtomicU64::new(0),
-            staleness_count: AtomicU64::new(0),
+            staleness: Staleness::default(),
             replay_size: AtomicU64::new(0),
             latest_gains: Mutex::new(BTreeMap::new()),
         })
@@ -71,20 +95,12 @@ impl RunCounters {
     /// Records that `transitions` training transitions were chosen by a policy `staleness`
     /// versions older than the learner's at commit time.
     pub fn record_staleness(&self, staleness: u64, transitions: u64) {
-        self.staleness_sum
-            .fetch_add(staleness * transitions, Ordering::Relaxed);
-        self.staleness_count
-            .fetch_add(transitions, Ordering::Relaxed);
+        self.staleness.record(staleness, transitions);
     }
 
     /// Mean staleness over committed training transitions (0 when none).
     pub fn mean_staleness(&self) -> f64 {
-        let count = self.staleness_count.load(Ordering::Relaxed);
-        if count == 0 {
-            0.0
-        } else {
-            self.staleness_sum.load(Ordering::Relaxed) as f64 / count as f64
-        }
+        self.staleness.mean()
     }
 
     /// Records the mean gains of a complete evaluation round at `snapshot_step`, one per

@@ -12,7 +12,7 @@ use common::proto::{task, Capabilities, EpisodeReport};
 use common::shutdown::Shutdown;
 use tokio::sync::Notify;
 
-use crate::service::counters::RunCounters;
+use crate::service::counters::{RunCounters, Staleness};
 use crate::service::rate_limiter::RateLimiter;
 use crate::service::registry::Registry;
 use crate::service::task_board::{CompletedTask, TaskBoard, TaskError, WorkItem};
@@ -70,6 +70,8 @@ pub struct AgentLane {
     pub limiter: Arc<RateLimiter>,
     /// Newest policy weights of this agent.
     pub weights: WeightsBroadcast,
+    /// Staleness of this agent's committed training transitions (its own versions).
+    pub staleness: Staleness,
 }
 
 /// Everything the gRPC handlers and the orchestrator share.
@@ -103,6 +105,7 @@ impl SharedState {
             .map(|(index, limiter)| AgentLane {
                 limiter,
                 weights: WeightsBroadcast::new(index as u32, population),
+                staleness: Staleness::default(),
             })
             .collect();
         let (events, receiver) = mpsc::channel();
@@ -240,8 +243,9 @@ impl SharedState {
             lane.limiter.record_inserts(committed);
             let learner_version = lane.weights.version();
             for (version, count) in &completed.batch_versions {
-                counters
-                    .record_staleness(learner_version.saturating_sub(*version), u64::from(*count));
+                let staleness = learner_version.saturating_sub(*version);
+                counters.record_staleness(staleness, u64::from(*count));
+                lane.staleness.record(staleness, u64::from(*count));
             }
         }
         self.send_event(RunEvent::EpisodeCommitted(Box::new(CompletedEpisode {

@@ -205,7 +205,7 @@ impl Orchestrator {
     ) -> anyhow::Result<()> {
         let elapsed = rates.since.elapsed().as_secs_f64().max(1e-9);
         let updates = self.sac.updates_done;
-        let staleness = self.state.counters.mean_staleness();
+        let staleness = self.state.agents[index].staleness.mean();
         let agent = &mut self.agents[index];
         let env_steps = agent.progress.env_steps;
         let mean_reward = agent.mean_recent_reward();
