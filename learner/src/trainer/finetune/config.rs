@@ -62,6 +62,9 @@ pub struct FinetuneConfig {
     pub demo_share: Option<f64>,
     /// Weight of a behaviour-cloning term in the policy loss at the first online update.
     pub bc_weight: Option<f64>,
+    /// Online updates during which the behaviour-cloning weight stays at `bc_weight` before it
+    /// starts to fall (`0` = it falls from the first update).
+    pub bc_hold_updates: Option<u64>,
     /// Online updates over which that weight falls linearly to `bc_floor`.
     pub bc_decay_updates: Option<u64>,
     /// The weight the behaviour-cloning term keeps after `bc_decay_updates` (`0` = it ends).
@@ -93,7 +96,9 @@ pub struct Finetune {
     pub demo_share: f64,
     /// Behaviour-cloning weight at online update 0.
     pub bc_weight: f64,
-    /// Updates over which the behaviour-cloning weight decays to [`Finetune::bc_floor`].
+    /// Updates during which the behaviour-cloning weight stays at [`Finetune::bc_weight`].
+    pub bc_hold_updates: u64,
+    /// Updates over which the behaviour-cloning weight then decays to [`Finetune::bc_floor`].
     pub bc_decay_updates: u64,
     /// The behaviour-cloning weight from `bc_decay_updates` on.
     pub bc_floor: f64,
@@ -116,6 +121,7 @@ impl Finetune {
         critic_warmup_updates: 0,
         demo_share: 0.0,
         bc_weight: 0.0,
+        bc_hold_updates: 0,
         bc_decay_updates: 0,
         bc_floor: 0.0,
         bc_loss: BcLoss::LogLikelihood,
@@ -136,6 +142,7 @@ impl Finetune {
         critic_warmup_updates: 2_000,
         demo_share: 0.25,
         bc_weight: 1.0,
+        bc_hold_updates: 0,
         bc_decay_updates: 20_000,
         bc_floor: 0.0,
         bc_loss: BcLoss::LogLikelihood,
@@ -158,13 +165,18 @@ impl Finetune {
         updates_done >= self.critic_warmup_updates
     }
 
-    /// The behaviour-cloning weight of online update number `updates_done`: linear from
-    /// `bc_weight` at update 0 to `bc_floor` at `bc_decay_updates`, `bc_floor` from then on.
+    /// The behaviour-cloning weight of online update number `updates_done`: `bc_weight` for the
+    /// first `bc_hold_updates`, then linear to `bc_floor` over `bc_decay_updates`, `bc_floor` from
+    /// then on.
     pub fn bc_weight_at(&self, updates_done: u64) -> f64 {
-        if updates_done >= self.bc_decay_updates {
+        if updates_done < self.bc_hold_updates {
+            return self.bc_weight;
+        }
+        let fading = updates_done - self.bc_hold_updates;
+        if fading >= self.bc_decay_updates {
             return self.bc_floor;
         }
-        let left = 1.0 - updates_done as f64 / self.bc_decay_updates as f64;
+        let left = 1.0 - fading as f64 / self.bc_decay_updates as f64;
         self.bc_floor + (self.bc_weight - self.bc_floor) * left
     }
 
@@ -192,6 +204,7 @@ impl FinetuneConfig {
                 .unwrap_or(base.critic_warmup_updates),
             demo_share: self.demo_share.unwrap_or(base.demo_share),
             bc_weight: self.bc_weight.unwrap_or(base.bc_weight),
+            bc_hold_updates: self.bc_hold_updates.unwrap_or(base.bc_hold_updates),
             bc_decay_updates: self.bc_decay_updates.unwrap_or(base.bc_decay_updates),
             bc_floor: self.bc_floor.unwrap_or(base.bc_floor),
             bc_loss: self.bc_loss.unwrap_or(base.bc_loss),
@@ -271,6 +284,16 @@ mod tests {
         assert_eq!(floored.bc_weight_at(50), 1.25);
         assert_eq!(floored.bc_weight_at(100), 0.5);
         assert_eq!(floored.bc_weight_at(10_000), 0.5);
+        let held = Finetune {
+            bc_hold_updates: 200,
+            ..floored
+        };
+        assert_eq!(held.bc_weight_at(0), 2.0);
+        assert_eq!(held.bc_weight_at(199), 2.0);
+        assert_eq!(held.bc_weight_at(250), 1.25);
+        assert_eq!(held.bc_weight_at(300), 0.5);
+        let config: FinetuneConfig = toml::from_str("bc_hold_updates = 7").unwrap();
+        assert_eq!(config.resolve().bc_hold_updates, 7);
     }
 
     #[test]

@@ -18,7 +18,7 @@
 //! | `critic_td_updates` | critic-only soft Bellman updates on the demonstrations, same targets and truncation handling as online | |
 //! | `critic_warmup_updates` | the first online updates train critics and α only | warm-up phases of offline-to-online RL |
 //! | `demo_share` | that share of every batch comes from the demonstrations | symmetric sampling (RLPD, Ball et al. 2023) |
-//! | `bc_weight`, `bc_decay_updates`, `bc_floor` | a behaviour-cloning term in the policy loss, fading to a floor (zero by default) | DAPG (Rajeswaran et al. 2018), TD3+BC (Fujimoto & Gu 2021) |
+//! | `bc_weight`, `bc_hold_updates`, `bc_decay_updates`, `bc_floor` | a behaviour-cloning term in the policy loss, held, then fading to a floor (zero by default) | DAPG (Rajeswaran et al. 2018), TD3+BC (Fujimoto & Gu 2021) |
 //! | `bc_loss = "mean_squared"` | that term on the mean action only, leaving σ to SAC | TD3+BC's squared error |
 //! | `conservative_weight` | a penalty on the critics' values of the policy's own actions against the data's | CQL (Kumar et al. 2020), one policy sample as its proposal |
 //!
