@@ -173,13 +173,19 @@ fn trained_with_cloning_term(bc_weight: f64, bc_loss: BcLoss) -> Sac {
         bc_loss,
         ..Finetune::PAPER
     });
+    trained_200(&tuner).0
+}
+
+/// A fresh agent after 200 online updates through `tuner` on the synthetic replay buffer, and
+/// that buffer.
+fn trained_200(tuner: &FineTuner) -> (Sac, learner::trainer::replay::ReplayBuffer) {
     let mut replay = synthetic_replay(OBS, ACT, 500, 3);
     let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
     for _ in 0..200 {
         let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
         tuner.update(&mut sac, &batch);
     }
-    sac
+    (sac, replay)
 }
 
 #[test]
@@ -338,12 +344,7 @@ fn the_conservative_penalty_lowers_the_critics_values_of_the_policys_actions() {
             conservative_weight,
             ..Finetune::PAPER
         });
-        let mut replay = synthetic_replay(OBS, ACT, 500, 3);
-        let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
-        for _ in 0..200 {
-            let batch = tuner.batch(&mut replay, 64, sac.updates_done).unwrap();
-            tuner.update(&mut sac, &batch);
-        }
+        let (mut sac, mut replay) = trained_200(&tuner);
         let batch = replay.sample(256).unwrap();
         (
             policy_advantage(&mut sac, &batch),

@@ -48,6 +48,24 @@ fn stacked(batches: &[Transitions]) -> Transitions {
     all
 }
 
+/// Asserts that member `p` of `population` equals the single agent `single` within 1e-4 of each
+/// tensor's scale.
+fn assert_member_matches(population: &Sac, p: usize, single: &Sac) {
+    let (a, b) = (member_state(population, p), member_state(single, 0));
+    for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+        let scale = y.iter().map(|v| v.abs()).fold(0.0f32, f32::max).max(1e-6);
+        let worst = x
+            .iter()
+            .zip(y)
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst <= 1e-4 * scale,
+            "member {p} tensor #{k}: largest difference {worst} against a scale of {scale}"
+        );
+    }
+}
+
 fn values(t: &Tensor) -> Vec<f32> {
     Vec::<f32>::try_from(&t.detach().contiguous().view([-1])).unwrap()
 }
@@ -95,19 +113,7 @@ fn every_member_learns_what_it_would_learn_alone() {
     }
 
     for (p, single) in alone.iter().enumerate() {
-        let (a, b) = (member_state(&population, p), member_state(single, 0));
-        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-            let scale = y.iter().map(|v| v.abs()).fold(0.0f32, f32::max).max(1e-6);
-            let worst = x
-                .iter()
-                .zip(y)
-                .map(|(u, v)| (u - v).abs())
-                .fold(0.0f32, f32::max);
-            assert!(
-                worst <= 1e-4 * scale,
-                "member {p} tensor #{k}: largest difference {worst} against a scale of {scale}"
-            );
-        }
+        assert_member_matches(&population, p, single);
         let (m, n) = (last_population[p], last_alone[p]);
         assert!(
             (m.critic_loss - n.critic_loss).abs() <= 1e-4 * n.critic_loss.abs().max(1e-6),
@@ -245,19 +251,7 @@ fn with_fine_tuning_options_every_member_learns_what_it_would_learn_alone() {
         }
     }
     for (p, single) in alone.iter().enumerate() {
-        let (a, b) = (member_state(&population, p), member_state(single, 0));
-        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-            let scale = y.iter().map(|v| v.abs()).fold(0.0f32, f32::max).max(1e-6);
-            let worst = x
-                .iter()
-                .zip(y)
-                .map(|(u, v)| (u - v).abs())
-                .fold(0.0f32, f32::max);
-            assert!(
-                worst <= 1e-4 * scale,
-                "member {p} tensor #{k}: largest difference {worst} against a scale of {scale}"
-            );
-        }
+        assert_member_matches(&population, p, single);
         // Checkpointed as a member, each agent keeps its own target entropy and seed.
         assert_eq!(population.member(p).config, single.config);
     }

@@ -358,6 +358,21 @@ where
     }
 }
 
+/// `(env_steps, updates)` of the newest checkpoint of the run folder `run` (`None` before one is
+/// complete).
+pub fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
+    let latest = std::fs::read_to_string(run.join("checkpoints").join("latest")).ok()?;
+    let dir = run.join("checkpoints").join(latest.trim());
+    let read = |name: &str| -> Option<toml::Table> {
+        std::fs::read_to_string(dir.join(name)).ok()?.parse().ok()
+    };
+    let (state, manifest) = (read("run_state.toml")?, read("manifest.toml")?);
+    Some((
+        state["env_steps"].as_integer()? as u64,
+        manifest["updates_done"].as_integer()? as u64,
+    ))
+}
+
 /// The `key=value` fields of a "run finished:" line.
 pub fn finished_fields(line: &str) -> std::collections::HashMap<String, u64> {
     line.trim_start_matches("run finished:")

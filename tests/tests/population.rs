@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use integration_tests::{
-    csv_rows, finished_fields, run_bounded, scratch_dir, test_config, workspace_binary,
-    LearnerProcess,
+    checkpoint_state, csv_rows, finished_fields, run_bounded, scratch_dir, test_config,
+    workspace_binary, LearnerProcess,
 };
 
 const RUN_LIMIT: Duration = Duration::from_secs(300);
@@ -29,24 +29,6 @@ fn run_folder(root: &Path, name: &str, seed: u64, demos: u64, extra: &str) -> Pa
     std::fs::create_dir_all(&folder).unwrap();
     std::fs::write(folder.join("config.toml"), config + extra).unwrap();
     folder
-}
-
-/// `(env_steps, updates)` of a run's newest checkpoint.
-fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
-    let latest = std::fs::read_to_string(run.join("checkpoints").join("latest")).ok()?;
-    let dir = run.join("checkpoints").join(latest.trim());
-    let state: toml::Table = std::fs::read_to_string(dir.join("run_state.toml"))
-        .ok()?
-        .parse()
-        .ok()?;
-    let manifest: toml::Table = std::fs::read_to_string(dir.join("manifest.toml"))
-        .ok()?
-        .parse()
-        .ok()?;
-    Some((
-        state["env_steps"].as_integer()? as u64,
-        manifest["updates_done"].as_integer()? as u64,
-    ))
 }
 
 fn train_population(cwd: &Path, folders: &[PathBuf]) -> LearnerProcess {

@@ -13,6 +13,19 @@ fn eval_rows(run: &Path) -> Vec<Vec<String>> {
     csv_rows(&run.join("eval.csv"))
 }
 
+/// Runs `learner train --config CONFIG` in `dir` with `actors` local actors to its end.
+fn train_to_end(config: &Path, dir: &Path, actors: usize) {
+    let actors = actors.to_string();
+    let mut learner = LearnerProcess::train(config, dir, &["--local-actors", &actors]);
+    learner
+        .wait_for_line("run finished:", Duration::from_secs(240))
+        .expect("the run did not finish");
+    assert!(learner
+        .wait_exit(Duration::from_secs(30))
+        .expect("learner exits")
+        .success());
+}
+
 /// Runs the tiny config with `seed`, Greedy and LUT references and mean-action evaluation.
 fn tiny_run(dir: &Path, seed: u64) -> std::path::PathBuf {
     let tiny = std::fs::read_to_string(test_config("tiny")).unwrap();
@@ -25,14 +38,7 @@ fn tiny_run(dir: &Path, seed: u64) -> std::path::PathBuf {
         );
     let config = dir.join(format!("tiny-s{seed}.toml"));
     std::fs::write(&config, text).unwrap();
-    let mut learner = LearnerProcess::train(&config, dir, &["--local-actors", "1"]);
-    learner
-        .wait_for_line("run finished:", Duration::from_secs(240))
-        .expect("the run did not finish");
-    assert!(learner
-        .wait_exit(Duration::from_secs(30))
-        .expect("learner exits")
-        .success());
+    train_to_end(&config, dir, 1);
     dir.join("runs").join(format!("tiny-s{seed}"))
 }
 
@@ -140,15 +146,7 @@ fn demonstrations(dir: &Path, actors: usize) -> Vec<u8> {
         );
     let config = dir.join(format!("{name}.toml"));
     std::fs::write(&config, text).unwrap();
-    let actors = actors.to_string();
-    let mut learner = LearnerProcess::train(&config, dir, &["--local-actors", &actors]);
-    learner
-        .wait_for_line("run finished:", Duration::from_secs(240))
-        .expect("the run did not finish");
-    assert!(learner
-        .wait_exit(Duration::from_secs(30))
-        .expect("learner exits")
-        .success());
+    train_to_end(&config, dir, actors);
     std::fs::read(dir.join("runs").join(name).join("demos").join("demos.bin")).unwrap()
 }
 

@@ -1,7 +1,6 @@
 //! Whole training runs with real processes on loopback: the learner, `actor work` processes, a
 //! killed actor, a rogue client with malformed batches, and a killed-and-resumed learner.
 
-use std::path::Path;
 use std::time::Duration;
 
 use common::demos::DemoSet;
@@ -10,7 +9,8 @@ use common::proto::{
     next_task_reply, Capabilities, NextTaskRequest, RegisterRequest, TransitionBatch,
 };
 use integration_tests::{
-    csv_rows, finished_fields, scratch_dir, test_config, ActorProcess, LearnerProcess,
+    checkpoint_state, csv_rows, finished_fields, scratch_dir, test_config, ActorProcess,
+    LearnerProcess,
 };
 
 const RUN_LIMIT: Duration = Duration::from_secs(240);
@@ -212,23 +212,6 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
             .unwrap_or_else(|| panic!("actor {i} did not leave after the run"));
         assert!(status.success(), "actor {i}: {status}");
     }
-}
-
-fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
-    let latest = std::fs::read_to_string(run.join("checkpoints").join("latest")).ok()?;
-    let dir = run.join("checkpoints").join(latest.trim());
-    let state: toml::Value = std::fs::read_to_string(dir.join("run_state.toml"))
-        .ok()?
-        .parse()
-        .ok()?;
-    let manifest: toml::Value = std::fs::read_to_string(dir.join("manifest.toml"))
-        .ok()?
-        .parse()
-        .ok()?;
-    Some((
-        state["env_steps"].as_integer()? as u64,
-        manifest["updates_done"].as_integer()? as u64,
-    ))
 }
 
 #[test]
