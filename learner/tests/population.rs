@@ -199,6 +199,9 @@ fn with_fine_tuning_options_every_member_learns_what_it_would_learn_alone() {
     let config = small_config();
     let settings = Finetune {
         seed: 0,
+        // α tuned, so that each member's own target entropy is exercised.
+        tune_alpha: true,
+        bc_hold_updates: 20,
         bc_decay_updates: 100,
         critic_td_updates: 5,
         critic_warmup_updates: 10,

@@ -65,7 +65,7 @@ fn tiny_study_with_arms(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(test_config("tiny-study")).unwrap()
         + "\n[[study.arms]]\nname = \"paper\"\n\n[[study.arms]]\nname = \"safe\"\n\
            demo_episodes = [3]\nset = { finetune = { preset = \"safe\", critic_td_updates = 20, \
-           critic_warmup_updates = 20, bc_decay_updates = 100 } }\n";
+           critic_warmup_updates = 20, bc_hold_updates = 50, bc_decay_updates = 100 } }\n";
     let path = dir.join("tiny-study.toml");
     std::fs::write(&path, text).unwrap();
     path

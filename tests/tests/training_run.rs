@@ -229,7 +229,7 @@ fn a_killed_learner_resumes_from_its_checkpoint_with_its_step_count() {
             "snapshot_steps = [0, 100, 400]",
         );
     let finetune = "\n[finetune]\npreset = \"safe\"\ncritic_td_updates = 20\n\
-                    critic_warmup_updates = 20\nbc_decay_updates = 300\n";
+                    critic_warmup_updates = 20\nbc_hold_updates = 200\nbc_decay_updates = 300\n";
     std::fs::write(&config, longer + finetune).unwrap();
     let mut first = LearnerProcess::train(&config, &dir, &["--local-actors", "1"]);
     let run = dir.join("runs").join("tiny");

@@ -129,24 +129,26 @@ impl Finetune {
         seed: 0,
     };
 
-    /// The `"safe"` preset: α and its target from the pretrained policy, critics brought to SAC's
-    /// own targets on the demonstrations and then warmed up on online data before the policy moves,
-    /// a quarter of every batch from the demonstrations, and a behaviour-cloning term that fades out
-    /// over the first 20,000 updates.
+    /// The `"safe"` preset: α started from the reward scale and then held, critics brought to
+    /// SAC's own targets on the demonstrations and warmed up on online data before the policy
+    /// moves, a quarter of every batch from the demonstrations, a behaviour-cloning term held at
+    /// weight 1 for 20,000 updates and then fading to 0.3 over 20,000 more, and a conservative
+    /// critic penalty of weight 0.1 (the choice and the probes behind it: docs/training.md,
+    /// "Fine-tuning options").
     pub const SAFE: Finetune = Finetune {
         alpha_start: AlphaStart::Matched,
         alpha_entropy_share: 0.1,
         target_entropy: TargetEntropy::Pretrained,
-        tune_alpha: true,
+        tune_alpha: false,
         critic_td_updates: 2_000,
         critic_warmup_updates: 2_000,
         demo_share: 0.25,
         bc_weight: 1.0,
-        bc_hold_updates: 0,
+        bc_hold_updates: 20_000,
         bc_decay_updates: 20_000,
-        bc_floor: 0.0,
+        bc_floor: 0.3,
         bc_loss: BcLoss::LogLikelihood,
-        conservative_weight: 0.0,
+        conservative_weight: 0.1,
         seed: 0,
     };
 
