@@ -356,8 +356,8 @@ demo_episodes = [0]
         )
         .unwrap();
         let runs = plan(&config).unwrap();
-        assert_eq!(runs.len(), 30, "10 arms x 3 seeds, one level each");
-        let first_seed: Vec<&str> = runs[..10].iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(runs.len(), 33, "11 arms x 3 seeds, one level each");
+        let first_seed: Vec<&str> = runs[..11].iter().map(|r| r.name.as_str()).collect();
         assert_eq!(first_seed[0], "paper-50-s1");
         assert_eq!(
             first_seed[..4],
@@ -431,6 +431,13 @@ demo_episodes = [0]
             Finetune {
                 bc_weight: 1.0,
                 bc_decay_updates: 20_000,
+                ..paper
+            },
+        );
+        only(
+            "conservative",
+            Finetune {
+                conservative_weight: 0.1,
                 ..paper
             },
         );

@@ -105,7 +105,7 @@ mod tests {
         let names = siblings(paper, &runs);
         assert_eq!(
             names.len(),
-            8,
+            9,
             "the other arms with 50 demonstrations: {names:?}"
         );
         assert!(names.iter().all(|n| n.ends_with("-50-s1")), "{names:?}");
