@@ -356,8 +356,8 @@ demo_episodes = [0]
         )
         .unwrap();
         let runs = plan(&config).unwrap();
-        assert_eq!(runs.len(), 33, "11 arms x 3 seeds, one level each");
-        let first_seed: Vec<&str> = runs[..11].iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(runs.len(), 36, "12 arms x 3 seeds, one level each");
+        let first_seed: Vec<&str> = runs[..12].iter().map(|r| r.name.as_str()).collect();
         assert_eq!(first_seed[0], "paper-50-s1");
         assert_eq!(
             first_seed[..4],
@@ -366,11 +366,21 @@ demo_episodes = [0]
         );
         let arm = |name: &str| &runs.iter().find(|r| r.arm == name).unwrap().config;
         let finetune = |name: &str| arm(name).finetune.resolve();
+        let wide_starts = {
+            let mut env = EnvConfig::default();
+            env.sampling.initial_yaw_range_deg = [-45.0, 45.0];
+            env
+        };
         for run in &runs {
+            let env = if run.arm == "safe_wide" {
+                &wide_starts
+            } else {
+                &EnvConfig::default()
+            };
             assert_eq!(
-                run.config.env,
-                EnvConfig::default(),
-                "the paper's grid and boxes"
+                &run.config.env, env,
+                "the paper's grid and boxes; {} starts its episodes from other yaws only",
+                run.name
             );
             assert_eq!(
                 run.config.schedule.evaluation_cases,
@@ -442,6 +452,8 @@ demo_episodes = [0]
             },
         );
         only("safe", Finetune::SAFE);
+        only("safe_wide", Finetune::SAFE);
+        assert_eq!(first_seed[11], "safe_wide-50-s1");
     }
 
     #[test]

@@ -106,9 +106,14 @@ mod tests {
         assert_eq!(
             names.len(),
             9,
-            "the other arms with 50 demonstrations: {names:?}"
+            "the other arms with 50 demonstrations in the same environment: {names:?}"
         );
         assert!(names.iter().all(|n| n.ends_with("-50-s1")), "{names:?}");
+        let wide = runs.iter().find(|r| r.name == "safe_wide-50-s1").unwrap();
+        assert!(
+            !names.contains(&wide.name) && siblings(wide, &runs).is_empty(),
+            "demonstrations from other initial yaws are a set of their own"
+        );
         let none = runs.iter().find(|r| r.name == "none-0-s1").unwrap();
         assert!(
             siblings(none, &runs).is_empty(),
