@@ -366,16 +366,14 @@ demo_episodes = [0]
         );
         let arm = |name: &str| &runs.iter().find(|r| r.arm == name).unwrap().config;
         let finetune = |name: &str| arm(name).finetune.resolve();
-        let wide_starts = {
-            let mut env = EnvConfig::default();
-            env.sampling.initial_yaw_range_deg = [-45.0, 45.0];
-            env
-        };
+        let paper_env = EnvConfig::default();
+        let mut wide_starts = paper_env.clone();
+        wide_starts.sampling.initial_yaw_range_deg = [-45.0, 45.0];
         for run in &runs {
             let env = if run.arm == "safe_wide" {
                 &wide_starts
             } else {
-                &EnvConfig::default()
+                &paper_env
             };
             assert_eq!(
                 &run.config.env, env,
