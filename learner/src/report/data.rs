@@ -131,6 +131,12 @@ impl RunData {
             .map(|r| r.snapshot_step)
     }
 
+    /// Whether the policy has been evaluated at the run's last step (its total online steps).
+    pub fn is_finished(&self) -> bool {
+        self.last_snapshot()
+            .is_some_and(|step| step >= self.config.schedule.total_env_steps)
+    }
+
     /// The nominal step of the policy's last evaluated snapshot.
     pub fn last_snapshot(&self) -> Option<u64> {
         self.rows
@@ -345,5 +351,37 @@ mod tests {
         assert_eq!(config_hash("a = 1"), config_hash("a = 1"));
         assert_ne!(config_hash("a = 1"), config_hash("a = 2"));
         assert_eq!(config_hash("").len(), 16);
+    }
+
+    #[test]
+    fn a_run_is_finished_once_the_policy_is_evaluated_at_its_total_steps() {
+        let mut config = RunConfig::quick();
+        config.schedule.total_env_steps = 50_000;
+        let row = |controller: &str, nominal_step: u64| EvalRow {
+            snapshot_step: nominal_step + 38,
+            controller: controller.into(),
+            policy_version: 1,
+            case_index: 0,
+            ws_ms: 8.0,
+            wd_deg: 270.0,
+            box_id: "eval:0".into(),
+            steps: 360,
+            gain_pct: 0.0,
+            mean_farm_power_w: 1.0,
+            mean_baseline_power_w: 1.0,
+            nominal_step,
+        };
+        let mut run = RunData {
+            name: "safe-50-s2".into(),
+            dir: PathBuf::from("safe-50-s2"),
+            config,
+            rows: vec![row("policy", 0), row("policy", 20_000), row("lut", 50_000)],
+        };
+        assert!(
+            !run.is_finished(),
+            "a reference round at the end is not the policy's"
+        );
+        run.rows.push(row("policy", 50_000));
+        assert!(run.is_finished());
     }
 }

@@ -71,13 +71,22 @@ pub fn render(
         data.runs[0].rows.iter().map(|r| r.case_index).collect();
     let seeds: Vec<String> = data.seeds().iter().map(u64::to_string).collect();
     let _ = writeln!(md, "\n## Set-up\n");
-    let _ = writeln!(
+    let finished = data.runs.iter().filter(|r| r.is_finished()).count();
+    let still_training = data.runs.len() - finished;
+    let _ = write!(
         md,
         "* runs: {} ({} groups × {} seeds)",
         data.runs.len(),
         groups.len(),
         seeds.len()
     );
+    if still_training > 0 {
+        let _ = write!(
+            md,
+            "; {finished} finished, {still_training} not yet (their rows stop at their last snapshot)"
+        );
+    }
+    md.push('\n');
     let _ = writeln!(md, "* seeds: {}", seeds.join(", "));
     let snapshots = if first.schedule.snapshot_steps.is_empty() {
         format!("every {} steps", first.schedule.snapshot_interval_steps)

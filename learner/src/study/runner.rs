@@ -25,6 +25,10 @@ use crate::study::shared_demos;
 /// Seconds between progress lines.
 const PROGRESS_EVERY: Duration = Duration::from_secs(10);
 
+/// Seconds between looks at a running sibling's demonstrations while every queued run waits for
+/// them.
+const WAIT_FOR_DEMOS_POLL: Duration = Duration::from_secs(5);
+
 /// How every child is started.
 #[derive(Debug, Clone)]
 pub struct ChildOptions {
@@ -271,14 +275,23 @@ pub async fn run_all(
     let (started, mut last_line) = (Instant::now(), Instant::now());
     let mut finished_steps = 0u64;
     tokio::pin!(shutdown);
+    let mut next_look = Instant::now();
     loop {
-        while running.len() < parallel.max(1) {
-            let Some(launch) = queue.pop_front() else {
+        while running.len() < parallel.max(1) && Instant::now() >= next_look {
+            let running_names: Vec<&str> = running
+                .iter()
+                .flat_map(|r| r.group.iter().map(|l| l.run.name.as_str()))
+                .collect();
+            let Some(position) = next_ready(&queue, &running_names, &options.study_dir) else {
+                // Everything queued waits for a sibling's demonstrations: look again later
+                // (reading their files every 200 ms would be wasted work).
+                next_look = Instant::now() + WAIT_FOR_DEMOS_POLL;
                 break;
             };
+            let launch = queue.remove(position).expect("a queued position");
             running.push(Running::start(launch, options)?);
         }
-        if running.is_empty() {
+        if running.is_empty() && queue.is_empty() {
             return Ok(attempts);
         }
         let mut index = 0;
@@ -325,6 +338,28 @@ pub async fn run_all(
             () = tokio::time::sleep(Duration::from_millis(200)) => {}
         }
     }
+}
+
+/// The first group of `queue` that may start now: none of its fresh runs has a sibling among
+/// `running` that is still collecting the demonstrations it would copy
+/// ([`shared_demos::collecting_sibling`]). `None` when the queue is empty or every group waits.
+fn next_ready(
+    queue: &std::collections::VecDeque<Vec<Launch>>,
+    running: &[&str],
+    study_dir: &Path,
+) -> Option<usize> {
+    queue.iter().position(|group| {
+        group.iter().all(|launch| {
+            launch.resume
+                || shared_demos::collecting_sibling(
+                    study_dir,
+                    &launch.run,
+                    &launch.demo_siblings,
+                    running.iter().copied(),
+                )
+                .is_none()
+        })
+    })
 }
 
 async fn progress_line(
@@ -416,5 +451,59 @@ mod tests {
         };
         record_attempts(&path, std::slice::from_ref(&second)).unwrap();
         assert_eq!(read_attempts(&path).unwrap(), vec![first, second]);
+    }
+
+    #[test]
+    fn a_run_whose_demonstrations_a_running_sibling_collects_lets_another_start_first() {
+        let config = crate::run::config::RunConfig::from_toml_str(
+            include_str!("../../../configs/finetune-study.toml"),
+            "configs/finetune-study.toml",
+        )
+        .unwrap();
+        let runs = crate::study::plan::plan(&config).unwrap();
+        let launch = |name: &str| {
+            let run = runs.iter().find(|r| r.name == name).unwrap().clone();
+            Launch {
+                demo_siblings: shared_demos::siblings(&run, &runs),
+                run,
+                resume: false,
+                env_steps_done: 0,
+                updates_done: 0,
+            }
+        };
+        let study = tempfile::tempdir().unwrap();
+        let queue: std::collections::VecDeque<Vec<Launch>> = [
+            launch("actor_bc-50-s1"),
+            launch("safe-50-s1"),
+            launch("none-0-s1"),
+        ]
+        .into_iter()
+        .map(|l| vec![l])
+        .collect();
+        assert_eq!(next_ready(&queue, &[], study.path()), Some(0));
+        assert_eq!(
+            next_ready(&queue, &["paper-50-s1"], study.path()),
+            Some(2),
+            "the two arms wait for paper's demonstrations; none needs none"
+        );
+        assert_eq!(
+            next_ready(
+                &queue.range(..2).cloned().collect(),
+                &["paper-50-s1"],
+                study.path()
+            ),
+            None
+        );
+        let mut resumed = launch("safe-50-s1");
+        resumed.resume = true;
+        assert_eq!(
+            next_ready(
+                &[vec![resumed]].into_iter().collect(),
+                &["paper-50-s1"],
+                study.path()
+            ),
+            Some(0),
+            "a resumed run has its own demonstrations"
+        );
     }
 }

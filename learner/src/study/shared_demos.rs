@@ -3,7 +3,9 @@
 //! its index, `crate::trainer::seeds`, and the expert is the actors' own), as the arms of one seed
 //! do. A fresh run without demonstrations of its own takes a copy of such a sibling's finished set
 //! instead of collecting it again; the run then reuses it as it would reuse its own (see
-//! `collect_demonstrations` in `crate::trainer::orchestrator`).
+//! `collect_demonstrations` in `crate::trainer::orchestrator`). A fresh run whose sibling is
+//! running and still collecting the set waits for it ([`collecting_sibling`]): the study starts
+//! another run meanwhile, so the same episodes are not simulated twice at the same time.
 
 use std::path::Path;
 
@@ -43,12 +45,10 @@ pub fn borrow(
         return Ok(None);
     }
     for sibling in siblings {
-        let source = demos_file(study_dir, sibling);
-        let complete = source.is_file()
-            && DemoSet::read(&source).is_ok_and(|set| set.episodes.len() as u64 >= wanted);
-        if !complete {
+        if !holds_complete_set(study_dir, sibling, wanted) {
             continue;
         }
+        let source = demos_file(study_dir, sibling);
         let folder = target.parent().expect("demos.bin lies in a folder");
         std::fs::create_dir_all(folder)
             .with_context(|| format!("creating {}", folder.display()))?;
@@ -60,6 +60,31 @@ pub fn borrow(
         return Ok(Some(sibling.clone()));
     }
     Ok(None)
+}
+
+/// The first of `running` (names of runs whose learners are running now) that is one of
+/// `siblings` and has not yet written all the demonstrations `run` needs; `None` when `run` has a
+/// set of its own, needs none, or no running sibling is collecting one.
+pub fn collecting_sibling<'a>(
+    study_dir: &Path,
+    run: &PlannedRun,
+    siblings: &[String],
+    mut running: impl Iterator<Item = &'a str>,
+) -> Option<&'a str> {
+    let wanted = run.config.schedule.demo_episodes;
+    if wanted == 0 || demos_file(study_dir, &run.name).exists() {
+        return None;
+    }
+    running.find(|name| {
+        siblings.iter().any(|s| s == name) && !holds_complete_set(study_dir, name, wanted)
+    })
+}
+
+/// Whether run folder `run` of `study_dir` holds a demonstration file that reads back whole with
+/// at least `wanted` episodes.
+fn holds_complete_set(study_dir: &Path, run: &str, wanted: u64) -> bool {
+    let file = demos_file(study_dir, run);
+    file.is_file() && DemoSet::read(&file).is_ok_and(|set| set.episodes.len() as u64 >= wanted)
 }
 
 /// `<study>/<run>/demos/demos.bin` (as `crate::run::dir::RunDir::demos` names it).
@@ -152,6 +177,35 @@ mod tests {
             borrow(study.path(), safe, &siblings).unwrap(),
             None,
             "a run with demonstrations keeps its own"
+        );
+    }
+
+    #[test]
+    fn a_fresh_run_waits_while_a_running_sibling_is_still_collecting_its_set() {
+        let study = tempfile::tempdir().unwrap();
+        let runs = finetune_study();
+        let safe = runs.iter().find(|r| r.name == "safe-50-s1").unwrap();
+        let siblings = siblings(safe, &runs);
+        let running = ["none-0-s1", "paper-50-s1", "paper-50-s2"];
+        let waiting_for = || collecting_sibling(study.path(), safe, &siblings, running.into_iter());
+        assert_eq!(waiting_for(), Some("paper-50-s1"), "nothing written yet");
+        let file = demos_file(study.path(), "paper-50-s1");
+        std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+        demo_set(20).write(&file).unwrap();
+        assert_eq!(waiting_for(), Some("paper-50-s1"), "20 of 50 episodes");
+        demo_set(50).write(&file).unwrap();
+        assert_eq!(waiting_for(), None, "the set is whole: borrow copies it");
+        let other_seed = ["paper-50-s2"];
+        assert_eq!(
+            collecting_sibling(study.path(), safe, &siblings, other_seed.into_iter()),
+            None,
+            "another seed's run collects other episodes"
+        );
+        let none = runs.iter().find(|r| r.name == "none-0-s1").unwrap();
+        assert_eq!(
+            collecting_sibling(study.path(), none, &siblings, running.into_iter()),
+            None,
+            "a run without demonstrations waits for nobody"
         );
     }
 }
