@@ -348,6 +348,30 @@ demo_episodes = [0]
     }
 
     #[test]
+    fn the_shipped_long_finetune_study_runs_three_arms_to_100k_steps() {
+        let config = RunConfig::from_toml_str(
+            include_str!("../../../configs/finetune-long.toml"),
+            "configs/finetune-long.toml",
+        )
+        .unwrap();
+        let runs = plan(&config).unwrap();
+        let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names, ["safe-50-s1", "paper-50-s1", "safe_wide-50-s1"]);
+        for run in &runs {
+            let s = &run.config.schedule;
+            assert_eq!(s.total_env_steps, 100_000);
+            assert_eq!(s.snapshot_steps.last(), Some(&100_000));
+            assert_eq!(run.config.replay.capacity, 100_000, "every step kept");
+        }
+        assert_eq!(
+            runs[0].config.finetune.resolve(),
+            runs[2].config.finetune.resolve(),
+            "safe_wide is the preset from other initial yaws"
+        );
+        assert_ne!(runs[0].config.env, runs[2].config.env);
+    }
+
+    #[test]
     fn the_shipped_finetune_study_runs_each_option_alone_the_preset_and_none() {
         use crate::trainer::finetune::{AlphaStart, Finetune, TargetEntropy};
         let config = RunConfig::from_toml_str(
