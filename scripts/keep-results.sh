@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
-# Copies what a study's report is made from, without checkpoints, demonstrations or per-step
-# evaluation series, into a folder meant to be committed:
+# Copies what a study's report is made from, without checkpoints, demonstrations or the policy's
+# per-step evaluation series, into a folder meant to be committed:
 #
 #   bash scripts/keep-results.sh runs/finetune-study docs/results/finetune/runs
 #
-# For every run folder: config.toml, eval.csv, metrics.csv, pretrain_policy.csv, pretrain_critic.csv;
-# for the study: study.toml, study_runs.csv. A finished run kept this way stays finished: copied back
+# For every run folder: config.toml, eval.csv, metrics.csv, pretrain_policy.csv, pretrain_critic.csv,
+# and the series files of the reference controllers' rounds (Greedy, LUT; one run of a study has
+# them), which the case figures draw beside the policy; for the study: study.toml, study_runs.csv.
+# A finished run kept this way stays finished: copied back
 # (`cp -r docs/results/finetune/runs/. runs/finetune-study/`), `learner study` skips it, because its
 # eval.csv holds the last snapshot's round, and `learner report` draws everything but the case
-# figures from it. Runs that have not finished are not copied (they resume from their checkpoints,
+# figures from it (those need a run that kept its last round's series). Runs that have not finished are not copied (they resume from their checkpoints,
 # which this does not keep).
 set -euo pipefail
 study="${1:?usage: keep-results.sh STUDY_DIR OUT_DIR}"
@@ -30,6 +32,14 @@ for run in "$study"/*/; do
   mkdir -p "$out/$name"
   for f in config.toml eval.csv metrics.csv pretrain_policy.csv pretrain_critic.csv; do
     [ -f "$run/$f" ] && cp "$run/$f" "$out/$name/"
+  done
+  # The reference controllers' rounds (one run of a study evaluates them, ≈ 0.5 MB each): a run that
+  # finishes later, with its own series, can then draw its case figures against them.
+  for step in $(awk -F, 'NR > 1 && $2 != "policy" { print $1 }' "$run/eval.csv" | sort -u); do
+    series="$run/evaluation/step_$step.series"
+    [ -f "$series" ] || continue
+    mkdir -p "$out/$name/evaluation"
+    cp "$series" "$out/$name/evaluation/"
   done
   kept=$((kept + 1))
 done

@@ -60,9 +60,15 @@ fn run_progress(run: &Path) -> Option<(u64, bool)> {
 }
 
 /// The tiny study with two arms: `paper` on both levels and `safe` (the fine-tuning preset, its
-/// update counts scaled to the tiny run) on 3 demonstrations only.
+/// update counts scaled to the tiny run) on 3 demonstrations only; `safe` alone has a learning
+/// curve figure of its own.
 fn tiny_study_with_arms(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(test_config("tiny-study")).unwrap()
+    let text = std::fs::read_to_string(test_config("tiny-study"))
+        .unwrap()
+        .replace(
+            "[study.report]\n",
+            "[study.report]\ncurve_arms = [\"safe\"]\n",
+        )
         + "\n[[study.arms]]\nname = \"paper\"\n\n[[study.arms]]\nname = \"safe\"\n\
            demo_episodes = [3]\nset = { finetune = { preset = \"safe\", critic_td_updates = 20, \
            critic_warmup_updates = 20, bc_hold_updates = 50, bc_decay_updates = 100 } }\n";
@@ -201,7 +207,7 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
     assert!(rows
         .iter()
         .any(|r| r[0] == "all" && r[3] == "greedy" && r[4].parse::<f64>().unwrap() == 0.0));
-    for figure in FIGURES {
+    for figure in FIGURES.iter().chain(&["learning_curves_selected.png"]) {
         let (w, h) = png_size(&root.join(figure));
         assert!(w >= 400 && h >= 200, "{figure}: {w} x {h}");
     }
@@ -214,6 +220,7 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         "config hash",
         "Against the paper",
         "flow.png",
+        "learning_curves_selected.png",
     ] {
         assert!(report.contains(needle), "report.md lacks {needle}");
     }
@@ -246,6 +253,21 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         .unwrap();
     assert!(status.success());
     assert!(!kept.join("paper-0-s1").join("checkpoints").exists());
+    let kept_series = |run: &str| -> Vec<String> {
+        std::fs::read_dir(kept.join(run).join("evaluation"))
+            .map(|entries| {
+                entries
+                    .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    assert_eq!(
+        kept_series("paper-0-s1"),
+        ["step_0.series"],
+        "the round with the references' episodes, and no other"
+    );
+    assert!(ARM_RUNS[1..].iter().all(|r| kept_series(r).is_empty()));
     let restored = dir.join("restored");
     let restored_study = restored.join("runs").join("tiny-study");
     std::fs::create_dir_all(restored_study.parent().unwrap()).unwrap();

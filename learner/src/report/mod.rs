@@ -5,7 +5,8 @@
 //! * [`milestones`]: each group's start, dip, steps to the LUT and last gain;
 //! * [`markdown`]: `report.md`; [`figures`]: the PNGs.
 //!
-//! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`,
+//! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`
+//! (and `learning_curves_selected.png` with the arms `[study.report] curve_arms` names),
 //! `case_timeseries.png`, `case_mean_std.png` and `flow.png`. Text written by hand below
 //! [`KEPT_MARKER`] in an existing `report.md` survives a new report.
 
@@ -42,14 +43,18 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
 }
 
 /// The figure files, in the order `report.md` lists them.
-pub const FIGURES: [&str; 6] = [
+pub const FIGURES: [&str; 7] = [
     "heatmap.png",
     "learning_curves.png",
+    SELECTED_CURVES,
     "boxplots.png",
     "case_timeseries.png",
     "case_mean_std.png",
     "flow.png",
 ];
+
+/// The learning curves of the arms `[study.report] curve_arms` names (drawn only then).
+pub const SELECTED_CURVES: &str = "learning_curves_selected.png";
 
 /// The figures drawn from the per-step series of evaluation episodes, which a run folder kept
 /// with its results only (`eval.csv` without `evaluation/`) does not have.
@@ -74,17 +79,26 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         .iter()
         .filter_map(|n| data.reference_mean(n).map(|m| (n.to_string(), m)))
         .collect();
+    let styled: Vec<(usize, data::Group)> = groups.iter().cloned().enumerate().collect();
     figures::curves::draw(
         &out.join("learning_curves.png"),
-        &groups,
+        &styled,
         &cells,
         &references,
     )?;
+    let selected: Vec<(usize, data::Group)> = styled
+        .into_iter()
+        .filter(|(_, g)| data.report.curve_arms.contains(&g.arm))
+        .collect();
+    if !selected.is_empty() {
+        figures::curves::draw(&out.join(SELECTED_CURVES), &selected, &cells, &references)?;
+    }
     figures::boxplots::draw(&out.join("boxplots.png"), &data, &boxplot_steps(&data))?;
     let case_drawn = case_figures(&data, out)?;
     let figures: Vec<&str> = FIGURES
         .into_iter()
         .filter(|f| case_drawn || !CASE_FIGURES.contains(f))
+        .filter(|f| !selected.is_empty() || *f != SELECTED_CURVES)
         .collect();
     let wall_s = crate::study::runner::read_attempts(&dir.join("study_runs.csv"))?
         .iter()
@@ -135,12 +149,16 @@ fn boxplot_steps(data: &StudyData) -> Vec<u64> {
     chosen
 }
 
-/// The run whose policy has the highest mean gain at its last snapshot, with that snapshot.
+/// Of the runs that kept the series of their last snapshot's round, the one whose policy has the
+/// highest mean gain there, with that snapshot (runs kept with their results only,
+/// `scripts/keep-results.sh`, cannot draw a case).
 fn best_run(data: &StudyData) -> Option<(&RunData, u64)> {
     data.runs
         .iter()
         .filter_map(|run| {
-            let last = run.last_snapshot()?;
+            let last = run
+                .last_snapshot()
+                .filter(|&s| run.has_series("policy", s))?;
             let gains: Vec<f64> = run.policy_rows(last).map(|r| r.gain_pct).collect();
             figures::mean_std(&gains).map(|(m, _)| (run, last, m))
         })
@@ -156,14 +174,15 @@ fn take_episode(round: &RoundSeries, controller: &str, case: u32) -> Option<Epis
         .cloned()
 }
 
-/// `case_timeseries.png`, `case_mean_std.png` and `flow.png`; `false` (nothing drawn) when the best
-/// run kept no series of its evaluation episodes.
+/// `case_timeseries.png`, `case_mean_std.png` and `flow.png`, from the best run that kept its
+/// series ([`best_run`]); `false` (nothing drawn) when no run did.
 fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<bool> {
-    let (run, step) = best_run(data).context("no run with an evaluated policy")?;
-    if !run.has_series("policy", step) {
-        tracing::warn!(run = %run.name, step, "no evaluation series kept; the case figures are left out");
+    let Some((run, step)) = best_run(data) else {
+        tracing::warn!(
+            "no run kept the series of its last evaluation round; the case figures are left out"
+        );
         return Ok(false);
-    }
+    };
     let rows: Vec<_> = run.policy_rows(step).collect();
     let choice = &data.report;
     let nearest = |value: f64, key: fn(&data::EvalRow) -> f64| {

@@ -99,6 +99,10 @@ pub struct ReportConfig {
     /// Snapshots of `boxplots.png` (the nearest evaluated ones); empty = the first, middle and
     /// last snapshot. Default empty.
     pub boxplot_steps: Vec<u64>,
+    /// Arms of a second learning-curve figure, `learning_curves_selected.png`, drawn beside the one
+    /// of every group when a study has too many arms to read in one plot; empty = no second
+    /// figure. Default empty.
+    pub curve_arms: Vec<String>,
 }
 
 impl Default for ReportConfig {
@@ -109,6 +113,7 @@ impl Default for ReportConfig {
             case_box: 0,
             flow_time_s: 3000.0,
             boxplot_steps: Vec::new(),
+            curve_arms: Vec::new(),
         }
     }
 }
@@ -135,6 +140,20 @@ impl StudyConfig {
             return fail("report.flow_time_s", "must be a positive number of seconds");
         }
         let names: Vec<&str> = self.arms.iter().map(|a| a.name.as_str()).collect();
+        if let Some(unknown) = self
+            .report
+            .curve_arms
+            .iter()
+            .find(|a| !names.contains(&a.as_str()))
+        {
+            return fail(
+                "report.curve_arms",
+                &format!(
+                    "`{unknown}` is not one of the study's arms ({})",
+                    names.join(", ")
+                ),
+            );
+        }
         for (index, arm) in self.arms.iter().enumerate() {
             let field = format!("arms[{index}]");
             let well_formed = !arm.name.is_empty()

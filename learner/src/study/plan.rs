@@ -309,6 +309,15 @@ demo_episodes = [0]
         );
         let error = format!("{:#}", twice.unwrap_err());
         assert!(error.contains("study.arms[1].name"), "{error}");
+        let unknown_curve = RunConfig::from_toml_str(
+            "name = \"arms\"\n[study.report]\ncurve_arms = [\"safe\"]\n[[study.arms]]\nname = \"paper\"\n",
+            "arms test",
+        );
+        let error = format!("{:#}", unknown_curve.unwrap_err());
+        assert!(
+            error.contains("study.report.curve_arms") && error.contains("`safe`"),
+            "{error}"
+        );
     }
 
     #[test]

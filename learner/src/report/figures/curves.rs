@@ -24,10 +24,12 @@ use crate::report::summary::GroupCell;
 const SIZE_PX: (u32, u32) = (1400, 650);
 const PLOT_WIDTH_PX: u32 = 1040;
 
-/// Draws the curves of `cells` with the references `(name, mean gain)` to `path`.
+/// Draws the curves of `groups`' `cells` with the references `(name, mean gain)` to `path`. Each
+/// group comes with its style index (its place among all the study's groups), so that a group has
+/// the same colour and marker in every figure that shows it.
 pub fn draw(
     path: &Path,
-    groups: &[Group],
+    groups: &[(usize, Group)],
     cells: &[GroupCell],
     references: &[(String, f64)],
 ) -> anyhow::Result<()> {
@@ -43,6 +45,7 @@ pub fn draw(
     let max_step = axis.x(steps.last().copied().unwrap_or(1).max(1) as f64);
     let values = cells
         .iter()
+        .filter(|c| groups.iter().any(|(_, g)| *g == c.group))
         .flat_map(|c| [c.mean - c.std, c.mean + c.std])
         .chain(references.iter().map(|r| r.1));
     let (lo, hi) = padded_range(values, 2.0);
@@ -79,7 +82,7 @@ pub fn draw(
                 .map_err(err)?;
         }
     }
-    for (index, group) in groups.iter().enumerate() {
+    for (index, group) in groups.iter().map(|(i, g)| (*i, g)) {
         let colour = level_colour(index);
         let mut own: Vec<&GroupCell> = cells.iter().filter(|c| c.group == *group).collect();
         own.sort_by_key(|c| c.step);
@@ -166,15 +169,15 @@ fn draw_marker<DB: DrawingBackend>(
 /// The legend column: every group's line and marker with its label, then the references.
 fn draw_legend_column<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    groups: &[Group],
+    groups: &[(usize, Group)],
     references: &[(String, f64)],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     const TOP_PX: i32 = 60;
     const ROW_PX: i32 = 26;
     let text = TextStyle::from((FONT, 15).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
     let row = |i: usize| TOP_PX + ROW_PX * i as i32;
-    for (index, group) in groups.iter().enumerate() {
-        let (y, colour) = (row(index), level_colour(index));
+    for (place, (index, group)) in groups.iter().enumerate() {
+        let (y, colour, index) = (row(place), level_colour(*index), *index);
         area.draw(&PathElement::new(
             vec![(8, y), (48, y)],
             colour.stroke_width(3),
