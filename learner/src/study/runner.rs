@@ -397,22 +397,29 @@ async fn progress_line(
     );
 }
 
-/// Appends `attempts` to the study's `study_runs.csv`.
+/// Appends `attempts` to the study's `study_runs.csv`, holding an exclusive lock on the file while
+/// it writes: `learner study --run N` processes of one study (the emitted cluster jobs, or runs
+/// started by hand beside the study) may end at the same time.
 pub fn record_attempts(path: &Path, attempts: &[Attempt]) -> anyhow::Result<()> {
-    let exists = path.is_file();
     let file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(path)
         .with_context(|| format!("opening {}", path.display()))?;
+    file.lock()
+        .with_context(|| format!("locking {}", path.display()))?;
+    // Under the lock, so that of two writers only the first writes the header.
+    let empty = file.metadata()?.len() == 0;
     let mut writer = csv::WriterBuilder::new()
-        .has_headers(!exists)
-        .from_writer(file);
+        .has_headers(empty)
+        .from_writer(&file);
     for attempt in attempts {
         writer.serialize(attempt)?;
     }
     writer.flush()?;
-    Ok(())
+    drop(writer);
+    file.unlock()
+        .with_context(|| format!("unlocking {}", path.display()))
 }
 
 /// Every attempt recorded in `study_runs.csv` (none if the file is absent).
@@ -451,6 +458,32 @@ mod tests {
         };
         record_attempts(&path, std::slice::from_ref(&second)).unwrap();
         assert_eq!(read_attempts(&path).unwrap(), vec![first, second]);
+    }
+
+    #[test]
+    fn attempts_of_processes_that_end_together_keep_one_header_and_every_row() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("study_runs.csv");
+        let writers: Vec<_> = (0..8)
+            .map(|i| {
+                let path = path.clone();
+                std::thread::spawn(move || {
+                    let attempt = Attempt {
+                        run: format!("safe-50-s{i}"),
+                        started_unix_s: i,
+                        wall_s: 1.0,
+                        outcome: "finished".into(),
+                    };
+                    record_attempts(&path, &vec![attempt; 50]).unwrap();
+                })
+            })
+            .collect();
+        for writer in writers {
+            writer.join().unwrap();
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.matches("run,started_unix_s").count(), 1, "{text}");
+        assert_eq!(read_attempts(&path).unwrap().len(), 8 * 50);
     }
 
     #[test]
