@@ -62,28 +62,46 @@ def main():
         columns = [fmt(c[i] for c in seeds.values()) for i in range(len(SNAPSHOTS))]
         below = [c[0] - min(c[1:]) for c in seeds.values()]
         print(f"| `{arm}` | {len(seeds)} | " + " | ".join(columns) + f" | {fmt(below)} |")
-    none = curves.get("none", {})
-    paper = curves.get("paper", {})
     for arm in ("safe", "safe_wide"):
-        if arm not in curves:
-            continue
-        print(f"\n{arm}:")
-        mean_curve = [statistics.mean(c[i] for c in curves[arm].values()) for i in range(len(SNAPSHOTS))]
-        for seed, curve in sorted(curves[arm].items()) + [("mean", mean_curve)]:
-            below = curve[0] - min(curve[1:])
-            line = f"  {seed}: lowest {below:.2f} points below start"
-            if seed in none or (seed == "mean" and none):
-                reference = none[seed] if seed != "mean" else [
-                    statistics.mean(c[i] for c in none.values()) for i in range(len(SNAPSHOTS))
-                ]
-                margins = [a - b for a, b in zip(curve, reference)]
-                line += ", above None by " + " ".join(f"{m:+.2f}" for m in margins)
-            if seed in paper or (seed == "mean" and paper):
-                final = paper[seed][-1] if seed != "mean" else statistics.mean(c[-1] for c in paper.values())
-                line += f", final {curve[-1]:+.2f} vs paper {final:+.2f}"
-            line += f", LUT ({LUT_MEAN_PCT:+.2f}) {'reached' if max(curve) >= LUT_MEAN_PCT else 'not reached'}"
-            print(line)
+        if arm in curves:
+            print(f"\n{arm}:")
+            for seed, curve in sorted(curves[arm].items()):
+                print(f"  {seed}: " + goal_line(curve, {k: v[seed] for k, v in curves.items() if seed in v}))
+            print("  mean over seeds: " + mean_goal_line(curves, arm))
 
+
+def goal_line(curve, others):
+    """The goals for one curve; `others` holds the same seed's curves of the other arms."""
+    line = f"lowest {curve[0] - min(curve[1:]):.2f} points below start"
+    if "none" in others:
+        margins = [a - b for a, b in zip(curve, others["none"])]
+        line += ", above None by " + " ".join(f"{m:+.2f}" for m in margins)
+    if "paper" in others:
+        line += f", final {curve[-1]:+.2f} vs paper {others['paper'][-1]:+.2f}"
+    reached = "reached" if max(curve) >= LUT_MEAN_PCT else "not reached"
+    return line + f", LUT ({LUT_MEAN_PCT:+.2f}) {reached}"
+
+
+def mean_goal_line(curves, arm):
+    """The goals for the mean curve of `arm`, each comparison over the seeds both arms have."""
+    def mean_curve(name, seeds):
+        return [statistics.mean(curves[name][s][i] for s in seeds) for i in range(len(SNAPSHOTS))]
+
+    own = sorted(curves[arm])
+    curve = mean_curve(arm, own)
+    line = f"(seeds {', '.join(own)}) lowest {curve[0] - min(curve[1:]):.2f} points below start"
+    for other in ("none", "paper"):
+        common = [s for s in own if s in curves.get(other, {})]
+        if not common:
+            continue
+        mine, theirs = mean_curve(arm, common), mean_curve(other, common)
+        if other == "none":
+            line += f", above None (seeds {', '.join(common)}) by " + " ".join(
+                f"{a - b:+.2f}" for a, b in zip(mine, theirs)
+            )
+        else:
+            line += f", final {mine[-1]:+.2f} vs paper {theirs[-1]:+.2f} (seeds {', '.join(common)})"
+    return line
 
 if __name__ == "__main__":
     main()
