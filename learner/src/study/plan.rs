@@ -200,6 +200,17 @@ pub fn prepare_fresh(dir: &Path, run: &PlannedRun) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", run_dir.config().display()))
 }
 
+/// The plan of `configs/<file>`, a study config the repository ships (for tests).
+#[cfg(test)]
+pub(crate) fn shipped_plan(file: &str) -> Vec<PlannedRun> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../configs")
+        .join(file);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let config = RunConfig::from_toml_str(&text, &format!("configs/{file}")).unwrap();
+    plan(&config).unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -322,12 +333,7 @@ demo_episodes = [0]
 
     #[test]
     fn the_shipped_study_configs_are_the_papers_and_the_small_one() {
-        let paper = RunConfig::from_toml_str(
-            include_str!("../../../configs/paper-study.toml"),
-            "configs/paper-study.toml",
-        )
-        .unwrap();
-        let runs = plan(&paper).unwrap();
+        let runs = shipped_plan("paper-study.toml");
         assert_eq!(runs.len(), 20, "4 levels x 5 seeds");
         let s = &runs[0].config.schedule;
         assert_eq!(
@@ -341,12 +347,7 @@ demo_episodes = [0]
             "the paper's environment and grid"
         );
         assert_eq!(runs[0].config.replay.capacity, 1_000_000);
-        let small = RunConfig::from_toml_str(
-            include_str!("../../../configs/study-small.toml"),
-            "configs/study-small.toml",
-        )
-        .unwrap();
-        let runs = plan(&small).unwrap();
+        let runs = shipped_plan("study-small.toml");
         assert_eq!(runs.len(), 8, "4 levels x 2 seeds");
         assert_eq!(
             runs[0].config.env,
@@ -358,12 +359,7 @@ demo_episodes = [0]
 
     #[test]
     fn the_shipped_long_finetune_study_runs_three_arms_to_100k_steps() {
-        let config = RunConfig::from_toml_str(
-            include_str!("../../../configs/finetune-long.toml"),
-            "configs/finetune-long.toml",
-        )
-        .unwrap();
-        let runs = plan(&config).unwrap();
+        let runs = shipped_plan("finetune-long.toml");
         let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
         assert_eq!(names, ["safe-50-s1", "paper-50-s1", "safe_wide-50-s1"]);
         for run in &runs {
@@ -383,12 +379,7 @@ demo_episodes = [0]
     #[test]
     fn the_shipped_finetune_study_runs_each_option_alone_the_preset_and_none() {
         use crate::trainer::finetune::{AlphaStart, Finetune, TargetEntropy};
-        let config = RunConfig::from_toml_str(
-            include_str!("../../../configs/finetune-study.toml"),
-            "configs/finetune-study.toml",
-        )
-        .unwrap();
-        let runs = plan(&config).unwrap();
+        let runs = shipped_plan("finetune-study.toml");
         assert_eq!(runs.len(), 36, "12 arms x 3 seeds, one level each");
         let first_seed: Vec<&str> = runs[..12].iter().map(|r| r.name.as_str()).collect();
         assert_eq!(first_seed[0], "paper-50-s1");

@@ -488,12 +488,7 @@ mod tests {
 
     #[test]
     fn a_run_whose_demonstrations_a_running_sibling_collects_lets_another_start_first() {
-        let config = crate::run::config::RunConfig::from_toml_str(
-            include_str!("../../../configs/finetune-study.toml"),
-            "configs/finetune-study.toml",
-        )
-        .unwrap();
-        let runs = crate::study::plan::plan(&config).unwrap();
+        let runs = crate::study::plan::shipped_plan("finetune-study.toml");
         let launch = |name: &str| {
             let run = runs.iter().find(|r| r.name == name).unwrap().clone();
             Launch {

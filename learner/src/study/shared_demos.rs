@@ -95,16 +95,11 @@ fn demos_file(study_dir: &Path, run: &str) -> std::path::PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::study::plan::plan;
+    use crate::study::plan::shipped_plan;
     use common::transitions::{StepEnd, Transitions};
 
     fn finetune_study() -> Vec<PlannedRun> {
-        let config = RunConfig::from_toml_str(
-            include_str!("../../../configs/finetune-study.toml"),
-            "configs/finetune-study.toml",
-        )
-        .unwrap();
-        plan(&config).unwrap()
+        shipped_plan("finetune-study.toml")
     }
 
     fn demo_set(episodes: usize) -> DemoSet {
