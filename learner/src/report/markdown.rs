@@ -30,7 +30,8 @@ pub fn render(
     let _ = writeln!(
         md,
         "Mean farm power gain (%) over the zero-yaw Greedy farm in identical inflow, averaged over the \
-         evaluation grid; each cell is the mean over seeds ± their standard deviation.\n"
+         evaluation grid; each cell is the mean over seeds ± their standard deviation (the mean \
+         alone where a group has one seed).\n"
     );
     let _ = write!(md, "| group |");
     for s in &steps {
@@ -45,7 +46,11 @@ pub fn render(
         for s in &steps {
             match cells.iter().find(|c| c.group == *group && c.step == *s) {
                 Some(c) => {
-                    let _ = write!(md, " {:+.2} ± {:.2} |", c.mean, c.std);
+                    let _ = write!(
+                        md,
+                        " {} |",
+                        mean_and_spread(c.mean, c.std, c.per_seed.len())
+                    );
                 }
                 None => md.push_str(" n/a |"),
             }
@@ -73,13 +78,7 @@ pub fn render(
     let _ = writeln!(md, "\n## Set-up\n");
     let finished = data.runs.iter().filter(|r| r.is_finished()).count();
     let still_training = data.runs.len() - finished;
-    let _ = write!(
-        md,
-        "* runs: {} ({} groups × {} seeds)",
-        data.runs.len(),
-        groups.len(),
-        seeds.len()
-    );
+    md.push_str(&run_count_line(data.runs.len(), groups.len(), seeds.len()));
     if still_training > 0 {
         let _ = write!(
             md,
@@ -176,7 +175,16 @@ pub fn render(
 }
 
 fn over_seeds(value: Option<OverSeeds>) -> String {
-    value.map_or("n/a".into(), |v| format!("{:+.2} ± {:.2}", v.mean, v.std))
+    value.map_or("n/a".into(), |v| mean_and_spread(v.mean, v.std, v.seeds))
+}
+
+/// "mean ± std" over several seeds; the mean alone over one, whose spread is unknown, not 0.
+fn mean_and_spread(mean: f64, std: f64, seeds: usize) -> String {
+    if seeds > 1 {
+        format!("{mean:+.2} ± {std:.2}")
+    } else {
+        format!("{mean:+.2}")
+    }
 }
 
 /// Per group: the gain at step 0, the lowest gain after it, the steps to the LUT's mean and the
@@ -217,5 +225,49 @@ fn milestone_table(md: &mut String, data: &StudyData, cells: &[GroupCell]) {
             over_seeds(m.last),
             m.last_step.map_or("n/a".into(), step_label)
         );
+    }
+}
+
+/// The Set-up line that counts the runs: "runs: N (G groups × S seeds)" when every group has
+/// every seed, else how many of that grid's runs the folder holds.
+fn run_count_line(runs: usize, groups: usize, seeds: usize) -> String {
+    let grid = groups * seeds;
+    let shape = format!("{} × {}", counted(groups, "group"), counted(seeds, "seed"));
+    if runs == grid {
+        format!("* runs: {runs} ({shape})")
+    } else {
+        format!("* runs: {runs} of the {grid} that {shape} make (some groups lack a seed)")
+    }
+}
+
+/// "1 seed", "3 seeds".
+fn counted(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("{n} {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_run_count_says_when_some_groups_lack_a_seed() {
+        assert_eq!(
+            run_count_line(36, 12, 3),
+            "* runs: 36 (12 groups × 3 seeds)"
+        );
+        assert_eq!(run_count_line(3, 3, 1), "* runs: 3 (3 groups × 1 seed)");
+        let partial = run_count_line(33, 12, 3);
+        assert!(partial.starts_with("* runs: 33 of the 36 "), "{partial}");
+        assert!(partial.contains("lack a seed"), "{partial}");
+    }
+
+    #[test]
+    fn one_seed_shows_its_mean_without_a_spread() {
+        assert_eq!(mean_and_spread(2.0, 0.5, 3), "+2.00 ± 0.50");
+        assert_eq!(mean_and_spread(-11.82, 0.0, 1), "-11.82");
     }
 }

@@ -15,11 +15,17 @@ pub struct OverSeeds {
     pub mean: f64,
     /// Standard deviation.
     pub std: f64,
+    /// How many seeds it is over.
+    pub seeds: usize,
 }
 
 impl OverSeeds {
     fn of(values: &[f64]) -> Option<Self> {
-        mean_std(values).map(|(mean, std)| Self { mean, std })
+        mean_std(values).map(|(mean, std)| Self {
+            mean,
+            std,
+            seeds: values.len(),
+        })
     }
 }
 

@@ -120,7 +120,11 @@ pub fn draw_timeseries(
         chart
             .draw_series(LineSeries::new(points, colour.stroke_width(2)))
             .map_err(err)?
-            .label(format!("turbine {i}: SAC solid, LUT dashed"))
+            .label(if lut.is_some() {
+                format!("turbine {i}: SAC solid, LUT dashed")
+            } else {
+                format!("turbine {i}: SAC")
+            })
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2))
             });

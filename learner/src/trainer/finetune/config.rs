@@ -134,7 +134,8 @@ impl Finetune {
     /// moves, a quarter of every batch from the demonstrations, a behaviour-cloning term held at
     /// weight 1 for 20,000 updates and then fading to 0.3 over 20,000 more, and a conservative
     /// critic penalty of weight 0.1 (the choice and the probes behind it: docs/training.md,
-    /// "Fine-tuning options").
+    /// "Fine-tuning options"). It holds the pretrained start for 50,000 steps; past ≈ 75,000
+    /// updates its critics were seen to diverge (docs/results/finetune-long/report.md).
     pub const SAFE: Finetune = Finetune {
         alpha_start: AlphaStart::Matched,
         alpha_entropy_share: 0.1,
