@@ -292,6 +292,22 @@ mod tests {
     }
 
     #[test]
+    fn equal_networks_encode_to_equal_bytes() {
+        // The metadata map's order varies from map to map; the file's bytes must not.
+        let first = encode_weights(&tiny());
+        for _ in 0..32 {
+            assert_eq!(encode_weights(&tiny()), first);
+        }
+        let text = String::from_utf8_lossy(&first);
+        assert!(text.contains(r#"{"format":"windfarm-rl policy","format_version":"2"}"#));
+        assert_eq!(decode_weights(&first, "test").unwrap(), {
+            let mut sorted = tiny();
+            sorted.sort_by(|a, b| a.name.cmp(&b.name));
+            sorted
+        });
+    }
+
+    #[test]
     fn forward_pass_matches_hand_computation() {
         let mut p = MlpPolicy::from_tensors(&tiny()).unwrap();
         // h = relu([0.4, -0.2, 0.5 - 0.2]) = [0.4, 0, 0.3]; μ = 0.2 + 0.3 + 0.1 = 0.6.

@@ -92,6 +92,25 @@ pub fn send_signal_to_group(pgid: u32, signal: Signal) -> std::io::Result<()> {
     os_result(unsafe { libc::killpg(pgid, signal.number()) })
 }
 
+/// For a child process, between fork and exec (`pre_exec`): asks the kernel for SIGTERM when
+/// the thread that forked it ends (as a rule its parent process dying, by a signal or an OOM kill
+/// too), and fails, so that the child ends before exec, if its parent `parent` is gone already.
+/// Uses only async-signal-safe calls. Outside Linux it does nothing.
+pub fn terminate_with_parent(parent: u32) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: prctl(2) with PR_SET_PDEATHSIG takes a signal number and touches no memory.
+        os_result(unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) })?;
+        // SAFETY: getppid(2) has no arguments and cannot fail.
+        if i64::from(unsafe { libc::getppid() }) != i64::from(parent) {
+            return Err(std::io::Error::other("the parent process is gone"));
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = parent;
+    Ok(())
+}
+
 fn to_pid(id: u32) -> std::io::Result<libc::pid_t> {
     libc::pid_t::try_from(id).map_err(|_| std::io::ErrorKind::InvalidInput.into())
 }

@@ -10,7 +10,9 @@ use common::auth::BearerToken;
 use common::env_config::EnvConfig;
 use common::policy::{decode_weights, MlpPolicy};
 use common::proto::learner_client::LearnerClient;
-use common::proto::{Capabilities, RegisterRequest, StatusRequest, WatchWeightsRequest};
+use common::proto::{
+    Capabilities, PolicyWeights, RegisterRequest, StatusRequest, WatchWeightsRequest,
+};
 use common::shutdown::Shutdown;
 use tokio_stream::StreamExt;
 
@@ -269,6 +271,11 @@ pub async fn heartbeat(session: Session, period: Duration, stop: Arc<AtomicBool>
     }
 }
 
+/// The network in a `PolicyWeights` message.
+pub fn network_of(weights: &PolicyWeights) -> Result<MlpPolicy, common::policy::PolicyError> {
+    decode_weights(&weights.weights, "broadcast weights").and_then(|t| MlpPolicy::from_tensors(&t))
+}
+
 /// Follows `WatchWeights` until `stop` is raised, re-subscribing with backoff when the stream breaks.
 pub async fn follow_weights(session: Session, policy: SharedPolicy, stop: Arc<AtomicBool>) {
     let mut backoff = Backoff::default();
@@ -283,9 +290,7 @@ pub async fn follow_weights(session: Session, policy: SharedPolicy, stop: Arc<At
                 let mut stream = stream.into_inner();
                 while let Some(message) = stream.next().await {
                     let Ok(weights) = message else { break };
-                    match decode_weights(&weights.weights, "broadcast weights")
-                        .and_then(|t| MlpPolicy::from_tensors(&t))
-                    {
+                    match network_of(&weights) {
                         Ok(network) => policy.write().unwrap_or_else(|e| e.into_inner()).insert(
                             weights.agents,
                             weights.agent,

@@ -126,6 +126,46 @@ fn policy_at_least(
     }
 }
 
+/// Version `version` of `agent`'s policy, exactly: from the recent versions the actor holds, else
+/// fetched with `GetWeights`. `None` when a stop was requested; an error when the learner does
+/// not keep that version (the caller abandons the task, which is re-issued when its lease ends).
+fn policy_exact(
+    ctx: &TaskContext<'_>,
+    agent: u32,
+    version: u64,
+) -> anyhow::Result<Option<(u64, common::policy::MlpPolicy)>> {
+    let read = || {
+        ctx.policy
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .exact(agent, version)
+            .cloned()
+    };
+    if let Some(network) = read() {
+        return Ok(Some((version, network)));
+    }
+    if ctx.stop.is_requested() {
+        return Ok(None);
+    }
+    let mut client = ctx.session.client.clone();
+    let request = common::proto::GetWeightsRequest {
+        actor_id: ctx.session.actor_id,
+        agent,
+        version,
+    };
+    let weights = ctx
+        .runtime
+        .block_on(client.get_weights(request))
+        .map_err(|status| anyhow::anyhow!("GetWeights: {}", status.message()))?
+        .into_inner();
+    let network = super::connection::network_of(&weights)?;
+    ctx.policy
+        .write()
+        .unwrap_or_else(|e| e.into_inner())
+        .remember(agent, version, network.clone());
+    Ok(Some((version, network)))
+}
+
 /// Runs `task` in `env` to its report.
 pub fn run_task(
     ctx: &TaskContext<'_>,
@@ -149,9 +189,14 @@ pub fn run_task(
             true,
         ),
         task::Work::CollectTraining(training) => {
-            let Some((version, network)) =
-                policy_at_least(ctx, task.agent, training.min_policy_version)
-            else {
+            let held = match training.policy_version {
+                0 => policy_at_least(ctx, task.agent, training.min_policy_version),
+                exact => policy_exact(ctx, task.agent, exact).unwrap_or_else(|error| {
+                    tracing::warn!(task_id = task.task_id, %error, "task abandoned");
+                    None
+                }),
+            };
+            let Some((version, network)) = held else {
                 return Ok(TaskOutcome::Abandoned);
             };
             (

@@ -88,7 +88,30 @@ pub fn encode_weights(tensors: &[NamedTensor]) -> Vec<u8> {
             POLICY_FORMAT_VERSION.to_string(),
         ),
     ]);
-    safetensors::serialize(views, Some(metadata)).expect("distinct tensor names")
+    let mut file = safetensors::serialize(views, Some(metadata)).expect("distinct tensor names");
+    canonical_metadata_order(&mut file);
+    file
+}
+
+/// Puts the header's two metadata entries in sorted order. The serialiser takes them as a
+/// `HashMap` and writes them in either order; equal networks must give equal bytes (checkpoints
+/// of a deterministic run are compared byte for byte), and both orders have the same length.
+fn canonical_metadata_order(file: &mut [u8]) {
+    let sorted =
+        format!(r#"{{"format":"{POLICY_FORMAT}","format_version":"{POLICY_FORMAT_VERSION}"}}"#);
+    let swapped =
+        format!(r#"{{"format_version":"{POLICY_FORMAT_VERSION}","format":"{POLICY_FORMAT}"}}"#);
+    let header_len = file.get(..8).map_or(0, |n| {
+        u64::from_le_bytes(n.try_into().expect("8 bytes")) as usize
+    });
+    let header_end = (8 + header_len).min(file.len());
+    let header = &mut file[8.min(header_end)..header_end];
+    if let Some(at) = header
+        .windows(swapped.len())
+        .position(|w| w == swapped.as_bytes())
+    {
+        header[at..at + sorted.len()].copy_from_slice(sorted.as_bytes());
+    }
 }
 
 /// Reads a weight file written by [`write_weights`].

@@ -73,6 +73,10 @@ pub struct RunConfig {
     /// The study this config describes (`learner study`); ignored by `learner train`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub study: Option<crate::study::config::StudyConfig>,
+    /// Where a branched run started (`learner train --branch-from`, `crate::run::branch`); not
+    /// set for a run that started from the beginning.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub branch: Option<crate::run::branch::BranchPoint>,
 }
 
 fn default_seed() -> u64 {
@@ -110,6 +114,17 @@ pub struct ScheduleConfig {
     /// Sample the policy's actions during evaluation (the paper's choice) instead of the mean.
     /// Default true.
     pub stochastic_evaluation: bool,
+    /// Deterministic mode (docs/runtime.md, "Deterministic mode"): training episode `k` runs the
+    /// policy the schedule fixes for it, episodes enter the replay buffer in episode order and
+    /// the updates run right after each, so the same seed gives the same run, bit for bit,
+    /// whatever the number and speed of the actors. The learner then uses one libtorch thread.
+    /// Default false: free-running collection, as fast as the actors go.
+    pub deterministic: bool,
+    /// Deterministic mode only: training episodes that may be collected at once. Episode `k`
+    /// runs the policy as it was after the updates of episodes `0 ..= k − episodes_in_flight`
+    /// (the pretrained policy for the first ones). Part of the schedule: changing it changes the
+    /// run, the number of actors does not. Default 4.
+    pub episodes_in_flight: u64,
 }
 
 impl Default for ScheduleConfig {
@@ -125,6 +140,8 @@ impl Default for ScheduleConfig {
             reference_controllers: vec![ControllerKind::Greedy, ControllerKind::Lut],
             evaluation_cases: None,
             stochastic_evaluation: true,
+            deterministic: false,
+            episodes_in_flight: 4,
         }
     }
 }
@@ -253,6 +270,9 @@ impl RunConfig {
                 "schedule.metrics_interval_updates",
                 "must be at least 1",
             ));
+        }
+        if s.episodes_in_flight == 0 {
+            return Err(field("schedule.episodes_in_flight", "must be at least 1"));
         }
         if let Some(bad) = s
             .reference_controllers

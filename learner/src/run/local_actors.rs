@@ -7,6 +7,11 @@
 //! for them and kills what is left after the grace period. A child is never signalled after it has
 //! been reaped, so its process id cannot name another process; the children are also killed if
 //! the handle is dropped without [`LocalActors::stop`].
+//!
+//! A learner that dies without a chance to stop them (`kill -9`, an OOM kill, a node failure)
+//! takes them along: each child asks the kernel for SIGTERM when its parent ends
+//! ([`common::shutdown::terminate_with_parent`], set between fork and exec). Remote actors are
+//! not children and keep reconnecting, as they should.
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -44,9 +49,16 @@ impl LocalActors {
         box_cache: &Path,
     ) -> anyhow::Result<Self> {
         let binary = actor_binary()?;
+        let parent = std::process::id();
         let mut children = Vec::with_capacity(count);
         for index in 0..count {
-            let child = Command::new(&binary)
+            let mut command = Command::new(&binary);
+            // SAFETY: the hook runs in the forked child before exec and makes only
+            // async-signal-safe calls (prctl, getppid).
+            unsafe {
+                command.pre_exec(move || common::shutdown::terminate_with_parent(parent));
+            }
+            let child = command
                 .args(["work", "--learner", &format!("http://{learner}")])
                 .args([
                     "--envs",

@@ -46,6 +46,18 @@ pub struct TrainArgs {
     /// if it has one; the runs may differ only in name, seed, arm and demonstration episodes.
     #[arg(long, num_args = 1.., value_name = "RUN_DIR", conflicts_with_all = ["config", "resume", "resume_existing"])]
     pub population: Vec<PathBuf>,
+    /// Start a new run from another run's checkpoint: `RUN` (its newest checkpoint) or
+    /// `RUN/checkpoints/step_N`, with the parent's config, replay buffer, optimiser state and
+    /// rows up to there (docs/training.md, "Branching a probe"). Needs --name.
+    #[arg(long, value_name = "CHECKPOINT", requires = "name", conflicts_with_all = ["config", "resume", "resume_existing", "population"])]
+    pub branch_from: Option<PathBuf>,
+    /// The branched run's name (its folder under --runs-dir).
+    #[arg(long, requires = "branch_from")]
+    pub name: Option<String>,
+    /// A config key the branch changes, `key=value` with a dotted key and a TOML value, e.g.
+    /// `--set finetune.bc_weight=0.5`; repeatable. Keys that cannot change mid-run are refused.
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "branch_from")]
+    pub sets: Vec<String>,
     /// Folder that holds run folders.
     #[arg(long, default_value = "runs")]
     pub runs_dir: PathBuf,
@@ -164,12 +176,26 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
             }
         }
     }
+    if let (Some(from), Some(name)) = (&args.branch_from, &args.name) {
+        let folder = crate::run::branch::create(from, name, &args.sets, &args.runs_dir)?;
+        println!("branched into {}", folder.display());
+        args.resume = Some(folder);
+    }
     let agents = prepare(&args)?;
-    let threads = args.threads.unwrap_or(if args.local_actors > 0 {
+    let deterministic = agents[0].config.schedule.deterministic;
+    let threads = if deterministic {
+        // One intra-op thread: the same reductions in the same order on every run.
+        if args.threads.is_some_and(|t| t != 1) {
+            tracing::warn!("deterministic mode trains on one libtorch thread; --threads ignored");
+        }
         1
     } else {
-        num_threads()
-    });
+        args.threads.unwrap_or(if args.local_actors > 0 {
+            1
+        } else {
+            num_threads()
+        })
+    };
     crate::trainer::torch_setup::set_threads(threads);
     let limiters = agents
         .iter()

@@ -37,9 +37,9 @@ use std::time::{Duration, Instant};
 use common::controller::{capable_controllers, evaluated_controller};
 use common::proto::learner_server::Learner;
 use common::proto::{
-    next_task_reply, task, ActReply, ActRequest, EpisodeAck, EpisodeReport, NextTaskReply,
-    NextTaskRequest, PolicyWeights, PushSummary, RegisterReply, RegisterRequest, Shutdown,
-    StatusReply, StatusRequest, TransitionBatch, Wait, WatchWeightsRequest,
+    next_task_reply, task, ActReply, ActRequest, EpisodeAck, EpisodeReport, GetWeightsRequest,
+    NextTaskReply, NextTaskRequest, PolicyWeights, PushSummary, RegisterReply, RegisterRequest,
+    Shutdown, StatusReply, StatusRequest, TransitionBatch, Wait, WatchWeightsRequest,
 };
 use common::transitions::Transitions;
 use tokio_stream::{Stream, StreamExt};
@@ -84,6 +84,16 @@ impl LearnerService {
         }
         self.state.board().heartbeat(actor_id, now);
         Ok(())
+    }
+
+    /// Agent `agent`'s lane, or INVALID_ARGUMENT naming the agents there are.
+    fn lane(&self, agent: u32) -> Result<&state::AgentLane, Status> {
+        self.state.agent(agent).ok_or_else(|| {
+            Status::invalid_argument(format!(
+                "agent {agent} does not exist: the learner trains {} agent(s)",
+                self.state.agents.len()
+            ))
+        })
     }
 
     fn reject<T>(&self, status: Status) -> Result<T, Status> {
@@ -270,17 +280,29 @@ impl Learner for LearnerService {
         Ok(Response::new(Box::pin(updates)))
     }
 
+    async fn get_weights(
+        &self,
+        request: Request<GetWeightsRequest>,
+    ) -> Result<Response<PolicyWeights>, Status> {
+        let request = request.into_inner();
+        self.known_actor(request.actor_id)?;
+        let lane = self.lane(request.agent)?;
+        let weights = lane.weights.version_of(request.version).ok_or_else(|| {
+            Status::not_found(format!(
+                "policy version {} of agent {} is not kept (the newest is {})",
+                request.version,
+                request.agent,
+                lane.weights.version()
+            ))
+        })?;
+        Ok(Response::new(PolicyWeights::clone(&weights)))
+    }
+
     async fn act(&self, request: Request<ActRequest>) -> Result<Response<ActReply>, Status> {
         let request = request.into_inner();
         self.known_actor(request.actor_id)?;
         validation::check_act(&request, self.state.run.dims)?;
-        let lane = self.state.agent(request.agent).ok_or_else(|| {
-            Status::invalid_argument(format!(
-                "agent {} does not exist: the learner trains {} agent(s)",
-                request.agent,
-                self.state.agents.len()
-            ))
-        })?;
+        let lane = self.lane(request.agent)?;
         let weights = lane.weights.current().ok_or_else(|| {
             Status::failed_precondition(
                 "no policy has been published yet (pretraining not finished)",

@@ -56,7 +56,23 @@ impl WorkItem {
     /// A training episode with `agent`'s policy, at least its version `min_policy_version`.
     pub fn training(agent: AgentTag, min_policy_version: u64, episode_seed: u64) -> Self {
         Self {
-            work: task::Work::CollectTraining(CollectTraining { min_policy_version }),
+            work: task::Work::CollectTraining(CollectTraining {
+                min_policy_version,
+                policy_version: 0,
+            }),
+            episode_seed,
+            agent,
+        }
+    }
+
+    /// A training episode with exactly version `policy_version` of `agent`'s policy (the
+    /// deterministic schedule's episodes).
+    pub fn scheduled_training(agent: AgentTag, policy_version: u64, episode_seed: u64) -> Self {
+        Self {
+            work: task::Work::CollectTraining(CollectTraining {
+                min_policy_version: policy_version,
+                policy_version,
+            }),
             episode_seed,
             agent,
         }

@@ -3,8 +3,6 @@
 //! checkpoints, its replay buffer, its counters and its fine-tuning options. Its networks are one
 //! member of the orchestrator's [`Sac`]; a single-agent run is a population of one.
 
-use std::collections::VecDeque;
-
 use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
 use crate::run::eval_csv::EvalRow;
@@ -37,9 +35,6 @@ pub struct AgentSetup {
     pub start: Start,
 }
 
-/// Training episodes whose mean reward the metrics average.
-pub(super) const RECENT_EPISODES: usize = 20;
-
 /// An agent's own state in the orchestrator.
 pub(super) struct Agent {
     /// Its run's config, with the agent's stream seeds derived (`RunConfig::with_agent_seeds`).
@@ -58,8 +53,6 @@ pub(super) struct Agent {
     pub eval_log: CsvLog<EvalRow>,
     /// Its `metrics.csv`.
     pub metrics_log: CsvLog<MetricsRow>,
-    /// Mean per-step reward of its last [`RECENT_EPISODES`] training episodes.
-    pub recent_rewards: VecDeque<f64>,
     /// Its tag on work items (index and run seed).
     pub tag: AgentTag,
 }
@@ -104,7 +97,6 @@ impl Agent {
             progress,
             finetuner,
             saved,
-            recent_rewards: VecDeque::new(),
         };
         Ok((agent, sac))
     }
@@ -112,23 +104,6 @@ impl Agent {
     /// The run's name (its folder's).
     pub fn name(&self) -> &str {
         &self.config.name
-    }
-
-    /// Keeps the mean per-step reward of a training episode for the metrics.
-    pub fn record_episode_reward(&mut self, mean_reward: f64) {
-        if self.recent_rewards.len() == RECENT_EPISODES {
-            self.recent_rewards.pop_front();
-        }
-        self.recent_rewards.push_back(mean_reward);
-    }
-
-    /// The mean over the recent training episodes (NaN before the first).
-    pub fn mean_recent_reward(&self) -> f64 {
-        if self.recent_rewards.is_empty() {
-            f64::NAN
-        } else {
-            self.recent_rewards.iter().sum::<f64>() / self.recent_rewards.len() as f64
-        }
     }
 }
 

@@ -1,13 +1,14 @@
 //! How the orchestrator takes in what the service reports: it sleeps on its inbox until an event
-//! or a lease deadline, queues training work for actors that ask ([`super::collection`]), takes
-//! committed training episodes into the replay buffer whatever the phase, and hands every other
+//! or a lease deadline, queues training work for actors that ask ([`super::collection`], or the
+//! deterministic [`super::schedule`]), takes committed training episodes into the replay buffer
+//! whatever the phase (in deterministic mode: holds them for their turn), and hands every other
 //! committed episode to the phase that waits for it. A stop request ends the phase in progress.
 
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use super::collection::Collector;
-use super::{Halt, Orchestrator, Phased};
+use super::{Feed, Halt, Orchestrator, Phased};
 use crate::service::state::{CompletedEpisode, RunEvent};
 
 impl Orchestrator {
@@ -50,18 +51,24 @@ impl Orchestrator {
     fn handle(&mut self, event: RunEvent) -> Phased<Option<CompletedEpisode>> {
         match event {
             RunEvent::EpisodeCommitted(episode) if episode.task.item.is_training() => {
-                self.accept_training(&episode);
+                self.take_training(episode);
             }
             RunEvent::EpisodeCommitted(episode) => return Ok(Some(*episode)),
             RunEvent::WorkWanted {
                 actor_id,
                 policy_version,
             } => {
-                self.collection.asked(actor_id, policy_version);
+                match &mut self.feed {
+                    Feed::Free(collection) => collection.asked(actor_id, policy_version),
+                    Feed::Scheduled(schedule) => schedule.asked(actor_id),
+                }
                 self.serve_askers();
             }
             RunEvent::ActorRegistered { actor_id } => tracing::debug!(actor_id, "actor joined"),
-            RunEvent::ActorLeft { actor_id } => self.collection.forget(actor_id),
+            RunEvent::ActorLeft { actor_id } => match &mut self.feed {
+                Feed::Free(collection) => collection.forget(actor_id),
+                Feed::Scheduled(schedule) => schedule.forget(actor_id),
+            },
             RunEvent::ShutdownRequested => return Err(Halt::Stopped),
         }
         Ok(None)
@@ -69,6 +76,10 @@ impl Orchestrator {
 
     /// Queues the training episodes the waiting actors may collect now.
     pub(super) fn serve_askers(&mut self) {
+        let Feed::Free(collection) = &mut self.feed else {
+            self.serve_scheduled();
+            return;
+        };
         let mut agents: Vec<Collector<'_>> = self
             .agents
             .iter_mut()
@@ -79,9 +90,26 @@ impl Orchestrator {
                 next_episode: &mut agent.progress.training_episodes,
             })
             .collect();
-        let items = self.collection.generate(&mut agents);
+        let items = collection.generate(&mut agents);
         if !items.is_empty() {
             self.state.enqueue(items);
+        }
+    }
+
+    /// A committed training episode: into its agent's replay buffer at once (free mode), or
+    /// held until its turn (deterministic mode).
+    pub(super) fn take_training(&mut self, episode: Box<CompletedEpisode>) {
+        match &mut self.feed {
+            Feed::Free(collection) => {
+                let index = episode.task.item.agent.index as usize;
+                collection.committed(index, episode.task.transitions.len() as u64);
+                self.accept_training(&episode);
+            }
+            Feed::Scheduled(schedule) => {
+                if !schedule.hold(episode) {
+                    tracing::debug!("a training episode of a round taken already, or past the run's end; dropped");
+                }
+            }
         }
     }
 
@@ -89,7 +117,6 @@ impl Orchestrator {
     pub(super) fn accept_training(&mut self, episode: &CompletedEpisode) {
         let transitions = &episode.task.transitions;
         let index = episode.task.item.agent.index as usize;
-        self.collection.committed(index, transitions.len() as u64);
         let agent = &mut self.agents[index];
         if let Err(error) = agent.replay.insert(transitions) {
             tracing::error!(%error, "replay insert failed; episode dropped");
@@ -97,7 +124,9 @@ impl Orchestrator {
         }
         agent.progress.env_steps += transitions.len() as u64;
         let steps = f64::from(episode.report.steps.max(1));
-        agent.record_episode_reward(episode.report.episode_return / steps);
+        agent
+            .progress
+            .record_episode_reward(episode.report.episode_return / steps);
         let replayed: u64 = self.agents.iter().map(|a| a.replay.len() as u64).sum();
         self.state
             .counters

@@ -28,6 +28,11 @@
 //! (each up to the next snapshot step, each held back by its own rate limiter), and snapshots
 //! checkpoint and evaluate every agent together. A single-agent run is a population of one.
 //!
+//! **Deterministic mode** (`[schedule] deterministic = true`, [`deterministic`]): phase 4 follows
+//! a fixed schedule instead of the actors' pace ([`schedule`]): episode `k` runs the policy the
+//! schedule names for it, episodes enter the buffers in episode order and each one's updates run
+//! before the next enters, so a run is the same whatever the number and speed of the actors.
+//!
 //! **Stopping** ([`stop`]): a requested stop is noticed between two updates, between two events or
 //! between two pretraining epochs; the orchestrator then closes the task board, takes in the
 //! episodes committed up to that moment, writes a stop checkpoint and returns
@@ -35,10 +40,12 @@
 
 pub mod agent;
 pub mod collection;
+mod deterministic;
 mod dispatch;
 pub mod evaluation;
 mod finetuning;
 pub mod progress;
+pub mod schedule;
 mod snapshots;
 mod stop;
 mod training;
@@ -59,6 +66,7 @@ use crate::trainer::sac::Sac;
 use agent::{population_of, Agent};
 pub use agent::{AgentSetup, Start};
 use collection::Collection;
+use schedule::EpisodeSchedule;
 
 /// How [`Orchestrator::run`] ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,6 +95,14 @@ impl<E: Into<anyhow::Error>> From<E> for Halt {
 /// A phase's result: its value, or why it stopped.
 type Phased<T> = Result<T, Halt>;
 
+/// Where online training episodes come from.
+enum Feed {
+    /// Free-running: episodes on demand, as fast as the actors and the rate limiter allow.
+    Free(Collection),
+    /// Deterministic mode: the fixed schedule of [`schedule`].
+    Scheduled(EpisodeSchedule),
+}
+
 /// The owner of the networks, the agents' buffers and artefacts, and all work generation.
 pub struct Orchestrator {
     state: Arc<SharedState>,
@@ -95,7 +111,7 @@ pub struct Orchestrator {
     /// The agents' networks: member p is `agents[p]`'s.
     sac: Sac,
     agents: Vec<Agent>,
-    collection: Collection,
+    feed: Feed,
     last_progress_line: Instant,
 }
 
@@ -148,6 +164,22 @@ impl Orchestrator {
                 agent.progress.env_steps
             );
         }
+        let schedule = &agents[0].config.schedule;
+        let feed = if schedule.deterministic {
+            // Each lane keeps the versions the rounds out at once may still need, and one more.
+            for lane in &state.agents {
+                lane.weights
+                    .keep_versions(schedule.episodes_in_flight as usize + 1);
+            }
+            let taken = agents[0].progress.training_episodes;
+            Feed::Scheduled(EpisodeSchedule::new(
+                schedule.episodes_in_flight,
+                agents.len(),
+                taken,
+            ))
+        } else {
+            Feed::Free(Collection::default())
+        };
         let replayed: u64 = agents.iter().map(|a| a.replay.len() as u64).sum();
         state
             .counters
@@ -159,7 +191,7 @@ impl Orchestrator {
             shutdown,
             sac: population_of(members),
             agents,
-            collection: Collection::default(),
+            feed,
             last_progress_line: Instant::now(),
         })
     }
@@ -202,8 +234,13 @@ impl Orchestrator {
             }
         }
         // Version 1 after pretraining; on resume, the restored policy under the next version
-        // (the new process has broadcast nothing yet).
-        self.publish_policies();
+        // (the new process has broadcast nothing yet), or in deterministic mode the versions the
+        // checkpoint kept, under their own numbers.
+        if self.is_scheduled() && self.agents[0].saved.is_some() {
+            self.restore_kept_policies()?;
+        } else {
+            self.publish_policies();
+        }
         self.owed_snapshot()?;
         let online = (Instant::now(), self.env_steps(), self.sac.updates_done);
         self.train_online()?;

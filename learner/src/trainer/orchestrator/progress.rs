@@ -7,12 +7,16 @@
 //! learner is told to stop between snapshots: no round is owed for it, and the snapshot that was due
 //! next (`next_snapshot_step`) is still due, even if the step count already reached it.
 
+use std::collections::VecDeque;
 use std::path::Path;
 
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
 use crate::run::config::ScheduleConfig;
+
+/// Training episodes whose mean reward the metrics average.
+const RECENT_EPISODES: usize = 20;
 
 /// Where a run stands.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -22,7 +26,8 @@ pub struct RunProgress {
     pub env_steps: u64,
     /// Policy version last broadcast (0 = none).
     pub policy_version: u64,
-    /// Training episodes handed out so far (numbering of their seeds).
+    /// Training episodes handed out so far (numbering of their seeds); in deterministic mode the
+    /// rounds in the replay buffer (`super::schedule`).
     pub training_episodes: u64,
     /// Whether the demonstrations were collected (and pretraining done).
     pub pretrained: bool,
@@ -37,6 +42,29 @@ pub struct RunProgress {
     /// interval, as for a run that has not reached its first snapshot).
     #[serde(default)]
     pub next_snapshot_step: Option<u64>,
+    /// Mean per-step reward of the last [`RECENT_EPISODES`] training episodes (the metrics'
+    /// `charts_mean_episode_reward`), kept so that a resumed run logs what the uninterrupted one
+    /// would.
+    #[serde(default)]
+    pub recent_rewards: VecDeque<f64>,
+    /// Deterministic mode: the policy versions the checkpoint keeps beside the networks
+    /// (`policy_v<N>.safetensors`), for the episodes not yet in the replay buffer that must run
+    /// them (`super::deterministic`).
+    #[serde(default)]
+    pub kept_policies: Vec<KeptPolicy>,
+    /// Set in the checkpoint a branched run started from: the parent and the branch point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub branched_from: Option<crate::run::branch::BranchPoint>,
+}
+
+/// A policy version kept in a checkpoint folder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KeptPolicy {
+    /// Its version.
+    pub version: u64,
+    /// The learner's updates behind it.
+    pub learner_step: u64,
 }
 
 impl RunProgress {
@@ -59,6 +87,23 @@ impl RunProgress {
     pub fn next_snapshot(&self, schedule: &ScheduleConfig) -> u64 {
         self.next_snapshot_step
             .unwrap_or_else(|| schedule.snapshot_after(self.env_steps))
+    }
+
+    /// Keeps the mean per-step reward of a training episode for the metrics.
+    pub fn record_episode_reward(&mut self, mean_reward: f64) {
+        if self.recent_rewards.len() == RECENT_EPISODES {
+            self.recent_rewards.pop_front();
+        }
+        self.recent_rewards.push_back(mean_reward);
+    }
+
+    /// The mean over the recent training episodes (NaN before the first).
+    pub fn mean_recent_reward(&self) -> f64 {
+        if self.recent_rewards.is_empty() {
+            f64::NAN
+        } else {
+            self.recent_rewards.iter().sum::<f64>() / self.recent_rewards.len() as f64
+        }
     }
 
     /// Whether this is a snapshot checkpoint whose evaluation round never finished.
@@ -84,6 +129,12 @@ mod tests {
             references_evaluated: true,
             interrupted: false,
             next_snapshot_step: None,
+            recent_rewards: [0.25, -0.125].into(),
+            kept_policies: vec![KeptPolicy {
+                version: 4,
+                learner_step: 30,
+            }],
+            branched_from: None,
         };
         progress.save(dir).unwrap();
         assert_eq!(RunProgress::load(dir).unwrap(), progress);

@@ -61,8 +61,13 @@ impl Orchestrator {
             std::fs::create_dir_all(&dir)?;
             let member = self.sac.member(index);
             crate::trainer::checkpoint::save(&dir, &member, Some(&agent.replay))?;
-            agent.progress.save(&dir)?;
             dirs.push(dir);
+        }
+        for (index, dir) in dirs.iter().enumerate() {
+            let kept = self.keep_policies(index, dir)?;
+            let agent = &mut self.agents[index];
+            agent.progress.kept_policies = kept;
+            agent.progress.save(dir)?;
         }
         for (agent, dir) in self.agents.iter_mut().zip(&dirs) {
             agent.run.mark_latest(dir)?;
@@ -85,7 +90,8 @@ impl Orchestrator {
                 .weights
                 .current()
                 .map(|w| w.learner_step);
-            if published != Some(updates) {
+            // (In deterministic mode the schedule published it after the round's updates.)
+            if published != Some(updates) && !self.is_scheduled() {
                 self.publish_policy(index);
             }
             let agent = &mut self.agents[index];

@@ -16,18 +16,21 @@
 //! them again under new tasks. An evaluation round cut short leaves no rows in `eval.csv` and is run
 //! again in full.
 
-use super::{Orchestrator, RunOutcome};
+use super::{Feed, Orchestrator, RunOutcome};
 use crate::service::state::RunEvent;
 
 impl Orchestrator {
     /// Closes the board, keeps what can be kept and reports it.
     pub(super) fn stop(mut self) -> anyhow::Result<RunOutcome> {
         self.state.board().close();
-        self.collection.close();
+        if let Feed::Free(collection) = &mut self.feed {
+            collection.close();
+        }
+        // In deterministic mode they are only held: the resumed run collects them again.
         while let Some(event) = self.inbox.try_next() {
             if let RunEvent::EpisodeCommitted(episode) = event {
                 if episode.task.item.is_training() {
-                    self.accept_training(&episode);
+                    self.take_training(episode);
                 }
             }
         }

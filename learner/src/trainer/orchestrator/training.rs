@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use common::proto::Phase;
 
-use super::{Orchestrator, Phased};
+use super::{Feed, Orchestrator, Phased};
 use crate::run::dir::RunDir;
 use crate::run::metrics_csv::MetricsRow;
 use crate::service::task_board::WorkItem;
@@ -50,6 +50,7 @@ impl Orchestrator {
         tracing::info!(
             total_env_steps = total,
             agents = self.agents.len(),
+            deterministic = self.is_scheduled(),
             "phase: online SAC"
         );
         let updates = self.sac.updates_done;
@@ -70,14 +71,13 @@ impl Orchestrator {
         for agent in &mut self.agents {
             agent.progress.next_snapshot_step = Some(next);
         }
+        if self.is_scheduled() {
+            return self.train_scheduled(total, &mut rates, started);
+        }
         self.open_collection(total);
         loop {
             let updated = self.run_due_updates(UPDATE_CHUNK, &mut rates)?;
-            let segment_done = self.agents.iter().all(|a| {
-                let steps = a.progress.env_steps;
-                steps >= total || steps >= a.progress.next_snapshot(&a.config.schedule)
-            });
-            if segment_done {
+            if self.segment_done(total) {
                 self.finish_in_flight(&mut rates)?;
                 if self.agents.iter().all(|a| a.progress.env_steps >= total) {
                     return Ok(());
@@ -94,6 +94,19 @@ impl Orchestrator {
         }
     }
 
+    /// Whether training follows the deterministic schedule.
+    pub(super) fn is_scheduled(&self) -> bool {
+        matches!(self.feed, Feed::Scheduled(_))
+    }
+
+    /// Whether every agent has reached its next snapshot step or the run's end.
+    pub(super) fn segment_done(&self, total: u64) -> bool {
+        self.agents.iter().all(|a| {
+            let steps = a.progress.env_steps;
+            steps >= total || steps >= a.progress.next_snapshot(&a.config.schedule)
+        })
+    }
+
     /// Opens collection, each agent up to its next snapshot (or the run's end).
     fn open_collection(&mut self, total: u64) {
         self.state.counters.set_phase(Phase::Training);
@@ -102,13 +115,17 @@ impl Orchestrator {
             .iter()
             .map(|a| a.progress.next_snapshot(&a.config.schedule).min(total))
             .collect();
-        self.collection.open(1, budgets);
+        if let Feed::Free(collection) = &mut self.feed {
+            collection.open(1, budgets);
+        }
         self.serve_askers();
     }
 
     /// Stops new training work, waits for the episodes in flight and catches up on updates.
     fn finish_in_flight(&mut self, rates: &mut [Rates]) -> Phased<()> {
-        self.collection.close();
+        if let Feed::Free(collection) = &mut self.feed {
+            collection.close();
+        }
         // Queued episodes no actor has started yet are dropped: collection is over for now.
         self.state.board().withdraw(WorkItem::is_training);
         while self.state.board().outstanding(WorkItem::is_training) > 0 {
@@ -121,20 +138,33 @@ impl Orchestrator {
         Ok(())
     }
 
-    /// Runs up to `limit` of the updates the rate limiters allow (a population updates as often
-    /// as its agent furthest behind allows); returns how many ran. Between two updates it looks
-    /// for a stop request and handles waiting events, so that neither a stop nor an actor asking
-    /// for work waits for a long burst of updates.
-    fn run_due_updates(&mut self, limit: u64, rates: &mut [Rates]) -> Phased<u64> {
+    /// Updates due now: what the rate limiters allow (a population updates as often as its agent
+    /// furthest behind allows); in deterministic mode what SAC's schedule allows for the
+    /// transitions in the buffers (the limiters also count episodes still held back).
+    fn updates_due(&self) -> u64 {
+        let due = match self.feed {
+            Feed::Free(_) => self
+                .state
+                .agents
+                .iter()
+                .map(|lane| lane.limiter.updates_due())
+                .min(),
+            Feed::Scheduled(_) => self
+                .agents
+                .iter()
+                .map(|a| a.config.sac.updates_due(a.progress.env_steps))
+                .min()
+                .map(|target| target.saturating_sub(self.sac.updates_done)),
+        };
+        due.unwrap_or(0)
+    }
+
+    /// Runs up to `limit` of the updates due ([`Orchestrator::updates_due`]); returns how many
+    /// ran. Between two updates it looks for a stop request and handles waiting events, so that
+    /// neither a stop nor an actor asking for work waits for a long burst of updates.
+    pub(super) fn run_due_updates(&mut self, limit: u64, rates: &mut [Rates]) -> Phased<u64> {
         let batch_size = self.agents[0].config.sac.batch_size;
-        let due = self
-            .state
-            .agents
-            .iter()
-            .map(|lane| lane.limiter.updates_due())
-            .min()
-            .unwrap_or(0)
-            .min(limit);
+        let due = self.updates_due().min(limit);
         let mut ran = 0;
         for _ in 0..due {
             self.handle_waiting_events()?;
@@ -158,7 +188,8 @@ impl Orchestrator {
                 updates.is_multiple_of(schedule.broadcast_interval_updates),
                 updates.is_multiple_of(schedule.metrics_interval_updates),
             );
-            if broadcast {
+            // In deterministic mode the schedule publishes, after each round's updates.
+            if broadcast && !self.is_scheduled() {
                 self.publish_policies();
             }
             if log {
@@ -205,10 +236,13 @@ impl Orchestrator {
     ) -> anyhow::Result<()> {
         let elapsed = rates.since.elapsed().as_secs_f64().max(1e-9);
         let updates = self.sac.updates_done;
-        let staleness = self.state.agents[index].staleness.mean();
+        let staleness = match self.feed {
+            Feed::Free(_) => self.state.agents[index].staleness.mean(),
+            Feed::Scheduled(_) => self.scheduled_staleness(),
+        };
         let agent = &mut self.agents[index];
         let env_steps = agent.progress.env_steps;
-        let mean_reward = agent.mean_recent_reward();
+        let mean_reward = agent.progress.mean_recent_reward();
         agent.metrics_log.row(&MetricsRow {
             updates,
             env_steps,
@@ -225,7 +259,7 @@ impl Orchestrator {
         Ok(())
     }
 
-    fn progress_line(&mut self, total: u64, (t0, steps0): (Instant, u64)) {
+    pub(super) fn progress_line(&mut self, total: u64, (t0, steps0): (Instant, u64)) {
         if self.last_progress_line.elapsed() < PROGRESS_EVERY {
             return;
         }
