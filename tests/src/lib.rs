@@ -7,6 +7,8 @@
 //! [`docker`] runs the deployment's containers (compose projects, images); [`metrics`] scrapes
 //! the learner's Prometheus endpoint.
 //!
+//! [`rogue`] holds clients that misbehave on purpose (malformed batches, a vanishing actor).
+//!
 //! [`import_graph`] reads the workspace's own sources for the check that no two files import each
 //! other, directly or around a loop (`tests/import_cycles.rs`).
 
@@ -14,6 +16,7 @@ pub mod docker;
 pub mod import_graph;
 pub mod metrics;
 pub mod python;
+pub mod rogue;
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;

@@ -8,73 +8,13 @@ use common::proto::learner_client::LearnerClient;
 use common::proto::{
     next_task_reply, Capabilities, NextTaskRequest, RegisterRequest, TransitionBatch,
 };
+use integration_tests::rogue::{rogue_batch, vanish_mid_episode};
 use integration_tests::{
     checkpoint_state, csv_rows, finished_fields, scratch_dir, test_config, ActorProcess,
     LearnerProcess,
 };
 
 const RUN_LIMIT: Duration = Duration::from_secs(240);
-
-fn rogue_batch(actor_id: u64, task_id: u64, obs: u32) -> TransitionBatch {
-    TransitionBatch {
-        actor_id,
-        task_id,
-        policy_version: 1,
-        sequence: 0,
-        observation_dim: obs,
-        action_dim: 4,
-        count: 1,
-        observations: vec![0.0; obs as usize],
-        actions: vec![0.0; 4],
-        rewards: vec![0.0],
-        next_observations: vec![0.0; obs as usize],
-        truncated: vec![true],
-        terminal: vec![false],
-        agent: 0,
-    }
-}
-
-/// A client that takes a demonstration task, sends half an episode and vanishes, as an actor that
-/// crashes mid-episode; returns the abandoned task's id.
-async fn vanish_mid_episode(endpoint: String) -> u64 {
-    let mut client = LearnerClient::connect(endpoint).await.expect("connects");
-    let reply = client
-        .register(RegisterRequest {
-            actor_name: "doomed".into(),
-            protocol_version: 1,
-            capabilities: Some(Capabilities {
-                environments: 1,
-                can_collect_expert: true,
-                ..Default::default()
-            }),
-        })
-        .await
-        .expect("registers")
-        .into_inner();
-    let task_id = loop {
-        let next = client
-            .next_task(NextTaskRequest {
-                actor_id: reply.actor_id,
-                policy_version: 0,
-            })
-            .await
-            .expect("NextTask")
-            .into_inner();
-        if let Some(next_task_reply::Reply::Task(task)) = next.reply {
-            break task.task_id;
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    };
-    let mut half = rogue_batch(reply.actor_id, task_id, 24);
-    half.truncated[0] = false;
-    let summary = client
-        .push_transitions(tokio_stream::iter(vec![half]))
-        .await
-        .expect("the first half is accepted")
-        .into_inner();
-    assert_eq!(summary.transitions_accepted, 1);
-    task_id
-}
 
 /// A client that registers and pushes three malformed batches; returns the status codes.
 async fn rogue_pushes(endpoint: String) -> Vec<tonic::Code> {
@@ -118,7 +58,12 @@ async fn three_actors_run_every_phase_despite_a_killed_actor_and_a_rogue_client(
     );
     let endpoint = learner.endpoint();
     // First an actor that dies mid-episode: its task must be re-issued, its transitions dropped.
-    vanish_mid_episode(endpoint.clone()).await;
+    let expert_only = Capabilities {
+        environments: 1,
+        can_collect_expert: true,
+        ..Default::default()
+    };
+    vanish_mid_episode(endpoint.clone(), expert_only, 0).await;
     let mut actors: Vec<ActorProcess> = (0..3)
         .map(|i| ActorProcess::start(&endpoint, &format!("test-actor-{i}")))
         .collect();

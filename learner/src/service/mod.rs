@@ -186,7 +186,12 @@ impl Learner for LearnerService {
         let held_version = request.policy_version;
         let accepts = |item: &WorkItem| match &item.work {
             task::Work::CollectExpert(_) => capabilities.can_collect_expert,
-            task::Work::CollectTraining(training) => held_version >= training.min_policy_version,
+            // A deterministic run's episode names its version: only an actor that runs the
+            // policy itself can run that one (`Act` answers with the newest).
+            task::Work::CollectTraining(training) => {
+                held_version >= training.min_policy_version
+                    && (training.policy_version == 0 || capabilities.runs_policy)
+            }
             task::Work::Evaluate(evaluate) => evaluated_controller(evaluate)
                 .is_ok_and(|c| capable_controllers(&capabilities).contains(&c)),
         };
