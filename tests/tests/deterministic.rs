@@ -121,7 +121,7 @@ async fn one_actor_or_three_and_one_that_vanishes_mid_episode_give_the_same_run(
     let want = outputs(&reference(&one));
     let three = scratch_dir("det-three");
     let config = test_config("tiny-deterministic");
-    let mut learner = LearnerProcess::start_with(
+    let learner = LearnerProcess::start_with(
         &[
             "train",
             "--config",
