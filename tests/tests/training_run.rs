@@ -5,9 +5,7 @@ use std::time::Duration;
 
 use common::demos::DemoSet;
 use common::proto::learner_client::LearnerClient;
-use common::proto::{
-    next_task_reply, Capabilities, NextTaskRequest, RegisterRequest, TransitionBatch,
-};
+use common::proto::{Capabilities, RegisterRequest};
 use integration_tests::rogue::{rogue_batch, vanish_mid_episode};
 use integration_tests::{
     checkpoint_state, csv_rows, finished_fields, scratch_dir, test_config, ActorProcess,
