@@ -8,8 +8,11 @@
 //!   second on synthetic demonstrations of ~178 steps per episode, key `epochs_per_s`.
 //! * `learner bench ingest`, `learner bench fanout` ([`runtime`]) and `learner bench soak`
 //!   ([`soak`]): the runtime over loopback gRPC.
+//! * `learner bench schedule` ([`schedule`]): end-to-end online updates/s of the quick config,
+//!   free-running and deterministic, with 1, 2 and 4 local actors.
 
 pub mod runtime;
+pub mod schedule;
 pub mod soak;
 
 use std::time::{Duration, Instant};
@@ -39,6 +42,8 @@ pub enum BenchTarget {
     Fanout(crate::bench::runtime::FanoutBench),
     /// Load and soak: many actor clients against a real learner (child process) on loopback.
     Soak(crate::bench::soak::SoakBench),
+    /// Whole-run online updates/s, free-running and deterministic, with 1, 2 and 4 local actors.
+    Schedule(crate::bench::schedule::ScheduleBench),
 }
 
 /// Options of `learner bench sac`.
@@ -148,6 +153,7 @@ pub async fn run(target: &BenchTarget) -> Result<()> {
         BenchTarget::Ingest(args) => crate::bench::runtime::run_ingest(args).await?,
         BenchTarget::Soak(args) => crate::bench::soak::run(args).await?,
         BenchTarget::Fanout(args) => crate::bench::runtime::run_fanout(args).await?,
+        BenchTarget::Schedule(args) => crate::bench::schedule::run(args).await?,
     }
     Ok(())
 }

@@ -40,9 +40,9 @@ pub struct BranchPoint {
     pub updates: u64,
 }
 
-/// Keys (and key prefixes: `env` refuses `env.farm.nx`) that `--set` refuses, with the reason.
+/// Parts of a config (a key or a table: `env` covers `env.farm.nx`) that a branch keeps as its
+/// parent had them, with the reason.
 const FIXED_KEYS: &[(&str, &str)] = &[
-    ("name", "the new run's name is --name"),
     ("seed", "every stream of the checkpoint derives from it"),
     (
         "env",
@@ -93,9 +93,50 @@ const FIXED_KEYS: &[(&str, &str)] = &[
         "finetune.seed",
         "the demonstration sampling stream continues from the checkpoint",
     ),
-    ("study", "a branch is a run, not a study"),
-    ("branch", "the branch record is written by --branch-from"),
 ];
+
+/// The first key that `child` changes from `parent` although a branch cannot change it: the
+/// full dotted key (e.g. `sac.hidden_sizes`) and the reason.
+pub fn changed_fixed_key(
+    parent: &toml::Table,
+    child: &toml::Table,
+) -> Option<(String, &'static str)> {
+    FIXED_KEYS.iter().find_map(|(fixed, why)| {
+        let key = first_difference(
+            value_at(parent, fixed),
+            value_at(child, fixed),
+            fixed.to_string(),
+        );
+        key.map(|key| (key, *why))
+    })
+}
+
+/// The value at dotted key `key` of `table`.
+fn value_at<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let mut parts = key.split('.');
+    let mut value = table.get(parts.next()?)?;
+    for part in parts {
+        value = value.as_table()?.get(part)?;
+    }
+    Some(value)
+}
+
+/// The dotted key of the first leaf in which `a` and `b` differ (`None`: equal).
+fn first_difference(
+    a: Option<&toml::Value>,
+    b: Option<&toml::Value>,
+    key: String,
+) -> Option<String> {
+    match (a, b) {
+        (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            keys.into_iter()
+                .find_map(|k| first_difference(x.get(k), y.get(k), format!("{key}.{k}")))
+        }
+        _ if a == b => None,
+        _ => Some(key),
+    }
+}
 
 /// A parent's checkpoint: the run folder and the checkpoint folder.
 fn resolve(from: &Path) -> anyhow::Result<(RunDir, PathBuf)> {
@@ -119,23 +160,21 @@ fn resolve(from: &Path) -> anyhow::Result<(RunDir, PathBuf)> {
     Ok((run, latest))
 }
 
-/// The parent's config text with `sets` (`key=value`, dotted keys) applied and `name` set; every
-/// refused key is an error naming it.
+/// The parent's config text with `sets` (`key=value`, dotted keys) applied and `name` set; a key
+/// that a branch cannot change is an error naming it.
 pub fn apply_sets(parent_toml: &str, name: &str, sets: &[String]) -> anyhow::Result<toml::Table> {
-    let mut table: toml::Table =
+    let parent: toml::Table =
         toml::from_str(parent_toml).context("parsing the parent's config.toml")?;
+    let mut table = parent.clone();
     for set in sets {
         let (key, value) = set
             .split_once('=')
             .with_context(|| format!("--set {set}: expected key=value"))?;
         let key = key.trim();
-        if let Some((fixed, why)) = FIXED_KEYS
-            .iter()
-            .find(|(fixed, _)| key == *fixed || key.starts_with(&format!("{fixed}.")))
-        {
-            bail!("--set {key}: `{fixed}` cannot change in a branch ({why})");
-        }
-        let value = parse_value(value.trim());
+        anyhow::ensure!(
+            !["name", "branch", "study"].contains(&key.split('.').next().unwrap_or_default()),
+            "--set {key}: not a setting a branch takes (the name is --name)"
+        );
         let mut parts: Vec<&str> = key.split('.').collect();
         let last = parts
             .pop()
@@ -150,7 +189,10 @@ pub fn apply_sets(parent_toml: &str, name: &str, sets: &[String]) -> anyhow::Res
                 .as_table_mut()
                 .with_context(|| format!("--set {key}: `{part}` is not a table"))?;
         }
-        at.insert(last.to_string(), value);
+        at.insert(last.to_string(), parse_value(value.trim()));
+        if let Some((fixed, why)) = changed_fixed_key(&parent, &table) {
+            bail!("--set {fixed}: cannot change in a branch ({why})");
+        }
     }
     table.insert("name".into(), toml::Value::String(name.into()));
     Ok(table)
@@ -173,10 +215,56 @@ pub fn create(
     runs_dir: &Path,
 ) -> anyhow::Result<PathBuf> {
     let (parent, checkpoint) = resolve(from)?;
-    let progress = RunProgress::load(&checkpoint)?;
-    let updates = crate::trainer::checkpoint::saved_updates(&checkpoint)?;
     let parent_text = std::fs::read_to_string(parent.config())?;
-    let mut table = apply_sets(&parent_text, name, sets)?;
+    let table = apply_sets(&parent_text, name, sets)?;
+    let label = format!("of branch {name} (the parent's config.toml with the --set keys)");
+    let config = RunConfig::from_toml_str(&toml::to_string(&table)?, &label)?;
+    let root = runs_dir.join(name);
+    anyhow::ensure!(
+        !root.exists(),
+        "{} exists already; pick another --name",
+        root.display()
+    );
+    start(&parent, &checkpoint, config, &root)?;
+    Ok(root)
+}
+
+/// Creates the run folder `root` for `config`, a study arm's run that branches from the parent
+/// run's checkpoint folder `checkpoint`; `config` must keep every setting a branch cannot change
+/// (the error names the first it changes). A folder there without a checkpoint (a fresh start's
+/// config) is replaced.
+pub fn create_planned(checkpoint: &Path, config: RunConfig, root: &Path) -> anyhow::Result<()> {
+    let (parent, checkpoint) = resolve(checkpoint)?;
+    let parent_table: toml::Table = toml::from_str(&std::fs::read_to_string(parent.config())?)?;
+    let child_table = toml::Table::try_from(&config)?;
+    if let Some((key, why)) = changed_fixed_key(&parent_table, &child_table) {
+        bail!(
+            "run {} branches from {}, but its `{key}` differs, which a branch cannot change ({why})",
+            config.name,
+            parent.root().display()
+        );
+    }
+    if root.exists() {
+        anyhow::ensure!(
+            RunDir::open(root)?.latest_checkpoint()?.is_none(),
+            "{} holds a checkpoint already; resume it instead",
+            root.display()
+        );
+        std::fs::remove_dir_all(root)?;
+    }
+    start(&parent, &checkpoint, config, root)
+}
+
+/// Writes the branched run's folder: `config` with its `[branch]` record, and the parent's
+/// prefix.
+fn start(
+    parent: &RunDir,
+    checkpoint: &Path,
+    mut config: RunConfig,
+    root: &Path,
+) -> anyhow::Result<()> {
+    let progress = RunProgress::load(checkpoint)?;
+    let updates = crate::trainer::checkpoint::saved_updates(checkpoint)?;
     let point = BranchPoint {
         parent: parent.root().display().to_string(),
         checkpoint: checkpoint
@@ -186,21 +274,12 @@ pub fn create(
         env_steps: progress.env_steps,
         updates,
     };
-    table.insert("branch".into(), toml::Value::try_from(&point)?);
-    let text = toml::to_string(&table)?;
-    let label = format!("of branch {name} (the parent's config.toml with the --set keys)");
-    let config = RunConfig::from_toml_str(&text, &label)?;
-    let root = runs_dir.join(name);
-    anyhow::ensure!(
-        !root.exists(),
-        "{} exists already; pick another --name",
-        root.display()
-    );
-    let run = RunDir::create(&root)?;
+    config.branch = Some(point.clone());
+    let run = RunDir::create(root)?;
     std::fs::write(run.config(), config.to_toml_string())?;
-    copy_prefix(&parent, &run, &point, &checkpoint, &progress)?;
-    tracing::info!(parent = %parent.root().display(), checkpoint = %point.checkpoint, env_steps = point.env_steps, updates, run = %root.display(), "branched");
-    Ok(root)
+    copy_prefix(parent, &run, &point, checkpoint, &progress)?;
+    tracing::info!(parent = %point.parent, checkpoint = %point.checkpoint, env_steps = point.env_steps, updates, run = %root.display(), "branched");
+    Ok(())
 }
 
 /// Copies what the parent had at the branch point into `run`.

@@ -27,6 +27,18 @@
 //! name = "none"
 //! demo_episodes = [0]                # this arm's levels instead of the study's
 //! ```
+//!
+//! An arm may branch from an earlier arm's runs instead of starting from scratch: its run of a
+//! level and seed starts from the checkpoint of the parent arm's run of that level and seed at the
+//! first snapshot at or after `step` (`learner train --branch-from`, docs/training.md "Branching a
+//! probe"), so that probes share their first steps and nothing is pretrained twice.
+//!
+//! ```toml
+//! [[study.arms]]
+//! name = "bc05"
+//! branch = { from = "paper", step = 20000 }
+//! set = { finetune = { bc_weight = 0.5, bc_decay_updates = 20000 } }
+//! ```
 
 use serde::{Deserialize, Serialize};
 
@@ -69,6 +81,20 @@ pub struct ArmConfig {
     /// changes that one field and keeps the rest of `[finetune]`). Default: none.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub set: toml::Table,
+    /// Start each run from a checkpoint of an earlier arm's run of the same level and seed.
+    /// Default: none (from the beginning).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub branch: Option<ArmBranch>,
+}
+
+/// Where an arm's runs branch from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmBranch {
+    /// The parent arm (listed before this one).
+    pub from: String,
+    /// The branch point: the parent run's first snapshot at or after this many online steps.
+    pub step: u64,
 }
 
 impl ArmConfig {
@@ -172,6 +198,25 @@ impl StudyConfig {
             }
             if !unique(&arm.demo_episodes) {
                 return fail(&format!("{field}.demo_episodes"), "levels must differ");
+            }
+            if let Some(branch) = &arm.branch {
+                let Some(parent) = self.arms[..index].iter().find(|a| a.name == branch.from) else {
+                    return fail(
+                        &format!("{field}.branch.from"),
+                        &format!("`{}` is not an arm listed before this one", branch.from),
+                    );
+                };
+                let parent_levels = parent.levels(&self.demo_episodes);
+                if let Some(level) = arm
+                    .levels(&self.demo_episodes)
+                    .iter()
+                    .find(|l| !parent_levels.contains(l))
+                {
+                    return fail(
+                        &format!("{field}.branch.from"),
+                        &format!("arm `{}` has no runs of level {level}", branch.from),
+                    );
+                }
             }
             let sets_level = arm
                 .set

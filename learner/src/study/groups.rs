@@ -14,8 +14,13 @@ pub fn group(launches: Vec<Launch>, population: usize) -> Vec<Vec<Launch>> {
     let population = population.max(1);
     let mut groups: Vec<(String, Vec<Launch>)> = Vec::new();
     for launch in launches {
+        // A run that starts as a branch starts when its parent is there: alone.
+        let alone = match (&launch.run.branch, launch.resume) {
+            (Some(_), false) => launch.run.name.clone(),
+            _ => String::new(),
+        };
         let key = format!(
-            "{}\nresume={} updates={}",
+            "{}\nresume={} updates={} {alone}",
             shared_settings(&launch.run.config).to_toml_string(),
             launch.resume,
             launch.updates_done
@@ -49,6 +54,7 @@ mod tests {
                 demo_episodes: config.schedule.demo_episodes,
                 seed,
                 config,
+                branch: None,
             },
             resume,
             env_steps_done: 0,

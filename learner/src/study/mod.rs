@@ -7,6 +7,7 @@
 //! * [`groups`]: with `--population P`, the runs in groups that train as one population each.
 //! * [`emit`]: the same study as Slurm or Kubernetes jobs.
 //! * [`shared_demos`]: runs that collect the same demonstrations (the arms of one seed) share them.
+//! * [`branches`]: arms whose runs start from a checkpoint of an earlier arm's runs.
 //!
 //! The study folder holds `study.toml` (the config as used), one folder per run, `box-cache/`
 //! (the turbulence boxes every run shares), `study_runs.csv` (every attempt's wall time) and the
@@ -14,6 +15,7 @@
 //! resumes interrupted ones from their newest checkpoint; a run interrupted before its first
 //! checkpoint starts again, reusing its demonstrations.
 
+pub mod branches;
 pub mod config;
 pub mod emit;
 pub mod groups;

@@ -30,6 +30,17 @@ pub struct PlannedRun {
     pub seed: u64,
     /// Its run config.
     pub config: RunConfig,
+    /// The run it branches from and the step (an arm's `branch`); `None`: from the beginning.
+    pub branch: Option<PlannedBranch>,
+}
+
+/// A run's branch point in its study.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlannedBranch {
+    /// The parent run's folder name.
+    pub parent: String,
+    /// The parent's first snapshot at or after this many online steps.
+    pub step: u64,
 }
 
 /// Where a run stands.
@@ -86,6 +97,7 @@ pub fn plan(study_config: &RunConfig) -> anyhow::Result<Vec<PlannedRun>> {
         name: String::new(),
         demo_episodes: Vec::new(),
         set: toml::Table::new(),
+        branch: None,
     }];
     let arms = if study.arms.is_empty() {
         &implicit[..]
@@ -109,12 +121,20 @@ pub fn plan(study_config: &RunConfig) -> anyhow::Result<Vec<PlannedRun>> {
                 if !runs.is_empty() {
                     config.schedule.reference_controllers.clear();
                 }
+                let branch = arm.branch.as_ref().map(|b| PlannedBranch {
+                    parent: run_name(&b.from, level, seed),
+                    step: b.step,
+                });
+                if let Some(branch) = &branch {
+                    crate::study::branches::check_branch(&runs, branch, &config)?;
+                }
                 runs.push(PlannedRun {
                     name: config.name.clone(),
                     arm: arm.name.clone(),
                     demo_episodes: level,
                     seed,
                     config,
+                    branch,
                 });
             }
         }

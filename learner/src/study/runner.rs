@@ -91,7 +91,19 @@ impl Running {
             .open(&log_path)
             .with_context(|| format!("opening {}", log_path.display()))?;
         for launch in &group {
-            if !launch.resume {
+            if let (Some(branch), false) = (&launch.run.branch, launch.resume) {
+                let parent = options.study_dir.join(&branch.parent);
+                let from = crate::study::branches::branch_checkpoint(&parent, branch.step)
+                    .with_context(|| {
+                        format!(
+                            "run {} branches from {} at step {}, which has no checkpoint there \
+                             (failed, or kept without checkpoints)",
+                            launch.run.name, branch.parent, branch.step
+                        )
+                    })?;
+                let root = options.study_dir.join(&launch.run.name);
+                crate::run::branch::create_planned(&from, launch.run.config.clone(), &root)?;
+            } else if !launch.resume {
                 let borrowed =
                     shared_demos::borrow(&options.study_dir, &launch.run, &launch.demo_siblings)?;
                 if let Some(from) = borrowed {
@@ -108,7 +120,7 @@ impl Running {
                 note_population_log(&member, &log_path)?;
                 command.arg(member);
             }
-        } else if first.resume {
+        } else if first.resume || first.run.branch.is_some() {
             command.arg("--resume").arg(&dir);
         } else {
             command
@@ -342,14 +354,25 @@ pub async fn run_all(
 
 /// The first group of `queue` that may start now: none of its fresh runs has a sibling among
 /// `running` that is still collecting the demonstrations it would copy
-/// ([`shared_demos::collecting_sibling`]). `None` when the queue is empty or every group waits.
+/// ([`shared_demos::collecting_sibling`]), and each of its fresh branches has its parent's
+/// checkpoint (or a parent that will never make one: neither running nor queued, so that the
+/// start fails with the reason instead of waiting forever). `None` when the queue is empty or
+/// every group waits.
 fn next_ready(
     queue: &std::collections::VecDeque<Vec<Launch>>,
     running: &[&str],
     study_dir: &Path,
 ) -> Option<usize> {
+    let queued = |name: &str| {
+        running.contains(&name) || queue.iter().any(|g| g.iter().any(|l| l.run.name == name))
+    };
     queue.iter().position(|group| {
         group.iter().all(|launch| {
+            if let (Some(branch), false) = (&launch.run.branch, launch.resume) {
+                let parent = study_dir.join(&branch.parent);
+                return crate::study::branches::branch_checkpoint(&parent, branch.step).is_some()
+                    || !queued(&branch.parent);
+            }
             launch.resume
                 || shared_demos::collecting_sibling(
                     study_dir,
