@@ -3,9 +3,11 @@
 
 use learner::bench::{synthetic_demos, synthetic_replay};
 use learner::trainer::finetune::{
-    calibrate, AlphaStart, BcLoss, DemoRows, FineTuner, Finetune, FinetuneConfig, TargetEntropy,
+    calibrate, scale_target_entropy, AlphaStart, BcLoss, DemoRows, FineTuner, Finetune,
+    FinetuneConfig, TargetEntropy,
 };
 use learner::trainer::sac::networks::ExpertActions;
+use learner::trainer::sac::UpdatePlan;
 use learner::trainer::sac::{Sac, SacConfig};
 
 const OBS: usize = 24;
@@ -364,4 +366,55 @@ fn the_conservative_penalty_lowers_the_critics_values_of_the_policys_actions() {
     let config: FinetuneConfig = toml::from_str("conservative_weight = 0.5").unwrap();
     assert_eq!(config.resolve().conservative_weight, 0.5);
     assert_eq!(FinetuneConfig::default().resolve().conservative_weight, 0.0);
+}
+
+/// Critics after `n` updates of a fresh agent with α set to `alpha`, the policy and α frozen (so
+/// that α acts in the critics' target only), the entropy backup on or off.
+fn critics_after(n: usize, alpha: f64, backup_entropy: bool) -> Vec<f32> {
+    tch::set_num_threads(1);
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    sac.set_alpha(alpha);
+    let plan = UpdatePlan {
+        train_policy: false,
+        train_alpha: false,
+        backup_entropy,
+        ..UpdatePlan::FULL
+    };
+    for _ in 0..n {
+        let batch = replay.sample(64).unwrap();
+        sac.update_with(&batch, &plan);
+    }
+    values(&sac.critic.params.flat)
+}
+
+#[test]
+fn without_the_entropy_backup_the_critics_learn_as_with_alpha_zero_in_their_target() {
+    let without = critics_after(5, 1.0, false);
+    // α = 1e-30 adds nothing an f32 can hold to a target of order one.
+    assert_eq!(without, critics_after(5, 1e-30, true));
+    assert_ne!(
+        without,
+        critics_after(5, 1.0, true),
+        "α = 1 in the target moves them"
+    );
+    let config = FinetuneConfig {
+        backup_entropy: Some(false),
+        ..FinetuneConfig::default()
+    };
+    assert!(!config.resolve().backup_entropy && !config.resolve().is_paper());
+}
+
+#[test]
+fn the_target_entropy_scale_multiplies_the_configured_target() {
+    let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    assert_eq!(scale_target_entropy(&mut sac, &Finetune::PAPER), None);
+    assert_eq!(sac.target_entropy(), -(ACT as f64), "−dim(A) by default");
+    let half = Finetune {
+        target_entropy_scale: 0.5,
+        ..Finetune::PAPER
+    };
+    assert_eq!(scale_target_entropy(&mut sac, &half), Some(-2.0));
+    assert_eq!(sac.config.target_entropy, Some(-2.0));
+    assert_eq!(sac.target_entropy(), -2.0);
 }

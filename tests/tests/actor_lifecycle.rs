@@ -71,18 +71,7 @@ fn live_processes_with(needle: &str) -> Vec<u32> {
 async fn local_actors_exit_when_their_learner_is_killed() {
     let dir = scratch_dir("orphans");
     let config = test_config("tiny-deterministic");
-    let mut learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-            "--local-actors",
-            "2",
-        ],
-        Some(&dir),
-    );
+    let mut learner = LearnerProcess::train(&config, &dir, &["--local-actors", "2"]);
     // The local actors are the processes that name the learner's address.
     let address = format!("http://{}", learner.addr);
     eventually(

@@ -108,6 +108,24 @@ fn reference(dir: &Path) -> PathBuf {
     dir.join("runs").join("det")
 }
 
+/// `learner train --branch-from FROM --name NAME --set S... --local-actors ACTORS` in `dir`, run
+/// to its end.
+fn branch(dir: &Path, from: &str, name: &str, sets: &[&str], actors: &str) {
+    let mut args = vec![
+        "train",
+        "--branch-from",
+        from,
+        "--name",
+        name,
+        "--local-actors",
+        actors,
+    ];
+    for set in sets {
+        args.extend(["--set", set]);
+    }
+    train_to_end(dir, &args);
+}
+
 /// The run's newest checkpoint folder name once it is past `step_0`.
 fn checkpoint_past_start(run: &Path) -> Option<String> {
     let latest = std::fs::read_to_string(run.join("checkpoints").join("latest")).ok()?;
@@ -121,16 +139,7 @@ async fn one_actor_or_three_and_one_that_vanishes_mid_episode_give_the_same_run(
     let want = outputs(&reference(&one));
     let three = scratch_dir("det-three");
     let config = test_config("tiny-deterministic");
-    let learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-        ],
-        Some(&three),
-    );
+    let learner = LearnerProcess::train(&config, &three, &[]);
     let endpoint = learner.endpoint();
     // A client that takes one training episode, sends a part of it and vanishes: the task is
     // re-issued when its lease ends, and the schedule waits for that round meanwhile.
@@ -173,18 +182,7 @@ fn a_run_stopped_with_sigterm_and_resumed_equals_the_uninterrupted_run() {
     let want = outputs(&reference(&whole));
     let dir = scratch_dir("det-stopped");
     let config = test_config("tiny-deterministic");
-    let mut learner = LearnerProcess::start_with(
-        &[
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--listen",
-            "127.0.0.1:0",
-            "--local-actors",
-            "2",
-        ],
-        Some(&dir),
-    );
+    let mut learner = LearnerProcess::train(&config, &dir, &["--local-actors", "2"]);
     let run = dir.join("runs").join("det");
     let deadline = Instant::now() + RUN_LIMIT;
     while checkpoint_past_start(&run).is_none() {
@@ -236,46 +234,21 @@ fn a_branch_without_changes_continues_as_its_parent_did_and_one_with_a_change_di
         .to_string();
     let from = parent.join("checkpoints").join(&first);
     let from = from.to_str().unwrap();
-    train_to_end(
-        &dir,
-        &[
-            "train",
-            "--branch-from",
-            from,
-            "--name",
-            "same",
-            "--local-actors",
-            "2",
-        ],
-    );
+    branch(&dir, from, "same", &[], "2");
     let same = dir.join("runs").join("same");
     let mut parent_after = outputs(&parent);
     // The branch holds the parent's checkpoints from the branch point on, not those before it.
     let before = |name: &String| name.starts_with("checkpoints/") && !same.join(name).exists();
     parent_after.files.retain(|name, _| !before(name));
     assert_same(&parent_after, &outputs(&same), "branch without --set");
-    let branch = std::fs::read_to_string(same.join("config.toml")).unwrap();
-    let table: toml::Table = branch.parse().unwrap();
+    let same_config = std::fs::read_to_string(same.join("config.toml")).unwrap();
+    let table: toml::Table = same_config.parse().unwrap();
     let point = table["branch"].as_table().expect("[branch] recorded");
     assert_eq!(point["checkpoint"].as_str(), Some(first.as_str()));
     assert!(point["parent"].as_str().unwrap().ends_with("det"));
 
-    train_to_end(
-        &dir,
-        &[
-            "train",
-            "--branch-from",
-            from,
-            "--name",
-            "changed",
-            "--set",
-            "finetune.bc_weight=0.5",
-            "--set",
-            "finetune.bc_decay_updates=1000",
-            "--local-actors",
-            "1",
-        ],
-    );
+    let sets = ["finetune.bc_weight=0.5", "finetune.bc_decay_updates=1000"];
+    branch(&dir, from, "changed", &sets, "1");
     let changed = outputs(&dir.join("runs").join("changed"));
     let updates: u64 = point["updates"].as_integer().unwrap() as u64;
     let upto = |rows: &[String]| -> Vec<String> {

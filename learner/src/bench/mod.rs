@@ -96,6 +96,28 @@ pub struct BcBench {
     pub json: bool,
 }
 
+/// `learner ARGS` (this binary) as a child process with warnings-only logs, its stdout piped and
+/// read back as lines, killed if dropped.
+pub(crate) fn learner_child(
+    args: &[&std::ffi::OsStr],
+) -> Result<(
+    tokio::process::Child,
+    tokio::io::Lines<tokio::io::BufReader<tokio::process::ChildStdout>>,
+)> {
+    use anyhow::Context;
+    use tokio::io::AsyncBufReadExt;
+    let mut child = tokio::process::Command::new(std::env::current_exe()?)
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .kill_on_drop(true)
+        .spawn()
+        .context("starting the learner")?;
+    let stdout = child.stdout.take().context("learner stdout")?;
+    Ok((child, tokio::io::BufReader::new(stdout).lines()))
+}
+
 /// Runs a `learner bench` sub-command and prints its figure.
 pub async fn run(target: &BenchTarget) -> Result<()> {
     match target {

@@ -6,11 +6,9 @@
 //! wall-clock time); the headline is deterministic ÷ free with 2 local actors.
 
 use std::path::Path;
-use std::process::Stdio;
 
 use anyhow::Context;
 use clap::Args;
-use tokio::io::{AsyncBufReadExt, BufReader};
 
 use crate::run::config::RunConfig;
 
@@ -60,21 +58,18 @@ async fn updates_per_s(
     let config = dir.join(format!("bench-{deterministic}-{actors}.toml"));
     std::fs::write(&config, bench_config(steps, deterministic))?;
     let runs = dir.join(format!("runs-{deterministic}-{actors}"));
-    let mut child = tokio::process::Command::new(std::env::current_exe()?)
-        .arg("train")
-        .arg("--config")
-        .arg(&config)
-        .arg("--runs-dir")
-        .arg(&runs)
-        .args(["--listen", "127.0.0.1:0", "--local-actors"])
-        .arg(actors.to_string())
-        .env("RUST_LOG", "warn")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .kill_on_drop(true)
-        .spawn()
-        .context("starting the learner")?;
-    let mut lines = BufReader::new(child.stdout.take().context("learner stdout")?).lines();
+    let actors = actors.to_string();
+    let (mut child, mut lines) = super::learner_child(&[
+        "train".as_ref(),
+        "--config".as_ref(),
+        config.as_os_str(),
+        "--runs-dir".as_ref(),
+        runs.as_os_str(),
+        "--listen".as_ref(),
+        "127.0.0.1:0".as_ref(),
+        "--local-actors".as_ref(),
+        actors.as_ref(),
+    ])?;
     let mut rate = None;
     while let Some(line) = lines.next_line().await? {
         if let Some(fields) = line.strip_prefix("run finished:") {

@@ -14,7 +14,6 @@
 //! stream) and `NextTask`.
 
 use std::path::Path;
-use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -25,7 +24,7 @@ use common::proto::{
     WatchWeightsRequest,
 };
 use common::shutdown::{send_signal, Signal};
-use tokio::io::{AsyncBufReadExt, BufReader, Lines};
+use tokio::io::{BufReader, Lines};
 use tokio::process::{Child, ChildStdout};
 use tokio_stream::StreamExt;
 use tonic::transport::Channel;
@@ -112,21 +111,19 @@ async fn start_learner(
 ) -> anyhow::Result<(Child, String, Lines<BufReader<ChildStdout>>)> {
     let config = dir.join("soak.toml");
     std::fs::write(&config, soak_config(args))?;
-    let mut child = tokio::process::Command::new(std::env::current_exe()?)
-        .arg("train")
-        .arg("--config")
-        .arg(&config)
-        .arg("--runs-dir")
-        .arg(dir.join("runs"))
-        .args(["--listen", "127.0.0.1:0", "--threads"])
-        .arg(args.threads.to_string())
-        .env("RUST_LOG", "warn")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .kill_on_drop(true)
-        .spawn()
-        .context("starting the learner")?;
-    let mut lines = BufReader::new(child.stdout.take().context("learner stdout")?).lines();
+    let threads = args.threads.to_string();
+    let runs = dir.join("runs");
+    let (child, mut lines) = super::learner_child(&[
+        "train".as_ref(),
+        "--config".as_ref(),
+        config.as_os_str(),
+        "--runs-dir".as_ref(),
+        runs.as_os_str(),
+        "--listen".as_ref(),
+        "127.0.0.1:0".as_ref(),
+        "--threads".as_ref(),
+        threads.as_ref(),
+    ])?;
     while let Some(line) = lines.next_line().await? {
         if let Some(addr) = line.strip_prefix("listening on ") {
             return Ok((child, format!("http://{}", addr.trim()), lines));

@@ -19,26 +19,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use serde::{Deserialize, Serialize};
 
+use crate::run::branch_point::BranchPoint;
 use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
 use crate::trainer::orchestrator::progress::RunProgress;
-
-/// Where a branched run came from (`[branch]` in its `config.toml`, `branched_from` in the
-/// `run_state.toml` of the checkpoint it started from).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BranchPoint {
-    /// The parent run's folder.
-    pub parent: String,
-    /// The parent's checkpoint folder name, e.g. `step_20000`.
-    pub checkpoint: String,
-    /// Online environment steps at the branch point.
-    pub env_steps: u64,
-    /// Gradient updates at the branch point.
-    pub updates: u64,
-}
 
 /// Parts of a config (a key or a table: `env` covers `env.farm.nx`) that a branch keeps as its
 /// parent had them, with the reason.
@@ -127,6 +112,12 @@ fn first_difference(
     b: Option<&toml::Value>,
     key: String,
 ) -> Option<String> {
+    let empty = toml::Value::Table(toml::Table::new());
+    let (a, b) = match (a, b) {
+        (None, Some(toml::Value::Table(_))) => (Some(&empty), b),
+        (Some(toml::Value::Table(_)), None) => (a, Some(&empty)),
+        _ => (a, b),
+    };
     match (a, b) {
         (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
             let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();

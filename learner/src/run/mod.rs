@@ -4,7 +4,8 @@
 //! * [`config`]: the run configuration (one TOML tree, defaults = the paper).
 //! * [`dir`]: the run folder `runs/<name>/` and the files in it.
 //! * [`train`]: `learner train`: serve, orchestrate, shut down; [`existing`]: `--resume-existing`;
-//!   [`branch`]: `--branch-from`, a new run from another run's checkpoint.
+//!   [`branch`]: `--branch-from`, a new run from another run's checkpoint ([`branch_point`]: the
+//!   record of where it started).
 //! * [`local_actors`]: actor processes started by `--local-actors N`.
 //! * [`plots`]: the learning-curve figure.
 //! * [`population`]: which runs can train together as one population.
@@ -13,6 +14,7 @@
 //! * [`export`]: `learner export-policy`, a checkpoint's actor as a policy file.
 
 pub mod branch;
+pub mod branch_point;
 pub mod config;
 pub mod dir;
 pub mod eval_csv;

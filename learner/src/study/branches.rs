@@ -5,28 +5,13 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
-
 use crate::run::config::RunConfig;
-use crate::study::plan::{PlannedBranch, PlannedRun};
 use crate::trainer::orchestrator::progress::RunProgress;
 
-/// Checks that `config` keeps what a branch from the planned run `branch.parent` cannot change.
-pub fn check_branch(
-    runs: &[PlannedRun],
-    branch: &PlannedBranch,
-    config: &RunConfig,
-) -> anyhow::Result<()> {
-    let parent = runs
-        .iter()
-        .find(|r| r.name == branch.parent)
-        .with_context(|| {
-            format!(
-                "run {} branches from {}, which the study does not plan",
-                config.name, branch.parent
-            )
-        })?;
-    let parent_table = toml::Table::try_from(&parent.config)?;
+/// Checks that `config`, a run that branches from the run of `parent`, keeps what a branch cannot
+/// change; the error names the arms and the key.
+pub fn check_branch(parent: &RunConfig, config: &RunConfig) -> anyhow::Result<()> {
+    let parent_table = toml::Table::try_from(parent)?;
     let table = toml::Table::try_from(config)?;
     if let Some((key, why)) = crate::run::branch::changed_fixed_key(&parent_table, &table) {
         anyhow::bail!(
@@ -58,41 +43,6 @@ pub fn branch_checkpoint(parent_dir: &Path, step: u64) -> Option<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::study::plan::plan;
-
-    #[test]
-    fn a_branching_arm_names_its_parent_run_and_may_not_change_what_a_branch_keeps() {
-        let study = |probe_set: &str, from: &str| {
-            format!(
-                "name = \"b\"\n[study]\ndemo_episodes = [10]\nseeds = [1, 2]\n\
-                 [[study.arms]]\nname = \"base\"\n[[study.arms]]\nname = \"probe\"\n\
-                 branch = {{ from = \"{from}\", step = 2000 }}\nset = {{ {probe_set} }}\n"
-            )
-        };
-        let text = study("finetune = { demo_share = 0.5 }", "base");
-        let runs = plan(&RunConfig::from_toml_str(&text, "t").unwrap()).unwrap();
-        let probe = runs.iter().find(|r| r.name == "probe-10-s2").unwrap();
-        let want = PlannedBranch {
-            parent: "base-10-s2".into(),
-            step: 2000,
-        };
-        assert_eq!(probe.branch, Some(want));
-        assert!(runs
-            .iter()
-            .filter(|r| r.arm == "base")
-            .all(|r| r.branch.is_none()));
-        let text = study("sac = { batch_size = 64 }", "base");
-        let error = plan(&RunConfig::from_toml_str(&text, "t").unwrap()).unwrap_err();
-        assert!(
-            format!("{error:#}").contains("`sac.batch_size`"),
-            "{error:#}"
-        );
-        let error = RunConfig::from_toml_str(&study("", "later"), "t").unwrap_err();
-        assert!(
-            format!("{error:#}").contains("study.arms[1].branch.from"),
-            "{error:#}"
-        );
-    }
 
     #[test]
     fn the_branch_point_is_the_first_settled_checkpoint_at_or_after_the_step() {

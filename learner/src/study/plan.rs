@@ -109,7 +109,7 @@ pub fn plan(study_config: &RunConfig) -> anyhow::Result<Vec<PlannedRun>> {
         .enumerate()
         .map(|(index, arm)| arm_config(&base, arm, index))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let mut runs = Vec::new();
+    let mut runs: Vec<PlannedRun> = Vec::new();
     for &seed in &study.seeds {
         for (arm, arm_base) in arms.iter().zip(&arm_configs) {
             for &level in arm.levels(&study.demo_episodes) {
@@ -126,7 +126,16 @@ pub fn plan(study_config: &RunConfig) -> anyhow::Result<Vec<PlannedRun>> {
                     step: b.step,
                 });
                 if let Some(branch) = &branch {
-                    crate::study::branches::check_branch(&runs, branch, &config)?;
+                    let parent =
+                        runs.iter()
+                            .find(|r| r.name == branch.parent)
+                            .with_context(|| {
+                                format!(
+                                    "{} branches from {}, which the study does not plan",
+                                    config.name, branch.parent
+                                )
+                            })?;
+                    crate::study::branches::check_branch(&parent.config, &config)?;
                 }
                 runs.push(PlannedRun {
                     name: config.name.clone(),
@@ -262,6 +271,66 @@ mod tests {
             runs[0].config.env.boxes.seed, runs[3].config.env.boxes.seed,
             "one box library for the whole study"
         );
+    }
+
+    #[test]
+    fn a_branching_arm_names_its_parent_run_and_may_not_change_what_a_branch_keeps() {
+        let study = |probe_set: &str, from: &str| {
+            format!(
+                "name = \"b\"\n[study]\ndemo_episodes = [10]\nseeds = [1, 2]\n\
+                 [[study.arms]]\nname = \"base\"\n[[study.arms]]\nname = \"probe\"\n\
+                 branch = {{ from = \"{from}\", step = 2000 }}\nset = {{ {probe_set} }}\n"
+            )
+        };
+        let text = study("finetune = { demo_share = 0.5 }", "base");
+        let runs = plan(&RunConfig::from_toml_str(&text, "t").unwrap()).unwrap();
+        let probe = runs.iter().find(|r| r.name == "probe-10-s2").unwrap();
+        let want = PlannedBranch {
+            parent: "base-10-s2".into(),
+            step: 2000,
+        };
+        assert_eq!(probe.branch, Some(want));
+        assert!(runs
+            .iter()
+            .filter(|r| r.arm == "base")
+            .all(|r| r.branch.is_none()));
+        let text = study("sac = { batch_size = 64 }", "base");
+        let error = plan(&RunConfig::from_toml_str(&text, "t").unwrap()).unwrap_err();
+        assert!(
+            format!("{error:#}").contains("`sac.batch_size`"),
+            "{error:#}"
+        );
+        let error = RunConfig::from_toml_str(&study("", "later"), "t").unwrap_err();
+        assert!(
+            format!("{error:#}").contains("study.arms[1].branch.from"),
+            "{error:#}"
+        );
+    }
+
+    #[test]
+    fn the_shipped_probe_study_branches_its_online_options_from_the_papers_step_0() {
+        let runs = crate::study::plan::shipped_plan("finetune-v2-probes.toml");
+        let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "paper-50-s1",
+                "no_backup-50-s1",
+                "no_backup_demo-50-s1",
+                "rlpd_entropy-50-s1",
+                "none-0-s1"
+            ]
+        );
+        let from_paper = Some(PlannedBranch {
+            parent: "paper-50-s1".into(),
+            step: 0,
+        });
+        assert_eq!(runs[1].branch, from_paper);
+        assert_eq!(runs[2].branch, from_paper);
+        assert!(runs[3].branch.is_none() && runs[4].branch.is_none());
+        assert!(runs.iter().all(|r| r.config.schedule.deterministic));
+        assert!(!runs[1].config.finetune.resolve().backup_entropy);
+        assert_eq!(runs[3].config.finetune.resolve().target_entropy_scale, 0.5);
     }
 
     #[test]

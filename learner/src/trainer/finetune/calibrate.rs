@@ -22,6 +22,17 @@ fn mean_abs(values: &[f32]) -> f64 {
     values.iter().map(|v| f64::from(v.abs())).sum::<f64>() / values.len().max(1) as f64
 }
 
+/// Sets the target entropy to `f.target_entropy_scale` × the configured one when the scale is not
+/// 1 (with or without demonstrations); returns the target set.
+pub fn scale_target_entropy(sac: &mut Sac, f: &Finetune) -> Option<f64> {
+    if f.target_entropy_scale == 1.0 {
+        return None;
+    }
+    let target = f.target_entropy_scale * sac.target_entropy();
+    sac.set_target_entropy(Some(target));
+    Some(target)
+}
+
 /// Applies the pretraining-time options of `f` to the pretrained agent: first α and the target
 /// entropy (measured on every demonstration state), then `f.critic_td_updates` critic-only updates
 /// on demonstration batches of `batch_size`.

@@ -73,6 +73,12 @@ pub struct FinetuneConfig {
     pub bc_loss: Option<BcLoss>,
     /// Weight of the conservative penalty in the online critic loss (`0` = none).
     pub conservative_weight: Option<f64>,
+    /// Whether the critics' target keeps SAC's entropy term `−α log π(a'|s')` (`false`: the
+    /// target is `r + γ min Q'(s', a')`, as RLPD and WSRL fine-tune).
+    pub backup_entropy: Option<bool>,
+    /// With `target_entropy = "config"`: the α tuning aims at this multiple of
+    /// `sac.target_entropy` (−dim(A) by default; RLPD uses 0.5, i.e. −dim(A)/2).
+    pub target_entropy_scale: Option<f64>,
     /// Seed of the demonstration sampling (mixed with the run seed like the other agent streams).
     pub seed: u64,
 }
@@ -106,6 +112,10 @@ pub struct Finetune {
     pub bc_loss: BcLoss,
     /// Weight of the conservative critic penalty (`UpdatePlan::conservative_weight`).
     pub conservative_weight: f64,
+    /// Whether the critics' target keeps the entropy term (`UpdatePlan::backup_entropy`).
+    pub backup_entropy: bool,
+    /// Multiple of the configured target entropy the α tuning aims at.
+    pub target_entropy_scale: f64,
     /// Seed of the demonstration sampling.
     pub seed: u64,
 }
@@ -126,6 +136,8 @@ impl Finetune {
         bc_floor: 0.0,
         bc_loss: BcLoss::LogLikelihood,
         conservative_weight: 0.0,
+        backup_entropy: true,
+        target_entropy_scale: 1.0,
         seed: 0,
     };
 
@@ -150,6 +162,8 @@ impl Finetune {
         bc_floor: 0.3,
         bc_loss: BcLoss::LogLikelihood,
         conservative_weight: 0.1,
+        backup_entropy: true,
+        target_entropy_scale: 1.0,
         seed: 0,
     };
 
@@ -212,6 +226,10 @@ impl FinetuneConfig {
             bc_floor: self.bc_floor.unwrap_or(base.bc_floor),
             bc_loss: self.bc_loss.unwrap_or(base.bc_loss),
             conservative_weight: self.conservative_weight.unwrap_or(base.conservative_weight),
+            backup_entropy: self.backup_entropy.unwrap_or(base.backup_entropy),
+            target_entropy_scale: self
+                .target_entropy_scale
+                .unwrap_or(base.target_entropy_scale),
             seed: self.seed,
         }
     }
@@ -234,6 +252,9 @@ impl FinetuneConfig {
         }
         if !(f.conservative_weight >= 0.0 && f.conservative_weight.is_finite()) {
             return bad("conservative_weight", "must be a number of at least 0");
+        }
+        if !(f.target_entropy_scale > 0.0 && f.target_entropy_scale.is_finite()) {
+            return bad("target_entropy_scale", "must be a positive number");
         }
         if f.bc_weight > 0.0 && f.bc_decay_updates == 0 {
             return bad(

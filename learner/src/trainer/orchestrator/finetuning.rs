@@ -5,7 +5,7 @@
 use common::demos::DemoSet;
 
 use super::Orchestrator;
-use crate::trainer::finetune::{calibrate, DemoRows, FineTuner};
+use crate::trainer::finetune::{calibrate, scale_target_entropy, DemoRows, FineTuner};
 use crate::trainer::sac::Sac;
 
 impl Orchestrator {
@@ -37,6 +37,10 @@ impl Orchestrator {
         let settings = config.finetune.resolve();
         if settings.is_paper() {
             return;
+        }
+        // Demonstrations or not: the None arm's α aims at the scaled target too.
+        if let Some(target) = scale_target_entropy(member, &settings) {
+            tracing::info!(target_entropy = target, "target entropy scaled");
         }
         let Some(rows) = DemoRows::new(demos, settings.seed) else {
             tracing::info!("no demonstrations: the fine-tuning calibration is skipped");

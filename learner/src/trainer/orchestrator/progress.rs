@@ -54,7 +54,7 @@ pub struct RunProgress {
     pub kept_policies: Vec<KeptPolicy>,
     /// Set in the checkpoint a branched run started from: the parent and the branch point.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub branched_from: Option<crate::run::branch::BranchPoint>,
+    pub branched_from: Option<crate::run::branch_point::BranchPoint>,
 }
 
 /// A policy version kept in a checkpoint folder.

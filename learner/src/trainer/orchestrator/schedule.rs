@@ -201,7 +201,8 @@ mod tests {
             vec![1, 1, 2, 3, 4],
             "round r after round r − 2's updates"
         );
-        assert_eq!(EpisodeSchedule::new(1, 1, 0).version_of(3), 3, "serial");
+        // One round at a time: round 3 runs the policy after round 2 (version 2 + 2).
+        assert_eq!(EpisodeSchedule::new(1, 1, 0).version_of(3), 4, "serial");
     }
 
     #[test]

@@ -59,6 +59,9 @@ pub struct UpdatePlan<'a> {
     /// actions in the data, so the policy cannot climb an overestimate where there is no data
     /// (CQL, Kumar et al. 2020, with the policy's sample as its only proposal).
     pub conservative_weight: f64,
+    /// Whether the critics' target keeps the entropy term `−α log π(a'|s')` (SAC's soft
+    /// backup); `false` backs up `min Q'(s', a')` alone, as RLPD and WSRL fine-tune.
+    pub backup_entropy: bool,
 }
 
 impl UpdatePlan<'_> {
@@ -68,6 +71,7 @@ impl UpdatePlan<'_> {
         train_alpha: true,
         bc: None,
         conservative_weight: 0.0,
+        backup_entropy: true,
     };
 }
 
@@ -386,6 +390,11 @@ impl Sac {
                 .unsqueeze(1)
     }
 
+    /// The target entropy the α tuning aims at (of the first member).
+    pub fn target_entropy(&self) -> f64 {
+        self.member_configs[0].target_entropy_for(self.act_dim)
+    }
+
     /// The current entropy coefficient α (of the first member).
     pub fn alpha(&self) -> f64 {
         self.log_alpha.exp().double_value(&[0])
@@ -443,10 +452,15 @@ impl Sac {
                 .minimise(&alpha_loss.sum(Kind::Float), &mut self.log_alpha);
         }
 
-        // 3. Critics against the clipped double-Q soft target.
+        // 3. Critics against the clipped double-Q soft target (without its entropy term when the
+        // plan says so: the backup then uses α = 0).
         let conservative = (plan.conservative_weight > 0.0)
             .then(|| (plan.conservative_weight, pi.action.detach()));
-        let (critic_loss, q) = self.critic_step(&t, &alpha, &noise_next, conservative);
+        let backup_alpha = match plan.backup_entropy {
+            true => alpha.shallow_clone(),
+            false => alpha.zeros_like(),
+        };
+        let (critic_loss, q) = self.critic_step(&t, &backup_alpha, &noise_next, conservative);
 
         // 4. Policy: maximise the soft value of its own actions under the updated critics.
         let q_pi = self.critic.forward(&t.obs, &pi.action).amin(1, false);
