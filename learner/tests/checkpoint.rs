@@ -29,15 +29,10 @@ fn state(sac: &Sac) -> Vec<Tensor> {
     out
 }
 
-#[test]
-fn resumed_learner_continues_bit_identically() {
+/// N updates of an agent of `config`, a checkpoint, N more: equal to 2N straight, bit for bit;
+/// returns the folder holding the checkpoint.
+fn assert_resume_is_exact(config: SacConfig) -> tempfile::TempDir {
     learner::trainer::torch_setup::set_threads(1);
-    let config = SacConfig {
-        batch_size: 64,
-        hidden_sizes: vec![64, 64],
-        seed: 11,
-        ..SacConfig::default()
-    };
     let mut straight = Sac::new(config.clone(), 24, 4, Device::Cpu);
     let mut straight_replay = synthetic_replay(24, 4, 500, 3);
     run(&mut straight, &mut straight_replay, N);
@@ -61,7 +56,46 @@ fn resumed_learner_continues_bit_identically() {
         (resumed.policy_opt.steps, resumed.alpha_opt.steps),
         (2 * N as u64, 2 * N as u64)
     );
+    dir_tmp
+}
 
+fn small_config() -> SacConfig {
+    SacConfig {
+        batch_size: 64,
+        hidden_sizes: vec![64, 64],
+        seed: 11,
+        ..SacConfig::default()
+    }
+}
+
+#[test]
+fn layer_normalised_critics_resume_bit_identically_too() {
+    let dir = assert_resume_is_exact(SacConfig {
+        critic_layer_norm: true,
+        ..small_config()
+    });
+    let (sac, _) = checkpoint::load(dir.path(), Device::Cpu).unwrap();
+    assert!(
+        sac.config.critic_layer_norm,
+        "the manifest keeps the setting"
+    );
+    let names: Vec<String> = sac
+        .critic
+        .params
+        .named()
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
+    assert!(
+        names.contains(&"layer.1.norm.gain".to_string()),
+        "{names:?}"
+    );
+}
+
+#[test]
+fn resumed_learner_continues_bit_identically() {
+    let dir_tmp = assert_resume_is_exact(small_config());
+    let dir = dir_tmp.path();
     // A damaged checkpoint is a clear error naming the fault.
     let manifest = dir.join("manifest.toml");
     let text = std::fs::read_to_string(&manifest).unwrap();

@@ -318,6 +318,8 @@ mod tests {
                 "no_backup-50-s1",
                 "no_backup_demo-50-s1",
                 "rlpd_entropy-50-s1",
+                "layer_norm-50-s1",
+                "layer_norm_rlpd-50-s1",
                 "none-0-s1"
             ]
         );
@@ -327,7 +329,8 @@ mod tests {
         });
         assert_eq!(runs[1].branch, from_paper);
         assert_eq!(runs[2].branch, from_paper);
-        assert!(runs[3].branch.is_none() && runs[4].branch.is_none());
+        assert!(runs[3..].iter().all(|r| r.branch.is_none()));
+        assert!(runs[4].config.sac.critic_layer_norm && runs[5].config.sac.critic_layer_norm);
         assert!(runs.iter().all(|r| r.config.schedule.deterministic));
         assert!(!runs[1].config.finetune.resolve().backup_entropy);
         assert_eq!(runs[3].config.finetune.resolve().target_entropy_scale, 0.5);

@@ -38,6 +38,11 @@ pub struct SacConfig {
     pub log_std_max: f64,
     /// Updates between Polyak steps of the target critics. SB3: 1.
     pub target_update_interval: u64,
+    /// Layer normalisation in the critics: every hidden layer of each critic is Linear →
+    /// LayerNorm → ReLU (not the output layer, not the policy), in pretraining and online alike.
+    /// RLPD's guard against values that run away with offline data in the batch (Ball et al.
+    /// 2023). Paper: false.
+    pub critic_layer_norm: bool,
     /// Seed of weight initialisation and of the exploration noise in the updates. In a run this is the per-stream seed, mixed with the run
     /// seed (`RunConfig::with_agent_seeds`); default 0.
     pub seed: u64,
@@ -61,6 +66,7 @@ impl Default for SacConfig {
             log_std_min: -20.0,
             log_std_max: 2.0,
             target_update_interval: 1,
+            critic_layer_norm: false,
             seed: 0,
         }
     }

@@ -34,11 +34,20 @@ struct ParamSpec {
     name: String,
     /// The member's block, `[k, …]`: `k` = 1 for the policy, 2 for the twin critics.
     block: Vec<i64>,
-    /// Values are drawn uniformly in `±bound`.
-    bound: f64,
+    /// How its values start.
+    init: Init,
     /// Drawn in the order of the block's last two axes swapped (a `[k, in, out]` block drawn as
     /// `nn.Linear`'s `[out, in]` weight).
     drawn_transposed: bool,
+}
+
+/// How a parameter tensor starts.
+#[derive(Clone, Copy)]
+enum Init {
+    /// Drawn uniformly in `±bound` from the member's stream.
+    Uniform(f64),
+    /// Every value this one; nothing is drawn (the other tensors' draws stay as they were).
+    Constant(f32),
 }
 
 /// Named tensors of P members laid out in one flat f32 leaf tensor that requires gradients. Tensor
@@ -204,8 +213,12 @@ impl FlatParams {
 /// One member's values of `spec`, in storage order.
 fn draw(spec: &ParamSpec, rng: &mut ChaCha8Rng) -> Vec<f32> {
     let numel: i64 = spec.block.iter().product();
+    let bound = match spec.init {
+        Init::Uniform(bound) => bound,
+        Init::Constant(value) => return vec![value; numel as usize],
+    };
     let values: Vec<f32> = (0..numel)
-        .map(|_| rng.gen_range(-spec.bound..spec.bound) as f32)
+        .map(|_| rng.gen_range(-bound..bound) as f32)
         .collect();
     if !spec.drawn_transposed {
         return values;
@@ -227,6 +240,15 @@ fn draw(spec: &ParamSpec, rng: &mut ChaCha8Rng) -> Vec<f32> {
 /// `bias + x · weight` for every member at once: `[P, B, in] → [P, B, out]`.
 fn affine(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Tensor {
     bias.baddbmm(x, weight, 1.0, 1.0)
+}
+
+/// Layer normalisation over the last axis: `(x − mean) / √(var + ε) · gain + bias`, the variance
+/// the biased one (as `nn.LayerNorm`).
+fn layer_norm(x: &Tensor, gain: &Tensor, bias: &Tensor) -> Tensor {
+    let mean = x.mean_dim(-1, true, None);
+    let centred = x - mean;
+    let var = centred.square().mean_dim(-1, true, None);
+    centred / (var + LAYER_NORM_EPS).sqrt() * gain + bias
 }
 
 /// Runs `f` on `x` with a member axis: a 2-D `x` is the only member, and the outputs lose the axis.
@@ -406,22 +428,29 @@ pub fn log_one_minus_tanh_sq(u: &Tensor) -> Tensor {
     ((u * -2.0).softplus() + u - std::f64::consts::LN_2) * -2.0
 }
 
+/// ε of the critics' layer normalisation (PyTorch's `nn.LayerNorm` default).
+const LAYER_NORM_EPS: f64 = 1e-5;
+
 /// The twin critics `Q_φ1, Q_φ2` of P members as one batched MLP.
 #[derive(Debug)]
 pub struct TwinCritic {
     /// Parameters: `layer.{k}.weight` `[2P, in, out]` and `layer.{k}.bias` `[2P, 1, out]`; the last
-    /// layer has `out = 1`.
+    /// layer has `out = 1`. With layer normalisation, each hidden layer also has
+    /// `layer.{k}.norm.gain` and `layer.{k}.norm.bias` `[2P, 1, out]` (starting at 1 and 0).
     pub params: FlatParams,
     layers: usize,
+    layer_norm: bool,
 }
 
 impl TwinCritic {
     /// Freshly initialised twin critics on `[s, a]` of width `obs_dim + act_dim`, member p drawn
-    /// from `rngs[p]`.
+    /// from `rngs[p]`; with `layer_norm`, every hidden layer is Linear → LayerNorm → ReLU (RLPD's
+    /// critics), the output layer stays linear. The weights drawn do not depend on `layer_norm`.
     pub fn new(
         obs_dim: usize,
         act_dim: usize,
         hidden: &[usize],
+        layer_norm: bool,
         rngs: &mut [ChaCha8Rng],
         device: Device,
     ) -> Self {
@@ -429,22 +458,41 @@ impl TwinCritic {
         let mut fan_in = obs_dim + act_dim;
         for (k, &width) in hidden.iter().chain(std::iter::once(&1)).enumerate() {
             let bound = 1.0 / (fan_in as f64).sqrt();
-            let spec = |name: String, block: Vec<i64>| ParamSpec {
+            let spec = |name: String, block: Vec<i64>, init: Init| ParamSpec {
                 name,
                 block,
-                bound,
+                init,
                 drawn_transposed: false,
             };
+            let (full, row) = (
+                vec![2, fan_in as i64, width as i64],
+                vec![2, 1, width as i64],
+            );
             specs.push(spec(
                 format!("layer.{k}.weight"),
-                vec![2, fan_in as i64, width as i64],
+                full,
+                Init::Uniform(bound),
             ));
-            specs.push(spec(format!("layer.{k}.bias"), vec![2, 1, width as i64]));
+            specs.push(spec(
+                format!("layer.{k}.bias"),
+                row.clone(),
+                Init::Uniform(bound),
+            ));
+            if layer_norm && k < hidden.len() {
+                let gain = Init::Constant(1.0);
+                specs.push(spec(format!("layer.{k}.norm.gain"), row.clone(), gain));
+                specs.push(spec(
+                    format!("layer.{k}.norm.bias"),
+                    row,
+                    Init::Constant(0.0),
+                ));
+            }
             fan_in = width;
         }
         Self {
             params: FlatParams::init(specs, rngs, device),
             layers: hidden.len() + 1,
+            layer_norm,
         }
     }
 
@@ -458,6 +506,7 @@ impl TwinCritic {
         Self {
             params,
             layers: self.layers,
+            layer_norm: self.layer_norm,
         }
     }
 
@@ -477,10 +526,15 @@ impl TwinCritic {
                 .unsqueeze(1)
                 .expand([members, 2, batch, width], false)
                 .reshape([2 * members, batch, width]);
-            let p = self.params.views();
+            let views = self.params.views();
+            let mut p = views.iter();
+            let mut next = || p.next().expect("a parameter of every layer");
             for k in 0..self.layers {
-                h = affine(&h, &p[2 * k], &p[2 * k + 1]);
+                h = affine(&h, next(), next());
                 if k + 1 < self.layers {
+                    if self.layer_norm {
+                        h = layer_norm(&h, next(), next());
+                    }
                     h = h.relu();
                 }
             }
@@ -510,13 +564,13 @@ fn linear_specs(name: &str, fan_in: usize, fan_out: usize) -> [ParamSpec; 2] {
         ParamSpec {
             name: format!("{name}.weight"),
             block: vec![1, fan_in as i64, fan_out as i64],
-            bound,
+            init: Init::Uniform(bound),
             drawn_transposed: true,
         },
         ParamSpec {
             name: format!("{name}.bias"),
             block: vec![1, 1, fan_out as i64],
-            bound,
+            init: Init::Uniform(bound),
             drawn_transposed: false,
         },
     ]
@@ -567,8 +621,14 @@ mod tests {
         assert!(s.log_prob.allclose(&naive, 1e-4, 1e-4, false));
         assert!(s.action.abs().max().double_value(&[]) <= 1.0);
 
-        let mut critic =
-            TwinCritic::new(5, 3, &[16, 16], std::slice::from_mut(&mut rng), Device::Cpu);
+        let mut critic = TwinCritic::new(
+            5,
+            3,
+            &[16, 16],
+            false,
+            std::slice::from_mut(&mut rng),
+            Device::Cpu,
+        );
         let act = s.action.detach();
         let before = critic.forward(&obs, &act);
         assert_eq!(before.size(), [2, 7]);
@@ -585,7 +645,7 @@ mod tests {
             .map(|&s| ChaCha8Rng::seed_from_u64(s))
             .collect();
         let policies = PolicyNetwork::new(6, 2, &[8, 8], (-20.0, 2.0), &mut rngs, Device::Cpu);
-        let critics = TwinCritic::new(6, 2, &[8, 8], &mut rngs, Device::Cpu);
+        let critics = TwinCritic::new(6, 2, &[8, 8], false, &mut rngs, Device::Cpu);
         let obs = Tensor::randn([3, 4, 6], (Kind::Float, Device::Cpu));
         let act = Tensor::randn([3, 4, 2], (Kind::Float, Device::Cpu)).tanh();
         let (mean, _) = policies.forward(&obs);
@@ -601,8 +661,14 @@ mod tests {
                 std::slice::from_mut(&mut rng),
                 Device::Cpu,
             );
-            let critic =
-                TwinCritic::new(6, 2, &[8, 8], std::slice::from_mut(&mut rng), Device::Cpu);
+            let critic = TwinCritic::new(
+                6,
+                2,
+                &[8, 8],
+                false,
+                std::slice::from_mut(&mut rng),
+                Device::Cpu,
+            );
             assert_eq!(alone.export(), policies.export_member(p), "member {p}");
             let member_obs = obs.get(p as i64);
             assert!(alone.forward(&member_obs).0.equal(&mean.get(p as i64)));
@@ -617,5 +683,63 @@ mod tests {
             .find(|t| t.name == "hidden.0.weight")
             .unwrap();
         assert_eq!(w.shape, [8, 6]);
+    }
+
+    #[test]
+    fn layer_normalised_critics_normalise_each_hidden_layer_and_draw_the_same_weights() {
+        let critic = |layer_norm: bool| {
+            let mut rng = ChaCha8Rng::seed_from_u64(4);
+            TwinCritic::new(
+                5,
+                3,
+                &[16, 16],
+                layer_norm,
+                std::slice::from_mut(&mut rng),
+                Device::Cpu,
+            )
+        };
+        let (plain, normed) = (critic(false), critic(true));
+        for name in ["layer.0.weight", "layer.1.bias", "layer.2.weight"] {
+            assert!(
+                plain.params.get(name).equal(&normed.params.get(name)),
+                "{name}"
+            );
+        }
+        assert!(normed
+            .params
+            .get("layer.1.norm.gain")
+            .equal(&Tensor::ones([2, 1, 16], (Kind::Float, Device::Cpu))));
+        let obs = Tensor::randn([7, 5], (Kind::Float, Device::Cpu));
+        let act = Tensor::randn([7, 3], (Kind::Float, Device::Cpu)).tanh();
+        // By hand: Linear → LayerNorm (gain 1, bias 0 at the start) → ReLU, twice, then Linear.
+        let x = Tensor::cat(&[&obs, &act], -1)
+            .unsqueeze(0)
+            .expand([2, 7, 8], false);
+        let mut h = x.shallow_clone();
+        for k in 0..2 {
+            let w = plain.params.get(&format!("layer.{k}.weight"));
+            let b = plain.params.get(&format!("layer.{k}.bias"));
+            let z = b.baddbmm(&h, &w, 1.0, 1.0);
+            let mean = z.mean_dim(-1, true, None);
+            let var = (&z - &mean).square().mean_dim(-1, true, None);
+            h = ((&z - &mean) / (var + 1e-5).sqrt()).relu();
+        }
+        let w = plain.params.get("layer.2.weight");
+        let b = plain.params.get("layer.2.bias");
+        let by_hand = b.baddbmm(&h, &w, 1.0, 1.0).view([2, 7]);
+        assert!(normed
+            .forward(&obs, &act)
+            .allclose(&by_hand, 1e-5, 1e-5, false));
+        // A normalised layer does not see a scale of its inputs' weights; a plain one does.
+        let scaled = |net: &TwinCritic| {
+            let copy = net.with_params(net.params.detached_copy());
+            tch::no_grad(|| {
+                let _ = copy.params.get("layer.0.weight").g_mul_scalar_(10.0);
+                let _ = copy.params.get("layer.0.bias").g_mul_scalar_(10.0);
+            });
+            copy.forward(&obs, &act)
+        };
+        assert!(scaled(&normed).allclose(&normed.forward(&obs, &act), 1e-4, 1e-4, false));
+        assert!(!scaled(&plain).allclose(&plain.forward(&obs, &act), 1e-2, 1e-2, false));
     }
 }

@@ -176,7 +176,14 @@ impl Sac {
             &mut rngs,
             device,
         );
-        let critic = TwinCritic::new(obs_dim, act_dim, &config.hidden_sizes, &mut rngs, device);
+        let critic = TwinCritic::new(
+            obs_dim,
+            act_dim,
+            &config.hidden_sizes,
+            config.critic_layer_norm,
+            &mut rngs,
+            device,
+        );
         let critic_target = critic.target_copy();
         let log_alpha = Tensor::from_slice(&vec![config.initial_alpha.ln() as f32; seeds.len()])
             .to_device(device)
