@@ -418,3 +418,44 @@ fn the_target_entropy_scale_multiplies_the_configured_target() {
     assert_eq!(sac.config.target_entropy, Some(-2.0));
     assert_eq!(sac.target_entropy(), -2.0);
 }
+
+#[test]
+fn a_q_filtered_cloning_term_ignores_demonstrations_the_critics_do_not_prefer() {
+    tch::set_num_threads(1);
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    let batch = replay.sample(64).unwrap();
+    let fresh = || Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    // Demonstrations that are the policy's own mean actions: the critics prefer no row to the
+    // policy's action, so the filtered term keeps nothing.
+    let mut demos = replay.sample(64).unwrap();
+    let obs = tch::Tensor::from_slice(&demos.obs).view([64, OBS as i64]);
+    let own = tch::no_grad(|| fresh().policy.forward(&obs).0.tanh());
+    demos.actions = values(&own);
+    let cloning = |q_filter| UpdatePlan {
+        bc: Some(learner::trainer::sac::BcTerm {
+            demos: &demos,
+            weight: 1.0,
+            loss: BcLoss::LogLikelihood,
+            action_clip_eps: 1e-6,
+            q_filter,
+        }),
+        ..UpdatePlan::FULL
+    };
+    let policy_after = |plan: &UpdatePlan| {
+        let mut sac = fresh();
+        sac.update_with(&batch, plan);
+        values(&sac.policy.params.flat)
+    };
+    let without_term = policy_after(&UpdatePlan::FULL);
+    assert_eq!(policy_after(&cloning(true)), without_term);
+    assert_ne!(
+        policy_after(&cloning(false)),
+        without_term,
+        "unfiltered, the term acts"
+    );
+    let config = FinetuneConfig {
+        bc_q_filter: Some(true),
+        ..FinetuneConfig::default()
+    };
+    assert!(config.resolve().bc_q_filter);
+}

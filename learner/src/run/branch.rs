@@ -80,12 +80,29 @@ const FIXED_KEYS: &[(&str, &str)] = &[
     ),
 ];
 
+/// Keys inside the fixed parts that a branch may change all the same: `sac.learning_starts` is read
+/// from the run's config by the update schedule, not from the checkpoint (a branch at step 0 with
+/// `learning_starts = K` collects K steps with the pretrained policy before the first update: WSRL's
+/// warm-up, Zhou et al. 2024).
+const CHANGEABLE_KEYS: &[&str] = &["sac.learning_starts"];
+
 /// The first key that `child` changes from `parent` although a branch cannot change it: the
 /// full dotted key (e.g. `sac.hidden_sizes`) and the reason.
 pub fn changed_fixed_key(
     parent: &toml::Table,
     child: &toml::Table,
 ) -> Option<(String, &'static str)> {
+    let without_changeable = |table: &toml::Table| {
+        let mut table = table.clone();
+        for key in CHANGEABLE_KEYS {
+            let (section, leaf) = key.split_once('.').expect("a dotted key");
+            if let Some(toml::Value::Table(section)) = table.get_mut(section) {
+                section.remove(leaf);
+            }
+        }
+        table
+    };
+    let (parent, child) = (&without_changeable(parent), &without_changeable(child));
     FIXED_KEYS.iter().find_map(|(fixed, why)| {
         let key = first_difference(
             value_at(parent, fixed),
@@ -383,6 +400,8 @@ mod tests {
             let name = key.split('=').next().unwrap();
             assert!(error.contains(&format!("--set {name}")), "{error}");
         }
+        let warm_up = apply_sets(PARENT, "q", &["sac.learning_starts=5000".into()]).unwrap();
+        assert_eq!(warm_up["sac"]["learning_starts"].as_integer(), Some(5000));
         let typo = apply_sets(PARENT, "q", &["finetune.bc_wieght=0.5".into()]).unwrap();
         let error = RunConfig::from_toml_str(&toml::to_string(&typo).unwrap(), "t").unwrap_err();
         assert!(format!("{error:#}").contains("bc_wieght"), "{error:#}");

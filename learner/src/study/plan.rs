@@ -320,6 +320,8 @@ mod tests {
                 "rlpd_entropy-50-s1",
                 "layer_norm-50-s1",
                 "layer_norm_rlpd-50-s1",
+                "wsrl_warmup-50-s1",
+                "q_filter-50-s1",
                 "none-0-s1"
             ]
         );
@@ -329,7 +331,13 @@ mod tests {
         });
         assert_eq!(runs[1].branch, from_paper);
         assert_eq!(runs[2].branch, from_paper);
-        assert!(runs[3..].iter().all(|r| r.branch.is_none()));
+        assert!(runs[3..6].iter().all(|r| r.branch.is_none()) && runs[8].branch.is_none());
+        assert_eq!(
+            (&runs[6].branch, &runs[7].branch),
+            (&from_paper, &from_paper)
+        );
+        assert_eq!(runs[6].config.sac.learning_starts, 5000);
+        assert!(runs[7].config.finetune.resolve().bc_q_filter);
         assert!(runs[4].config.sac.critic_layer_norm && runs[5].config.sac.critic_layer_norm);
         assert!(runs.iter().all(|r| r.config.schedule.deterministic));
         assert!(!runs[1].config.finetune.resolve().backup_entropy);

@@ -71,6 +71,9 @@ pub struct FinetuneConfig {
     pub bc_floor: Option<f64>,
     /// What the behaviour-cloning term measures.
     pub bc_loss: Option<BcLoss>,
+    /// Whether the behaviour-cloning term keeps only the demonstration rows whose action the
+    /// critics value above the policy's own (instead of fading by schedule alone).
+    pub bc_q_filter: Option<bool>,
     /// Weight of the conservative penalty in the online critic loss (`0` = none).
     pub conservative_weight: Option<f64>,
     /// Whether the critics' target keeps SAC's entropy term `−α log π(a'|s')` (`false`: the
@@ -110,6 +113,8 @@ pub struct Finetune {
     pub bc_floor: f64,
     /// What the behaviour-cloning term measures.
     pub bc_loss: BcLoss,
+    /// Whether the cloning term is Q-filtered (`BcTerm::q_filter`).
+    pub bc_q_filter: bool,
     /// Weight of the conservative critic penalty (`UpdatePlan::conservative_weight`).
     pub conservative_weight: f64,
     /// Whether the critics' target keeps the entropy term (`UpdatePlan::backup_entropy`).
@@ -135,6 +140,7 @@ impl Finetune {
         bc_decay_updates: 0,
         bc_floor: 0.0,
         bc_loss: BcLoss::LogLikelihood,
+        bc_q_filter: false,
         conservative_weight: 0.0,
         backup_entropy: true,
         target_entropy_scale: 1.0,
@@ -161,6 +167,7 @@ impl Finetune {
         bc_decay_updates: 20_000,
         bc_floor: 0.3,
         bc_loss: BcLoss::LogLikelihood,
+        bc_q_filter: false,
         conservative_weight: 0.1,
         backup_entropy: true,
         target_entropy_scale: 1.0,
@@ -225,6 +232,7 @@ impl FinetuneConfig {
             bc_decay_updates: self.bc_decay_updates.unwrap_or(base.bc_decay_updates),
             bc_floor: self.bc_floor.unwrap_or(base.bc_floor),
             bc_loss: self.bc_loss.unwrap_or(base.bc_loss),
+            bc_q_filter: self.bc_q_filter.unwrap_or(base.bc_q_filter),
             conservative_weight: self.conservative_weight.unwrap_or(base.conservative_weight),
             backup_entropy: self.backup_entropy.unwrap_or(base.backup_entropy),
             target_entropy_scale: self

@@ -21,6 +21,7 @@
 //! | `bc_weight`, `bc_hold_updates`, `bc_decay_updates`, `bc_floor` | a behaviour-cloning term in the policy loss, held, then fading to a floor (zero by default) | DAPG (Rajeswaran et al. 2018), TD3+BC (Fujimoto & Gu 2021) |
 //! | `bc_loss = "mean_squared"` | that term on the mean action only, leaving σ to SAC | TD3+BC's squared error |
 //! | `conservative_weight` | a penalty on the critics' values of the policy's own actions against the data's | CQL (Kumar et al. 2020), one policy sample as its proposal |
+//! | `bc_q_filter = true` | the cloning term counts only rows where the critics value the demonstrated action above the policy's own | the Q-filter (Nair et al. 2018) |
 //! | `backup_entropy = false` | the critics' target drops `−α log π(a'|s')`: the pretrained critic's Monte-Carlo returns had no entropy term | RLPD (Ball et al. 2023), WSRL (Zhou et al. 2024) |
 //! | `target_entropy_scale` | α aims at that multiple of the configured target entropy (−dim(A)) | RLPD's −dim(A)/2 |
 //!
@@ -137,6 +138,7 @@ impl FineTuner {
                 weight,
                 loss: settings.bc_loss,
                 action_clip_eps: tuners[0].action_clip_eps,
+                q_filter: settings.bc_q_filter,
             }),
             conservative_weight: settings.conservative_weight,
             backup_entropy: settings.backup_entropy,

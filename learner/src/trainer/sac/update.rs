@@ -101,6 +101,11 @@ pub struct BcTerm<'a> {
     pub loss: BcLoss,
     /// Demonstrated actions are clipped this far inside `[-1, 1]` before `atanh`.
     pub action_clip_eps: f64,
+    /// Count only the rows where the critics value the demonstrated action above the policy's
+    /// own mean action, `min_k Q_k(s, a_demo) > min_k Q_k(s, tanh μ(s))` (the Q-filter of Nair et
+    /// al. 2018); the other rows add nothing (the term is the sum over the kept rows over all
+    /// rows, so it shrinks as the policy overtakes the demonstrations).
+    pub q_filter: bool,
 }
 
 /// A batch's columns as tensors, `[P, B, width]` (`[P, B]` for scalars).
@@ -599,19 +604,27 @@ impl Sac {
     /// `−mean log π(a_demo | s_demo)` or `mean Σ_d (tanh μ_d(s_demo) − a_demo,d)²`.
     fn cloning_loss(&self, bc: &BcTerm) -> Tensor {
         let t = self.batch_tensors(bc.demos);
-        match bc.loss {
+        let per_row = match bc.loss {
             BcLoss::LogLikelihood => {
                 let expert = ExpertActions::new(&t.actions, bc.action_clip_eps);
                 -self
                     .policy
                     .log_density(&t.obs, &expert.pre_squash, &expert.log_det)
-                    .mean_dim(1, false, None)
             }
             BcLoss::MeanSquared => (self.policy.forward(&t.obs).0.tanh() - &t.actions)
                 .square()
-                .sum_dim_intlist(-1, false, None)
-                .mean_dim(1, false, None),
+                .sum_dim_intlist(-1, false, None),
+        };
+        if !bc.q_filter {
+            return per_row.mean_dim(1, false, None);
         }
+        let kept = tch::no_grad(|| {
+            let own = self.policy.forward(&t.obs).0.tanh();
+            let q_demo = self.critic.forward(&t.obs, &t.actions).amin(1, false);
+            let q_own = self.critic.forward(&t.obs, &own).amin(1, false);
+            q_demo.gt_tensor(&q_own).to_kind(Kind::Float)
+        });
+        (per_row * kept).mean_dim(1, false, None)
     }
 
     /// Standard-normal noise `[P, b, act_dim]`, member p's rows from member p's stream.
