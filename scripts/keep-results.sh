@@ -4,7 +4,7 @@
 #
 #   bash scripts/keep-results.sh runs/finetune-study docs/results/finetune/runs
 #
-# For every run folder: config.toml, eval.csv, metrics.csv, pretrain_policy.csv, pretrain_critic.csv,
+# For every run folder: config.toml, eval.csv, metrics.csv, training.csv, pretrain_policy.csv, pretrain_critic.csv,
 # and the series files of the reference controllers' rounds (Greedy, LUT; one run of a study has
 # them), which the case figures draw beside the policy; for the study: study.toml, study_runs.csv.
 # A finished run kept this way stays finished: copied back
@@ -30,7 +30,7 @@ for run in "$study"/*/; do
     "$run/eval.csv" || continue
   name="$(basename "$run")"
   mkdir -p "$out/$name"
-  for f in config.toml eval.csv metrics.csv pretrain_policy.csv pretrain_critic.csv; do
+  for f in config.toml eval.csv metrics.csv training.csv pretrain_policy.csv pretrain_critic.csv; do
     [ -f "$run/$f" ] && cp "$run/$f" "$out/$name/"
   done
   # The reference controllers' rounds (one run of a study evaluates them, ≈ 0.5 MB each): a run that

@@ -27,7 +27,12 @@ struct Outputs {
 
 fn outputs(run: &Path) -> Outputs {
     let mut files = BTreeMap::new();
-    for name in ["eval.csv", "pretrain_policy.csv", "pretrain_critic.csv"] {
+    for name in [
+        "eval.csv",
+        "training.csv",
+        "pretrain_policy.csv",
+        "pretrain_critic.csv",
+    ] {
         files.insert(name.to_string(), read(&run.join(name)));
     }
     for folder in ["evaluation", "checkpoints"] {

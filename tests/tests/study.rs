@@ -20,9 +20,10 @@ const ARM_RUNS: [&str; 6] = [
     "paper-3-s2",
     "safe-3-s2",
 ];
-const FIGURES: [&str; 6] = [
+const FIGURES: [&str; 7] = [
     "heatmap.png",
     "learning_curves.png",
+    "training_energy.png",
     "boxplots.png",
     "case_timeseries.png",
     "case_mean_std.png",
@@ -204,6 +205,14 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         "mean and std over seeds per arm, level and snapshot"
     );
     assert!(rows.iter().any(|r| r[0] == "all" && r[3] == "lut"));
+    // The training energy of every arm × level past step 0, per seed and over seeds.
+    let energy = |name: &str| {
+        rows.iter()
+            .filter(|r| r[1] == "all" && r[3] == name)
+            .count()
+    };
+    assert!(energy("training_energy") >= 6, "{rows:?}");
+    assert_eq!(energy("training_energy"), energy("training_energy_std"));
     assert!(rows
         .iter()
         .any(|r| r[0] == "all" && r[3] == "greedy" && r[4].parse::<f64>().unwrap() == 0.0));

@@ -15,6 +15,7 @@ use serde::Deserialize;
 use crate::run::config::RunConfig;
 use crate::run::dir::RunDir;
 use crate::run::series::RoundSeries;
+use crate::run::training_csv::TrainingRow;
 use crate::study::config::{ReportConfig, StudyConfig};
 
 /// One row of `eval.csv`.
@@ -58,6 +59,8 @@ pub struct RunData {
     pub config: RunConfig,
     /// Every row of its `eval.csv`.
     pub rows: Vec<EvalRow>,
+    /// Every row of its `training.csv` (none for runs made before that file existed).
+    pub training: Vec<TrainingRow>,
 }
 
 /// What the report compares: the runs of one arm and pretraining level, whose seeds are its
@@ -99,6 +102,19 @@ impl RunData {
     /// Run seed.
     pub fn seed(&self) -> u64 {
         self.config.seed
+    }
+
+    /// The mean per-step training reward over every online step up to the snapshot at the nominal
+    /// step `step` (up to the steps that snapshot was taken at), as a % gain over the baseline
+    /// farm; `None` at step 0, or without `training.csv` rows.
+    pub fn training_energy_pct(&self, step: u64) -> Option<f64> {
+        let taken_at = self.policy_rows(step).map(|r| r.snapshot_step).max()?;
+        let row = self
+            .training
+            .iter()
+            .take_while(|row| row.env_steps <= taken_at)
+            .last()?;
+        Some(100.0 * row.cumulative_mean_reward)
     }
 
     /// The policy's rows at the nominal step `step`.
@@ -186,7 +202,16 @@ fn load_run(dir: &Path) -> anyhow::Result<RunData> {
             rows.push(row);
         }
     }
+    let training_csv = run.csv("training.csv");
+    let mut training = Vec::new();
+    if training_csv.is_file() {
+        let mut reader = csv::Reader::from_path(&training_csv)
+            .with_context(|| format!("reading {}", training_csv.display()))?;
+        // A row cut short by a crash is passed over.
+        training.extend(reader.deserialize::<TrainingRow>().flatten());
+    }
     Ok(RunData {
+        training,
         name: dir
             .file_name()
             .map_or_else(|| config.name.clone(), |n| n.to_string_lossy().into_owned()),
@@ -353,12 +378,11 @@ mod tests {
         assert_eq!(config_hash("").len(), 16);
     }
 
-    #[test]
-    fn a_run_is_finished_once_the_policy_is_evaluated_at_its_total_steps() {
-        let mut config = RunConfig::quick();
-        config.schedule.total_env_steps = 50_000;
-        let row = |controller: &str, nominal_step: u64| EvalRow {
-            snapshot_step: nominal_step + 38,
+    /// An `eval.csv` row of `controller` at a snapshot taken at `snapshot_step`, due at
+    /// `nominal_step`.
+    fn eval_row(controller: &str, snapshot_step: u64, nominal_step: u64) -> EvalRow {
+        EvalRow {
+            snapshot_step,
             controller: controller.into(),
             policy_version: 1,
             case_index: 0,
@@ -370,12 +394,22 @@ mod tests {
             mean_farm_power_w: 1.0,
             mean_baseline_power_w: 1.0,
             nominal_step,
+        }
+    }
+
+    #[test]
+    fn a_run_is_finished_once_the_policy_is_evaluated_at_its_total_steps() {
+        let mut config = RunConfig::quick();
+        config.schedule.total_env_steps = 50_000;
+        let row = |controller: &str, nominal_step: u64| {
+            eval_row(controller, nominal_step + 38, nominal_step)
         };
         let mut run = RunData {
             name: "safe-50-s2".into(),
             dir: PathBuf::from("safe-50-s2"),
             config,
             rows: vec![row("policy", 0), row("policy", 20_000), row("lut", 50_000)],
+            training: Vec::new(),
         };
         assert!(
             !run.is_finished(),
@@ -383,5 +417,37 @@ mod tests {
         );
         run.rows.push(row("policy", 50_000));
         assert!(run.is_finished());
+    }
+
+    #[test]
+    fn the_training_energy_of_a_snapshot_is_the_mean_reward_up_to_the_steps_it_was_taken_at() {
+        let config =
+            RunConfig::from_toml_str("name = \"e\"\n[schedule]\nsnapshot_steps = [0, 100]", "t")
+                .unwrap();
+        let policy = |snapshot_step, nominal_step| eval_row("policy", snapshot_step, nominal_step);
+        let episode = |env_steps: u64, cumulative_mean_reward: f64| TrainingRow {
+            env_steps,
+            episode_steps: 60,
+            mean_reward: 0.0,
+            cumulative_mean_reward,
+        };
+        let run = RunData {
+            name: "e".into(),
+            dir: PathBuf::from("e"),
+            config,
+            rows: vec![policy(0, 0), policy(120, 100)],
+            training: vec![episode(60, -0.02), episode(120, -0.01), episode(180, 0.01)],
+        };
+        assert_eq!(
+            run.training_energy_pct(0),
+            None,
+            "nothing trained at step 0"
+        );
+        assert_eq!(
+            run.training_energy_pct(100),
+            Some(-1.0),
+            "up to step 120, where it was taken"
+        );
+        assert_eq!(run.training_energy_pct(50), None, "no snapshot there");
     }
 }

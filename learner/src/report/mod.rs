@@ -7,6 +7,7 @@
 //!
 //! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`
 //! (and `learning_curves_selected.png` with the arms `[study.report] curve_arms` names),
+//! `training_energy.png` (when the runs wrote `training.csv`),
 //! `case_timeseries.png`, `case_mean_std.png` and `flow.png`. Text written by hand below
 //! [`KEPT_MARKER`] in an existing `report.md` survives a new report.
 
@@ -43,10 +44,11 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
 }
 
 /// The figure files, in the order `report.md` lists them.
-pub const FIGURES: [&str; 7] = [
+pub const FIGURES: [&str; 8] = [
     "heatmap.png",
     "learning_curves.png",
     SELECTED_CURVES,
+    TRAINING_ENERGY,
     "boxplots.png",
     "case_timeseries.png",
     "case_mean_std.png",
@@ -55,6 +57,9 @@ pub const FIGURES: [&str; 7] = [
 
 /// The learning curves of the arms `[study.report] curve_arms` names (drawn only then).
 pub const SELECTED_CURVES: &str = "learning_curves_selected.png";
+
+/// The training energy of every group per snapshot (drawn when the runs wrote `training.csv`).
+pub const TRAINING_ENERGY: &str = "training_energy.png";
 
 /// The figures drawn from the per-step series of evaluation episodes, which a run folder kept
 /// with its results only (`eval.csv` without `evaluation/`) does not have.
@@ -80,18 +85,26 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         .filter_map(|n| data.reference_mean(n).map(|m| (n.to_string(), m)))
         .collect();
     let styled: Vec<(usize, data::Group)> = groups.iter().cloned().enumerate().collect();
+    let gain = &figures::curves::GAIN;
     figures::curves::draw(
         &out.join("learning_curves.png"),
+        gain,
         &styled,
         &cells,
         &references,
     )?;
+    let energy = summary::energy_cells(&data);
+    if !energy.is_empty() {
+        let texts = &figures::curves::TRAINING_ENERGY;
+        figures::curves::draw(&out.join(TRAINING_ENERGY), texts, &styled, &energy, &[])?;
+    }
     let selected: Vec<(usize, data::Group)> = styled
         .into_iter()
         .filter(|(_, g)| data.report.curve_arms.contains(&g.arm))
         .collect();
     if !selected.is_empty() {
-        figures::curves::draw(&out.join(SELECTED_CURVES), &selected, &cells, &references)?;
+        let path = out.join(SELECTED_CURVES);
+        figures::curves::draw(&path, gain, &selected, &cells, &references)?;
     }
     figures::boxplots::draw(&out.join("boxplots.png"), &data, &boxplot_steps(&data))?;
     let case_drawn = case_figures(&data, out)?;
@@ -99,6 +112,7 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         .into_iter()
         .filter(|f| case_drawn || !CASE_FIGURES.contains(f))
         .filter(|f| !selected.is_empty() || *f != SELECTED_CURVES)
+        .filter(|f| !energy.is_empty() || *f != TRAINING_ENERGY)
         .collect();
     let wall_s = crate::study::runner::read_attempts(&dir.join("study_runs.csv"))?
         .iter()

@@ -49,15 +49,29 @@ pub struct GroupCell {
 
 /// The group × snapshot table of the study's policies.
 pub fn group_cells(data: &StudyData) -> Vec<GroupCell> {
+    cells_of(data, |run, step| {
+        let gains: Vec<f64> = run.policy_rows(step).map(|r| r.gain_pct).collect();
+        mean_std(&gains).map(|(m, _)| m)
+    })
+}
+
+/// The group × snapshot table of the training energy: the mean training reward over every
+/// online step up to each snapshot, % ([`crate::report::data::RunData::training_energy_pct`]).
+pub fn energy_cells(data: &StudyData) -> Vec<GroupCell> {
+    cells_of(data, |run, step| run.training_energy_pct(step))
+}
+
+/// A group × snapshot table of `value` per run, with the mean and std over seeds.
+fn cells_of(
+    data: &StudyData,
+    value: impl Fn(&crate::report::data::RunData, u64) -> Option<f64>,
+) -> Vec<GroupCell> {
     let mut cells = Vec::new();
     for group in data.groups() {
         for step in data.snapshots() {
             let per_seed: Vec<(u64, f64)> = data
                 .runs_of(&group)
-                .filter_map(|run| {
-                    let gains: Vec<f64> = run.policy_rows(step).map(|r| r.gain_pct).collect();
-                    mean_std(&gains).map(|(m, _)| (run.seed(), m))
-                })
+                .filter_map(|run| value(run, step).map(|v| (run.seed(), v)))
                 .collect();
             let values: Vec<f64> = per_seed.iter().map(|p| p.1).collect();
             if let Some((mean, std)) = mean_std(&values) {
@@ -74,10 +88,27 @@ pub fn group_cells(data: &StudyData) -> Vec<GroupCell> {
     cells
 }
 
-/// Every row of `summary.csv`, in group, snapshot, seed order; the references last.
+/// Every row of `summary.csv`, in group, snapshot, seed order; the references last. Besides the
+/// policy's gain (`policy`, `policy_std`), the training energy up to each snapshot
+/// (`training_energy`, `training_energy_std`: the mean training reward over the online steps so
+/// far, % over the baseline farm) where the runs wrote `training.csv`.
 pub fn summary_rows(data: &StudyData) -> Vec<SummaryRow> {
     let mut rows = Vec::new();
-    for cell in group_cells(data) {
+    let tables = [
+        ("policy", group_cells(data)),
+        ("training_energy", energy_cells(data)),
+    ];
+    for (what, cells) in tables {
+        rows.extend(cell_rows(what, &cells));
+    }
+    rows.extend(reference_rows(data));
+    rows
+}
+
+/// The rows of `cells` as `summary.csv` rows of controller `what` (per seed, `all`, `all` std).
+fn cell_rows(what: &str, cells: &[GroupCell]) -> Vec<SummaryRow> {
+    let mut rows = Vec::new();
+    for cell in cells {
         let row = |seed: String, controller: &str, value: f64| SummaryRow {
             arm: cell.group.arm.clone(),
             demo_episodes: cell.group.level.to_string(),
@@ -87,11 +118,17 @@ pub fn summary_rows(data: &StudyData) -> Vec<SummaryRow> {
             mean_gain_pct: value,
         };
         for (seed, gain) in &cell.per_seed {
-            rows.push(row(seed.to_string(), "policy", *gain));
+            rows.push(row(seed.to_string(), what, *gain));
         }
-        rows.push(row("all".into(), "policy", cell.mean));
-        rows.push(row("all".into(), "policy_std", cell.std));
+        rows.push(row("all".into(), what, cell.mean));
+        rows.push(row("all".into(), &format!("{what}_std"), cell.std));
     }
+    rows
+}
+
+/// The reference controllers' rows of `summary.csv`.
+fn reference_rows(data: &StudyData) -> Vec<SummaryRow> {
+    let mut rows = Vec::new();
     for (name, _, reference_rows) in data.references() {
         let steps: std::collections::BTreeSet<u64> =
             reference_rows.iter().map(|r| r.nominal_step).collect();

@@ -311,9 +311,11 @@ fn copy_prefix(
         &run.csv("metrics.csv"),
         |first| first <= point.updates,
     )?;
-    copy_rows(&parent.csv("eval.csv"), &run.csv("eval.csv"), |first| {
-        first <= point.env_steps
-    })?;
+    for name in ["eval.csv", "training.csv"] {
+        copy_rows(&parent.csv(name), &run.csv(name), |first| {
+            first <= point.env_steps
+        })?;
+    }
     let series = parent.root().join("evaluation");
     if series.is_dir() {
         std::fs::create_dir_all(run.root().join("evaluation"))?;

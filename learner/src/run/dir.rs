@@ -6,6 +6,7 @@
 //! | `demos/demos.bin` | the expert demonstrations (`common::demos` format) |
 //! | `pretrain_policy.csv`, `pretrain_critic.csv` | BC loss curves: epoch, train, validation |
 //! | `metrics.csv` | online training: updates, env steps, losses, α, staleness, rates |
+//! | `training.csv` | one row per training episode: its mean reward and the mean reward of all online steps so far (`crate::run::training_csv`) |
 //! | `eval.csv` | one row per evaluation episode: snapshot, controller, case, gain % (written when the round completes) |
 //! | `evaluation/step_<N>.series` | per-step farm powers and yaws of every episode of the round at step N (`crate::run::series`) |
 //! | `learning_curve.png` | mean evaluation gain per snapshot, with the reference controllers |

@@ -9,7 +9,8 @@
 //! * [`local_actors`]: actor processes started by `--local-actors N`.
 //! * [`plots`]: the learning-curve figure.
 //! * [`population`]: which runs can train together as one population.
-//! * [`eval_csv`], [`metrics_csv`], [`pretrain_csv`]: the row structs of the run's CSV files.
+//! * [`eval_csv`], [`metrics_csv`], [`pretrain_csv`], [`training_csv`]: the row structs of the
+//!   run's CSV files.
 //! * [`series`]: the per-step series of every evaluation round.
 //! * [`export`]: `learner export-policy`, a checkpoint's actor as a policy file.
 
@@ -27,3 +28,4 @@ pub mod population;
 pub mod pretrain_csv;
 pub mod series;
 pub mod train;
+pub mod training_csv;

@@ -24,11 +24,32 @@ use crate::report::summary::GroupCell;
 const SIZE_PX: (u32, u32) = (1400, 650);
 const PLOT_WIDTH_PX: u32 = 1040;
 
-/// Draws the curves of `groups`' `cells` with the references `(name, mean gain)` to `path`. Each
+/// What a curve figure shows: its caption and the label of its value axis.
+pub struct CurveTexts<'a> {
+    /// The caption above the plot.
+    pub caption: &'a str,
+    /// The label of the y axis.
+    pub y_desc: &'a str,
+}
+
+/// The learning curves' texts: the mean evaluation gain per snapshot.
+pub const GAIN: CurveTexts<'static> = CurveTexts {
+    caption: "Mean gain over the Greedy farm on the evaluation grid (mean ± std over seeds)",
+    y_desc: "gain (%)",
+};
+
+/// The training energy's texts: the mean training reward over the online steps so far.
+pub const TRAINING_ENERGY: CurveTexts<'static> = CurveTexts {
+    caption: "Training energy: mean power gain over the baseline farm of every online step so far",
+    y_desc: "mean training gain so far (%)",
+};
+
+/// Draws the curves of `groups`' `cells` with the references `(name, mean value)` to `path`. Each
 /// group comes with its style index (its place among all the study's groups), so that a group has
 /// the same colour and marker in every figure that shows it.
 pub fn draw(
     path: &Path,
+    texts: &CurveTexts<'_>,
     groups: &[(usize, Group)],
     cells: &[GroupCell],
     references: &[(String, f64)],
@@ -50,10 +71,7 @@ pub fn draw(
         .chain(references.iter().map(|r| r.1));
     let (lo, hi) = padded_range(values, 2.0);
     let mut chart = ChartBuilder::on(&plot)
-        .caption(
-            "Mean gain over the Greedy farm on the evaluation grid (mean ± std over seeds)",
-            (FONT, 20),
-        )
+        .caption(texts.caption, (FONT, 20))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(60)
@@ -63,7 +81,7 @@ pub fn draw(
     chart
         .configure_mesh()
         .x_desc("environment steps")
-        .y_desc("gain (%)")
+        .y_desc(texts.y_desc)
         .x_labels(if own_ticks { 0 } else { 10 })
         .x_label_formatter(&|x| step_label(axis.step(x.max(0.0)).round() as u64))
         .label_style((FONT, 15))

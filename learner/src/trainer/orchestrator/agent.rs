@@ -7,6 +7,7 @@ use crate::run::config::RunConfig;
 use crate::run::dir::{CsvLog, RunDir};
 use crate::run::eval_csv::EvalRow;
 use crate::run::metrics_csv::MetricsRow;
+use crate::run::training_csv::TrainingRow;
 use crate::service::task_board::AgentTag;
 use crate::service::validation::Dimensions;
 use crate::trainer::finetune::FineTuner;
@@ -53,6 +54,8 @@ pub(super) struct Agent {
     pub eval_log: CsvLog<EvalRow>,
     /// Its `metrics.csv`.
     pub metrics_log: CsvLog<MetricsRow>,
+    /// Its `training.csv`.
+    pub training_log: CsvLog<TrainingRow>,
     /// Its tag on work items (index and run seed).
     pub tag: AgentTag,
 }
@@ -87,6 +90,7 @@ impl Agent {
         let agent = Self {
             eval_log: CsvLog::append(&setup.run.csv("eval.csv"))?,
             metrics_log: CsvLog::append(&setup.run.csv("metrics.csv"))?,
+            training_log: CsvLog::append(&setup.run.csv("training.csv"))?,
             tag: AgentTag {
                 index: index as u32,
                 run_seed: config.seed,

@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use super::collection::Collector;
 use super::{Feed, Halt, Orchestrator, Phased};
+use crate::run::training_csv::TrainingRow;
 use crate::service::state::{CompletedEpisode, RunEvent};
 
 impl Orchestrator {
@@ -124,9 +125,19 @@ impl Orchestrator {
         }
         agent.progress.env_steps += transitions.len() as u64;
         let steps = f64::from(episode.report.steps.max(1));
-        agent
-            .progress
-            .record_episode_reward(episode.report.episode_return / steps);
+        let mean_reward = episode.report.episode_return / steps;
+        agent.progress.record_episode_reward(mean_reward);
+        agent.progress.reward_sum += episode.report.episode_return;
+        let row = TrainingRow {
+            env_steps: agent.progress.env_steps,
+            episode_steps: transitions.len() as u64,
+            mean_reward,
+            cumulative_mean_reward: agent.progress.reward_sum
+                / agent.progress.env_steps.max(1) as f64,
+        };
+        if let Err(error) = agent.training_log.row(&row) {
+            tracing::error!(%error, "training.csv row not written");
+        }
         let replayed: u64 = self.agents.iter().map(|a| a.replay.len() as u64).sum();
         self.state
             .counters

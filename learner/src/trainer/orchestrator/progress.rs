@@ -47,6 +47,10 @@ pub struct RunProgress {
     /// would.
     #[serde(default)]
     pub recent_rewards: VecDeque<f64>,
+    /// Sum of the rewards of every online step in the buffer (`training.csv`'s cumulative mean is
+    /// it over `env_steps`).
+    #[serde(default)]
+    pub reward_sum: f64,
     /// Deterministic mode: the policy versions the checkpoint keeps beside the networks
     /// (`policy_v<N>.safetensors`), for the episodes not yet in the replay buffer that must run
     /// them (`super::deterministic`).
@@ -130,6 +134,7 @@ mod tests {
             interrupted: false,
             next_snapshot_step: None,
             recent_rewards: [0.25, -0.125].into(),
+            reward_sum: -3.5,
             kept_policies: vec![KeptPolicy {
                 version: 4,
                 learner_step: 30,
