@@ -12,10 +12,24 @@
 # eval.csv holds the last snapshot's round, and `learner report` draws everything but the case
 # figures from it (those need a run that kept its last round's series). Runs that have not finished are not copied (they resume from their checkpoints,
 # which this does not keep).
+#
+# One checkpoint is kept: where the study's arms branch from another arm's runs
+# (`branch = { from = "ARM", step = N }` in study.toml), each finished run of arm ARM keeps the
+# checkpoint a branch starts from (its first at or after step N), without `checkpoints/latest`, so
+# that the run still counts as finished and a branch arm not yet run can start from it.
 set -euo pipefail
 study="${1:?usage: keep-results.sh STUDY_DIR OUT_DIR}"
 out="${2:?usage: keep-results.sh STUDY_DIR OUT_DIR}"
 total_steps() { sed -n 's/^total_env_steps *= *\([0-9_]*\).*/\1/p' "$1" | tr -d _ | head -1; }
+# "ARM STEP" for every `branch = { from = ARM, step = STEP }` of the study's arms (none without).
+branch_points() {
+  [ -f "$1" ] || return 0
+  python3 -c 'import sys, tomllib
+arms = tomllib.load(open(sys.argv[1], "rb")).get("study", {}).get("arms", [])
+for arm in arms:
+    if "branch" in arm:
+        print(arm["branch"]["from"], arm["branch"]["step"])' "$1"
+}
 mkdir -p "$out"
 for f in study.toml study_runs.csv; do
   [ -f "$study/$f" ] && cp "$study/$f" "$out/"
@@ -41,6 +55,23 @@ for run in "$study"/*/; do
     mkdir -p "$out/$name/evaluation"
     cp "$series" "$out/$name/evaluation/"
   done
+  # The checkpoint a branch arm starts from (see above).
+  while read -r from step; do
+    case "$name" in "$from"-*) ;; *) continue ;; esac
+    best=""
+    for dir in "$run"/checkpoints/step_*/; do
+      [ -d "$dir" ] || continue
+      at="$(basename "$dir" | sed 's/^step_\([0-9]*\).*/\1/')"
+      [ "$at" -ge "$step" ] || continue
+      if [ -z "$best" ] || [ "$at" -lt "$(basename "$best" | sed 's/^step_\([0-9]*\).*/\1/')" ]; then
+        best="${dir%/}"
+      fi
+    done
+    [ -n "$best" ] || continue
+    mkdir -p "$out/$name/checkpoints"
+    rm -rf "$out/$name/checkpoints/$(basename "$best")"
+    cp -r "$best" "$out/$name/checkpoints/"
+  done < <(branch_points "$study/study.toml")
   kept=$((kept + 1))
 done
 echo "kept $kept finished run(s) of $study in $out"

@@ -89,4 +89,51 @@ fn a_probe_arm_branches_from_its_parent_arm_and_shares_its_first_rows() {
     assert!(rows_upto(&probe_eval, u64::MAX).len() > rows_upto(&probe_eval, steps).len());
     let report = std::fs::read_to_string(root.join("report.md")).unwrap();
     assert!(report.contains("probe"), "the report names the probe arm");
+
+    // Kept without checkpoints (scripts/keep-results.sh) but for the one a branch starts from, and
+    // restored with a second probe arm: the finished runs are skipped, the new probe starts from
+    // the kept checkpoint.
+    let restored = dir.join("restored");
+    let kept = restored.join("runs").join("tiny-study");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/keep-results.sh");
+    let status = std::process::Command::new("bash")
+        .args([
+            script.to_str().unwrap(),
+            root.to_str().unwrap(),
+            kept.to_str().unwrap(),
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let checkpoint = kept.join("base-3-s1").join("checkpoints");
+    assert!(
+        !checkpoint.join("latest").exists(),
+        "kept as finished, not as resumable"
+    );
+    let kept_dirs = std::fs::read_dir(&checkpoint).unwrap().count();
+    assert_eq!(kept_dirs, 1, "the branch point only");
+    assert!(!kept.join("probe-3-s1").join("checkpoints").exists());
+    let second = std::fs::read_to_string(&config).unwrap()
+        + "\n[[study.arms]]\nname = \"probe2\"\nbranch = { from = \"base\", step = 100 }\n\
+           set = { finetune = { demo_share = 0.5 } }\n";
+    let second_path = dir.join("second.toml");
+    std::fs::write(&second_path, second).unwrap();
+    let args = [
+        "study",
+        "--config",
+        second_path.to_str().unwrap(),
+        "--local-actors",
+        "1",
+    ];
+    let mut again = LearnerProcess::spawn(&args, Some(&restored), &[]);
+    let status = again
+        .wait_exit(STUDY_LIMIT)
+        .expect("the second study did not finish");
+    assert!(status.success(), "second study failed: {status}");
+    let probe2 = kept.join("probe2-3-s1");
+    assert_eq!(
+        rows_upto(&base_metrics, updates),
+        rows_upto(&probe2.join("metrics.csv"), updates),
+        "the new probe starts where the kept checkpoint was"
+    );
 }
