@@ -35,7 +35,12 @@ pub fn stdout_of(output: &Output, what: &str) -> String {
 }
 
 /// Whether a Docker Engine answers (`docker info`); when none does, prints a loud `SKIPPED` line
-/// naming `test`, so that a skipped container test is never mistaken for a passed one.
+/// naming `test`, so that a skipped container test is never mistaken for a passed one. In CI
+/// (`CI=true`), where the machine starts an engine before the suite, a missing engine fails the
+/// test instead: a green CI must mean the containers ran.
+///
+/// # Panics
+/// With `CI=true` and no engine answering.
 pub fn engine_or_skip(test: &str) -> bool {
     static ANSWERS: OnceLock<bool> = OnceLock::new();
     let answers = *ANSWERS.get_or_init(|| {
@@ -45,6 +50,10 @@ pub fn engine_or_skip(test: &str) -> bool {
             .is_ok_and(|o| o.status.success())
     });
     if !answers {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true but no Docker Engine answers `docker info`: {test} cannot run"
+        );
         eprintln!("\n=== SKIPPED: no Docker Engine: {test} did not run ===\n");
         println!("SKIPPED: no Docker Engine ({test})");
     }
