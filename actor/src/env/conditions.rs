@@ -101,11 +101,38 @@ pub fn episode_seed(run_seed: u64, episode_id: u64) -> u64 {
 
 /// Draws the conditions of training episode `episode_id` of the run seeded `run_seed`.
 pub fn sample_training(config: &EnvConfig, run_seed: u64, episode_id: u64) -> Conditions {
+    sample_with_yaws(
+        config,
+        run_seed,
+        episode_id,
+        config.sampling.initial_yaw_range_deg,
+    )
+}
+
+/// The conditions of demonstration episode `episode_id`: those of [`sample_training`], but the
+/// initial yaws drawn from `initial_yaw_range_deg` when it is set (the same wind, direction and
+/// box; each yaw at the same place of its range).
+pub fn sample_demonstration(
+    config: &EnvConfig,
+    run_seed: u64,
+    episode_id: u64,
+    initial_yaw_range_deg: Option<[f64; 2]>,
+) -> Conditions {
+    let range = initial_yaw_range_deg.unwrap_or(config.sampling.initial_yaw_range_deg);
+    sample_with_yaws(config, run_seed, episode_id, range)
+}
+
+fn sample_with_yaws(
+    config: &EnvConfig,
+    run_seed: u64,
+    episode_id: u64,
+    [yaw_lo, yaw_hi]: [f64; 2],
+) -> Conditions {
     let SamplingConfig {
         ws_range_ms: [ws_lo, ws_hi],
         wd_range_deg: [wd_lo, wd_hi],
         ti,
-        initial_yaw_range_deg: [yaw_lo, yaw_hi],
+        ..
     } = config.sampling;
     let mut rng = ChaCha8Rng::seed_from_u64(episode_seed(run_seed, episode_id));
     let mut uniform = |lo: f64, hi: f64| lo + (hi - lo) * rng.gen::<f64>();
@@ -190,6 +217,30 @@ mod tests {
         let c = grid[30].conditions(&config);
         assert_eq!(c.length, EpisodeLength::Seconds(3600.0));
         assert_eq!(c.box_ref, BoxRef::Evaluation(1));
+    }
+
+    #[test]
+    fn wide_demonstration_yaws_keep_the_wind_and_box_of_the_episode() {
+        let config = EnvConfig::default();
+        let mut wider = 0;
+        for id in 0..50 {
+            let narrow = sample_training(&config, 7, id);
+            assert_eq!(sample_demonstration(&config, 7, id, None), narrow);
+            let wide = sample_demonstration(&config, 7, id, Some([-45.0, 45.0]));
+            assert_eq!(
+                (wide.ws_ms, wide.wd_deg, wide.box_ref),
+                (narrow.ws_ms, narrow.wd_deg, narrow.box_ref)
+            );
+            for (w, n) in wide.initial_yaw_deg.iter().zip(&narrow.initial_yaw_deg) {
+                // The same place of the range: three times as far from zero.
+                assert!((w - 3.0 * n).abs() < 1e-9, "{w} vs {n}");
+                wider += usize::from(w.abs() > 15.0);
+            }
+        }
+        assert!(
+            wider > 50,
+            "about two thirds of 200 yaws lie beyond ±15°: {wider}"
+        );
     }
 
     #[test]

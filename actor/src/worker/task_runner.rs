@@ -32,7 +32,7 @@ use tokio_stream::wrappers::ReceiverStream;
 
 use super::connection::Session;
 use super::policy_set::SharedPolicy;
-use crate::env::conditions::{evaluation_grid, sample_training};
+use crate::env::conditions::{evaluation_grid, sample_demonstration, sample_training};
 use crate::env::controllers::{
     Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
     SerialRefineSetpoints,
@@ -166,6 +166,17 @@ fn policy_exact(
     Ok(Some((version, network)))
 }
 
+/// A demonstration task's initial yaw range: `[lo, hi]`, or none (the environment's).
+fn demonstration_yaws(range_deg: &[f64]) -> anyhow::Result<Option<[f64; 2]>> {
+    match *range_deg {
+        [] => Ok(None),
+        [lo, hi] if lo.is_finite() && hi.is_finite() && lo <= hi => Ok(Some([lo, hi])),
+        _ => bail!(
+            "a demonstration task's initial_yaw_range_deg must be [lo, hi], not {range_deg:?}"
+        ),
+    }
+}
+
 /// Runs `task` in `env` to its report.
 pub fn run_task(
     ctx: &TaskContext<'_>,
@@ -182,9 +193,14 @@ pub fn run_task(
         u64,
         bool,
     ) = match work {
-        task::Work::CollectExpert(_) => (
+        task::Work::CollectExpert(expert) => (
             expert_controller(env),
-            sample_training(&config, run_seed, task.episode_seed),
+            sample_demonstration(
+                &config,
+                run_seed,
+                task.episode_seed,
+                demonstration_yaws(&expert.initial_yaw_range_deg)?,
+            ),
             0,
             true,
         ),

@@ -271,6 +271,14 @@ impl RunConfig {
                 "must be at least 1",
             ));
         }
+        if let Some([lo, hi]) = self.pretrain.initial_yaw_range_deg {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return Err(field(
+                    "pretrain.initial_yaw_range_deg",
+                    "needs finite [lo, hi] with lo ≤ hi",
+                ));
+            }
+        }
         if s.episodes_in_flight == 0 {
             return Err(field("schedule.episodes_in_flight", "must be at least 1"));
         }

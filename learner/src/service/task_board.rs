@@ -47,10 +47,19 @@ impl WorkItem {
     /// A demonstration episode with the steady-state expert, for `agent`'s demonstrations.
     pub fn expert(agent: AgentTag, episode_seed: u64) -> Self {
         Self {
-            work: task::Work::CollectExpert(CollectExpert {}),
+            work: task::Work::CollectExpert(CollectExpert::default()),
             episode_seed,
             agent,
         }
+    }
+
+    /// This demonstration episode with its initial yaws drawn from `range_deg` instead of the
+    /// environment's range (no change for other work or `None`).
+    pub fn with_initial_yaws(mut self, range_deg: Option<[f64; 2]>) -> Self {
+        if let (task::Work::CollectExpert(expert), Some(range)) = (&mut self.work, range_deg) {
+            expert.initial_yaw_range_deg = range.to_vec();
+        }
+        self
     }
 
     /// A training episode with `agent`'s policy, at least its version `min_policy_version`.

@@ -1,5 +1,5 @@
-//! Demonstrations shared between the runs of a study. Runs with the same run seed, level and
-//! environment collect the same expert episodes (each episode's seed derives from the run seed and
+//! Demonstrations shared between the runs of a study. Runs with the same run seed, level,
+//! environment and demonstration yaw range collect the same expert episodes (each episode's seed derives from the run seed and
 //! its index, `crate::trainer::seeds`, and the expert is the actors' own), as the arms of one seed
 //! do. A fresh run without demonstrations of its own takes a copy of such a sibling's finished set
 //! instead of collecting it again; the run then reuses it as it would reuse its own (see
@@ -21,6 +21,7 @@ pub fn same_demonstrations(a: &RunConfig, b: &RunConfig) -> bool {
         && a.seed == b.seed
         && a.schedule.demo_episodes == b.schedule.demo_episodes
         && a.env == b.env
+        && a.pretrain.initial_yaw_range_deg == b.pretrain.initial_yaw_range_deg
 }
 
 /// The names of the other runs of `runs` that collect the demonstrations `run` collects.

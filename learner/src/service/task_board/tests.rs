@@ -215,3 +215,22 @@ fn a_closed_board_leases_and_commits_nothing_more() {
         }
     );
 }
+
+#[test]
+fn a_demonstration_episode_carries_its_initial_yaw_range_to_the_actor() {
+    let tag = AgentTag::default();
+    let wide = WorkItem::expert(tag, 4).with_initial_yaws(Some([-45.0, 45.0]));
+    let task::Work::CollectExpert(expert) = &wide.work else {
+        panic!("an expert episode");
+    };
+    assert_eq!(expert.initial_yaw_range_deg, vec![-45.0, 45.0]);
+    assert_eq!(
+        WorkItem::expert(tag, 4).with_initial_yaws(None),
+        WorkItem::expert(tag, 4)
+    );
+    let training = WorkItem::training(tag, 1, 4);
+    assert_eq!(
+        training.clone().with_initial_yaws(Some([-45.0, 45.0])),
+        training
+    );
+}

@@ -36,6 +36,12 @@ pub struct PretrainConfig {
     pub policy: PolicyBcConfig,
     /// Critic return regression.
     pub critic: CriticBcConfig,
+    /// The range `[lo, hi]` (degrees) the initial yaws of the demonstration episodes are drawn
+    /// from, instead of `env.sampling.initial_yaw_range_deg` (which online episodes keep). Wide
+    /// starts, e.g. `[-45, 45]`, show the expert bringing the yaws back from where the cloned
+    /// policy drifts to (docs/training.md, "Where the cloned policy loses"). Default: unset, the
+    /// environment's range (the paper's ±15°).
+    pub initial_yaw_range_deg: Option<[f64; 2]>,
 }
 
 /// What [`pretrain`] did.

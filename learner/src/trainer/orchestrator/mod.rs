@@ -314,13 +314,14 @@ impl Orchestrator {
         self.state.counters.set_phase(Phase::Demonstrations);
         tracing::info!(episodes = wanted, "{who}phase: expert demonstrations");
         let (tag, seed) = (agent.tag, agent.config.seed);
+        let yaws = agent.config.pretrain.initial_yaw_range_deg;
         let seeds: Vec<u64> = (0..wanted)
             .map(|episode| crate::trainer::seeds::expert_episode_seed(seed, episode))
             .collect();
         self.state.enqueue(
             seeds
                 .iter()
-                .map(|&episode_seed| WorkItem::expert(tag, episode_seed)),
+                .map(|&episode_seed| WorkItem::expert(tag, episode_seed).with_initial_yaws(yaws)),
         );
         // Kept by episode number, not by arrival: the set (and so the pretraining's splits and
         // shuffles) is the same whichever actor finished which episode first.
