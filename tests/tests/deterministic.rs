@@ -1,5 +1,5 @@
 //! Deterministic mode and branching with real processes on loopback (docs/runtime.md,
-//! "Deterministic mode"; docs/training.md, "Branching a probe"): the same seed gives the same run,
+//! "Deterministic mode"; docs/training.md, "Reproducible probes and branching"): the same seed gives the same run,
 //! byte for byte in every file but the wall-clock rates, with one actor or three, with an actor
 //! that vanishes mid-episode, across a SIGTERM and `--resume`, and through `--branch-from`.
 

@@ -1,5 +1,5 @@
 //! A study whose arm branches from another arm's runs (`[[study.arms]] branch`; docs/training.md,
-//! "Branching a probe"): the probe waits for its parent's checkpoint, starts from it, shares the
+//! "Reproducible probes and branching"): the probe waits for its parent's checkpoint, starts from it, shares the
 //! parent's rows up to there, and the report reads it like any other run.
 
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! `learner train --branch-from RUN[/checkpoints/step_N] --name NEW [--set key=value]...`: a new
-//! run that starts where another run was at one of its checkpoints (docs/training.md, "Branching
-//! a probe").
+//! run that starts where another run was at one of its checkpoints (docs/training.md, "Reproducible
+//! probes and branching").
 //!
 //! The new folder gets the parent's config with the changed keys (validated as a config file is),
 //! the parent's demonstrations, its checkpoint (networks, optimiser state, replay buffer, counters
@@ -72,6 +72,10 @@ const FIXED_KEYS: &[(&str, &str)] = &[
     ),
     (
         "finetune.critic_td_updates",
+        "the fine-tuning calibration ran after pretraining",
+    ),
+    (
+        "finetune.target_entropy_scale",
         "the fine-tuning calibration ran after pretraining",
     ),
     (

@@ -48,7 +48,7 @@ pub struct TrainArgs {
     pub population: Vec<PathBuf>,
     /// Start a new run from another run's checkpoint: `RUN` (its newest checkpoint) or
     /// `RUN/checkpoints/step_N`, with the parent's config, replay buffer, optimiser state and
-    /// rows up to there (docs/training.md, "Branching a probe"). Needs --name.
+    /// rows up to there (docs/training.md, "Reproducible probes and branching"). Needs --name.
     #[arg(long, value_name = "CHECKPOINT", requires = "name", conflicts_with_all = ["config", "resume", "resume_existing", "population"])]
     pub branch_from: Option<PathBuf>,
     /// The branched run's name (its folder under --runs-dir).

@@ -30,8 +30,8 @@
 //!
 //! An arm may branch from an earlier arm's runs instead of starting from scratch: its run of a
 //! level and seed starts from the checkpoint of the parent arm's run of that level and seed at the
-//! first snapshot at or after `step` (`learner train --branch-from`, docs/training.md "Branching a
-//! probe"), so that probes share their first steps and nothing is pretrained twice.
+//! first snapshot at or after `step` (`learner train --branch-from`, docs/training.md
+//! "Reproducible probes and branching"), so that probes share their first steps and nothing is pretrained twice.
 //!
 //! ```toml
 //! [[study.arms]]
