@@ -361,6 +361,23 @@ where
     }
 }
 
+/// Runs `scripts/keep-results.sh STUDY OUT` (a study's results without checkpoints), bounded in
+/// time; panics if it fails.
+pub fn keep_results(study: &Path, out: &Path) {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/keep-results.sh");
+    let output = run_bounded(
+        "bash",
+        &[
+            script.to_str().expect("UTF-8 path"),
+            study.to_str().expect("UTF-8 path"),
+            out.to_str().expect("UTF-8 path"),
+        ],
+        &[],
+        Duration::from_secs(120),
+    );
+    assert!(output.status.success(), "keep-results.sh: {output:?}");
+}
+
 /// `(env_steps, updates)` of the newest checkpoint of the run folder `run` (`None` before one is
 /// complete).
 pub fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {

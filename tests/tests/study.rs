@@ -251,16 +251,7 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
     // Results kept without checkpoints (scripts/keep-results.sh), restored into a fresh folder: the
     // study counts every run as finished and the report draws all but the case figures.
     let kept = dir.join("kept");
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/keep-results.sh");
-    let status = Command::new("bash")
-        .args([
-            script.to_str().unwrap(),
-            root.to_str().unwrap(),
-            kept.to_str().unwrap(),
-        ])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    integration_tests::keep_results(&root, &kept);
     assert!(!kept.join("paper-0-s1").join("checkpoints").exists());
     let kept_series = |run: &str| -> Vec<String> {
         std::fs::read_dir(kept.join(run).join("evaluation"))

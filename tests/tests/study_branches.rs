@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use integration_tests::{csv_rows, scratch_dir, test_config, LearnerProcess};
+use integration_tests::{csv_rows, keep_results, scratch_dir, test_config, LearnerProcess};
 
 const STUDY_LIMIT: Duration = Duration::from_secs(300);
 
@@ -95,16 +95,7 @@ fn a_probe_arm_branches_from_its_parent_arm_and_shares_its_first_rows() {
     // the kept checkpoint.
     let restored = dir.join("restored");
     let kept = restored.join("runs").join("tiny-study");
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/keep-results.sh");
-    let status = std::process::Command::new("bash")
-        .args([
-            script.to_str().unwrap(),
-            root.to_str().unwrap(),
-            kept.to_str().unwrap(),
-        ])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    keep_results(&root, &kept);
     let checkpoint = kept.join("base-3-s1").join("checkpoints");
     assert!(
         !checkpoint.join("latest").exists(),

@@ -96,10 +96,13 @@ pub struct BcBench {
     pub json: bool,
 }
 
-/// `learner ARGS` (this binary) as a child process with warnings-only logs, its stdout piped and
-/// read back as lines, killed if dropped.
-pub(crate) fn learner_child(
-    args: &[&std::ffi::OsStr],
+/// `learner train --config CONFIG --runs-dir RUNS --listen 127.0.0.1:0 EXTRA…` (this binary) as a
+/// child process with warnings-only logs, its stdout piped and read back as lines, killed if
+/// dropped.
+pub(crate) fn train_child(
+    config: &std::path::Path,
+    runs: &std::path::Path,
+    extra: &[&str],
 ) -> Result<(
     tokio::process::Child,
     tokio::io::Lines<tokio::io::BufReader<tokio::process::ChildStdout>>,
@@ -107,7 +110,13 @@ pub(crate) fn learner_child(
     use anyhow::Context;
     use tokio::io::AsyncBufReadExt;
     let mut child = tokio::process::Command::new(std::env::current_exe()?)
-        .args(args)
+        .arg("train")
+        .arg("--config")
+        .arg(config)
+        .arg("--runs-dir")
+        .arg(runs)
+        .args(["--listen", "127.0.0.1:0"])
+        .args(extra)
         .env("RUST_LOG", "warn")
         .stdin(std::process::Stdio::null())
         .stdout(std::process::Stdio::piped())

@@ -59,17 +59,7 @@ async fn updates_per_s(
     std::fs::write(&config, bench_config(steps, deterministic))?;
     let runs = dir.join(format!("runs-{deterministic}-{actors}"));
     let actors = actors.to_string();
-    let (mut child, mut lines) = super::learner_child(&[
-        "train".as_ref(),
-        "--config".as_ref(),
-        config.as_os_str(),
-        "--runs-dir".as_ref(),
-        runs.as_os_str(),
-        "--listen".as_ref(),
-        "127.0.0.1:0".as_ref(),
-        "--local-actors".as_ref(),
-        actors.as_ref(),
-    ])?;
+    let (mut child, mut lines) = super::train_child(&config, &runs, &["--local-actors", &actors])?;
     let mut rate = None;
     while let Some(line) = lines.next_line().await? {
         if let Some(fields) = line.strip_prefix("run finished:") {

@@ -113,17 +113,7 @@ async fn start_learner(
     std::fs::write(&config, soak_config(args))?;
     let threads = args.threads.to_string();
     let runs = dir.join("runs");
-    let (child, mut lines) = super::learner_child(&[
-        "train".as_ref(),
-        "--config".as_ref(),
-        config.as_os_str(),
-        "--runs-dir".as_ref(),
-        runs.as_os_str(),
-        "--listen".as_ref(),
-        "127.0.0.1:0".as_ref(),
-        "--threads".as_ref(),
-        threads.as_ref(),
-    ])?;
+    let (child, mut lines) = super::train_child(&config, &runs, &["--threads", &threads])?;
     while let Some(line) = lines.next_line().await? {
         if let Some(addr) = line.strip_prefix("listening on ") {
             return Ok((child, format!("http://{}", addr.trim()), lines));
