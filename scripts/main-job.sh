@@ -12,4 +12,4 @@ if [ -d runs/quick ]; then
   rm -rf runs/quick
 fi
 target/release/learner train --local-actors 2 --listen 127.0.0.1:0
-echo "main job: artefacts in runs/quick/ (config.toml, demos/, pretrain_*.csv, metrics.csv, eval.csv, learning_curve.png, checkpoints/)"
+echo "main job: artefacts in runs/quick/ (config.toml, demos/, pretrain_*.csv, metrics.csv, training.csv, eval.csv, learning_curve.png, checkpoints/)"
