@@ -26,6 +26,7 @@ use anyhow::Context;
 use common::proto::Phase;
 
 use super::progress::KeptPolicy;
+use super::schedule::EpisodeSchedule;
 use super::training::Rates;
 use super::{Feed, Orchestrator, Phased};
 use crate::service::task_board::WorkItem;
@@ -66,12 +67,17 @@ impl Orchestrator {
         }
     }
 
+    /// The deterministic schedule (`None` in free mode).
+    fn schedule(&self) -> Option<&EpisodeSchedule> {
+        match &self.feed {
+            Feed::Scheduled(schedule) => Some(schedule),
+            Feed::Free(_) => None,
+        }
+    }
+
     /// Rounds in the replay buffers.
     fn rounds_taken(&self) -> u64 {
-        match &self.feed {
-            Feed::Scheduled(schedule) => schedule.taken(),
-            Feed::Free(_) => 0,
-        }
+        self.schedule().map_or(0, EpisodeSchedule::taken)
     }
 
     /// Which agents still collect: those below `total` steps.
@@ -84,10 +90,8 @@ impl Orchestrator {
 
     fn round_ready(&self, total: u64) -> bool {
         let collecting = self.collecting(total);
-        match &self.feed {
-            Feed::Scheduled(schedule) => schedule.round_ready(&collecting),
-            Feed::Free(_) => false,
-        }
+        self.schedule()
+            .is_some_and(|schedule| schedule.round_ready(&collecting))
     }
 
     /// Inserts the next round into the agents' buffers, in agent order.
@@ -122,7 +126,7 @@ impl Orchestrator {
 
     /// The schedule's staleness of the newest round in the buffers, in versions.
     pub(super) fn scheduled_staleness(&self) -> f64 {
-        let Feed::Scheduled(schedule) = &self.feed else {
+        let Some(schedule) = self.schedule() else {
             return 0.0;
         };
         match schedule.taken().checked_sub(1) {
@@ -138,7 +142,7 @@ impl Orchestrator {
         index: usize,
         dir: &Path,
     ) -> anyhow::Result<Vec<KeptPolicy>> {
-        let Feed::Scheduled(schedule) = &self.feed else {
+        let Some(schedule) = self.schedule() else {
             return Ok(Vec::new());
         };
         let kept = self.state.agents[index]
