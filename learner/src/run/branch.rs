@@ -175,8 +175,7 @@ fn resolve(from: &Path) -> anyhow::Result<(RunDir, PathBuf)> {
 /// The parent's config text with `sets` (`key=value`, dotted keys) applied and `name` set; a key
 /// that a branch cannot change is an error naming it.
 pub fn apply_sets(parent_toml: &str, name: &str, sets: &[String]) -> anyhow::Result<toml::Table> {
-    let parent: toml::Table =
-        toml::from_str(parent_toml).context("parsing the parent's config.toml")?;
+    let parent = parent_table(parent_toml)?;
     let mut table = parent.clone();
     for set in sets {
         let (key, value) = set
@@ -208,6 +207,14 @@ pub fn apply_sets(parent_toml: &str, name: &str, sets: &[String]) -> anyhow::Res
     }
     table.insert("name".into(), toml::Value::String(name.into()));
     Ok(table)
+}
+
+/// The parent's config as a table with every default filled in, so that a key a newer build
+/// added (absent from an older parent's file) compares equal to its default rather than as a
+/// change.
+fn parent_table(parent_toml: &str) -> anyhow::Result<toml::Table> {
+    let config = RunConfig::from_toml_str(parent_toml, "the parent's config.toml")?;
+    Ok(toml::Table::try_from(&config)?)
 }
 
 /// A `--set` value: TOML (`0.5`, `true`, `[1, 2]`, `"text"`), else the text as a string.
@@ -247,7 +254,7 @@ pub fn create(
 /// config) is replaced.
 pub fn create_planned(checkpoint: &Path, config: RunConfig, root: &Path) -> anyhow::Result<()> {
     let (parent, checkpoint) = resolve(checkpoint)?;
-    let parent_table: toml::Table = toml::from_str(&std::fs::read_to_string(parent.config())?)?;
+    let parent_table = parent_table(&std::fs::read_to_string(parent.config())?)?;
     let child_table = toml::Table::try_from(&config)?;
     if let Some((key, why)) = changed_fixed_key(&parent_table, &child_table) {
         bail!(
@@ -412,5 +419,14 @@ mod tests {
         let error = RunConfig::from_toml_str(&toml::to_string(&typo).unwrap(), "t").unwrap_err();
         assert!(format!("{error:#}").contains("bc_wieght"), "{error:#}");
         assert_eq!(parse_value("lut"), toml::Value::String("lut".into()));
+    }
+
+    #[test]
+    fn a_key_missing_from_an_older_parent_equals_its_default() {
+        // PARENT names no `sac.critic_layer_norm`: an older build's config.toml.
+        let same = apply_sets(PARENT, "q", &["sac.critic_layer_norm=false".into()]).unwrap();
+        assert_eq!(same["sac"]["critic_layer_norm"].as_bool(), Some(false));
+        let error = apply_sets(PARENT, "q", &["sac.critic_layer_norm=true".into()]).unwrap_err();
+        assert!(error.to_string().contains("sac.critic_layer_norm"), "{error}");
     }
 }
