@@ -10,7 +10,7 @@ use std::path::Path;
 use anyhow::Context;
 use clap::Args;
 
-use crate::run::config::RunConfig;
+use crate::records::config::RunConfig;
 
 /// Options of `learner bench schedule`.
 #[derive(Debug, Clone, Args)]

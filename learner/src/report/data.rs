@@ -12,10 +12,10 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use serde::Deserialize;
 
-use crate::run::config::RunConfig;
-use crate::run::dir::RunDir;
-use crate::run::series::RoundSeries;
-use crate::run::training_csv::TrainingRow;
+use crate::records::config::RunConfig;
+use crate::records::dir::RunDir;
+use crate::records::series::RoundSeries;
+use crate::records::training_csv::TrainingRow;
 use crate::study::config::{ReportConfig, StudyConfig};
 
 /// One row of `eval.csv`.

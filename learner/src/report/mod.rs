@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use crate::run::series::{EpisodeSeries, RoundSeries};
+use crate::records::series::{EpisodeSeries, RoundSeries};
 use data::{RunData, StudyData};
 use figures::case::{sac_title, CaseChoice};
 

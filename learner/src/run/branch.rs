@@ -20,10 +20,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
-use crate::run::branch_point::BranchPoint;
-use crate::run::config::RunConfig;
-use crate::run::dir::RunDir;
-use crate::trainer::orchestrator::progress::RunProgress;
+use crate::records::branch_point::BranchPoint;
+use crate::records::config::RunConfig;
+use crate::records::dir::RunDir;
+use crate::orchestrator::progress::RunProgress;
 
 /// Parts of a config (a key or a table: `env` covers `env.farm.nx`) that a branch keeps as its
 /// parent had them, with the reason.

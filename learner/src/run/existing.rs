@@ -5,8 +5,8 @@
 
 use std::path::PathBuf;
 
-use crate::run::config::RunConfig;
-use crate::study::plan::{run_state, RunState};
+use crate::records::config::RunConfig;
+use crate::run::run_state::{run_state, RunState};
 
 /// What `--resume-existing` does with the run the config names.
 #[derive(Debug, Clone, PartialEq, Eq)]

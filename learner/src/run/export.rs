@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use crate::run::dir::RunDir;
+use crate::records::dir::RunDir;
 
 /// Arguments of `learner export-policy`.
 #[derive(Debug, clap::Args)]

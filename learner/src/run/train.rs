@@ -14,8 +14,8 @@ use anyhow::Context;
 use common::auth::RequireToken;
 use common::shutdown::Shutdown;
 
-use crate::run::config::RunConfig;
-use crate::run::dir::RunDir;
+use crate::records::config::RunConfig;
+use crate::records::dir::RunDir;
 use crate::run::existing::{existing_run, Existing};
 use crate::run::local_actors::LocalActors;
 use crate::service::counters::RunCounters;
@@ -23,8 +23,8 @@ use crate::service::rate_limiter::RateLimiter;
 use crate::service::state::relay_shutdown;
 use crate::service::state::{RunDescription, SharedState};
 use crate::service::LearnerService;
-use crate::trainer::orchestrator::progress::RunProgress;
-use crate::trainer::orchestrator::{AgentSetup, Orchestrator, RunOutcome, Start};
+use crate::orchestrator::progress::RunProgress;
+use crate::orchestrator::{AgentSetup, Orchestrator, RunOutcome, Start};
 
 /// Arguments of `learner train`.
 #[derive(Debug, clap::Args)]
@@ -121,7 +121,7 @@ fn prepare(args: &TrainArgs) -> anyhow::Result<Vec<AgentSetup>> {
             .map(|folder| existing_agent(folder, true))
             .collect::<anyhow::Result<Vec<_>>>()?;
         let configs: Vec<RunConfig> = agents.iter().map(|a| a.config.clone()).collect();
-        crate::run::population::check(&configs)?;
+        crate::records::population::check(&configs)?;
         return Ok(agents);
     }
     if let Some(folder) = &args.resume {

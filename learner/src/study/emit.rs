@@ -14,7 +14,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use crate::run::config::RunConfig;
+use crate::records::config::RunConfig;
 use crate::study::plan::PlannedRun;
 
 /// What the emitted jobs run with.

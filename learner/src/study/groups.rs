@@ -1,12 +1,12 @@
 //! `learner study --population P`: the study's runs in groups of up to P that train as one
 //! population each (`learner train --population`, docs/training.md "Populations").
 //!
-//! Runs go together when they may (`crate::run::population`: they differ only in seed, arm label
+//! Runs go together when they may (`crate::records::population`: they differ only in seed, arm label
 //! and demonstration level) and stand at the same place: all fresh, or all resumed from
 //! checkpoints at one update count (the checkpoints a population wrote together). Groups keep
 //! the study's run order; a run that fits no open group starts a new one.
 
-use crate::run::population::shared_settings;
+use crate::records::population::shared_settings;
 use crate::study::runner::Launch;
 
 /// `launches` in groups of at most `population` (at least one) that can train together.
@@ -39,7 +39,7 @@ pub fn group(launches: Vec<Launch>, population: usize) -> Vec<Vec<Launch>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::config::RunConfig;
+    use crate::records::config::RunConfig;
     use crate::study::plan::PlannedRun;
 
     fn launch(name: &str, seed: u64, learning_rate: f64, resume: bool) -> Launch {

@@ -27,8 +27,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::run::config::RunConfig;
-use plan::RunState;
+use crate::records::config::RunConfig;
+use crate::run::run_state::{run_state, RunState};
 use runner::{ChildOptions, Launch, Work};
 
 /// Arguments of `learner study`.
@@ -133,7 +133,7 @@ pub async fn study(
         let dir = study_dir.join(&run.name);
         let total = run.config.schedule.total_env_steps;
         work.total_steps += total;
-        match plan::run_state(&dir, total)? {
+        match run_state(&dir, total)? {
             RunState::Finished => {
                 tracing::info!(run = %run.name, "finished already; skipped");
                 work.done_before += total;
@@ -141,7 +141,7 @@ pub async fn study(
             RunState::Interrupted { env_steps } => {
                 tracing::info!(run = %run.name, env_steps, "interrupted; resuming from its newest checkpoint");
                 work.done_before += env_steps;
-                let latest = crate::run::dir::RunDir::open(&dir)?
+                let latest = crate::records::dir::RunDir::open(&dir)?
                     .latest_checkpoint()?
                     .context("an interrupted run has a checkpoint")?;
                 launches.push(Launch {

@@ -3,7 +3,7 @@
 //! its index, `crate::trainer::seeds`, and the expert is the actors' own), as the arms of one seed
 //! do. A fresh run without demonstrations of its own takes a copy of such a sibling's finished set
 //! instead of collecting it again; the run then reuses it as it would reuse its own (see
-//! `collect_demonstrations` in `crate::trainer::orchestrator`). A fresh run whose sibling is
+//! `collect_demonstrations` in `crate::orchestrator`). A fresh run whose sibling is
 //! running and still collecting the set waits for it ([`collecting_sibling`]): the study starts
 //! another run meanwhile, so the same episodes are not simulated twice at the same time.
 
@@ -12,7 +12,7 @@ use std::path::Path;
 use anyhow::Context;
 use common::demos::DemoSet;
 
-use crate::run::config::RunConfig;
+use crate::records::config::RunConfig;
 use crate::study::plan::PlannedRun;
 
 /// Whether runs of `a` and `b` collect the same demonstrations.
@@ -88,7 +88,7 @@ fn holds_complete_set(study_dir: &Path, run: &str, wanted: u64) -> bool {
     file.is_file() && DemoSet::read(&file).is_ok_and(|set| set.episodes.len() as u64 >= wanted)
 }
 
-/// `<study>/<run>/demos/demos.bin` (as `crate::run::dir::RunDir::demos` names it).
+/// `<study>/<run>/demos/demos.bin` (as `crate::records::dir::RunDir::demos` names it).
 fn demos_file(study_dir: &Path, run: &str) -> std::path::PathBuf {
     study_dir.join(run).join("demos").join("demos.bin")
 }

@@ -1,7 +1,5 @@
 //! The trainer side of the learner: everything that turns data into a policy.
 //!
-//! * [`orchestrator`]: the phases of a run (demonstrations, pretraining, online SAC, snapshots,
-//!   evaluation) and the work it generates for actors.
 //! * [`sac`]: Soft Actor-Critic (networks, configuration, the update).
 //! * [`bc`]: behaviour-cloning pretraining of the policy and the critics.
 //! * [`finetune`]: options for the move from the pretrained agent to online SAC (all off by default).
@@ -12,7 +10,6 @@
 pub mod bc;
 pub mod checkpoint;
 pub mod finetune;
-pub mod orchestrator;
 pub mod replay;
 pub mod sac;
 pub mod seeds;

@@ -16,7 +16,7 @@ use super::{
     draw_legend, ensure_font, padded_range, plot_error, step_label, FONT, GREEDY_COLOUR,
     LEVEL_COLOURS, LUT_COLOUR,
 };
-use crate::run::series::EpisodeSeries;
+use crate::records::series::EpisodeSeries;
 
 /// Whose episodes a case figure shows.
 #[derive(Debug, Clone)]

@@ -9,8 +9,8 @@ use std::process::Command;
 
 use anyhow::{bail, Context};
 
-use crate::run::config::RunConfig;
-use crate::run::series::EpisodeSeries;
+use crate::records::config::RunConfig;
+use crate::records::series::EpisodeSeries;
 
 /// Writes the yaws of `episode` as the CSV `actor episode --replay` reads.
 pub fn write_yaw_csv(path: &Path, episode: &EpisodeSeries, turbines: usize) -> anyhow::Result<()> {

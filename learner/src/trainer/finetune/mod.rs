@@ -99,7 +99,7 @@ impl FineTuner {
 
     /// One online update of a population whose member p has the options `tuners[p]`: `batch`
     /// holds the members' rows member by member. The members share the options' schedule (the
-    /// population is built so: `crate::run::population`), so one plan serves them all; each
+    /// population is built so: `crate::records::population`), so one plan serves them all; each
     /// member's cloning term draws on its own demonstrations.
     ///
     /// # Panics

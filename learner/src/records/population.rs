@@ -3,7 +3,7 @@
 //! number of demonstration episodes), so that one update plan, one environment and one schedule
 //! serve them all (docs/training.md, "Populations").
 
-use crate::run::config::{RunConfig, ScheduleConfig};
+use crate::records::config::{RunConfig, ScheduleConfig};
 
 /// The settings a population's runs must share: `config` without its own parts.
 pub fn shared_settings(config: &RunConfig) -> RunConfig {

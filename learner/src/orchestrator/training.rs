@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 use common::proto::Phase;
 
 use super::{Feed, Orchestrator, Phased};
-use crate::run::dir::RunDir;
-use crate::run::metrics_csv::MetricsRow;
+use crate::records::dir::RunDir;
+use crate::records::metrics_csv::MetricsRow;
 use crate::service::task_board::WorkItem;
 use common::transitions::Transitions;
 
@@ -296,5 +296,5 @@ impl Orchestrator {
 /// Draws `learning_curve.png`: mean evaluation gain of the policy per snapshot, with each
 /// reference controller's mean as a horizontal line.
 pub fn plot_learning_curve(run: &RunDir) -> anyhow::Result<()> {
-    crate::run::plots::learning_curve(&run.csv("eval.csv"), &run.learning_curve())
+    crate::orchestrator::learning_curve::learning_curve(&run.csv("eval.csv"), &run.learning_curve())
 }

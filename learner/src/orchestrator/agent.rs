@@ -3,11 +3,11 @@
 //! checkpoints, its replay buffer, its counters and its fine-tuning options. Its networks are one
 //! member of the orchestrator's [`Sac`]; a single-agent run is a population of one.
 
-use crate::run::config::RunConfig;
-use crate::run::dir::{CsvLog, RunDir};
-use crate::run::eval_csv::EvalRow;
-use crate::run::metrics_csv::MetricsRow;
-use crate::run::training_csv::TrainingRow;
+use crate::records::config::RunConfig;
+use crate::records::dir::{CsvLog, RunDir};
+use crate::records::eval_csv::EvalRow;
+use crate::records::metrics_csv::MetricsRow;
+use crate::records::training_csv::TrainingRow;
 use crate::service::task_board::AgentTag;
 use crate::service::validation::Dimensions;
 use crate::trainer::finetune::FineTuner;

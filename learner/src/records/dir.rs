@@ -6,9 +6,9 @@
 //! | `demos/demos.bin` | the expert demonstrations (`common::demos` format) |
 //! | `pretrain_policy.csv`, `pretrain_critic.csv` | BC loss curves: epoch, train, validation |
 //! | `metrics.csv` | online training: updates, env steps, losses, α, staleness, rates |
-//! | `training.csv` | one row per training episode: its mean reward and the mean reward of all online steps so far (`crate::run::training_csv`) |
+//! | `training.csv` | one row per training episode: its mean reward and the mean reward of all online steps so far (`crate::records::training_csv`) |
 //! | `eval.csv` | one row per evaluation episode: snapshot, controller, case, gain % (written when the round completes) |
-//! | `evaluation/step_<N>.series` | per-step farm powers and yaws of every episode of the round at step N (`crate::run::series`) |
+//! | `evaluation/step_<N>.series` | per-step farm powers and yaws of every episode of the round at step N (`crate::records::series`) |
 //! | `learning_curve.png` | mean evaluation gain per snapshot, with the reference controllers |
 //! | `checkpoints/step_<N>/` | learner checkpoint + `run_state.toml`; `checkpoints/latest` names the newest (step 0: after pretraining) |
 
@@ -164,7 +164,7 @@ impl<R: Serialize + Default> CsvLog<R> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::pretrain_csv::PretrainRow;
+    use crate::records::pretrain_csv::PretrainRow;
 
     #[test]
     fn latest_checkpoint_follows_the_marker() {

@@ -1,5 +1,5 @@
 //! Evaluation rounds: the grid's cases as tasks, and their results as rows of `eval.csv` and a
-//! series file (`crate::run::series`).
+//! series file (`crate::records::series`).
 //!
 //! A case's gain is the paper's metric for one episode: the mean over its agent steps of
 //! `100 (P_farm / P_baseline − 1)`, with the baseline farm (zero yaw, the paper's Greedy) simulated
@@ -14,9 +14,9 @@ use std::path::Path;
 use common::controller::{evaluate_task, evaluated_controller, ControllerKind};
 use common::proto::{task, EpisodeReport, Evaluate};
 
-use crate::run::dir::CsvLog;
-use crate::run::eval_csv::EvalRow;
-use crate::run::series::{EpisodeMeta, EpisodeSeries, RoundSeries};
+use crate::records::dir::CsvLog;
+use crate::records::eval_csv::EvalRow;
+use crate::records::series::{EpisodeMeta, EpisodeSeries, RoundSeries};
 use crate::service::task_board::{AgentTag, WorkItem};
 
 /// Mean % gain over the steps of one evaluation episode.

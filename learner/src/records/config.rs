@@ -76,7 +76,7 @@ pub struct RunConfig {
     /// Where a branched run started (`learner train --branch-from`, `crate::run::branch`); not
     /// set for a run that started from the beginning.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub branch: Option<crate::run::branch_point::BranchPoint>,
+    pub branch: Option<crate::records::branch_point::BranchPoint>,
 }
 
 fn default_seed() -> u64 {

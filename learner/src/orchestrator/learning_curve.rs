@@ -1,5 +1,5 @@
-//! Figures of a run, drawn with plotters into PNG files; text uses the font shipped in
-//! [`common::fonts`] (registered by `crate::report::figures::ensure_font`).
+//! The learning-curve figure of a run, redrawn after every evaluation round; text uses the font
+//! shipped in [`common::fonts`] (registered by `crate::report::figures::ensure_font`).
 //!
 //! * the learning curve: mean evaluation gain (%) of the policy over the evaluation grid at each
 //!   snapshot (the paper's heat-map row for one pretraining level), with every reference
@@ -14,7 +14,7 @@ use common::fonts::SANS_SERIF;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
-use crate::run::eval_csv::EvalRow;
+use crate::records::eval_csv::EvalRow;
 
 /// Mean gain per (controller, snapshot step) from an `eval.csv`.
 pub fn mean_gains(eval_csv: &Path) -> anyhow::Result<BTreeMap<String, BTreeMap<u64, f64>>> {
@@ -162,7 +162,7 @@ mod tests {
             gain_pct,
             ..EvalRow::default()
         };
-        let mut log = crate::run::dir::CsvLog::append(&csv).unwrap();
+        let mut log = crate::records::dir::CsvLog::append(&csv).unwrap();
         for r in [
             row(0, "policy", -2.0),
             row(0, "policy", -4.0),

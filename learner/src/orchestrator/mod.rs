@@ -43,6 +43,7 @@ pub mod collection;
 mod deterministic;
 mod dispatch;
 pub mod evaluation;
+pub mod learning_curve;
 mod finetuning;
 pub mod progress;
 pub mod schedule;
@@ -58,8 +59,8 @@ use common::demos::DemoSet;
 use common::proto::{task, Phase};
 use common::shutdown::Shutdown;
 
-use crate::run::dir::CsvLog;
-use crate::run::pretrain_csv::PretrainRow;
+use crate::records::dir::CsvLog;
+use crate::records::pretrain_csv::PretrainRow;
 use crate::service::state::{EventInbox, SharedState};
 use crate::service::task_board::WorkItem;
 use crate::trainer::sac::Sac;
@@ -118,7 +119,7 @@ pub struct Orchestrator {
 impl Orchestrator {
     /// An orchestrator for the agents in `setups` (one per agent lane of `state`), fed by
     /// `inbox`, stopping when `shutdown` is raised. The agents of a population must share every
-    /// setting but their names, seeds and demonstrations (`crate::run::population`) and start
+    /// setting but their names, seeds and demonstrations (`crate::records::population`) and start
     /// together: all fresh, or all from checkpoints written together.
     pub fn new(
         setups: Vec<AgentSetup>,

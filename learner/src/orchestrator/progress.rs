@@ -13,7 +13,7 @@ use std::path::Path;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use crate::run::config::ScheduleConfig;
+use crate::records::config::ScheduleConfig;
 
 /// Training episodes whose mean reward the metrics average.
 const RECENT_EPISODES: usize = 20;
@@ -58,7 +58,7 @@ pub struct RunProgress {
     pub kept_policies: Vec<KeptPolicy>,
     /// Set in the checkpoint a branched run started from: the parent and the branch point.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub branched_from: Option<crate::run::branch_point::BranchPoint>,
+    pub branched_from: Option<crate::records::branch_point::BranchPoint>,
 }
 
 /// A policy version kept in a checkpoint folder.

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use super::collection::Collector;
 use super::{Feed, Halt, Orchestrator, Phased};
-use crate::run::training_csv::TrainingRow;
+use crate::records::training_csv::TrainingRow;
 use crate::service::state::{CompletedEpisode, RunEvent};
 
 impl Orchestrator {
