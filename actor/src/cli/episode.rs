@@ -186,10 +186,14 @@ struct Report {
 /// The controller `args` asks for.
 fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box<dyn Controller>> {
     Ok(match args.controller {
-        ControllerKind::Greedy | ControllerKind::Expert => {
-            reference_controller(args.controller, env, args.ws, args.wd)
-                .expect("greedy and expert are reference controllers")
-        }
+        ControllerKind::Greedy | ControllerKind::Expert => reference_controller(
+            args.controller,
+            env.layout(),
+            env.turbine(),
+            args.ws,
+            args.wd,
+        )
+        .expect("greedy and expert are reference controllers"),
         ControllerKind::Constant => {
             let yaw = args
                 .yaw
@@ -206,8 +210,14 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 let ti = table.grid.ti;
                 Box::new(LutController::new(Arc::new(table), DEFAULT_RHO, ti))
             }
-            None => reference_controller(ControllerKind::Lut, env, args.ws, args.wd)
-                .expect("lut is a reference controller"),
+            None => reference_controller(
+                ControllerKind::Lut,
+                env.layout(),
+                env.turbine(),
+                args.ws,
+                args.wd,
+            )
+            .expect("lut is a reference controller"),
         },
         ControllerKind::Policy => {
             let path = args

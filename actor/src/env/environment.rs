@@ -23,6 +23,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::conditions::{Conditions, EpisodeLength};
+use super::controllers::Measurements;
 use super::error::EnvError;
 use super::history::{History, SubstepAverager};
 use super::inflow_source::InflowSource;
@@ -58,19 +59,6 @@ pub struct StepResult {
     pub truncated: bool,
     /// Powers and yaws of the step.
     pub info: StepInfo,
-}
-
-/// The measured quantities a controller may use, latest env-step values (unscaled).
-#[derive(Debug, Clone, Copy)]
-pub struct Measurements<'a> {
-    /// The current observation.
-    pub obs: &'a [f32],
-    /// Agent yaws, degrees.
-    pub yaw_deg: &'a [f64],
-    /// Latest env-step measured wind speed per turbine, m/s.
-    pub ws_ms: &'a [f64],
-    /// Latest env-step measured wind direction per turbine, degrees.
-    pub wd_deg: &'a [f64],
 }
 
 /// The state of the running episode: both farms, the histories and the latest outputs.

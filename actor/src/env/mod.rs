@@ -12,6 +12,12 @@
 //! * [`plot`]: the episode figure (farm power gain and yaws over time).
 //! * [`progress_bar`]: the physics' progress reports shown as terminal progress bars.
 //!
+//! The modules form a downward chain: [`conditions`], [`history`] and [`progress_bar`] at the
+//! bottom; [`controllers`] on them (with their own [`controllers::Measurements`] and
+//! [`controllers::ControllerError`], never naming the environment); [`error`] above the
+//! controllers (its [`EnvError`] wraps a controller's error); [`inflow_source`] and
+//! [`environment`] above that; [`runner`] and [`plot`] on top.
+//!
 //! ```no_run
 //! use std::sync::Arc;
 //! use actor::env::{conditions, UniformSource, WindFarmEnv};
@@ -37,7 +43,8 @@ pub mod progress_bar;
 pub mod runner;
 
 pub use conditions::{BoxRef, Conditions, EpisodeLength, EvalCase};
-pub use environment::{Measurements, StepInfo, StepResult, WindFarmEnv};
+pub use controllers::Measurements;
+pub use environment::{StepInfo, StepResult, WindFarmEnv};
 pub use error::EnvError;
 pub use inflow_source::{
     EpisodeInflow, InflowSource, LibrarySource, MannSource, UniformSource, WhiteNoiseSource,

@@ -130,9 +130,14 @@ impl HostedEnv {
             .expect("checked: in an episode")
             .clone();
         if self.controller.as_ref().map(|c| c.kind()) != Some(kind) {
-            let mut controller =
-                reference_controller(kind, &self.env, conditions.ws_ms, conditions.wd_deg)
-                    .ok_or_else(|| not_a_reference(kind))?;
+            let mut controller = reference_controller(
+                kind,
+                self.env.layout(),
+                self.env.turbine(),
+                conditions.ws_ms,
+                conditions.wd_deg,
+            )
+            .ok_or_else(|| not_a_reference(kind))?;
             controller
                 .begin_episode(&EpisodeStart {
                     config: self.env.config(),

@@ -1,8 +1,7 @@
 //! The simplest controllers: hold the yaws (greedy), track a constant yaw vector, or replay a
 //! recorded yaw trajectory.
 
-use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart};
-use crate::env::environment::Measurements;
+use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart, Measurements};
 
 /// Action 0 on every turbine: the yaws stay where they are.
 #[derive(Debug, Clone, Copy, Default)]

@@ -8,8 +8,10 @@
 
 use std::sync::Arc;
 
-use super::{track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart, YawSetpoints};
-use crate::env::environment::Measurements;
+use super::{
+    track_yaws, Controller, ControllerError, ControllerKind, EpisodeStart, Measurements,
+    YawSetpoints,
+};
 use crate::physics::layout::Layout;
 use crate::physics::lut::YawLut;
 

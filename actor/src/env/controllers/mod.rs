@@ -1,9 +1,9 @@
 //! Yaw controllers behind one trait, for the environment loop and the actors (docs/environment.md,
 //! "Controllers").
 //!
-//! Every controller turns the latest [`Measurements`] into an action in `[−1, 1]^N` (±1 = ±γ_max per
-//! step). Those that steer towards target yaws `γ*` use the expert mapping
-//! `a_i = clip((γ*_i − γ_i)/γ_max, −1, 1)` ([`track_yaws`]).
+//! Every controller turns the latest [`Measurements`] ([`measurements`]) into an action in
+//! `[−1, 1]^N` (±1 = ±γ_max per step). Those that steer towards target yaws `γ*` use the expert
+//! mapping `a_i = clip((γ*_i − γ_i)/γ_max, −1, 1)` ([`track_yaws`]).
 //!
 //! * [`fixed::Greedy`]: always 0 (hold the yaws).
 //! * [`fixed::ConstantYaw`]: track one fixed yaw vector.
@@ -15,6 +15,10 @@
 //! * [`reference`]: greedy, LUT and expert built alike wherever they run (`actor episode`, the
 //!   environment service).
 //!
+//! The controllers sit below the environment: they see it only through [`Measurements`] and
+//! [`EpisodeStart`] (config, layout, conditions), never as a `WindFarmEnv`, and their errors are
+//! [`ControllerError`]s, which the environment's error wraps.
+//!
 //! Which controller a value is: [`ControllerKind`] ([`Controller::kind`]), the one name for configs,
 //! files and the wire.
 
@@ -22,13 +26,13 @@ pub mod error;
 pub mod expert;
 pub mod fixed;
 pub mod lut;
+pub mod measurements;
 pub mod policy;
 pub mod reference;
 
 use common::env_config::EnvConfig;
 
 use crate::env::conditions::Conditions;
-use crate::env::environment::Measurements;
 use crate::physics::layout::Layout;
 
 pub use common::controller::ControllerKind;
@@ -36,6 +40,7 @@ pub use error::ControllerError;
 pub use expert::{ExpertController, SerialRefineSetpoints};
 pub use fixed::{ConstantYaw, Greedy, YawReplay};
 pub use lut::LutController;
+pub use measurements::Measurements;
 pub use policy::PolicyController;
 
 /// What a controller learns at the start of an episode.

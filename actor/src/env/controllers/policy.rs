@@ -12,8 +12,7 @@ use common::policy::MlpPolicy;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Controller, ControllerError, ControllerKind, EpisodeStart};
-use crate::env::environment::Measurements;
+use super::{Controller, ControllerError, ControllerKind, EpisodeStart, Measurements};
 
 /// A policy network driving the yaws.
 #[derive(Debug, Clone)]

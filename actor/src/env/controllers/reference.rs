@@ -9,16 +9,18 @@ use std::sync::Arc;
 use super::{
     lut, Controller, ControllerKind, ExpertController, Greedy, LutController, SerialRefineSetpoints,
 };
-use crate::env::WindFarmEnv;
+use crate::physics::layout::Layout;
 use crate::physics::lut::{Axis, LutGrid, YawLut};
 use crate::physics::optimize;
+use crate::physics::turbine::Turbine;
 
-/// The reference controller `kind` for `env`, the LUT built around `(ws_ms, wd_deg)` (tens of
-/// milliseconds); `None` for a controller that needs more than the environment (policy, constant,
-/// replay).
+/// The reference controller `kind` for the farm `layout` of `turbine`s (an environment's
+/// `layout()` and `turbine()`), the LUT built around `(ws_ms, wd_deg)` (tens of milliseconds);
+/// `None` for a controller that needs more than the farm (policy, constant, replay).
 pub fn reference_controller(
     kind: ControllerKind,
-    env: &WindFarmEnv,
+    layout: &Layout,
+    turbine: &Turbine,
     ws_ms: f64,
     wd_deg: f64,
 ) -> Option<Box<dyn Controller>> {
@@ -27,12 +29,12 @@ pub fn reference_controller(
         ControllerKind::Expert => {
             Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
                 expert: optimize::SteadyExpert::default(),
-                layout: env.layout().clone(),
-                turbine: env.turbine().clone(),
+                layout: layout.clone(),
+                turbine: turbine.clone(),
             })))
         }
         ControllerKind::Lut => {
-            let table = local_lut(env, ws_ms, wd_deg);
+            let table = local_lut(layout, turbine, ws_ms, wd_deg);
             let ti = table.grid.ti;
             Box::new(LutController::new(Arc::new(table), lut::DEFAULT_RHO, ti))
         }
@@ -40,9 +42,9 @@ pub fn reference_controller(
     })
 }
 
-/// A look-up table around `(ws, wd)`: speeds ±3 m/s (within 4–25), directions ±15°, 1 m/s and 1°
-/// steps, TI 0.05.
-pub fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
+/// A look-up table for the farm `layout` of `turbine`s around `(ws, wd)`: speeds ±3 m/s (within
+/// 4–25), directions ±15°, 1 m/s and 1° steps, TI 0.05.
+pub fn local_lut(layout: &Layout, turbine: &Turbine, ws_ms: f64, wd_deg: f64) -> YawLut {
     let ws_start = (ws_ms.floor() - 3.0).max(4.0);
     let grid = LutGrid {
         ws_ms: Axis {
@@ -58,26 +60,19 @@ pub fn local_lut(env: &WindFarmEnv, ws_ms: f64, wd_deg: f64) -> YawLut {
         ti: 0.05,
     };
     let expert = optimize::SteadyExpert::default();
-    crate::env::progress_bar::build_lut(grid, env.layout(), env.turbine(), &expert)
+    crate::env::progress_bar::build_lut(grid, layout, turbine, &expert)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::UniformSource;
-    use crate::physics::dwm::DwmConfig;
-    use common::env_config::EnvConfig;
 
     #[test]
     fn exactly_the_references_are_built() {
-        let env = WindFarmEnv::new(
-            EnvConfig::default(),
-            DwmConfig::default(),
-            Arc::new(UniformSource),
-        )
-        .unwrap();
+        let turbine = Turbine::dtu10mw();
+        let layout = Layout::paper_2x2(turbine.diameter_m);
         for kind in ControllerKind::ALL {
-            let built = reference_controller(kind, &env, 10.0, 270.0);
+            let built = reference_controller(kind, &layout, &turbine, 10.0, 270.0);
             assert_eq!(
                 built.map(|c| c.kind()),
                 ControllerKind::REFERENCES.contains(&kind).then_some(kind)
