@@ -20,6 +20,5 @@
 pub mod cli;
 pub mod env;
 pub mod env_service;
-pub mod figure_font;
 pub mod physics;
 pub mod worker;

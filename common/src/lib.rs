@@ -10,7 +10,8 @@
 //! * [`transitions`]: transition columns `(s, a, r, s', terminal, truncated)`, the one form of
 //!   transitions everywhere, and their conversion to and from the wire's `TransitionBatch`.
 //! * [`demos`]: the demonstration dataset format the environment writes and behaviour cloning reads.
-//! * [`fonts`]: the font shipped for figures (DejaVu Sans).
+//! * [`fonts`]: the font shipped for figures (DejaVu Sans), registered with plotters under the
+//!   optional `plotters` feature.
 //! * [`csv_rows`]: CSV files as rows of serde structs (headers from the row type, `#` metadata).
 //! * [`auth`]: the optional bearer token; [`tls`]: TLS certificates and CAs for the gRPC API.
 //! * [`shutdown`]: the stop flag every long-running part listens to, stop signals, child signals.

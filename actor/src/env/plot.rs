@@ -5,10 +5,10 @@
 
 use std::path::Path;
 
+use common::fonts::{register_with_plotters, SANS_SERIF};
 use plotters::prelude::*;
 
 use super::error::EnvError;
-use crate::figure_font::{register_font, FONT as SANS_SERIF};
 
 /// The time series the figure shows.
 #[derive(Debug, Clone, Default)]
@@ -38,11 +38,11 @@ fn padded_range<'a>(values: impl Iterator<Item = &'a f64>, min_span: f64) -> (f6
 
 /// Draws `series` into a PNG at `path` with the caption `title`.
 pub fn plot_episode(path: &Path, title: &str, series: &EpisodeSeries) -> Result<(), EnvError> {
-    register_font();
     let err = |reason: String| EnvError::Plot {
         path: path.to_path_buf(),
         reason,
     };
+    register_with_plotters().map_err(|e| err(e.to_string()))?;
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let root = root

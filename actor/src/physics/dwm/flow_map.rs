@@ -6,7 +6,7 @@
 //! both axes in rotor diameters from the first rotor. A rotor of yaw γ faces `(−cos γ, −sin γ)`
 //! upwind, so its disc is the segment `hub ± R (−sin γ, cos γ)`, labelled with its index and yaw.
 //! Colours run from dark blue (slow) to yellow (free stream) over `[0.3 U, 1.1 U]`, with a colour
-//! bar in m/s; text uses the shipped font (`crate::figure_font`).
+//! bar in m/s; text uses the shipped font (`common::fonts`).
 
 use std::path::Path;
 
@@ -79,8 +79,8 @@ impl FlowMap {
             path: path.to_path_buf(),
             reason: e.to_string(),
         };
-        crate::figure_font::register_font();
-        let font = crate::figure_font::FONT;
+        common::fonts::register_with_plotters().map_err(|e| drawing(&e))?;
+        let font = common::fonts::SANS_SERIF;
         let scale = pixels_per_cell.max(1);
         let (map_w, map_h) = (nx as u32 * scale, ny as u32 * scale);
         let (left, bottom, top, bar) = (70, 55, 40, 110);
@@ -167,7 +167,7 @@ fn draw_colour_bar<DB: DrawingBackend>(
     top: u32,
     height: u32,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let font = crate::figure_font::FONT;
+    let font = common::fonts::SANS_SERIF;
     let (x0, x1) = (5, 25);
     let rows = height.max(1);
     for r in 0..rows {
