@@ -9,10 +9,10 @@ use common::env_config::EnvConfig;
 use common::shutdown::{Shutdown, StopSignals};
 use learner::service::counters::RunCounters;
 use learner::service::rate_limiter::RateLimiter;
-use learner::service::server;
-use learner::service::state::relay_shutdown;
 use learner::service::state::{RunDescription, SharedState};
-use learner::service::LearnerService;
+use learner::service::{self, ServiceOptions};
+use learner::study::StudyOutcome;
+use learner::trainer::sac::SacConfig;
 
 /// Command line of the `learner` binary.
 #[derive(Debug, Parser)]
@@ -36,7 +36,7 @@ enum Command {
         listen: SocketAddr,
         /// TLS certificate and key (plaintext without).
         #[command(flatten)]
-        tls: server::ServerTlsArgs,
+        tls: service::server::ServerTlsArgs,
     },
     /// Run a training run: demonstrations, pretraining, online SAC, snapshots and evaluation.
     Train(learner::run::train::TrainArgs),
@@ -68,36 +68,38 @@ async fn main() -> anyhow::Result<()> {
     match command {
         Command::Train(args) => learner::run::train::train(args, shutdown).await?,
         Command::Study(args) => {
-            learner::study::study(args, async move { shutdown.requested().await }).await?
+            let outcome = learner::study::study(args, async move { shutdown.requested().await });
+            if let StudyOutcome::Finished(dir) = outcome.await? {
+                let written = learner::report::write_report(&dir, &dir)?;
+                println!("study finished: report in {}", written.display());
+            }
         }
         Command::Report(args) => learner::report::run(&args)?,
         Command::ExportPolicy(args) => learner::run::export::run(&args)?,
         Command::Serve { listen, tls } => {
-            let tls = tls.config()?;
-            let (listener, bound) = server::bind(listen).await?;
-            // The exact line tests and scripts parse to find the port.
-            println!("listening on {bound}");
-            tracing::info!(%bound, "learner serving");
+            let options = ServiceOptions {
+                listen,
+                auth: common::auth::RequireToken::from_env()?,
+                tls: tls.config()?,
+                metrics_listen: None,
+            };
             let run = RunDescription::new(
                 &EnvConfig::default(),
                 "idle".into(),
                 0,
                 Duration::from_secs(30),
             );
-            let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
+            let limiter = Arc::new(RateLimiter::new(
+                SacConfig::default().update_schedule(),
+                &Default::default(),
+            ));
             let (state, inbox) = SharedState::new(run, RunCounters::new(), vec![limiter]);
-            let auth = common::auth::RequireToken::from_env()?;
-            tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
             let leases = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());
-            let stop = shutdown.clone();
-            let served = server::serve(
-                listener,
-                LearnerService::new(state),
-                auth,
-                tls,
-                async move { stop.requested().await },
-            )
-            .await;
+            let service = service::start(state, options, &shutdown).await?;
+            // The exact line tests and scripts parse to find the port.
+            println!("listening on {}", service.addr);
+            tracing::info!(bound = %service.addr, "learner serving");
+            let served = service.finished().await;
             // Also when serving failed: the lease thread must end for the process to exit.
             shutdown.request();
             leases.await?;

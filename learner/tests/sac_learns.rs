@@ -113,7 +113,7 @@ fn sac_learns_to_reach_a_random_goal() {
             StepEnd::time_limit(truncated),
         );
         replay.insert(&transition).unwrap();
-        while sac.updates_done < config.updates_due(replay.inserted()) {
+        while sac.updates_done < config.update_schedule().updates_due(replay.inserted()) {
             let batch = replay
                 .sample(config.batch_size)
                 .expect("learning starts after a full batch");

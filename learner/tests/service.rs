@@ -13,13 +13,14 @@ use common::proto::{
     next_task_reply, task, ActRequest, Capabilities, Controller, EpisodeReport, NextTaskRequest,
     RegisterRequest, StatusRequest, TransitionBatch, WatchWeightsRequest,
 };
+use common::shutdown::Shutdown;
 use learner::service::counters::RunCounters;
 use learner::service::rate_limiter::RateLimiter;
-use learner::service::server;
 use learner::service::state::{CompletedEpisode, RunDescription, SharedState};
 use learner::service::state::{EventInbox, RunEvent};
 use learner::service::task_board::{AgentTag, WorkItem};
-use learner::service::{LearnerService, PROTOCOL_VERSION};
+use learner::service::{Handle, ServiceOptions, PROTOCOL_VERSION};
+use learner::trainer::sac::SacConfig;
 use tokio_stream::StreamExt;
 use tonic::transport::Channel;
 
@@ -28,7 +29,8 @@ struct Harness {
     /// Every event the service sent, in order (lease expiry is driven on the way).
     events: Receiver<RunEvent>,
     client: LearnerClient<Channel>,
-    stop: Option<tokio::sync::oneshot::Sender<()>>,
+    /// The running service; dropping it stops the server.
+    _service: Handle,
 }
 
 /// Stands in for the orchestrator: waits on the inbox (which expires leases at their deadlines)
@@ -67,39 +69,33 @@ async fn start_population(lease: Duration, agents: usize) -> Harness {
     let env = EnvConfig::default();
     let run = RunDescription::new(&env, "test".into(), 7, lease);
     let limiters = (0..agents)
-        .map(|_| Arc::new(RateLimiter::new(&Default::default(), &Default::default())))
+        .map(|_| {
+            Arc::new(RateLimiter::new(
+                SacConfig::default().update_schedule(),
+                &Default::default(),
+            ))
+        })
         .collect();
     let (state, inbox) = SharedState::new(run, RunCounters::new(), limiters);
     let events = relay_events(inbox);
-    let (listener, addr) = server::bind("127.0.0.1:0".parse().unwrap()).await.unwrap();
-    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let service = LearnerService::new(state.clone());
-    tokio::spawn(server::serve(
-        listener,
-        service,
-        Default::default(),
-        None,
-        async {
-            let _ = stopped.await;
-        },
-    ));
-    let client = LearnerClient::connect(format!("http://{addr}"))
+    let service =
+        learner::service::start(state.clone(), ServiceOptions::loopback(), &Shutdown::new())
+            .await
+            .unwrap();
+    let client = LearnerClient::connect(format!("http://{}", service.addr))
         .await
         .unwrap();
     Harness {
         state,
         events,
         client,
-        stop: Some(stop),
+        _service: service,
     }
 }
 
 impl Drop for Harness {
     fn drop(&mut self) {
         self.state.send_event(RunEvent::ShutdownRequested);
-        if let Some(stop) = self.stop.take() {
-            let _ = stop.send(());
-        }
     }
 }
 

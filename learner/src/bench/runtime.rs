@@ -26,7 +26,9 @@ use crate::service::rate_limiter::RateLimiter;
 use crate::service::state::RunEvent;
 use crate::service::state::{RunDescription, SharedState};
 use crate::service::task_board::{AgentTag, WorkItem};
-use crate::service::{LearnerService, PROTOCOL_VERSION};
+use crate::service::{Handle, ServiceOptions, PROTOCOL_VERSION};
+use crate::trainer::sac::SacConfig;
+use common::shutdown::Shutdown;
 
 /// Options of `learner bench ingest`.
 #[derive(Debug, Clone, Args)]
@@ -67,6 +69,7 @@ pub struct FanoutBench {
 struct BenchServer {
     state: Arc<SharedState>,
     endpoint: String,
+    service: Handle,
     inbox_thread: tokio::task::JoinHandle<()>,
 }
 
@@ -74,26 +77,26 @@ impl BenchServer {
     async fn start() -> anyhow::Result<Self> {
         let env = EnvConfig::default();
         let run = RunDescription::new(&env, "bench".into(), 0, Duration::from_secs(600));
-        let limiter = Arc::new(RateLimiter::new(&Default::default(), &Default::default()));
-        let (state, inbox) = SharedState::new(run, RunCounters::new(), vec![limiter]);
-        let (listener, addr) = crate::service::server::bind("127.0.0.1:0".parse()?).await?;
-        tokio::spawn(crate::service::server::serve(
-            listener,
-            LearnerService::new(state.clone()),
-            Default::default(),
-            None,
-            std::future::pending(),
+        let limiter = Arc::new(RateLimiter::new(
+            SacConfig::default().update_schedule(),
+            &Default::default(),
         ));
+        let (state, inbox) = SharedState::new(run, RunCounters::new(), vec![limiter]);
+        let service =
+            crate::service::start(state.clone(), ServiceOptions::loopback(), &Shutdown::new())
+                .await?;
         let inbox_thread = tokio::task::spawn_blocking(move || inbox.expire_until_shutdown());
         Ok(Self {
             state,
-            endpoint: format!("http://{addr}"),
+            endpoint: format!("http://{}", service.addr),
+            service,
             inbox_thread,
         })
     }
 
-    /// Ends the inbox thread (the server task ends with the runtime).
+    /// Stops the server and ends the inbox thread.
     async fn close(self) -> anyhow::Result<()> {
+        self.service.stop().await?;
         self.state.send_event(RunEvent::ShutdownRequested);
         self.inbox_thread.await.context("bench inbox thread")
     }

@@ -131,7 +131,10 @@ mod tests {
             gradient_steps_per_insert: 1.0,
             ..SacConfig::default()
         };
-        RateLimiter::new(&sac, &RateLimiterConfig { tolerance_updates })
+        RateLimiter::new(
+            sac.update_schedule(),
+            &RateLimiterConfig { tolerance_updates },
+        )
     }
 
     fn tag(index: u32, run_seed: u64) -> AgentTag {

@@ -152,7 +152,12 @@ impl Orchestrator {
             Feed::Scheduled(_) => self
                 .agents
                 .iter()
-                .map(|a| a.config.sac.updates_due(a.progress.env_steps))
+                .map(|a| {
+                    a.config
+                        .sac
+                        .update_schedule()
+                        .updates_due(a.progress.env_steps)
+                })
                 .min()
                 .map(|target| target.saturating_sub(self.sac.updates_done)),
         };

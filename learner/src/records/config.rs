@@ -11,9 +11,9 @@
 //! [rate_limiter]          # learner::service::rate_limiter::RateLimiterConfig
 //! [schedule]              # phases: demonstrations, step budget, snapshots, evaluation
 //! [service]               # where the learner listens, task leases
-//! [study]                 # only for `learner study`: levels × seeds, report settings
 //! ```
-//! Unknown keys are errors, and every error names the file and the field.
+//! A study file adds a `[study]` table (`learner study`, `crate::study::file`); a run config
+//! refuses it. Unknown keys are errors, and every error names the file and the field.
 
 use std::path::Path;
 
@@ -70,9 +70,6 @@ pub struct RunConfig {
     /// labels the run's results. Default empty: no arm.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub arm: String,
-    /// The study this config describes (`learner study`); ignored by `learner train`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub study: Option<crate::study::config::StudyConfig>,
     /// Where a branched run started (`learner train --branch-from`, `crate::run::branch`); not
     /// set for a run that started from the beginning.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -304,11 +301,6 @@ impl RunConfig {
         self.finetune
             .validate()
             .map_err(|(name, reason)| field(&name, &reason))?;
-        if let Some(study) = &self.study {
-            study
-                .validate()
-                .map_err(|(name, reason)| field(&name, &reason))?;
-        }
         Ok(())
     }
 }

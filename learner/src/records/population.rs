@@ -11,7 +11,6 @@ pub fn shared_settings(config: &RunConfig) -> RunConfig {
     shared.name = String::new();
     shared.seed = 0;
     shared.arm = String::new();
-    shared.study = None;
     shared.schedule = ScheduleConfig {
         demo_episodes: u64::from(
             needs_demos_in_every_member(config) && config.schedule.demo_episodes > 0,

@@ -17,6 +17,7 @@ use crate::records::dir::RunDir;
 use crate::records::series::RoundSeries;
 use crate::records::training_csv::TrainingRow;
 use crate::study::config::{ReportConfig, StudyConfig};
+use crate::study::file::StudyFile;
 
 /// One row of `eval.csv`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -251,8 +252,8 @@ impl StudyData {
         };
         let (study, config_hash) = match std::fs::read_to_string(&config_path) {
             Ok(text) => {
-                let config = RunConfig::from_toml_str(&text, &config_path.display().to_string())?;
-                (config.study.unwrap_or_default(), config_hash(&text))
+                let file = StudyFile::from_toml_str(&text, &config_path.display().to_string())?;
+                (file.study, config_hash(&text))
             }
             Err(_) => (StudyConfig::default(), "unknown (no study.toml)".into()),
         };

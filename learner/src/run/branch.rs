@@ -20,10 +20,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
+use crate::orchestrator::progress::RunProgress;
 use crate::records::branch_point::BranchPoint;
 use crate::records::config::RunConfig;
 use crate::records::dir::RunDir;
-use crate::orchestrator::progress::RunProgress;
 
 /// Parts of a config (a key or a table: `env` covers `env.farm.nx`) that a branch keeps as its
 /// parent had them, with the reason.
@@ -427,6 +427,9 @@ mod tests {
         let same = apply_sets(PARENT, "q", &["sac.critic_layer_norm=false".into()]).unwrap();
         assert_eq!(same["sac"]["critic_layer_norm"].as_bool(), Some(false));
         let error = apply_sets(PARENT, "q", &["sac.critic_layer_norm=true".into()]).unwrap_err();
-        assert!(error.to_string().contains("sac.critic_layer_norm"), "{error}");
+        assert!(
+            error.to_string().contains("sac.critic_layer_norm"),
+            "{error}"
+        );
     }
 }

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use crate::records::dir::RunDir;
 use crate::orchestrator::progress::RunProgress;
+use crate::records::dir::RunDir;
 
 /// Where a run stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

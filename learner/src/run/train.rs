@@ -14,17 +14,16 @@ use anyhow::Context;
 use common::auth::RequireToken;
 use common::shutdown::Shutdown;
 
+use crate::orchestrator::progress::RunProgress;
+use crate::orchestrator::{AgentSetup, Orchestrator, RunOutcome, Start};
 use crate::records::config::RunConfig;
 use crate::records::dir::RunDir;
 use crate::run::existing::{existing_run, Existing};
 use crate::run::local_actors::LocalActors;
 use crate::service::counters::RunCounters;
 use crate::service::rate_limiter::RateLimiter;
-use crate::service::state::relay_shutdown;
 use crate::service::state::{RunDescription, SharedState};
-use crate::service::LearnerService;
-use crate::orchestrator::progress::RunProgress;
-use crate::orchestrator::{AgentSetup, Orchestrator, RunOutcome, Start};
+use crate::service::ServiceOptions;
 
 /// Arguments of `learner train`.
 #[derive(Debug, clap::Args)]
@@ -202,7 +201,7 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
         .map(|agent| {
             let (env_steps, updates) = start_counts(agent);
             Arc::new(RateLimiter::resumed(
-                &agent.config.sac,
+                agent.config.sac.update_schedule(),
                 &agent.config.rate_limiter,
                 env_steps,
                 updates,
@@ -226,7 +225,6 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
         Duration::from_secs_f64(config.service.lease_s),
     );
     let (state, inbox) = SharedState::new(description, counters, limiters);
-    tokio::spawn(relay_shutdown(state.clone(), shutdown.clone()));
 
     let listen = match args.listen {
         Some(addr) => addr,
@@ -237,38 +235,21 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
             )
         })?,
     };
-    let auth = RequireToken::from_env()?;
-    let tls = args.tls.config()?;
-    let (listener, bound) = crate::service::server::bind(listen).await?;
-    println!("listening on {bound}");
-    let run_root = agents[0].run.root().to_path_buf();
-    tracing::info!(%bound, run = %run_root.display(), agents = agents.len(), token = auth.is_enabled(), tls = tls.is_some(), "learner serving");
-    let metrics = match args.metrics_listen {
-        Some(addr) => {
-            let server = crate::service::metrics_server::start(addr, state.clone())
-                .await
-                .with_context(|| format!("--metrics-listen {addr}"))?;
-            println!("metrics on {}", server.addr);
-            Some(server)
-        }
-        None => None,
+    let options = ServiceOptions {
+        listen,
+        auth: RequireToken::from_env()?,
+        tls: args.tls.config()?,
+        metrics_listen: args.metrics_listen,
     };
-    let (stop_server, server_stopped) = tokio::sync::oneshot::channel::<()>();
-    let server_shutdown = shutdown.clone();
-    let server = tokio::spawn(crate::service::server::serve(
-        listener,
-        LearnerService::new(state.clone()),
-        auth,
-        tls,
-        async move {
-            // At the end of the run, or at once on a stop request: nothing a call could still
-            // commit after the orchestrator closed the board counts.
-            tokio::select! {
-                _ = server_stopped => {}
-                () = server_shutdown.requested() => {}
-            }
-        },
-    ));
+    let (token, tls) = (options.auth.is_enabled(), options.tls.is_some());
+    let service = crate::service::start(state.clone(), options, &shutdown).await?;
+    let bound = service.addr;
+    println!("listening on {bound}");
+    if let Some(metrics) = service.metrics_addr {
+        println!("metrics on {metrics}");
+    }
+    let run_root = agents[0].run.root().to_path_buf();
+    tracing::info!(%bound, run = %run_root.display(), agents = agents.len(), token, tls, "learner serving");
     let actors = if args.local_actors > 0 {
         // Boxes depend on `env.boxes` only, so the runs in one folder (a study) share them.
         let box_cache = run_root.parent().unwrap_or(&run_root).join("box-cache");
@@ -310,9 +291,7 @@ pub async fn train(mut args: TrainArgs, shutdown: Shutdown) -> anyhow::Result<()
         }
         actors.stop(ACTOR_GRACE).await;
     }
-    let _ = stop_server.send(());
-    server.await.context("server task")??;
-    drop(metrics);
+    service.stop().await?;
     if outcome? == RunOutcome::Stopped {
         tracing::info!("stopped; continue with: learner train {resume_line}");
     }

@@ -6,7 +6,8 @@
 //! * [`task_board`]: work items, leases and staged transitions; [`registry`]: the actors;
 //! * [`weights`]: the policy broadcast; [`inference`]: remote `Act`;
 //! * [`rate_limiter`]: updates per inserted transition; [`counters`]: progress counters (`Status`);
-//! * [`server`]: binding, TLS, serving and graceful shutdown;
+//! * [`server`]: binding, TLS, serving and graceful shutdown; [`startup`]: [`start`], the one way
+//!   to start it all ([`Handle`] stops it);
 //! * [`metrics`]: the Prometheus metrics; [`metrics_server`]: their HTTP endpoint.
 //!
 //! Handlers are thin: they validate ([`validation`]), then act on the [`state::SharedState`] that
@@ -24,10 +25,13 @@ pub mod metrics_server;
 pub mod rate_limiter;
 pub mod registry;
 pub mod server;
+pub mod startup;
 pub mod state;
 pub mod task_board;
 pub mod validation;
 pub mod weights;
+
+pub use startup::{start, Handle, ServiceOptions};
 
 use std::pin::Pin;
 use std::sync::atomic::Ordering;

@@ -5,7 +5,7 @@
 //! faster or slower than the learner can update; the limiter makes the learner's schedule a function of
 //! the insert count alone:
 //!
-//! * updates allowed so far: `U*(n)`, SAC's own schedule ([`SacConfig::updates_due`]: about
+//! * updates allowed so far: `U*(n)`, SAC's own schedule ([`UpdateSchedule::updates_due`]: about
 //!   `ratio · (n − learning_starts)`, with `ratio = gradient_steps_per_insert`);
 //! * the learner runs an update only while `updates < U*(n)`;
 //! * actors get new collection work only while the learner is at most `tolerance_updates` behind
@@ -17,8 +17,6 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::{Deserialize, Serialize};
-
-use crate::trainer::sac::SacConfig;
 
 /// The limiter's own setting (`[rate_limiter]` in the run config); the ratio and the minimum size
 /// to sample are SAC's `gradient_steps_per_insert` and `learning_starts`.
@@ -38,30 +36,52 @@ impl Default for RateLimiterConfig {
     }
 }
 
+/// SAC's update schedule, the two numbers of `[sac]` the limiter follows
+/// (`SacConfig::update_schedule`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UpdateSchedule {
+    /// Transitions stored before the first update.
+    pub learning_starts: u64,
+    /// Gradient updates per inserted transition once updates have started.
+    pub gradient_steps_per_insert: f64,
+}
+
+impl UpdateSchedule {
+    /// How many updates in total are due after `inserted` transitions: none before
+    /// `learning_starts`, then `gradient_steps_per_insert` per insert from that one on.
+    pub fn updates_due(&self, inserted: u64) -> u64 {
+        if inserted < self.learning_starts {
+            return 0;
+        }
+        ((inserted - self.learning_starts + 1) as f64 * self.gradient_steps_per_insert).floor()
+            as u64
+    }
+}
+
 /// Insert and update counters with the limiter's rule; shared between the service and the trainer.
 #[derive(Debug)]
 pub struct RateLimiter {
-    schedule: SacConfig,
+    schedule: UpdateSchedule,
     tolerance_updates: u64,
     inserted: AtomicU64,
     updates: AtomicU64,
 }
 
 impl RateLimiter {
-    /// A limiter with no inserts and no updates yet, following `sac`'s update schedule.
-    pub fn new(sac: &SacConfig, config: &RateLimiterConfig) -> Self {
-        Self::resumed(sac, config, 0, 0)
+    /// A limiter with no inserts and no updates yet, following `schedule`.
+    pub fn new(schedule: UpdateSchedule, config: &RateLimiterConfig) -> Self {
+        Self::resumed(schedule, config, 0, 0)
     }
 
     /// A limiter continuing from saved counters.
     pub fn resumed(
-        sac: &SacConfig,
+        schedule: UpdateSchedule,
         config: &RateLimiterConfig,
         inserted: u64,
         updates: u64,
     ) -> Self {
         Self {
-            schedule: sac.clone(),
+            schedule,
             tolerance_updates: config.tolerance_updates,
             inserted: AtomicU64::new(inserted),
             updates: AtomicU64::new(updates),
@@ -109,25 +129,27 @@ mod tests {
     use super::*;
 
     fn limiter(learning_starts: u64, ratio: f64, tolerance_updates: u64) -> RateLimiter {
-        let sac = SacConfig {
+        let schedule = UpdateSchedule {
             learning_starts,
             gradient_steps_per_insert: ratio,
-            ..SacConfig::default()
         };
-        RateLimiter::new(&sac, &RateLimiterConfig { tolerance_updates })
+        RateLimiter::new(schedule, &RateLimiterConfig { tolerance_updates })
     }
 
     #[test]
     fn ratio_one_reproduces_the_single_process_schedule() {
         let limiter = limiter(100, 1.0, 10);
-        let sac = SacConfig::default();
+        let schedule = UpdateSchedule {
+            learning_starts: 100,
+            gradient_steps_per_insert: 1.0,
+        };
         // One transition at a time, updating whenever allowed: SAC stepping its own environment.
         for step in 1..=150u64 {
             limiter.record_inserts(1);
             while limiter.updates_due() > 0 {
                 limiter.record_update();
             }
-            assert_eq!(limiter.updates(), sac.updates_due(step));
+            assert_eq!(limiter.updates(), schedule.updates_due(step));
         }
         assert!(limiter.updates() > 0);
     }

@@ -5,8 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::records::config::RunConfig;
 use crate::orchestrator::progress::RunProgress;
+use crate::records::config::RunConfig;
 
 /// Checks that `config`, a run that branches from the run of `parent`, keeps what a branch cannot
 /// change; the error names the arms and the key.

@@ -14,7 +14,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use crate::records::config::RunConfig;
+use crate::study::file::StudyFile;
 use crate::study::plan::PlannedRun;
 
 /// What the emitted jobs run with.
@@ -57,7 +57,7 @@ fn write(dir: &Path, name: &str, text: &str) -> anyhow::Result<()> {
 /// Writes the Slurm files into `dir`.
 pub fn slurm(
     dir: &Path,
-    config: &RunConfig,
+    config: &StudyFile,
     runs: &[PlannedRun],
     options: &EmitOptions,
 ) -> anyhow::Result<()> {
@@ -69,7 +69,7 @@ pub fn slurm(
         .map(|(i, r)| format!("{i} {}\n", r.name))
         .collect();
     write(dir, "runs.txt", &listing)?;
-    let name = &config.name;
+    let name = &config.base.name;
     let cpus = 1 + options.local_actors;
     let study_toml = dir.join("study.toml");
     let study_toml = study_toml.display().to_string();
@@ -120,12 +120,12 @@ fn shell_quote(text: &str) -> String {
 /// Writes the Kubernetes manifests into `dir`.
 pub fn kubernetes(
     dir: &Path,
-    config: &RunConfig,
+    config: &StudyFile,
     runs: &[PlannedRun],
     options: &EmitOptions,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let study = k8s_name(&[&config.name]);
+    let study = k8s_name(&[&config.base.name]);
     let config_map = k8s_name(&[&study, "config"]);
     let claim = k8s_name(&[&study, "runs"]);
     let toml = config.to_toml_string();
@@ -203,7 +203,7 @@ pub fn kubernetes(
     let report = [
         "learner".to_string(),
         "report".into(),
-        format!("/runs/{}", config.name),
+        format!("/runs/{}", config.base.name),
     ];
     let report: Vec<String> = report.iter().map(|c| q(c)).collect();
     write(

@@ -1,7 +1,9 @@
 //! `learner study`: the paper's study from one config: every pretraining level × seed as an
-//! ordinary run under `runs/<name>/<level>-s<seed>/`, then the report.
+//! ordinary run under `runs/<name>/<level>-s<seed>/`; `main` then writes the report of a finished
+//! study (`crate::report`, above this module).
 //!
-//! * [`config`]: the `[study]` table (levels, seeds, report choices).
+//! * [`file`]: a study file: the base run config and its `[study]` table ([`config`]: levels,
+//!   seeds, arms, report choices).
 //! * [`plan`]: the runs, their configs and where each stands on disk.
 //! * [`runner`]: the runs as `learner train` child processes, K at a time, progress and ETA.
 //! * [`groups`]: with `--population P`, the runs in groups that train as one population each.
@@ -18,6 +20,7 @@
 pub mod branches;
 pub mod config;
 pub mod emit;
+pub mod file;
 pub mod groups;
 pub mod plan;
 pub mod runner;
@@ -27,8 +30,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::records::config::RunConfig;
 use crate::run::run_state::{run_state, RunState};
+use crate::study::file::StudyFile;
 use runner::{ChildOptions, Launch, Work};
 
 /// Arguments of `learner study`.
@@ -73,13 +76,21 @@ pub struct StudyArgs {
     pub actor_image: String,
 }
 
-/// Runs `learner study` until every run has finished (then writes the report) or `shutdown`.
+/// How `learner study` ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StudyOutcome {
+    /// Every run of the study has finished: its folder, ready for the report.
+    Finished(PathBuf),
+    /// Runs remain: a stop was requested, `--run N` ran one run, or `--emit` wrote jobs.
+    Unfinished,
+}
+
+/// Runs `learner study` until every run has finished or `shutdown`.
 pub async fn study(
     args: StudyArgs,
     shutdown: impl std::future::Future<Output = ()>,
-) -> anyhow::Result<()> {
-    let mut config = RunConfig::from_file(&args.config)?;
-    config.study.get_or_insert_with(Default::default);
+) -> anyhow::Result<StudyOutcome> {
+    let config = StudyFile::from_file(&args.config)?;
     let runs = plan::plan(&config)?;
     if let Some(emit) = &args.emit {
         let options = emit::EmitOptions {
@@ -100,7 +111,7 @@ pub async fn study(
             runs.len(),
             dir.display()
         );
-        return Ok(());
+        return Ok(StudyOutcome::Unfinished);
     }
     let fixed_port = !args.listen.ends_with(":0");
     if fixed_port && args.parallel > 1 && args.run.is_none() {
@@ -199,16 +210,14 @@ pub async fn study(
         bail!("runs failed: {} (see their train.log)", failed.join(", "));
     }
     if attempts.iter().any(|a| a.outcome == "interrupted") {
-        return Ok(());
+        return Ok(StudyOutcome::Unfinished);
     }
     if args.run.is_some() {
         println!(
             "run finished; once every run is, `learner report {}` draws the report",
             study_dir.display()
         );
-        return Ok(());
+        return Ok(StudyOutcome::Unfinished);
     }
-    let written = crate::report::write_report(&study_dir, &study_dir)?;
-    println!("study finished: report in {}", written.display());
-    Ok(())
+    Ok(StudyOutcome::Finished(study_dir))
 }

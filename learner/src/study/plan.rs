@@ -15,6 +15,7 @@ use anyhow::Context;
 use crate::records::config::RunConfig;
 use crate::records::dir::RunDir;
 use crate::study::config::ArmConfig;
+use crate::study::file::StudyFile;
 
 /// One run of a study.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,10 +74,9 @@ fn arm_config(base: &RunConfig, arm: &ArmConfig, index: usize) -> anyhow::Result
 
 /// The study's runs, seed-major, then in the order of the arms and their levels. A setting of an
 /// arm that does not fit the run config is an error that names the arm.
-pub fn plan(study_config: &RunConfig) -> anyhow::Result<Vec<PlannedRun>> {
-    let study = study_config.study.clone().unwrap_or_default();
-    let mut base = study_config.clone();
-    base.study = None;
+pub fn plan(file: &StudyFile) -> anyhow::Result<Vec<PlannedRun>> {
+    let study = &file.study;
+    let base = file.base.clone();
     let implicit = [ArmConfig {
         name: String::new(),
         demo_episodes: Vec::new(),
@@ -136,8 +136,8 @@ pub fn plan(study_config: &RunConfig) -> anyhow::Result<Vec<PlannedRun>> {
 }
 
 /// The study's folder: `<runs_dir>/<name>`.
-pub fn study_dir(runs_dir: &Path, study_config: &RunConfig) -> PathBuf {
-    runs_dir.join(&study_config.name)
+pub fn study_dir(runs_dir: &Path, file: &StudyFile) -> PathBuf {
+    runs_dir.join(&file.base.name)
 }
 
 /// Prepares a fresh start of a run: removes what an attempt without a checkpoint left (its logs
@@ -172,8 +172,7 @@ pub(crate) fn shipped_plan(file: &str) -> Vec<PlannedRun> {
         .join("../configs")
         .join(file);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let config = RunConfig::from_toml_str(&text, &format!("configs/{file}")).unwrap();
-    plan(&config).unwrap()
+    plan(&StudyFile::from_toml_str(&text, &format!("configs/{file}")).unwrap()).unwrap()
 }
 
 #[cfg(test)]
@@ -186,12 +185,14 @@ mod tests {
 
     #[test]
     fn every_level_and_seed_is_a_run_and_only_the_first_evaluates_references() {
-        let mut config = RunConfig::quick();
-        config.study = Some(StudyConfig {
-            demo_episodes: vec![0, 10],
-            seeds: vec![1, 2],
-            ..StudyConfig::default()
-        });
+        let config = StudyFile {
+            base: RunConfig::quick(),
+            study: StudyConfig {
+                demo_episodes: vec![0, 10],
+                seeds: vec![1, 2],
+                ..StudyConfig::default()
+            },
+        };
         let runs = plan(&config).unwrap();
         let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
         assert_eq!(names, ["0-s1", "10-s1", "0-s2", "10-s2"]);
@@ -204,7 +205,6 @@ mod tests {
         assert!(runs[1..]
             .iter()
             .all(|r| r.config.schedule.reference_controllers.is_empty()));
-        assert!(runs.iter().all(|r| r.config.study.is_none()));
         assert_eq!(
             runs[0].config.env.boxes.seed, runs[3].config.env.boxes.seed,
             "one box library for the whole study"
@@ -221,7 +221,7 @@ mod tests {
             )
         };
         let text = study("finetune = { demo_share = 0.5 }", "base");
-        let runs = plan(&RunConfig::from_toml_str(&text, "t").unwrap()).unwrap();
+        let runs = plan(&StudyFile::from_toml_str(&text, "t").unwrap()).unwrap();
         let probe = runs.iter().find(|r| r.name == "probe-10-s2").unwrap();
         let want = PlannedBranch {
             parent: "base-10-s2".into(),
@@ -233,12 +233,12 @@ mod tests {
             .filter(|r| r.arm == "base")
             .all(|r| r.branch.is_none()));
         let text = study("sac = { batch_size = 64 }", "base");
-        let error = plan(&RunConfig::from_toml_str(&text, "t").unwrap()).unwrap_err();
+        let error = plan(&StudyFile::from_toml_str(&text, "t").unwrap()).unwrap_err();
         assert!(
             format!("{error:#}").contains("`sac.batch_size`"),
             "{error:#}"
         );
-        let error = RunConfig::from_toml_str(&study("", "later"), "t").unwrap_err();
+        let error = StudyFile::from_toml_str(&study("", "later"), "t").unwrap_err();
         assert!(
             format!("{error:#}").contains("study.arms[1].branch.from"),
             "{error:#}"
@@ -284,7 +284,7 @@ mod tests {
 
     #[test]
     fn arms_lay_their_settings_over_the_study_and_may_run_their_own_levels() {
-        let config = RunConfig::from_toml_str(
+        let config = StudyFile::from_toml_str(
             r#"
 name = "arms"
 [finetune]
@@ -331,7 +331,7 @@ demo_episodes = [0]
         assert_eq!(safe.sac.batch_size, 64);
         assert_eq!(safe.seed, 2);
         assert_eq!(
-            runs[0].config.sac, config.sac,
+            runs[0].config.sac, config.base.sac,
             "an arm without settings runs the study's config"
         );
         assert_eq!(runs[2].config.schedule.demo_episodes, 0);
@@ -342,7 +342,7 @@ demo_episodes = [0]
 
     #[test]
     fn an_arm_setting_that_does_not_fit_names_the_arm() {
-        let config = RunConfig::from_toml_str(
+        let config = StudyFile::from_toml_str(
             "name = \"arms\"\n[[study.arms]]\nname = \"typo\"\nset = { sac = { batch_sise = 64 } }\n",
             "arms test",
         )
@@ -352,13 +352,13 @@ demo_episodes = [0]
             error.contains("study.arms[0] (typo)") && error.contains("batch_sise"),
             "{error}"
         );
-        let twice = RunConfig::from_toml_str(
+        let twice = StudyFile::from_toml_str(
             "name = \"arms\"\n[[study.arms]]\nname = \"a\"\n[[study.arms]]\nname = \"a\"\n",
             "arms test",
         );
         let error = format!("{:#}", twice.unwrap_err());
         assert!(error.contains("study.arms[1].name"), "{error}");
-        let unknown_curve = RunConfig::from_toml_str(
+        let unknown_curve = StudyFile::from_toml_str(
             "name = \"arms\"\n[study.report]\ncurve_arms = [\"safe\"]\n[[study.arms]]\nname = \"paper\"\n",
             "arms test",
         );
@@ -520,7 +520,11 @@ demo_episodes = [0]
     fn a_run_without_checkpoint_is_fresh_and_keeps_its_demonstrations() {
         let dir_tmp = tempfile::tempdir().unwrap();
         let dir = dir_tmp.path().to_path_buf();
-        let run = &plan(&RunConfig::quick()).unwrap()[0];
+        let run = &plan(&StudyFile {
+            base: RunConfig::quick(),
+            study: StudyConfig::default(),
+        })
+        .unwrap()[0];
         assert_eq!(run_state(&dir, 10).unwrap(), RunState::Fresh);
         std::fs::create_dir_all(dir.join("demos")).unwrap();
         std::fs::write(dir.join("demos").join("demos.bin"), b"kept").unwrap();
@@ -545,5 +549,4 @@ demo_episodes = [0]
         progress.save(&latest).unwrap();
         assert_eq!(run_state(&dir, 10).unwrap(), RunState::Finished);
     }
-
 }

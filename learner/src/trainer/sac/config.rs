@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::service::rate_limiter::UpdateSchedule;
+
 /// Every knob of the SAC learner. Unknown keys in a config file are errors.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -78,13 +80,13 @@ impl SacConfig {
         self.target_entropy.unwrap_or(-(act_dim as f64))
     }
 
-    /// How many updates in total are due after `inserted` transitions (the rate limiter's budget).
-    pub fn updates_due(&self, inserted: u64) -> u64 {
-        if inserted < self.learning_starts {
-            return 0;
+    /// The update schedule the rate limiter follows: `learning_starts` and
+    /// `gradient_steps_per_insert`.
+    pub fn update_schedule(&self) -> UpdateSchedule {
+        UpdateSchedule {
+            learning_starts: self.learning_starts,
+            gradient_steps_per_insert: self.gradient_steps_per_insert,
         }
-        ((inserted - self.learning_starts + 1) as f64 * self.gradient_steps_per_insert).floor()
-            as u64
     }
 }
 
@@ -112,9 +114,10 @@ mod tests {
             gradient_steps_per_insert: 0.5,
             ..Default::default()
         };
-        assert_eq!(c.updates_due(9), 0);
-        assert_eq!(c.updates_due(10), 0);
-        assert_eq!(c.updates_due(11), 1);
-        assert_eq!(c.updates_due(29), 10);
+        let schedule = c.update_schedule();
+        assert_eq!(schedule.updates_due(9), 0);
+        assert_eq!(schedule.updates_due(10), 0);
+        assert_eq!(schedule.updates_due(11), 1);
+        assert_eq!(schedule.updates_due(29), 10);
     }
 }
