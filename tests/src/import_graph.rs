@@ -12,6 +12,13 @@
 //! through their parent's re-exports) and files in different folders that use each other are
 //! cycles.
 //!
+//! The same edges also give the module-level graph ([`ImportGraph::module_cycles`]): within one
+//! folder, each child module (a file, or a sub-folder with everything in it) is one unit, and a
+//! unit depends on a sibling when any file inside it depends on any file inside the sibling. A
+//! loop there (`controllers/` → `environment.rs` → `error.rs` → `controllers/error.rs`) is a
+//! circle between modules even where no file imports itself around a loop; a folder whose
+//! children form no such loop is a downward chain.
+//!
 //! Left out: tests (`#[cfg(test)]` items), paths in comments and strings, and paths into other
 //! crates (Cargo already forbids cycles between crates). Methods called on a type whose `impl`
 //! block sits in another file are not seen: only written paths are.
@@ -29,6 +36,8 @@ use scan::{scan, FileScan, ModulePath};
 #[derive(Debug)]
 pub struct ImportGraph {
     files: Vec<PathBuf>,
+    /// The module path of each file (same index as `files`).
+    modules: Vec<ModulePath>,
     /// `(from, to)` with the first path that made the edge.
     edges: BTreeMap<(usize, usize), String>,
 }
@@ -55,6 +64,7 @@ impl ImportGraph {
     /// The graph of the crate rooted at `root` whose files are `sources` (path → text).
     pub fn build(root: &Path, sources: &BTreeMap<PathBuf, String>) -> Self {
         let mut files: Vec<PathBuf> = Vec::new();
+        let mut modules: Vec<ModulePath> = Vec::new();
         let mut module_file_of: HashMap<ModulePath, usize> = HashMap::new();
         let mut scans: Vec<(ModulePath, FileScan)> = Vec::new();
         let mut pending = vec![(root.to_path_buf(), ModulePath::new())];
@@ -64,6 +74,7 @@ impl ImportGraph {
             };
             let id = files.len();
             files.push(path.clone());
+            modules.push(module.clone());
             let scan = scan(text);
             module_file_of.insert(module.clone(), id);
             for (relative, inline) in &scan.modules {
@@ -99,7 +110,11 @@ impl ImportGraph {
                 }
             }
         }
-        Self { files, edges }
+        Self {
+            files,
+            modules,
+            edges,
+        }
     }
 
     /// The files read, in the order they were found.
@@ -129,6 +144,61 @@ impl ImportGraph {
             for pair in cycle.windows(2) {
                 let why = &self.edges[&(pair[0], pair[1])];
                 line.push_str(&format!(" → ({why}) → {}", name(pair[1])));
+            }
+            cycles.push(line);
+        }
+        cycles
+    }
+
+    /// Every circle between sibling modules (see the module docs), one per strongly connected
+    /// group, as lines `in crate::env: controllers → (a.rs uses b.rs: path) → environment → … →
+    /// controllers`.
+    pub fn module_cycles(&self) -> Vec<String> {
+        let mut units: Vec<(ModulePath, String)> = Vec::new();
+        let mut unit_of = HashMap::new();
+        let mut edges: BTreeMap<(usize, usize), String> = BTreeMap::new();
+        for (&(from, to), why) in &self.edges {
+            let (a, b) = (&self.modules[from], &self.modules[to]);
+            let shared = a.iter().zip(b).take_while(|(x, y)| x == y).count();
+            let (Some(unit_a), Some(unit_b)) = (a.get(shared), b.get(shared)) else {
+                continue; // one contains the other: containment, not a sibling's dependency
+            };
+            let parent = a[..shared].to_vec();
+            let mut id = |unit: &String| {
+                let key = (parent.clone(), unit.clone());
+                *unit_of.entry(key.clone()).or_insert_with(|| {
+                    units.push(key);
+                    units.len() - 1
+                })
+            };
+            let (ia, ib) = (id(unit_a), id(unit_b));
+            edges.entry((ia, ib)).or_insert_with(|| {
+                format!(
+                    "{} uses {}: {why}",
+                    self.files[from].display(),
+                    self.files[to].display()
+                )
+            });
+        }
+        let mut successors: Vec<Vec<usize>> = vec![Vec::new(); units.len()];
+        for &(from, to) in edges.keys() {
+            successors[from].push(to);
+        }
+        let mut reported: BTreeSet<usize> = BTreeSet::new();
+        let mut cycles = Vec::new();
+        for start in 0..units.len() {
+            if reported.contains(&start) {
+                continue;
+            }
+            let Some(cycle) = shortest_cycle(start, &successors) else {
+                continue;
+            };
+            reported.extend(cycle.iter().copied());
+            let (parent, first) = &units[start];
+            let mut line = format!("in crate::{}: {first}", parent.join("::"));
+            for pair in cycle.windows(2) {
+                let why = &edges[&(pair[0], pair[1])];
+                line.push_str(&format!(" → ({why}) → {}", units[pair[1]].1));
             }
             cycles.push(line);
         }
@@ -270,6 +340,43 @@ mod tests {
         assert_eq!(cycles.len(), 1, "{cycles:?}");
         assert!(cycles[0].contains("src/m/x.rs") && cycles[0].contains("src/z.rs"));
         assert!(!cycles[0].contains("src/m/mod.rs"), "{}", cycles[0]);
+    }
+
+    #[test]
+    fn a_circle_between_sibling_modules_is_found_through_their_files() {
+        // No file imports itself around a loop, but the module `c` (a folder) uses `e`, `e` uses
+        // `r`, and `r` uses a file inside `c`: the three siblings form a circle.
+        let g = graph(&[
+            ("src/lib.rs", "pub mod env;"),
+            ("src/env/mod.rs", "pub mod c; pub mod e; pub mod r;"),
+            ("src/env/c/mod.rs", "pub mod fail; use super::e::M;"),
+            ("src/env/c/fail.rs", "pub struct Fail;"),
+            ("src/env/e.rs", "use super::r::Error; pub struct M;"),
+            ("src/env/r.rs", "use super::c::fail::Fail; pub struct Error;"),
+        ]);
+        assert_eq!(g.cycles(), Vec::<String>::new());
+        let cycles = g.module_cycles();
+        assert_eq!(cycles.len(), 1, "{cycles:?}");
+        assert!(cycles[0].starts_with("in crate::env: "), "{}", cycles[0]);
+        assert!(cycles[0].contains("src/env/r.rs uses src/env/c/fail.rs"));
+    }
+
+    #[test]
+    fn a_child_using_its_parents_items_is_no_module_circle() {
+        let g = graph(&[
+            ("src/lib.rs", "pub mod env;"),
+            (
+                "src/env/mod.rs",
+                "pub mod controllers; pub mod runner; pub struct Measurements; \
+                 fn f() { runner::run() }",
+            ),
+            ("src/env/controllers.rs", "use super::Measurements;"),
+            (
+                "src/env/runner.rs",
+                "use super::controllers; use super::Measurements; pub fn run() {}",
+            ),
+        ]);
+        assert_eq!(g.module_cycles(), Vec::<String>::new());
     }
 
     #[test]

@@ -1,6 +1,7 @@
-//! No import cycles between files: in every crate of the workspace, the files form a hierarchy in
-//! which a file never depends, directly or around a loop, on a file that depends on it. A cycle
-//! found is printed with the paths that make each step.
+//! No import cycles: in every crate of the workspace, the files form a hierarchy in which a file
+//! never depends, directly or around a loop, on a file that depends on it, and within every folder
+//! the child modules form a downward chain (no module depends, through any of its files, on a
+//! sibling that depends on it). A cycle found is printed with the paths that make each step.
 
 use std::path::Path;
 
@@ -22,6 +23,7 @@ fn no_file_imports_itself_around_a_loop() {
             let graph = ImportGraph::read(&root).expect("crate sources readable");
             files += graph.files().len();
             cycles.extend(graph.cycles());
+            cycles.extend(graph.module_cycles());
         }
     }
     assert!(

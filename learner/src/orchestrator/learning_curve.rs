@@ -1,5 +1,5 @@
 //! The learning-curve figure of a run, redrawn after every evaluation round; text uses the font
-//! shipped in [`common::fonts`] (registered by `crate::report::figures::ensure_font`).
+//! shipped in [`common::fonts`] (registered by `common::fonts::register_with_plotters`).
 //!
 //! * the learning curve: mean evaluation gain (%) of the policy over the evaluation grid at each
 //!   snapshot (the paper's heat-map row for one pretraining level), with every reference
@@ -74,7 +74,7 @@ pub fn learning_curve(eval_csv: &Path, out: &Path) -> anyhow::Result<()> {
     let pad = ((hi - lo) * 0.1).max(0.5);
     let max_step = policy.keys().copied().max().unwrap_or(0).max(1) as f64;
 
-    crate::report::figures::ensure_font()?;
+    common::fonts::register_with_plotters()?;
     let fail = |e: String| anyhow!("plot {}: {e}", out.display());
     let root = BitMapBackend::new(out, SIZE_PX).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;

@@ -77,7 +77,7 @@ pub struct Group {
 impl Group {
     /// Its label in tables and legends: `Medium (50)`, or `safe · Medium (50)` in an arm.
     pub fn label(&self) -> String {
-        let level = crate::report::figures::level_label(self.level);
+        let level = crate::report::labels::level_label(self.level);
         if self.arm.is_empty() {
             level
         } else {
@@ -356,7 +356,7 @@ impl StudyData {
             .find(|(n, _, _)| n == name)
             .and_then(|(_, _, rows)| {
                 let gains: Vec<f64> = rows.iter().map(|r| r.gain_pct).collect();
-                crate::report::figures::mean_std(&gains).map(|(m, _)| m)
+                crate::report::stats::mean_std(&gains).map(|(m, _)| m)
             })
     }
 

@@ -5,7 +5,7 @@
 use std::fmt::Write;
 
 use super::data::StudyData;
-use super::figures::step_label;
+use super::labels::step_label;
 use super::milestones::{milestones, OverSeeds};
 use super::summary::GroupCell;
 
@@ -61,7 +61,7 @@ pub fn render(
     md.push_str("\nReference controllers (evaluated once, in the inflow every run shares):\n\n");
     for (name, run, rows) in data.references() {
         let gains: Vec<f64> = rows.iter().map(|r| r.gain_pct).collect();
-        if let Some((mean, std)) = super::figures::mean_std(&gains) {
+        if let Some((mean, std)) = super::stats::mean_std(&gains) {
             let _ = writeln!(
                 md,
                 "* {}: {mean:+.2} % (std over cases {std:.2}, {} cases, run `{}`)",
@@ -141,7 +141,7 @@ pub fn render(
             .filter(|c| level_pred(c.group.level) && c.step == step)
             .map(|c| c.mean)
             .collect();
-        super::figures::mean_std(&values)
+        super::stats::mean_std(&values)
             .map_or("not evaluated".into(), |(m, _)| format!("{m:+.2} %"))
     };
     let last = steps.last().copied().unwrap_or(0);

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use super::data::Group;
-use super::figures::mean_std;
+use super::stats::mean_std;
 use super::summary::GroupCell;
 
 /// A mean over seeds and their sample standard deviation (0 with one seed).

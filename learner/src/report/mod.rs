@@ -3,7 +3,8 @@
 //!
 //! * [`data`]: loading the runs; [`summary`]: `summary.csv` and the group × snapshot table;
 //! * [`milestones`]: each group's start, dip, steps to the LUT and last gain;
-//! * [`markdown`]: `report.md`; [`figures`]: the PNGs.
+//! * [`markdown`]: `report.md`; [`figures`]: the PNGs;
+//! * [`labels`]: names of levels and steps; [`stats`]: mean and standard deviation.
 //!
 //! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`
 //! (and `learning_curves_selected.png` with the arms `[study.report] curve_arms` names),
@@ -13,8 +14,10 @@
 
 pub mod data;
 pub mod figures;
+pub mod labels;
 pub mod markdown;
 pub mod milestones;
+pub mod stats;
 pub mod summary;
 
 use std::path::{Path, PathBuf};
@@ -174,7 +177,7 @@ fn best_run(data: &StudyData) -> Option<(&RunData, u64)> {
                 .last_snapshot()
                 .filter(|&s| run.has_series("policy", s))?;
             let gains: Vec<f64> = run.policy_rows(last).map(|r| r.gain_pct).collect();
-            figures::mean_std(&gains).map(|(m, _)| (run, last, m))
+            stats::mean_std(&gains).map(|(m, _)| (run, last, m))
         })
         .max_by(|a, b| a.2.total_cmp(&b.2))
         .map(|(run, last, _)| (run, last))
@@ -273,11 +276,7 @@ fn case_figures(data: &StudyData, out: &Path) -> anyhow::Result<bool> {
         .collect();
     let mean_case = CaseChoice {
         case: format!("U = {ws} m/s, wd = {wd}°"),
-        sac: format!(
-            "{} after {} steps",
-            group.label(),
-            figures::step_label(step)
-        ),
+        sac: format!("{} after {} steps", group.label(), labels::step_label(step)),
         ..case.clone()
     };
     figures::case::draw_mean_std(

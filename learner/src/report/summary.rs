@@ -13,7 +13,7 @@ use anyhow::Context;
 use serde::Serialize;
 
 use super::data::{Group, StudyData};
-use super::figures::mean_std;
+use super::stats::mean_std;
 
 /// One row of `summary.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize)]

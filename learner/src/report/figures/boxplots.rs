@@ -10,8 +10,9 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{ensure_font, level_colour, padded_range, plot_error, step_label, FONT, LUT_COLOUR};
+use super::{level_colour, padded_range, plot_error, FONT, LUT_COLOUR};
 use crate::report::data::{EvalRow, StudyData};
+use crate::report::labels::step_label;
 
 /// Quartiles and whiskers of a sample.
 #[derive(Debug, Clone, PartialEq)]
@@ -215,7 +216,7 @@ fn panel(
 
 /// Draws the box plots at `steps` to `path`.
 pub fn draw(path: &Path, data: &StudyData, steps: &[u64]) -> anyhow::Result<()> {
-    ensure_font()?;
+    common::fonts::register_with_plotters()?;
     let err = |e| plot_error(path, e);
     let rows = steps.len().max(1);
     let labels: Vec<(String, RGBColor)> = data

@@ -13,10 +13,10 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{
-    draw_legend, ensure_font, padded_range, plot_error, step_label, FONT, GREEDY_COLOUR,
-    LEVEL_COLOURS, LUT_COLOUR,
+    draw_legend, padded_range, plot_error, FONT, GREEDY_COLOUR, LEVEL_COLOURS, LUT_COLOUR,
 };
 use crate::records::series::EpisodeSeries;
+use crate::report::labels::step_label;
 
 /// Whose episodes a case figure shows.
 #[derive(Debug, Clone)]
@@ -43,7 +43,7 @@ pub fn draw_timeseries(
     lut: Option<&EpisodeSeries>,
     greedy: Option<&EpisodeSeries>,
 ) -> anyhow::Result<()> {
-    ensure_font()?;
+    common::fonts::register_with_plotters()?;
     let err = |e| plot_error(path, e);
     let root = BitMapBackend::new(path, (1300, 850)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -76,7 +76,7 @@ pub fn draw_timeseries(
         .draw()
         .map_err(err)?;
     for ((name, colour, episode), gain) in episodes.iter().zip(&gains) {
-        let mean = crate::report::figures::mean_std(gain).map_or(f64::NAN, |m| m.0);
+        let mean = crate::report::stats::mean_std(gain).map_or(f64::NAN, |m| m.0);
         let points: Vec<(f64, f64)> = times(episode.meta.steps, dt)
             .zip(gain.iter().copied())
             .collect();
@@ -157,7 +157,7 @@ pub fn per_step_mean_std(episodes: &[&EpisodeSeries]) -> Vec<(f64, f64)> {
     (0..steps)
         .map(|k| {
             let column: Vec<f64> = gains.iter().map(|g| g[k]).collect();
-            crate::report::figures::mean_std(&column).unwrap_or((f64::NAN, f64::NAN))
+            crate::report::stats::mean_std(&column).unwrap_or((f64::NAN, f64::NAN))
         })
         .collect()
 }
@@ -169,7 +169,7 @@ pub fn draw_mean_std(
     sac: &[&EpisodeSeries],
     lut: &[&EpisodeSeries],
 ) -> anyhow::Result<()> {
-    ensure_font()?;
+    common::fonts::register_with_plotters()?;
     let err = |e| plot_error(path, e);
     let root = BitMapBackend::new(path, (1300, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;

@@ -13,11 +13,9 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{
-    ensure_font, level_colour, padded_range, plot_error, step_label, FONT, GREEDY_COLOUR,
-    LUT_COLOUR,
-};
+use super::{level_colour, padded_range, plot_error, FONT, GREEDY_COLOUR, LUT_COLOUR};
 use crate::report::data::Group;
+use crate::report::labels::step_label;
 use crate::report::summary::GroupCell;
 
 /// Width of the figure and of its plot (the rest is the legend column), in pixels.
@@ -54,7 +52,7 @@ pub fn draw(
     cells: &[GroupCell],
     references: &[(String, f64)],
 ) -> anyhow::Result<()> {
-    ensure_font()?;
+    common::fonts::register_with_plotters()?;
     let err = |e| plot_error(path, e);
     let root = BitMapBackend::new(path, SIZE_PX).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;

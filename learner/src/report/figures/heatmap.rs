@@ -8,8 +8,9 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{ensure_font, plot_error, step_label, FONT};
+use super::{plot_error, FONT};
 use crate::report::data::Group;
+use crate::report::labels::step_label;
 use crate::report::summary::GroupCell;
 
 const CELL_W: i32 = 130;
@@ -43,7 +44,7 @@ pub fn draw(
     cells: &[GroupCell],
     lut_mean: Option<f64>,
 ) -> anyhow::Result<()> {
-    ensure_font()?;
+    common::fonts::register_with_plotters()?;
     let err = |e| plot_error(path, e);
     // About 9 px per character of the 16 px labels, plus a margin.
     let longest = groups.iter().map(|g| g.label().chars().count()).max();

@@ -7,8 +7,8 @@
 //! * [`flow`]: the wake field of an evaluation episode, replayed by the `actor` binary.
 //!
 //! Overlapping lines stay apart by colour, marker and dash pattern together. Text is drawn with
-//! the font shipped in [`common::fonts`] (registered by [`ensure_font`], which every figure of the
-//! learner calls), so it renders on any machine.
+//! the font shipped in [`common::fonts`] (registered by `common::fonts::register_with_plotters`, which every
+//! figure of the learner calls first), so it renders on any machine.
 
 pub mod boxplots;
 pub mod case;
@@ -17,12 +17,10 @@ pub mod flow;
 pub mod heatmap;
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use anyhow::{anyhow, bail};
-use common::fonts::{DEJAVU_SANS_TTF, SANS_SERIF};
+use common::fonts::SANS_SERIF;
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 /// The font family every figure uses.
 pub const FONT: &str = SANS_SERIF;
@@ -41,34 +39,9 @@ pub const LUT_COLOUR: RGBColor = RGBColor(200, 30, 30);
 /// Colour of the Greedy (zero-yaw) controller.
 pub const GREEDY_COLOUR: RGBColor = RGBColor(60, 60, 60);
 
-/// Registers the shipped font with plotters, once per process.
-pub fn ensure_font() -> anyhow::Result<()> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let registered = REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU_SANS_TTF).is_ok()
-    });
-    anyhow::ensure!(
-        *registered,
-        "the shipped font common/fonts/DejaVuSans.ttf does not load"
-    );
-    Ok(())
-}
-
 /// A plotters error as an error naming the figure.
 pub fn plot_error(path: &Path, error: impl std::fmt::Display) -> anyhow::Error {
     anyhow!("figure {}: {error}", path.display())
-}
-
-/// The name a level has in the paper (0/10/50/200 demonstrations = None/Small/Medium/Large).
-pub fn level_label(demo_episodes: u64) -> String {
-    let paper = match demo_episodes {
-        0 => "None",
-        10 => "Small",
-        50 => "Medium",
-        200 => "Large",
-        _ => return format!("{demo_episodes} demos"),
-    };
-    format!("{paper} ({demo_episodes})")
 }
 
 /// The level's colour.
@@ -90,31 +63,6 @@ pub fn padded_range(values: impl IntoIterator<Item = f64>, min_span: f64) -> (f6
     let mid = 0.5 * (lo + hi);
     let half = (0.5 * (hi - lo) * 1.08).max(min_span / 2.0);
     (mid - half, mid + half)
-}
-
-/// Mean and (sample) standard deviation of the finite `values`; `None` when there are none.
-pub fn mean_std(values: &[f64]) -> Option<(f64, f64)> {
-    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    if finite.is_empty() {
-        return None;
-    }
-    let n = finite.len() as f64;
-    let mean = finite.iter().sum::<f64>() / n;
-    let var = if finite.len() > 1 {
-        finite.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    Some((mean, var.sqrt()))
-}
-
-/// A step count for axes and titles: `250k`, `1.5M`, `900`.
-pub fn step_label(step: u64) -> String {
-    match step {
-        s if s >= 1_000_000 && s % 100_000 == 0 => format!("{}M", s as f64 / 1e6),
-        s if s >= 1_000 && s % 100 == 0 => format!("{}k", s as f64 / 1e3),
-        s => s.to_string(),
-    }
 }
 
 /// Draws the legend of `chart` at `position` (every figure's legend style).
@@ -144,16 +92,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn labels_and_statistics() {
-        assert_eq!(level_label(50), "Medium (50)");
-        assert_eq!(level_label(3), "3 demos");
-        assert_eq!(step_label(250_000), "250k");
-        assert_eq!(step_label(1_000_000), "1M");
-        assert_eq!(step_label(75), "75");
-        let (m, s) = mean_std(&[1.0, 3.0, f64::NAN]).unwrap();
-        assert_eq!((m, s), (2.0, 2f64.sqrt()));
-        assert!(mean_std(&[]).is_none());
+    fn ranges_are_padded_and_never_empty() {
         let (lo, hi) = padded_range([1.0, 2.0], 4.0);
         assert_eq!((lo, hi), (-0.5, 3.5));
+        assert_eq!(padded_range([f64::NAN], 2.0), (-1.0, 1.0));
     }
 }
