@@ -18,7 +18,7 @@ use common::transitions::Transitions;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use super::episode::EnvArgs;
+use super::farm_args::EnvArgs;
 use crate::env::conditions::{episode_seed, sample_training};
 use crate::env::controllers::{ExpertController, SerialRefineSetpoints};
 use crate::env::runner::{record_step, run_episode};

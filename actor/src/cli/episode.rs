@@ -18,10 +18,11 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context};
 use common::csv_rows::{self, display, RowWriter};
-use common::env_config::{BaselineController, EnvConfig};
+use common::env_config::BaselineController;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
+use super::farm_args::{EnvArgs, WindArgs};
 use crate::env::controllers::lut::DEFAULT_RHO;
 use crate::env::controllers::reference::reference_controller;
 use crate::env::controllers::{
@@ -29,76 +30,9 @@ use crate::env::controllers::{
 };
 use crate::env::plot::{plot_episode, EpisodeSeries};
 use crate::env::runner::run_episode;
-use crate::env::{BoxRef, Conditions, EpisodeLength, MannSource, WindFarmEnv};
+use crate::env::{BoxRef, Conditions, EpisodeLength, WindFarmEnv};
 use crate::physics::dwm::flow_map::FlowMap;
-use crate::physics::dwm::DwmConfig;
 use crate::physics::lut::YawLut;
-
-/// Environment settings shared by `actor episode` and `actor demos`.
-#[derive(Debug, clap::Args)]
-pub struct EnvArgs {
-    /// Environment config (TOML); defaults reproduce the paper.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Baseline farm controller, overriding the config: local, zero (alias global).
-    #[arg(long)]
-    pub baseline: Option<BaselineController>,
-    /// Run seed: the training draws and the episode's own seed (measurement noise, policy
-    /// sampling). The turbulence boxes come from `boxes.seed` of the config (or `--box-seed`).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Seed of the turbulence box libraries, overriding the config's `boxes.seed`.
-    #[arg(long)]
-    pub box_seed: Option<u64>,
-    /// Mann box grid points `N1,N2,N3`, overriding the config's `boxes.grid_points`.
-    #[arg(long, value_delimiter = ',')]
-    pub box_n: Option<Vec<usize>>,
-    /// Folder caching the generated Mann boxes (memory-mapped; shared with the box library).
-    #[arg(long)]
-    pub box_cache: Option<PathBuf>,
-    /// Switch off the wake-added turbulence of the DWM solver.
-    #[arg(long)]
-    pub no_added_turbulence: bool,
-}
-
-impl EnvArgs {
-    /// The config after the command-line overrides.
-    pub fn config(&self) -> anyhow::Result<EnvConfig> {
-        let mut config = match &self.config {
-            Some(path) => EnvConfig::from_file(path)?,
-            None => EnvConfig::default(),
-        };
-        if let Some(baseline) = self.baseline {
-            config.baseline = baseline;
-        }
-        if let Some(seed) = self.box_seed {
-            config.boxes.seed = seed;
-        }
-        if let Some(n) = &self.box_n {
-            config.boxes.grid_points = n.as_slice().try_into().map_err(|_| {
-                anyhow::anyhow!("--box-n: expected N1,N2,N3, got {} values", n.len())
-            })?;
-            config
-                .validate()
-                .map_err(|e| anyhow::anyhow!("--box-n: `{}`: {}", e.field, e.reason))?;
-        }
-        Ok(config)
-    }
-
-    /// The environment on Mann boxes of this run's libraries.
-    pub fn build(&self, config: EnvConfig) -> anyhow::Result<WindFarmEnv> {
-        let dwm = DwmConfig {
-            added_turbulence: !self.no_added_turbulence,
-            ..DwmConfig::default()
-        };
-        let source = MannSource::new(
-            config.boxes.seed,
-            config.boxes.grid_points,
-            self.box_cache.clone(),
-        );
-        Ok(WindFarmEnv::new(config, dwm, Arc::new(source))?)
-    }
-}
 
 /// Grid cell of the `--flow` map, m (as `actor flow`'s default).
 const FLOW_CELL_M: f64 = 5.0;
@@ -109,15 +43,9 @@ pub struct EpisodeArgs {
     /// Controller of the agent farm.
     #[arg(long, value_enum, default_value_t = ControllerKind::Greedy)]
     pub controller: ControllerKind,
-    /// Free-stream wind speed, m/s.
-    #[arg(long, default_value_t = 10.0)]
-    pub ws: f64,
-    /// Mean wind direction, degrees.
-    #[arg(long, default_value_t = 270.0)]
-    pub wd: f64,
-    /// Ambient turbulence intensity.
-    #[arg(long, default_value_t = 0.05)]
-    pub ti: f64,
+    /// The case's mean inflow.
+    #[command(flatten)]
+    pub wind: WindArgs,
     /// Turbulence box: uniform, train:I or eval:I.
     #[arg(long = "box", default_value = "eval:0")]
     pub box_ref: BoxRef,
@@ -190,8 +118,8 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
             args.controller,
             env.layout(),
             env.turbine(),
-            args.ws,
-            args.wd,
+            args.wind.ws,
+            args.wind.wd,
         )
         .expect("greedy and expert are reference controllers"),
         ControllerKind::Constant => {
@@ -214,8 +142,8 @@ fn build_controller(args: &EpisodeArgs, env: &WindFarmEnv) -> anyhow::Result<Box
                 ControllerKind::Lut,
                 env.layout(),
                 env.turbine(),
-                args.ws,
-                args.wd,
+                args.wind.ws,
+                args.wind.wd,
             )
             .expect("lut is a reference controller"),
         },
@@ -257,9 +185,9 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         bail!("--duration must be positive, got {duration_s}");
     }
     let conditions = Conditions {
-        ws_ms: args.ws,
-        wd_deg: args.wd,
-        ti: args.ti,
+        ws_ms: args.wind.ws,
+        wd_deg: args.wind.wd,
+        ti: args.wind.ti,
         box_ref: args.box_ref,
         initial_yaw_deg,
         length: EpisodeLength::Seconds(duration_s),
@@ -325,7 +253,7 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
         let elapsed_s = series.time_s.last().copied().unwrap_or(0.0);
         let title = format!(
             "Hub-height wind speed, U = {} m/s, wd = {}°, t = {elapsed_s:.0} s after the first action",
-            args.ws, args.wd
+            args.wind.ws, args.wind.wd
         );
         FlowMap::sample(agent, FLOW_CELL_M).draw_png(agent, 1, &title, path)?;
     }
@@ -334,9 +262,9 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     }
     let report = Report {
         controller: controller.kind(),
-        ws_ms: args.ws,
-        wd_deg: args.wd,
-        ti: args.ti,
+        ws_ms: args.wind.ws,
+        wd_deg: args.wind.wd,
+        ti: args.wind.ti,
         box_ref: args.box_ref.to_string(),
         baseline: env.config().baseline,
         duration_s,
@@ -349,7 +277,12 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.plot {
         let title = format!(
             "{} vs {:?} baseline: U = {} m/s, wd = {}°, box {} — mean gain {:.2} %",
-            report.controller, report.baseline, args.ws, args.wd, report.box_ref, report.gain_pct
+            report.controller,
+            report.baseline,
+            args.wind.ws,
+            args.wind.wd,
+            report.box_ref,
+            report.gain_pct
         );
         plot_episode(path, &title, &series)?;
     }
@@ -361,8 +294,8 @@ pub fn run(args: EpisodeArgs) -> anyhow::Result<()> {
             out,
             "{} on U = {} m/s, wd = {}°, box {}: {} steps, gain {:+.3} % (agent {:.1} kW, baseline {:.1} kW)",
             report.controller,
-            args.ws,
-            args.wd,
+            args.wind.ws,
+            args.wind.wd,
             report.box_ref,
             report.steps,
             report.gain_pct,

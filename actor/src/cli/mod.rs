@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod demos;
 mod episode;
+mod farm_args;
 mod flow;
 mod lut;
 mod serve_env;

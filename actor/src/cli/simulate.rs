@@ -11,38 +11,30 @@ use common::csv_rows::{self, display, Decimals, RowWriter};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
+use super::farm_args::{TurbulenceArgs, WindArgs};
 use crate::physics::dwm::setup::{build_inflow, InflowKind};
 use crate::physics::dwm::{DwmConfig, DwmFarm};
 use crate::physics::layout::Layout;
 use crate::physics::turbine::Turbine;
 
+/// The box seed `simulate` and `flow` use when `--box-seed` is not given.
+const DEFAULT_BOX_SEED: u64 = 1;
+
 /// The farm settings shared by `actor simulate` and `actor flow`.
 #[derive(Debug, clap::Args)]
 pub struct DwmFarmArgs {
-    /// Mean wind speed, m/s.
-    #[arg(long, default_value_t = 10.0)]
-    pub ws: f64,
-    /// Mean wind direction (meteorological), degrees.
-    #[arg(long, default_value_t = 270.0)]
-    pub wd: f64,
-    /// Ambient turbulence intensity (box target and eddy viscosity).
-    #[arg(long, default_value_t = 0.05)]
-    pub ti: f64,
-    /// Seed of the turbulence box (or of the white noise).
-    #[arg(long, default_value_t = 1)]
-    pub box_seed: u64,
-    /// Box grid points `N1,N2,N3` (default 4096,128,32).
-    #[arg(long, value_delimiter = ',')]
-    pub box_n: Option<Vec<usize>>,
+    /// The mean inflow.
+    #[command(flatten)]
+    pub wind: WindArgs,
+    /// The turbulence box and the wake-added turbulence.
+    #[command(flatten)]
+    pub turbulence: TurbulenceArgs,
     /// Ambient inflow source.
     #[arg(long, value_enum, default_value_t = InflowKind::Box)]
     pub inflow: InflowKind,
     /// Time step, s.
     #[arg(long, default_value_t = 5.0)]
     pub dt: f64,
-    /// Switch off the wake-added turbulence.
-    #[arg(long)]
-    pub no_added_turbulence: bool,
     /// Layout CSV with columns `east_m,north_m` (default: the paper's 2 × 2 farm at 5D).
     #[arg(long)]
     pub layout: Option<PathBuf>,
@@ -52,6 +44,11 @@ pub struct DwmFarmArgs {
 }
 
 impl DwmFarmArgs {
+    /// The seed of the turbulence box (or of the white noise).
+    pub fn box_seed(&self) -> u64 {
+        self.turbulence.box_seed.unwrap_or(DEFAULT_BOX_SEED)
+    }
+
     /// Builds the farm (DTU 10 MW turbines) and returns it with the validated yaw targets.
     pub fn build(&self) -> anyhow::Result<(DwmFarm, Vec<f64>)> {
         let turbine = Turbine::dtu10mw();
@@ -66,22 +63,15 @@ impl DwmFarmArgs {
             "--yaw: {} angles given for {n} turbines",
             yaw.len()
         );
-        let box_n = match self.box_n.as_deref() {
-            None => None,
-            Some(&[n1, n2, n3]) => Some([n1, n2, n3]),
-            Some(other) => anyhow::bail!(
-                "--box-n: expected 3 grid sizes N1,N2,N3, got {}",
-                other.len()
-            ),
-        };
-        let inflow = build_inflow(self.inflow, self.ws, self.ti, self.box_seed, box_n)
+        let box_n = self.turbulence.grid_points()?;
+        let WindArgs { ws, wd, ti } = self.wind;
+        let inflow = build_inflow(self.inflow, ws, ti, self.box_seed(), box_n)
             .context("building the inflow")?;
-        let config = DwmConfig {
+        let config = self.turbulence.dwm(DwmConfig {
             dt_s: self.dt,
-            added_turbulence: !self.no_added_turbulence,
             ..DwmConfig::default()
-        };
-        let farm = DwmFarm::new(&layout, turbine, self.wd, self.ws, self.ti, inflow, config)?;
+        });
+        let farm = DwmFarm::new(&layout, turbine, wd, ws, ti, inflow, config)?;
         Ok((farm, yaw))
     }
 }
@@ -197,8 +187,8 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             .map(|i| serde_json::json!({"mean_power_w": mean_power[i], "mean_rotor_ws_ms": mean_ws[i], "yaw_deg": yaw[i]}))
             .collect();
         let summary = serde_json::json!({
-            "ws_ms": args.farm.ws, "wd_deg": args.farm.wd, "ti": args.farm.ti, "inflow": args.farm.inflow,
-            "box_seed": args.farm.box_seed, "duration_s": steps as f64 * dt, "spin_up_s": spin_steps as f64 * dt,
+            "ws_ms": args.farm.wind.ws, "wd_deg": args.farm.wind.wd, "ti": args.farm.wind.ti, "inflow": args.farm.inflow,
+            "box_seed": args.farm.box_seed(), "duration_s": steps as f64 * dt, "spin_up_s": spin_steps as f64 * dt,
             "mean_farm_power_w": farm_mean, "turbines": turbines,
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
