@@ -6,7 +6,7 @@ use learner::trainer::finetune::{
     calibrate, scale_target_entropy, AlphaStart, BcLoss, DemoRows, FineTuner, Finetune,
     FinetuneConfig, TargetEntropy,
 };
-use learner::trainer::sac::networks::ExpertActions;
+use learner::trainer::sac::cloning::ExpertActions;
 use learner::trainer::sac::UpdatePlan;
 use learner::trainer::sac::{Sac, SacConfig};
 

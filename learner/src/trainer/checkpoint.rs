@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 
 use crate::trainer::replay::{ReplayBuffer, ReplayConfig, ReplayError};
-use crate::trainer::sac::networks::FlatParams;
+use crate::trainer::sac::params::FlatParams;
 use crate::trainer::sac::{Sac, SacConfig};
 
 /// Version of the checkpoint layout this build writes and reads.

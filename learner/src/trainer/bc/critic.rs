@@ -20,8 +20,8 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
 use super::error::BcError;
-use super::{fit, phase_rng, stack, LossCurve, Schedule, Split};
-use crate::trainer::sac::adam::Adam;
+use super::fit::{fit, FitSettings, Split};
+use super::{phase_rng, stack, LossCurve};
 use crate::trainer::sac::networks::TwinCritic;
 
 /// Settings of critic pretraining.
@@ -128,37 +128,16 @@ pub fn pretrain_critics(
             .sum(Kind::Float)
     };
 
-    let mut adam = Adam::new(
-        &critic.params.flat,
-        config.learning_rate,
-        (0.9, 0.999),
-        1e-8,
-    );
-    let handle = critic.params.flat.shallow_clone();
-    let schedule = Schedule {
+    let settings = FitSettings {
+        phase: "bc/critic",
+        learning_rate: config.learning_rate,
+        batch_size: config.batch_size,
         max_epochs: config.max_epochs,
         patience: config.patience,
     };
-    let critic_cell = std::cell::RefCell::new(critic);
     let curve = fit(
-        handle,
-        schedule,
-        "bc/critic",
-        keep_going,
-        || {
-            let mut critic = critic_cell.borrow_mut();
-            let batches = split.minibatches(config.batch_size, &mut rng, device);
-            let mut total = 0.0;
-            for rows in &batches {
-                let loss = mse(&critic, rows);
-                total += loss.double_value(&[]);
-                adam.minimise(&loss, &mut critic.params.flat);
-            }
-            total / batches.len() as f64
-        },
-        || tch::no_grad(|| mse(&critic_cell.borrow(), &val).double_value(&[])),
+        critic, mse, &mut split, &mut rng, device, &settings, keep_going,
     );
-    let critic = critic_cell.into_inner();
     critic.fold_output_affine(return_std, return_mean);
     target.params.copy_from(&critic.params.flat);
 

@@ -12,11 +12,11 @@
 
 pub mod critic;
 pub mod error;
+mod fit;
 pub mod policy;
 
 use common::demos::DemoSet;
 use common::transitions::Transitions;
-use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -110,51 +110,6 @@ impl LossCurve {
     }
 }
 
-/// Early-stopping settings shared by both phases.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Schedule {
-    pub max_epochs: usize,
-    pub patience: usize,
-}
-
-/// The demonstration steps flattened, with a random training/validation split of row indices.
-#[derive(Debug)]
-pub(crate) struct Split {
-    pub train: Vec<i64>,
-    pub validation: Vec<i64>,
-}
-
-impl Split {
-    /// Shuffles `0..n` and keeps `validation_fraction` of it (at least one row) for validation.
-    pub fn new(n: usize, validation_fraction: f64, rng: &mut ChaCha8Rng) -> Result<Self, BcError> {
-        if n < 2 {
-            return Err(BcError::TooFewSteps(n));
-        }
-        let mut rows: Vec<i64> = (0..n as i64).collect();
-        rows.shuffle(rng);
-        let n_val = ((n as f64 * validation_fraction).round() as usize).clamp(1, n - 1);
-        let train = rows.split_off(n_val);
-        Ok(Self {
-            train,
-            validation: rows,
-        })
-    }
-
-    /// Mini-batches of training rows for one epoch, freshly shuffled.
-    pub fn minibatches(
-        &mut self,
-        batch_size: usize,
-        rng: &mut ChaCha8Rng,
-        device: Device,
-    ) -> Vec<Tensor> {
-        self.train.shuffle(rng);
-        self.train
-            .chunks(batch_size.max(1))
-            .map(|c| Tensor::from_slice(c).to_device(device))
-            .collect()
-    }
-}
-
 /// Stacks a column of every episode into one `[steps, width]` tensor.
 pub(crate) fn stack(
     demos: &DemoSet,
@@ -175,53 +130,4 @@ pub(crate) fn stack(
 /// A seeded RNG for a phase.
 pub(crate) fn phase_rng(seed: u64) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(seed)
-}
-
-/// Algorithm 1's loop: train epochs until the validation loss stops improving (or `keep_going`
-/// answers false), then restore the best parameters into `params` (a handle sharing storage with
-/// the network's flat parameters).
-pub(crate) fn fit(
-    mut params: Tensor,
-    schedule: Schedule,
-    phase: &str,
-    keep_going: &dyn Fn() -> bool,
-    mut train_epoch: impl FnMut() -> f64,
-    mut validate: impl FnMut() -> f64,
-) -> LossCurve {
-    let mut curve = LossCurve::default();
-    let mut best = (f64::INFINITY, params.detach().copy());
-    let mut patience_used = 0;
-    for epoch in 1..=schedule.max_epochs {
-        if !keep_going() {
-            tracing::info!(phase, epoch, "pretraining cut short");
-            break;
-        }
-        let train = train_epoch();
-        let validation = validate();
-        curve.train.push(train);
-        curve.validation.push(validation);
-        if validation < best.0 {
-            best = (validation, params.detach().copy());
-            curve.best_epoch = epoch;
-            patience_used = 0;
-        } else {
-            patience_used += 1;
-        }
-        if epoch % 10 == 0 || epoch == 1 {
-            tracing::info!(phase, epoch, train, validation, "pretraining");
-        }
-        if patience_used >= schedule.patience {
-            tracing::info!(
-                phase,
-                epoch,
-                best_epoch = curve.best_epoch,
-                "early stopping"
-            );
-            break;
-        }
-    }
-    if curve.best_epoch > 0 {
-        tch::no_grad(|| params.copy_(&best.1));
-    }
-    curve
 }

@@ -14,9 +14,10 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
 use super::error::BcError;
-use super::{fit, phase_rng, stack, LossCurve, Schedule, Split};
-use crate::trainer::sac::adam::Adam;
-use crate::trainer::sac::networks::{ExpertActions, PolicyNetwork};
+use super::fit::{fit, FitSettings, Split};
+use super::{phase_rng, stack, LossCurve};
+use crate::trainer::sac::cloning::ExpertActions;
+use crate::trainer::sac::networks::PolicyNetwork;
 
 /// Settings of policy behaviour cloning.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -89,37 +90,16 @@ pub fn pretrain_policy(
             .mean(Kind::Float)
     };
 
-    let mut adam = Adam::new(
-        &policy.params.flat,
-        config.learning_rate,
-        (0.9, 0.999),
-        1e-8,
-    );
-    let handle = policy.params.flat.shallow_clone();
-    let schedule = Schedule {
+    let settings = FitSettings {
+        phase: "bc/policy",
+        learning_rate: config.learning_rate,
+        batch_size: config.batch_size,
         max_epochs: config.max_epochs,
         patience: config.patience,
     };
-    let policy_cell = std::cell::RefCell::new(policy);
     let curve = fit(
-        handle,
-        schedule,
-        "bc/policy",
-        keep_going,
-        || {
-            let mut policy = policy_cell.borrow_mut();
-            let batches = split.minibatches(config.batch_size, &mut rng, device);
-            let mut total = 0.0;
-            for rows in &batches {
-                let loss = nll(&policy, rows);
-                total += loss.double_value(&[]);
-                adam.minimise(&loss, &mut policy.params.flat);
-            }
-            total / batches.len() as f64
-        },
-        || tch::no_grad(|| nll(&policy_cell.borrow(), &val).double_value(&[])),
+        policy, nll, &mut split, &mut rng, device, &settings, keep_going,
     );
-    let policy = policy_cell.into_inner();
     let validation_action_error = tch::no_grad(|| {
         let (mean, _) = policy.forward(&obs.index_select(0, &val));
         (mean.tanh() - expert.index_select(0, &val))

@@ -3,7 +3,7 @@
 //! `m ← β1 m + (1 − β1) g`, `v ← β2 v + (1 − β2) g²`,
 //! `p ← p − lr/(1 − β1ᵗ) · m / (√v / √(1 − β2ᵗ) + ε)` — PyTorch's formulation. tch's optimiser keeps its
 //! state inside libtorch where a checkpoint cannot reach it; this one is a few tensor operations on the
-//! flat parameters of [`super::networks::FlatParams`], which also makes it a fused step.
+//! flat parameters of [`super::params::FlatParams`], which also makes it a fused step.
 
 use tch::Tensor;
 

@@ -3,8 +3,11 @@
 //! * [`config`]: every hyper-parameter with its documented default.
 //! * [`networks`]: the tanh-squashed Gaussian policy network (the actor of actor-critic) and the
 //!   batched twin critics.
+//! * [`params`]: the parameter store, P members' tensors in one flat tensor.
 //! * [`adam`]: Adam on flat parameter tensors, its state checkpointable.
-//! * [`update`]: the agent and its gradient update, readable top to bottom.
+//! * [`cloning`]: the behaviour-cloning term of the policy loss and the expert actions it uses.
+//! * [`update`]: the agent and its gradient update, readable top to bottom; [`population`]: P
+//!   agents as one (building, taking a member out, stacking members back).
 //!
 //! ```no_run
 //! use learner::trainer::replay::{ReplayBuffer, ReplayConfig};
@@ -20,9 +23,13 @@
 //! ```
 
 pub mod adam;
+pub mod cloning;
 pub mod config;
 pub mod networks;
+pub mod params;
+pub mod population;
 pub mod update;
 
+pub use cloning::{BcLoss, BcTerm};
 pub use config::SacConfig;
-pub use update::{BcLoss, BcTerm, Sac, UpdateMetrics, UpdatePlan};
+pub use update::{Sac, UpdateMetrics, UpdatePlan};
