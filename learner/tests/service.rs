@@ -1,55 +1,23 @@
-//! The gRPC service over a real loopback socket: registration, leases, validation with the right
-//! status codes, exactly-once commits, the events handed to the orchestrator, weight broadcast and
-//! remote inference.
+//! The gRPC service's task side over a real loopback socket: registration, leases, validation
+//! with the right status codes, exactly-once commits, re-issue of an abandoned task, the events
+//! handed to the orchestrator and a closed board. Weight broadcast and remote inference:
+//! `service_weights.rs`.
+
+mod service_harness;
 
 use std::sync::mpsc::Receiver;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use common::env_config::EnvConfig;
-use common::policy::{encode_weights, NamedTensor};
 use common::proto::learner_client::LearnerClient;
 use common::proto::{
-    next_task_reply, task, ActRequest, Capabilities, Controller, EpisodeReport, NextTaskRequest,
-    RegisterRequest, StatusRequest, TransitionBatch, WatchWeightsRequest,
+    next_task_reply, task, EpisodeReport, NextTaskRequest, StatusRequest, TransitionBatch,
 };
-use common::shutdown::Shutdown;
-use learner::service::counters::RunCounters;
-use learner::service::rate_limiter::RateLimiter;
-use learner::service::state::{CompletedEpisode, RunDescription, SharedState};
-use learner::service::state::{EventInbox, RunEvent};
+use learner::service::state::{CompletedEpisode, RunEvent};
 use learner::service::task_board::{AgentTag, WorkItem};
-use learner::service::{Handle, ServiceOptions, PROTOCOL_VERSION};
-use learner::trainer::sac::SacConfig;
-use tokio_stream::StreamExt;
+use service_harness::{register, start};
 use tonic::transport::Channel;
 
-struct Harness {
-    state: Arc<SharedState>,
-    /// Every event the service sent, in order (lease expiry is driven on the way).
-    events: Receiver<RunEvent>,
-    client: LearnerClient<Channel>,
-    /// The running service; dropping it stops the server.
-    _service: Handle,
-}
-
-/// Stands in for the orchestrator: waits on the inbox (which expires leases at their deadlines)
-/// and passes every event on to the test.
-fn relay_events(mut inbox: EventInbox) -> Receiver<RunEvent> {
-    let (sender, events) = std::sync::mpsc::channel();
-    std::thread::spawn(move || loop {
-        let event = inbox.wait(None);
-        if let Some(RunEvent::ShutdownRequested) = event {
-            return;
-        }
-        if event.is_some_and(|e| sender.send(e).is_err()) {
-            return;
-        }
-    });
-    events
-}
-
-/// The next committed episode the service reported, waiting at most 5 s.
+/// The next committed episode the service reported, waiting at most `limit`.
 fn next_committed(events: &Receiver<RunEvent>, limit: Duration) -> Option<CompletedEpisode> {
     let deadline = Instant::now() + limit;
     loop {
@@ -58,69 +26,6 @@ fn next_committed(events: &Receiver<RunEvent>, limit: Duration) -> Option<Comple
             return Some(*episode);
         }
     }
-}
-
-async fn start(lease: Duration) -> Harness {
-    start_population(lease, 1).await
-}
-
-/// A service for a population of `agents` agents.
-async fn start_population(lease: Duration, agents: usize) -> Harness {
-    let env = EnvConfig::default();
-    let run = RunDescription::new(&env, "test".into(), 7, lease);
-    let limiters = (0..agents)
-        .map(|_| {
-            Arc::new(RateLimiter::new(
-                SacConfig::default().update_schedule(),
-                &Default::default(),
-            ))
-        })
-        .collect();
-    let (state, inbox) = SharedState::new(run, RunCounters::new(), limiters);
-    let events = relay_events(inbox);
-    let service =
-        learner::service::start(state.clone(), ServiceOptions::loopback(), &Shutdown::new())
-            .await
-            .unwrap();
-    let client = LearnerClient::connect(format!("http://{}", service.addr))
-        .await
-        .unwrap();
-    Harness {
-        state,
-        events,
-        client,
-        _service: service,
-    }
-}
-
-impl Drop for Harness {
-    fn drop(&mut self) {
-        self.state.send_event(RunEvent::ShutdownRequested);
-    }
-}
-
-async fn register(client: &mut LearnerClient<Channel>) -> (u64, usize, usize) {
-    let reply = client
-        .register(RegisterRequest {
-            actor_name: "test-actor".into(),
-            protocol_version: PROTOCOL_VERSION,
-            capabilities: Some(Capabilities {
-                environments: 1,
-                runs_policy: true,
-                controller_kinds: vec![Controller::Greedy as i32],
-                external_simulator: false,
-                can_collect_expert: true,
-                ..Default::default()
-            }),
-        })
-        .await
-        .unwrap()
-        .into_inner();
-    (
-        reply.actor_id,
-        reply.observation_dim as usize,
-        reply.action_dim as usize,
-    )
 }
 
 fn batch(
@@ -408,138 +313,4 @@ async fn a_closed_board_commits_nothing_and_asks_actors_to_wait() {
     }
     assert!(next_committed(&h.events, Duration::from_millis(300)).is_none());
     assert_eq!(h.state.counters.status().transitions_received, 0);
-}
-
-fn tiny_policy_weights(obs: usize, act: usize) -> Vec<u8> {
-    let hidden = 8;
-    let tensor = |name: &str, shape: Vec<usize>, value: f32| NamedTensor {
-        name: name.into(),
-        data: vec![value; shape.iter().product()],
-        shape,
-    };
-    encode_weights(&[
-        tensor("hidden.0.weight", vec![hidden, obs], 0.01),
-        tensor("hidden.0.bias", vec![hidden], 0.1),
-        tensor("hidden.1.weight", vec![hidden, hidden], 0.02),
-        tensor("hidden.1.bias", vec![hidden], 0.0),
-        tensor("mean.weight", vec![act, hidden], 0.3),
-        tensor("mean.bias", vec![act], 0.0),
-        tensor("log_std.weight", vec![act, hidden], 0.0),
-        tensor("log_std.bias", vec![act], -1.0),
-        NamedTensor {
-            name: "log_std_bounds".into(),
-            shape: vec![2],
-            data: vec![-20.0, 2.0],
-        },
-    ])
-}
-
-#[tokio::test]
-async fn watchers_get_the_newest_weights_first_and_act_uses_them() {
-    let mut h = start(Duration::from_secs(30)).await;
-    let (actor, obs, act) = register(&mut h.client).await;
-    let request = ActRequest {
-        actor_id: actor,
-        observation_dim: obs as u32,
-        count: 2,
-        observations: vec![0.5; 2 * obs],
-        deterministic: true,
-        agent: 0,
-    };
-    let status = h.client.act(request.clone()).await.unwrap_err();
-    assert_eq!(status.code(), tonic::Code::FailedPrecondition);
-
-    h.state.agents[0]
-        .weights
-        .publish(1, 10, tiny_policy_weights(obs, act));
-    h.state.agents[0]
-        .weights
-        .publish(2, 20, tiny_policy_weights(obs, act));
-    let mut stream = h
-        .client
-        .watch_weights(WatchWeightsRequest { actor_id: actor })
-        .await
-        .unwrap()
-        .into_inner();
-    let first = stream.next().await.unwrap().unwrap();
-    assert_eq!(first.version, 2, "newest version first");
-    h.state.agents[0]
-        .weights
-        .publish(3, 30, tiny_policy_weights(obs, act));
-    let next = stream.next().await.unwrap().unwrap();
-    assert_eq!((next.version, next.learner_step), (3, 30));
-
-    let reply = h.client.act(request).await.unwrap().into_inner();
-    assert_eq!(reply.policy_version, 3);
-    assert_eq!(reply.actions.len(), 2 * act);
-    // hidden = relu(0.01·24·0.5 + 0.1) = 0.22 each; relu(0.02·8·0.22) = 0.0352; mean = 0.3·8·0.0352.
-    let expected = (0.3f32 * 8.0 * 0.0352).tanh();
-    for a in &reply.actions {
-        assert!((a - expected).abs() < 1e-5, "{a} vs {expected}");
-    }
-}
-
-#[tokio::test]
-async fn a_population_streams_every_agents_weights_and_acts_with_the_one_asked_for() {
-    let mut h = start_population(Duration::from_secs(30), 2).await;
-    let (actor, obs, act) = register(&mut h.client).await;
-    h.state.agents[0]
-        .weights
-        .publish(1, 10, tiny_policy_weights(obs, act));
-    h.state.agents[1]
-        .weights
-        .publish(1, 10, tiny_policy_weights(obs, act));
-    assert_eq!(h.state.policy_version(), 1);
-    let mut stream = h
-        .client
-        .watch_weights(WatchWeightsRequest { actor_id: actor })
-        .await
-        .unwrap()
-        .into_inner();
-    let mut seen = Vec::new();
-    for _ in 0..2 {
-        let w = stream.next().await.unwrap().unwrap();
-        assert_eq!(w.agents, 2);
-        seen.push((w.agent, w.version));
-    }
-    seen.sort();
-    assert_eq!(seen, vec![(0, 1), (1, 1)], "every agent's newest at once");
-    h.state.agents[1]
-        .weights
-        .publish(2, 20, tiny_policy_weights(obs, act));
-    let next = stream.next().await.unwrap().unwrap();
-    assert_eq!((next.agent, next.version), (1, 2));
-    assert_eq!(h.state.policy_version(), 1, "the lowest agent's newest");
-
-    let request = ActRequest {
-        actor_id: actor,
-        observation_dim: obs as u32,
-        count: 1,
-        observations: vec![0.5; obs],
-        deterministic: true,
-        agent: 1,
-    };
-    let reply = h.client.act(request.clone()).await.unwrap().into_inner();
-    assert_eq!(reply.policy_version, 2, "agent 1's newest");
-    let status = h
-        .client
-        .act(ActRequest {
-            agent: 2,
-            ..request
-        })
-        .await
-        .unwrap_err();
-    assert_eq!(status.code(), tonic::Code::InvalidArgument);
-    assert!(
-        status.message().contains("agent 2 does not exist"),
-        "{}",
-        status.message()
-    );
-    let reply = h
-        .client
-        .status(StatusRequest { actor_id: 0 })
-        .await
-        .unwrap()
-        .into_inner();
-    assert_eq!((reply.agents, reply.policy_version), (2, 1));
 }

@@ -117,7 +117,7 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         .filter(|f| !selected.is_empty() || *f != SELECTED_CURVES)
         .filter(|f| !energy.is_empty() || *f != TRAINING_ENERGY)
         .collect();
-    let wall_s = crate::study::runner::read_attempts(&dir.join("study_runs.csv"))?
+    let wall_s = crate::study::attempts::read_attempts(&dir.join("study_runs.csv"))?
         .iter()
         .map(|a| a.wall_s)
         .reduce(|a, b| a + b);

@@ -6,6 +6,7 @@
 //!   seeds, arms, report choices).
 //! * [`plan`]: the runs, their configs and where each stands on disk.
 //! * [`runner`]: the runs as `learner train` child processes, K at a time, progress and ETA.
+//! * [`attempts`]: `study_runs.csv`, every attempt of a run with its wall time and outcome.
 //! * [`groups`]: with `--population P`, the runs in groups that train as one population each.
 //! * [`emit`]: the same study as Slurm or Kubernetes jobs.
 //! * [`shared_demos`]: runs that collect the same demonstrations (the arms of one seed) share them.
@@ -17,6 +18,7 @@
 //! resumes interrupted ones from their newest checkpoint; a run interrupted before its first
 //! checkpoint starts again, reusing its demonstrations.
 
+pub mod attempts;
 pub mod branches;
 pub mod config;
 pub mod emit;

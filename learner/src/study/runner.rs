@@ -1,26 +1,24 @@
-//! Runs a study's runs as `learner train` child processes, K at a time, each with its own local
-//! actors and one libtorch thread, and shows the study's progress and ETA. A launch is one run, or
-//! with `--population` a group of runs that one child trains as a population
+//! Runs a study's launches, K at a time, and shows the study's progress and ETA. A launch is one
+//! run, or with `--population` a group of runs that one child trains as a population
 //! (`learner train --population`, [`crate::study::groups`]); its log is then the first run's.
 //!
-//! A child's stderr goes to `<run>/train.log` (appended across attempts); its stdout is read for
-//! the `listening on` line, and its `Status` RPC for its step count. Children get SIGTERM when the
-//! study stops (a signal, or the study process dying: `PR_SET_PDEATHSIG`), so an interrupted study
-//! leaves runs that resume from their newest checkpoint.
+//! Each launch is one `learner train` child process (`runner/child.rs`: starting it, its log, its
+//! progress). A fresh run whose demonstrations a running sibling still collects, or whose branch
+//! parent has no checkpoint yet, waits in the queue while others start. Every attempt is recorded
+//! in `study_runs.csv` ([`crate::study::attempts`]) as it ends.
 
-use std::path::{Path, PathBuf};
-use std::process::Stdio;
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime};
+mod child;
 
-use anyhow::Context;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
 use common::shutdown::{send_signal, Signal};
-use serde::{Deserialize, Serialize};
-use tokio::io::{AsyncBufReadExt, BufReader};
-use tokio::process::{Child, Command};
 
+use crate::study::attempts::{record_attempts, Attempt};
 use crate::study::plan::PlannedRun;
 use crate::study::shared_demos;
+pub use child::ChildOptions;
+use child::{group_name, Running};
 
 /// Seconds between progress lines.
 const PROGRESS_EVERY: Duration = Duration::from_secs(10);
@@ -28,19 +26,6 @@ const PROGRESS_EVERY: Duration = Duration::from_secs(10);
 /// Seconds between looks at a running sibling's demonstrations while every queued run waits for
 /// them.
 const WAIT_FOR_DEMOS_POLL: Duration = Duration::from_secs(5);
-
-/// How every child is started.
-#[derive(Debug, Clone)]
-pub struct ChildOptions {
-    /// The `learner` binary.
-    pub learner: PathBuf,
-    /// The study folder (the children's `--runs-dir`).
-    pub study_dir: PathBuf,
-    /// Local actor processes per run.
-    pub local_actors: usize,
-    /// Listen address of each run's learner.
-    pub listen: String,
-}
 
 /// A run to start: fresh (from its `config.toml`) or resumed.
 #[derive(Debug, Clone)]
@@ -56,209 +41,6 @@ pub struct Launch {
     /// For a fresh run, the runs that collect the same demonstrations
     /// ([`crate::study::shared_demos`]); empty for a resumed one, which has its own.
     pub demo_siblings: Vec<String>,
-}
-
-/// One attempt of a run, as `study_runs.csv` records it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Attempt {
-    /// Run folder name.
-    pub run: String,
-    /// Start, seconds since the Unix epoch.
-    pub started_unix_s: u64,
-    /// Wall time of the attempt, s.
-    pub wall_s: f64,
-    /// `finished`, `interrupted` or `failed (<status>)`.
-    pub outcome: String,
-}
-
-struct Running {
-    /// The runs this child trains (one, or a population).
-    group: Vec<Launch>,
-    child: Child,
-    address: Arc<Mutex<Option<String>>>,
-    started: Instant,
-    started_unix_s: u64,
-}
-
-impl Running {
-    fn start(group: Vec<Launch>, options: &ChildOptions) -> anyhow::Result<Self> {
-        let first = &group[0];
-        let dir = options.study_dir.join(&first.run.name);
-        let log_path = dir.join("train.log");
-        let log = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(&log_path)
-            .with_context(|| format!("opening {}", log_path.display()))?;
-        for launch in &group {
-            if let (Some(branch), false) = (&launch.run.branch, launch.resume) {
-                let parent = options.study_dir.join(&branch.parent);
-                let from = crate::study::branches::branch_checkpoint(&parent, branch.step)
-                    .with_context(|| {
-                        format!(
-                            "run {} branches from {} at step {}, which has no checkpoint there \
-                             (failed, or kept without checkpoints)",
-                            launch.run.name, branch.parent, branch.step
-                        )
-                    })?;
-                let root = options.study_dir.join(&launch.run.name);
-                crate::run::branch::create_planned(&from, launch.run.config.clone(), &root)?;
-            } else if !launch.resume {
-                let borrowed =
-                    shared_demos::borrow(&options.study_dir, &launch.run, &launch.demo_siblings)?;
-                if let Some(from) = borrowed {
-                    tracing::info!(run = %launch.run.name, %from, "demonstrations copied from a run that collected the same ones");
-                }
-            }
-        }
-        let mut command = Command::new(&options.learner);
-        command.arg("train");
-        if group.len() > 1 {
-            command.arg("--population");
-            for launch in &group {
-                let member = options.study_dir.join(&launch.run.name);
-                note_population_log(&member, &log_path)?;
-                command.arg(member);
-            }
-        } else if first.resume || first.run.branch.is_some() {
-            command.arg("--resume").arg(&dir);
-        } else {
-            command
-                .arg("--config")
-                .arg(dir.join("config.toml"))
-                .arg("--runs-dir")
-                .arg(&options.study_dir);
-        }
-        command
-            .args(["--local-actors", &options.local_actors.to_string()])
-            .args(["--listen", &options.listen, "--threads", "1"])
-            .env("OMP_NUM_THREADS", "1")
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::from(log))
-            .kill_on_drop(true);
-        // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
-        unsafe {
-            command.pre_exec(|| {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-                Ok(())
-            });
-        }
-        let mut child = command
-            .spawn()
-            .with_context(|| format!("starting {}", options.learner.display()))?;
-        let address = Arc::new(Mutex::new(None));
-        let stdout = child.stdout.take().context("child stdout")?;
-        let (found, name) = (address.clone(), group_name(&group));
-        tokio::spawn(async move {
-            let mut lines = BufReader::new(stdout).lines();
-            while let Ok(Some(line)) = lines.next_line().await {
-                if let Some(addr) = line.strip_prefix("listening on ") {
-                    *found.lock().expect("address lock") = Some(addr.trim().to_string());
-                } else if line.starts_with("run finished:") {
-                    tracing::info!(run = %name, "{line}");
-                }
-            }
-        });
-        tracing::info!(
-            run = %group_name(&group),
-            resume = group[0].resume,
-            log = %log_path.display(),
-            "run started"
-        );
-        let started_unix_s = SystemTime::now()
-            .duration_since(SystemTime::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
-        Ok(Self {
-            group,
-            child,
-            address,
-            started: Instant::now(),
-            started_unix_s,
-        })
-    }
-
-    /// Online steps done before this attempt, all runs of the group together.
-    fn steps_before(&self) -> u64 {
-        self.group.iter().map(|l| l.env_steps_done).sum()
-    }
-
-    /// Online steps of the whole group.
-    fn total_steps(&self) -> u64 {
-        self.group
-            .iter()
-            .map(|l| l.run.config.schedule.total_env_steps)
-            .sum()
-    }
-
-    /// The group's online step count (its runs' sum) and phase from its learner's `Status` (what
-    /// its checkpoints said, and "starting", until the learner answers).
-    async fn progress(&self) -> (u64, String) {
-        let starting = (self.steps_before(), "starting".to_string());
-        let address = self.address.lock().expect("address lock").clone();
-        let Some(address) = address else {
-            return starting;
-        };
-        let endpoint = format!("http://{address}");
-        let status = tokio::time::timeout(Duration::from_secs(2), async {
-            let mut client = common::proto::learner_client::LearnerClient::connect(endpoint)
-                .await
-                .ok()?;
-            client
-                .status(common::proto::StatusRequest::default())
-                .await
-                .ok()
-                .map(|r| r.into_inner())
-        })
-        .await;
-        match status {
-            Ok(Some(reply)) => {
-                let phase = common::proto::Phase::try_from(reply.phase)
-                    .map_or("unknown", |p| p.as_str_name().trim_start_matches("PHASE_"));
-                (reply.env_steps, phase.to_ascii_lowercase())
-            }
-            _ => starting,
-        }
-    }
-
-    /// This attempt of every run of the group (a population's runs share its wall time).
-    fn attempts(&self, outcome: &str) -> Vec<Attempt> {
-        self.group
-            .iter()
-            .map(|launch| Attempt {
-                run: launch.run.name.clone(),
-                started_unix_s: self.started_unix_s,
-                wall_s: self.started.elapsed().as_secs_f64(),
-                outcome: outcome.to_string(),
-            })
-            .collect()
-    }
-}
-
-/// The runs of a group, for logs: `a`, or `a+b+c`.
-fn group_name(group: &[Launch]) -> String {
-    let names: Vec<&str> = group.iter().map(|l| l.run.name.as_str()).collect();
-    names.join("+")
-}
-
-/// Appends to a population member's `train.log` where its log is: the first member's.
-fn note_population_log(member: &Path, log: &Path) -> anyhow::Result<()> {
-    let own = member.join("train.log");
-    if own == log {
-        return Ok(());
-    }
-    let mut file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&own)
-        .with_context(|| format!("opening {}", own.display()))?;
-    use std::io::Write;
-    writeln!(
-        file,
-        "trained in a population; its log is {}",
-        log.display()
-    )
-    .with_context(|| format!("writing {}", own.display()))
 }
 
 /// The study's total work in environment steps and what was done before this invocation.
@@ -420,94 +202,9 @@ async fn progress_line(
     );
 }
 
-/// Appends `attempts` to the study's `study_runs.csv`, holding an exclusive lock on the file while
-/// it writes: `learner study --run N` processes of one study (the emitted cluster jobs, or runs
-/// started by hand beside the study) may end at the same time.
-pub fn record_attempts(path: &Path, attempts: &[Attempt]) -> anyhow::Result<()> {
-    let file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .with_context(|| format!("opening {}", path.display()))?;
-    file.lock()
-        .with_context(|| format!("locking {}", path.display()))?;
-    // Under the lock, so that of two writers only the first writes the header.
-    let empty = file.metadata()?.len() == 0;
-    let mut writer = csv::WriterBuilder::new()
-        .has_headers(empty)
-        .from_writer(&file);
-    for attempt in attempts {
-        writer.serialize(attempt)?;
-    }
-    writer.flush()?;
-    drop(writer);
-    file.unlock()
-        .with_context(|| format!("unlocking {}", path.display()))
-}
-
-/// Every attempt recorded in `study_runs.csv` (none if the file is absent).
-pub fn read_attempts(path: &Path) -> anyhow::Result<Vec<Attempt>> {
-    if !path.is_file() {
-        return Ok(Vec::new());
-    }
-    let mut reader =
-        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
-    reader
-        .deserialize()
-        .map(|row| row.with_context(|| format!("{}: a malformed row", path.display())))
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn attempts_append_and_read_back() {
-        let dir_tmp = tempfile::tempdir().unwrap();
-        let dir = dir_tmp.path().to_path_buf();
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("study_runs.csv");
-        let first = Attempt {
-            run: "0-s1".into(),
-            started_unix_s: 10,
-            wall_s: 2.5,
-            outcome: "interrupted".into(),
-        };
-        record_attempts(&path, std::slice::from_ref(&first)).unwrap();
-        let second = Attempt {
-            outcome: "finished".into(),
-            ..first.clone()
-        };
-        record_attempts(&path, std::slice::from_ref(&second)).unwrap();
-        assert_eq!(read_attempts(&path).unwrap(), vec![first, second]);
-    }
-
-    #[test]
-    fn attempts_of_processes_that_end_together_keep_one_header_and_every_row() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("study_runs.csv");
-        let writers: Vec<_> = (0..8)
-            .map(|i| {
-                let path = path.clone();
-                std::thread::spawn(move || {
-                    let attempt = Attempt {
-                        run: format!("safe-50-s{i}"),
-                        started_unix_s: i,
-                        wall_s: 1.0,
-                        outcome: "finished".into(),
-                    };
-                    record_attempts(&path, &vec![attempt; 50]).unwrap();
-                })
-            })
-            .collect();
-        for writer in writers {
-            writer.join().unwrap();
-        }
-        let text = std::fs::read_to_string(&path).unwrap();
-        assert_eq!(text.matches("run,started_unix_s").count(), 1, "{text}");
-        assert_eq!(read_attempts(&path).unwrap().len(), 8 * 50);
-    }
 
     #[test]
     fn a_run_whose_demonstrations_a_running_sibling_collects_lets_another_start_first() {
