@@ -39,7 +39,8 @@ pub enum ControllerError {
     /// A name that is not one of [`ControllerKind::ALL`].
     #[error("unknown controller `{0}` (valid: greedy, lut, expert, policy, constant, replay)")]
     UnknownName(String),
-    /// A wire value outside the `Controller` enum, or unspecified without a name beside it.
+    /// A wire value outside the `Controller` enum, or `CONTROLLER_UNSPECIFIED` where a controller
+    /// is needed.
     #[error("controller value {0} is not a known windfarm.v1.Controller")]
     UnknownWireValue(i32),
 }
@@ -62,7 +63,7 @@ impl ControllerKind {
         ControllerKind::Expert,
     ];
 
-    /// The lower-case name (configs, CSV, command line, the deprecated wire fields).
+    /// The lower-case name (configs, CSV, command line).
     pub fn name(self) -> &'static str {
         match self {
             ControllerKind::Greedy => "greedy",
@@ -125,8 +126,7 @@ impl From<ControllerKind> for String {
     }
 }
 
-/// An `Evaluate` task for `controller`, with both the enum and the deprecated name filled.
-#[allow(deprecated)] // fills the old name field for older actors
+/// An `Evaluate` task for `controller`.
 pub fn evaluate_task(
     controller: ControllerKind,
     case_index: u32,
@@ -135,7 +135,6 @@ pub fn evaluate_task(
     stochastic: bool,
 ) -> proto::Evaluate {
     proto::Evaluate {
-        controller: controller.name().to_string(),
         controller_kind: controller.to_proto() as i32,
         case_index,
         policy_version,
@@ -144,41 +143,27 @@ pub fn evaluate_task(
     }
 }
 
-/// The controller an `Evaluate` task asks for: the enum field, else the deprecated name.
-#[allow(deprecated)] // reads the old name field of older learners
+/// The controller an `Evaluate` task asks for; an unspecified one is an error.
 pub fn evaluated_controller(evaluate: &proto::Evaluate) -> Result<ControllerKind, ControllerError> {
-    match ControllerKind::from_proto(evaluate.controller_kind)? {
-        Some(kind) => Ok(kind),
-        None if !evaluate.controller.is_empty() => evaluate.controller.parse(),
-        None => Err(ControllerError::UnknownWireValue(evaluate.controller_kind)),
-    }
+    ControllerKind::from_proto(evaluate.controller_kind)?
+        .ok_or(ControllerError::UnknownWireValue(evaluate.controller_kind))
 }
 
-/// Fills both the enum list and the deprecated name list of `capabilities` with `controllers`.
-#[allow(deprecated)] // fills the old name list for older learners
+/// Lists `controllers` in `capabilities`.
 pub fn set_capable_controllers(
     capabilities: &mut proto::Capabilities,
     controllers: &[ControllerKind],
 ) {
     capabilities.controller_kinds = controllers.iter().map(|c| c.to_proto() as i32).collect();
-    capabilities.controllers = controllers.iter().map(|c| c.name().to_string()).collect();
 }
 
-/// The controllers a client can run: the enum list, else (an older client) the deprecated names.
-/// Values and names this learner does not know are skipped: the client keeps the rest.
-#[allow(deprecated)] // reads the old name list of older clients
+/// The controllers a client can run. Values this learner does not know (a newer client's) are
+/// skipped: the client keeps the rest.
 pub fn capable_controllers(capabilities: &proto::Capabilities) -> Vec<ControllerKind> {
-    if !capabilities.controller_kinds.is_empty() {
-        return capabilities
-            .controller_kinds
-            .iter()
-            .filter_map(|&value| ControllerKind::from_proto(value).ok().flatten())
-            .collect();
-    }
     capabilities
-        .controllers
+        .controller_kinds
         .iter()
-        .filter_map(|name| name.parse().ok())
+        .filter_map(|&value| ControllerKind::from_proto(value).ok().flatten())
         .collect()
 }
 
@@ -230,23 +215,13 @@ mod tests {
     }
 
     #[test]
-    #[allow(deprecated)] // builds messages of older peers
-    fn the_wire_reads_the_enum_first_and_the_old_names_otherwise() {
+    fn the_wire_names_controllers_by_enum_and_refuses_an_unspecified_one() {
         let task = evaluate_task(ControllerKind::Lut, 3, 0, 0, true);
         assert_eq!(evaluated_controller(&task), Ok(ControllerKind::Lut));
-        let old_learner = proto::Evaluate {
-            controller: "expert".into(),
-            ..Default::default()
-        };
-        assert_eq!(
-            evaluated_controller(&old_learner),
-            Ok(ControllerKind::Expert)
-        );
         assert_eq!(
             evaluated_controller(&proto::Evaluate::default()),
             Err(ControllerError::UnknownWireValue(0))
         );
-
         let mut capabilities = proto::Capabilities::default();
         set_capable_controllers(
             &mut capabilities,
@@ -256,10 +231,11 @@ mod tests {
             capable_controllers(&capabilities),
             [ControllerKind::Greedy, ControllerKind::Policy]
         );
-        let old_actor = proto::Capabilities {
-            controllers: vec!["lut".into(), "telepathy".into()],
-            ..Default::default()
-        };
-        assert_eq!(capable_controllers(&old_actor), [ControllerKind::Lut]);
+        capabilities.controller_kinds.push(99);
+        assert_eq!(
+            capable_controllers(&capabilities),
+            [ControllerKind::Greedy, ControllerKind::Policy],
+            "a value from a newer peer is skipped"
+        );
     }
 }

@@ -352,7 +352,10 @@ mod tests {
             ("src/env/c/mod.rs", "pub mod fail; use super::e::M;"),
             ("src/env/c/fail.rs", "pub struct Fail;"),
             ("src/env/e.rs", "use super::r::Error; pub struct M;"),
-            ("src/env/r.rs", "use super::c::fail::Fail; pub struct Error;"),
+            (
+                "src/env/r.rs",
+                "use super::c::fail::Fail; pub struct Error;",
+            ),
         ]);
         assert_eq!(g.cycles(), Vec::<String>::new());
         let cycles = g.module_cycles();
