@@ -54,4 +54,18 @@ fi
 cargo fmt --all -- --check
 cargo clippy --release --workspace --all-targets -- -D warnings
 cargo build --release --workspace --bins
-cargo test --release --workspace --no-fail-fast
+# The tests, then the 10 slowest test binaries (each file of tests/ is one; `unittests` are a crate's
+# own), from libtest's "finished in" lines: docs/conventions.md lists them.
+test_log="$(mktemp)"
+trap 'rm -f "$test_log"' EXIT
+set +e
+cargo test --release --workspace --no-fail-fast 2>&1 | tee "$test_log"
+status=${PIPESTATUS[0]}
+set -e
+echo "The 10 slowest test binaries (seconds):"
+awk '/^ *Running / { sub(/^ *Running /, ""); name = $0 }
+     /^ *Doc-tests / { sub(/^ *Doc-tests /, "doc-tests "); name = $0 }
+     /^test result:/ && match($0, /finished in [0-9.]+s/) {
+       printf "%8.1f  %s\n", substr($0, RSTART + 12, RLENGTH - 13), name }' "$test_log" \
+  | sort -rn | head -n 10
+exit "$status"

@@ -1,7 +1,6 @@
 //! The actors' nalgebra forward pass (`common::policy`) reproduces the tch policy network it was
 //! exported from.
 
-use std::time::Instant;
 
 use common::policy::MlpPolicy;
 use learner::bench::synthetic_replay;
@@ -57,15 +56,6 @@ fn exported_policy_matches_the_tch_policy_network_on_1000_observations() {
         }
     }
     assert!(worst < 1e-5, "largest action difference {worst}");
-
-    // Batch-1 inference time (goal: about 8 µs for 24 → 256 → 256 → 4); the bound here only catches
-    // gross regressions on a loaded machine, the benchmark reports the figure.
-    let start = Instant::now();
-    let mut sink = 0.0;
-    for s in obs.chunks(24).cycle().take(20_000) {
-        sink += policy.act_deterministic(s)[0];
-    }
-    let per_call_us = start.elapsed().as_secs_f64() * 1e6 / 20_000.0;
-    println!("nalgebra policy inference: {per_call_us:.2} µs per observation (checksum {sink})");
-    assert!(per_call_us < 100.0, "{per_call_us} µs per observation");
+    // Its speed is a benchmark's business (`cargo bench -p learner --bench sac`,
+    // policy_inference_nalgebra_24_256_256_4), not this test's.
 }
