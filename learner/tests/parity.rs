@@ -1,7 +1,6 @@
 //! The actors' nalgebra forward pass (`common::policy`) reproduces the tch policy network it was
 //! exported from.
 
-
 use common::policy::MlpPolicy;
 use learner::bench::synthetic_replay;
 use learner::trainer::sac::{Sac, SacConfig};

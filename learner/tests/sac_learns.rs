@@ -3,10 +3,9 @@
 //! Task: position `p` and goal `g` uniform in `[-1, 1]²`, observation `[p, g]`, action `a ∈ [-1, 1]²`
 //! moves `p ← p + 0.1 a`; reward `−|p − g|`; episodes end by time limit (truncation, bootstrapped)
 //! after 40 steps. A random policy ends about 1 away from the goal. Budget: 4,000 environment steps,
-//! one update per step once learning starts at 500 (3,501 updates of batch 128 on 64–64 networks),
-//! within 60 s; it took 5.6–6.5 s on one thread of a busy 2-core machine and reached a mean final
-//! distance of 0.04–0.05 for seeds 3, 7 and 21.
-
+//! one update per step once learning starts at 500 (3,501 updates of batch 128 on 64–64 networks);
+//! it reached a mean final distance of 0.04–0.05 for seeds 3, 7 and 21. How fast the updates run is
+//! the benchmarks' business (`cargo bench -p learner --bench sac`), not this test's.
 
 use common::transitions::{StepEnd, Transitions};
 use learner::trainer::replay::{ReplayBuffer, ReplayConfig};
@@ -122,7 +121,10 @@ fn sac_learns_to_reach_a_random_goal() {
         }
     }
     let after = evaluate(&mut sac, 20, 99);
-    println!("point reach: mean final distance {before:.3} -> {after:.3} after {} updates", sac.updates_done);
+    println!(
+        "point reach: mean final distance {before:.3} -> {after:.3} after {} updates",
+        sac.updates_done
+    );
     assert_eq!(sac.updates_done, total_steps - config.learning_starts + 1);
     assert!(
         before > 0.5,
