@@ -100,7 +100,6 @@ pub async fn register(client: &mut LearnerClient<Channel>) -> (u64, usize, usize
                 controller_kinds: vec![Controller::Greedy as i32],
                 external_simulator: false,
                 can_collect_expert: true,
-                ..Default::default()
             }),
         })
         .await
