@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # A study as a Slurm job array: writes the jobs with `learner study --emit slurm` (one array task
-# per level × seed, each with its local actors; see the README, "Studies and reports") and submits
+# per level × seed, each with its local actors; see docs/running.md, "Studies as cluster jobs") and submits
 # the array and, once every task has succeeded, the report. Run from the folder that holds runs/:
 #
 #   bash deploy/slurm/submit-study.sh configs/study-small.toml [LOCAL_ACTORS]

@@ -84,7 +84,9 @@ fn the_shipped_probe_study_branches_its_online_options_from_the_papers_step_0() 
             "layer_norm_rlpd-50-s1",
             "wsrl_warmup-50-s1",
             "q_filter-50-s1",
-            "none-0-s1"
+            "none-0-s1",
+            "safe_ln-50-s1",
+            "safe_ln_penalty-50-s1"
         ]
     );
     let from_paper = Some(PlannedBranch {
@@ -104,6 +106,13 @@ fn the_shipped_probe_study_branches_its_online_options_from_the_papers_step_0() 
     assert!(runs.iter().all(|r| r.config.schedule.deterministic));
     assert!(!runs[1].config.finetune.resolve().backup_entropy);
     assert_eq!(runs[3].config.finetune.resolve().target_entropy_scale, 0.5);
+    let second_round = &runs[9..];
+    assert!(second_round.iter().all(|r| r.branch.is_none()
+        && r.config.sac.critic_layer_norm
+        && r.config.schedule.total_env_steps == 100_000
+        && !r.config.finetune.resolve().backup_entropy));
+    assert_eq!(runs[9].config.finetune.resolve().conservative_weight, 0.0);
+    assert_eq!(runs[10].config.finetune.resolve().conservative_weight, 0.1);
 }
 
 #[test]
