@@ -459,3 +459,68 @@ fn a_q_filtered_cloning_term_ignores_demonstrations_the_critics_do_not_prefer() 
     };
     assert!(config.resolve().bc_q_filter);
 }
+
+#[test]
+fn a_q_filtered_cloning_term_keeps_the_demonstrations_the_critics_prefer() {
+    use tch::{Kind, Tensor};
+    tch::set_num_threads(1);
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    let batch = replay.sample(64).unwrap();
+    let fresh = || Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    let sac = fresh();
+    // Half the rows demonstrate the policy's own mean action (never preferred: a tie is not kept);
+    // the other half the best of 32 random actions where the critics value it clearly above the
+    // policy's own (kept). The filtered term must then differ from both no term and the unfiltered
+    // term.
+    let mut demos = replay.sample(64).unwrap();
+    let obs = Tensor::from_slice(&demos.obs).view([64, OBS as i64]);
+    let own = tch::no_grad(|| sac.policy.forward(&obs).0.tanh());
+    let min_q =
+        |actions: &Tensor| tch::no_grad(|| sac.critic.forward(&obs, actions).amin(0, false));
+    let q_own = min_q(&own);
+    let mut actions = own.copy();
+    let mut best_q = q_own.copy();
+    let mut rng_seed = 11;
+    for _ in 0..32 {
+        tch::manual_seed(rng_seed);
+        rng_seed += 1;
+        let candidate = Tensor::rand([64, ACT as i64], (Kind::Float, tch::Device::Cpu)) * 2.0 - 1.0;
+        let q = min_q(&candidate);
+        let better = q.gt_tensor(&best_q).unsqueeze(1);
+        actions = candidate.where_self(&better, &actions);
+        best_q = q.maximum(&best_q);
+    }
+    let first_half = Tensor::arange(64, (Kind::Int64, tch::Device::Cpu))
+        .lt(32)
+        .unsqueeze(1);
+    let actions = own.where_self(&first_half, &actions);
+    let margin = Vec::<f32>::try_from(&(&best_q - &q_own)).unwrap();
+    let preferred = margin[32..].iter().filter(|&&m| m > 1e-3).count();
+    assert!(
+        preferred > 0,
+        "some random action beats the policy's own: {margin:?}"
+    );
+    demos.actions = values(&actions);
+    let cloning = |q_filter| UpdatePlan {
+        bc: Some(learner::trainer::sac::BcTerm {
+            demos: &demos,
+            weight: 1.0,
+            loss: BcLoss::LogLikelihood,
+            action_clip_eps: 1e-6,
+            q_filter,
+        }),
+        ..UpdatePlan::FULL
+    };
+    let policy_after = |plan: &UpdatePlan| {
+        let mut sac = fresh();
+        sac.update_with(&batch, plan);
+        values(&sac.policy.params.flat)
+    };
+    let filtered = policy_after(&cloning(true));
+    assert_ne!(
+        filtered,
+        policy_after(&UpdatePlan::FULL),
+        "the preferred demonstrations act"
+    );
+    assert_ne!(filtered, policy_after(&cloning(false)), "the others do not");
+}
