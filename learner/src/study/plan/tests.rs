@@ -86,7 +86,9 @@ fn the_shipped_probe_study_branches_its_online_options_from_the_papers_step_0() 
             "q_filter-50-s1",
             "none-0-s1",
             "safe_ln-50-s1",
-            "safe_ln_penalty-50-s1"
+            "safe_ln_penalty-50-s1",
+            "safe_ln_long-50-s1",
+            "safe_ln_penalty_long-50-s1"
         ]
     );
     let from_paper = Some(PlannedBranch {
@@ -107,10 +109,18 @@ fn the_shipped_probe_study_branches_its_online_options_from_the_papers_step_0() 
     assert!(!runs[1].config.finetune.resolve().backup_entropy);
     assert_eq!(runs[3].config.finetune.resolve().target_entropy_scale, 0.5);
     let second_round = &runs[9..];
-    assert!(second_round.iter().all(|r| r.branch.is_none()
-        && r.config.sac.critic_layer_norm
-        && r.config.schedule.total_env_steps == 100_000
-        && !r.config.finetune.resolve().backup_entropy));
+    assert!(second_round
+        .iter()
+        .all(|r| r.config.sac.critic_layer_norm && !r.config.finetune.resolve().backup_entropy));
+    assert!(runs[9..11].iter().all(|r| r.branch.is_none()));
+    for (long, parent) in [(11, "safe_ln-50-s1"), (12, "safe_ln_penalty-50-s1")] {
+        let at_50k = PlannedBranch {
+            parent: parent.into(),
+            step: 50_000,
+        };
+        assert_eq!(runs[long].branch, Some(at_50k));
+        assert_eq!(runs[long].config.schedule.total_env_steps, 100_000);
+    }
     assert_eq!(runs[9].config.finetune.resolve().conservative_weight, 0.0);
     assert_eq!(runs[10].config.finetune.resolve().conservative_weight, 0.1);
 }
