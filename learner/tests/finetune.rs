@@ -480,10 +480,8 @@ fn a_q_filtered_cloning_term_keeps_the_demonstrations_the_critics_prefer() {
     let q_own = min_q(&own);
     let mut actions = own.copy();
     let mut best_q = q_own.copy();
-    let mut rng_seed = 11;
-    for _ in 0..32 {
-        tch::manual_seed(rng_seed);
-        rng_seed += 1;
+    for draw_seed in 11..43 {
+        tch::manual_seed(draw_seed);
         let candidate = Tensor::rand([64, ACT as i64], (Kind::Float, tch::Device::Cpu)) * 2.0 - 1.0;
         let q = min_q(&candidate);
         let better = q.gt_tensor(&best_q).unsqueeze(1);
