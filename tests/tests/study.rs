@@ -227,6 +227,7 @@ fn a_tiny_study_runs_every_level_and_seed_and_writes_every_figure() {
         "reaches the LUT at",
         "LUT",
         "config hash",
+        "TD loss / mean Q",
         "Against the paper",
         "flow.png",
         "learning_curves_selected.png",

@@ -1,5 +1,6 @@
 //! What a report is drawn from: the runs of a study folder (or one run folder), their configs,
-//! their `eval.csv` rows and, on demand, their rounds' series files.
+//! their `eval.csv`, `training.csv` and `metrics.csv` rows and, on demand, their rounds' series
+//! files.
 //!
 //! A snapshot falls at the first episode boundary after its step count, so runs evaluate at
 //! slightly different steps (e.g. 250,140 and 250,071); the report puts each round at its
@@ -14,6 +15,7 @@ use serde::Deserialize;
 
 use crate::records::config::RunConfig;
 use crate::records::dir::RunDir;
+use crate::records::metrics_csv::MetricsRow;
 use crate::records::series::RoundSeries;
 use crate::records::training_csv::TrainingRow;
 use crate::study::config::{ReportConfig, StudyConfig};
@@ -62,6 +64,8 @@ pub struct RunData {
     pub rows: Vec<EvalRow>,
     /// Every row of its `training.csv` (none for runs made before that file existed).
     pub training: Vec<TrainingRow>,
+    /// Every row of its `metrics.csv` (the critics' TD loss and mean Q among them).
+    pub metrics: Vec<MetricsRow>,
 }
 
 /// What the report compares: the runs of one arm and pretraining level, whose seeds are its
@@ -109,13 +113,29 @@ impl RunData {
     /// step `step` (up to the steps that snapshot was taken at), as a % gain over the baseline
     /// farm; `None` at step 0, or without `training.csv` rows.
     pub fn training_energy_pct(&self, step: u64) -> Option<f64> {
-        let taken_at = self.policy_rows(step).map(|r| r.snapshot_step).max()?;
+        let taken_at = self.taken_at(step)?;
         let row = self
             .training
             .iter()
             .take_while(|row| row.env_steps <= taken_at)
             .last()?;
         Some(100.0 * row.cumulative_mean_reward)
+    }
+
+    /// The last `metrics.csv` row written up to the snapshot at the nominal step `step` (the
+    /// critics as the snapshot's policy met them); `None` at step 0 (no update yet) or without
+    /// rows.
+    pub fn metrics_at(&self, step: u64) -> Option<&MetricsRow> {
+        let taken_at = self.taken_at(step)?;
+        self.metrics
+            .iter()
+            .take_while(|row| row.env_steps <= taken_at)
+            .last()
+    }
+
+    /// The environment steps the policy's round at the nominal step `step` was taken at.
+    fn taken_at(&self, step: u64) -> Option<u64> {
+        self.policy_rows(step).map(|r| r.snapshot_step).max()
     }
 
     /// The policy's rows at the nominal step `step`.
@@ -187,6 +207,17 @@ pub fn config_hash(text: &str) -> String {
     format!("{hash:016x}")
 }
 
+/// The rows of a run's log `path` (none when it does not exist); a row cut short by a crash is
+/// passed over.
+fn log_rows<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<Vec<T>> {
+    if !path.is_file() {
+        return Ok(Vec::new());
+    }
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(reader.deserialize::<T>().flatten().collect())
+}
+
 fn load_run(dir: &Path) -> anyhow::Result<RunData> {
     let run = RunDir::open(dir)?;
     let config = RunConfig::from_file(&run.config())?;
@@ -203,16 +234,9 @@ fn load_run(dir: &Path) -> anyhow::Result<RunData> {
             rows.push(row);
         }
     }
-    let training_csv = run.csv("training.csv");
-    let mut training = Vec::new();
-    if training_csv.is_file() {
-        let mut reader = csv::Reader::from_path(&training_csv)
-            .with_context(|| format!("reading {}", training_csv.display()))?;
-        // A row cut short by a crash is passed over.
-        training.extend(reader.deserialize::<TrainingRow>().flatten());
-    }
     Ok(RunData {
-        training,
+        training: log_rows(&run.csv("training.csv"))?,
+        metrics: log_rows(&run.csv("metrics.csv"))?,
         name: dir
             .file_name()
             .map_or_else(|| config.name.clone(), |n| n.to_string_lossy().into_owned()),
@@ -411,6 +435,7 @@ mod tests {
             config,
             rows: vec![row("policy", 0), row("policy", 20_000), row("lut", 50_000)],
             training: Vec::new(),
+            metrics: Vec::new(),
         };
         assert!(
             !run.is_finished(),
@@ -421,7 +446,7 @@ mod tests {
     }
 
     #[test]
-    fn the_training_energy_of_a_snapshot_is_the_mean_reward_up_to_the_steps_it_was_taken_at() {
+    fn a_snapshots_training_energy_and_critics_are_those_up_to_the_steps_it_was_taken_at() {
         let config =
             RunConfig::from_toml_str("name = \"e\"\n[schedule]\nsnapshot_steps = [0, 100]", "t")
                 .unwrap();
@@ -432,12 +457,18 @@ mod tests {
             mean_reward: 0.0,
             cumulative_mean_reward,
         };
+        let metrics = |env_steps: u64, losses_critic: f64| MetricsRow {
+            env_steps,
+            losses_critic,
+            ..MetricsRow::default()
+        };
         let run = RunData {
             name: "e".into(),
             dir: PathBuf::from("e"),
             config,
             rows: vec![policy(0, 0), policy(120, 100)],
             training: vec![episode(60, -0.02), episode(120, -0.01), episode(180, 0.01)],
+            metrics: vec![metrics(100, 0.5), metrics(130, 0.25)],
         };
         assert_eq!(
             run.training_energy_pct(0),
@@ -450,5 +481,7 @@ mod tests {
             "up to step 120, where it was taken"
         );
         assert_eq!(run.training_energy_pct(50), None, "no snapshot there");
+        assert!(run.metrics_at(0).is_none(), "no update before step 0");
+        assert_eq!(run.metrics_at(100).map(|m| m.losses_critic), Some(0.5));
     }
 }

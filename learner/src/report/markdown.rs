@@ -58,6 +58,7 @@ pub fn render(
         md.push('\n');
     }
     milestone_table(&mut md, data, cells);
+    critic_table(&mut md, data);
     md.push_str("\nReference controllers (evaluated once, in the inflow every run shares):\n\n");
     for (name, run, rows) in data.references() {
         let gains: Vec<f64> = rows.iter().map(|r| r.gain_pct).collect();
@@ -189,6 +190,49 @@ fn mean_and_spread(mean: f64, std: f64, seeds: usize) -> String {
 
 /// Per group: the gain at step 0, the lowest gain after it, the steps to the LUT's mean and the
 /// last gain, each over seeds.
+/// The critics at each snapshot, per group: TD loss / mean Q (means over seeds), when the runs
+/// logged `metrics.csv`.
+fn critic_table(md: &mut String, data: &StudyData) {
+    let (td, q) = super::summary::critic_cells(data);
+    if td.is_empty() {
+        return;
+    }
+    let steps: Vec<u64> = data
+        .snapshots()
+        .into_iter()
+        .filter(|s| td.iter().any(|c| c.step == *s))
+        .collect();
+    md.push_str(
+        "\nThe critics as each snapshot's policy met them: TD loss / mean Q of the last `metrics.csv` \
+         row up to the snapshot, means over seeds (a critic that drifts marks a failed arm even \
+         while its gains look fine).\n\n| group |",
+    );
+    for s in &steps {
+        let _ = write!(md, " {} |", step_label(*s));
+    }
+    let _ = write!(md, "\n|---|");
+    md.push_str(&"---|".repeat(steps.len()));
+    md.push('\n');
+    for group in data.groups() {
+        let _ = write!(md, "| {} |", group.label());
+        for s in &steps {
+            let find = |cells: &[GroupCell]| {
+                cells
+                    .iter()
+                    .find(|c| c.group == group && c.step == *s)
+                    .map(|c| c.mean)
+            };
+            match (find(&td), find(&q)) {
+                (Some(td), Some(q)) => {
+                    let _ = write!(md, " {td:.3} / {q:+.1} |");
+                }
+                _ => md.push_str(" n/a |"),
+            }
+        }
+        md.push('\n');
+    }
+}
+
 fn milestone_table(md: &mut String, data: &StudyData, cells: &[GroupCell]) {
     let lut = data.reference_mean("lut");
     let _ = writeln!(

@@ -61,6 +61,19 @@ pub fn energy_cells(data: &StudyData) -> Vec<GroupCell> {
     cells_of(data, |run, step| run.training_energy_pct(step))
 }
 
+/// The group × snapshot tables of the critics as each snapshot's policy met them: the TD loss
+/// and the mean Q of the last `metrics.csv` row up to the snapshot. A critic that drifts marks a
+/// failed arm even while its gains look fine.
+pub fn critic_cells(data: &StudyData) -> (Vec<GroupCell>, Vec<GroupCell>) {
+    let td = cells_of(data, |run, step| {
+        run.metrics_at(step).map(|m| m.losses_critic)
+    });
+    let q = cells_of(data, |run, step| {
+        run.metrics_at(step).map(|m| m.charts_q_mean)
+    });
+    (td, q)
+}
+
 /// A group × snapshot table of `value` per run, with the mean and std over seeds.
 fn cells_of(
     data: &StudyData,
