@@ -419,21 +419,15 @@ fn the_target_entropy_scale_multiplies_the_configured_target() {
     assert_eq!(sac.target_entropy(), -2.0);
 }
 
-#[test]
-fn a_q_filtered_cloning_term_ignores_demonstrations_the_critics_do_not_prefer() {
-    tch::set_num_threads(1);
-    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
-    let batch = replay.sample(64).unwrap();
-    let fresh = || Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
-    // Demonstrations that are the policy's own mean actions: the critics prefer no row to the
-    // policy's action, so the filtered term keeps nothing.
-    let mut demos = replay.sample(64).unwrap();
-    let obs = tch::Tensor::from_slice(&demos.obs).view([64, OBS as i64]);
-    let own = tch::no_grad(|| fresh().policy.forward(&obs).0.tanh());
-    demos.actions = values(&own);
+/// The policy parameters of a fresh agent after one update on `batch`: without a cloning term, with
+/// the Q-filtered likelihood term on `demos`, and with the unfiltered one.
+fn policies_after_cloning(
+    batch: &common::transitions::Transitions,
+    demos: &common::transitions::Transitions,
+) -> [Vec<f32>; 3] {
     let cloning = |q_filter| UpdatePlan {
         bc: Some(learner::trainer::sac::BcTerm {
-            demos: &demos,
+            demos,
             weight: 1.0,
             loss: BcLoss::LogLikelihood,
             action_clip_eps: 1e-6,
@@ -441,18 +435,28 @@ fn a_q_filtered_cloning_term_ignores_demonstrations_the_critics_do_not_prefer() 
         }),
         ..UpdatePlan::FULL
     };
-    let policy_after = |plan: &UpdatePlan| {
-        let mut sac = fresh();
-        sac.update_with(&batch, plan);
+    [UpdatePlan::FULL, cloning(true), cloning(false)].map(|plan| {
+        let mut sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+        sac.update_with(batch, &plan);
         values(&sac.policy.params.flat)
-    };
-    let without_term = policy_after(&UpdatePlan::FULL);
-    assert_eq!(policy_after(&cloning(true)), without_term);
-    assert_ne!(
-        policy_after(&cloning(false)),
-        without_term,
-        "unfiltered, the term acts"
-    );
+    })
+}
+
+#[test]
+fn a_q_filtered_cloning_term_ignores_demonstrations_the_critics_do_not_prefer() {
+    tch::set_num_threads(1);
+    let mut replay = synthetic_replay(OBS, ACT, 500, 3);
+    let batch = replay.sample(64).unwrap();
+    // Demonstrations that are the policy's own mean actions: the critics prefer no row to the
+    // policy's action, so the filtered term keeps nothing.
+    let mut demos = replay.sample(64).unwrap();
+    let obs = tch::Tensor::from_slice(&demos.obs).view([64, OBS as i64]);
+    let fresh = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
+    let own = tch::no_grad(|| fresh.policy.forward(&obs).0.tanh());
+    demos.actions = values(&own);
+    let [without_term, filtered, unfiltered] = policies_after_cloning(&batch, &demos);
+    assert_eq!(filtered, without_term);
+    assert_ne!(unfiltered, without_term, "unfiltered, the term acts");
     let config = FinetuneConfig {
         bc_q_filter: Some(true),
         ..FinetuneConfig::default()
@@ -466,8 +470,7 @@ fn a_q_filtered_cloning_term_keeps_the_demonstrations_the_critics_prefer() {
     tch::set_num_threads(1);
     let mut replay = synthetic_replay(OBS, ACT, 500, 3);
     let batch = replay.sample(64).unwrap();
-    let fresh = || Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
-    let sac = fresh();
+    let sac = Sac::new(small_config(7), OBS, ACT, tch::Device::Cpu);
     // Half the rows demonstrate the policy's own mean action (never preferred: a tie is not kept);
     // the other half the best of 32 random actions where the critics value it clearly above the
     // policy's own (kept). The filtered term must then differ from both no term and the unfiltered
@@ -499,26 +502,7 @@ fn a_q_filtered_cloning_term_keeps_the_demonstrations_the_critics_prefer() {
         "some random action beats the policy's own: {margin:?}"
     );
     demos.actions = values(&actions);
-    let cloning = |q_filter| UpdatePlan {
-        bc: Some(learner::trainer::sac::BcTerm {
-            demos: &demos,
-            weight: 1.0,
-            loss: BcLoss::LogLikelihood,
-            action_clip_eps: 1e-6,
-            q_filter,
-        }),
-        ..UpdatePlan::FULL
-    };
-    let policy_after = |plan: &UpdatePlan| {
-        let mut sac = fresh();
-        sac.update_with(&batch, plan);
-        values(&sac.policy.params.flat)
-    };
-    let filtered = policy_after(&cloning(true));
-    assert_ne!(
-        filtered,
-        policy_after(&UpdatePlan::FULL),
-        "the preferred demonstrations act"
-    );
-    assert_ne!(filtered, policy_after(&cloning(false)), "the others do not");
+    let [without_term, filtered, unfiltered] = policies_after_cloning(&batch, &demos);
+    assert_ne!(filtered, without_term, "the preferred demonstrations act");
+    assert_ne!(filtered, unfiltered, "the others do not");
 }
