@@ -1,10 +1,11 @@
 //! Controllers in the environment loop: the expert mapping, the LUT controller under steady inflow,
-//! and policy files (right and wrong dimensions).
+//! policy files (right and wrong dimensions), and DAgger's labelling rollouts.
 
 use std::sync::Arc;
 
 use actor::env::controllers::{
-    Controller, ExpertController, LutController, PolicyController, YawSetpoints,
+    Controller, ExpertController, LabellingController, LutController, PolicyController,
+    YawSetpoints,
 };
 use actor::env::runner::run_episode;
 use actor::env::{BoxRef, Conditions, EpisodeLength, UniformSource, WindFarmEnv};
@@ -185,4 +186,112 @@ fn a_policy_file_with_wrong_dimensions_is_refused() {
         assert!(a.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
         assert!(a.iter().flatten().any(|v| v.abs() > 1e-3));
     }
+}
+
+/// One episode of `controller`: every step's observation and action as the controller produced
+/// it, and (for a labelling controller) the label the cell held after the step's action.
+fn trajectory(
+    controller: &mut dyn Controller,
+    labels: Option<&actor::env::controllers::labelling::LabelCell>,
+) -> Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> {
+    let mut env = uniform_env();
+    let cond = steady(9.0, 275.0, [6.0, -4.0, 0.0, 9.0], 3.0);
+    let mut steps = Vec::new();
+    run_episode(&mut env, controller, 11, &cond, |obs, action, _| {
+        let label = labels.map_or_else(Vec::new, |cell| cell.lock().unwrap().clone());
+        steps.push((obs.to_vec(), action.to_vec(), label));
+    })
+    .unwrap();
+    steps
+}
+
+/// The expert's action on measurements, checked against a labelling controller's label of the
+/// same step: an independent expert beside it, seeing what it sees.
+struct LabelCheck {
+    labelling: LabellingController,
+    expert: ExpertController,
+    compared: usize,
+}
+
+impl Controller for LabelCheck {
+    fn kind(&self) -> actor::env::controllers::ControllerKind {
+        self.labelling.kind()
+    }
+    fn begin_episode(
+        &mut self,
+        start: &actor::env::controllers::EpisodeStart<'_>,
+    ) -> Result<(), actor::env::controllers::ControllerError> {
+        self.expert.begin_episode(start)?;
+        self.labelling.begin_episode(start)
+    }
+    fn act(&mut self, m: &actor::env::Measurements<'_>, action: &mut [f32]) {
+        self.labelling.act(m, action);
+        let mut own = vec![0.0; action.len()];
+        self.expert.act(m, &mut own);
+        let label = self.labelling.labels().lock().unwrap().clone();
+        assert_eq!(
+            label, own,
+            "the label is the expert's action on these measurements"
+        );
+        self.compared += 1;
+    }
+}
+
+#[test]
+fn a_labelling_rollout_labels_every_state_with_the_experts_action_and_mixes_by_its_share() {
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let config = EnvConfig::default();
+    let path = policy_file(dir_tmp.path(), 24, 4);
+    let policy = || PolicyController::load(&path, true, &config).unwrap();
+    let setpoints = Arc::new(Fixed(vec![14.0, 0.0, -9.0, 2.0], Default::default()));
+    let expert = || ExpertController::new(setpoints.clone());
+    // β = 0: the farm follows the policy exactly as a plain policy episode does.
+    let alone = trajectory(&mut policy(), None);
+    let mut never = LabellingController::new(policy(), expert(), 0.0);
+    let cell = never.labels();
+    let labelled = trajectory(&mut never, Some(&cell));
+    assert_eq!(alone.len(), labelled.len());
+    for ((obs, action, _), (l_obs, l_action, label)) in alone.iter().zip(&labelled) {
+        assert_eq!(
+            (obs, action),
+            (l_obs, l_action),
+            "β = 0 runs the policy untouched"
+        );
+        assert_eq!(label.len(), 4);
+    }
+    assert!(
+        labelled.iter().any(|(_, a, l)| a != l),
+        "the policy does not act as the expert would"
+    );
+    // β = 1: the expert acts, and the episode is the expert's own.
+    let experts_own = trajectory(&mut expert(), None);
+    let mut always = LabellingController::new(policy(), expert(), 1.0);
+    let cell = always.labels();
+    let steered = trajectory(&mut always, Some(&cell));
+    for ((obs, action, _), (s_obs, s_action, label)) in experts_own.iter().zip(&steered) {
+        assert_eq!(
+            (obs, action),
+            (s_obs, s_action),
+            "β = 1 is the expert's episode"
+        );
+        assert_eq!(label, action);
+    }
+    // β = 0.5: about half the steps are the expert's, and every label is its action there.
+    let mut check = LabelCheck {
+        labelling: LabellingController::new(policy(), expert(), 0.5),
+        expert: expert(),
+        compared: 0,
+    };
+    let mixed = trajectory(&mut check, None);
+    assert_eq!(check.compared, mixed.len());
+    let mut half = LabellingController::new(policy(), expert(), 0.5);
+    let cell = half.labels();
+    let mixed = trajectory(&mut half, Some(&cell));
+    let by_expert = mixed.iter().filter(|(_, a, l)| a == l).count();
+    let share = by_expert as f64 / mixed.len() as f64;
+    assert!(
+        (0.3..0.7).contains(&share),
+        "{by_expert} of {} steps",
+        mixed.len()
+    );
 }

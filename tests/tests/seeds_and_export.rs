@@ -156,3 +156,65 @@ fn the_demonstrations_do_not_depend_on_which_actor_finished_first() {
     // Three actors finish the episodes (of different lengths) in another order than one does.
     assert_eq!(demonstrations(&dir, 1), demonstrations(&dir, 3));
 }
+
+#[test]
+fn a_whole_grid_snapshot_evaluates_every_case_and_the_references_once_more() {
+    let dir = scratch_dir("whole-grid");
+    let tiny = std::fs::read_to_string(test_config("tiny")).unwrap();
+    let text = tiny
+        .replace("name = \"tiny\"", "name = \"tiny-grid\"")
+        .replace("ws_ms = [10.0]", "ws_ms = [8.0, 10.0]")
+        .replace(
+            "reference_controllers = [\"greedy\"]",
+            "reference_controllers = [\"greedy\"]\nevaluation_cases = 1\nfull_evaluation_steps = [150]",
+        );
+    let config = dir.join("tiny-grid.toml");
+    std::fs::write(&config, text).unwrap();
+    train_to_end(&config, &dir, 1);
+    let run = dir.join("runs").join("tiny-grid");
+    let rows = eval_rows(&run);
+    // (controller, case) of each round, in round order.
+    let mut rounds: Vec<(String, Vec<(String, String)>)> = Vec::new();
+    for r in &rows {
+        if rounds.last().map(|(step, _)| step) != Some(&r[0]) {
+            rounds.push((r[0].clone(), Vec::new()));
+        }
+        rounds
+            .last_mut()
+            .unwrap()
+            .1
+            .push((r[1].clone(), r[3].clone()));
+    }
+    let pairs = |list: &[(&str, &str)]| -> Vec<(String, String)> {
+        list.iter()
+            .map(|(c, k)| (c.to_string(), k.to_string()))
+            .collect()
+    };
+    let shapes: Vec<Vec<(String, String)>> = rounds.into_iter().map(|r| r.1).collect();
+    assert_eq!(
+        shapes,
+        [
+            pairs(&[("greedy", "0"), ("policy", "0")]),
+            pairs(&[("policy", "0")]),
+            pairs(&[
+                ("greedy", "0"),
+                ("greedy", "1"),
+                ("policy", "0"),
+                ("policy", "1")
+            ]),
+        ],
+        "step 0 and 75 on the first case, the last on both, Greedy again there"
+    );
+    let status = Command::new(workspace_binary("learner"))
+        .args(["report", run.to_str().unwrap()])
+        .env_remove("LD_LIBRARY_PATH")
+        .status()
+        .unwrap();
+    assert!(status.success(), "learner report failed");
+    let report = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(
+        report.contains("## The whole grid") && report.contains("| 1 × 2 |"),
+        "{report}"
+    );
+    assert!(report.contains("GREEDY: +0.00 % (2 cases)"), "{report}");
+}

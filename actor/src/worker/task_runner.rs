@@ -5,6 +5,7 @@
 //! |---|---|---|---|
 //! | collect expert | training draw of the episode seed | Serial-Refine expert | yes |
 //! | collect training | training draw of the episode seed | policy, stochastic | yes |
+//! | collect labels (DAgger) | training draw of the episode seed | policy, stochastic, or the expert with probability β | yes, with the expert's action as the action |
 //! | evaluate C on case k | case k of the evaluation grid | C (greedy, lut, expert, policy) | no |
 //!
 //! Evaluation episodes send no transitions (they are not training data); their report carries the
@@ -33,9 +34,10 @@ use tokio_stream::wrappers::ReceiverStream;
 use super::connection::Session;
 use super::policy_set::SharedPolicy;
 use crate::env::conditions::{evaluation_grid, sample_demonstration, sample_training};
+use crate::env::controllers::labelling::LabelCell;
 use crate::env::controllers::{
-    Controller, ControllerKind, ExpertController, Greedy, LutController, PolicyController,
-    SerialRefineSetpoints,
+    Controller, ControllerKind, ExpertController, Greedy, LabellingController, LutController,
+    PolicyController, SerialRefineSetpoints,
 };
 use crate::env::runner::{record_step, run_episode_until};
 use crate::env::{Conditions, WindFarmEnv};
@@ -94,12 +96,18 @@ fn evaluation_lut(env: &WindFarmEnv) -> YawLut {
     )
 }
 
+/// The steady-state expert of `env`'s farm, boxed for a task.
 fn expert_controller(env: &WindFarmEnv) -> Box<dyn Controller> {
-    Box::new(ExpertController::new(Arc::new(SerialRefineSetpoints {
+    Box::new(expert_of(env))
+}
+
+/// The steady-state expert of `env`'s farm.
+fn expert_of(env: &WindFarmEnv) -> ExpertController {
+    ExpertController::new(Arc::new(SerialRefineSetpoints {
         expert: optimize::SteadyExpert::default(),
         layout: env.layout().clone(),
         turbine: env.turbine().clone(),
-    })))
+    }))
 }
 
 /// Waits until the actor holds a policy of `agent` of at least `min_version`; returns it.
@@ -166,6 +174,14 @@ fn policy_exact(
     Ok(Some((version, network)))
 }
 
+/// A labelling task's expert share β, refused outside `[0, 1]`.
+fn expert_share(share: f64) -> anyhow::Result<f64> {
+    if !(0.0..=1.0).contains(&share) {
+        bail!("a labelling task's expert_share must lie in [0, 1], not {share}");
+    }
+    Ok(share)
+}
+
 /// A demonstration task's initial yaw range: `[lo, hi]`, or none (the environment's).
 fn demonstration_yaws(range_deg: &[f64]) -> anyhow::Result<Option<[f64; 2]>> {
     match *range_deg {
@@ -187,6 +203,8 @@ pub fn run_task(
     let config = env.config().clone();
     // The agent's run seed (a population's agents each have their own), else the session's.
     let run_seed = task.run_seed.unwrap_or(ctx.session.run_seed);
+    // A labelling episode sends the expert's action of each step instead of the farm's.
+    let mut label: Option<LabelCell> = None;
     let (mut controller, conditions, policy_version, sends_transitions): (
         Box<dyn Controller>,
         Conditions,
@@ -217,6 +235,26 @@ pub fn run_task(
             };
             (
                 Box::new(PolicyController::new(network, true, &config)?),
+                sample_training(&config, run_seed, task.episode_seed),
+                version,
+                true,
+            )
+        }
+        task::Work::CollectLabels(labels) => {
+            let share = expert_share(labels.expert_share)?;
+            let held =
+                policy_exact(ctx, task.agent, labels.policy_version).unwrap_or_else(|error| {
+                    tracing::warn!(task_id = task.task_id, %error, "task abandoned");
+                    None
+                });
+            let Some((version, network)) = held else {
+                return Ok(TaskOutcome::Abandoned);
+            };
+            let policy = PolicyController::new(network, true, &config)?;
+            let labelling = LabellingController::new(policy, expert_of(env), share);
+            label = Some(labelling.labels());
+            (
+                Box::new(labelling),
                 sample_training(&config, run_seed, task.episode_seed),
                 version,
                 true,
@@ -299,7 +337,13 @@ pub fn run_task(
             if !stream_open {
                 return;
             }
-            record_step(&mut pending, obs, action, step);
+            match &label {
+                Some(cell) => {
+                    let expert = cell.lock().unwrap_or_else(|e| e.into_inner());
+                    record_step(&mut pending, obs, &expert, step);
+                }
+                None => record_step(&mut pending, obs, action, step),
+            }
             if pending.len() == BATCH_STEPS || step.truncated {
                 let header = BatchHeader {
                     actor_id: session.actor_id,

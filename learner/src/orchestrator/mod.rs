@@ -3,8 +3,10 @@
 //! 1. **Demonstrations**: `schedule.demo_episodes` expert episodes are leased to actors; their
 //!    transitions become `runs/<name>/demos/demos.bin`.
 //! 2. **Pretraining**: behaviour cloning of the actor and return regression of the critics
-//!    (`crate::trainer::bc`), then policy version 1 is broadcast. With no demonstrations the untrained policy
-//!    is broadcast as version 1.
+//!    (`crate::trainer::bc`), then, with `[pretrain.dagger] rounds = K`, K DAgger rounds
+//!    ([`dagger`]: versions 1 to K are the policies the rounds' labelling episodes run), then the
+//!    pretrained policy is broadcast as version K + 1 (1 without DAgger). With no demonstrations
+//!    the untrained policy is broadcast as version 1.
 //! 3. **Snapshot at step 0**: a checkpoint of the pretrained agent and the evaluation of the
 //!    initial policy and, once, of the reference controllers (Greedy and LUT by default).
 //!    The fine-tuning options (`[finetune]`, [`finetuning`]) then adjust α and the critics.
@@ -40,6 +42,8 @@
 
 pub mod agent;
 pub mod collection;
+mod dagger;
+mod demonstrations;
 mod deterministic;
 mod dispatch;
 pub mod evaluation;
@@ -54,15 +58,13 @@ mod training;
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::Context;
 use common::demos::DemoSet;
-use common::proto::{task, Phase};
+use common::proto::Phase;
 use common::shutdown::Shutdown;
 
 use crate::records::dir::CsvLog;
 use crate::records::pretrain_csv::PretrainRow;
 use crate::service::state::{EventInbox, SharedState};
-use crate::service::task_board::WorkItem;
 use crate::trainer::sac::Sac;
 use agent::{population_of, Agent};
 pub use agent::{AgentSetup, Start};
@@ -173,11 +175,11 @@ impl Orchestrator {
                     .keep_versions(schedule.episodes_in_flight as usize + 1);
             }
             let taken = agents[0].progress.training_episodes;
-            Feed::Scheduled(EpisodeSchedule::new(
-                schedule.episodes_in_flight,
-                agents.len(),
-                taken,
-            ))
+            let pretrained = 1 + agents[0].config.pretrain.published_versions(schedule);
+            Feed::Scheduled(
+                EpisodeSchedule::new(schedule.episodes_in_flight, agents.len(), taken)
+                    .from_version(pretrained),
+            )
         } else {
             Feed::Free(Collection::default())
         };
@@ -213,6 +215,7 @@ impl Orchestrator {
                 let demos = self.collect_demonstrations(index)?;
                 let mut member = self.sac.member(index);
                 self.pretrain(index, &mut member, &demos)?;
+                self.dagger(index, &mut member, &demos)?;
                 self.calibrate_for_finetuning(index, &mut member, &demos);
                 self.agents[index].finetuner = self.online_finetuner(index, Some(&demos));
                 members.push(member);
@@ -290,79 +293,6 @@ impl Orchestrator {
         } else {
             format!("{}: ", self.agents[index].name())
         }
-    }
-
-    /// Phase 1 for agent `index`: expert episodes from the actors, written as its demonstration
-    /// set (or the set an earlier attempt of its run wrote, if it holds enough episodes of the
-    /// right dimensions).
-    fn collect_demonstrations(&mut self, index: usize) -> Phased<DemoSet> {
-        let dims = self.state.run.dims;
-        let who = self.who(index);
-        let agent = &self.agents[index];
-        let wanted = agent.config.schedule.demo_episodes;
-        if let Some(demos) = self.stored_demos(index)? {
-            tracing::info!(episodes = wanted, "{who}reusing the stored demonstrations");
-            return Ok(demos);
-        }
-        let mut demos = DemoSet {
-            obs_dim: dims.observation_dim,
-            act_dim: dims.action_dim,
-            episodes: Vec::new(),
-        };
-        if wanted == 0 {
-            return Ok(demos);
-        }
-        self.state.counters.set_phase(Phase::Demonstrations);
-        tracing::info!(episodes = wanted, "{who}phase: expert demonstrations");
-        let (tag, seed) = (agent.tag, agent.config.seed);
-        let yaws = agent.config.pretrain.initial_yaw_range_deg;
-        let seeds: Vec<u64> = (0..wanted)
-            .map(|episode| crate::trainer::seeds::expert_episode_seed(seed, episode))
-            .collect();
-        self.state.enqueue(
-            seeds
-                .iter()
-                .map(|&episode_seed| WorkItem::expert(tag, episode_seed).with_initial_yaws(yaws)),
-        );
-        // Kept by episode number, not by arrival: the set (and so the pretraining's splits and
-        // shuffles) is the same whichever actor finished which episode first.
-        let mut arrived = std::collections::BTreeMap::new();
-        let mut steps = 0;
-        let started = Instant::now();
-        while (arrived.len() as u64) < wanted {
-            let Some(episode) = self.next_episode()? else {
-                continue;
-            };
-            if !matches!(episode.task.item.work, task::Work::CollectExpert(_)) {
-                tracing::warn!(work = ?episode.task.item.work, "unexpected episode while collecting demonstrations; ignored");
-                continue;
-            }
-            let Some(number) = seeds
-                .iter()
-                .position(|&s| s == episode.task.item.episode_seed)
-            else {
-                tracing::warn!(
-                    seed = episode.task.item.episode_seed,
-                    "an expert episode of another seed; ignored"
-                );
-                continue;
-            };
-            // One whole episode: its end is terminal unless truncated, as the file keeps it.
-            let mut transitions = episode.task.transitions;
-            transitions.close_episode();
-            steps += transitions.len();
-            arrived.insert(number, transitions);
-            let done = arrived.len();
-            tracing::info!(
-                "{who}demonstrations: {done}/{wanted} episodes, {steps} steps, {:.1} episodes/min",
-                done as f64 / started.elapsed().as_secs_f64() * 60.0
-            );
-        }
-        demos.episodes = arrived.into_values().collect();
-        demos
-            .write(&self.agents[index].run.demos())
-            .context("writing the demonstrations")?;
-        Ok(demos)
     }
 
     /// Phase 2 for agent `index`: BC of its policy and critics (`member`) on its demonstrations.

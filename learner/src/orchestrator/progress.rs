@@ -35,6 +35,10 @@ pub struct RunProgress {
     pub evaluated_snapshot: Option<u64>,
     /// Whether the reference controllers were evaluated.
     pub references_evaluated: bool,
+    /// Whether they were evaluated on the whole grid (`schedule.full_evaluation_steps`: a run
+    /// whose first rounds cover a subset evaluates them again at its first whole-grid round).
+    #[serde(default)]
+    pub references_on_full_grid: bool,
     /// Written on a stop signal, between snapshots: not a snapshot, so no evaluation round is owed.
     #[serde(default)]
     pub interrupted: bool,
@@ -131,6 +135,7 @@ mod tests {
             pretrained: true,
             evaluated_snapshot: Some(1000),
             references_evaluated: true,
+            references_on_full_grid: true,
             interrupted: false,
             next_snapshot_step: None,
             recent_rewards: [0.25, -0.125].into(),

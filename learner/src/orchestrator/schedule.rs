@@ -4,9 +4,10 @@
 //!
 //! Training episodes come in *rounds*: round `r` is episode `r` of every agent still collecting
 //! (of the one agent, in a single-agent run). With `W = episodes_in_flight`:
-//! * round `r` runs policy version `v(r) = 1 + max(0, r + 1 − W)`: the pretrained policy
-//!   (version 1) for the first `W` rounds, then the policy published after round `r − W`'s
-//!   updates (the orchestrator publishes version `2 + j` after round `j`). A round is handed out
+//! * round `r` runs policy version `v(r) = v₀ + max(0, r + 1 − W)`: the pretrained policy
+//!   (version `v₀`: 1, or `1 + K` after K DAgger rounds, which publish versions 1 to K) for the
+//!   first `W` rounds, then the policy published after round `r − W`'s updates (the
+//!   orchestrator publishes version `v₀ + 1 + j` after round `j`). A round is handed out
 //!   only once its version is published, so at most `W` rounds are out at once;
 //! * a committed episode waits here until every earlier round has entered the buffers; then its
 //!   round is taken in agent order, and the orchestrator runs the updates due before the next.
@@ -35,6 +36,8 @@ pub struct EpisodeSchedule {
     rounds_of: HashMap<(u32, u64), u64>,
     /// Actors that found no work.
     askers: BTreeSet<u64>,
+    /// `v₀`: the version of the pretrained policy, which the first `W` rounds run.
+    first_version: u64,
 }
 
 impl EpisodeSchedule {
@@ -48,7 +51,15 @@ impl EpisodeSchedule {
             waiting: (0..agents).map(|_| BTreeMap::new()).collect(),
             rounds_of: HashMap::new(),
             askers: BTreeSet::new(),
+            first_version: 1,
         }
+    }
+
+    /// The same schedule with the pretrained policy published as `version` (1 + the DAgger
+    /// rounds of pretraining) instead of 1.
+    pub fn from_version(mut self, version: u64) -> Self {
+        self.first_version = version.max(1);
+        self
     }
 
     /// Rounds in the replay buffers.
@@ -58,7 +69,7 @@ impl EpisodeSchedule {
 
     /// The policy version round `round` runs.
     pub fn version_of(&self, round: u64) -> u64 {
-        1 + (round + 1).saturating_sub(self.in_flight)
+        self.first_version + (round + 1).saturating_sub(self.in_flight)
     }
 
     /// The oldest version a round not yet taken may still need (what a checkpoint keeps).
@@ -203,6 +214,13 @@ mod tests {
         );
         // One round at a time: round 3 runs the policy after round 2 (version 2 + 2).
         assert_eq!(EpisodeSchedule::new(1, 1, 0).version_of(3), 4, "serial");
+        let after_dagger = EpisodeSchedule::new(2, 1, 0).from_version(4);
+        let shifted: Vec<u64> = (0..5).map(|r| after_dagger.version_of(r)).collect();
+        assert_eq!(
+            shifted,
+            [4, 4, 5, 6, 7],
+            "three DAgger rounds published versions 1 to 3"
+        );
     }
 
     #[test]

@@ -115,7 +115,11 @@ impl Orchestrator {
         let grid = first.env.evaluation.wd_deg.len()
             * first.env.evaluation.ws_ms.len()
             * first.env.boxes.evaluation;
-        let cases = schedule.evaluation_cases.map_or(grid, |n| n.min(grid)) as u32;
+        // The agents of a population reach a snapshot together: the round's size follows the
+        // nominal step of the one furthest behind.
+        let behind = self.agents.iter().map(|a| a.progress.env_steps).min();
+        let cases = schedule.cases_at(behind.unwrap_or(0), grid) as u32;
+        let whole_grid = cases as usize == grid;
         if cases == 0 {
             for agent in &mut self.agents {
                 agent.progress.evaluated_snapshot = Some(agent.progress.env_steps);
@@ -125,7 +129,8 @@ impl Orchestrator {
         let (env_seed, stochastic) = (first.env.boxes.seed, schedule.stochastic_evaluation);
         let (turbines, dt_env_s) = (first.env.n_turbines(), first.env.timing.dt_env_s);
         // The reference controllers each agent still needs (a study's runs but the first have
-        // none), each of them run once, for the first agent that needs it.
+        // none), each of them run once, for the first agent that needs it: at its first round,
+        // and again at its first round on the whole grid if the first covered a subset.
         // An agent that evaluated its current step already (it gained no steps since) sits the
         // round out.
         let sits_out: Vec<bool> = self
@@ -137,9 +142,13 @@ impl Orchestrator {
             .agents
             .iter()
             .zip(&sits_out)
-            .map(|(a, &out)| match a.progress.references_evaluated || out {
-                true => Vec::new(),
-                false => a.config.schedule.reference_controllers.clone(),
+            .map(|(a, &out)| {
+                let p = &a.progress;
+                let owed = !p.references_evaluated || (whole_grid && !p.references_on_full_grid);
+                match owed && !out {
+                    true => a.config.schedule.reference_controllers.clone(),
+                    false => Vec::new(),
+                }
             })
             .collect();
         let setting = (env_seed, stochastic);
@@ -230,6 +239,7 @@ impl Orchestrator {
                 .record_evaluation(step, gains.iter().map(|(c, g)| (label(c), *g)));
             round.write(&mut agent.eval_log, &agent.run.series(step))?;
             agent.progress.references_evaluated = true;
+            agent.progress.references_on_full_grid |= whole_grid;
             agent.progress.evaluated_snapshot = Some(step);
         }
         Ok(())

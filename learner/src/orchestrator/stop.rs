@@ -8,6 +8,7 @@
 //! |---|---|---|
 //! | demonstrations | nothing (`demos.bin` is written only when the set is complete) | refuses: start the run again |
 //! | pretraining | `demos/demos.bin` | pretrains again from those demonstrations |
+//! | DAgger rounds | `demos/demos.bin` and the label files of the rounds done (`demos/dagger_round_<k>.bin`) | pretrains again, replays the rounds done from their labels, and collects the round it was in |
 //! | evaluation, online SAC | a stop checkpoint `checkpoints/step_<N>/` (networks, optimiser, replay, `run_state.toml` with `interrupted = true`), unless the newest checkpoint already holds this state | continues from it |
 //!
 //! A population stops the same way, every agent at once: one stop checkpoint per agent folder.

@@ -108,6 +108,12 @@ pub struct ScheduleConfig {
     /// Only the first `n` cases of the evaluation grid (for quick runs); `None` = all 168; `0` = no
     /// evaluation rounds at all (e.g. a run fed only by external simulators). Default `None`.
     pub evaluation_cases: Option<usize>,
+    /// Snapshots (nominal steps: listed ones, multiples of the interval, or the last) whose round
+    /// covers the whole grid although `evaluation_cases` limits the others, e.g. `[250000]`: a
+    /// study follows its curves on a subset and judges its end on every case. The first such
+    /// round also evaluates the reference controllers on the whole grid (the report compares
+    /// each with the policy on the same cases). Default empty.
+    pub full_evaluation_steps: Vec<u64>,
     /// Sample the policy's actions during evaluation (the paper's choice) instead of the mean.
     /// Default true.
     pub stochastic_evaluation: bool,
@@ -136,6 +142,7 @@ impl Default for ScheduleConfig {
             evaluate_initial_policy: true,
             reference_controllers: vec![ControllerKind::Greedy, ControllerKind::Lut],
             evaluation_cases: None,
+            full_evaluation_steps: Vec::new(),
             stochastic_evaluation: true,
             deterministic: false,
             episodes_in_flight: 4,
@@ -153,6 +160,31 @@ impl ScheduleConfig {
         }
         let next = self.snapshot_steps.iter().copied().find(|&s| s > env_steps);
         next.unwrap_or(self.total_env_steps)
+    }
+
+    /// Whether a snapshot falls due at `step`: a listed step (or a multiple of the interval
+    /// without a list), or the run's last step.
+    pub fn is_snapshot(&self, step: u64) -> bool {
+        if step == self.total_env_steps {
+            return true;
+        }
+        match self.snapshot_steps.is_empty() {
+            true => step < self.total_env_steps && step % self.snapshot_interval_steps.max(1) == 0,
+            false => self.snapshot_steps.contains(&step),
+        }
+    }
+
+    /// The evaluation cases of the round of the snapshot taken at `step`, out of a grid of
+    /// `grid_cases`: all of them at a [`ScheduleConfig::full_evaluation_steps`] snapshot, else
+    /// the first `evaluation_cases`.
+    pub fn cases_at(&self, step: u64, grid_cases: usize) -> usize {
+        let full = self
+            .full_evaluation_steps
+            .contains(&self.nominal_snapshot_step(step));
+        match (full, self.evaluation_cases) {
+            (false, Some(n)) => n.min(grid_cases),
+            _ => grid_cases,
+        }
     }
 
     /// The step a snapshot taken at `step` was due at (snapshots land at the first episode
@@ -276,6 +308,20 @@ impl RunConfig {
                 ));
             }
         }
+        if let Some(bad) = s
+            .full_evaluation_steps
+            .iter()
+            .find(|&&step| !s.is_snapshot(step))
+        {
+            return Err(field(
+                "schedule.full_evaluation_steps",
+                &format!("{bad} is not a snapshot step of the schedule"),
+            ));
+        }
+        self.pretrain
+            .dagger
+            .validate()
+            .map_err(|(name, reason)| field(&name, &reason))?;
         if s.episodes_in_flight == 0 {
             return Err(field("schedule.episodes_in_flight", "must be at least 1"));
         }
@@ -350,6 +396,30 @@ mod tests {
         assert!(
             format!("{err:#}").contains("schedule.snapshot_steps"),
             "{err:#}"
+        );
+    }
+
+    #[test]
+    fn full_evaluation_snapshots_cover_the_grid_and_must_be_snapshots() {
+        let s = ScheduleConfig {
+            total_env_steps: 1000,
+            snapshot_steps: vec![0, 100, 500],
+            evaluation_cases: Some(56),
+            full_evaluation_steps: vec![500, 1000],
+            ..Default::default()
+        };
+        assert_eq!(s.cases_at(0, 168), 56);
+        assert_eq!(s.cases_at(130, 168), 56, "nominal 100");
+        assert_eq!(s.cases_at(540, 168), 168, "nominal 500, taken late");
+        assert_eq!(s.cases_at(1003, 168), 168);
+        assert_eq!(s.cases_at(1003, 40), 40);
+        assert!(s.is_snapshot(100) && s.is_snapshot(1000) && !s.is_snapshot(200));
+        let text = "name = \"x\"\n[schedule]\ntotal_env_steps = 1000\nsnapshot_interval_steps = 300\nfull_evaluation_steps = [600, 700]";
+        let err = RunConfig::from_toml_str(text, "f.toml").unwrap_err();
+        let err = format!("{err:#}");
+        assert!(
+            err.contains("schedule.full_evaluation_steps") && err.contains("700"),
+            "{err}"
         );
     }
 

@@ -63,6 +63,13 @@ impl RunDir {
         self.root.join("demos").join("demos.bin")
     }
 
+    /// `demos/dagger_round_<k>.bin`: the labelled episodes of DAgger round `round` (from 1).
+    pub fn dagger_labels(&self, round: u64) -> PathBuf {
+        self.root
+            .join("demos")
+            .join(format!("dagger_round_{round}.bin"))
+    }
+
     /// A CSV artefact, e.g. `metrics.csv`.
     pub fn csv(&self, name: &str) -> PathBuf {
         self.root.join(name)

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use serde::Deserialize;
 
-use crate::records::config::RunConfig;
+use crate::records::config::{RunConfig, ScheduleConfig};
 use crate::records::dir::RunDir;
 use crate::records::metrics_csv::MetricsRow;
 use crate::records::series::RoundSeries;
@@ -60,8 +60,12 @@ pub struct RunData {
     pub dir: PathBuf,
     /// Its config.
     pub config: RunConfig,
-    /// Every row of its `eval.csv`.
+    /// The rows of its `eval.csv` on the cases every round evaluates (the first
+    /// `schedule.evaluation_cases`): what the curves, tables and figures compare.
     pub rows: Vec<EvalRow>,
+    /// Every row of its whole-grid rounds (`schedule.full_evaluation_steps`), all their cases;
+    /// empty where no round went beyond the subset.
+    pub full_rows: Vec<EvalRow>,
     /// Every row of its `training.csv` (none for runs made before that file existed).
     pub training: Vec<TrainingRow>,
     /// Every row of its `metrics.csv` (the critics' TD loss and mean Q among them).
@@ -218,6 +222,40 @@ fn log_rows<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<Vec<T
     Ok(reader.deserialize::<T>().flatten().collect())
 }
 
+/// The schedule a branched run's copied rounds (up to its branch point) were taken on: its
+/// parent's, read from the parent's folder beside it; `None` for a run that did not branch or
+/// whose parent is not there.
+fn parent_schedule(dir: &Path, config: &RunConfig) -> Option<(u64, ScheduleConfig)> {
+    let branch = config.branch.as_ref()?;
+    let parent_name = Path::new(&branch.parent).file_name()?;
+    let parent_config = dir.parent()?.join(parent_name).join("config.toml");
+    let parent = RunConfig::from_file(&parent_config).ok()?;
+    Some((branch.env_steps, parent.schedule))
+}
+
+/// `all` split into the rows on the cases every round shares (the first `subset` cases) and the
+/// whole rounds that went beyond them.
+fn split_rounds(all: Vec<EvalRow>, subset: Option<usize>) -> (Vec<EvalRow>, Vec<EvalRow>) {
+    let Some(subset) = subset else {
+        return (all, Vec::new());
+    };
+    let wide: BTreeSet<u64> = all
+        .iter()
+        .filter(|r| r.case_index as usize >= subset)
+        .map(|r| r.snapshot_step)
+        .collect();
+    let full = all
+        .iter()
+        .filter(|r| wide.contains(&r.snapshot_step))
+        .cloned()
+        .collect();
+    let shared = all
+        .into_iter()
+        .filter(|r| (r.case_index as usize) < subset)
+        .collect();
+    (shared, full)
+}
+
 fn load_run(dir: &Path) -> anyhow::Result<RunData> {
     let run = RunDir::open(dir)?;
     let config = RunConfig::from_file(&run.config())?;
@@ -226,14 +264,20 @@ fn load_run(dir: &Path) -> anyhow::Result<RunData> {
     if eval.is_file() {
         let mut reader =
             csv::Reader::from_path(&eval).with_context(|| format!("reading {}", eval.display()))?;
-        let s = &config.schedule;
+        let own = &config.schedule;
+        let parent = parent_schedule(dir, &config);
         for (line, row) in reader.deserialize().enumerate() {
             let mut row: EvalRow =
                 row.with_context(|| format!("{} row {}", eval.display(), line + 1))?;
-            row.nominal_step = s.nominal_snapshot_step(row.snapshot_step);
+            let schedule = match &parent {
+                Some((branched_at, parent)) if row.snapshot_step <= *branched_at => parent,
+                _ => own,
+            };
+            row.nominal_step = schedule.nominal_snapshot_step(row.snapshot_step);
             rows.push(row);
         }
     }
+    let (rows, full_rows) = split_rounds(rows, config.schedule.evaluation_cases);
     Ok(RunData {
         training: log_rows(&run.csv("training.csv"))?,
         metrics: log_rows(&run.csv("metrics.csv"))?,
@@ -243,6 +287,7 @@ fn load_run(dir: &Path) -> anyhow::Result<RunData> {
         dir: dir.to_path_buf(),
         config,
         rows,
+        full_rows,
     })
 }
 
@@ -347,7 +392,8 @@ impl StudyData {
     }
 
     /// The reference controllers evaluated in the study, each with the run that evaluated it
-    /// (the first, in run order) and its rows.
+    /// (the first, in run order) and the rows of its first round (a whole-grid round evaluates
+    /// them again on the same cases and more, [`StudyData::whole_grid_references`]).
     pub fn references(&self) -> Vec<(String, &RunData, Vec<&EvalRow>)> {
         let mut names: Vec<String> = self
             .runs
@@ -367,8 +413,43 @@ impl StudyData {
                     .runs
                     .iter()
                     .find(|r| r.rows.iter().any(|row| row.controller == name))?;
-                let rows = run.rows.iter().filter(|r| r.controller == name).collect();
+                let of_name = || run.rows.iter().filter(|r| r.controller == name);
+                let first_round = of_name().map(|r| r.snapshot_step).min()?;
+                let rows = of_name()
+                    .filter(|r| r.snapshot_step == first_round)
+                    .collect();
                 Some((name, run, rows))
+            })
+            .collect()
+    }
+
+    /// The reference controllers' rows of the first whole-grid round that has them, by name
+    /// (Greedy first); empty without whole-grid rounds.
+    pub fn whole_grid_references(&self) -> Vec<(String, Vec<&EvalRow>)> {
+        let Some(run) = self
+            .runs
+            .iter()
+            .find(|r| r.full_rows.iter().any(|row| row.controller != "policy"))
+        else {
+            return Vec::new();
+        };
+        let of_references = || run.full_rows.iter().filter(|r| r.controller != "policy");
+        let first_round = of_references().map(|r| r.snapshot_step).min();
+        let rows: Vec<&EvalRow> = of_references()
+            .filter(|r| Some(r.snapshot_step) == first_round)
+            .collect();
+        let mut names: Vec<String> = rows
+            .iter()
+            .map(|r| r.controller.clone())
+            .collect::<BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        names.sort_by_key(|n| (n != "greedy", n.clone()));
+        names
+            .into_iter()
+            .map(|name| {
+                let of_name = rows.iter().copied().filter(|r| r.controller == name);
+                (name.clone(), of_name.collect())
             })
             .collect()
     }
@@ -423,6 +504,71 @@ mod tests {
     }
 
     #[test]
+    fn whole_grid_rounds_are_kept_apart_and_the_subset_rows_stay_comparable() {
+        let at = |snapshot_step: u64, case_index: u32| EvalRow {
+            case_index,
+            ..eval_row("policy", snapshot_step, snapshot_step)
+        };
+        let all = vec![
+            at(0, 0),
+            at(0, 1),
+            at(100, 0),
+            at(100, 1),
+            at(100, 2),
+            at(100, 3),
+        ];
+        let (shared, full) = split_rounds(all.clone(), Some(2));
+        let cases = |rows: &[EvalRow]| -> Vec<(u64, u32)> {
+            rows.iter()
+                .map(|r| (r.snapshot_step, r.case_index))
+                .collect()
+        };
+        assert_eq!(cases(&shared), [(0, 0), (0, 1), (100, 0), (100, 1)]);
+        assert_eq!(cases(&full), cases(&all[2..]));
+        assert_eq!(split_rounds(all.clone(), None), (all, Vec::new()));
+    }
+
+    #[test]
+    fn a_branchs_copied_rounds_keep_their_parents_nominal_steps() {
+        let dir = tempfile::tempdir().unwrap();
+        let parent = RunConfig::from_toml_str(
+            "name = \"p\"\n[schedule]\ntotal_env_steps = 500\nsnapshot_steps = [0, 100]",
+            "p",
+        )
+        .unwrap();
+        let mut child = parent.clone();
+        child.name = "c".into();
+        child.schedule.total_env_steps = 1000;
+        child.schedule.snapshot_steps = vec![750];
+        child.branch = Some(crate::records::branch_point::BranchPoint {
+            parent: "somewhere/else/p".into(),
+            checkpoint: "step_520".into(),
+            env_steps: 520,
+            updates: 400,
+        });
+        for (name, config) in [("p", &parent), ("c", &child)] {
+            std::fs::create_dir_all(dir.path().join(name)).unwrap();
+            std::fs::write(
+                dir.path().join(name).join("config.toml"),
+                config.to_toml_string(),
+            )
+            .unwrap();
+        }
+        let header = "snapshot_step,controller,policy_version,case_index,ws_ms,wd_deg,box_id,\
+                      steps,gain_pct,mean_farm_power_w,mean_baseline_power_w\n";
+        let row = |step: u64| format!("{step},policy,1,0,8,270,eval:0,360,0,1,1\n");
+        let csv: String = [0, 130, 520, 790, 1010].map(row).concat();
+        std::fs::write(
+            dir.path().join("c").join("eval.csv"),
+            format!("{header}{csv}"),
+        )
+        .unwrap();
+        let run = load_run(&dir.path().join("c")).unwrap();
+        let nominal: Vec<u64> = run.rows.iter().map(|r| r.nominal_step).collect();
+        assert_eq!(nominal, [0, 100, 500, 750, 1000]);
+    }
+
+    #[test]
     fn a_run_is_finished_once_the_policy_is_evaluated_at_its_total_steps() {
         let mut config = RunConfig::quick();
         config.schedule.total_env_steps = 50_000;
@@ -434,6 +580,7 @@ mod tests {
             dir: PathBuf::from("safe-50-s2"),
             config,
             rows: vec![row("policy", 0), row("policy", 20_000), row("lut", 50_000)],
+            full_rows: Vec::new(),
             training: Vec::new(),
             metrics: Vec::new(),
         };
@@ -467,6 +614,7 @@ mod tests {
             dir: PathBuf::from("e"),
             config,
             rows: vec![policy(0, 0), policy(120, 100)],
+            full_rows: Vec::new(),
             training: vec![episode(60, -0.02), episode(120, -0.01), episode(180, 0.01)],
             metrics: vec![metrics(100, 0.5), metrics(130, 0.25)],
         };

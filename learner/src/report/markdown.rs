@@ -72,6 +72,8 @@ pub fn render(
             );
         }
     }
+    md.push_str(&super::goals::section(data));
+    md.push_str(&super::whole_grid::section(data));
     let first = &data.runs[0].config;
     let cases: std::collections::BTreeSet<u32> =
         data.runs[0].rows.iter().map(|r| r.case_index).collect();

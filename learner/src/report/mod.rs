@@ -4,6 +4,7 @@
 //! * [`data`]: loading the runs; [`summary`]: `summary.csv` and the group × snapshot table;
 //! * [`milestones`]: each group's start, dip, steps to the LUT and last gain;
 //! * [`markdown`]: `report.md`; [`figures`]: the PNGs;
+//! * [`whole_grid`]: the snapshots evaluated on every case; [`goals`]: the fine-tuning goals;
 //! * [`labels`]: names of levels and steps; [`stats`]: mean and standard deviation.
 //!
 //! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`
@@ -14,11 +15,13 @@
 
 pub mod data;
 pub mod figures;
+pub mod goals;
 pub mod labels;
 pub mod markdown;
 pub mod milestones;
 pub mod stats;
 pub mod summary;
+pub mod whole_grid;
 
 use std::path::{Path, PathBuf};
 

@@ -196,6 +196,10 @@ impl Learner for LearnerService {
                 held_version >= training.min_policy_version
                     && (training.policy_version == 0 || capabilities.runs_policy)
             }
+            // A labelling episode names its version and needs the expert beside the policy.
+            task::Work::CollectLabels(_) => {
+                capabilities.can_collect_expert && capabilities.runs_policy
+            }
             task::Work::Evaluate(evaluate) => evaluated_controller(evaluate)
                 .is_ok_and(|c| capable_controllers(&capabilities).contains(&c)),
         };

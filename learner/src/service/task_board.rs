@@ -12,7 +12,7 @@
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::time::{Duration, Instant};
 
-use common::proto::{task, CollectExpert, CollectTraining, Task};
+use common::proto::{task, CollectExpert, CollectLabels, CollectTraining, Task};
 use common::transitions::wire::BatchHeader;
 use common::transitions::{Transitions, TransitionsError};
 
@@ -81,6 +81,24 @@ impl WorkItem {
             work: task::Work::CollectTraining(CollectTraining {
                 min_policy_version: policy_version,
                 policy_version,
+            }),
+            episode_seed,
+            agent,
+        }
+    }
+
+    /// A DAgger labelling episode: version `policy_version` of `agent`'s policy acts (the expert
+    /// with probability `expert_share` per step) and the expert labels every step.
+    pub fn labels(
+        agent: AgentTag,
+        policy_version: u64,
+        expert_share: f64,
+        episode_seed: u64,
+    ) -> Self {
+        Self {
+            work: task::Work::CollectLabels(CollectLabels {
+                policy_version,
+                expert_share,
             }),
             episode_seed,
             agent,

@@ -24,10 +24,12 @@ pub fn same_demonstrations(a: &RunConfig, b: &RunConfig) -> bool {
         && a.pretrain.initial_yaw_range_deg == b.pretrain.initial_yaw_range_deg
 }
 
-/// The names of the other runs of `runs` that collect the demonstrations `run` collects.
+/// The names of the other runs of `runs` that collect the demonstrations `run` collects (a
+/// branch collects none: it starts from its parent's checkpoint).
 pub fn siblings(run: &PlannedRun, runs: &[PlannedRun]) -> Vec<String> {
     runs.iter()
-        .filter(|other| other.name != run.name && same_demonstrations(&run.config, &other.config))
+        .filter(|other| other.name != run.name && other.branch.is_none())
+        .filter(|other| same_demonstrations(&run.config, &other.config))
         .map(|other| other.name.clone())
         .collect()
 }
@@ -140,6 +142,30 @@ mod tests {
             siblings(none, &runs).is_empty(),
             "no demonstrations to share"
         );
+    }
+
+    #[test]
+    fn branches_are_nobodys_demonstration_siblings() {
+        let runs = shipped_plan("finetune-v2-probes.toml");
+        let alpha = runs
+            .iter()
+            .find(|r| r.name == "safe_ln_alpha-50-s1")
+            .unwrap();
+        let names = siblings(alpha, &runs);
+        let branches: Vec<&str> = runs
+            .iter()
+            .filter(|r| r.branch.is_some())
+            .map(|r| r.name.as_str())
+            .collect();
+        assert!(
+            branches.contains(&"safe_ln_penalty_long-50-s1"),
+            "{branches:?}"
+        );
+        assert!(
+            names.iter().all(|n| !branches.contains(&n.as_str())),
+            "a running branch would hold a fresh run back forever: {names:?}"
+        );
+        assert!(names.contains(&"paper-50-s1".to_string()), "{names:?}");
     }
 
     #[test]

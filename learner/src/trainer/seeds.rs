@@ -14,6 +14,7 @@ use common::seeds::mix64;
 const EXPERT_STREAM: u64 = 0x45_58_50_45_52_54; // "EXPERT"
 const TRAINING_STREAM: u64 = 0x54_52_41_49_4e; // "TRAIN"
 const EVALUATION_STREAM: u64 = 0x45_56_41_4c; // "EVAL"
+const LABELLING_STREAM: u64 = 0x44_41_47_47_45_52; // "DAGGER"
 
 /// The agent's random streams; each gets its own seed from the run seed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,6 +62,12 @@ pub fn expert_episode_seed(run_seed: u64, index: u64) -> u64 {
 /// Seed of the `index`-th training episode.
 pub fn training_episode_seed(run_seed: u64, index: u64) -> u64 {
     derive(run_seed, TRAINING_STREAM, index)
+}
+
+/// Seed of the `index`-th labelling episode of DAgger round `round` (rounds apart by 2³²
+/// episodes: no round has that many).
+pub fn labelling_episode_seed(run_seed: u64, round: u64, index: u64) -> u64 {
+    derive(run_seed, LABELLING_STREAM, (round << 32) | index)
 }
 
 /// Seed of evaluation case `case_index` from the environment seed `env.boxes.seed` (the same for

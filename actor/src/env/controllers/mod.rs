@@ -12,6 +12,8 @@
 //! * [`lut::LutController`]: LUT yaws for a Polyak-averaged inflow estimate (ρ = 0.05) from the most
 //!   upstream turbine.
 //! * [`policy::PolicyController`]: the SAC policy MLP of `common::policy`.
+//! * [`labelling::LabellingController`]: the policy acting while the expert labels every step
+//!   (DAgger's labelling rollouts).
 //! * [`reference`]: greedy, LUT and expert built alike wherever they run (`actor episode`, the
 //!   environment service).
 //!
@@ -25,6 +27,7 @@
 pub mod error;
 pub mod expert;
 pub mod fixed;
+pub mod labelling;
 pub mod lut;
 pub mod measurements;
 pub mod policy;
@@ -39,6 +42,7 @@ pub use common::controller::ControllerKind;
 pub use error::ControllerError;
 pub use expert::{ExpertController, SerialRefineSetpoints};
 pub use fixed::{ConstantYaw, Greedy, YawReplay};
+pub use labelling::LabellingController;
 pub use lut::LutController;
 pub use measurements::Measurements;
 pub use policy::PolicyController;

@@ -88,7 +88,9 @@ fn the_shipped_probe_study_branches_its_online_options_from_the_papers_step_0() 
             "safe_ln-50-s1",
             "safe_ln_penalty-50-s1",
             "safe_ln_long-50-s1",
-            "safe_ln_penalty_long-50-s1"
+            "safe_ln_penalty_long-50-s1",
+            "safe_ln_alpha-50-s1",
+            "safe_ln_alpha_penalty-50-s1"
         ]
     );
     let from_paper = Some(PlannedBranch {
@@ -123,6 +125,18 @@ fn the_shipped_probe_study_branches_its_online_options_from_the_papers_step_0() 
     }
     assert_eq!(runs[9].config.finetune.resolve().conservative_weight, 0.0);
     assert_eq!(runs[10].config.finetune.resolve().conservative_weight, 0.1);
+    let (alpha, alpha_penalty) = (&runs[13], &runs[14]);
+    assert!(alpha.branch.is_none() && alpha.config.finetune.resolve().tune_alpha);
+    let from_alpha = PlannedBranch {
+        parent: "safe_ln_alpha-50-s1".into(),
+        step: 0,
+    };
+    assert_eq!(alpha_penalty.branch, Some(from_alpha));
+    assert_eq!(
+        alpha_penalty.config.finetune.resolve().conservative_weight,
+        0.02
+    );
+    assert_eq!(alpha_penalty.config.schedule.total_env_steps, 100_000);
 }
 
 #[test]

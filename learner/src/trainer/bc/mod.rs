@@ -4,6 +4,7 @@
 //! * [`policy`]: maximum likelihood of the expert's actions under the squashed Gaussian
 //!   (Algorithm 1).
 //! * [`critic`]: regression of both critics on the discounted expert returns `G_t`.
+//! * [`dagger`]: the optional labelling rounds after the first cloning.
 //!
 //! Both share the procedure here: the demonstrations are flattened into steps, split 80/20 at random
 //! into training and validation sets, trained epoch by epoch on shuffled mini-batches with Adam, and
@@ -11,6 +12,7 @@
 //! epoch are restored. Every epoch's training and validation losses are recorded in a [`LossCurve`].
 
 pub mod critic;
+pub mod dagger;
 pub mod error;
 mod fit;
 pub mod policy;
@@ -42,6 +44,20 @@ pub struct PretrainConfig {
     /// policy drifts to (docs/training.md, "Where the cloned policy loses"). Default: unset, the
     /// environment's range (the paper's ±15°).
     pub initial_yaw_range_deg: Option<[f64; 2]>,
+    /// DAgger rounds after the first cloning ([`dagger`]); none by default.
+    pub dagger: dagger::DaggerConfig,
+}
+
+impl PretrainConfig {
+    /// Policy versions pretraining publishes before the pretrained policy: one per DAgger round
+    /// (each round's labelling episodes run the policy cloned before it), none without
+    /// demonstrations.
+    pub fn published_versions(&self, schedule: &crate::records::config::ScheduleConfig) -> u64 {
+        match schedule.demo_episodes {
+            0 => 0,
+            _ => self.dagger.rounds,
+        }
+    }
 }
 
 /// What [`pretrain`] did.
