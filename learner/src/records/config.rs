@@ -169,7 +169,10 @@ impl ScheduleConfig {
             return true;
         }
         match self.snapshot_steps.is_empty() {
-            true => step < self.total_env_steps && step % self.snapshot_interval_steps.max(1) == 0,
+            true => {
+                step < self.total_env_steps
+                    && step.is_multiple_of(self.snapshot_interval_steps.max(1))
+            }
             false => self.snapshot_steps.contains(&step),
         }
     }
