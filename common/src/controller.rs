@@ -95,6 +95,11 @@ impl ControllerKind {
     }
 }
 
+/// The `eval.csv` label of the policy evaluated with its mean action beside its sampled one in
+/// the same round (`[schedule] mean_action_evaluation`); its sampled rows keep the label
+/// `policy`.
+pub const MEAN_ACTION_POLICY: &str = "policy_mean";
+
 impl fmt::Display for ControllerKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())

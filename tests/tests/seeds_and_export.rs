@@ -158,7 +158,7 @@ fn the_demonstrations_do_not_depend_on_which_actor_finished_first() {
 }
 
 #[test]
-fn a_whole_grid_snapshot_evaluates_every_case_and_the_references_once_more() {
+fn a_whole_grid_snapshot_evaluates_every_case_the_references_again_and_the_mean_action_too() {
     let dir = scratch_dir("whole-grid");
     let tiny = std::fs::read_to_string(test_config("tiny")).unwrap();
     let text = tiny
@@ -166,7 +166,7 @@ fn a_whole_grid_snapshot_evaluates_every_case_and_the_references_once_more() {
         .replace("ws_ms = [10.0]", "ws_ms = [8.0, 10.0]")
         .replace(
             "reference_controllers = [\"greedy\"]",
-            "reference_controllers = [\"greedy\"]\nevaluation_cases = 1\nfull_evaluation_steps = [150]",
+            "reference_controllers = [\"greedy\"]\nevaluation_cases = 1\nfull_evaluation_steps = [150]\nmean_action_evaluation = true",
         );
     let config = dir.join("tiny-grid.toml");
     std::fs::write(&config, text).unwrap();
@@ -194,17 +194,28 @@ fn a_whole_grid_snapshot_evaluates_every_case_and_the_references_once_more() {
     assert_eq!(
         shapes,
         [
-            pairs(&[("greedy", "0"), ("policy", "0")]),
-            pairs(&[("policy", "0")]),
+            pairs(&[("greedy", "0"), ("policy", "0"), ("policy_mean", "0")]),
+            pairs(&[("policy", "0"), ("policy_mean", "0")]),
             pairs(&[
                 ("greedy", "0"),
                 ("greedy", "1"),
                 ("policy", "0"),
-                ("policy", "1")
+                ("policy", "1"),
+                ("policy_mean", "0"),
+                ("policy_mean", "1")
             ]),
         ],
-        "step 0 and 75 on the first case, the last on both, Greedy again there"
+        "step 0 and 75 on the first case, the last on both, Greedy again there, and the \
+         mean action beside the sampled one in every round"
     );
+    // The mean action is the policy without its noise: not the sampled episodes' gains.
+    let gains = |label: &str| -> Vec<String> {
+        rows.iter()
+            .filter(|r| r[1] == label)
+            .map(|r| r[8].clone())
+            .collect()
+    };
+    assert_ne!(gains("policy"), gains("policy_mean"));
     let status = Command::new(workspace_binary("learner"))
         .args(["report", run.to_str().unwrap()])
         .env_remove("LD_LIBRARY_PATH")
@@ -217,4 +228,9 @@ fn a_whole_grid_snapshot_evaluates_every_case_and_the_references_once_more() {
         "{report}"
     );
     assert!(report.contains("GREEDY: +0.00 % (2 cases)"), "{report}");
+    assert!(
+        report.contains("The same policies with their mean action"),
+        "{report}"
+    );
+    assert!(!report.contains("POLICY_MEAN"), "not a reference: {report}");
 }

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 
 use std::path::Path;
 
-use common::controller::{evaluate_task, evaluated_controller, ControllerKind};
+use common::controller::{evaluate_task, evaluated_controller, ControllerKind, MEAN_ACTION_POLICY};
 use common::proto::{task, EpisodeReport, Evaluate};
 
 use crate::records::dir::CsvLog;
@@ -78,22 +78,42 @@ pub fn at_snapshot(item: &WorkItem, snapshot_step: u64) -> WorkItem {
     item
 }
 
+/// The `eval.csv` label of an evaluation episode: the controller's name, or
+/// [`MEAN_ACTION_POLICY`] for the policy's mean-action episodes of a round that samples its
+/// main ones (`schedule.mean_action_evaluation`).
+pub fn row_label(controller: ControllerKind, evaluate: &Evaluate, sampled_round: bool) -> String {
+    match controller {
+        ControllerKind::Policy if sampled_round && !evaluate.stochastic => {
+            MEAN_ACTION_POLICY.to_string()
+        }
+        other => other.to_string(),
+    }
+}
+
 /// Collects one round's results; [`EvalRound::write`] stores them once the round is complete.
 pub struct EvalRound {
     expected: usize,
     snapshot_step: u64,
-    gains: BTreeMap<ControllerKind, Vec<f64>>,
+    sampled_round: bool,
+    gains: BTreeMap<String, Vec<f64>>,
     rows: Vec<EvalRow>,
     series: RoundSeries,
 }
 
 impl EvalRound {
     /// A round of the snapshot at `snapshot_step` waiting for `expected` episodes of a farm of
-    /// `turbines` turbines stepping every `dt_env_s`.
-    pub fn new(expected: usize, snapshot_step: u64, turbines: usize, dt_env_s: f64) -> Self {
+    /// `turbines` turbines stepping every `dt_env_s`; `sampled_round`: its policy samples its
+    /// actions, so mean-action policy episodes are rows of their own ([`row_label`]).
+    pub fn new(
+        expected: usize,
+        snapshot_step: u64,
+        (turbines, dt_env_s): (usize, f64),
+        sampled_round: bool,
+    ) -> Self {
         Self {
             expected,
             snapshot_step,
+            sampled_round,
             gains: BTreeMap::new(),
             rows: Vec::with_capacity(expected),
             series: RoundSeries {
@@ -115,7 +135,11 @@ impl EvalRound {
         let task::Work::Evaluate(evaluate) = &item.work else {
             anyhow::bail!("not an evaluation episode: {item:?}");
         };
-        let controller = &evaluated_controller(evaluate)?;
+        let label = row_label(
+            evaluated_controller(evaluate)?,
+            evaluate,
+            self.sampled_round,
+        );
         let Evaluate {
             case_index,
             policy_version,
@@ -130,7 +154,7 @@ impl EvalRound {
         );
         self.rows.push(EvalRow {
             snapshot_step: *snapshot_step,
-            controller: controller.to_string(),
+            controller: label.clone(),
             policy_version: *policy_version,
             case_index: *case_index,
             ws_ms: report.ws_ms,
@@ -141,7 +165,7 @@ impl EvalRound {
             mean_farm_power_w: report.mean_farm_power_w,
             mean_baseline_power_w: report.mean_baseline_power_w,
         });
-        self.gains.entry(*controller).or_default().push(gain);
+        self.gains.entry(label.clone()).or_default().push(gain);
         // Episodes from simulators that send no per-step series are stored with none.
         let turbines = self.series.turbines;
         let complete = report.farm_power_w.len() == report.steps as usize
@@ -150,7 +174,7 @@ impl EvalRound {
         let narrow = |v: &[f64]| v.iter().map(|p| *p as f32).collect::<Vec<f32>>();
         self.series.episodes.push(EpisodeSeries {
             meta: EpisodeMeta {
-                controller: controller.to_string(),
+                controller: label,
                 case_index: *case_index,
                 policy_version: *policy_version,
                 ws_ms: report.ws_ms,
@@ -193,11 +217,11 @@ impl EvalRound {
         Ok(())
     }
 
-    /// Mean gain per controller.
-    pub fn mean_gains(&self) -> BTreeMap<ControllerKind, f64> {
+    /// Mean gain per row label (the controller's name, or [`MEAN_ACTION_POLICY`]).
+    pub fn mean_gains(&self) -> BTreeMap<String, f64> {
         self.gains
             .iter()
-            .map(|(c, g)| (*c, g.iter().sum::<f64>() / g.len().max(1) as f64))
+            .map(|(c, g)| (c.clone(), g.iter().sum::<f64>() / g.len().max(1) as f64))
             .collect()
     }
 }

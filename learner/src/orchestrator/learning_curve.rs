@@ -5,6 +5,7 @@
 //!   snapshot (the paper's heat-map row for one pretraining level), with every reference
 //!   controller's mean gain as a dashed horizontal line (the paper's LUT tick).
 
+use common::controller::MEAN_ACTION_POLICY;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -63,7 +64,7 @@ pub fn learning_curve(eval_csv: &Path, out: &Path) -> anyhow::Result<()> {
     let policy = gains.get("policy").cloned().unwrap_or_default();
     let references: Vec<(&String, f64)> = gains
         .iter()
-        .filter(|(c, _)| c.as_str() != "policy")
+        .filter(|(c, _)| c.as_str() != "policy" && c.as_str() != MEAN_ACTION_POLICY)
         .filter_map(|(c, steps)| steps.values().next().map(|g| (c, *g)))
         .collect();
     let values = policy

@@ -157,8 +157,9 @@ impl Orchestrator {
         let mut references = Vec::new();
         for ((agent, own), &out) in self.agents.iter().zip(&wanted).zip(&sits_out) {
             let step = agent.progress.env_steps;
+            let farm = (turbines, dt_env_s);
             if out {
-                rounds.push(EvalRound::new(0, step, turbines, dt_env_s));
+                rounds.push(EvalRound::new(0, step, farm, stochastic));
                 continue;
             }
             let mut controllers = vec![(ControllerKind::Policy, agent.progress.policy_version)];
@@ -175,8 +176,17 @@ impl Orchestrator {
                 setting,
                 agent.tag,
             ));
-            let expected = cases as usize * (1 + own.len());
-            rounds.push(EvalRound::new(expected, step, turbines, dt_env_s));
+            // The policy's mean action too, on the same cases (the seeds are the cases').
+            let mean_too = schedule.mean_action_evaluation;
+            if mean_too {
+                let policy = [(ControllerKind::Policy, agent.progress.policy_version)];
+                let mean = (env_seed, false);
+                items.extend(evaluation::round_items(
+                    &policy, cases, step, mean, agent.tag,
+                ));
+            }
+            let expected = cases as usize * (1 + own.len() + usize::from(mean_too));
+            rounds.push(EvalRound::new(expected, step, farm, stochastic));
         }
         tracing::info!(
             cases,
@@ -230,9 +240,9 @@ impl Orchestrator {
             for (controller, gain) in &gains {
                 tracing::info!(%controller, step, run = agent.config.name, "mean evaluation gain {gain:+.2} %");
             }
-            let label = |c: &ControllerKind| match c {
-                ControllerKind::Policy if population => format!("{}:{c}", agent.config.name),
-                _ => c.to_string(),
+            let label = |c: &String| match c.starts_with(&ControllerKind::Policy.to_string()) {
+                true if population => format!("{}:{c}", agent.config.name),
+                _ => c.clone(),
             };
             self.state
                 .counters

@@ -117,6 +117,10 @@ pub struct ScheduleConfig {
     /// Sample the policy's actions during evaluation (the paper's choice) instead of the mean.
     /// Default true.
     pub stochastic_evaluation: bool,
+    /// Evaluate the policy with its mean action too, in the same round and inflow, beside its
+    /// sampled actions (`eval.csv` rows `policy_mean`): what a farm would run, next to the
+    /// paper's metric. Needs `stochastic_evaluation`. Default false.
+    pub mean_action_evaluation: bool,
     /// Deterministic mode (docs/runtime.md, "Deterministic mode"): training episode `k` runs the
     /// policy the schedule fixes for it, episodes enter the replay buffer in episode order and
     /// the updates run right after each, so the same seed gives the same run, bit for bit,
@@ -144,6 +148,7 @@ impl Default for ScheduleConfig {
             evaluation_cases: None,
             full_evaluation_steps: Vec::new(),
             stochastic_evaluation: true,
+            mean_action_evaluation: false,
             deterministic: false,
             episodes_in_flight: 4,
         }
@@ -325,6 +330,12 @@ impl RunConfig {
             .dagger
             .validate()
             .map_err(|(name, reason)| field(&name, &reason))?;
+        if s.mean_action_evaluation && !s.stochastic_evaluation {
+            return Err(field(
+                "schedule.mean_action_evaluation",
+                "adds mean-action rows beside sampled ones: it needs stochastic_evaluation = true",
+            ));
+        }
         if s.episodes_in_flight == 0 {
             return Err(field("schedule.episodes_in_flight", "must be at least 1"));
         }

@@ -11,6 +11,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use common::controller::MEAN_ACTION_POLICY;
 use serde::Deserialize;
 
 use crate::records::config::{RunConfig, ScheduleConfig};
@@ -142,6 +143,13 @@ impl RunData {
         self.policy_rows(step).map(|r| r.snapshot_step).max()
     }
 
+    /// The policy's mean-action rows at the nominal step `step` (`schedule.mean_action_evaluation`).
+    pub fn mean_action_rows(&self, step: u64) -> impl Iterator<Item = &EvalRow> {
+        self.rows
+            .iter()
+            .filter(move |r| r.controller == MEAN_ACTION_POLICY && r.nominal_step == step)
+    }
+
     /// The policy's rows at the nominal step `step`.
     pub fn policy_rows(&self, step: u64) -> impl Iterator<Item = &EvalRow> {
         self.rows
@@ -201,6 +209,12 @@ pub struct StudyData {
     pub report: ReportConfig,
     /// FNV-1a hash of the config text (`study.toml`, or the run's `config.toml`).
     pub config_hash: String,
+}
+
+/// Whether an `eval.csv` label is the policy's (sampled, or its mean action beside it), not a
+/// reference controller's.
+pub fn is_policy_label(controller: &str) -> bool {
+    controller == "policy" || controller == MEAN_ACTION_POLICY
 }
 
 /// 64-bit FNV-1a of `text`, as 16 hex digits.
@@ -399,7 +413,7 @@ impl StudyData {
             .runs
             .iter()
             .flat_map(|r| r.rows.iter())
-            .filter(|r| r.controller != "policy")
+            .filter(|r| !is_policy_label(&r.controller))
             .map(|r| r.controller.clone())
             .collect::<BTreeSet<_>>()
             .into_iter()
@@ -426,14 +440,18 @@ impl StudyData {
     /// The reference controllers' rows of the first whole-grid round that has them, by name
     /// (Greedy first); empty without whole-grid rounds.
     pub fn whole_grid_references(&self) -> Vec<(String, Vec<&EvalRow>)> {
-        let Some(run) = self
-            .runs
-            .iter()
-            .find(|r| r.full_rows.iter().any(|row| row.controller != "policy"))
-        else {
+        let Some(run) = self.runs.iter().find(|r| {
+            r.full_rows
+                .iter()
+                .any(|row| !is_policy_label(&row.controller))
+        }) else {
             return Vec::new();
         };
-        let of_references = || run.full_rows.iter().filter(|r| r.controller != "policy");
+        let of_references = || {
+            run.full_rows
+                .iter()
+                .filter(|r| !is_policy_label(&r.controller))
+        };
         let first_round = of_references().map(|r| r.snapshot_step).min();
         let rows: Vec<&EvalRow> = of_references()
             .filter(|r| Some(r.snapshot_step) == first_round)

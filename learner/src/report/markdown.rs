@@ -33,30 +33,16 @@ pub fn render(
          evaluation grid; each cell is the mean over seeds ± their standard deviation (the mean \
          alone where a group has one seed).\n"
     );
-    let _ = write!(md, "| group |");
-    for s in &steps {
-        let _ = write!(md, " {} |", step_label(*s));
+    group_table(&mut md, data, cells);
+    let mean_action = super::summary::mean_action_cells(data);
+    if !mean_action.is_empty() {
+        md.push_str(
+            "\nThe same policies with their mean action (`schedule.mean_action_evaluation`: \
+             what a farm would run), same rounds and inflow:\n\n",
+        );
+        group_table(&mut md, data, &mean_action);
     }
-    let _ = write!(md, "\n|---|");
-    md.push_str(&"---|".repeat(steps.len()));
-    md.push('\n');
     let groups = data.groups();
-    for group in &groups {
-        let _ = write!(md, "| {} |", group.label());
-        for s in &steps {
-            match cells.iter().find(|c| c.group == *group && c.step == *s) {
-                Some(c) => {
-                    let _ = write!(
-                        md,
-                        " {} |",
-                        mean_and_spread(c.mean, c.std, c.per_seed.len())
-                    );
-                }
-                None => md.push_str(" n/a |"),
-            }
-        }
-        md.push('\n');
-    }
     milestone_table(&mut md, data, cells);
     critic_table(&mut md, data);
     md.push_str("\nReference controllers (evaluated once, in the inflow every run shares):\n\n");
@@ -175,6 +161,34 @@ pub fn render(
         let _ = writeln!(md, "![{f}]({f})");
     }
     md
+}
+
+/// The group × snapshot table of `cells` (mean ± std over seeds).
+fn group_table(md: &mut String, data: &StudyData, cells: &[GroupCell]) {
+    let steps = data.snapshots();
+    let _ = write!(md, "| group |");
+    for s in &steps {
+        let _ = write!(md, " {} |", step_label(*s));
+    }
+    let _ = write!(md, "\n|---|");
+    md.push_str(&"---|".repeat(steps.len()));
+    md.push('\n');
+    for group in &data.groups() {
+        let _ = write!(md, "| {} |", group.label());
+        for s in &steps {
+            match cells.iter().find(|c| c.group == *group && c.step == *s) {
+                Some(c) => {
+                    let _ = write!(
+                        md,
+                        " {} |",
+                        mean_and_spread(c.mean, c.std, c.per_seed.len())
+                    );
+                }
+                None => md.push_str(" n/a |"),
+            }
+        }
+        md.push('\n');
+    }
 }
 
 fn over_seeds(value: Option<OverSeeds>) -> String {

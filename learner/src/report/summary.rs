@@ -4,12 +4,14 @@
 //! Columns `arm, demo_episodes, seed, snapshot_step, controller, mean_gain_pct` (`arm` is empty in
 //! a study without arms; `snapshot_step` is the nominal step, see [`super::data`]). Rows with
 //! `seed = all` aggregate the seeds: controller `policy` holds their mean, `policy_std` their
-//! sample standard deviation. The reference controllers (evaluated once per study, in the
+//! sample standard deviation; `policy_mean` (and `policy_mean_std`) the same for the policy's
+//! mean action where the runs evaluated it. The reference controllers (evaluated once per study, in the
 //! inflow every run shares) have `arm`, `demo_episodes` and `seed` = `all`.
 
 use std::path::Path;
 
 use anyhow::Context;
+use common::controller::MEAN_ACTION_POLICY;
 use serde::Serialize;
 
 use super::data::{Group, StudyData};
@@ -51,6 +53,15 @@ pub struct GroupCell {
 pub fn group_cells(data: &StudyData) -> Vec<GroupCell> {
     cells_of(data, |run, step| {
         let gains: Vec<f64> = run.policy_rows(step).map(|r| r.gain_pct).collect();
+        mean_std(&gains).map(|(m, _)| m)
+    })
+}
+
+/// The group × snapshot table of the policy's mean-action gains (empty unless the runs
+/// evaluated them, `schedule.mean_action_evaluation`).
+pub fn mean_action_cells(data: &StudyData) -> Vec<GroupCell> {
+    cells_of(data, |run, step| {
+        let gains: Vec<f64> = run.mean_action_rows(step).map(|r| r.gain_pct).collect();
         mean_std(&gains).map(|(m, _)| m)
     })
 }
@@ -109,6 +120,7 @@ pub fn summary_rows(data: &StudyData) -> Vec<SummaryRow> {
     let mut rows = Vec::new();
     let tables = [
         ("policy", group_cells(data)),
+        (MEAN_ACTION_POLICY, mean_action_cells(data)),
         ("training_energy", energy_cells(data)),
     ];
     for (what, cells) in tables {

@@ -6,6 +6,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 
+use common::controller::MEAN_ACTION_POLICY;
+
 use super::data::{EvalRow, StudyData};
 use super::labels::step_label;
 use super::stats::mean_std;
@@ -25,6 +27,8 @@ pub struct WholeGridCell {
     pub mean: f64,
     /// Standard deviation over seeds (0 with one).
     pub std: f64,
+    /// The same for the policy's mean action, where the runs evaluated it.
+    pub mean_action: Option<f64>,
     /// Cases where the policy's gain (mean over seeds) is below the LUT's.
     pub below_lut: usize,
     /// The case furthest below the LUT: (wind speed m/s, direction degrees, policy − LUT points).
@@ -63,18 +67,21 @@ pub fn cells(data: &StudyData) -> Vec<WholeGridCell> {
             .collect();
         for step in steps {
             let at_step = |r: &&EvalRow| r.controller == "policy" && r.nominal_step == step;
-            let seed_means: Vec<f64> = data
-                .runs_of(&group)
-                .filter_map(|run| {
-                    let gains: Vec<f64> = run
-                        .full_rows
-                        .iter()
-                        .filter(at_step)
-                        .map(|r| r.gain_pct)
-                        .collect();
-                    mean_std(&gains).map(|(m, _)| m)
-                })
-                .collect();
+            let seed_means_of = |label: &str| -> Vec<f64> {
+                data.runs_of(&group)
+                    .filter_map(|run| {
+                        let gains: Vec<f64> = run
+                            .full_rows
+                            .iter()
+                            .filter(|r| r.controller == label && r.nominal_step == step)
+                            .map(|r| r.gain_pct)
+                            .collect();
+                        mean_std(&gains).map(|(m, _)| m)
+                    })
+                    .collect()
+            };
+            let seed_means = seed_means_of("policy");
+            let mean_action = mean_std(&seed_means_of(MEAN_ACTION_POLICY)).map(|(m, _)| m);
             let rows: Vec<&EvalRow> = data
                 .runs_of(&group)
                 .flat_map(|run| run.full_rows.iter().filter(at_step))
@@ -100,6 +107,7 @@ pub fn cells(data: &StudyData) -> Vec<WholeGridCell> {
                 cases: policy.len(),
                 mean,
                 std,
+                mean_action,
                 below_lut: shortfalls.len(),
                 worst_vs_lut: shortfalls.into_iter().min_by(|a, b| a.2.total_cmp(&b.2)),
             });
@@ -118,8 +126,8 @@ pub fn section(data: &StudyData) -> String {
         "\n## The whole grid\n\nAt the snapshots of `schedule.full_evaluation_steps` every case of \
          the grid was evaluated. Mean gain over seeds (± their spread), the cases where the \
          policy (mean over seeds per case) falls short of the LUT, and the worst of them.\n\n\
-         | group | step | seeds × cases | gain % | below the LUT in | worst case vs the LUT |\n\
-         |---|---|---|---|---|---|\n",
+         | group | step | seeds × cases | gain % | mean action % | below the LUT in | worst case vs the LUT |\n\
+         |---|---|---|---|---|---|---|---|\n",
     );
     for c in &cells {
         let gain = match c.seeds {
@@ -129,9 +137,12 @@ pub fn section(data: &StudyData) -> String {
         let worst = c.worst_vs_lut.map_or("none".into(), |(ws, wd, d)| {
             format!("{ws} m/s, {wd}°: {d:+.2} points")
         });
+        let mean_action = c
+            .mean_action
+            .map_or("not evaluated".into(), |m| format!("{m:+.2}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} × {} | {gain} | {} of {} cases | {worst} |",
+            "| {} | {} | {} × {} | {gain} | {mean_action} | {} of {} cases | {worst} |",
             c.group,
             step_label(c.step),
             c.seeds,
