@@ -29,8 +29,9 @@ pub struct WholeGridCell {
     pub std: f64,
     /// The same for the policy's mean action, where the runs evaluated it.
     pub mean_action: Option<f64>,
-    /// Cases where the policy's gain (mean over seeds) is below the LUT's.
-    pub below_lut: usize,
+    /// Cases where the policy's gain (mean over seeds) is below the LUT's (`None` without a
+    /// whole-grid LUT round).
+    pub below_lut: Option<usize>,
     /// The case furthest below the LUT: (wind speed m/s, direction degrees, policy − LUT points).
     pub worst_vs_lut: Option<(f64, f64, f64)>,
 }
@@ -87,16 +88,15 @@ pub fn cells(data: &StudyData) -> Vec<WholeGridCell> {
                 .flat_map(|run| run.full_rows.iter().filter(at_step))
                 .collect();
             let policy = per_case(&rows);
-            let shortfalls: Vec<(f64, f64, f64)> = match &lut {
-                Some(lut) => policy
+            let shortfalls: Option<Vec<(f64, f64, f64)>> = lut.as_ref().map(|lut| {
+                policy
                     .iter()
                     .filter_map(|(case, (ws, wd, gain))| {
                         lut.get(case).map(|(_, _, l)| (*ws, *wd, gain - l))
                     })
                     .filter(|(_, _, d)| *d < 0.0)
-                    .collect(),
-                None => Vec::new(),
-            };
+                    .collect()
+            });
             let Some((mean, std)) = mean_std(&seed_means) else {
                 continue;
             };
@@ -108,8 +108,11 @@ pub fn cells(data: &StudyData) -> Vec<WholeGridCell> {
                 mean,
                 std,
                 mean_action,
-                below_lut: shortfalls.len(),
-                worst_vs_lut: shortfalls.into_iter().min_by(|a, b| a.2.total_cmp(&b.2)),
+                below_lut: shortfalls.as_ref().map(Vec::len),
+                worst_vs_lut: shortfalls
+                    .into_iter()
+                    .flatten()
+                    .min_by(|a, b| a.2.total_cmp(&b.2)),
             });
         }
     }
@@ -127,13 +130,16 @@ pub fn section(data: &StudyData) -> String {
          the grid was evaluated. Mean gain over seeds (± their spread), the cases where the \
          policy (mean over seeds per case) falls short of the LUT, and the worst of them.\n\n\
          | group | step | seeds × cases | gain % | mean action % | below the LUT in | worst case vs the LUT |\n\
-         |---|---|---|---|---|---|---|---|\n",
+         |---|---|---|---|---|---|---|\n",
     );
     for c in &cells {
         let gain = match c.seeds {
             1 => format!("{:+.2}", c.mean),
             _ => format!("{:+.2} ± {:.2}", c.mean, c.std),
         };
+        let below = c.below_lut.map_or("no LUT round".into(), |n| {
+            format!("{n} of {} cases", c.cases)
+        });
         let worst = c.worst_vs_lut.map_or("none".into(), |(ws, wd, d)| {
             format!("{ws} m/s, {wd}°: {d:+.2} points")
         });
@@ -142,13 +148,11 @@ pub fn section(data: &StudyData) -> String {
             .map_or("not evaluated".into(), |m| format!("{m:+.2}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} × {} | {gain} | {mean_action} | {} of {} cases | {worst} |",
+            "| {} | {} | {} × {} | {gain} | {mean_action} | {below} | {worst} |",
             c.group,
             step_label(c.step),
             c.seeds,
             c.cases,
-            c.below_lut,
-            c.cases
         );
     }
     md.push_str("\nReference controllers on the whole grid:\n\n");
