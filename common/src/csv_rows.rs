@@ -378,6 +378,17 @@ impl<const D: usize> Decimals<D> {
     pub fn serialize<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
         serializer.collect_str(&format_args!("{value:.prec$}", prec = D))
     }
+
+    /// `serialize_with` for an `Option<f64>` field: empty when `None`.
+    pub fn serialize_option<S: Serializer>(
+        value: &Option<f64>,
+        serializer: S,
+    ) -> Result<S::Ok, S::Error> {
+        match value {
+            Some(v) => Self::serialize(v, serializer),
+            None => serializer.serialize_none(),
+        }
+    }
 }
 
 /// `serialize_with` for a value written as Rust displays it (`10`, not `10.0`).

@@ -227,7 +227,10 @@ fn a_whole_grid_snapshot_evaluates_every_case_the_references_again_and_the_mean_
         report.contains("## The whole grid") && report.contains("| 1 × 2 |"),
         "{report}"
     );
-    assert!(report.contains("GREEDY: +0.00 % (2 cases)"), "{report}");
+    assert!(
+        report.contains("GREEDY: +0.00 % (2 cases, yaw travel 0.0 °/h per turbine)"),
+        "Greedy holds zero yaw: {report}"
+    );
     assert!(
         report.contains("The same policies with their mean action"),
         "{report}"

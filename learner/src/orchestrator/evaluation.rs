@@ -78,6 +78,31 @@ pub fn at_snapshot(item: &WorkItem, snapshot_step: u64) -> WorkItem {
     item
 }
 
+/// Yaw travel of an evaluation episode: the degrees every turbine turned, summed over its steps
+/// from the zero yaw evaluation episodes start at, per hour of the episode and per turbine.
+/// `yaw_deg` holds each agent step's yaws, turbine after turbine; `None` when it does not hold
+/// `steps × turbines` of them (a simulator that sends no per-step yaws).
+pub fn yaw_travel_deg_per_h(
+    yaw_deg: &[f32],
+    turbines: usize,
+    steps: usize,
+    dt_env_s: f64,
+) -> Option<f64> {
+    if turbines == 0 || steps == 0 || yaw_deg.len() != steps * turbines {
+        return None;
+    }
+    let mut before = vec![0.0f64; turbines];
+    let mut turned = 0.0;
+    for step in yaw_deg.chunks(turbines) {
+        for (last, &now) in before.iter_mut().zip(step) {
+            turned += (f64::from(now) - *last).abs();
+            *last = f64::from(now);
+        }
+    }
+    let hours = steps as f64 * dt_env_s / 3600.0;
+    Some(turned / turbines as f64 / hours)
+}
+
 /// The `eval.csv` label of an evaluation episode: the controller's name, or
 /// [`MEAN_ACTION_POLICY`] for the policy's mean-action episodes of a round that samples its
 /// main ones (`schedule.mean_action_evaluation`).
@@ -164,6 +189,12 @@ impl EvalRound {
             gain_pct: gain,
             mean_farm_power_w: report.mean_farm_power_w,
             mean_baseline_power_w: report.mean_baseline_power_w,
+            yaw_travel_deg_per_h: yaw_travel_deg_per_h(
+                &report.yaw_deg,
+                self.series.turbines,
+                report.steps as usize,
+                self.series.dt_env_s,
+            ),
         });
         self.gains.entry(label.clone()).or_default().push(gain);
         // Episodes from simulators that send no per-step series are stored with none.
@@ -244,6 +275,28 @@ mod tests {
             ..Default::default()
         };
         assert!((episode_gain_pct(&better) - 5.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn yaw_travel_counts_every_turn_from_zero_per_hour_and_turbine() {
+        // Two turbines, 3 steps of 10 s: one goes to 5° and stays, the other to 2°, back to 0, to 1.
+        let yaws = [5.0, 2.0, 5.0, 0.0, 5.0, 1.0];
+        let travel = yaw_travel_deg_per_h(&yaws, 2, 3, 10.0).unwrap();
+        let hours = 30.0 / 3600.0;
+        assert!(
+            (travel - (5.0 + 5.0) / 2.0 / hours).abs() < 1e-9,
+            "{travel}"
+        );
+        assert_eq!(
+            yaw_travel_deg_per_h(&[0.0; 6], 2, 3, 10.0),
+            Some(0.0),
+            "Greedy"
+        );
+        assert_eq!(
+            yaw_travel_deg_per_h(&yaws, 2, 4, 10.0),
+            None,
+            "yaws missing"
+        );
     }
 
     #[test]

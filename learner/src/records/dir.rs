@@ -117,7 +117,9 @@ impl RunDir {
 }
 
 /// An append-only CSV file of rows `R`; the header (from `R`) is written when the file is new and
-/// checked when it is not, so a resumed run never mixes formats in one file.
+/// checked when it is not, so a resumed run never mixes formats in one file. A file an older
+/// build wrote with the first columns of today's header (a format that grew columns at its end)
+/// is brought up to today's first: its rows get empty values in the new columns.
 #[derive(Debug)]
 pub struct CsvLog<R> {
     out: RowWriter<BufWriter<File>>,
@@ -133,12 +135,16 @@ impl<R: Serialize + Default> CsvLog<R> {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
             let found = text.lines().next().unwrap_or_default();
+            let wanted = header.join(",");
+            let grown = wanted.starts_with(&format!("{found},"));
             anyhow::ensure!(
-                found == header.join(","),
-                "{}: the columns are `{found}`, this build writes `{}`",
+                found == wanted || grown,
+                "{}: the columns are `{found}`, this build writes `{wanted}`",
                 path.display(),
-                header.join(",")
             );
+            if grown {
+                widen(path, &text, &header)?;
+            }
         }
         let file = OpenOptions::new()
             .create(true)
@@ -166,6 +172,26 @@ impl<R: Serialize + Default> CsvLog<R> {
         self.out.flush()?;
         Ok(())
     }
+}
+
+/// Rewrites the CSV file `path` (its contents `text`) under `header`, whose first columns are
+/// the file's: every row gets empty values in the columns it lacks.
+fn widen(path: &Path, text: &str, header: &[String]) -> anyhow::Result<()> {
+    let mut reader = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    let old_columns = reader.headers()?.len();
+    let mut out = csv::Writer::from_writer(Vec::new());
+    out.write_record(header)?;
+    for record in reader.records() {
+        let mut fields: Vec<String> = record?.iter().map(str::to_string).collect();
+        fields.resize(header.len().max(old_columns), String::new());
+        out.write_record(&fields)?;
+    }
+    let bytes = out.into_inner().map_err(|e| e.into_error())?;
+    let staged = path.with_extension("csv.widening");
+    std::fs::write(&staged, bytes).with_context(|| format!("writing {}", staged.display()))?;
+    std::fs::rename(&staged, path).with_context(|| format!("replacing {}", path.display()))?;
+    tracing::info!(file = %path.display(), "written by an older build: new columns added, empty in its rows");
+    Ok(())
 }
 
 #[cfg(test)]
@@ -212,6 +238,25 @@ mod tests {
         assert_eq!(
             std::fs::read_to_string(run.csv("old.csv")).unwrap(),
             "epoch,loss\n1,2\n"
+        );
+    }
+
+    #[test]
+    fn a_file_with_the_first_columns_of_todays_header_is_widened_and_continued() {
+        let root = tempfile::tempdir().unwrap();
+        let run = RunDir::create(root.path()).unwrap();
+        let path = run.csv("grown.csv");
+        std::fs::write(&path, "epoch,train_loss\n1,2.5\n2,1.5\n").unwrap();
+        let mut log = CsvLog::<PretrainRow>::append(&path).unwrap();
+        log.row(&PretrainRow {
+            epoch: 3,
+            train_loss: 1.0,
+            validation_loss: 0.5,
+        })
+        .unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "epoch,train_loss,validation_loss\n1,2.5,\n2,1.5,\n3,1.000000,0.500000\n"
         );
     }
 }

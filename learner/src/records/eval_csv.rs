@@ -34,4 +34,9 @@ pub struct EvalRow {
     /// Mean power of the baseline farm, W.
     #[serde(serialize_with = "Decimals::<1>::serialize")]
     pub mean_baseline_power_w: f64,
+    /// Yaw travel of the controlled farm: degrees turned per hour per turbine, from the zero yaw
+    /// evaluation episodes start at (`orchestrator::evaluation::yaw_travel_deg_per_h`). Empty
+    /// in rows an older build wrote, and for simulators that send no per-step yaws.
+    #[serde(serialize_with = "Decimals::<2>::serialize_option", default)]
+    pub yaw_travel_deg_per_h: Option<f64>,
 }

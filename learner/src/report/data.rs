@@ -47,6 +47,9 @@ pub struct EvalRow {
     pub mean_farm_power_w: f64,
     /// Mean baseline farm power, W.
     pub mean_baseline_power_w: f64,
+    /// Yaw travel, degrees per hour per turbine (absent in rows of older builds).
+    #[serde(default)]
+    pub yaw_travel_deg_per_h: Option<f64>,
     /// The snapshot's nominal step (set when loaded; not a column).
     #[serde(default)]
     pub nominal_step: u64,
@@ -517,6 +520,7 @@ mod tests {
             gain_pct: 0.0,
             mean_farm_power_w: 1.0,
             mean_baseline_power_w: 1.0,
+            yaw_travel_deg_per_h: None,
             nominal_step,
         }
     }

@@ -1,7 +1,8 @@
 //! The report's whole-grid section: at the snapshots of `schedule.full_evaluation_steps` every
 //! case of the grid was evaluated, not only the subset the curves follow. Per group and such
 //! snapshot: the mean gain over seeds beside the reference controllers' on the same cases, and
-//! the cases where the policy (mean over seeds) falls short of the LUT, with the worst of them.
+//! the cases where the policy (mean over seeds) falls short of the LUT, with the worst of them,
+//! and the yaw travel of every controller.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
@@ -29,6 +30,8 @@ pub struct WholeGridCell {
     pub std: f64,
     /// The same for the policy's mean action, where the runs evaluated it.
     pub mean_action: Option<f64>,
+    /// Mean yaw travel of the policy's (sampled) episodes, degrees per hour per turbine.
+    pub yaw_travel_deg_per_h: Option<f64>,
     /// Cases where the policy's gain (mean over seeds) is below the LUT's (`None` without a
     /// whole-grid LUT round).
     pub below_lut: Option<usize>,
@@ -49,6 +52,12 @@ fn per_case(rows: &[&EvalRow]) -> BTreeMap<u32, (f64, f64, f64)> {
     sums.into_iter()
         .map(|(case, (ws, wd, sum, n))| (case, (ws, wd, sum / n as f64)))
         .collect()
+}
+
+/// The mean yaw travel of `rows` that record it, degrees per hour per turbine.
+pub fn mean_yaw_travel(rows: &[&EvalRow]) -> Option<f64> {
+    let travels: Vec<f64> = rows.iter().filter_map(|r| r.yaw_travel_deg_per_h).collect();
+    mean_std(&travels).map(|(m, _)| m)
 }
 
 /// The whole-grid cells of every group, in group then step order.
@@ -88,6 +97,7 @@ pub fn cells(data: &StudyData) -> Vec<WholeGridCell> {
                 .flat_map(|run| run.full_rows.iter().filter(at_step))
                 .collect();
             let policy = per_case(&rows);
+            let yaw_travel_deg_per_h = mean_yaw_travel(&rows);
             let shortfalls: Option<Vec<(f64, f64, f64)>> = lut.as_ref().map(|lut| {
                 policy
                     .iter()
@@ -108,6 +118,7 @@ pub fn cells(data: &StudyData) -> Vec<WholeGridCell> {
                 mean,
                 std,
                 mean_action,
+                yaw_travel_deg_per_h,
                 below_lut: shortfalls.as_ref().map(Vec::len),
                 worst_vs_lut: shortfalls
                     .into_iter()
@@ -129,14 +140,17 @@ pub fn section(data: &StudyData) -> String {
         "\n## The whole grid\n\nAt the snapshots of `schedule.full_evaluation_steps` every case of \
          the grid was evaluated. Mean gain over seeds (± their spread), the cases where the \
          policy (mean over seeds per case) falls short of the LUT, and the worst of them.\n\n\
-         | group | step | seeds × cases | gain % | mean action % | below the LUT in | worst case vs the LUT |\n\
-         |---|---|---|---|---|---|---|\n",
+         | group | step | seeds × cases | gain % | mean action % | yaw travel °/h | below the LUT in | worst case vs the LUT |\n\
+         |---|---|---|---|---|---|---|---|\n",
     );
     for c in &cells {
         let gain = match c.seeds {
             1 => format!("{:+.2}", c.mean),
             _ => format!("{:+.2} ± {:.2}", c.mean, c.std),
         };
+        let travel = c
+            .yaw_travel_deg_per_h
+            .map_or("n/a".into(), |t| format!("{t:.1}"));
         let below = c.below_lut.map_or("no LUT round".into(), |n| {
             format!("{n} of {} cases", c.cases)
         });
@@ -148,7 +162,7 @@ pub fn section(data: &StudyData) -> String {
             .map_or("not evaluated".into(), |m| format!("{m:+.2}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} × {} | {gain} | {mean_action} | {below} | {worst} |",
+            "| {} | {} | {} × {} | {gain} | {mean_action} | {travel} | {below} | {worst} |",
             c.group,
             step_label(c.step),
             c.seeds,
@@ -159,9 +173,12 @@ pub fn section(data: &StudyData) -> String {
     for (name, rows) in data.whole_grid_references() {
         let gains: Vec<f64> = rows.iter().map(|r| r.gain_pct).collect();
         if let Some((mean, _)) = mean_std(&gains) {
+            let travel = mean_yaw_travel(&rows).map_or(String::new(), |t| {
+                format!(", yaw travel {t:.1} °/h per turbine")
+            });
             let _ = writeln!(
                 md,
-                "* {}: {mean:+.2} % ({} cases)",
+                "* {}: {mean:+.2} % ({} cases{travel})",
                 name.to_uppercase(),
                 gains.len()
             );
