@@ -13,6 +13,10 @@
 //! `a = tanh(μ + σ ε)` with `ε ~ N(0, I)` drawn from a caller-given RNG.
 //!
 //! The weights come from the safetensors file of [`weights`] (tensor names and shapes listed there).
+//!
+//! A file may hold a dead band ([`DEAD_BAND_TENSOR`], `[1]`, the learner's `[sac]
+//! action_dead_band`): each action component smaller than it in magnitude is sent as 0, the
+//! deterministic and the sampled action alike.
 
 pub mod weights;
 
@@ -26,6 +30,9 @@ use std::path::Path;
 use nalgebra::{DMatrix, DVector};
 use rand::Rng;
 use rand_distr::StandardNormal;
+
+/// The optional tensor holding a policy's dead band (absent: none).
+pub const DEAD_BAND_TENSOR: &str = "action_dead_band";
 
 /// One affine layer `y = W x + b`, `W` of shape `[out, in]` stored as its transpose (column `i` of
 /// `weight_t` is row `i` of `W`, contiguous in memory).
@@ -105,6 +112,7 @@ pub struct MlpPolicy {
     mean_buf: DVector<f32>,
     log_std_buf: DVector<f32>,
     action: Vec<f32>,
+    dead_band: f32,
 }
 
 impl MlpPolicy {
@@ -142,6 +150,15 @@ impl MlpPolicy {
             )));
         }
         let bounds = tensor(tensors, "log_std_bounds", &[Some(2)])?;
+        let dead_band = match find(DEAD_BAND_TENSOR) {
+            Some(_) => tensor(tensors, DEAD_BAND_TENSOR, &[Some(1)])?.data[0],
+            None => 0.0,
+        };
+        if !(0.0..1.0).contains(&dead_band) {
+            return Err(PolicyError::Network(format!(
+                "tensor {DEAD_BAND_TENSOR} is {dead_band}, outside [0, 1)"
+            )));
+        }
         let (obs_dim, act_dim) = (hidden[0].weight_t.nrows(), mean.outputs());
         let mut buffers = vec![DVector::zeros(obs_dim)];
         buffers.extend(hidden.iter().map(|l| DVector::zeros(l.outputs())));
@@ -155,6 +172,7 @@ impl MlpPolicy {
             mean_buf: DVector::zeros(act_dim),
             log_std_buf: DVector::zeros(act_dim),
             action: vec![0.0; act_dim],
+            dead_band,
         })
     }
 
@@ -168,7 +186,7 @@ impl MlpPolicy {
         self.action.len()
     }
 
-    /// The deterministic action `tanh(μ(s))`.
+    /// The deterministic action `tanh(μ(s))` (inside the dead band, 0).
     ///
     /// # Panics
     /// If `obs.len()` differs from [`Self::obs_dim`].
@@ -177,10 +195,24 @@ impl MlpPolicy {
         for (a, m) in self.action.iter_mut().zip(self.mean_buf.iter()) {
             *a = m.tanh();
         }
+        self.apply_dead_band();
         &self.action
     }
 
-    /// A sampled action `tanh(μ(s) + σ(s) ε)`, `ε ~ N(0, I)` drawn from `rng`.
+    /// The dead band the file holds (0: none).
+    pub fn dead_band(&self) -> f32 {
+        self.dead_band
+    }
+
+    fn apply_dead_band(&mut self) {
+        let band = self.dead_band;
+        for a in self.action.iter_mut().filter(|a| a.abs() < band) {
+            *a = 0.0;
+        }
+    }
+
+    /// A sampled action `tanh(μ(s) + σ(s) ε)`, `ε ~ N(0, I)` drawn from `rng` (inside the dead
+    /// band, 0).
     ///
     /// # Panics
     /// If `obs.len()` differs from [`Self::obs_dim`].
@@ -195,6 +227,7 @@ impl MlpPolicy {
             let eps: f32 = rng.sample(StandardNormal);
             *a = (m + ls.exp() * eps).tanh();
         }
+        self.apply_dead_band();
         &self.action
     }
 
@@ -289,6 +322,36 @@ mod tests {
             t("log_std.bias", vec![1], vec![5.0]),
             t("log_std_bounds", vec![2], vec![-20.0, 2.0]),
         ]
+    }
+
+    #[test]
+    fn a_dead_band_zeroes_the_small_actions_of_both_kinds() {
+        let obs = [0.0f32, 0.0];
+        let plain = MlpPolicy::from_tensors(&tiny()).unwrap();
+        // h = (0, 0, 0.5), μ = 0.5 + 0.1 = 0.6, a = tanh 0.6 ≈ 0.537.
+        let action = plain.clone().act_deterministic(&obs)[0];
+        assert!((action - 0.6f32.tanh()).abs() < 1e-6);
+        let with_band = |band: f32| {
+            let mut tensors = tiny();
+            tensors.push(NamedTensor {
+                name: DEAD_BAND_TENSOR.into(),
+                shape: vec![1],
+                data: vec![band],
+            });
+            MlpPolicy::from_tensors(&tensors)
+        };
+        let mut wide = with_band(0.6).unwrap();
+        assert_eq!(wide.act_deterministic(&obs), [0.0]);
+        let mut narrow = with_band(0.5).unwrap();
+        assert!((narrow.act_deterministic(&obs)[0] - action).abs() < 1e-6);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let sampled: Vec<f32> = (0..200)
+            .map(|_| wide.act_stochastic(&obs, &mut rng)[0])
+            .collect();
+        assert!(sampled.iter().all(|a| *a == 0.0 || a.abs() >= 0.6));
+        assert!(sampled.iter().any(|a| *a == 0.0) && sampled.iter().any(|a| *a != 0.0));
+        let err = with_band(1.5).unwrap_err().to_string();
+        assert!(err.contains(DEAD_BAND_TENSOR), "{err}");
     }
 
     #[test]

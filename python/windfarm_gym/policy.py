@@ -4,7 +4,8 @@ without the safetensors package.
 
 Hidden layers `h <- relu(W h + b)` from the observation, then a mean head `mu = W_mu h + b_mu` and a
 log standard deviation head clamped to `log_std_bounds`; actions are `tanh(mu)` (deterministic) or
-`tanh(mu + sigma * eps)`, `eps ~ N(0, I)` (stochastic), in [-1, 1].
+`tanh(mu + sigma * eps)`, `eps ~ N(0, I)` (stochastic), in [-1, 1]; an optional `action_dead_band`
+tensor sends the actions smaller than it in magnitude as 0.
 """
 
 from __future__ import annotations
@@ -68,6 +69,9 @@ class NumpyPolicy:
             self.log_std_min, self.log_std_max = (float(v) for v in tensors["log_std_bounds"])
         except KeyError as missing:
             raise ValueError(f"policy weights: tensor {missing} is missing") from None
+        # Optional: actions smaller than this in magnitude are sent as 0 (the learner's
+        # `[sac] action_dead_band`), as the Rust actor does.
+        self.dead_band = float(tensors.get("action_dead_band", np.zeros(1, np.float32))[0])
 
     @property
     def observation_dim(self) -> int:
@@ -87,6 +91,8 @@ class NumpyPolicy:
             h = np.maximum(weight @ h + bias, 0.0)
         mu = self.mean[0] @ h + self.mean[1]
         if rng is None:
-            return np.tanh(mu)
-        log_std = np.clip(self.log_std[0] @ h + self.log_std[1], self.log_std_min, self.log_std_max)
-        return np.tanh(mu + np.exp(log_std) * rng.standard_normal(mu.shape).astype(np.float32))
+            action = np.tanh(mu)
+        else:
+            log_std = np.clip(self.log_std[0] @ h + self.log_std[1], self.log_std_min, self.log_std_max)
+            action = np.tanh(mu + np.exp(log_std) * rng.standard_normal(mu.shape).astype(np.float32))
+        return np.where(np.abs(action) < self.dead_band, np.float32(0.0), action)

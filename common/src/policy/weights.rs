@@ -4,7 +4,8 @@
 //! # Tensors
 //! `hidden.{k}.weight` `[out, in]` and `hidden.{k}.bias` `[out]` for k = 0, 1, …;
 //! `mean.weight` `[act, h]`, `mean.bias` `[act]`, `log_std.weight` `[act, h]`, `log_std.bias`
-//! `[act]`, and `log_std_bounds` `[2]` = (min, max). All are `F32`, row-major.
+//! `[act]`, `log_std_bounds` `[2]` = (min, max), and optionally `action_dead_band` `[1]` (actions
+//! smaller than it in magnitude are sent as 0; absent: none). All are `F32`, row-major.
 //!
 //! The header's metadata holds `format = "windfarm-rl policy"` and `format_version = "2"`
 //! (version 1 was a home-made layout starting with `WFPOLICY`; such files are refused with a

@@ -355,6 +355,12 @@ impl RunConfig {
                 "must be a positive number of seconds",
             ));
         }
+        if !(0.0..1.0).contains(&self.sac.action_dead_band) {
+            return Err(field(
+                "sac.action_dead_band",
+                "must lie in [0, 1) (a share of the largest action)",
+            ));
+        }
         if self.sac.batch_size == 0 {
             return Err(field("sac.batch_size", "must be at least 1"));
         }

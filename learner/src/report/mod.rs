@@ -9,7 +9,8 @@
 //!
 //! Written: `summary.csv`, `report.md`, `heatmap.png`, `boxplots.png`, `learning_curves.png`
 //! (and `learning_curves_selected.png` with the arms `[study.report] curve_arms` names),
-//! `training_energy.png` (when the runs wrote `training.csv`),
+//! `training_energy.png` (when the runs wrote `training.csv`), `whole_grid.png` (when a round
+//! covered the whole grid),
 //! `case_timeseries.png`, `case_mean_std.png` and `flow.png`. Text written by hand below
 //! [`KEPT_MARKER`] in an existing `report.md` survives a new report.
 
@@ -50,11 +51,12 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
 }
 
 /// The figure files, in the order `report.md` lists them.
-pub const FIGURES: [&str; 8] = [
+pub const FIGURES: [&str; 9] = [
     "heatmap.png",
     "learning_curves.png",
     SELECTED_CURVES,
     TRAINING_ENERGY,
+    WHOLE_GRID,
     "boxplots.png",
     "case_timeseries.png",
     "case_mean_std.png",
@@ -63,6 +65,9 @@ pub const FIGURES: [&str; 8] = [
 
 /// The learning curves of the arms `[study.report] curve_arms` names (drawn only then).
 pub const SELECTED_CURVES: &str = "learning_curves_selected.png";
+
+/// Gains per wind speed and direction on the whole grid (drawn when a round covered it).
+pub const WHOLE_GRID: &str = "whole_grid.png";
 
 /// The training energy of every group per snapshot (drawn when the runs wrote `training.csv`).
 pub const TRAINING_ENERGY: &str = "training_energy.png";
@@ -112,6 +117,10 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         let path = out.join(SELECTED_CURVES);
         figures::curves::draw(&path, gain, &selected, &cells, &references)?;
     }
+    let grid_panels = figures::case_grid::panels(&data);
+    if !grid_panels.is_empty() {
+        figures::case_grid::draw(&out.join(WHOLE_GRID), &grid_panels)?;
+    }
     figures::boxplots::draw(&out.join("boxplots.png"), &data, &boxplot_steps(&data))?;
     let case_drawn = case_figures(&data, out)?;
     let figures: Vec<&str> = FIGURES
@@ -119,6 +128,7 @@ pub fn write_report(dir: &Path, out: &Path) -> anyhow::Result<PathBuf> {
         .filter(|f| case_drawn || !CASE_FIGURES.contains(f))
         .filter(|f| !selected.is_empty() || *f != SELECTED_CURVES)
         .filter(|f| !energy.is_empty() || *f != TRAINING_ENERGY)
+        .filter(|f| !grid_panels.is_empty() || *f != WHOLE_GRID)
         .collect();
     let wall_s = crate::study::attempts::read_attempts(&dir.join("study_runs.csv"))?
         .iter()

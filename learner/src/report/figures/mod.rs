@@ -2,6 +2,7 @@
 //!
 //! * [`heatmap`]: mean gain per level × snapshot, the LUT's mean marked on the colour bar.
 //! * [`boxplots`]: per-case gains by wind speed and by direction at chosen snapshots.
+//! * [`case_grid`]: per wind speed × direction gains of each group and reference, whole grid.
 //! * [`curves`]: mean ± std over seeds per level against the snapshots, LUT and Greedy lines.
 //! * [`case`]: one case over time: SAC vs LUT vs Greedy, and mean ± std over seeds × boxes.
 //! * [`flow`]: the wake field of an evaluation episode, replayed by the `actor` binary.
@@ -12,6 +13,7 @@
 
 pub mod boxplots;
 pub mod case;
+pub mod case_grid;
 pub mod curves;
 pub mod flow;
 pub mod heatmap;

@@ -406,3 +406,33 @@ fn a_run_without_checkpoint_is_fresh_and_keeps_its_demonstrations() {
     progress.save(&latest).unwrap();
     assert_eq!(run_state(&dir, 10).unwrap(), RunState::Finished);
 }
+
+#[test]
+fn the_shipped_pretraining_study_evaluates_its_recipes_at_step_0_on_every_case() {
+    let runs = crate::study::plan::shipped_plan("pretrain-v2.toml");
+    assert_eq!(runs.len(), 9 * 3, "nine recipes × seeds 1–3");
+    let rounds = |name: &str| {
+        let run = runs.iter().find(|r| r.name == name).unwrap();
+        run.config.pretrain.dagger.rounds
+    };
+    assert_eq!(
+        (
+            rounds("paper-50-s1"),
+            rounds("dagger1-50-s2"),
+            rounds("dagger3-50-s3")
+        ),
+        (0, 1, 3)
+    );
+    let band = runs.iter().find(|r| r.name == "dead_band-50-s1").unwrap();
+    assert_eq!(band.config.sac.action_dead_band, 0.1);
+    for run in &runs {
+        let s = &run.config.schedule;
+        assert_eq!(
+            (s.total_env_steps, s.cases_at(0, 168)),
+            (0, 168),
+            "{}",
+            run.name
+        );
+        assert!(s.mean_action_evaluation && s.stochastic_evaluation);
+    }
+}

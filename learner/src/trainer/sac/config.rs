@@ -45,6 +45,11 @@ pub struct SacConfig {
     /// RLPD's guard against values that run away with offline data in the batch (Ball et al.
     /// 2023). Paper: false.
     pub critic_layer_norm: bool,
+    /// Actions of the exported policy smaller than this in magnitude are sent as 0 by whoever
+    /// runs it (actors, `windfarm_gym`): the policy holds a yaw where its action is only the
+    /// clone's small bias (docs/training.md, "Where the cloned policy loses"). The updates train
+    /// the network as always; the band travels in the policy file. Paper: 0 (none).
+    pub action_dead_band: f64,
     /// Seed of weight initialisation and of the exploration noise in the updates. In a run this is the per-stream seed, mixed with the run
     /// seed (`RunConfig::with_agent_seeds`); default 0.
     pub seed: u64,
@@ -66,6 +71,7 @@ impl Default for SacConfig {
             initial_alpha: 1.0,
             target_entropy: None,
             log_std_min: -20.0,
+            action_dead_band: 0.0,
             log_std_max: 2.0,
             target_update_interval: 1,
             critic_layer_norm: false,

@@ -65,6 +65,7 @@ pub struct PolicyNetwork {
     layers: usize,
     log_std_min: f64,
     log_std_max: f64,
+    action_dead_band: f64,
 }
 
 /// A sampled action with its log-density.
@@ -100,7 +101,15 @@ impl PolicyNetwork {
             layers: hidden.len(),
             log_std_min: log_std.0,
             log_std_max: log_std.1,
+            action_dead_band: 0.0,
         }
+    }
+
+    /// The same networks, exported with the dead band `band` (`[sac] action_dead_band`): whoever
+    /// runs an exported policy sends the actions smaller than `band` in magnitude as 0.
+    pub fn with_dead_band(mut self, band: f64) -> Self {
+        self.action_dead_band = band;
+        self
     }
 
     /// The same architecture with other parameters (one member's, or a stack of members').
@@ -110,6 +119,7 @@ impl PolicyNetwork {
             layers: self.layers,
             log_std_min: self.log_std_min,
             log_std_max: self.log_std_max,
+            action_dead_band: self.action_dead_band,
         }
     }
 
@@ -158,7 +168,7 @@ impl PolicyNetwork {
     }
 
     /// Member `member`'s network in `common`'s policy weight format: weights `[out, in]`, biases
-    /// `[out]`, and the log-σ bounds.
+    /// `[out]`, the log-σ bounds, and the dead band where there is one.
     pub fn export_member(&self, member: usize) -> Vec<NamedTensor> {
         let mut out: Vec<NamedTensor> = self
             .params
@@ -179,6 +189,13 @@ impl PolicyNetwork {
             shape: vec![2],
             data: bounds,
         });
+        if self.action_dead_band > 0.0 {
+            out.push(NamedTensor {
+                name: common::policy::DEAD_BAND_TENSOR.into(),
+                shape: vec![1],
+                data: vec![self.action_dead_band as f32],
+            });
+        }
         out
     }
 }
@@ -321,6 +338,23 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use tch::Kind;
+
+    #[test]
+    fn an_exported_policy_carries_its_dead_band_to_whoever_runs_it() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let plain = PolicyNetwork::new(
+            5,
+            3,
+            &[16],
+            (-20.0, 2.0),
+            std::slice::from_mut(&mut rng),
+            Device::Cpu,
+        );
+        let loaded = |p: &PolicyNetwork| common::policy::MlpPolicy::from_tensors(&p.export());
+        assert_eq!(loaded(&plain).unwrap().dead_band(), 0.0, "none by default");
+        let banded = plain.with_dead_band(0.1);
+        assert_eq!(loaded(&banded).unwrap().dead_band(), 0.1);
+    }
 
     #[test]
     fn log_density_matches_the_naive_formula_and_critics_fold() {

@@ -36,7 +36,8 @@ impl Sac {
             log_std,
             &mut rngs,
             device,
-        );
+        )
+        .with_dead_band(config.action_dead_band);
         let critic = TwinCritic::new(
             obs_dim,
             act_dim,
