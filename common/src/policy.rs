@@ -349,7 +349,7 @@ mod tests {
             .map(|_| wide.act_stochastic(&obs, &mut rng)[0])
             .collect();
         assert!(sampled.iter().all(|a| *a == 0.0 || a.abs() >= 0.6));
-        assert!(sampled.iter().any(|a| *a == 0.0) && sampled.iter().any(|a| *a != 0.0));
+        assert!(sampled.contains(&0.0) && sampled.iter().any(|a| *a != 0.0));
         let err = with_band(1.5).unwrap_err().to_string();
         assert!(err.contains(DEAD_BAND_TENSOR), "{err}");
     }

@@ -35,6 +35,8 @@ pub struct WholeGridCell {
     /// Cases where the policy's gain (mean over seeds) is below the LUT's (`None` without a
     /// whole-grid LUT round).
     pub below_lut: Option<usize>,
+    /// The policy's lowest case (mean over seeds): (wind speed m/s, direction degrees, gain %).
+    pub worst_case: Option<(f64, f64, f64)>,
     /// The case furthest below the LUT: (wind speed m/s, direction degrees, policy − LUT points).
     pub worst_vs_lut: Option<(f64, f64, f64)>,
 }
@@ -120,6 +122,7 @@ pub fn cells(data: &StudyData) -> Vec<WholeGridCell> {
                 mean_action,
                 yaw_travel_deg_per_h,
                 below_lut: shortfalls.as_ref().map(Vec::len),
+                worst_case: policy.values().copied().min_by(|a, b| a.2.total_cmp(&b.2)),
                 worst_vs_lut: shortfalls
                     .into_iter()
                     .flatten()
@@ -138,16 +141,20 @@ pub fn section(data: &StudyData) -> String {
     }
     let mut md = String::from(
         "\n## The whole grid\n\nAt the snapshots of `schedule.full_evaluation_steps` every case of \
-         the grid was evaluated. Mean gain over seeds (± their spread), the cases where the \
-         policy (mean over seeds per case) falls short of the LUT, and the worst of them.\n\n\
-         | group | step | seeds × cases | gain % | mean action % | yaw travel °/h | below the LUT in | worst case vs the LUT |\n\
-         |---|---|---|---|---|---|---|---|\n",
+         the grid was evaluated. Mean gain over seeds (± their spread), the \
+         policy's lowest case and the cases where it (mean over seeds per case) falls short of \
+         the LUT, with the worst of them.\n\n\
+         | group | step | seeds × cases | gain % | mean action % | yaw travel °/h | lowest case | below the LUT in | worst case vs the LUT |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
     );
     for c in &cells {
         let gain = match c.seeds {
             1 => format!("{:+.2}", c.mean),
             _ => format!("{:+.2} ± {:.2}", c.mean, c.std),
         };
+        let lowest = c.worst_case.map_or("n/a".into(), |(ws, wd, g)| {
+            format!("{g:+.2} ({ws} m/s, {wd}°)")
+        });
         let travel = c
             .yaw_travel_deg_per_h
             .map_or("n/a".into(), |t| format!("{t:.1}"));
@@ -162,7 +169,7 @@ pub fn section(data: &StudyData) -> String {
             .map_or("not evaluated".into(), |m| format!("{m:+.2}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} × {} | {gain} | {mean_action} | {travel} | {below} | {worst} |",
+            "| {} | {} | {} × {} | {gain} | {mean_action} | {travel} | {lowest} | {below} | {worst} |",
             c.group,
             step_label(c.step),
             c.seeds,
