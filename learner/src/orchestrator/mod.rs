@@ -175,7 +175,10 @@ impl Orchestrator {
                     .keep_versions(schedule.episodes_in_flight as usize + 1);
             }
             let taken = agents[0].progress.training_episodes;
-            let pretrained = 1 + agents[0].config.pretrain.published_versions(schedule);
+            let pretrained = 1 + agents[0]
+                .config
+                .pretrain
+                .published_versions(schedule.demo_episodes);
             Feed::Scheduled(
                 EpisodeSchedule::new(schedule.episodes_in_flight, agents.len(), taken)
                     .from_version(pretrained),

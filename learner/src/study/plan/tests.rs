@@ -410,7 +410,7 @@ fn a_run_without_checkpoint_is_fresh_and_keeps_its_demonstrations() {
 #[test]
 fn the_shipped_pretraining_study_evaluates_its_recipes_at_step_0_on_every_case() {
     let runs = crate::study::plan::shipped_plan("pretrain-v2.toml");
-    assert_eq!(runs.len(), 9 * 3, "nine recipes × seeds 1–3");
+    assert_eq!(runs.len(), 11 * 3, "eleven recipes × seeds 1–3");
     let rounds = |name: &str| {
         let run = runs.iter().find(|r| r.name == name).unwrap();
         run.config.pretrain.dagger.rounds

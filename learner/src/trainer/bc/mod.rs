@@ -49,11 +49,11 @@ pub struct PretrainConfig {
 }
 
 impl PretrainConfig {
-    /// Policy versions pretraining publishes before the pretrained policy: one per DAgger round
-    /// (each round's labelling episodes run the policy cloned before it), none without
-    /// demonstrations.
-    pub fn published_versions(&self, schedule: &crate::records::config::ScheduleConfig) -> u64 {
-        match schedule.demo_episodes {
+    /// Policy versions pretraining publishes before the pretrained policy of a run with
+    /// `demo_episodes` demonstrations: one per DAgger round (each round's labelling episodes run
+    /// the policy cloned before it), none without demonstrations.
+    pub fn published_versions(&self, demo_episodes: u64) -> u64 {
+        match demo_episodes {
             0 => 0,
             _ => self.dagger.rounds,
         }
