@@ -394,6 +394,23 @@ pub fn checkpoint_state(run: &Path) -> Option<(u64, u64)> {
 }
 
 /// The `key=value` fields of a "run finished:" line.
+/// `learner ARGS --listen 127.0.0.1:0` in `dir`, run to its end within `limit`; the fields of
+/// its "run finished:" line.
+pub fn learner_run_to_end(
+    dir: &Path,
+    args: &[&str],
+    limit: Duration,
+) -> std::collections::HashMap<String, u64> {
+    let mut all = args.to_vec();
+    all.extend(["--listen", "127.0.0.1:0"]);
+    let mut learner = LearnerProcess::start_with(&all, Some(dir));
+    let line = learner
+        .wait_for_line("run finished:", limit)
+        .unwrap_or_else(|| panic!("learner {args:?} did not finish"));
+    learner.wait_exit(Duration::from_secs(30));
+    finished_fields(&line)
+}
+
 pub fn finished_fields(line: &str) -> std::collections::HashMap<String, u64> {
     line.trim_start_matches("run finished:")
         .split_whitespace()

@@ -55,14 +55,7 @@ fn outputs(run: &Path) -> Vec<(String, Vec<u8>)> {
 
 /// Runs `learner ARGS --listen 127.0.0.1:0` in `dir` to its end; returns the finish line's fields.
 fn train_to_end(dir: &Path, args: &[&str]) -> std::collections::HashMap<String, u64> {
-    let mut all = args.to_vec();
-    all.extend(["--listen", "127.0.0.1:0"]);
-    let mut learner = LearnerProcess::start_with(&all, Some(dir));
-    let line = learner
-        .wait_for_line("run finished:", RUN_LIMIT)
-        .unwrap_or_else(|| panic!("learner {args:?} did not finish"));
-    learner.wait_exit(Duration::from_secs(30));
-    finished_fields(&line)
+    integration_tests::learner_run_to_end(dir, args, RUN_LIMIT)
 }
 
 /// Waits until `path` exists.

@@ -86,14 +86,7 @@ fn assert_same(want: &Outputs, got: &Outputs, what: &str) {
 
 /// `learner train ARGS --listen 127.0.0.1:0` in `dir`, run to its end; the "run finished:" fields.
 fn train_to_end(dir: &Path, args: &[&str]) -> std::collections::HashMap<String, u64> {
-    let mut all = args.to_vec();
-    all.extend(["--listen", "127.0.0.1:0"]);
-    let mut learner = LearnerProcess::start_with(&all, Some(dir));
-    let line = learner
-        .wait_for_line("run finished:", RUN_LIMIT)
-        .unwrap_or_else(|| panic!("learner {args:?} did not finish"));
-    learner.wait_exit(Duration::from_secs(30));
-    finished_fields(&line)
+    integration_tests::learner_run_to_end(dir, args, RUN_LIMIT)
 }
 
 /// The reference: the deterministic tiny run with one local actor, in `dir/runs/det`.

@@ -214,6 +214,18 @@ pub struct StudyData {
     pub config_hash: String,
 }
 
+/// The reference controllers among `rows`: Greedy first, then the others alphabetically.
+fn reference_names<'a>(rows: impl Iterator<Item = &'a EvalRow>) -> Vec<String> {
+    let mut names: Vec<String> = rows
+        .filter(|r| !is_policy_label(&r.controller))
+        .map(|r| r.controller.clone())
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    names.sort_by_key(|n| (n != "greedy", n.clone()));
+    names
+}
+
 /// Whether an `eval.csv` label is the policy's (sampled, or its mean action beside it), not a
 /// reference controller's.
 pub fn is_policy_label(controller: &str) -> bool {
@@ -412,18 +424,8 @@ impl StudyData {
     /// (the first, in run order) and the rows of its first round (a whole-grid round evaluates
     /// them again on the same cases and more, [`StudyData::whole_grid_references`]).
     pub fn references(&self) -> Vec<(String, &RunData, Vec<&EvalRow>)> {
-        let mut names: Vec<String> = self
-            .runs
-            .iter()
-            .flat_map(|r| r.rows.iter())
-            .filter(|r| !is_policy_label(&r.controller))
-            .map(|r| r.controller.clone())
-            .collect::<BTreeSet<_>>()
-            .into_iter()
-            .collect();
-        // Greedy first, then the others alphabetically.
-        names.sort_by_key(|n| (n != "greedy", n.clone()));
-        names
+        let rows = self.runs.iter().flat_map(|r| r.rows.iter());
+        reference_names(rows)
             .into_iter()
             .filter_map(|name| {
                 let run = self
@@ -459,14 +461,7 @@ impl StudyData {
         let rows: Vec<&EvalRow> = of_references()
             .filter(|r| Some(r.snapshot_step) == first_round)
             .collect();
-        let mut names: Vec<String> = rows
-            .iter()
-            .map(|r| r.controller.clone())
-            .collect::<BTreeSet<_>>()
-            .into_iter()
-            .collect();
-        names.sort_by_key(|n| (n != "greedy", n.clone()));
-        names
+        reference_names(rows.iter().copied())
             .into_iter()
             .map(|name| {
                 let of_name = rows.iter().copied().filter(|r| r.controller == name);
