@@ -16,7 +16,6 @@ use common::proto::Phase;
 use super::{Orchestrator, Phased};
 use crate::records::dir::CsvLog;
 use crate::service::task_board::WorkItem;
-use crate::trainer::bc::dagger::aggregate;
 use crate::trainer::bc::pretrain_policy;
 use crate::trainer::sac::Sac;
 
@@ -56,7 +55,8 @@ impl Orchestrator {
                 .with_context(|| format!("removing {}", log_path.display()))?;
         }
         let mut log = CsvLog::append(&log_path)?;
-        let mut rounds: Vec<DemoSet> = Vec::new();
+        // The demonstrations and every round's labels so far: what the policy is cloned on.
+        let mut all = demos.clone();
         for round in 1..=config.rounds {
             let version = self.publish_member(index, member);
             let share = config.expert_share(round);
@@ -90,8 +90,7 @@ impl Orchestrator {
                 }
             };
             let gap_before = label_gap(member, &labels);
-            rounds.push(labels);
-            let all = aggregate(demos, &rounds);
+            all.episodes.extend(labels.episodes.iter().cloned());
             let shutdown = self.shutdown.clone();
             let keep_going = move || !shutdown.is_requested();
             let settings = &self.agents[index].config.pretrain.policy;
@@ -107,9 +106,9 @@ impl Orchestrator {
                 round,
                 policy_version: version,
                 expert_share: share,
-                labelled_steps: rounds[rounds.len() - 1].steps(),
+                labelled_steps: labels.steps(),
                 label_gap: gap_before,
-                label_gap_after: label_gap(member, &rounds[rounds.len() - 1]),
+                label_gap_after: label_gap(member, &labels),
                 cloned_steps: all.steps(),
             };
             tracing::info!(

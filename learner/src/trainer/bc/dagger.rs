@@ -9,7 +9,6 @@
 //! expert's continuation from a visited state would need a simulation of its own from that state
 //! (the wake field and the turbulence box position included) for every labelled step.
 
-use common::demos::DemoSet;
 use serde::{Deserialize, Serialize};
 
 /// `[pretrain.dagger]`.
@@ -56,15 +55,6 @@ impl DaggerConfig {
         }
         Ok(())
     }
-}
-
-/// The demonstrations with every labelled round after them: the set the policy is cloned on.
-pub fn aggregate(demos: &DemoSet, rounds: &[DemoSet]) -> DemoSet {
-    let mut all = demos.clone();
-    for round in rounds {
-        all.episodes.extend(round.episodes.iter().cloned());
-    }
-    all
 }
 
 #[cfg(test)]
